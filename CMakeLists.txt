@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(sidestep VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "On-line collision avoidance for collaborative robot arms")
+
+# Flags live on targets (see sidestep_warnings); nothing is set directory-wide
+# except the language standard.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SIDESTEP_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
+option(SIDESTEP_BUILD_EXAMPLES "Build the numbered examples" ${PROJECT_IS_TOP_LEVEL})
+option(SIDESTEP_SANITIZE "Build everything with ASan + UBSan" OFF)
+
+include(cmake/SidestepFlags.cmake)
+
+# Eigen: header only. In a cross build the host's /usr/include copy is the one
+# to use, so the find-root redirection is switched off for it.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE NO_CMAKE_FIND_ROOT_PATH)
+
+add_subdirectory(core)
+
+if(SIDESTEP_BUILD_EXAMPLES)
+  add_subdirectory(boards/examples)
+endif()
+
+if(SIDESTEP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# --- install and package config: find_package(sidestep) -> sidestep::core ---
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS sidestep_core EXPORT sidestepTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY core/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT sidestepTargets NAMESPACE sidestep::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sidestep)
+configure_package_config_file(cmake/sidestepConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/sidestepConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sidestep)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sidestepConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sidestepConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/sidestepConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sidestep)

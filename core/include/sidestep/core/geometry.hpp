@@ -1,0 +1,320 @@
+// sidestep core: segments, capsules and their minimum distance.
+//
+// A capsule is the set of points within `radius` of the segment [a, b]
+// (its axis). a == b gives a sphere. Distances are signed: the distance
+// between the two axes minus both radii, so a negative value is a
+// penetration depth and is reported as such.
+#pragma once
+
+#include "sidestep/core/types.hpp"
+
+namespace sidestep {
+
+template <typename S>
+struct Segment {
+  Vec3<S> a = Vec3<S>::Zero();
+  Vec3<S> b = Vec3<S>::Zero();
+};
+
+template <typename S>
+struct Capsule {
+  Vec3<S> a = Vec3<S>::Zero();  ///< axis start (m)
+  Vec3<S> b = Vec3<S>::Zero();  ///< axis end (m)
+  S radius = S(0);              ///< m, >= 0
+};
+
+enum class DistanceStatus : unsigned char {
+  ok = 0,
+  non_finite_input,  ///< a coordinate or radius is NaN or inf
+  out_of_range,      ///< |coordinate| or radius > kMaxCoordinate_m, or radius < 0
+};
+
+/// How the separation direction was obtained.
+enum class DirectionSource : unsigned char {
+  closest_points = 0,  ///< (p1 - p2) / |p1 - p2|
+  axes_normal,         ///< axes intersect: normal of the plane both axes span
+  axis_perpendicular,  ///< axes intersect and are parallel: a normal of axis 1
+  world_up,            ///< both capsules are coincident spheres: +z
+};
+
+template <typename S>
+struct CapsuleDistance {
+  S distance = S(0);            ///< signed surface distance (m); < 0: penetration
+  S axis_distance = S(0);       ///< distance between the two axes (m), >= 0
+  S s = S(0);                   ///< parameter of p1 on capsule 1's axis, in [0, 1]
+  S t = S(0);                   ///< parameter of p2 on capsule 2's axis, in [0, 1]
+  Vec3<S> p1 = Vec3<S>::Zero();  ///< closest point on capsule 1's axis
+  Vec3<S> p2 = Vec3<S>::Zero();  ///< closest point on capsule 2's axis
+  /// Unit separation direction from capsule 2 towards capsule 1 ("robot point
+  /// minus obstacle point" when capsule 1 is the robot's). Always unit length
+  /// when the status is ok; see DirectionSource for the fallbacks.
+  Vec3<S> direction = Vec3<S>::UnitZ();
+  DirectionSource direction_source = DirectionSource::closest_points;
+
+  /// Closest point on capsule 1's surface (m).
+  [[nodiscard]] Vec3<S> surface1(S r1) const noexcept { return p1 - r1 * direction; }
+  /// Closest point on capsule 2's surface (m).
+  [[nodiscard]] Vec3<S> surface2(S r2) const noexcept { return p2 + r2 * direction; }
+};
+
+/// Axis distance below which the two axes are considered to intersect and
+/// the direction falls back (m). It is far below any physical tolerance and
+/// far above the rounding of coordinates of cell size.
+template <typename S>
+inline constexpr S kAxesTouch_m = std::is_same_v<S, float> ? S(1e-6) : S(1e-12);
+
+template <typename S>
+[[nodiscard]] DistanceStatus validate(const Capsule<S>& c) noexcept {
+  const bool finite = all_finite(c.a) && all_finite(c.b) && std::isfinite(c.radius);
+  if (!finite) return DistanceStatus::non_finite_input;
+  if (!finite_and_within(c.a, kMaxCoordinate_m<S>) ||
+      !finite_and_within(c.b, kMaxCoordinate_m<S>) || c.radius < S(0) ||
+      c.radius > kMaxCoordinate_m<S>) {
+    return DistanceStatus::out_of_range;
+  }
+  return DistanceStatus::ok;
+}
+
+namespace detail {
+
+/// Parameter in [0, 1] of the point of segment (o, o + dir) closest to x,
+/// where dd = dir.dot(dir). A zero-length segment gives 0.
+template <typename S>
+[[nodiscard]] S project_param(const Vec3<S>& x, const Vec3<S>& o, const Vec3<S>& dir,
+                              S dd) noexcept {
+  if (!(dd > S(0))) return S(0);
+  return clamp01((x - o).dot(dir) / dd);
+}
+
+/// A unit vector orthogonal to u (u != 0): u x e_k with e_k the basis axis
+/// least aligned with u; ties go to the lowest index.
+template <typename S>
+[[nodiscard]] Vec3<S> any_perpendicular(const Vec3<S>& u) noexcept {
+  int k = 0;
+  for (int i = 1; i < 3; ++i) {
+    if (std::abs(u[i]) < std::abs(u[k])) k = i;
+  }
+  const Vec3<S> n = u.cross(Vec3<S>::Unit(k));
+  return n / n.norm();
+}
+
+/// Deterministic sign for a fallback direction: point from capsule 2's
+/// centre towards capsule 1's, else make the largest component positive.
+template <typename S>
+[[nodiscard]] Vec3<S> orient(const Vec3<S>& n, const Vec3<S>& centre_gap) noexcept {
+  const S dot = n.dot(centre_gap);
+  if (dot > S(0)) return n;
+  if (dot < S(0)) return -n;
+  int k = 0;
+  for (int i = 1; i < 3; ++i) {
+    if (std::abs(n[i]) > std::abs(n[k])) k = i;
+  }
+  return n[k] < S(0) ? Vec3<S>(-n) : n;
+}
+
+}  // namespace detail
+
+/// Minimum distance between capsule 1 and capsule 2.
+///
+/// Method: the squared axis distance is a convex quadratic over the square
+/// (s, t) in [0, 1]^2. Its minimiser is either the lines' common
+/// perpendicular foot (if it lies inside the square) or on one of the four
+/// edges, where it is an exact clamped projection. All five candidates are
+/// evaluated with the true point-to-point distance and the smallest wins
+/// (first in order on ties), so parallel, collinear and zero-length axes need
+/// no special case. The interior point is solved with cross products, which
+/// keeps its relative accuracy for nearly parallel axes.
+///
+/// Fallbacks for the direction when the axes touch (axis_distance <=
+/// kAxesTouch_m): the normal of the plane spanned by both axes; if they are
+/// parallel (or one is a point), a normal of capsule 1's axis (of capsule 2's
+/// if capsule 1 is a sphere); for two coincident spheres, +z. A fallback
+/// normal is signed to point from capsule 2's centre to capsule 1's, else to
+/// make its largest component positive.
+///
+/// Errors: non-finite or out-of-range input returns that status and leaves
+/// the documented error result in `out`: distance 0 (contact), direction +z,
+/// points and parameters zero. Callers must treat it as contact and stop.
+namespace detail {
+/// The distance kernel for capsules already validated.
+template <typename S>
+void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2,
+                            CapsuleDistance<S>& out) noexcept {
+  const Vec3<S> u = c1.b - c1.a;
+  const Vec3<S> v = c2.b - c2.a;
+  const S uu = u.dot(u);
+  const S vv = v.dot(v);
+
+  S best_s = S(0);
+  S best_t = S(0);
+  S best_d2 = std::numeric_limits<S>::infinity();
+  auto consider = [&](S s, S t) noexcept {
+    const Vec3<S> w = (c1.a + s * u) - (c2.a + t * v);
+    const S d2 = w.dot(w);
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best_s = s;
+      best_t = t;
+    }
+  };
+
+  // Interior: common perpendicular of the two lines.
+  const Vec3<S> n = u.cross(v);
+  const S nn = n.dot(n);
+  if (nn > S(0)) {
+    const Vec3<S> g = c2.a - c1.a;
+    const S s = g.cross(v).dot(n) / nn;
+    const S t = g.cross(u).dot(n) / nn;
+    if (s >= S(0) && s <= S(1) && t >= S(0) && t <= S(1)) consider(s, t);
+  }
+  // Edges s = 0, s = 1 (t projected), t = 0, t = 1 (s projected).
+  consider(S(0), detail::project_param(c1.a, c2.a, v, vv));
+  consider(S(1), detail::project_param(Vec3<S>(c1.b), c2.a, v, vv));
+  consider(detail::project_param(c2.a, c1.a, u, uu), S(0));
+  consider(detail::project_param(Vec3<S>(c2.b), c1.a, u, uu), S(1));
+
+  out.s = best_s;
+  out.t = best_t;
+  out.p1 = c1.a + best_s * u;
+  out.p2 = c2.a + best_t * v;
+  const Vec3<S> w = out.p1 - out.p2;
+  out.axis_distance = w.norm();
+  out.distance = out.axis_distance - c1.radius - c2.radius;
+
+  if (out.axis_distance > kAxesTouch_m<S>) {
+    out.direction = w / out.axis_distance;
+    out.direction_source = DirectionSource::closest_points;
+    return;
+  }
+  const Vec3<S> centre_gap = S(0.5) * ((c1.a + c1.b) - (c2.a + c2.b));
+  const S n_norm = std::sqrt(nn);
+  // The axes span a plane only if their cross product is not lost in rounding.
+  if (uu > S(0) && vv > S(0) &&
+      n_norm > S(64) * std::numeric_limits<S>::epsilon() * std::sqrt(uu * vv)) {
+    out.direction = detail::orient(Vec3<S>(n / n_norm), centre_gap);
+    out.direction_source = DirectionSource::axes_normal;
+  } else if (uu > S(0) || vv > S(0)) {
+    out.direction = detail::orient(detail::any_perpendicular(uu > S(0) ? u : v), centre_gap);
+    out.direction_source = DirectionSource::axis_perpendicular;
+  } else {
+    out.direction = Vec3<S>::UnitZ();
+    out.direction_source = DirectionSource::world_up;
+  }
+}
+}  // namespace detail
+
+template <typename S>
+[[nodiscard]] DistanceStatus capsule_distance(const Capsule<S>& c1, const Capsule<S>& c2,
+                                              CapsuleDistance<S>& out) noexcept {
+  const DistanceStatus v1 = validate(c1);
+  const DistanceStatus v2 = validate(c2);
+  if (v1 != DistanceStatus::ok || v2 != DistanceStatus::ok) {
+    out = CapsuleDistance<S>{};
+    return v1 != DistanceStatus::ok ? v1 : v2;
+  }
+  detail::capsule_distance_valid(c1, c2, out);
+  return DistanceStatus::ok;
+}
+
+/// A fixed-capacity set of capsules, with the velocity of each axis endpoint
+/// (m/s; zero for static obstacles). Capacity is a compile-time bound; size()
+/// is the number in use.
+template <typename S, int Capacity>
+class CapsuleSet {
+  static_assert(Capacity > 0, "CapsuleSet needs a positive capacity");
+
+ public:
+  static constexpr int capacity = Capacity;
+
+  /// Appends a capsule; returns false (and changes nothing) when full.
+  [[nodiscard]] bool push(const Capsule<S>& c, const Vec3<S>& vel_a = Vec3<S>::Zero(),
+                          const Vec3<S>& vel_b = Vec3<S>::Zero()) noexcept {
+    if (size_ >= Capacity) return false;
+    items_[size_] = c;
+    vel_a_[size_] = vel_a;
+    vel_b_[size_] = vel_b;
+    ++size_;
+    return true;
+  }
+  void clear() noexcept { size_ = 0; }
+  [[nodiscard]] int size() const noexcept { return size_; }
+  [[nodiscard]] bool empty() const noexcept { return size_ == 0; }
+  [[nodiscard]] const Capsule<S>& operator[](int i) const noexcept { return items_[i]; }
+  [[nodiscard]] Capsule<S>& operator[](int i) noexcept { return items_[i]; }
+  [[nodiscard]] const Vec3<S>& vel_a(int i) const noexcept { return vel_a_[i]; }
+  [[nodiscard]] const Vec3<S>& vel_b(int i) const noexcept { return vel_b_[i]; }
+  /// Velocity of the axis point at parameter t (linear interpolation).
+  [[nodiscard]] Vec3<S> point_velocity(int i, S t) const noexcept {
+    return (S(1) - t) * vel_a_[i] + t * vel_b_[i];
+  }
+
+ private:
+  std::array<Capsule<S>, Capacity> items_{};
+  std::array<Vec3<S>, Capacity> vel_a_{};
+  std::array<Vec3<S>, Capacity> vel_b_{};
+  int size_ = 0;
+};
+
+/// Result of the minimum over a robot set x obstacle set.
+template <typename S, int RobotCapacity>
+struct SetDistance {
+  int robot_index = -1;     ///< closest robot capsule, -1 if either set is empty
+  int obstacle_index = -1;  ///< closest obstacle capsule
+  CapsuleDistance<S> closest{};  ///< the pair result (capsule 1 = robot)
+  /// Per robot capsule: its minimum distance over all obstacles (+inf if no
+  /// obstacle) and which obstacle gives it.
+  std::array<S, RobotCapacity> robot_min{};
+  std::array<int, RobotCapacity> robot_min_obstacle{};
+  int bad_index = -1;  ///< on error: obstacle (>= 0) or -(robot index) - 2
+};
+
+/// Minimum distance between every robot capsule and every obstacle capsule.
+/// Ties keep the first pair in (robot, obstacle) order. An invalid capsule
+/// anywhere aborts with its status (see capsule_distance) and bad_index.
+template <typename S, int RC, int OC>
+[[nodiscard]] DistanceStatus min_distance(const CapsuleSet<S, RC>& robot,
+                                          const CapsuleSet<S, OC>& obstacles,
+                                          SetDistance<S, RC>& out) noexcept {
+  out.robot_index = -1;
+  out.obstacle_index = -1;
+  out.bad_index = -1;
+  out.closest = CapsuleDistance<S>{};
+  S best = std::numeric_limits<S>::infinity();
+  for (int i = 0; i < RC; ++i) {
+    out.robot_min[i] = std::numeric_limits<S>::infinity();
+    out.robot_min_obstacle[i] = -1;
+  }
+  for (int j = 0; j < obstacles.size(); ++j) {
+    const DistanceStatus st = validate(obstacles[j]);
+    if (st != DistanceStatus::ok) {
+      out.bad_index = j;
+      return st;
+    }
+  }
+  for (int i = 0; i < robot.size(); ++i) {
+    const DistanceStatus st = validate(robot[i]);
+    if (st != DistanceStatus::ok) {
+      out.bad_index = -i - 2;
+      return st;
+    }
+  }
+  CapsuleDistance<S> r;
+  for (int i = 0; i < robot.size(); ++i) {
+    for (int j = 0; j < obstacles.size(); ++j) {
+      detail::capsule_distance_valid(robot[i], obstacles[j], r);
+      if (r.distance < out.robot_min[i]) {
+        out.robot_min[i] = r.distance;
+        out.robot_min_obstacle[i] = j;
+      }
+      if (r.distance < best) {
+        best = r.distance;
+        out.robot_index = i;
+        out.obstacle_index = j;
+        out.closest = r;
+      }
+    }
+  }
+  return DistanceStatus::ok;
+}
+
+}  // namespace sidestep

@@ -1,0 +1,44 @@
+// sidestep core: the shipped configurations (float and double, 7 joints, the
+// default obstacle capacity) are compiled once, in core/src/instantiate.cpp,
+// with the core's own flags. Define SIDESTEP_NO_EXTERN_TEMPLATES to compile
+// them in the including translation unit instead (the no-heap test does, so
+// that its allocation traps see every line of the core).
+#pragma once
+
+#include "sidestep/core/control_law.hpp"
+#include "sidestep/core/geometry.hpp"
+#include "sidestep/core/kinematics.hpp"
+
+namespace sidestep {
+
+/// Obstacle capacity of the shipped control step: a human is 5 capsules.
+inline constexpr int kMaxObstacles = 32;
+template <typename S>
+using ObstacleSet = CapsuleSet<S, kMaxObstacles>;
+
+}  // namespace sidestep
+
+#define SIDESTEP_FOR_SHIPPED_CONFIGS(X) \
+  X(double, 7)                          \
+  X(float, 7)
+
+#define SIDESTEP_DECLARE_CONFIG(EXTERN, S, N)                                                  \
+  EXTERN template DistanceStatus capsule_distance<S>(                  \
+      const Capsule<S>&, const Capsule<S>&, CapsuleDistance<S>&) noexcept;                     \
+  EXTERN template DistanceStatus min_distance<S, kMaxRobotCapsules,    \
+                                                                      kMaxObstacles>(          \
+      const CapsuleSet<S, kMaxRobotCapsules>&, const CapsuleSet<S, kMaxObstacles>&,            \
+      SetDistance<S, kMaxRobotCapsules>&) noexcept;                                            \
+  EXTERN template void forward_kinematics<S, N>(                                   \
+      const ChainModel<S, N>&, const VecN<S, N>&, KinematicsData<S, N>&) noexcept;             \
+  EXTERN template StepStatus control_step<S, N, kMaxObstacles>(        \
+      const RobotModel<S, N>&, const AvoidanceParams<S>&, ControllerState<S>&,                 \
+      const StepInput<S, N>&, const CapsuleSet<S, kMaxObstacles>&, StepOutput<S, N>&) noexcept;
+
+#if !defined(SIDESTEP_NO_EXTERN_TEMPLATES) && !defined(SIDESTEP_INSTANTIATING)
+namespace sidestep {
+#define SIDESTEP_EXTERN_CONFIG(S, N) SIDESTEP_DECLARE_CONFIG(extern, S, N)
+SIDESTEP_FOR_SHIPPED_CONFIGS(SIDESTEP_EXTERN_CONFIG)
+#undef SIDESTEP_EXTERN_CONFIG
+}  // namespace sidestep
+#endif

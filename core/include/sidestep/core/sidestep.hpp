@@ -1,0 +1,11 @@
+// sidestep core: everything in one include.
+#pragma once
+
+#include "sidestep/core/control_law.hpp"
+#include "sidestep/core/geometry.hpp"
+#include "sidestep/core/human.hpp"
+#include "sidestep/core/kinematics.hpp"
+#include "sidestep/core/path.hpp"
+#include "sidestep/core/robot_model.hpp"
+#include "sidestep/core/types.hpp"
+#include "sidestep/core/instantiations.hpp"

@@ -1,0 +1,39 @@
+# GoogleTest suite, run through ctest. FCL and Orocos KDL are oracles here and
+# nowhere else: the core never links them.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Oracles (test-only). Absent in a cross build unless their target-arch
+# packages are installed; the oracle tests are then skipped at configure time.
+find_package(fcl QUIET)
+find_package(orocos_kdl QUIET)
+
+function(sidestep_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE sidestep::core GTest::gtest_main ${T_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  sidestep_warnings(${name})
+  sidestep_sanitize(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+                       PROPERTIES LABELS core)
+endfunction()
+
+if(fcl_FOUND)
+  sidestep_test(test_capsule_distance SOURCES test_capsule_distance.cpp LIBS fcl)
+else()
+  message(WARNING "FCL not found: the capsule-distance oracle test is not built")
+endif()
+if(orocos_kdl_FOUND)
+  sidestep_test(test_kinematics SOURCES test_kinematics.cpp LIBS ${orocos_kdl_LIBRARIES})
+  target_include_directories(test_kinematics PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+else()
+  message(WARNING "Orocos KDL not found: the kinematics oracle test is not built")
+endif()
+sidestep_test(test_geometry_cases SOURCES test_geometry_cases.cpp)
+sidestep_test(test_control_law SOURCES test_control_law.cpp)
+sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
+sidestep_test(test_path_human SOURCES test_path_human.cpp)
+sidestep_test(test_no_heap SOURCES test_no_heap.cpp)
+# The replacement operator new/delete pair deliberately with malloc/free.
+target_compile_options(test_no_heap PRIVATE -Wno-mismatched-new-delete)

@@ -1,0 +1,405 @@
+// The control law one equation at a time, at its branches and boundaries,
+// then the assembled step: its error values, the reshaping, the freeze of the
+// integral and the joint limits.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "sidestep/core/sidestep.hpp"
+
+namespace {
+
+namespace law = sidestep::law;
+using P = sidestep::AvoidanceParams<double>;
+using Q = sidestep::VecN<double, 7>;
+using V = Eigen::Vector3d;
+
+template <typename F>
+void expect_continuous_at(F f, double x0, double tol, const char* what) {
+  // The jump across x0 shrinks with the step: a continuous function.
+  for (double h : {1e-4, 1e-6, 1e-8}) {
+    EXPECT_NEAR(f(x0 - h), f(x0 + h), tol * h / 1e-4 + 1e-12) << what << " at h=" << h;
+  }
+}
+
+TEST(LawEquations, D0GrowsOnlyWhenApproaching) {
+  EXPECT_DOUBLE_EQ(law::d0(0.25, 0.25, 0.5), 0.25);
+  EXPECT_DOUBLE_EQ(law::d0(0.25, 0.25, 0.0), 0.25);
+  EXPECT_DOUBLE_EQ(law::d0(0.25, 0.25, -1.0), 0.5);
+  expect_continuous_at([](double v) { return law::d0(0.25, 0.25, v); }, 0.0, 1e-3, "d0");
+}
+
+TEST(LawEquations, VRep1IsContinuousAtD0AndZeroBeyond) {
+  const double k1 = 0.15, d0 = 0.25, dcr = 0.03, vmax = 0.8;
+  auto f = [&](double d) { return law::v_rep1(k1, d0, d, dcr, vmax); };
+  expect_continuous_at(f, dcr + d0, 1e-3, "v_rep1");
+  EXPECT_EQ(f(dcr + d0), 0.0);
+  EXPECT_EQ(f(2.0), 0.0);
+  // Inside the band it is the paper's formula.
+  const double d = dcr + 0.1;
+  EXPECT_NEAR(f(d), k1 * (d0 / 0.1 - 1), 1e-15);
+  // Monotone: closer means more repulsion.
+  double prev = 0;
+  for (double x = dcr + d0; x > dcr - 0.05; x -= 1e-4) {
+    EXPECT_GE(f(x), prev);
+    prev = f(x);
+  }
+}
+
+TEST(LawEquations, VRep1SaturatesAtAndBelowCriticalDistance) {
+  const double k1 = 0.15, d0 = 0.25, dcr = 0.03, vmax = 0.8;
+  EXPECT_EQ(law::v_rep1(k1, d0, dcr, dcr, vmax), vmax);
+  EXPECT_EQ(law::v_rep1(k1, d0, dcr - 0.01, dcr, vmax), vmax);   // denominator negative
+  EXPECT_EQ(law::v_rep1(k1, d0, -0.5, dcr, vmax), vmax);          // deep penetration
+  EXPECT_EQ(law::v_rep1(k1, d0, dcr + 1e-300, dcr, vmax), vmax);  // denominator ~ 0
+  // The saturation point is where the formula reaches vmax: continuous there.
+  const double knee = dcr + k1 * d0 / (vmax + k1);
+  expect_continuous_at([&](double d) { return law::v_rep1(k1, d0, d, dcr, vmax); }, knee, 1.0,
+                       "v_rep1 knee");
+  for (double d = -1; d < 1; d += 1e-3) EXPECT_TRUE(std::isfinite(law::v_rep1(k1, d0, d, dcr, vmax)));
+}
+
+TEST(LawEquations, CIsContinuousAtL1AndL2) {
+  const double l1 = 0.1, l2 = 0.4;
+  auto f = [&](double d) { return law::c(d, l1, l2); };
+  expect_continuous_at(f, l1, 1e-3, "c at l1");
+  expect_continuous_at(f, l2, 1e-3, "c at l2");
+  EXPECT_EQ(f(0.0), 1.0);
+  EXPECT_EQ(f(-0.1), 1.0);
+  EXPECT_EQ(f(1.0), 0.0);
+  EXPECT_NEAR(f(0.25), 0.5, 1e-15);
+}
+
+TEST(LawEquations, VRep2DampsApproachOnly) {
+  EXPECT_EQ(law::v_rep2(1.0, 2.0, 0.3), 0.0);
+  EXPECT_EQ(law::v_rep2(1.0, 2.0, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(law::v_rep2(0.5, 2.0, -0.3), 0.3);
+}
+
+TEST(LawEquations, GammaRisesMonotonicallyFromZero) {
+  const double tau = 0.1;
+  EXPECT_EQ(law::gamma(0.0, tau), 0.0);
+  EXPECT_EQ(law::gamma(-1.0, tau), 0.0);
+  double prev = 0;
+  for (double t = 1e-4; t < 2; t += 1e-3) {
+    const double g = law::gamma(t, tau);
+    EXPECT_GT(g, prev);
+    EXPECT_LT(g, 1.0 + 1e-15);
+    prev = g;
+  }
+  EXPECT_NEAR(law::gamma(tau, tau), 1 - std::exp(-1.0), 1e-15);
+  EXPECT_DOUBLE_EQ(P{}.tau_s(), 0.5 / (5 * 1.0));
+}
+
+TEST(LawEquations, BetaStaysInUnitIntervalAndDetachesNearTheHuman) {
+  const double dcr = 0.03, d0 = 0.25;
+  for (double d = -1; d < dcr + 5 * d0; d += 1e-3) {
+    const double b = law::beta(d, dcr, d0);
+    EXPECT_GE(b, 0.0);
+    EXPECT_LT(b, 1.0) << d;
+  }
+  // Far away it reaches 1 in floating point; it never exceeds it.
+  EXPECT_LE(law::beta(100.0, dcr, d0), 1.0);
+  EXPECT_EQ(law::beta(std::numeric_limits<double>::infinity(), dcr, d0), 1.0);
+  EXPECT_EQ(law::beta(dcr, dcr, d0), 0.0);
+  EXPECT_EQ(law::beta(dcr - 0.01, dcr, d0), 0.0);  // held at 0 below d_cr
+  EXPECT_NEAR(law::beta(dcr + d0, dcr, d0), 2 / (1 + std::exp(-1.0)) - 1, 1e-15);
+  expect_continuous_at([&](double d) { return law::beta(d, dcr, d0); }, dcr, 1e-3, "beta at d_cr");
+}
+
+TEST(LawEquations, DlsIsBoundedNearSingularity) {
+  const double lambda = 0.05;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  for (int trial = 0; trial < 1000; ++trial) {
+    // Rank-1 (singular) and nearly singular Jacobians.
+    Eigen::Matrix<double, 3, 7> J;
+    const V a(n(rng), n(rng), n(rng));
+    Eigen::Matrix<double, 1, 7> b;
+    for (int i = 0; i < 7; ++i) b[i] = n(rng);
+    J = a * b;
+    if (trial % 2) J += 1e-9 * Eigen::Matrix<double, 3, 7>::Random();
+    if (trial % 5 == 0) J.setZero();
+    const V v(n(rng), n(rng), n(rng));
+    Q x;
+    law::dls(J, v, lambda, x);
+    ASSERT_TRUE(sidestep::all_finite(x));
+    ASSERT_LE(x.norm(), v.norm() / (2 * lambda) + 1e-12);
+  }
+  // Well-conditioned: DLS approaches the exact pseudo-inverse solution.
+  Eigen::Matrix<double, 3, 7> J = Eigen::Matrix<double, 3, 7>::Zero();
+  J(0, 0) = J(1, 1) = J(2, 2) = 1.0;
+  Q x;
+  law::dls(J, V(0.1, 0.2, 0.3), 1e-6, x);
+  EXPECT_NEAR(x[0], 0.1, 1e-10);
+  EXPECT_NEAR(x[2], 0.3, 1e-10);
+  EXPECT_NEAR(x.tail<4>().norm(), 0.0, 1e-15);
+}
+
+// --- The assembled step ----------------------------------------------------
+
+struct Cell {
+  sidestep::RobotModel<double, 7> model =
+      sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
+  P params{};
+  sidestep::ControllerState<double> state{};
+  sidestep::ObstacleSet<double> obstacles{};
+  sidestep::StepInput<double, 7> in{};
+  sidestep::StepOutput<double, 7> out{};
+  Cell() {
+    in.q_rad << 0.0, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0;
+    in.dt_s = 0.001;
+    sidestep::KinematicsData<double, 7> kin;
+    sidestep::forward_kinematics(model.chain, in.q_rad, kin);
+    in.goal_m = kin.tcp.p + V(0, 0.05, 0);
+    ee = kin.tcp.p;
+  }
+  sidestep::StepStatus step() { return sidestep::control_step(model, params, state, in, obstacles, out); }
+  V ee;
+};
+
+TEST(ControlStep, FreeSpaceMovesTheTcpTowardsTheGoal) {
+  Cell cell;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_EQ(cell.out.robot_capsule, -1);
+  EXPECT_EQ(cell.out.beta, 1.0);
+  EXPECT_EQ(cell.out.v_cp_rep.norm(), 0.0);
+  // TCP velocity J q_dot points at the goal.
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(cell.model.chain, cell.in.q_rad, kin);
+  sidestep::Mat3N<double, 7> J;
+  sidestep::eef_position_jacobian(kin, J);
+  const V v = J * cell.out.qd_cmd;
+  EXPECT_GT(v.normalized().dot(V(0, 1, 0)), 0.999);
+}
+
+TEST(ControlStep, RepulsionPushesAwayAlongSAndRisesWithGamma) {
+  Cell cell;
+  // Equal radii: every robot axis lies in the plane y = 0 at this pose, and the
+  // TCP (on R3's axis) is at the obstacle's height, so d_min is known exactly.
+  for (int k = 0; k < 3; ++k) cell.model.capsules[k].radius_m = 0.1;
+  cell.in.goal_m = cell.ee;  // no attraction error
+  // A forearm-sized capsule 8 cm beside the TCP capsule, across y.
+  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.1 + 0.066 + 0.08, 0), cell.ee + V(0.5, 0.1 + 0.066 + 0.08, 0), 0.066}));
+  double prev_gamma = -1;
+  for (int k = 0; k < 50; ++k) {
+    cell.in.t_s = k * 0.01;
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    EXPECT_GT(cell.out.gamma, prev_gamma);
+    prev_gamma = cell.out.gamma;
+  }
+  EXPECT_NEAR(cell.out.d_min_m, 0.08, 1e-9);
+  EXPECT_TRUE(cell.out.s.isApprox(V(0, -1, 0), 1e-9));
+  EXPECT_TRUE(cell.out.in_safety_zone);
+  EXPECT_GT(cell.out.v_rep1_mps, 0.0);
+  // The closest point of the robot moves away from the obstacle.
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(cell.model.chain, cell.in.q_rad, kin);
+  sidestep::Mat3N<double, 7> J;
+  sidestep::point_jacobian(kin, cell.model.capsules[cell.out.robot_capsule].link, cell.out.p_robot, J);
+  EXPECT_LT((J * cell.out.qd_cmd).y(), 0.0);
+}
+
+TEST(ControlStep, ControllerSwitchRestartsGamma) {
+  Cell cell;
+  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.3, 0), cell.ee + V(0.5, 0.3, 0), 0.066}));
+  for (int k = 0; k < 100; ++k) {
+    cell.in.t_s = k * 0.01;
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  }
+  EXPECT_GT(cell.out.gamma, 0.99);
+  cell.in.avoidance_enabled = false;
+  cell.in.t_s += 0.01;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_EQ(cell.out.v_rep_mod_mps, 0.0);
+  cell.in.avoidance_enabled = true;
+  cell.in.t_s += 0.01;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_EQ(cell.out.gamma, 0.0);  // restarted: repulsion rises again from zero
+  cell.in.t_s += 0.01;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_NEAR(cell.out.gamma, 1 - std::exp(-0.01 / cell.params.tau_s()), 1e-12);
+}
+
+TEST(ControlStep, IntegralFreezesInsideTheSafetyZoneAndAccumulatesOutside) {
+  Cell cell;
+  cell.in.goal_m = cell.ee + V(0, 0.02, 0);
+  cell.in.t_s = 0;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  const V psi_free = cell.state.psi_i;
+  EXPECT_GT(psi_free.y(), 0.0);  // -K_i * e * dt with e = -0.02 y
+  // Put an obstacle inside d0.
+  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.0, 0.25), cell.ee + V(0.5, 0.0, 0.25), 0.066}));
+  for (int k = 1; k < 20; ++k) {
+    cell.in.t_s = k * 0.001;
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    ASSERT_TRUE(cell.out.in_safety_zone);
+    ASSERT_EQ(cell.state.psi_i, psi_free);
+  }
+  cell.obstacles.clear();
+  cell.in.t_s = 0.02;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_GT(cell.state.psi_i.y(), psi_free.y());
+}
+
+TEST(ControlStep, SpeedLimitScalingKeepsTheDirection) {
+  Cell cell;
+  cell.params.v_att_max_mps = 100;  // let attraction ask for far too much
+  cell.params.k_p_per_s = 1000;
+  cell.in.goal_m = cell.ee + V(0.3, -0.2, 0.1);
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  const Q scaled = cell.out.qd_cmd;
+  EXPECT_LT(cell.out.speed_scale, 1.0);
+  double worst = 0;
+  for (int i = 0; i < 7; ++i) worst = std::max(worst, std::abs(scaled[i]) / cell.model.qd_max_radps[i]);
+  EXPECT_LE(worst, 1.0);
+  EXPECT_NEAR(worst, 1.0, 1e-12);  // the limiting joint runs at its limit
+  // Unscaled direction, from the same law with a tiny gain.
+  sidestep::ControllerState<double> fresh;
+  cell.params.k_p_per_s = 1e-3;
+  cell.params.k_i_per_s2 = 0;
+  cell.state = fresh;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_EQ(cell.out.speed_scale, 1.0);
+  EXPECT_NEAR(scaled.normalized().dot(cell.out.qd_cmd.normalized()), 1.0, 1e-9);
+}
+
+TEST(ControlStep, JointPositionLimitsStopMotionIntoTheLimit) {
+  Cell cell;
+  cell.in.q_rad[3] = cell.model.q_min_rad[3] + 0.01;  // beyond the soft margin
+  cell.params.k_p_per_s = 50;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  for (int k = 0; k < 200; ++k) {
+    cell.in.goal_m = cell.ee + V(u(rng), u(rng), u(rng));
+    cell.state = {};
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    ASSERT_GE(cell.out.qd_cmd[3], 0.0) << "joint 4 must not move further into its limit";
+  }
+}
+
+TEST(ControlStep, BadInputHoldsWithAClearError) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  {
+    Cell cell;
+    cell.in.q_rad[2] = nan;
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
+    EXPECT_EQ(cell.out.diag.index, 2);
+    EXPECT_EQ(cell.out.qd_cmd, Q::Zero());
+  }
+  {
+    Cell cell;
+    cell.in.qd_radps[5] = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
+    EXPECT_EQ(cell.out.diag.index, 7 + 5);
+  }
+  {
+    Cell cell;
+    cell.in.goal_m.x() = nan;
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
+  }
+  {
+    Cell cell;
+    cell.in.dt_s = 0;
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_time);
+  }
+  {
+    Cell cell;
+    ASSERT_TRUE(cell.obstacles.push({V(1, 1, 1), V(1, 1, 1), 0.1}));
+    ASSERT_TRUE(cell.obstacles.push({V(nan, 1, 1), V(1, 1, 1), 0.1}));
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_obstacle);
+    EXPECT_EQ(cell.out.diag.index, 1);
+    EXPECT_EQ(cell.out.qd_cmd, Q::Zero());
+    EXPECT_FALSE(cell.state.initialized) << "an error leaves the state unchanged";
+  }
+  {
+    Cell cell;
+    cell.params.lambda_m = 0;
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::invalid_parameters);
+    EXPECT_EQ(cell.out.diag.index, static_cast<int>(sidestep::ParamId::lambda));
+  }
+  {
+    Cell cell;
+    cell.params.l2_m = cell.params.l1_m;
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::invalid_parameters);
+  }
+  {
+    Cell cell;
+    cell.in.t_s = 1.0;
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    cell.in.t_s = 0.5;  // the clock went backwards
+    EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_time);
+  }
+}
+
+TEST(ControlStep, PenetrationSaturatesAndStaysFinite) {
+  Cell cell;
+  // Obstacle through the TCP capsule, approaching fast.
+  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.02, 0), cell.ee + V(0.5, 0.02, 0), 0.066},
+                                  V(0, -2, 0), V(0, -2, 0)));
+  for (int k = 0; k < 200; ++k) {
+    cell.in.t_s = k * 0.004;
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    ASSERT_LT(cell.out.d_min_m, 0.0);
+    ASSERT_TRUE(sidestep::all_finite(cell.out.qd_cmd));
+    ASSERT_LE(cell.out.v_rep_mod_mps, cell.params.v_rep_max_mps);
+    ASSERT_EQ(cell.out.beta, 0.0);
+  }
+  EXPECT_LT(cell.out.v_rel_mps, 0.0);
+}
+
+TEST(ControlStep, OrientationKeepingHoldsTheToolOrientation) {
+  Cell cell;
+  cell.params.keep_orientation = true;
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(cell.model.chain, cell.in.q_rad, kin);
+  cell.in.goal_R = Eigen::AngleAxisd(0.2, V::UnitZ()).toRotationMatrix() * kin.tcp.R;
+  cell.in.goal_m = kin.tcp.p;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  sidestep::Mat6N<double, 7> J;
+  sidestep::eef_jacobian(kin, J);
+  const sidestep::Vec6<double> tw = J * cell.out.qd_cmd;
+  EXPECT_GT(tw.tail<3>().normalized().z(), 0.99);  // turns about +z towards the goal
+  // Position held: the TCP barely translates while it turns (DLS couples a little).
+  EXPECT_LT(tw.head<3>().norm(), 0.02 * tw.tail<3>().norm());
+}
+
+TEST(ControlStep, IsBitwiseDeterministic) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  for (int trial = 0; trial < 100; ++trial) {
+    Cell a, b;
+    const V off(u(rng), u(rng), u(rng));
+    for (Cell* c : {&a, &b}) {
+      ASSERT_TRUE(c->obstacles.push({c->ee + off, c->ee + off + V(0.3, 0.1, 0), 0.05}, V(0.1, 0, 0), V(0, 0.2, 0)));
+      c->in.qd_radps.setConstant(0.1);
+    }
+    ASSERT_EQ(a.step(), b.step());
+    ASSERT_EQ(0, std::memcmp(a.out.qd_cmd.data(), b.out.qd_cmd.data(), sizeof(double) * 7));
+  }
+}
+
+TEST(ControlStep, FloatBuildsAndAgreesWithDouble) {
+  Cell cell;
+  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.25, 0), cell.ee + V(0.5, 0.25, 0), 0.066}));
+  cell.in.t_s = 0.5;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  const auto mf = sidestep::make_iiwa<float>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
+  sidestep::AvoidanceParams<float> pf;
+  sidestep::ControllerState<float> sf;
+  sidestep::ObstacleSet<float> of;
+  const auto& o = cell.obstacles[0];
+  ASSERT_TRUE(of.push({o.a.cast<float>(), o.b.cast<float>(), float(o.radius)}));
+  sidestep::StepInput<float, 7> inf;
+  inf.q_rad = cell.in.q_rad.cast<float>();
+  inf.dt_s = 0.001f;
+  inf.t_s = 0.5f;
+  inf.goal_m = cell.in.goal_m.cast<float>();
+  sidestep::StepOutput<float, 7> outf;
+  ASSERT_EQ(sidestep::control_step(mf, pf, sf, inf, of, outf), sidestep::StepStatus::ok);
+  EXPECT_LT((outf.qd_cmd.cast<double>() - cell.out.qd_cmd).norm(), 1e-3);
+}
+
+}  // namespace
