@@ -53,7 +53,10 @@ void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::fre
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 #ifdef SIDESTEP_ASAN
-#include <sanitizer/allocator_interface.h>
+// The sanitizer runtime's hook API (declared in <sanitizer/allocator_interface.h>,
+// which gcc does not ship).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, std::size_t),
+                                                          void (*)(const volatile void*));
 namespace {
 void asan_malloc_hook(const volatile void*, std::size_t) { note_allocation(); }
 void asan_free_hook(const volatile void*) {}
