@@ -37,3 +37,16 @@ sidestep_test(test_path_human SOURCES test_path_human.cpp)
 sidestep_test(test_no_heap SOURCES test_no_heap.cpp)
 # The replacement operator new/delete pair deliberately with malloc/free.
 target_compile_options(test_no_heap PRIVATE -Wno-mismatched-new-delete)
+
+# find_package(sidestep) -> sidestep::core, from an install tree. Not in the
+# sanitizer build: its static library needs the sanitizer runtime, which an
+# ordinary consumer does not link.
+if(NOT SIDESTEP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME package.find_package
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                   -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/package
+                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package-check
+                   -DCXX=${CMAKE_CXX_COMPILER} -DGENERATOR=${CMAKE_GENERATOR}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/package/check.cmake)
+  set_tests_properties(package.find_package PROPERTIES LABELS package)
+endif()
