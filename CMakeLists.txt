@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(SIDESTEP_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
 option(SIDESTEP_BUILD_EXAMPLES "Build the numbered examples" ${PROJECT_IS_TOP_LEVEL})
 option(SIDESTEP_SANITIZE "Build everything with ASan + UBSan" OFF)
+option(SIDESTEP_BUILD_FUZZ "Build the libFuzzer targets (clang)" OFF)
 
 include(cmake/SidestepFlags.cmake)
 
@@ -23,6 +24,10 @@ add_subdirectory(core)
 
 if(SIDESTEP_BUILD_EXAMPLES)
   add_subdirectory(boards/examples)
+endif()
+
+if(SIDESTEP_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(SIDESTEP_BUILD_TESTS)

@@ -9,6 +9,7 @@ SIDESTEP_DEBS=(
   libeigen3-dev                      # core (header only)
   libgtest-dev libgmock-dev          # tests
   libfcl-dev liborocos-kdl-dev       # test oracles only: capsule distance, kinematics
+  clang-14 libclang-rt-14-dev        # fuzz targets (libFuzzer)
 )
 
 sidestep_install_deps() {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test suite: installs the Debian packages it needs, then configures,
 # builds and runs ctest for both host presets (debug with ASan + UBSan, and
-# release). Exit status is non-zero if anything fails.
+# release), then runs each fuzz target for 60 s (SIDESTEP_FUZZ_SECONDS).
+# Exit status is non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tests/deps.sh
@@ -15,4 +16,6 @@ for preset in host-debug host-release; do
   echo "=== ${preset}: ctest"
   ctest --preset "${preset}" -j "${jobs}"
 done
-echo "sidestep: all test presets passed"
+echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-60} s per target)"
+bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-60}"
+echo "sidestep: all test presets and fuzz smoke runs passed"

@@ -173,3 +173,29 @@ TEST(CapsuleSet, CapacityIsEnforced) {
 }
 
 }  // namespace
+
+namespace {
+
+// Found by fuzz/capsule_distance: float axes so short (subnormal) that their
+// squares underflow must still give a unit direction.
+TEST(CapsuleDistanceCases, SubnormalFloatAxesStillGiveAUnitDirection) {
+  using F = Eigen::Vector3f;
+  const sidestep::Capsule<float> tiny{F(1.79366e-43f, 0, 8.96831e-44f), F(0, 0, 0), 0};
+  const sidestep::Capsule<float> point{F(0, 0, 0), F(0, 0, 0), 0};
+  sidestep::CapsuleDistance<float> r;
+  ASSERT_EQ(sidestep::capsule_distance(tiny, point, r), DistanceStatus::ok);
+  EXPECT_TRUE(std::isfinite(r.distance));
+  EXPECT_NEAR(r.direction.norm(), 1.0f, 1e-6f);
+}
+
+// Found by fuzz/capsule_distance: the error status must not depend on the
+// order of the arguments.
+TEST(CapsuleDistanceCases, ErrorStatusDoesNotDependOnOrder) {
+  const Capsule<double> nan_capsule{V(std::nan(""), 0, 0), V(0, 0, 0), 0.1};
+  const Capsule<double> far_capsule{V(5e6, 0, 0), V(0, 0, 0), 0.1};
+  CapsuleDistance<double> r;
+  EXPECT_EQ(sidestep::capsule_distance(nan_capsule, far_capsule, r), DistanceStatus::non_finite_input);
+  EXPECT_EQ(sidestep::capsule_distance(far_capsule, nan_capsule, r), DistanceStatus::non_finite_input);
+}
+
+}  // namespace

@@ -86,6 +86,15 @@ template <typename S>
   return clamp01((x - o).dot(dir) / dd);
 }
 
+/// v / |v| for any non-zero finite v, however short: it is first divided by
+/// its largest component, so no square underflows and no divisor is
+/// subnormal.
+template <typename S>
+[[nodiscard]] Vec3<S> unit_of(const Vec3<S>& v) noexcept {
+  const Vec3<S> y = v / v.cwiseAbs().maxCoeff();
+  return y / y.norm();
+}
+
 /// A unit vector orthogonal to u (u != 0): u x e_k with e_k the basis axis
 /// least aligned with u; ties go to the lowest index.
 template <typename S>
@@ -95,7 +104,7 @@ template <typename S>
     if (std::abs(u[i]) < std::abs(u[k])) k = i;
   }
   const Vec3<S> n = u.cross(Vec3<S>::Unit(k));
-  return n / n.norm();
+  return unit_of(n);  // scale-free: u may be so short its square underflows
 }
 
 /// Deterministic sign for a fallback direction: point from capsule 2's
@@ -186,15 +195,20 @@ void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2,
     out.direction_source = DirectionSource::closest_points;
     return;
   }
+  // Fallbacks work on unit directions (unit_of scales before it squares), so
+  // axes too short for their squares to be representable still give a unit
+  // vector.
   const Vec3<S> centre_gap = S(0.5) * ((c1.a + c1.b) - (c2.a + c2.b));
-  const S n_norm = std::sqrt(nn);
+  const bool has_u = u.cwiseAbs().maxCoeff() > S(0);
+  const bool has_v = v.cwiseAbs().maxCoeff() > S(0);
+  const Vec3<S> n_unit = has_u && has_v ? Vec3<S>(detail::unit_of(u).cross(detail::unit_of(v)))
+                                        : Vec3<S>::Zero();
   // The axes span a plane only if their cross product is not lost in rounding.
-  if (uu > S(0) && vv > S(0) &&
-      n_norm > S(64) * std::numeric_limits<S>::epsilon() * std::sqrt(uu * vv)) {
-    out.direction = detail::orient(Vec3<S>(n / n_norm), centre_gap);
+  if (n_unit.norm() > S(64) * std::numeric_limits<S>::epsilon()) {
+    out.direction = detail::orient(detail::unit_of(n_unit), centre_gap);
     out.direction_source = DirectionSource::axes_normal;
-  } else if (uu > S(0) || vv > S(0)) {
-    out.direction = detail::orient(detail::any_perpendicular(uu > S(0) ? u : v), centre_gap);
+  } else if (has_u || has_v) {
+    out.direction = detail::orient(detail::any_perpendicular(has_u ? u : v), centre_gap);
     out.direction_source = DirectionSource::axis_perpendicular;
   } else {
     out.direction = Vec3<S>::UnitZ();
@@ -210,7 +224,11 @@ template <typename S>
   const DistanceStatus v2 = validate(c2);
   if (v1 != DistanceStatus::ok || v2 != DistanceStatus::ok) {
     out = CapsuleDistance<S>{};
-    return v1 != DistanceStatus::ok ? v1 : v2;
+    // Non-finite outranks out-of-range, so the status does not depend on order.
+    if (v1 == DistanceStatus::non_finite_input || v2 == DistanceStatus::non_finite_input) {
+      return DistanceStatus::non_finite_input;
+    }
+    return DistanceStatus::out_of_range;
   }
   detail::capsule_distance_valid(c1, c2, out);
   return DistanceStatus::ok;

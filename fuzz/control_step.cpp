@@ -1,0 +1,87 @@
+// libFuzzer target: the control step. Arbitrary joint states, times, goals,
+// gains and obstacle capsules (possibly NaN, inf, huge). Invariants:
+//   - status ok: every command is finite and within its joint speed limit;
+//   - any other status: the command is exactly zero (hold) and the state is
+//     unchanged.
+#include <cstdio>
+#include <cstdlib>
+
+#include "fuzz_input.hpp"
+#include "sidestep/core/sidestep.hpp"
+
+namespace {
+
+void check(bool ok, const char* what, double v = 0) {
+  if (!ok) {
+    std::fprintf(stderr, "invariant violated: %s (%.17g)\n", what, v);
+    std::abort();
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using S = double;
+  sidestep::fuzz::Input in(data, size);
+  const int mode = in.byte();
+  const bool big = in.byte() & 1;
+  static const auto model7 = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
+                                                    sidestep::IiwaFlange::media_flange_electric);
+  static const auto model14 = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_14_r820,
+                                                     sidestep::IiwaFlange::none);
+  const auto& model = big ? model14 : model7;
+
+  sidestep::AvoidanceParams<S> p;
+  const int tweak = in.byte();
+  // Perturb a few gains (possibly into invalid values) when asked.
+  if (tweak & 1) p.d_cr_m = in.number(mode);
+  if (tweak & 2) p.d1_m = in.number(mode);
+  if (tweak & 4) p.k1_mps = in.number(mode);
+  if (tweak & 8) p.lambda_m = in.number(mode);
+  if (tweak & 16) p.k_p_per_s = in.number(mode);
+  if (tweak & 32) p.v_rep_max_mps = in.number(mode);
+  p.keep_orientation = tweak & 64;
+
+  sidestep::ControllerState<S> state;
+  sidestep::ObstacleSet<S> obstacles;
+  const int n_obstacles = in.byte() % 9;
+  for (int k = 0; k < n_obstacles; ++k) {
+    sidestep::Capsule<S> c;
+    for (int i = 0; i < 3; ++i) c.a[i] = in.number(mode);
+    for (int i = 0; i < 3; ++i) c.b[i] = in.number(mode);
+    c.radius = in.number(mode);
+    sidestep::Vec3<S> va, vb;
+    for (int i = 0; i < 3; ++i) va[i] = in.number(mode);
+    for (int i = 0; i < 3; ++i) vb[i] = in.number(mode);
+    (void)obstacles.push(c, va, vb);
+  }
+  sidestep::StepInput<S, 7> step;
+  sidestep::StepOutput<S, 7> out;
+  const int cycles = 1 + in.byte() % 4;
+  S t = 0;
+  for (int n = 0; n < cycles; ++n) {
+    for (int i = 0; i < 7; ++i) step.q_rad[i] = in.number(mode) * 2.0;
+    for (int i = 0; i < 7; ++i) step.qd_radps[i] = in.number(mode);
+    for (int i = 0; i < 3; ++i) step.goal_m[i] = in.number(mode);
+    step.dt_s = (in.byte() & 1) ? in.number(mode) : 0.04;
+    t += (in.byte() & 1) ? in.number(mode) : 0.04;
+    step.t_s = t;
+    step.avoidance_enabled = in.byte() & 1;
+    const sidestep::ControllerState<S> before = state;
+    const auto st = sidestep::control_step(model, p, state, step, obstacles, out);
+    if (st == sidestep::StepStatus::ok) {
+      for (int i = 0; i < 7; ++i) {
+        check(std::isfinite(out.qd_cmd[i]), "finite command", out.qd_cmd[i]);
+        check(std::abs(out.qd_cmd[i]) <= model.qd_max_radps[i], "within speed limit", out.qd_cmd[i]);
+      }
+    } else {
+      check(out.qd_cmd.isZero(0), "hold on error");
+      check(out.diag.status == st, "diagnostic matches status");
+      check(std::memcmp(&before, &state, sizeof state) == 0 ||
+                (before.initialized == state.initialized && before.psi_i == state.psi_i &&
+                 before.t_switch_s == state.t_switch_s),
+            "state unchanged on error");
+    }
+  }
+  return 0;
+}
