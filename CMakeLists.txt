@@ -16,6 +16,11 @@ option(SIDESTEP_BUILD_FUZZ "Build the libFuzzer targets (clang)" OFF)
 
 include(cmake/SidestepFlags.cmake)
 
+# Before any add_test in a subdirectory (the examples register theirs too).
+if(SIDESTEP_BUILD_TESTS)
+  enable_testing()
+endif()
+
 # Eigen: header only. In a cross build the host's /usr/include copy is the one
 # to use, so the find-root redirection is switched off for it.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE NO_CMAKE_FIND_ROOT_PATH)
@@ -31,7 +36,6 @@ if(SIDESTEP_BUILD_FUZZ)
 endif()
 
 if(SIDESTEP_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 

@@ -1,6 +1,19 @@
 # GoogleTest suite, run through ctest. FCL and Orocos KDL are oracles here and
 # nowhere else: the core never links them.
-find_package(GTest REQUIRED)
+# GoogleTest: the installed package on the host; in a cross build, compiled
+# for the target from Debian's sources.
+if(CMAKE_CROSSCOMPILING)
+  find_package(GTest QUIET)
+  if(NOT GTest_FOUND)
+    set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+    add_subdirectory(/usr/src/googletest ${CMAKE_CURRENT_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+    if(NOT TARGET GTest::gtest_main)
+      add_library(GTest::gtest_main ALIAS gtest_main)
+    endif()
+  endif()
+else()
+  find_package(GTest REQUIRED)
+endif()
 include(GoogleTest)
 
 # Oracles (test-only). Absent in a cross build unless their target-arch

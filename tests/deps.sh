@@ -10,6 +10,7 @@ SIDESTEP_DEBS=(
   libgtest-dev libgmock-dev          # tests
   libfcl-dev liborocos-kdl-dev       # test oracles only: capsule distance, kinematics
   clang-14 libclang-rt-14-dev        # fuzz targets (libFuzzer)
+  g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
 )
 
 sidestep_install_deps() {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test suite: installs the Debian packages it needs, then configures,
-# builds and runs ctest for both host presets (debug with ASan + UBSan, and
-# release), then runs each fuzz target for 60 s (SIDESTEP_FUZZ_SECONDS).
+# builds and runs ctest for the host presets (debug with ASan + UBSan, and
+# release) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
+# qemu-user), then runs each fuzz target for 60 s (SIDESTEP_FUZZ_SECONDS).
 # Exit status is non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,7 +10,9 @@ source tests/deps.sh
 sidestep_install_deps
 
 jobs=$(nproc)
-for preset in host-debug host-release; do
+# host-debug: ASan + UBSan. host-release: -O3. x86_64-ipc: x86-64-v2 with
+# static libstdc++. aarch64: cross-built, tests under qemu-user.
+for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: configure and build"
   cmake --preset "${preset}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}"
