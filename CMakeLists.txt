@@ -13,6 +13,7 @@ option(SIDESTEP_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL}
 option(SIDESTEP_BUILD_EXAMPLES "Build the numbered examples" ${PROJECT_IS_TOP_LEVEL})
 option(SIDESTEP_SANITIZE "Build everything with ASan + UBSan" OFF)
 option(SIDESTEP_BUILD_FUZZ "Build the libFuzzer targets (clang)" OFF)
+option(SIDESTEP_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark, FCL, KDL)" OFF)
 
 include(cmake/SidestepFlags.cmake)
 
@@ -29,6 +30,10 @@ add_subdirectory(core)
 
 if(SIDESTEP_BUILD_EXAMPLES)
   add_subdirectory(boards/examples)
+endif()
+
+if(SIDESTEP_BUILD_BENCHMARKS)
+  add_subdirectory(tests/benchmark)
 endif()
 
 if(SIDESTEP_BUILD_FUZZ)

@@ -123,26 +123,31 @@ TEST(CapsuleDistanceCases, NonFiniteAndOutOfRangeInputGiveTheErrorResult) {
 
 TEST(CapsuleSetMinimum, MatchesAllPairsAndReportsPerRobotMinima) {
   sidestep::testing::CaseGenerator gen(77);
-  for (int trial = 0; trial < 200; ++trial) {
+  for (int trial = 0; trial < 2000; ++trial) {
     sidestep::CapsuleSet<double, 8> robot;
-    sidestep::CapsuleSet<double, 32> obstacles;
-    const int nr = 1 + trial % 4, no = 1 + trial % 13;
+    sidestep::CapsuleSet<double, 64> obstacles;
+    const int nr = 1 + trial % 4, no = 1 + trial % 61;
     for (int i = 0; i < nr; ++i) ASSERT_TRUE(robot.push(gen.next().c1));
     for (int j = 0; j < no; ++j) ASSERT_TRUE(obstacles.push(gen.next().c2));
     sidestep::SetDistance<double, 8> md;
     ASSERT_EQ(sidestep::min_distance(robot, obstacles, md), DistanceStatus::ok);
+    // All pairs, in (obstacle, robot) order, without any broad phase.
     double best = std::numeric_limits<double>::infinity();
     int bi = -1, bj = -1;
-    for (int i = 0; i < nr; ++i) {
-      double row = std::numeric_limits<double>::infinity();
-      int rj = -1;
-      for (int j = 0; j < no; ++j) {
+    std::array<double, 8> row;
+    std::array<int, 8> rj;
+    row.fill(std::numeric_limits<double>::infinity());
+    rj.fill(-1);
+    for (int j = 0; j < no; ++j) {
+      for (int i = 0; i < nr; ++i) {
         const double d = dist(robot[i], obstacles[j]).distance;
-        if (d < row) { row = d; rj = j; }
+        if (d < row[i]) { row[i] = d; rj[i] = j; }
         if (d < best) { best = d; bi = i; bj = j; }
       }
-      EXPECT_EQ(md.robot_min[i], row);
-      EXPECT_EQ(md.robot_min_obstacle[i], rj);
+    }
+    for (int i = 0; i < nr; ++i) {
+      EXPECT_EQ(md.robot_min[i], row[i]);
+      EXPECT_EQ(md.robot_min_obstacle[i], rj[i]);
     }
     EXPECT_EQ(md.robot_index, bi);
     EXPECT_EQ(md.obstacle_index, bj);

@@ -65,14 +65,15 @@ inline constexpr S kAxesTouch_m = std::is_same_v<S, float> ? S(1e-6) : S(1e-12);
 
 template <typename S>
 [[nodiscard]] DistanceStatus validate(const Capsule<S>& c) noexcept {
-  const bool finite = all_finite(c.a) && all_finite(c.b) && std::isfinite(c.radius);
-  if (!finite) return DistanceStatus::non_finite_input;
-  if (!finite_and_within(c.a, kMaxCoordinate_m<S>) ||
-      !finite_and_within(c.b, kMaxCoordinate_m<S>) || c.radius < S(0) ||
-      c.radius > kMaxCoordinate_m<S>) {
-    return DistanceStatus::out_of_range;
+  // One comparison per number: |x| <= bound is false for NaN and inf too.
+  constexpr S kMax = kMaxCoordinate_m<S>;
+  bool in_range = c.radius >= S(0) && c.radius <= kMax;
+  for (int i = 0; i < 3; ++i) {
+    in_range = in_range && std::abs(c.a[i]) <= kMax && std::abs(c.b[i]) <= kMax;
   }
-  return DistanceStatus::ok;
+  if (in_range) return DistanceStatus::ok;
+  const bool finite = all_finite(c.a) && all_finite(c.b) && std::isfinite(c.radius);
+  return finite ? DistanceStatus::out_of_range : DistanceStatus::non_finite_input;
 }
 
 namespace detail {
@@ -126,13 +127,17 @@ template <typename S>
 /// Minimum distance between capsule 1 and capsule 2.
 ///
 /// Method: the squared axis distance is a convex quadratic over the square
-/// (s, t) in [0, 1]^2. Its minimiser is either the lines' common
-/// perpendicular foot (if it lies inside the square) or on one of the four
-/// edges, where it is an exact clamped projection. All five candidates are
-/// evaluated with the true point-to-point distance and the smallest wins
-/// (first in order on ties), so parallel, collinear and zero-length axes need
-/// no special case. The interior point is solved with cross products, which
-/// keeps its relative accuracy for nearly parallel axes.
+/// (s, t) in [0, 1]^2.
+///  - Axes more than ~1e-4 rad from parallel: the lines' common perpendicular
+///    foot s* (solved with cross products, which keeps its relative accuracy
+///    for nearly parallel axes) is clamped to [0, 1], t is the exact clamped
+///    projection of that point, and if t had to be clamped, s is re-projected
+///    from the clamped t. For a convex quadratic on a box this reaches the
+///    minimiser.
+///  - Nearly parallel, parallel, collinear or zero-length axes: the minimiser
+///    lies on an edge of the square (or the lines' foot, if inside); all five
+///    candidates are evaluated with the true point distance and the smallest
+///    wins (first in order on ties), so no special case is needed.
 ///
 /// Fallbacks for the direction when the axes touch (axis_distance <=
 /// kAxesTouch_m): the normal of the plane spanned by both axes; if they are
@@ -153,34 +158,40 @@ void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2,
   const Vec3<S> v = c2.b - c2.a;
   const S uu = u.dot(u);
   const S vv = v.dot(v);
+  const Vec3<S> n = u.cross(v);
+  const S nn = n.dot(n);
 
   S best_s = S(0);
   S best_t = S(0);
-  S best_d2 = std::numeric_limits<S>::infinity();
-  auto consider = [&](S s, S t) noexcept {
-    const Vec3<S> w = (c1.a + s * u) - (c2.a + t * v);
-    const S d2 = w.dot(w);
-    if (d2 < best_d2) {
-      best_d2 = d2;
-      best_s = s;
-      best_t = t;
-    }
-  };
-
-  // Interior: common perpendicular of the two lines.
-  const Vec3<S> n = u.cross(v);
-  const S nn = n.dot(n);
-  if (nn > S(0)) {
+  // sin^2 of the angle between the axes above 1e-8 (about 1e-4 rad).
+  if (nn > S(1e-8) * uu * vv) {
     const Vec3<S> g = c2.a - c1.a;
-    const S s = g.cross(v).dot(n) / nn;
-    const S t = g.cross(u).dot(n) / nn;
-    if (s >= S(0) && s <= S(1) && t >= S(0) && t <= S(1)) consider(s, t);
+    best_s = clamp01(g.cross(v).dot(n) / nn);
+    const S t_raw = (c1.a + best_s * u - c2.a).dot(v) / vv;
+    best_t = clamp01(t_raw);
+    if (best_t != t_raw) best_s = project_param(Vec3<S>(c2.a + best_t * v), c1.a, u, uu);
+  } else {
+    S best_d2 = std::numeric_limits<S>::infinity();
+    auto consider = [&](S s, S t) noexcept {
+      const Vec3<S> w = (c1.a + s * u) - (c2.a + t * v);
+      const S d2 = w.dot(w);
+      if (d2 < best_d2) {
+        best_d2 = d2;
+        best_s = s;
+        best_t = t;
+      }
+    };
+    if (nn > S(0)) {
+      const Vec3<S> g = c2.a - c1.a;
+      const S s = g.cross(v).dot(n) / nn;
+      const S t = g.cross(u).dot(n) / nn;
+      if (s >= S(0) && s <= S(1) && t >= S(0) && t <= S(1)) consider(s, t);
+    }
+    consider(S(0), project_param(c1.a, c2.a, v, vv));
+    consider(S(1), project_param(Vec3<S>(c1.b), c2.a, v, vv));
+    consider(project_param(c2.a, c1.a, u, uu), S(0));
+    consider(project_param(Vec3<S>(c2.b), c1.a, u, uu), S(1));
   }
-  // Edges s = 0, s = 1 (t projected), t = 0, t = 1 (s projected).
-  consider(S(0), detail::project_param(c1.a, c2.a, v, vv));
-  consider(S(1), detail::project_param(Vec3<S>(c1.b), c2.a, v, vv));
-  consider(detail::project_param(c2.a, c1.a, u, uu), S(0));
-  consider(detail::project_param(Vec3<S>(c2.b), c1.a, u, uu), S(1));
 
   out.s = best_s;
   out.t = best_t;
@@ -286,9 +297,37 @@ struct SetDistance {
   int bad_index = -1;  ///< on error: obstacle (>= 0) or -(robot index) - 2
 };
 
+namespace detail {
+/// Axis-aligned box around a capsule.
+template <typename S>
+struct Aabb {
+  Vec3<S> lo, hi;
+};
+template <typename S>
+[[nodiscard]] Aabb<S> aabb(const Capsule<S>& c) noexcept {
+  const Vec3<S> r = Vec3<S>::Constant(c.radius);
+  return {c.a.cwiseMin(c.b) - r, c.a.cwiseMax(c.b) + r};
+}
+/// True if the boxes are provably farther apart than `bound` (m), so no pair
+/// of points inside them is closer: the box gap is a lower bound of the
+/// capsule distance.
+template <typename S>
+[[nodiscard]] bool farther_than(const Aabb<S>& x, const Aabb<S>& y, S bound) noexcept {
+  const Vec3<S> gap = (y.lo - x.hi).cwiseMax(x.lo - y.hi).cwiseMax(Vec3<S>::Zero());
+  const S g2 = gap.dot(gap);
+  return bound < S(0) ? g2 > S(0) : g2 > bound * bound;
+}
+}  // namespace detail
+
 /// Minimum distance between every robot capsule and every obstacle capsule.
-/// Ties keep the first pair in (robot, obstacle) order. An invalid capsule
+/// Ties keep the first pair in (obstacle, robot) order. An invalid capsule
 /// anywhere aborts with its status (see capsule_distance) and bad_index.
+///
+/// Broad phase: a pair is skipped when the gap between the two capsules'
+/// axis-aligned boxes already exceeds that robot capsule's minimum so far.
+/// The gap is a lower bound of the distance, so the results equal the
+/// all-pairs computation; the cost stays linear in the number of obstacles
+/// with a small constant when most of them are far.
 template <typename S, int RC, int OC>
 [[nodiscard]] DistanceStatus min_distance(const CapsuleSet<S, RC>& robot,
                                           const CapsuleSet<S, OC>& obstacles,
@@ -297,10 +336,18 @@ template <typename S, int RC, int OC>
   out.obstacle_index = -1;
   out.bad_index = -1;
   out.closest = CapsuleDistance<S>{};
-  S best = std::numeric_limits<S>::infinity();
   for (int i = 0; i < RC; ++i) {
     out.robot_min[i] = std::numeric_limits<S>::infinity();
     out.robot_min_obstacle[i] = -1;
+  }
+  std::array<detail::Aabb<S>, RC> robot_box;
+  for (int i = 0; i < robot.size(); ++i) {
+    const DistanceStatus st = validate(robot[i]);
+    if (st != DistanceStatus::ok) {
+      out.bad_index = -i - 2;
+      return st;
+    }
+    robot_box[i] = detail::aabb(robot[i]);
   }
   for (int j = 0; j < obstacles.size(); ++j) {
     const DistanceStatus st = validate(obstacles[j]);
@@ -309,16 +356,12 @@ template <typename S, int RC, int OC>
       return st;
     }
   }
-  for (int i = 0; i < robot.size(); ++i) {
-    const DistanceStatus st = validate(robot[i]);
-    if (st != DistanceStatus::ok) {
-      out.bad_index = -i - 2;
-      return st;
-    }
-  }
+  S best = std::numeric_limits<S>::infinity();
   CapsuleDistance<S> r;
-  for (int i = 0; i < robot.size(); ++i) {
-    for (int j = 0; j < obstacles.size(); ++j) {
+  for (int j = 0; j < obstacles.size(); ++j) {
+    const detail::Aabb<S> box = detail::aabb(obstacles[j]);
+    for (int i = 0; i < robot.size(); ++i) {
+      if (detail::farther_than(robot_box[i], box, out.robot_min[i])) continue;
       detail::capsule_distance_valid(robot[i], obstacles[j], r);
       if (r.distance < out.robot_min[i]) {
         out.robot_min[i] = r.distance;

@@ -1,0 +1,288 @@
+// sidestep against its references, in one binary so each ratio comes from
+// one run: the capsule pair (FCL narrow phase and fcl::distance), the
+// kinematics (Orocos KDL), the full control cycle (the same cycle assembled
+// from FCL + KDL + Eigen dynamic matrices), and the cycle's scaling with the
+// number of obstacle capsules.
+#include <benchmark/benchmark.h>
+#include <fcl/narrowphase/distance.h>
+#include <fcl/narrowphase/detail/primitive_shape_algorithm/capsule_capsule.h>
+#include <kdl/chain.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainjnttojacsolver.hpp>
+
+#include <Eigen/Dense>
+#include <memory>
+
+#include "fixture.hpp"
+
+namespace {
+
+using namespace sidestep::bench;
+
+constexpr int kPairs = 4096;
+
+// --- FCL and KDL views of the fixture ---------------------------------------------
+
+void to_fcl(const sidestep::Capsule<double>& c, fcl::Capsuled& shape, fcl::Transform3d& pose) {
+  const V d = c.b - c.a;
+  shape = fcl::Capsuled(c.radius, d.norm());
+  pose.setIdentity();
+  pose.translation() = 0.5 * (c.a + c.b);
+  if (d.norm() > 0) pose.linear() = Eigen::Quaterniond::FromTwoVectors(V::UnitZ(), d).toRotationMatrix();
+}
+
+KDL::Chain to_kdl(const Model& m) {
+  KDL::Chain chain;
+  for (int i = 0; i < 7; ++i) {
+    const double al = m.chain.alpha_prev_rad[i];
+    chain.addSegment(KDL::Segment(KDL::Joint(KDL::Vector::Zero(), KDL::Vector(0, -std::sin(al), std::cos(al)),
+                                             KDL::Joint::RotAxis),
+                                  KDL::Frame(KDL::Rotation::RotX(al),
+                                             KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m[i]))));
+  }
+  const auto& t = m.chain.tool.p;
+  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), KDL::Frame(KDL::Vector(t.x(), t.y(), t.z()))));
+  return chain;
+}
+
+struct PairSet {
+  std::vector<sidestep::testing::CasePair> pairs = capsule_pairs(kPairs);
+  std::vector<fcl::Capsuled> s1, s2;
+  std::vector<fcl::Transform3d> x1, x2;
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> o1, o2;
+  double max_diff_narrow = 0, max_diff_distance = 0;
+  PairSet() {
+    s1.resize(kPairs, fcl::Capsuled(1, 1));
+    s2.resize(kPairs, fcl::Capsuled(1, 1));
+    x1.resize(kPairs);
+    x2.resize(kPairs);
+    for (int i = 0; i < kPairs; ++i) {
+      to_fcl(pairs[i].c1, s1[i], x1[i]);
+      to_fcl(pairs[i].c2, s2[i], x2[i]);
+      o1.push_back(std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Capsuled>(s1[i]), x1[i]));
+      o2.push_back(std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Capsuled>(s2[i]), x2[i]));
+      sidestep::CapsuleDistance<double> r;
+      (void)sidestep::capsule_distance(pairs[i].c1, pairs[i].c2, r);
+      double d = 0;
+      V w1, w2;
+      fcl::detail::capsuleCapsuleDistance(s1[i], x1[i], s2[i], x2[i], &d, &w1, &w2);
+      max_diff_narrow = std::max(max_diff_narrow, std::abs(d - r.distance));
+      if (r.distance > 0) {  // fcl::distance reports separation only
+        fcl::DistanceRequestd req(true);
+        fcl::DistanceResultd res;
+        fcl::distance(o1[i].get(), o2[i].get(), req, res);
+        max_diff_distance = std::max(max_diff_distance, std::abs(res.min_distance - r.distance));
+      }
+    }
+  }
+};
+
+const PairSet& pair_set() {
+  static const PairSet set;
+  return set;
+}
+
+void per_pair(benchmark::State& state, double max_diff) {
+  state.counters["ns_per_pair"] =
+      benchmark::Counter(double(state.iterations()) * kPairs, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_pair"].value *= 1e9;
+  state.counters["max_abs_diff_m"] = max_diff;
+}
+
+// --- 1. Capsule pair ----------------------------------------------------------------
+
+void BM_Pair_sidestep(benchmark::State& state) {
+  const auto& set = pair_set();
+  sidestep::CapsuleDistance<double> r;
+  for (auto _ : state) {
+    for (const auto& p : set.pairs) {
+      benchmark::DoNotOptimize(sidestep::capsule_distance(p.c1, p.c2, r));
+      benchmark::DoNotOptimize(r.distance);
+    }
+  }
+  per_pair(state, 0.0);
+}
+BENCHMARK(BM_Pair_sidestep);
+
+void BM_Pair_fcl_narrowphase(benchmark::State& state) {
+  const auto& set = pair_set();
+  double d = 0;
+  V w1, w2;
+  for (auto _ : state) {
+    for (int i = 0; i < kPairs; ++i) {
+      fcl::detail::capsuleCapsuleDistance(set.s1[i], set.x1[i], set.s2[i], set.x2[i], &d, &w1, &w2);
+      benchmark::DoNotOptimize(d);
+    }
+  }
+  per_pair(state, set.max_diff_narrow);
+}
+BENCHMARK(BM_Pair_fcl_narrowphase);
+
+void BM_Pair_fcl_distance(benchmark::State& state) {
+  const auto& set = pair_set();
+  fcl::DistanceRequestd req(true);
+  for (auto _ : state) {
+    for (int i = 0; i < kPairs; ++i) {
+      fcl::DistanceResultd res;
+      benchmark::DoNotOptimize(fcl::distance(set.o1[i].get(), set.o2[i].get(), req, res));
+    }
+  }
+  per_pair(state, set.max_diff_distance);
+}
+BENCHMARK(BM_Pair_fcl_distance);
+
+// --- 2. Kinematics: FK + three point Jacobians + the EEF Jacobian ------------------
+
+constexpr int kConfigs = 256;
+
+void BM_Kinematics_sidestep(benchmark::State& state) {
+  const Model m = model();
+  const auto qs = configurations(m, kConfigs);
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::Mat3N<double, 7> J;
+  sidestep::Mat6N<double, 7> Je;
+  for (auto _ : state) {
+    for (const Q& q : qs) {
+      sidestep::forward_kinematics(m.chain, q, kin);
+      for (int k = 0; k < 3; ++k) {
+        const int link = m.capsules[k].link;
+        sidestep::point_jacobian(kin, link, kin.frame[link].apply(m.capsules[k].a_local), J);
+        benchmark::DoNotOptimize(J.data());
+      }
+      sidestep::eef_jacobian(kin, Je);
+      benchmark::DoNotOptimize(Je.data());
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * kConfigs);
+}
+BENCHMARK(BM_Kinematics_sidestep);
+
+void BM_Kinematics_kdl(benchmark::State& state) {
+  const Model m = model();
+  const auto qs = configurations(m, kConfigs);
+  const KDL::Chain chain = to_kdl(m);
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  KDL::ChainJntToJacSolver jac(chain);
+  KDL::JntArray q(7);
+  KDL::Frame f;
+  KDL::Jacobian J(7);
+  for (auto _ : state) {
+    for (const Q& qe : qs) {
+      q.data = qe;
+      for (int k = 0; k < 3; ++k) {
+        const int link = m.capsules[k].link;
+        fk.JntToCart(q, f, link);
+        const V& a = m.capsules[k].a_local;
+        const KDL::Vector p = f * KDL::Vector(a.x(), a.y(), a.z());
+        jac.JntToJac(q, J, link);
+        J.changeRefPoint(p - f.p);
+        benchmark::DoNotOptimize(J.data.data());
+      }
+      fk.JntToCart(q, f);
+      jac.JntToJac(q, J);
+      benchmark::DoNotOptimize(J.data.data());
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * kConfigs);
+}
+BENCHMARK(BM_Kinematics_kdl);
+
+// --- 3. The full control cycle -----------------------------------------------------
+
+void BM_Cycle_sidestep(benchmark::State& state) {
+  const Model m = model();
+  const sidestep::AvoidanceParams<double> p;
+  LargeSet obstacles;
+  scene(Scene::near_human, static_cast<int>(state.range(0)), obstacles);
+  const auto in = cycle_input();
+  sidestep::StepOutput<double, 7> out;
+  for (auto _ : state) {
+    sidestep::ControllerState<double> st;
+    st.initialized = true;
+    st.avoidance_enabled = true;
+    benchmark::DoNotOptimize(sidestep::control_step(m, p, st, in, obstacles, out));
+    benchmark::DoNotOptimize(out.qd_cmd.data());
+  }
+  state.counters["d_min_m"] = out.d_min_m;
+}
+BENCHMARK(BM_Cycle_sidestep)->Arg(5)->Arg(50)->Arg(500)->Arg(1000);
+
+/// The same cycle assembled from the references: KDL for FK and Jacobians,
+/// FCL for every capsule pair, Eigen dynamic matrices for DLS; the paper's
+/// scalar equations are shared (they are a few flops either way).
+void BM_Cycle_fcl_kdl(benchmark::State& state) {
+  const Model m = model();
+  const sidestep::AvoidanceParams<double> p;
+  LargeSet obstacles;
+  scene(Scene::near_human, static_cast<int>(state.range(0)), obstacles);
+  std::vector<fcl::Capsuled> os(obstacles.size(), fcl::Capsuled(1, 1));
+  std::vector<fcl::Transform3d> ox(obstacles.size());
+  for (int j = 0; j < obstacles.size(); ++j) to_fcl(obstacles[j], os[j], ox[j]);
+  const auto in = cycle_input();
+  const KDL::Chain chain = to_kdl(m);
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  KDL::ChainJntToJacSolver jac(chain);
+  KDL::JntArray q(7);
+  q.data = in.q_rad;
+  KDL::Frame f;
+  KDL::Jacobian J(7);
+  Eigen::VectorXd qd_out(7);
+  double d_report = 0;
+  for (auto _ : state) {
+    // FK and robot capsules in FCL form.
+    fcl::Capsuled rs[3] = {fcl::Capsuled(1, 1), fcl::Capsuled(1, 1), fcl::Capsuled(1, 1)};
+    fcl::Transform3d rx[3];
+    for (int k = 0; k < 3; ++k) {
+      fk.JntToCart(q, f, m.capsules[k].link);
+      const V& a = m.capsules[k].a_local;
+      const V& b = m.capsules[k].b_local;
+      const KDL::Vector pa = f * KDL::Vector(a.x(), a.y(), a.z()), pb = f * KDL::Vector(b.x(), b.y(), b.z());
+      to_fcl({V(pa.x(), pa.y(), pa.z()), V(pb.x(), pb.y(), pb.z()), m.capsules[k].radius_m}, rs[k], rx[k]);
+    }
+    // All pairs.
+    double best = std::numeric_limits<double>::infinity();
+    int bk = -1, bj = -1;
+    V w1b = V::Zero(), w2b = V::Zero();
+    for (int k = 0; k < 3; ++k) {
+      for (int j = 0; j < obstacles.size(); ++j) {
+        double d;
+        V w1, w2;
+        fcl::detail::capsuleCapsuleDistance(rs[k], rx[k], os[j], ox[j], &d, &w1, &w2);
+        if (d < best) { best = d; bk = k; bj = j; w1b = w1; w2b = w2; }
+      }
+    }
+    const V s = (w1b - w2b).normalized();
+    // J_cp at the witness point, J_e at the TCP.
+    const int link = m.capsules[bk].link;
+    jac.JntToJac(q, J, link);
+    fk.JntToCart(q, f, link);
+    J.changeRefPoint(KDL::Vector(w1b.x(), w1b.y(), w1b.z()) - f.p);
+    const Eigen::MatrixXd Jcp = J.data.topRows(3);
+    const V v_h = obstacles.point_velocity(bj, 0.5);
+    const double v_rel = (Jcp * in.qd_radps - v_h).dot(s);
+    const double d0 = sidestep::law::d0(p.d1_m, p.c_v_s, v_rel);
+    const double v_rep = std::min(sidestep::law::v_rep1(p.k1_mps, d0, best, p.d_cr_m, p.v_rep_max_mps) +
+                                      sidestep::law::v_rep2(sidestep::law::c(best, p.l1_m, p.l2_m), p.k2, v_rel),
+                                  p.v_rep_max_mps);
+    const Eigen::VectorXd v_cp = sidestep::law::gamma(0.5, p.tau_s()) * v_rep * s;
+    jac.JntToJac(q, J);
+    fk.JntToCart(q, f);
+    const Eigen::MatrixXd Je = J.data.topRows(3);
+    const V e = V(f.p.x(), f.p.y(), f.p.z()) - in.goal_m;
+    const Eigen::VectorXd v_att = sidestep::law::beta(best, p.d_cr_m, d0) * (-p.k_p_per_s * e);
+    const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(3, 3) * p.lambda_m * p.lambda_m;
+    qd_out = Jcp.transpose() * (Jcp * Jcp.transpose() + I).llt().solve(v_cp) +
+             Je.transpose() * (Je * Je.transpose() + I).llt().solve(v_att);
+    double ratio = 0;
+    for (int i = 0; i < 7; ++i) ratio = std::max(ratio, std::abs(qd_out[i]) / m.qd_max_radps[i]);
+    if (ratio > 1) qd_out /= ratio;
+    benchmark::DoNotOptimize(qd_out.data());
+    d_report = best;
+  }
+  state.counters["d_min_m"] = d_report;
+}
+BENCHMARK(BM_Cycle_fcl_kdl)->Arg(5)->Arg(50)->Arg(500)->Arg(1000);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,49 @@
+// One full control cycle on fixed inputs, instrumented for valgrind
+// callgrind: only the measured cycle is counted (the set-up and a warm-up
+// cycle run with instrumentation off).
+//   valgrind --tool=callgrind --instr-atstart=no ./cycle_once SCENE [N]
+// SCENE: all_far | near_human | many_within_d0 | degenerate_parallel;
+// N obstacle capsules (default 32, the shipped capacity).
+#include <valgrind/callgrind.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "fixture.hpp"
+
+using namespace sidestep::bench;
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: cycle_once all_far|near_human|many_within_d0|degenerate_parallel [N]\n");
+    return 2;
+  }
+  const char* names[] = {"near_human", "all_far", "many_within_d0", "degenerate_parallel"};
+  int kind = -1;
+  for (int i = 0; i < 4; ++i) {
+    if (std::strcmp(argv[1], names[i]) == 0) kind = i;
+  }
+  const int n = argc > 2 ? std::atoi(argv[2]) : sidestep::kMaxObstacles;
+  if (kind < 0 || n < 5 || n > sidestep::kMaxObstacles) {
+    std::fprintf(stderr, "unknown scene or N outside [5, %d]\n", sidestep::kMaxObstacles);
+    return 2;
+  }
+  const Model m = model();
+  const sidestep::AvoidanceParams<double> p;
+  sidestep::ObstacleSet<double> obstacles;
+  scene(static_cast<Scene>(kind), n, obstacles);
+  const auto in = cycle_input();
+  sidestep::StepOutput<double, 7> out;
+  sidestep::ControllerState<double> st;
+  st.initialized = true;
+  st.avoidance_enabled = true;
+  sidestep::ControllerState<double> warm = st;
+  if (sidestep::control_step(m, p, warm, in, obstacles, out) != sidestep::StepStatus::ok) return 1;
+  CALLGRIND_START_INSTRUMENTATION;
+  const auto status = sidestep::control_step(m, p, st, in, obstacles, out);
+  CALLGRIND_STOP_INSTRUMENTATION;
+  std::printf("%s: %d obstacles, status %d, d_min %.4f m, in safety zone %d\n", argv[1], n,
+              static_cast<int>(status), out.d_min_m, int(out.in_safety_zone));
+  return status == sidestep::StepStatus::ok ? 0 : 1;
+}

@@ -1,0 +1,120 @@
+// Shared fixture of the benchmarks and the instruction-count driver: the
+// iiwa model, a seeded set of capsule pairs, joint configurations and
+// obstacle scenes. sidestep and the references read the same data.
+#pragma once
+
+#include <random>
+#include <vector>
+
+#include "sidestep/core/sidestep.hpp"
+#include "support/capsule_cases.hpp"
+
+namespace sidestep::bench {
+
+using Model = RobotModel<double, 7>;
+using Q = VecN<double, 7>;
+using V = Eigen::Vector3d;
+
+inline constexpr std::uint64_t kSeed = 20261213;
+inline constexpr int kLargeCapacity = 1024;
+using LargeSet = CapsuleSet<double, kLargeCapacity>;
+
+inline Model model() {
+  return make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_electric,
+                           Frame<double>::translation({0, 0, 0.10}));
+}
+
+inline std::vector<testing::CasePair> capsule_pairs(int n) {
+  testing::CaseGenerator gen(kSeed);
+  std::vector<testing::CasePair> out;
+  out.reserve(n);
+  for (int i = 0; i < n; ++i) out.push_back(gen.next());
+  return out;
+}
+
+inline std::vector<Q> configurations(const Model& m, int n) {
+  std::mt19937_64 rng(kSeed);
+  std::vector<Q> out(n);
+  for (auto& q : out) {
+    for (int i = 0; i < 7; ++i) {
+      q[i] = std::uniform_real_distribution<double>(0.8 * m.q_min_rad[i], 0.8 * m.q_max_rad[i])(rng);
+    }
+  }
+  return out;
+}
+
+/// The working pose of the cycle benchmarks: TCP in front of the robot.
+inline Q work_pose() {
+  Q q;
+  q << -0.3, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0;
+  return q;
+}
+
+enum class Scene { near_human, all_far, many_within_d0, degenerate_parallel };
+
+/// A human standing in front of the robot, reaching towards the TCP with the
+/// right hand (5 capsules), plus `extra` further capsules: random clutter
+/// 0.6 to 2 m away (near_human), everything 3+ m away (all_far), clutter
+/// within 0.15 m of the arm (many_within_d0), or capsules exactly parallel to
+/// the robot's links (degenerate_parallel).
+template <int Cap>
+void scene(Scene kind, int total, CapsuleSet<double, Cap>& out) {
+  out.clear();
+  const Model m = model();
+  KinematicsData<double, 7> kin;
+  forward_kinematics(m.chain, work_pose(), kin);
+  RobotCapsuleSet<double> robot;
+  place_robot_capsules(m, kin, robot);
+  HumanSkeleton<double> pose, vel;
+  const V base = kind == Scene::all_far ? V(4.0, 0, 0) : V(1.0, 0, 0);
+  pose.torso_bottom = base + V(0, 0, 0.9);
+  pose.head_top = base + V(0, 0, 1.65);
+  pose.shoulder = {V(base + V(0, 0.2, 1.45)), V(base + V(0, -0.2, 1.45))};
+  pose.elbow = {V(base + V(0, 0.25, 1.15)), V(base + V(-0.25, -0.2, 1.3))};
+  pose.hand = {V(base + V(0, 0.25, 0.9)), V(kind == Scene::all_far ? V(base + V(-0.5, -0.2, 1.2)) : V(kin.tcp.p + V(0.1, 0, 0)))};
+  vel.hand[1] = V(-0.5, 0, 0);
+  (void)human_capsules(pose, vel, HumanDimensions<double>{}, out);
+  std::mt19937_64 rng(kSeed + static_cast<int>(kind));
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = out.size(); k < total; ++k) {
+    const Capsule<double>& link = robot[k % robot.size()];
+    V a = V::Zero(), b = V::Zero();
+    switch (kind) {
+      case Scene::near_human:
+      case Scene::all_far: {
+        const double r = kind == Scene::all_far ? 3.0 + u(rng) : 1.3 + 0.7 * u(rng);
+        const V dir = V(u(rng), u(rng), 0.3 * u(rng)).normalized();
+        a = V(0, 0, 0.8) + r * dir;
+        b = a + 0.3 * V(u(rng), u(rng), u(rng));
+        break;
+      }
+      case Scene::many_within_d0: {
+        const V off = link.radius * 1.0 * V(u(rng), u(rng), u(rng)).normalized();
+        a = link.a + 0.5 * (u(rng) + 1) * (link.b - link.a) + off * 2.2;
+        b = a + 0.2 * V(u(rng), u(rng), u(rng));
+        break;
+      }
+      case Scene::degenerate_parallel: {
+        const V n = (link.b - link.a).unitOrthogonal();
+        a = link.a + n * (0.3 + 0.1 * (u(rng) + 1));
+        b = a + (link.b - link.a);  // exactly parallel to the link
+        break;
+      }
+    }
+    (void)out.push({a, b, 0.05});
+  }
+}
+
+inline StepInput<double, 7> cycle_input() {
+  StepInput<double, 7> in;
+  in.q_rad = work_pose();
+  in.qd_radps.setConstant(0.2);
+  in.dt_s = 0.001;
+  in.t_s = 1.0;
+  KinematicsData<double, 7> kin;
+  forward_kinematics(model().chain, in.q_rad, kin);
+  in.goal_m = kin.tcp.p + V(0, 0.01, 0);
+  return in;
+}
+
+}  // namespace sidestep::bench
