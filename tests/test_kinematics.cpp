@@ -27,10 +27,10 @@ constexpr int kConfigs = 10000;
 KDL::Chain to_kdl(const Model& m) {
   KDL::Chain chain;
   for (int i = 0; i < 7; ++i) {
-    const double al = m.chain.alpha_prev_rad[i];
+    const double al = m.chain.alpha_prev_rad(i);
     const KDL::Vector axis(0, -std::sin(al), std::cos(al));
     const KDL::Joint joint(KDL::Vector::Zero(), axis, KDL::Joint::RotAxis);
-    const KDL::Frame tip(KDL::Rotation::RotX(al), KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m[i]));
+    const KDL::Frame tip(KDL::Rotation::RotX(al), KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m(i)));
     chain.addSegment(KDL::Segment(joint, tip));
   }
   const auto& t = m.chain.tool;

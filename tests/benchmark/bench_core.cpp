@@ -34,11 +34,11 @@ void to_fcl(const sidestep::Capsule<double>& c, fcl::Capsuled& shape, fcl::Trans
 KDL::Chain to_kdl(const Model& m) {
   KDL::Chain chain;
   for (int i = 0; i < 7; ++i) {
-    const double al = m.chain.alpha_prev_rad[i];
+    const double al = m.chain.alpha_prev_rad(i);
     chain.addSegment(KDL::Segment(KDL::Joint(KDL::Vector::Zero(), KDL::Vector(0, -std::sin(al), std::cos(al)),
                                              KDL::Joint::RotAxis),
                                   KDL::Frame(KDL::Rotation::RotX(al),
-                                             KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m[i]))));
+                                             KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m(i)))));
   }
   const auto& t = m.chain.tool.p;
   chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), KDL::Frame(KDL::Vector(t.x(), t.y(), t.z()))));
@@ -83,9 +83,9 @@ const PairSet& pair_set() {
 }
 
 void per_pair(benchmark::State& state, double max_diff) {
-  state.counters["ns_per_pair"] =
+  // Seconds per pair (the report converts to ns).
+  state.counters["s_per_pair"] =
       benchmark::Counter(double(state.iterations()) * kPairs, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  state.counters["ns_per_pair"].value *= 1e9;
   state.counters["max_abs_diff_m"] = max_diff;
 }
 

@@ -13,14 +13,38 @@
 namespace sidestep {
 
 template <typename S, int N>
-struct ChainModel {
+class ChainModel {
   static_assert(N > 0, "a chain needs at least one joint");
-  std::array<S, N> alpha_prev_rad{};  ///< alpha_{i-1}
-  std::array<S, N> a_prev_m{};        ///< a_{i-1}
-  std::array<S, N> d_m{};             ///< d_i
-  std::array<S, N> theta_offset_rad{};  ///< theta_i, added to q_i
-  Frame<S> base{};                    ///< robot base in the world frame
-  Frame<S> tool{};                    ///< TCP in the flange frame
+
+ public:
+  /// Sets row i (0-based; joint i+1) of the DH table. The trigonometry of
+  /// the constant alpha is computed here once, not in every cycle, which is
+  /// why the table is only written through this call.
+  void set_dh(int i, S alpha_prev_rad, S a_prev_m, S d_m, S theta_offset_rad) noexcept {
+    alpha_prev_[i] = alpha_prev_rad;
+    cos_alpha_[i] = std::cos(alpha_prev_rad);
+    sin_alpha_[i] = std::sin(alpha_prev_rad);
+    a_prev_[i] = a_prev_m;
+    d_[i] = d_m;
+    theta_offset_[i] = theta_offset_rad;
+  }
+  [[nodiscard]] S alpha_prev_rad(int i) const noexcept { return alpha_prev_[i]; }
+  [[nodiscard]] S cos_alpha_prev(int i) const noexcept { return cos_alpha_[i]; }
+  [[nodiscard]] S sin_alpha_prev(int i) const noexcept { return sin_alpha_[i]; }
+  [[nodiscard]] S a_prev_m(int i) const noexcept { return a_prev_[i]; }
+  [[nodiscard]] S d_m(int i) const noexcept { return d_[i]; }
+  [[nodiscard]] S theta_offset_rad(int i) const noexcept { return theta_offset_[i]; }
+
+  Frame<S> base{};  ///< robot base in the world frame
+  Frame<S> tool{};  ///< TCP in the flange frame
+
+ private:
+  std::array<S, N> alpha_prev_{};  ///< alpha_{i-1}
+  std::array<S, N> cos_alpha_{};
+  std::array<S, N> sin_alpha_{};
+  std::array<S, N> a_prev_{};      ///< a_{i-1}
+  std::array<S, N> d_{};           ///< d_i
+  std::array<S, N> theta_offset_{};  ///< theta_i, added to q_i
 };
 
 /// Workspace written by forward_kinematics: every frame in the world.
@@ -30,11 +54,9 @@ struct KinematicsData {
   Frame<S> tcp{};
 };
 
-/// The modified-DH link transform.
+/// The modified-DH link transform, from cos/sin of alpha_{i-1} and theta_i.
 template <typename S>
-[[nodiscard]] Frame<S> mdh_transform(S alpha_prev, S a_prev, S theta, S d) noexcept {
-  const S ca = std::cos(alpha_prev), sa = std::sin(alpha_prev);
-  const S ct = std::cos(theta), st = std::sin(theta);
+[[nodiscard]] Frame<S> mdh_transform(S ca, S sa, S a_prev, S ct, S st, S d) noexcept {
   Frame<S> f;
   f.R << ct, -st, S(0),  //
       st * ca, ct * ca, -sa,  //
@@ -48,9 +70,10 @@ void forward_kinematics(const ChainModel<S, N>& model, const VecN<S, N>& q,
                         KinematicsData<S, N>& data) noexcept {
   data.frame[0] = model.base;
   for (int i = 0; i < N; ++i) {
+    const S theta = q[i] + model.theta_offset_rad(i);
     data.frame[i + 1] =
-        data.frame[i] * mdh_transform(model.alpha_prev_rad[i], model.a_prev_m[i],
-                                      q[i] + model.theta_offset_rad[i], model.d_m[i]);
+        data.frame[i] * mdh_transform(model.cos_alpha_prev(i), model.sin_alpha_prev(i), model.a_prev_m(i),
+                                      std::cos(theta), std::sin(theta), model.d_m(i));
   }
   data.tcp = data.frame[N] * model.tool;
 }

@@ -101,10 +101,7 @@ template <typename S>
   const double v7_deg[7] = {98, 98, 100, 130, 140, 180, 180};
   const double v14_deg[7] = {85, 85, 100, 75, 130, 135, 135};
   for (int i = 0; i < 7; ++i) {
-    m.chain.alpha_prev_rad[i] = S(alpha[i]);
-    m.chain.a_prev_m[i] = S(0);
-    m.chain.d_m[i] = S(d[i]);
-    m.chain.theta_offset_rad[i] = S(0);
+    m.chain.set_dh(i, S(alpha[i]), S(0), S(d[i]), S(0));
     m.q_max_rad[i] = S(qmax_deg[i] * kDeg);
     m.q_min_rad[i] = -m.q_max_rad[i];
     m.qd_max_radps[i] = S((big ? v14_deg[i] : v7_deg[i]) * kDeg);

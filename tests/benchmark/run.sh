@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The benchmark entry point: builds the "bench" preset, runs Google Benchmark
+# (10 repetitions, sidestep and the FCL / KDL references in one binary), then
+# counts the instructions of one control cycle under valgrind callgrind for
+# the easiest and the hardest inputs. Writes build/results/benchmark.json and
+# build/results/benchmark.md, and prints the table.
+# Usage: bash tests/benchmark/run.sh [--quick]
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+source tests/deps.sh
+SIDESTEP_DEBS+=(libbenchmark-dev valgrind python3)
+sidestep_install_deps
+
+reps=10
+min_time=0.5
+if [ "${1:-}" = "--quick" ]; then reps=3; min_time=0.1; fi
+cmake --preset bench >/dev/null
+cmake --build --preset bench -j "$(nproc)" >/dev/null
+out=build/results
+mkdir -p "$out"
+echo "=== Google Benchmark (${reps} repetitions)"
+build/bench/tests/benchmark/bench_core --benchmark_repetitions="$reps" \
+  --benchmark_min_time="$min_time" --benchmark_out="$out/benchmark-raw.json" \
+  --benchmark_out_format=json >/dev/null
+echo "=== callgrind: one control cycle per scene"
+: >"$out/callgrind.txt"
+for scene in all_far near_human many_within_d0 degenerate_parallel; do
+  valgrind --tool=callgrind --instr-atstart=no --callgrind-out-file="$out/callgrind.$scene" \
+    build/bench/tests/benchmark/cycle_once "$scene" 32 >/dev/null 2>&1
+  ir=$(grep -E '^totals:' "$out/callgrind.$scene" | awk '{print $2}')
+  echo "$scene $ir" >>"$out/callgrind.txt"
+done
+python3 tests/benchmark/report.py "$out/benchmark-raw.json" "$out/callgrind.txt" \
+  "$out/benchmark.json" "$out/benchmark.md"
+cat "$out/benchmark.md"
+echo "sidestep: results in $out/benchmark.json and $out/benchmark.md"
