@@ -16,6 +16,7 @@ option(SIDESTEP_BUILD_FUZZ "Build the libFuzzer targets (clang)" OFF)
 option(SIDESTEP_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark, FCL, KDL)" OFF)
 
 include(cmake/SidestepFlags.cmake)
+include(GNUInstallDirs)
 
 # Before any add_test in a subdirectory (the examples register theirs too).
 if(SIDESTEP_BUILD_TESTS)
@@ -27,6 +28,8 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE NO_CMAKE_FIND_ROOT_PATH)
 
 add_subdirectory(core)
+add_subdirectory(hal)
+add_subdirectory(boards/timing)
 
 if(SIDESTEP_BUILD_EXAMPLES)
   add_subdirectory(boards/examples)
@@ -45,7 +48,6 @@ if(SIDESTEP_BUILD_TESTS)
 endif()
 
 # --- install and package config: find_package(sidestep) -> sidestep::core ---
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS sidestep_core EXPORT sidestepTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

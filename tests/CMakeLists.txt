@@ -47,9 +47,7 @@ sidestep_test(test_geometry_cases SOURCES test_geometry_cases.cpp)
 sidestep_test(test_control_law SOURCES test_control_law.cpp)
 sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 sidestep_test(test_path_human SOURCES test_path_human.cpp)
-sidestep_test(test_no_heap SOURCES test_no_heap.cpp)
-# The replacement operator new/delete pair deliberately with malloc/free.
-target_compile_options(test_no_heap PRIVATE -Wno-mismatched-new-delete)
+sidestep_test(test_no_heap SOURCES test_no_heap.cpp LIBS sidestep::alloc_counter)
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the
 # sanitizer build: its static library needs the sanitizer runtime, which an

@@ -11,6 +11,8 @@ SIDESTEP_DEBS=(
   libfcl-dev liborocos-kdl-dev       # test oracles only: capsule distance, kinematics
   clang-14 libclang-rt-14-dev        # fuzz targets (libFuzzer)
   g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
+  libcli11-dev nlohmann-json3-dev    # tools: command lines, JSON results
+  rt-tests                           # cyclictest, the timing baseline
 )
 
 sidestep_install_deps() {
