@@ -13,6 +13,7 @@ SIDESTEP_DEBS=(
   g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
   libcli11-dev nlohmann-json3-dev    # tools: command lines, JSON results
   rt-tests                           # cyclictest, the timing baseline
+  libbenchmark-dev valgrind python3  # benchmarks and instruction counts
 )
 
 sidestep_install_deps() {

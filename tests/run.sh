@@ -19,6 +19,12 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: ctest"
   ctest --preset "${preset}" -j "${jobs}"
 done
+echo "=== benchmarks: build, and one short pass so they keep working"
+cmake --preset bench >/dev/null
+cmake --build --preset bench -j "${jobs}"
+build/bench/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
+build/bench/tests/benchmark/cycle_once near_human 32
+
 echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-60} s per target)"
 bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-60}"
 echo "sidestep: all test presets and fuzz smoke runs passed"

@@ -8,7 +8,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tests/deps.sh
-SIDESTEP_DEBS+=(libbenchmark-dev valgrind python3)
 sidestep_install_deps
 
 reps=10
