@@ -23,6 +23,8 @@ TEST(NoHeap, TheCountersSeeAnAllocation) {
   sidestep::hal::alloc_count_start();
   void* p = std::malloc(64);
   int* q = new int(3);
+  // Let both pointers escape, or the optimiser may remove each pair whole.
+  asm volatile("" : : "g"(p), "g"(q) : "memory");
   const auto n = sidestep::hal::alloc_count_stop();
   std::free(p);
   delete q;

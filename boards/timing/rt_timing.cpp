@@ -129,7 +129,11 @@ void rt_loop(const sidestep::hal::RtConfig& cfg, std::int64_t period_ns, std::in
   o.rt = sidestep::hal::make_current_thread_rt(cfg);
   // The zero below proves nothing unless the counter can see an allocation.
   sidestep::hal::alloc_count_start();
-  delete new (std::nothrow) volatile int(1);
+  {
+    int* probe = new (std::nothrow) int(1);
+    asm volatile("" : : "g"(probe) : "memory");  // must not be optimised away
+    delete probe;
+  }
   o.counter_works = sidestep::hal::alloc_count_stop() >= 1;
   Cell cell(double(period_ns) * 1e-9);
   (void)cell.step(0.0);  // warm up caches and the state before measuring
