@@ -55,3 +55,87 @@ TEST(Human, FiveCapsulesWithEndpointVelocities) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Path, ArcSegmentFollowsTheCircleAtConstantSpeed) {
+  sidestep::Path<double, 2> path;
+  sidestep::PathSegment<double> arc;
+  arc.type = sidestep::SegmentType::arc;
+  arc.centre_m = V(0.5, 0, 0.4);
+  arc.start_m = V(0.7, 0, 0.4);
+  arc.end_m = V(0.5, 0.2, 0.4);  // a quarter turn of radius 0.2 m
+  arc.speed_mps = 0.1;
+  ASSERT_EQ(path.push(arc), sidestep::PathStatus::ok);
+  EXPECT_NEAR(path[0].length_m(), 0.2 * M_PI / 2, 1e-12);
+  sidestep::GoalPoint<double> g;
+  V prev = sidestep::goal_position(path, g);
+  for (int k = 0; k < 100; ++k) {
+    sidestep::advance_goal(path, 0.01, false, g);
+    const V p = sidestep::goal_position(path, g);
+    EXPECT_NEAR((p - arc.centre_m).norm(), 0.2, 1e-12);  // on the circle
+    EXPECT_NEAR(p.z(), 0.4, 1e-12);                        // in its plane
+    EXPECT_NEAR((p - prev).norm(), 0.001, 1e-6);           // 0.1 m/s * 10 ms
+    prev = p;
+  }
+  sidestep::advance_goal(path, 10.0, false, g);
+  EXPECT_TRUE(sidestep::goal_position(path, g).isApprox(arc.end_m, 1e-12));
+}
+
+TEST(Path, RejectsArcsThatAreNotCircles) {
+  sidestep::Path<double, 1> path;
+  sidestep::PathSegment<double> arc;
+  arc.type = sidestep::SegmentType::arc;
+  arc.speed_mps = 0.1;
+  arc.centre_m = V(0, 0, 0);
+  arc.start_m = V(0.2, 0, 0);
+  arc.end_m = V(0, 0.3, 0);  // radius differs
+  EXPECT_EQ(path.push(arc), sidestep::PathStatus::invalid_segment);
+  arc.end_m = V(-0.2, 0, 0);  // half turn: no plane
+  EXPECT_EQ(path.push(arc), sidestep::PathStatus::invalid_segment);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(HumanBody, PoseGivesTheExpectedKeyPoints) {
+  sidestep::HumanBodyDims<double> d;
+  sidestep::HumanBodyPose<double> p;
+  p.x_m = 1.0;
+  p.y_m = 0.5;
+  p.yaw_rad = M_PI;  // facing -x, towards the robot
+  // Right arm raised forward to horizontal, elbow straight: the hand points at the robot.
+  p.right.elevation = M_PI / 2;
+  // Left arm hanging, elbow bent 90 degrees: the forearm points forward.
+  p.left.elbow = M_PI / 2;
+  const auto k = sidestep::skeleton_from_pose(d, p);
+  EXPECT_TRUE(k.torso_bottom.isApprox(V(1.0, 0.5, 0.9)));
+  // Facing -x, the right shoulder is at +y.
+  EXPECT_TRUE(k.shoulder[1].isApprox(V(1.0, 0.7, 1.45), 1e-12));
+  EXPECT_TRUE(k.hand[1].isApprox(V(1.0 - 0.63, 0.7, 1.45), 1e-12));
+  EXPECT_TRUE(k.shoulder[0].isApprox(V(1.0, 0.3, 1.45), 1e-12));
+  EXPECT_TRUE(k.elbow[0].isApprox(V(1.0, 0.3, 1.15), 1e-12));
+  EXPECT_TRUE(k.hand[0].isApprox(V(1.0 - 0.33, 0.3, 1.15), 1e-12));
+}
+
+TEST(HumanBody, ArmSegmentsKeepTheirLengths) {
+  sidestep::HumanBodyDims<double> d;
+  for (double e = 0; e <= M_PI; e += 0.3) {
+    for (double az = -1; az <= 1.5; az += 0.5) {
+      for (double el = 0; el <= 2.5; el += 0.5) {
+        sidestep::HumanBodyPose<double> p;
+        p.yaw_rad = az * 0.7;
+        p.left = {e, az, el};
+        p.right = {e, -az, el};
+        const auto k = sidestep::skeleton_from_pose(d, p);
+        for (int s = 0; s < 2; ++s) {
+          ASSERT_NEAR((k.elbow[s] - k.shoulder[s]).norm(), d.upper_arm_m, 1e-12);
+          ASSERT_NEAR((k.hand[s] - k.elbow[s]).norm(), d.forearm_m, 1e-12);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace

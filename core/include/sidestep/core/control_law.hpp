@@ -27,7 +27,7 @@ struct AvoidanceParams {
   // Repulsion (eq. v_rep1, d0, v_rep2, c)
   S d_cr_m = S(0.03);     ///< critical distance: the robot must not come closer
   S d1_m = S(0.12);       ///< minimum width of the influence band beyond d_cr
-  S c_v_s = S(0.25);      ///< growth of d0 with approach speed: d0 = d1 - c_v v_rel
+  S c_v_s = S(0.30);      ///< growth of d0 with approach speed: d0 = d1 - c_v v_rel
   S k1_mps = S(0.05);     ///< distance repulsion gain
   S k2 = S(1.0);          ///< relative-velocity damping gain (dimensionless)
   S l1_m = S(0.10);       ///< full damping below this d_min

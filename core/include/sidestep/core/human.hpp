@@ -58,4 +58,65 @@ template <typename S, int Cap>
   return ok;
 }
 
+/// Segment lengths and heights of the body (m). Defaults: an adult of
+/// about 1.80 m; the torso axis ends where the torso capsule's cap covers
+/// the head.
+template <typename S>
+struct HumanBodyDims {
+  S torso_bottom_height_m = S(0.90);  ///< hip
+  S head_top_height_m = S(1.62);      ///< torso axis top (capsule reaches 1.84 m)
+  S shoulder_height_m = S(1.45);
+  S shoulder_half_width_m = S(0.20);
+  S upper_arm_m = S(0.30);
+  S forearm_m = S(0.33);              ///< elbow to hand centre
+};
+
+/// One arm's joint angles (rad).
+template <typename S>
+struct ArmAngles {
+  S elevation = S(0);  ///< 0: hanging down, pi/2: horizontal, pi: straight up
+  S azimuth = S(0);    ///< direction of the raise: 0 forward, + towards the arm's own side
+  S elbow = S(0);      ///< flexion: 0 straight; bends the forearm forward / up
+};
+
+/// The body's pose: where it stands and how its arms are held.
+template <typename S>
+struct HumanBodyPose {
+  S x_m = S(0), y_m = S(0);  ///< base position on the floor, robot base frame
+  S floor_z_m = S(0);        ///< floor height in the robot base frame (robot on a table: < 0)
+  S yaw_rad = S(0);          ///< facing direction, about +z; 0 faces +x
+  ArmAngles<S> left{}, right{};
+};
+
+/// Key points of the body for a pose (the body frame: x forward, y left, z up).
+template <typename S>
+[[nodiscard]] HumanSkeleton<S> skeleton_from_pose(const HumanBodyDims<S>& d,
+                                                  const HumanBodyPose<S>& p) noexcept {
+  const S cy = std::cos(p.yaw_rad), sy = std::sin(p.yaw_rad);
+  auto world = [&](const Vec3<S>& b) noexcept {
+    return Vec3<S>(p.x_m + cy * b.x() - sy * b.y(), p.y_m + sy * b.x() + cy * b.y(), p.floor_z_m + b.z());
+  };
+  HumanSkeleton<S> k;
+  k.torso_bottom = world(Vec3<S>(S(0), S(0), d.torso_bottom_height_m));
+  k.head_top = world(Vec3<S>(S(0), S(0), d.head_top_height_m));
+  for (int side = 0; side < 2; ++side) {
+    const S out = side == 0 ? S(1) : S(-1);  // the left arm's outside is +y
+    const ArmAngles<S>& a = side == 0 ? p.left : p.right;
+    const Vec3<S> shoulder(S(0), out * d.shoulder_half_width_m, d.shoulder_height_m);
+    const Vec3<S> u(std::sin(a.elevation) * std::cos(a.azimuth),
+                    out * std::sin(a.elevation) * std::sin(a.azimuth), -std::cos(a.elevation));
+    // The elbow bends about the horizontal axis across the upper arm (u x z);
+    // for a vertical upper arm, about the body's -y.
+    Vec3<S> axis = u.cross(Vec3<S>::UnitZ());
+    const S an = axis.norm();
+    axis = an > S(1e-9) ? Vec3<S>(axis / an) : Vec3<S>(S(0), S(-1), S(0));
+    const Vec3<S> f = u * std::cos(a.elbow) + axis.cross(u) * std::sin(a.elbow);
+    const Vec3<S> elbow = shoulder + d.upper_arm_m * u;
+    k.shoulder[side] = world(shoulder);
+    k.elbow[side] = world(elbow);
+    k.hand[side] = world(Vec3<S>(elbow + d.forearm_m * f));
+  }
+  return k;
+}
+
 }  // namespace sidestep
