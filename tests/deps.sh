@@ -12,6 +12,7 @@ SIDESTEP_DEBS=(
   clang-14 libclang-rt-14-dev        # fuzz targets (libFuzzer)
   g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
   libcli11-dev nlohmann-json3-dev    # tools: command lines, JSON results
+  libyaml-cpp-dev python3-matplotlib # the cell simulation: scenario files, plots
   rt-tests                           # cyclictest, the timing baseline
   libbenchmark-dev valgrind python3  # benchmarks and instruction counts
 )

@@ -403,3 +403,44 @@ TEST(ControlStep, FloatBuildsAndAgreesWithDouble) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
+  // A human point approaching at 1 m/s appears at t = 0; the filtered v_rel
+  // follows a first-order response with the configured time constant, and
+  // tau = 0 passes the raw value through.
+  for (double tau : {0.0, 0.1}) {
+    Cell cell;
+    cell.params.v_rel_filter_tau_s = tau;
+    cell.in.goal_m = cell.ee;
+    ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.6, 0), cell.ee + V(0.5, 0.6, 0), 0.05}));
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);  // no motion yet: v_rel = 0 seeds the filter
+    EXPECT_EQ(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
+    cell.obstacles.clear();
+    ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.6, 0), cell.ee + V(0.5, 0.6, 0), 0.05}, V(0, -1, 0),
+                                    V(0, -1, 0)));
+    cell.in.qd_radps.setZero();
+    double prev = 0;
+    for (int k = 1; k <= 100; ++k) {
+      cell.in.t_s = k * cell.in.dt_s;
+      ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+      cell.in.qd_radps.setZero();  // robot still: the raw v_rel is the human's -1 m/s
+      ASSERT_NEAR(cell.out.v_rel_raw_mps, -1.0, 1e-12);
+      if (tau == 0) {
+        ASSERT_EQ(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
+      } else {
+        ASSERT_LT(cell.out.v_rel_mps, prev);   // moves monotonically towards -1
+        ASSERT_GT(cell.out.v_rel_mps, -1.0);
+        prev = cell.out.v_rel_mps;
+      }
+    }
+    if (tau > 0) {
+      // After 0.1 s = tau (100 steps of 1 ms): 1 - (1 - a)^100 with a = dt/(tau + dt).
+      const double a = 0.001 / 0.101;
+      EXPECT_NEAR(cell.out.v_rel_mps, -(1 - std::pow(1 - a, 100)), 1e-9);
+    }
+  }
+}
+
+}  // namespace

@@ -31,8 +31,13 @@ struct AvoidanceParams {
   S k1_mps = S(0.05);     ///< distance repulsion gain
   S k2 = S(1.0);          ///< relative-velocity damping gain (dimensionless)
   S l1_m = S(0.10);       ///< full damping below this d_min
-  S l2_m = S(0.40);       ///< no damping above this d_min
+  S l2_m = S(0.47);       ///< no damping above this d_min
   S v_rep_max_mps = S(0.8);  ///< saturation of the repulsion speed (also below d_cr)
+  /// Time constant of a first-order low-pass on v_rel (0: none). Not in the
+  /// paper: v_rel contains the robot's own velocity, which the law itself
+  /// sets, so unfiltered it closes a one-step loop (d0, beta and v_rep2 flip
+  /// every cycle). The filter state lives in ControllerState.
+  S v_rel_filter_tau_s = S(0.1);
   // Reshaping (algorithm "Modified repulsion vector"): tau = v_max / (5 a_max)
   S v_max_mps = S(0.5);    ///< max EEF curvilinear speed during avoidance
   S a_max_mps2 = S(1.0);   ///< max EEF curvilinear acceleration during avoidance
@@ -65,7 +70,7 @@ enum class StepStatus : unsigned char {
 /// Which parameter failed validation.
 enum class ParamId : int {
   none = -1, d_cr, d1, c_v, k1, k2, l1_l2, v_rep_max, v_max, a_max, k_p, k_i,
-  v_att_max, k_o, lambda, joint_speed_fraction, q_limit_margin, q_limit_band,
+  v_att_max, k_o, lambda, joint_speed_fraction, q_limit_margin, q_limit_band, v_rel_filter,
 };
 
 /// What failed, where, and the offending value: enough to act on without a log.
@@ -102,6 +107,7 @@ template <typename S>
   }
   if (!nonneg(p.q_limit_margin_rad)) return bad(ParamId::q_limit_margin, p.q_limit_margin_rad);
   if (!pos(p.q_limit_band_rad)) return bad(ParamId::q_limit_band, p.q_limit_band_rad);
+  if (!nonneg(p.v_rel_filter_tau_s)) return bad(ParamId::v_rel_filter, p.v_rel_filter_tau_s);
   return {};
 }
 
@@ -183,6 +189,8 @@ struct ControllerState {
   S t_switch_s = S(0);             ///< t0: time of the last controller switch
   Vec3<S> psi_i = Vec3<S>::Zero();  ///< quasi-integral term (m/s)
   S t_last_s = S(0);
+  bool v_rel_valid = false;  ///< v_rel_filtered holds a value
+  S v_rel_filtered_mps = S(0);
 
   /// Forget the integral and force a restart of gamma at the next cycle.
   void reset() noexcept { *this = ControllerState{}; }
@@ -212,7 +220,8 @@ struct StepOutput {
   Vec3<S> p_robot = Vec3<S>::Zero();     ///< closest point on the robot's surface (CP)
   Vec3<S> p_obstacle = Vec3<S>::Zero();  ///< closest point on the obstacle's surface
   Vec3<S> s = Vec3<S>::UnitZ();          ///< unit repulsion direction
-  S v_rel_mps = S(0);
+  S v_rel_mps = S(0);          ///< filtered (see v_rel_filter_tau_s); this drives d0 and v_rep2
+  S v_rel_raw_mps = S(0);      ///< (J_cp q_dot - v_human) . s before the filter
   S d0_m = S(0);
   S c = S(0);
   S v_rep1_mps = S(0);
@@ -309,7 +318,17 @@ template <typename S, int N, int Cap>
     Vec3<S> v_robot;
     v_robot.noalias() = J_cp * in.qd_radps;
     const Vec3<S> v_human = obstacles.point_velocity(md.obstacle_index, r.t);
-    out.v_rel_mps = (v_robot - v_human).dot(out.s);
+    out.v_rel_raw_mps = (v_robot - v_human).dot(out.s);
+    if (!next.v_rel_valid || !(p.v_rel_filter_tau_s > S(0))) {
+      next.v_rel_filtered_mps = out.v_rel_raw_mps;
+    } else {
+      const S alpha = in.dt_s / (p.v_rel_filter_tau_s + in.dt_s);
+      next.v_rel_filtered_mps += alpha * (out.v_rel_raw_mps - next.v_rel_filtered_mps);
+    }
+    next.v_rel_valid = true;
+    out.v_rel_mps = next.v_rel_filtered_mps;
+  } else {
+    next.v_rel_valid = false;
   }
   out.d0_m = law::d0(p.d1_m, p.c_v_s, out.v_rel_mps);
   out.in_safety_zone = have_pair && (out.d_min_m - p.d_cr_m < out.d0_m);

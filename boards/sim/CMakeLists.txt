@@ -1,0 +1,22 @@
+# boards/sim: the host cell simulation (sidestep-sim) and its scenarios.
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+find_package(nlohmann_json REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+
+add_library(sidestep_sim STATIC scenario.cpp sim.cpp campaign.cpp)
+target_include_directories(sidestep_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sidestep_sim PUBLIC sidestep::core PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(sidestep_sim PRIVATE
+  SIDESTEP_SIM_SCENARIOS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
+sidestep_warnings(sidestep_sim)
+sidestep_sanitize(sidestep_sim)
+
+add_executable(sidestep-sim main.cpp)
+target_link_libraries(sidestep-sim PRIVATE sidestep_sim CLI11::CLI11)
+target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot.py")
+sidestep_warnings(sidestep-sim)
+sidestep_sanitize(sidestep-sim)
+
+if(SIDESTEP_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,151 @@
+#include "campaign.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace sidestep::sim {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+// smoothstep's peak speed is 1.5 times its average: a move of length L at
+// peak speed v takes 1.5 L / v.
+double move_time(double length, double peak_speed) { return std::max(0.2, 1.5 * length / peak_speed); }
+}  // namespace
+
+Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim) {
+  std::mt19937_64 rng(seed * 1000003ULL + static_cast<std::uint64_t>(run));
+  auto uni = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  Scenario s = base;
+  s.name = base.name + "#" + std::to_string(run);
+  // Target: a point on a CA segment, 5 to 20 cm beside it (the workpiece).
+  std::vector<int> ca;
+  for (int i = 0; i < static_cast<int>(s.path.size()); ++i) {
+    if (s.path[i].avoidance_enabled && s.path[i].length_m() > 0) ca.push_back(i);
+  }
+  const auto& seg = s.path[ca.empty() ? 0 : ca[std::uniform_int_distribution<std::size_t>(0, ca.size() - 1)(rng)]];
+  V3 target = seg.at(uni(0, 1) * seg.length_m());
+  const double phi = uni(-kPi, kPi);
+  target += uni(0.05, 0.20) * V3(std::cos(phi), std::sin(phi), 0) + V3(0, 0, uni(-0.05, 0.05));
+  // Where the human stands: in front of the robot (x > 0 side), facing the target.
+  const double theta = uni(-kPi / 3, kPi / 3);
+  const V3 dir(std::cos(theta), std::sin(theta), 0);
+  const double reach = s.dims.upper_arm_m + s.dims.forearm_m;
+  const double floor_z = base.keyframes.empty() ? 0.0 : base.keyframes.front().pose.floor_z_m;
+  const double drop = floor_z + s.dims.shoulder_height_m - target.z();
+  const double want = reach + uni(0.0, 0.15);  // the hand stops 0 to 15 cm short of the target
+  const double horiz = want > std::abs(drop) ? std::sqrt(want * want - drop * drop) : 0.25;
+  const V3 stand = target + dir * std::max(0.30, horiz);
+  const V3 start = stand + dir * 2.5;
+  const double yaw = std::atan2(-dir.y(), -dir.x());
+  // The right arm's angles that point it at the target, from the shoulder.
+  const V3 shoulder = stand + V3(-std::sin(yaw), std::cos(yaw), 0) * (-s.dims.shoulder_half_width_m) +
+                      V3(0, 0, floor_z + s.dims.shoulder_height_m);
+  V3 d = (target - shoulder).normalized();
+  const double bx = std::cos(yaw) * d.x() + std::sin(yaw) * d.y();   // body frame
+  const double by = -std::sin(yaw) * d.x() + std::cos(yaw) * d.y();
+  ArmAngles<double> reach_arm{std::acos(std::clamp(-d.z(), -1.0, 1.0)), std::atan2(-by, bx), 0.0};
+  ArmAngles<double> rest{0.1, 0.0, 0.3};
+  ArmAngles<double> hesitate = reach_arm;
+  hesitate.elevation *= 0.6;
+  hesitate.elbow = 0.8;
+
+  const double v_walk = uni(lim.walk_speed_min_mps, lim.walk_speed_max_mps);
+  const double v_hand = uni(lim.hand_speed_min_mps, lim.hand_speed_max_mps);
+  const int hes = std::uniform_int_distribution<int>(0, lim.hesitations_max)(rng);
+  const double t_walk = move_time(2.5, v_walk);
+  const double t_reach = move_time(reach * reach_arm.elevation, v_hand);
+  const double t_hes = move_time(reach * 0.4 * reach_arm.elevation, v_hand);
+  const double arrive = uni(0.5, std::max(1.0, 0.8 * [&] {
+    double t = 0;
+    for (const auto& sg : s.path) t += sg.length_m() / sg.speed_mps;
+    return t;
+  }()));
+  s.keyframes.clear();
+  auto key = [&](double t, const V3& at, const ArmAngles<double>& right) {
+    HumanKeyframe k;
+    k.t_s = t;
+    k.pose.x_m = at.x();
+    k.pose.y_m = at.y();
+    k.pose.floor_z_m = floor_z;
+    k.pose.yaw_rad = yaw;
+    k.pose.left = rest;
+    k.pose.right = right;
+    s.keyframes.push_back(k);
+  };
+  double t = arrive - t_walk;
+  key(t, start, rest);
+  key(t += t_walk, stand, rest);
+  key(t += t_reach, stand, reach_arm);
+  for (int h = 0; h < hes; ++h) {
+    key(t += t_hes, stand, hesitate);
+    key(t += t_hes, stand, reach_arm);
+  }
+  key(t += 1.0, stand, reach_arm);  // places the sticker
+  key(t += t_reach, stand, rest);
+  key(t += t_walk, start, rest);
+  // Enough time to finish after the human has left.
+  double nominal = 0;
+  for (const auto& sg : s.path) nominal += sg.length_m() / sg.speed_mps;
+  s.duration_s = std::max(base.duration_s, t + nominal + 6.0);
+  return s;
+}
+
+CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, double rate_hz,
+                            const std::string& out_dir, bool progress) {
+  CampaignResult res;
+  res.runs = runs;
+  const CampaignLimits lim;
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < runs; ++i) {
+    const Scenario s = randomise(base, seed, i, lim);
+    nlohmann::json row = {{"run", i}};
+    for (int k = 0; k < 2; ++k) {
+      RunOptions opt;
+      opt.strategy = k == 0 ? Strategy::avoid : Strategy::stop;
+      opt.rate_hz = rate_hz;
+      opt.keep_trace = false;
+      const Summary sum = run(s, opt).summary;
+      if (sum.contact) ++res.contacts[k];
+      res.min_margin_m[k] = std::min(res.min_margin_m[k], sum.min_distance_m - sum.critical_distance_m);
+      if (sum.goal_reached && sum.completion_time_s >= 0) {
+        ++res.completed[k];
+        res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
+      }
+      row[k == 0 ? "avoid" : "stop"] = {{"min_distance_m", sum.min_distance_m}, {"contact", sum.contact},
+                                         {"goal_reached", sum.goal_reached},
+                                         {"completion_time_s", sum.completion_time_s}};
+    }
+    rows.push_back(row);
+    if (progress && (runs < 10 || (i + 1) % (runs / 10) == 0)) {
+      std::printf("  campaign: %d/%d runs, contacts avoid %d stop %d\n", i + 1, runs, res.contacts[0], res.contacts[1]);
+      std::fflush(stdout);
+    }
+  }
+  auto pct = [](std::vector<double> v, double p) {
+    if (v.empty()) return -1.0;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
+  };
+  nlohmann::json agg = {{"base_scenario", base.name}, {"runs", runs}, {"seed", seed}, {"rate_hz", rate_hz}};
+  for (int k = 0; k < 2; ++k) {
+    agg[k == 0 ? "avoid" : "stop"] = {
+        {"contacts", res.contacts[k]},
+        {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
+        {"min_margin_over_critical_m", res.min_margin_m[k]},
+        {"time_penalty_s", {{"p50", pct(res.penalty_s[k], 0.5)}, {"p90", pct(res.penalty_s[k], 0.9)},
+                            {"max", pct(res.penalty_s[k], 1.0)}}}};
+  }
+  res.json = agg.dump(2);
+  if (!out_dir.empty()) {
+    std::filesystem::create_directories(out_dir);
+    std::ofstream(out_dir + "/campaign.json") << res.json << '\n';
+    std::ofstream(out_dir + "/campaign_runs.json") << rows.dump(1) << '\n';
+  }
+  return res;
+}
+
+}  // namespace sidestep::sim

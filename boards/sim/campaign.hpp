@@ -1,0 +1,39 @@
+// boards/sim: randomised campaigns over a base scenario.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <string>
+
+#include "sim.hpp"
+
+namespace sidestep::sim {
+
+/// Limits of the randomised human (ISO 13855 speeds).
+struct CampaignLimits {
+  double walk_speed_max_mps = 1.6;
+  double walk_speed_min_mps = 0.8;
+  double hand_speed_max_mps = 2.0;
+  double hand_speed_min_mps = 0.5;
+  int hesitations_max = 2;
+};
+
+/// Replaces the base scenario's human with a random approach: walk in from a
+/// random direction to a point in reach of a random point near a CA segment,
+/// reach for it (peak hand speed as drawn), hesitate back and forth 0..2
+/// times, hold, withdraw, walk out. Deterministic for (base, seed, run).
+[[nodiscard]] Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim);
+
+struct CampaignResult {
+  int runs = 0;
+  int contacts[2] = {0, 0};           ///< [avoid, stop]
+  int completed[2] = {0, 0};
+  double min_margin_m[2] = {1e9, 1e9};  ///< min over runs of d_min - d_cr
+  std::vector<double> penalty_s[2];     ///< completion time - nominal, completed runs
+  std::string json;
+};
+
+[[nodiscard]] CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, double rate_hz,
+                                          const std::string& out_dir, bool progress);
+
+}  // namespace sidestep::sim

@@ -1,0 +1,124 @@
+// sidestep-sim: the cell simulation. One closed-loop run of a scenario, or a
+// randomised campaign over it; see docs/scenarios.md.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "campaign.hpp"
+#include "sim.hpp"
+
+extern char** environ;
+
+namespace {
+
+int make_plots(const std::string& dir) {
+  std::string script = SIDESTEP_SIM_PLOT_SCRIPT;
+  // Debian's interpreter, which has python3-matplotlib (a pyenv or venv
+  // python3 earlier on PATH may not).
+  const char* python = access("/usr/bin/python3", X_OK) == 0 ? "/usr/bin/python3" : "python3";
+  std::vector<std::string> args = {python, script, dir};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  if (posix_spawnp(&pid, python, nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sidestep-sim: closed-loop cell simulation of the sidestep controller"};
+  std::string scenario_name = "config3", out_dir, strategy = "avoid";
+  double rate = 0;
+  int runs = 0;
+  std::uint64_t seed = 1;
+  bool no_plots = false, quiet = false;
+  int replay = -1;
+  std::vector<std::string> sets;
+  app.add_option("--scenario", scenario_name, "a shipped scenario name or a YAML file")->capture_default_str();
+  app.add_option("--out", out_dir, "output folder")->required();
+  app.add_option("--strategy", strategy, "avoid (sidestep) or stop (industrial baseline)")
+      ->check(CLI::IsMember({"avoid", "stop"}))->capture_default_str();
+  app.add_option("--rate", rate, "control rate in Hz (default: the scenario's)")->check(CLI::PositiveNumber);
+  app.add_option("--runs", runs, "randomised campaign of N runs (both strategies)")->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "campaign seed")->capture_default_str();
+  app.add_option("--replay", replay, "run campaign run K alone (same --seed), with all outputs")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--set", sets, "override a gain: NAME=VALUE (AvoidanceParams field)");
+  app.add_flag("--no-plots", no_plots, "do not call the plotting script");
+  app.add_flag("--quiet", quiet, "print only errors and the result line");
+  CLI11_PARSE(app, argc, argv);
+
+  std::string error;
+  auto scenario = sidestep::sim::load_scenario(scenario_name, error);
+  if (!scenario) {
+    std::fprintf(stderr, "sidestep-sim: %s\n", error.c_str());
+    return 2;
+  }
+  for (const auto& kv : sets) {
+    const auto eq = kv.find('=');
+    char* end = nullptr;
+    const double v = eq == std::string::npos ? 0 : std::strtod(kv.c_str() + eq + 1, &end);
+    if (eq == std::string::npos || end == kv.c_str() + eq + 1 ||
+        !sidestep::sim::set_param(scenario->params, kv.substr(0, eq), v)) {
+      std::fprintf(stderr, "sidestep-sim: --set %s: expected NAME=VALUE with a known parameter\n", kv.c_str());
+      return 2;
+    }
+  }
+  if (const auto d = sidestep::validate(scenario->params); d.status != sidestep::StepStatus::ok) {
+    std::fprintf(stderr, "sidestep-sim: invalid parameter #%d = %g\n", d.index, d.value);
+    return 2;
+  }
+
+  if (runs > 0) {
+    const double r = rate > 0 ? rate : scenario->rate_hz;
+    std::printf("sidestep-sim: campaign of %d randomised runs on %s at %.0f Hz, seed %llu, both strategies\n", runs,
+                scenario->name.c_str(), r, static_cast<unsigned long long>(seed));
+    const auto c = sidestep::sim::run_campaign(*scenario, runs, seed, r, out_dir, !quiet);
+    std::printf("%s\n", c.json.c_str());
+    std::printf("sidestep-sim: results in %s/campaign.json (per run: campaign_runs.json)\n", out_dir.c_str());
+    return 0;
+  }
+
+  if (replay >= 0) *scenario = sidestep::sim::randomise(*scenario, seed, replay, sidestep::sim::CampaignLimits{});
+  sidestep::sim::RunOptions opt;
+  opt.strategy = strategy == "stop" ? sidestep::sim::Strategy::stop : sidestep::sim::Strategy::avoid;
+  opt.rate_hz = rate;
+  const auto result = sidestep::sim::run(*scenario, opt);
+  if (const auto err = sidestep::sim::write_outputs(result, out_dir); !err.empty()) {
+    std::fprintf(stderr, "sidestep-sim: %s\n", err.c_str());
+    return 2;
+  }
+  const auto& s = result.summary;
+  if (!quiet) {
+    std::printf("sidestep-sim: %s (%s), strategy %s at %.0f Hz\n", s.scenario.c_str(), scenario->description.c_str(),
+                s.strategy.c_str(), s.rate_hz);
+    std::printf("  closest approach  %.3f m (critical distance %.3f m)%s\n", s.min_distance_m, s.critical_distance_m,
+                s.contact ? ", CONTACT" : "");
+    if (s.completion_time_s >= 0) {
+      std::printf("  goal reached      at %.2f s (nominal %.2f s)\n", s.completion_time_s, s.nominal_time_s);
+    } else {
+      std::printf("  goal not reached  (final error %.4f m)\n", s.final_error_m);
+    }
+    if (s.reaction_distance_m >= 0) std::printf("  robot reacted at  d_min %.3f m\n", s.reaction_distance_m);
+    std::printf("  max |qd|/limit    %.3f, max joint accel %.2f rad/s^2, max command step %.4f rad\n",
+                s.max_joint_speed_ratio, s.max_joint_accel_rad_s2, s.max_command_step_rad);
+    for (const auto& f : s.failed) std::printf("  FAILED: %s\n", f.c_str());
+  }
+  bool plotted = false;
+  if (!no_plots) {
+    plotted = make_plots(out_dir) == 0;
+    if (!plotted) std::printf("  warning: plots not made (needs python3-matplotlib)\n");
+  }
+  std::printf("sidestep-sim: %s %s; results in %s (trace.csv, summary.json%s)\n", s.scenario.c_str(),
+              s.passed ? "PASSED" : "FAILED", out_dir.c_str(),
+              plotted ? ", timeseries.png, path3d.png, path_plane.png" : "");
+  return s.passed ? 0 : 1;
+}

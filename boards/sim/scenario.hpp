@@ -1,0 +1,67 @@
+// boards/sim: a cell scenario, loaded from a YAML file (format in
+// docs/scenarios.md).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sidestep/core/sidestep.hpp"
+
+namespace sidestep::sim {
+
+using V3 = Eigen::Vector3d;
+
+struct HumanKeyframe {
+  double t_s = 0;
+  HumanBodyPose<double> pose{};
+};
+
+struct Criteria {
+  std::optional<double> min_distance_above_m;    ///< every step: d_min > this (default d_cr)
+  std::optional<double> min_distance_at_most_m;  ///< closest approach <= this (the human was in the way)
+  bool goal_reached = true;                      ///< TCP within final_error_at_most_m of the path end
+  double final_error_at_most_m = 0.005;
+  std::optional<double> completion_time_at_most_s;
+  std::optional<std::pair<double, double>> reaction_distance_m;  ///< d_min when the robot starts to move
+  std::optional<double> reaction_speed_mps;      ///< TCP speed that counts as "starts to move" (default 0.02)
+};
+
+struct Scenario {
+  std::string name, description, source;
+  double rate_hz = 25;
+  double duration_s = 10;
+  IiwaVariant variant = IiwaVariant::lbr_iiwa_7_r800;
+  IiwaFlange flange = IiwaFlange::media_flange_electric;
+  V3 tool_m = V3(0, 0, 0.10);
+  VecN<double, 7> q0_rad = VecN<double, 7>::Zero();
+  AvoidanceParams<double> params{};
+  std::vector<PathSegment<double>> path;
+  HumanBodyDims<double> dims{};
+  std::vector<HumanKeyframe> keyframes;
+  /// The paper's automotive algorithm: on a CA segment the goal point stops
+  /// while the human is in the safety zone (the integral freezes there in
+  /// any case). Off: the goal keeps moving (configurations 1 and 2).
+  bool hold_goal_in_safety_zone = false;
+  /// Guard on CA-off (working) segments: below this d_min the controller
+  /// switches to avoidance and the goal waits; the working controller
+  /// resumes above guard + 0.1 m. Not in the paper (which relies on the
+  /// iiwa's own collision detection there); <= 0 turns the guard off.
+  double working_guard_m = 0.25;
+  double stop_separation_m = 0.5;  ///< stop strategy: stop below this d_min
+  double stop_resume_m = 0.6;      ///< and resume above this
+  double stop_ramp_s = 0.2;        ///< speed override ramp (both ways)
+  Criteria criteria{};
+};
+
+/// Loads a scenario: NAME (a file in the shipped scenarios folder) or a path.
+/// On error returns nullopt and a message naming the file and the field.
+[[nodiscard]] std::optional<Scenario> load_scenario(const std::string& name_or_path, std::string& error);
+
+/// Sets one AvoidanceParams field by name ("k1_mps=0"). False if unknown.
+[[nodiscard]] bool set_param(AvoidanceParams<double>& p, const std::string& name, double value);
+
+/// The folder of the shipped scenarios.
+[[nodiscard]] std::string scenarios_dir();
+
+}  // namespace sidestep::sim

@@ -1,0 +1,20 @@
+name: config1-z
+description: "paper configuration 1: path along -z from 0.9 to 0.2 m, a forearm along x in the way"
+rate_hz: 25
+duration_s: 12
+robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
+path:
+  - {type: line, from: [0.7, 0.0, 0.90], to: [0.7, 0.0, 0.20], speed_mps: 0.20, avoidance: true}
+human:
+  # The robot stands on a 0.65 m table; the person faces it (-x) with the
+  # right forearm horizontal along x at 0.62 m, the hand 8 cm short of the line.
+  floor_z_m: -0.65
+  # After the robot has passed (t = 5 s) the arm is lowered; the robot must
+  # then return to its task.
+  keyframes:
+    - {t: 0, x: 1.350, y: -0.17, yaw_deg: 180, right: [53.1, 0, 36.9], left: [5, 0, 10]}
+    - {t: 5.0, x: 1.350, y: -0.17, yaw_deg: 180, right: [53.1, 0, 36.9], left: [5, 0, 10]}
+    - {t: 6.0, x: 1.350, y: -0.17, yaw_deg: 180, right: [5, 0, 10], left: [5, 0, 10]}
+criteria:
+  min_distance_at_most_m: 0.15
+  completion_time_at_most_s: 10

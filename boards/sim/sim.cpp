@@ -1,0 +1,290 @@
+#include "sim.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+namespace sidestep::sim {
+
+namespace {
+
+void human_at(const Scenario& s, double t, HumanSkeleton<double>& pose, HumanSkeleton<double>& vel) {
+  pose = skeleton_from_pose(s.dims, human_pose_at(s, t));
+  // Central difference over 1 ms: deterministic and exact enough for v_rel.
+  const double h = 1e-3;
+  const auto a = skeleton_from_pose(s.dims, human_pose_at(s, t - h));
+  const auto b = skeleton_from_pose(s.dims, human_pose_at(s, t + h));
+  vel.torso_bottom = (b.torso_bottom - a.torso_bottom) / (2 * h);
+  vel.head_top = (b.head_top - a.head_top) / (2 * h);
+  for (int i = 0; i < 2; ++i) {
+    vel.shoulder[i] = (b.shoulder[i] - a.shoulder[i]) / (2 * h);
+    vel.elbow[i] = (b.elbow[i] - a.elbow[i]) / (2 * h);
+    vel.hand[i] = (b.hand[i] - a.hand[i]) / (2 * h);
+  }
+}
+
+/// Jogs the TCP to `target` with the law itself (no human), at 1 kHz.
+VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const V3& target) {
+  AvoidanceParams<double> p;
+  ControllerState<double> st;
+  ObstacleSet<double> none;
+  StepInput<double, 7> in;
+  StepOutput<double, 7> out;
+  in.dt_s = 0.001;
+  in.q_rad = q;
+  in.goal_m = target;
+  for (int k = 0; k < 8000; ++k) {
+    in.t_s = k * in.dt_s;
+    if (control_step(m, p, st, in, none, out) != StepStatus::ok) break;
+    in.q_rad += out.qd_cmd * in.dt_s;
+  }
+  return in.q_rad;
+}
+
+}  // namespace
+
+HumanBodyPose<double> human_pose_at(const Scenario& s, double t) {
+  const auto& k = s.keyframes;
+  if (t <= k.front().t_s) return k.front().pose;
+  if (t >= k.back().t_s) return k.back().pose;
+  std::size_t i = 1;
+  while (k[i].t_s < t) ++i;
+  // Cubic Hermite per channel, Catmull-Rom tangents: C1, moving through
+  // interior keyframes; zero tangent at the ends and where a channel holds
+  // (equal neighbouring values), so standing still stays still.
+  auto channels = [](const HumanBodyPose<double>& p) {
+    return std::array<double, 10>{p.x_m, p.y_m, p.floor_z_m, p.yaw_rad, p.left.elevation, p.left.azimuth,
+                                  p.left.elbow, p.right.elevation, p.right.azimuth, p.right.elbow};
+  };
+  const auto a = channels(k[i - 1].pose), b = channels(k[i].pose);
+  const double t0 = k[i - 1].t_s, t1 = k[i].t_s, h = t1 - t0, u = (t - t0) / h;
+  auto tangent = [&](std::size_t j, int c) {
+    if (j == 0 || j + 1 >= k.size()) return 0.0;
+    const auto prev = channels(k[j - 1].pose), here = channels(k[j].pose), next = channels(k[j + 1].pose);
+    if (here[c] == prev[c] || here[c] == next[c]) return 0.0;
+    if ((here[c] - prev[c]) * (next[c] - here[c]) < 0) return 0.0;  // a turning point: no overshoot
+    return (next[c] - prev[c]) / (k[j + 1].t_s - k[j - 1].t_s);
+  };
+  const double h00 = 2 * u * u * u - 3 * u * u + 1, h10 = u * u * u - 2 * u * u + u;
+  const double h01 = -2 * u * u * u + 3 * u * u, h11 = u * u * u - u * u;
+  std::array<double, 10> v{};
+  for (int c = 0; c < 10; ++c) {
+    v[c] = h00 * a[c] + h10 * h * tangent(i - 1, c) + h01 * b[c] + h11 * h * tangent(i, c);
+  }
+  HumanBodyPose<double> p;
+  p.x_m = v[0];
+  p.y_m = v[1];
+  p.floor_z_m = v[2];
+  p.yaw_rad = v[3];
+  p.left = {v[4], v[5], v[6]};
+  p.right = {v[7], v[8], v[9]};
+  return p;
+}
+
+RunResult run(const Scenario& s, const RunOptions& opt) {
+  RunResult res;
+  Summary& sum = res.summary;
+  sum.scenario = s.name;
+  sum.strategy = opt.strategy == Strategy::avoid ? "avoid" : "stop";
+  sum.rate_hz = opt.rate_hz > 0 ? opt.rate_hz : s.rate_hz;
+  sum.critical_distance_m = s.params.d_cr_m;
+  const double dt = 1.0 / sum.rate_hz;
+
+  const auto model = make_iiwa<double>(s.variant, s.flange, Frame<double>::translation(s.tool_m));
+  Path<double, 16> path;
+  for (const auto& seg : s.path) {
+    (void)path.push(seg);
+    sum.nominal_time_s += seg.length_m() / seg.speed_mps;
+  }
+  for (int i = 0; i < path.size(); ++i) {
+    for (int k = 0; k <= 20; ++k) res.nominal.push_back(path[i].at(path[i].length_m() * k / 20.0));
+  }
+  const V3 end = path[path.size() - 1].end_m;
+
+  StepInput<double, 7> in;
+  in.dt_s = dt;
+  in.q_rad = settle(model, s.q0_rad, path[0].start_m);
+  {
+    // The goal orientation (used with keep_orientation) is the TCP's at the start.
+    KinematicsData<double, 7> k0;
+    forward_kinematics(model.chain, in.q_rad, k0);
+    in.goal_R = k0.tcp.R;
+  }
+  ControllerState<double> state;
+  StepOutput<double, 7> out;
+  GoalPoint<double> goal;
+  ObstacleSet<double> obstacles;
+  HumanSkeleton<double> hp, hv;
+  VecN<double, 7> qd_prev = VecN<double, 7>::Zero(), q_cmd_prev = in.q_rad;
+  double override_ratio = 1.0;  // stop strategy: speed override, ramped
+  bool stopped = false;
+  bool guarded = false;
+  double last_d_min = std::numeric_limits<double>::infinity();
+  const double reaction_speed = s.criteria.reaction_speed_mps.value_or(0.02);
+  const double min_allowed = s.criteria.min_distance_above_m.value_or(s.params.d_cr_m);
+  bool below_allowed = false;
+  const int steps = static_cast<int>(std::ceil(s.duration_s * sum.rate_hz));
+
+  for (int k = 0; k <= steps; ++k) {
+    const double t = k * dt;
+    human_at(s, t, hp, hv);
+    (void)human_capsules(hp, hv, HumanDimensions<double>{}, obstacles);
+    const int seg = goal.segment;
+    // The guard of CA-off segments, on the distance of the previous cycle.
+    if (s.working_guard_m > 0) {
+      if (!guarded && last_d_min < s.working_guard_m) guarded = true;
+      if (guarded && last_d_min > s.working_guard_m + 0.1) guarded = false;
+    }
+    const bool ca = path[seg].avoidance_enabled || (guarded && opt.strategy == Strategy::avoid);
+    in.t_s = t;
+    in.goal_m = goal_position(path, goal);
+    in.avoidance_enabled = opt.strategy == Strategy::avoid && ca;
+    const StepStatus st = control_step(model, s.params, state, in, obstacles, out);
+    if (st != StepStatus::ok) ++sum.step_errors;  // the command is zero: hold
+    VecN<double, 7> qd = out.qd_cmd;
+    bool hold = false;
+    const char* mode = in.avoidance_enabled ? (path[seg].avoidance_enabled ? "avoid" : "guard") : "working";
+    last_d_min = out.d_min_m;
+    if (opt.strategy == Strategy::stop) {
+      if (!stopped && out.d_min_m < s.stop_separation_m) stopped = true;
+      if (stopped && out.d_min_m > s.stop_resume_m) stopped = false;
+      const double step = dt / s.stop_ramp_s;
+      override_ratio = stopped ? std::max(0.0, override_ratio - step) : std::min(1.0, override_ratio + step);
+      qd *= override_ratio;
+      hold = override_ratio < 1.0;
+      if (stopped) mode = "stopped";
+    } else {
+      hold = (s.hold_goal_in_safety_zone && ca && out.in_safety_zone) ||  // automotive algorithm: the goal waits
+             (ca && !path[seg].avoidance_enabled);                      // guarded working segment
+    }
+    // The simulated iiwa: position commands, joint speed limited per model.
+    const VecN<double, 7> q_cmd = in.q_rad + qd * dt;
+    VecN<double, 7> qd_real = (q_cmd - in.q_rad) / dt;
+    for (int i = 0; i < 7; ++i) qd_real[i] = std::clamp(qd_real[i], -model.qd_max_radps[i], model.qd_max_radps[i]);
+
+    // Statistics.
+    if (k == 0 && out.d_min_m <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
+    sum.min_distance_m = std::min(sum.min_distance_m, out.d_min_m);
+    if (out.d_min_m <= 0) sum.contact = true;
+    if (out.d_min_m <= min_allowed) below_allowed = true;
+    for (int i = 0; i < 7; ++i) {
+      sum.max_joint_speed_ratio = std::max(sum.max_joint_speed_ratio, std::abs(qd_real[i]) / model.qd_max_radps[i]);
+      if (k > 0) {
+        sum.max_joint_accel_rad_s2 = std::max(sum.max_joint_accel_rad_s2, std::abs(qd_real[i] - qd_prev[i]) / dt);
+        sum.max_command_step_rad = std::max(sum.max_command_step_rad, std::abs(q_cmd[i] - q_cmd_prev[i]));
+      }
+    }
+    KinematicsData<double, 7> kin;
+    forward_kinematics(model.chain, in.q_rad, kin);
+    Mat3N<double, 7> J;
+    eef_position_jacobian(kin, J);
+    const double ee_speed = (J * qd_real).norm();
+    if (sum.reaction_distance_m < 0 && ee_speed > reaction_speed && t > 0.5) sum.reaction_distance_m = out.d_min_m;
+    if (out.d_min_m <= sum.min_distance_m) {
+      res.human_at_closest.clear();
+      for (int j = 0; j < obstacles.size(); ++j) res.human_at_closest.push_back(obstacles[j]);
+    }
+    if (opt.keep_trace) {
+      res.trace.push_back({t, in.q_rad, qd_real, kin.tcp.p, in.goal_m, ee_speed, out.d_min_m, out.v_rel_mps,
+                           out.p_robot, out.p_obstacle, out.robot_capsule, out.obstacle_capsule, seg, mode,
+                           out.gamma, out.beta, hold});
+    }
+    if (goal.finished && sum.completion_time_s < 0 && (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
+      sum.completion_time_s = t;
+    }
+    // Next state.
+    in.q_rad += qd_real * dt;
+    in.qd_radps = qd_real;
+    qd_prev = qd_real;
+    q_cmd_prev = q_cmd;
+    advance_goal(path, dt * (opt.strategy == Strategy::stop ? override_ratio : 1.0),
+                 opt.strategy == Strategy::avoid && hold, goal);
+  }
+  KinematicsData<double, 7> kin;
+  forward_kinematics(model.chain, in.q_rad, kin);
+  sum.final_error_m = (kin.tcp.p - end).norm();
+  sum.goal_reached = goal.finished && sum.final_error_m < s.criteria.final_error_at_most_m;
+
+  // Criteria.
+  auto fail = [&](const std::string& why) { sum.failed.push_back(why); };
+  if (below_allowed) fail("min_distance_above_m: came within " + std::to_string(sum.min_distance_m) + " m (limit " + std::to_string(min_allowed) + ")");
+  if (sum.contact) fail("contact: a capsule distance reached 0");
+  if (s.criteria.min_distance_at_most_m && sum.min_distance_m > *s.criteria.min_distance_at_most_m) {
+    fail("min_distance_at_most_m: closest approach " + std::to_string(sum.min_distance_m) + " m, the human was never in the way");
+  }
+  if (s.criteria.goal_reached && !sum.goal_reached) fail("goal_reached: final error " + std::to_string(sum.final_error_m) + " m");
+  if (s.criteria.completion_time_at_most_s &&
+      (sum.completion_time_s < 0 || sum.completion_time_s > *s.criteria.completion_time_at_most_s)) {
+    fail("completion_time_at_most_s: " + std::to_string(sum.completion_time_s) + " s");
+  }
+  if (s.criteria.reaction_distance_m) {
+    const auto [lo, hi] = *s.criteria.reaction_distance_m;
+    if (sum.reaction_distance_m < lo || sum.reaction_distance_m > hi) {
+      fail("reaction_distance_m: reacted at " + std::to_string(sum.reaction_distance_m) + " m");
+    }
+  }
+  if (sum.max_joint_speed_ratio > 1.0 + 1e-12) fail("max_joint_speed_ratio above 1");
+  if (sum.step_errors > 0) fail("step_errors: " + std::to_string(sum.step_errors));
+  sum.passed = sum.failed.empty();
+  return res;
+}
+
+std::string summary_json(const Summary& s) {
+  nlohmann::json j = {{"scenario", s.scenario},
+                      {"strategy", s.strategy},
+                      {"rate_hz", s.rate_hz},
+                      {"min_distance_m", s.min_distance_m},
+                      {"critical_distance_m", s.critical_distance_m},
+                      {"contact", s.contact},
+                      {"goal_reached", s.goal_reached},
+                      {"completion_time_s", s.completion_time_s < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.completion_time_s)},
+                      {"nominal_time_s", s.nominal_time_s},
+                      {"final_error_m", s.final_error_m},
+                      {"max_joint_speed_ratio", s.max_joint_speed_ratio},
+                      {"max_joint_accel_rad_s2", s.max_joint_accel_rad_s2},
+                      {"max_command_step_rad", s.max_command_step_rad},
+                      {"reaction_distance_m", s.reaction_distance_m < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.reaction_distance_m)},
+                      {"step_errors", s.step_errors},
+                      {"passed", s.passed},
+                      {"failed", s.failed}};
+  return j.dump(2);
+}
+
+std::string write_outputs(const RunResult& r, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return "cannot create " + dir + ": " + ec.message();
+  std::ofstream csv(dir + "/trace.csv");
+  if (!csv) return "cannot write " + dir + "/trace.csv";
+  csv << "t_s";
+  for (int i = 1; i <= 7; ++i) csv << ",q" << i << "_rad";
+  for (int i = 1; i <= 7; ++i) csv << ",qd" << i << "_cmd_radps";
+  csv << ",ee_x_m,ee_y_m,ee_z_m,ee_speed_mps,goal_x_m,goal_y_m,goal_z_m,d_min_m,v_rel_mps,"
+         "robot_point_x_m,robot_point_y_m,robot_point_z_m,human_point_x_m,human_point_y_m,human_point_z_m,"
+         "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held\n";
+  csv.precision(9);
+  for (const auto& row : r.trace) {
+    csv << row.t;
+    for (int i = 0; i < 7; ++i) csv << ',' << row.q[i];
+    for (int i = 0; i < 7; ++i) csv << ',' << row.qd[i];
+    csv << ',' << row.ee.x() << ',' << row.ee.y() << ',' << row.ee.z() << ',' << row.ee_speed << ','
+        << row.goal.x() << ',' << row.goal.y() << ',' << row.goal.z() << ',' << row.d_min << ',' << row.v_rel << ','
+        << row.p_robot.x() << ',' << row.p_robot.y() << ',' << row.p_robot.z() << ',' << row.p_human.x() << ','
+        << row.p_human.y() << ',' << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ','
+        << row.segment << ',' << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << '\n';
+  }
+  std::ofstream caps(dir + "/human_at_closest.csv");
+  caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";
+  for (const auto& c : r.human_at_closest) {
+    caps << c.a.x() << ',' << c.a.y() << ',' << c.a.z() << ',' << c.b.x() << ',' << c.b.y() << ',' << c.b.z() << ','
+         << c.radius << '\n';
+  }
+  std::ofstream nom(dir + "/nominal_path.csv");
+  nom << "x_m,y_m,z_m\n";
+  for (const auto& p : r.nominal) nom << p.x() << ',' << p.y() << ',' << p.z() << '\n';
+  std::ofstream(dir + "/summary.json") << summary_json(r.summary) << '\n';
+  return {};
+}
+
+}  // namespace sidestep::sim

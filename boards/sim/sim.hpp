@@ -1,0 +1,65 @@
+// boards/sim: one closed-loop run of a scenario.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "scenario.hpp"
+
+namespace sidestep::sim {
+
+enum class Strategy { avoid, stop };
+
+struct RunOptions {
+  Strategy strategy = Strategy::avoid;
+  double rate_hz = 0;       ///< 0: the scenario's
+  bool keep_trace = true;   ///< record every step (off for campaigns)
+};
+
+struct TraceRow {
+  double t;
+  VecN<double, 7> q, qd;
+  V3 ee, goal;
+  double ee_speed, d_min, v_rel;
+  V3 p_robot, p_human;
+  int robot_capsule, human_capsule, segment;
+  const char* mode;
+  double gamma, beta;
+  bool hold;
+};
+
+struct Summary {
+  std::string scenario, strategy;
+  double rate_hz = 0;
+  double min_distance_m = 1e9, critical_distance_m = 0;
+  bool contact = false;
+  bool goal_reached = false;
+  double completion_time_s = -1, nominal_time_s = 0, final_error_m = 0;
+  double max_joint_speed_ratio = 0, max_joint_accel_rad_s2 = 0, max_command_step_rad = 0;
+  double reaction_distance_m = -1;  ///< d_min when the TCP first moved faster than the reaction speed
+  int step_errors = 0;
+  bool passed = false;
+  std::vector<std::string> failed;
+};
+
+struct RunResult {
+  Summary summary;
+  std::vector<TraceRow> trace;
+  std::vector<Capsule<double>> human_at_closest;  ///< the five capsules at the closest approach
+  std::vector<V3> nominal;                         ///< the nominal path, sampled
+};
+
+/// The human's pose at time t: keyframes with smooth (C1, zero velocity at
+/// each keyframe) interpolation; before the first and after the last it
+/// holds still.
+[[nodiscard]] HumanBodyPose<double> human_pose_at(const Scenario& s, double t);
+
+[[nodiscard]] RunResult run(const Scenario& s, const RunOptions& opt);
+
+/// Writes trace.csv, summary.json, human_at_closest.csv and nominal_path.csv.
+/// Returns an empty string or an error message.
+[[nodiscard]] std::string write_outputs(const RunResult& r, const std::string& dir);
+
+[[nodiscard]] std::string summary_json(const Summary& s);
+
+}  // namespace sidestep::sim

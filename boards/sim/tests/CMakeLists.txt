@@ -1,0 +1,39 @@
+# The shipped scenarios in ctest: each must meet its own criteria at 25 Hz
+# and at 1 kHz; with the repulsion gains at zero config1-y must fail them;
+# and a 200-run randomised campaign per rate has no contact and >= 95 %
+# completion.
+set(sim $<TARGET_FILE:sidestep-sim>)
+foreach(scenario config1-y config1-z config1-xy config2 config3)
+  foreach(rate 25 1000)
+    add_test(NAME sim.${scenario}.${rate}Hz
+             COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=${rate} -DEXPECT=pass
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-${rate}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+    set_tests_properties(sim.${scenario}.${rate}Hz PROPERTIES LABELS sim)
+  endforeach()
+endforeach()
+add_test(NAME sim.config1-y.zero_repulsion_fails
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config1-y -DRATE=25 -DEXPECT=fail
+                 "-DARGS=--set;k1_mps=0;--set;k2=0"
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/zero-gains
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+add_test(NAME sim.config3.stop_baseline_is_touched
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25 -DEXPECT=fail
+                 "-DARGS=--strategy;stop"
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/stop
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+foreach(rate 25 1000)
+  add_test(NAME sim.campaign.${rate}Hz
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=200
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
+  set_tests_properties(sim.campaign.${rate}Hz PROPERTIES LABELS sim TIMEOUT 900)
+endforeach()
+# A malformed scenario is refused with the file and the field named.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml "name: bad\npath:\n  - {type: spline, to: [0, 0, 0], speed_mps: 1}\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
+add_test(NAME sim.bad_scenario_is_refused
+         COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/bad)
+set_tests_properties(sim.bad_scenario_is_refused sim.config1-y.zero_repulsion_fails sim.config3.stop_baseline_is_touched
+                     PROPERTIES LABELS sim)
+set_tests_properties(sim.bad_scenario_is_refused PROPERTIES
+                     PASS_REGULAR_EXPRESSION "bad.yaml: path\\[0\\].type: 'spline' \\(line or arc\\)")
