@@ -425,20 +425,21 @@ TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
     for (int k = 1; k <= 100; ++k) {
       cell.in.t_s = k * cell.in.dt_s;
       ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
-      cell.in.qd_radps.setZero();  // robot still: the raw v_rel is the human's -1 m/s
-      ASSERT_NEAR(cell.out.v_rel_raw_mps, -1.0, 1e-12);
+      cell.in.qd_radps.setZero();  // robot still: the raw v_rel is -v_human . s = s_y
+      ASSERT_NEAR(cell.out.v_rel_raw_mps, cell.out.s.y(), 1e-12);
+      ASSERT_LT(cell.out.v_rel_raw_mps, -0.99);
       if (tau == 0) {
         ASSERT_EQ(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
       } else {
-        ASSERT_LT(cell.out.v_rel_mps, prev);   // moves monotonically towards -1
-        ASSERT_GT(cell.out.v_rel_mps, -1.0);
+        ASSERT_LT(cell.out.v_rel_mps, prev);   // moves monotonically towards the raw value
+        ASSERT_GT(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
         prev = cell.out.v_rel_mps;
       }
     }
     if (tau > 0) {
       // After 0.1 s = tau (100 steps of 1 ms): 1 - (1 - a)^100 with a = dt/(tau + dt).
       const double a = 0.001 / 0.101;
-      EXPECT_NEAR(cell.out.v_rel_mps, -(1 - std::pow(1 - a, 100)), 1e-9);
+      EXPECT_NEAR(cell.out.v_rel_mps, cell.out.v_rel_raw_mps * (1 - std::pow(1 - a, 100)), 1e-9);
     }
   }
 }
