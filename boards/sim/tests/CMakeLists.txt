@@ -22,9 +22,18 @@ add_test(NAME sim.config3.stop_baseline_is_touched
                  "-DARGS=--strategy;stop"
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/stop
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-foreach(rate 25 1000)
+# The campaigns of the acceptance criteria run in the optimised builds; the
+# sanitizer build runs a short one (the same code, under ASan and UBSan).
+if(SIDESTEP_SANITIZE)
+  set(campaign_rates 25)
+  set(campaign_runs 20)
+else()
+  set(campaign_rates 25 1000)
+  set(campaign_runs 200)
+endif()
+foreach(rate ${campaign_rates})
   add_test(NAME sim.campaign.${rate}Hz
-           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=200
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=${campaign_runs}
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
   set_tests_properties(sim.campaign.${rate}Hz PROPERTIES LABELS sim TIMEOUT 900)
