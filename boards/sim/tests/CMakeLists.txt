@@ -46,3 +46,8 @@ set_tests_properties(sim.bad_scenario_is_refused sim.config1-y.zero_repulsion_fa
                      PROPERTIES LABELS sim)
 set_tests_properties(sim.bad_scenario_is_refused PROPERTIES
                      PASS_REGULAR_EXPRESSION "bad.yaml: path\\[0\\].type: 'spline' \\(line or arc\\)")
+add_test(NAME sim.config3.deterministic
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=1000
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/determinism
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_deterministic.cmake)
+set_tests_properties(sim.config3.deterministic PROPERTIES LABELS sim)
