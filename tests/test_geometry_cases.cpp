@@ -204,3 +204,29 @@ TEST(CapsuleDistanceCases, ErrorStatusDoesNotDependOnOrder) {
 }
 
 }  // namespace
+
+namespace {
+
+// Found by fuzz/capsule_distance: float axes whose squared length underflows
+// to 0 while their cross product does not must not reach a division by it.
+TEST(CapsuleDistanceCases, FloatUnderflowingAxisLengthStaysFinite) {
+  using F = Eigen::Vector3f;
+  const sidestep::Capsule<float> a{F(3.6805945e-40f, 5.8958389e-38f, 6.6048089e-37f),
+                                   F(20568.f, 4.6635213e-41f, 7.9580786e-13f), 0.f};
+  const sidestep::Capsule<float> b{F(2.2651776e-35f, 2.1746645e-34f, 2.0297497e-33f),
+                                   F(3.8663044e-32f, 2.6469376e-24f, 2.6469376e-24f), 1.4653322e-39f};
+  sidestep::CapsuleDistance<float> r;
+  ASSERT_EQ(sidestep::capsule_distance(a, b, r), DistanceStatus::ok);
+  EXPECT_TRUE(std::isfinite(r.distance));
+  EXPECT_NEAR(r.distance, 0.0f, 1e-30f);
+  EXPECT_NEAR(r.direction.norm(), 1.0f, 1e-6f);
+}
+
+TEST(Clamp01, MapsNaNToZero) {
+  EXPECT_EQ(sidestep::clamp01(std::nan("")), 0.0);
+  EXPECT_EQ(sidestep::clamp01(-1.0), 0.0);
+  EXPECT_EQ(sidestep::clamp01(2.0), 1.0);
+  EXPECT_EQ(sidestep::clamp01(0.25), 0.25);
+}
+
+}  // namespace

@@ -163,8 +163,10 @@ void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2,
 
   S best_s = S(0);
   S best_t = S(0);
-  // sin^2 of the angle between the axes above 1e-8 (about 1e-4 rad).
-  if (nn > S(1e-8) * uu * vv) {
+  // sin^2 of the angle between the axes above 1e-8 (about 1e-4 rad), and
+  // both squared lengths representable (in float they can underflow to 0
+  // while the cross product does not).
+  if (uu > S(0) && vv > S(0) && nn > S(1e-8) * uu * vv) {
     const Vec3<S> g = c2.a - c1.a;
     best_s = clamp01(g.cross(v).dot(n) / nn);
     const S t_raw = (c1.a + best_s * u - c2.a).dot(v) / vv;

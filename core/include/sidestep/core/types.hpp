@@ -65,9 +65,10 @@ struct Frame {
   }
 };
 
+/// x clamped to [0, 1]; NaN gives 0.
 template <typename S>
 [[nodiscard]] constexpr S clamp01(S x) noexcept {
-  return x < S(0) ? S(0) : (x > S(1) ? S(1) : x);
+  return x > S(0) ? (x < S(1) ? x : S(1)) : S(0);
 }
 
 template <typename S, int R, int C>
