@@ -107,7 +107,10 @@ int main(int argc, char** argv) {
     } else {
       std::printf("  goal not reached  (final error %.4f m)\n", s.final_error_m);
     }
-    if (s.reaction_distance_m >= 0) std::printf("  robot reacted at  d_min %.3f m\n", s.reaction_distance_m);
+    // Only meaningful where the robot starts at rest and has to react (config2).
+    if (scenario->criteria.reaction_distance_m && s.reaction_distance_m >= 0) {
+      std::printf("  robot reacted at  d_min %.3f m\n", s.reaction_distance_m);
+    }
     std::printf("  max |qd|/limit    %.3f, max joint accel %.2f rad/s^2, max command step %.4f rad\n",
                 s.max_joint_speed_ratio, s.max_joint_accel_rad_s2, s.max_command_step_rad);
     for (const auto& f : s.failed) std::printf("  FAILED: %s\n", f.c_str());
