@@ -29,6 +29,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE NO_CMAKE_FIND_ROOT_PATH)
 
 add_subdirectory(core)
 add_subdirectory(hal)
+add_subdirectory(drivers)
 add_subdirectory(boards/timing)
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(boards/sim)

@@ -22,14 +22,18 @@ find_package(fcl QUIET)
 find_package(orocos_kdl QUIET)
 
 function(sidestep_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE sidestep::core GTest::gtest_main ${T_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE SIDESTEP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
   sidestep_warnings(${name})
   sidestep_sanitize(${name})
+  if(NOT T_LABEL)
+    set(T_LABEL core)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-                       PROPERTIES LABELS core)
+                       PROPERTIES LABELS ${T_LABEL})
 endfunction()
 
 if(fcl_FOUND)
@@ -48,6 +52,13 @@ sidestep_test(test_control_law SOURCES test_control_law.cpp)
 sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 sidestep_test(test_path_human SOURCES test_path_human.cpp)
 sidestep_test(test_no_heap SOURCES test_no_heap.cpp LIBS sidestep::alloc_counter)
+
+# hal, the SICK TiM driver and the perception pipeline. nlohmann-json is
+# header-only and architecture-independent: the host copy serves cross builds.
+find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
+sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
+              LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the
 # sanitizer build: its static library needs the sanitizer runtime, which an

@@ -1,0 +1,2 @@
+# One folder per device protocol.
+add_subdirectory(sick_tim)

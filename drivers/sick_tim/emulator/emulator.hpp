@@ -1,0 +1,96 @@
+// A SICK TiM on loopback: the device side of the SOPAS protocol, for
+// tests, the commissioning tool's tests and the simulation board. It
+// answers the start-up requests as the real log (shared/data/sick/
+// tim5xx-startup-log.txt) shows, replies in the encoding of each request,
+// streams scans at a fixed rate (or when published, in manual mode) and
+// injects faults. It is a test tool: it allocates and uses threads freely.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "sidestep/drivers/sick_tim/cola.hpp"
+#include "sidestep/drivers/sick_tim/lmdscandata.hpp"
+#include "sidestep/hal/byte_stream.hpp"
+
+namespace sidestep::drivers::sick_tim {
+
+struct EmulatorFaults {
+  int drop_after_scans = -1;       ///< close the connection after this many scans (first connection only)
+  int stall_after_scans = -1;      ///< then send nothing for stall_s (connection kept open)
+  double stall_s = 0;
+  int corrupt_every = 0;           ///< corrupt every k-th scan: B flips the checksum, A breaks a token
+  std::size_t split_chunk = 0;     ///< send every frame in chunks of this many bytes
+  int garbage_every = 0;           ///< put 7 bytes of garbage before every k-th scan
+  std::vector<std::string> ignore; ///< request names left unanswered ("LMCstartmeas", ...)
+  bool reject_login = false;       ///< answer SetAccessMode with 0
+  bool stream_on_connect = false;  ///< stream without being asked (a scanner left streaming)
+  bool refuse = false;             ///< accept and close at once, every time
+};
+
+struct EmulatorConfig {
+  double rate_hz = 15.0;
+  bool manual = false;              ///< scans go out only through publish()
+  bool renumber = true;             ///< overwrite the counters and times of the scans it sends
+  Cola stream_cola_default = Cola::b; ///< encoding of scans when streaming starts without a request
+  std::vector<Scan> scans;          ///< cycled through when not manual (at least one unless manual)
+  EmulatorFaults faults;
+  std::uint32_t password = 0xF4724744;
+};
+
+class Emulator {
+ public:
+  explicit Emulator(EmulatorConfig cfg);
+  ~Emulator();
+  Emulator(const Emulator&) = delete;
+  Emulator& operator=(const Emulator&) = delete;
+
+  /// Listens on 127.0.0.1 (port 0: any); returns the port, or 0 on failure.
+  std::uint16_t start(std::uint16_t port = 0);
+  void stop();
+  [[nodiscard]] std::uint16_t port() const { return port_; }
+
+  /// Manual mode: sends this scan to the connected client if it streams.
+  /// Returns false when nobody streams.
+  bool publish(const Scan& s);
+  /// Waits until a client has asked for streaming (or the timeout, s).
+  bool wait_streaming(double timeout_s);
+
+  // What happened (read after stop(), or racy while running).
+  std::atomic<int> connections{0};
+  std::atomic<int> scans_sent{0};
+  std::atomic<int> corrupted_sent{0};
+  [[nodiscard]] std::vector<std::string> requests() const;  ///< every request, as "sMN SetAccessMode" ...
+
+ private:
+  void run();
+  void serve(hal::FdStream& s);
+  bool send_frame(hal::FdStream& s, Cola c, const std::vector<std::uint8_t>& payload, bool corrupt);
+  void answer(hal::FdStream& s, Cola c, const std::vector<std::uint8_t>& payload, bool& streaming, Cola& stream_cola);
+  bool send_scan(hal::FdStream& out, Cola c, Scan s);
+
+  EmulatorConfig cfg_;
+  int listen_fd_ = -1;
+  std::uint16_t port_ = 0;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> streaming_{false};
+  mutable std::mutex m_;
+  std::condition_variable cv_;
+  std::deque<Scan> queue_;
+  std::vector<std::string> requests_;
+  int total_scans_ = 0;
+  std::uint16_t counter_ = 1000;
+};
+
+/// Every scan of a CoLa B recording (a stream of frames), parsed.
+[[nodiscard]] std::vector<Scan> load_recorded_scans(const std::string& path, Cola c = Cola::b);
+
+}  // namespace sidestep::drivers::sick_tim
