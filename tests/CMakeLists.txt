@@ -59,6 +59,8 @@ find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_sick_framing SOURCES test_sick_framing.cpp LIBS sidestep::sick_tim LABEL drivers)
+sidestep_test(test_sick_session SOURCES test_sick_session.cpp LIBS sidestep::sick_tim_emulator LABEL drivers)
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the
 # sanitizer build: its static library needs the sanitizer runtime, which an

@@ -265,8 +265,9 @@ void Emulator::serve(hal::FdStream& s) {
       const double until = now_s() + cfg_.faults.stall_s;
       while (!stop_ && now_s() < until) {
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
-        // Keep reading (and dropping) what the client sends.
-        (void)s.read_some(buf, 0);
+        // Keep reading (and dropping) what the client sends; stop if it leaves.
+        const auto rr = s.read_some(buf, 0);
+        if (rr.status == hal::IoStatus::closed || rr.status == hal::IoStatus::error) return;
       }
       next_scan = now_s();
     }

@@ -142,8 +142,9 @@ Event Session::handle_frame(std::span<const std::uint8_t> payload, std::int64_t 
     return Event::none;
   }
   if (t.name == "LMDscandata" && (t.type == "sSN" || t.type == "sRA")) {
-    last_parse_ = parse_lmdscandata(deframer_.cola(), payload, work_);
-    if (last_parse_ != ParseError::ok) {
+    const ParseError pe = parse_lmdscandata(deframer_.cola(), payload, work_);
+    if (pe != ParseError::ok) {
+      last_parse_ = pe;
       ++stats_.parse_errors;
       return Event::none;
     }

@@ -43,7 +43,7 @@ enum class Event : std::uint8_t {
   connected,
   configured,       ///< the start-up sequence finished (some requests may have timed out)
   scan,             ///< a new scan is in scan()
-  stale,            ///< no scan for stale_after_ns (reported once per gap)
+  stale,            ///< no scan for stale_after_ns since the last one (once per gap; stale() is also true before the first scan)
   reply_timeout,    ///< a start-up request went unanswered; moving on (a warning)
   rejected,         ///< the scanner answered a start-up request with an error: see last_error()
   disconnected,     ///< the connection dropped or was dropped (stall, error); reconnecting
@@ -89,6 +89,7 @@ class Session {
   /// What the last `rejected`, `reply_timeout` or `disconnected` was about.
   [[nodiscard]] const char* last_error() const noexcept { return last_error_.data(); }
   [[nodiscard]] hal::IoResult last_io() const noexcept { return last_io_; }
+  /// The error of the last telegram that failed to parse.
   [[nodiscard]] ParseError last_parse_error() const noexcept { return last_parse_; }
 
  private:
@@ -118,7 +119,7 @@ class Session {
   bool step_sent_ = false;
   std::int64_t step_deadline_ns_ = 0;
   std::int64_t last_scan_ns_ = -1, stream_start_ns_ = 0;
-  bool stale_reported_ = false;
+  bool stale_reported_ = true;  ///< a stale event marks fresh -> stale; there is no fresh before the first scan
   bool have_counter_ = false;
   std::uint16_t last_counter_ = 0;
   SessionStats stats_{};

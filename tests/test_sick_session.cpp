@@ -1,0 +1,299 @@
+// The real driver (hal TCP + deframer + parser + session state machine)
+// against the scanner emulator on loopback, through real sockets, with the
+// emulator's fault injection.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "emulator.hpp"
+#include "sidestep/drivers/sick_tim/session.hpp"
+
+using namespace sidestep::drivers::sick_tim;
+namespace hal = sidestep::hal;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+const std::string kRecording = SIDESTEP_TEST_DATA_DIR "/sick/tim781s-2021-01-25/scanner-to-host.bin";
+
+const std::vector<Scan>& recorded() {
+  static const std::vector<Scan> scans = load_recorded_scans(kRecording);
+  return scans;
+}
+
+/// The driver side: a session, its link and a clock, with the config the
+/// tests use (short timeouts, so faults show quickly).
+struct Driver {
+  hal::MonotonicClock clock;
+  hal::TcpClient link;
+  std::unique_ptr<Session> session;
+  Driver(std::uint16_t port, Cola c, bool stream = true) {
+    SessionConfig cfg;
+    cfg.host = "127.0.0.1";
+    cfg.port = port;
+    cfg.cola = c;
+    cfg.reply_timeout_ns = 300 * kMs;
+    cfg.stale_after_ns = 200 * kMs;
+    cfg.reconnect_after_ns = 3000 * kMs;
+    cfg.backoff_initial_ns = 20 * kMs;
+    cfg.backoff_max_ns = 200 * kMs;
+    cfg.stream = stream;
+    session = std::make_unique<Session>(cfg, link, clock);
+  }
+  /// Polls until `n` scans arrived or `timeout_ms` passed; records events.
+  std::vector<Event> run_until_scans(std::uint64_t n, int timeout_ms, std::vector<std::uint16_t>* counters = nullptr) {
+    std::vector<Event> events;
+    const auto end = clock.now_ns() + timeout_ms * kMs;
+    while (session->stats().scans < n && clock.now_ns() < end) {
+      const Event e = session->poll(20 * kMs);
+      if (e != Event::none) events.push_back(e);
+      if (e == Event::scan && counters) counters->push_back(session->scan().scan_counter);
+    }
+    return events;
+  }
+};
+
+int count(const std::vector<Event>& ev, Event e) { return int(std::count(ev.begin(), ev.end(), e)); }
+
+EmulatorConfig fast_recorded(double rate_hz = 150) {
+  EmulatorConfig c;
+  c.rate_hz = rate_hz;
+  c.scans = recorded();
+  c.renumber = false;
+  return c;
+}
+
+}  // namespace
+
+TEST(SickSession, RecordingHasAllScans) { ASSERT_EQ(recorded().size(), 140u); }
+
+class SickSessionCola : public ::testing::TestWithParam<Cola> {};
+
+TEST_P(SickSessionCola, EveryRecordedScanArrivesInOrder) {
+  Emulator emu(fast_recorded());
+  const auto port = emu.start();
+  ASSERT_NE(port, 0);
+  Driver d(port, GetParam());
+  std::vector<std::uint16_t> counters;
+  const auto ev = d.run_until_scans(140, 20000, &counters);
+  ASSERT_EQ(d.session->stats().scans, 140u);
+  EXPECT_EQ(count(ev, Event::connected), 1);
+  EXPECT_EQ(count(ev, Event::configured), 1);
+  EXPECT_EQ(d.session->state(), State::streaming);
+  // Exactly the recorded scans, in order, none missed, none malformed.
+  for (std::size_t i = 0; i < counters.size(); ++i) EXPECT_EQ(counters[i], recorded()[i].scan_counter) << i;
+  EXPECT_EQ(d.session->stats().scans_missed, 0u);
+  EXPECT_EQ(d.session->stats().parse_errors, 0u);
+  EXPECT_EQ(d.session->framing().errors(), 0u);
+  EXPECT_EQ(d.session->stats().reply_timeouts, 0u);
+  // The last scan's ranges are the recording's.
+  const Channel* got = d.session->scan().distance();
+  const Channel* want = recorded()[139].distance();
+  ASSERT_TRUE(got && want);
+  ASSERT_EQ(got->count, want->count);
+  EXPECT_TRUE(std::equal(got->values.begin(), got->values.begin() + got->count, want->values.begin()));
+  d.session->stop();
+  emu.stop();
+  // The start-up sequence as the emulator saw it, then the stop.
+  const auto req = emu.requests();
+  const std::vector<std::string> want_req = {"sMN SetAccessMode", "sWN EIHstCola", "sMN LMCstartmeas", "sMN Run",
+                                             "sEN LMDscandata", "sEN LMDscandata"};
+  EXPECT_EQ(req, want_req);
+}
+
+INSTANTIATE_TEST_SUITE_P(BothEncodings, SickSessionCola, ::testing::Values(Cola::a, Cola::b),
+                         [](const auto& i) { return i.param == Cola::a ? std::string("A") : std::string("B"); });
+
+TEST(SickSession, ReconnectsAfterADrop) {
+  auto cfg = fast_recorded();
+  cfg.faults.drop_after_scans = 20;
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  const auto ev = d.run_until_scans(60, 20000);
+  EXPECT_EQ(d.session->stats().scans, 60u);
+  EXPECT_EQ(count(ev, Event::disconnected), 1);
+  EXPECT_EQ(count(ev, Event::connected), 2);
+  EXPECT_EQ(count(ev, Event::configured), 2);
+  EXPECT_EQ(d.session->stats().connects, 2u);
+  EXPECT_EQ(emu.connections.load(), 2);
+  EXPECT_STREQ(d.session->last_error(), "the scanner closed the connection");
+}
+
+TEST(SickSession, StallGivesStaleWithinABoundedTime) {
+  auto cfg = fast_recorded(15);  // the real rate
+  cfg.faults.stall_after_scans = 5;
+  cfg.faults.stall_s = 1.0;
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  (void)d.run_until_scans(5, 5000);
+  ASSERT_EQ(d.session->stats().scans, 5u);
+  const auto last = d.session->last_scan_ns();
+  // Poll until the stale event.
+  std::int64_t stale_at = -1;
+  while (d.clock.now_ns() - last < 1000 * kMs) {
+    const Event e = d.session->poll(10 * kMs);
+    if (e == Event::stale) {
+      stale_at = d.clock.now_ns();
+      break;
+    }
+    ASSERT_NE(e, Event::scan) << "a scan during the stall";
+  }
+  ASSERT_GT(stale_at, 0) << "no stale event during a 1 s stall";
+  EXPECT_TRUE(d.session->stale());
+  const double after_ms = double(stale_at - last) / 1e6;
+  EXPECT_GE(after_ms, 200.0);  // not before stale_after
+  EXPECT_LT(after_ms, 300.0);  // and within stale_after + 100 ms
+  // The stream resumes; the flag clears with the next scan.
+  (void)d.run_until_scans(8, 5000);
+  EXPECT_EQ(d.session->stats().scans, 8u);
+  EXPECT_FALSE(d.session->stale());
+  EXPECT_EQ(d.session->stats().stale_events, 1u);
+  EXPECT_EQ(d.session->stats().connects, 1u);  // a stall under reconnect_after keeps the link
+}
+
+TEST(SickSession, LongStallReconnects) {
+  auto cfg = fast_recorded(50);
+  cfg.faults.stall_after_scans = 3;
+  cfg.faults.stall_s = 60;  // longer than the test; the driver must give up on this connection
+  Emulator emu(cfg);
+  hal::MonotonicClock clock;
+  hal::TcpClient link;
+  SessionConfig sc;
+  sc.host = "127.0.0.1";
+  sc.port = emu.port() ? emu.port() : 0;
+  sc.port = emu.start();
+  sc.stale_after_ns = 100 * kMs;
+  sc.reconnect_after_ns = 400 * kMs;
+  sc.backoff_initial_ns = 20 * kMs;
+  auto s = std::make_unique<Session>(sc, link, clock);
+  const auto end = clock.now_ns() + 5000 * kMs;
+  while (s->stats().stall_reconnects == 0 && clock.now_ns() < end) (void)s->poll(20 * kMs);
+  EXPECT_EQ(s->stats().stall_reconnects, 1u);
+  EXPECT_EQ(s->stats().stale_events, 1u);
+  // Reconnected, and the emulator streams again on the new connection.
+  while (s->stats().scans < 6 && clock.now_ns() < end) (void)s->poll(20 * kMs);
+  EXPECT_GE(s->stats().scans, 6u);
+  EXPECT_EQ(s->stats().connects, 2u);
+  emu.stop();
+}
+
+TEST(SickSession, CorruptionIsCountedAndSurvivedB) {
+  auto cfg = fast_recorded();
+  cfg.faults.corrupt_every = 5;
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  (void)d.run_until_scans(80, 20000);
+  EXPECT_EQ(d.session->stats().scans, 80u);
+  const auto corrupted = d.session->framing().checksum_errors;
+  EXPECT_GE(corrupted, 19u);  // 100 sent, every fifth bad
+  EXPECT_EQ(d.session->stats().scans_missed, corrupted);  // each one is a gap in the scan counter
+  EXPECT_EQ(d.session->stats().parse_errors, 0u);
+}
+
+TEST(SickSession, CorruptionIsCountedAndSurvivedA) {
+  auto cfg = fast_recorded();
+  cfg.faults.corrupt_every = 4;
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::a);
+  (void)d.run_until_scans(60, 20000);
+  EXPECT_EQ(d.session->stats().scans, 60u);
+  // CoLa A has no checksum: the damaged token is found by the parser.
+  EXPECT_GE(d.session->stats().parse_errors, 14u);
+  EXPECT_EQ(d.session->last_parse_error(), ParseError::bad_token);
+  EXPECT_EQ(d.session->stats().scans_missed, d.session->stats().parse_errors);
+}
+
+TEST(SickSession, SplitFramesAndGarbage) {
+  auto cfg = fast_recorded(100);
+  cfg.faults.split_chunk = 97;
+  cfg.faults.garbage_every = 3;
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  (void)d.run_until_scans(30, 20000);
+  EXPECT_EQ(d.session->stats().scans, 30u);
+  EXPECT_EQ(d.session->stats().scans_missed, 0u);
+  EXPECT_GE(d.session->framing().garbage_bytes, 7u * 9);
+}
+
+TEST(SickSession, UnansweredRequestTimesOutAndStreamingStillWorks) {
+  auto cfg = fast_recorded();
+  cfg.faults.ignore = {"LMCstartmeas", "LMDscandata"};
+  cfg.faults.stream_on_connect = true;  // the scanner streams anyway
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  // Scans flow while the start-up requests time out one after the other.
+  auto ev = d.run_until_scans(20, 20000);
+  EXPECT_EQ(d.session->stats().scans, 20u);
+  EXPECT_EQ(count(ev, Event::configured), 0);
+  const auto more = d.run_until_scans(150, 20000);
+  ev.insert(ev.end(), more.begin(), more.end());
+  EXPECT_EQ(count(ev, Event::reply_timeout), 2);
+  EXPECT_EQ(count(ev, Event::configured), 1);
+  EXPECT_EQ(d.session->stats().scans, 150u);
+  EXPECT_EQ(d.session->stats().reply_timeouts, 2u);
+  EXPECT_EQ(d.session->state(), State::streaming);
+}
+
+TEST(SickSession, RejectedLoginIsReportedAndRetried) {
+  auto cfg = fast_recorded();
+  cfg.faults.reject_login = true;
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  std::vector<Event> ev;
+  const auto end = d.clock.now_ns() + 2000 * kMs;
+  while (count(ev, Event::rejected) < 2 && d.clock.now_ns() < end) {
+    const Event e = d.session->poll(20 * kMs);
+    if (e != Event::none) ev.push_back(e);
+  }
+  EXPECT_EQ(count(ev, Event::rejected), 2);
+  EXPECT_EQ(d.session->stats().scans, 0u);
+  EXPECT_NE(std::string(d.session->last_error()).find("SetAccessMode"), std::string::npos);
+  EXPECT_TRUE(d.session->stale());
+}
+
+TEST(SickSession, NobodyListeningBacksOff) {
+  std::uint16_t port;
+  {
+    hal::TcpListener l;
+    ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
+    port = l.port();
+  }
+  Driver d(port, Cola::b);
+  std::vector<std::int64_t> attempts;
+  const auto end = d.clock.now_ns() + 700 * kMs;
+  while (d.clock.now_ns() < end) {
+    if (d.session->poll(50 * kMs) == Event::connect_failed) attempts.push_back(d.clock.now_ns());
+  }
+  // Attempts at about 0, 20, 60, 140, 300, 500 ms: the gaps grow to the bound.
+  ASSERT_GE(attempts.size(), 4u);
+  ASSERT_LE(attempts.size(), 8u);
+  for (std::size_t i = 2; i < attempts.size(); ++i) {
+    EXPECT_GE(attempts[i] - attempts[i - 1], (attempts[i - 1] - attempts[i - 2]) * 9 / 10 - 2 * kMs);
+  }
+  EXPECT_EQ(d.session->last_io().status, hal::IoStatus::refused);
+  EXPECT_EQ(d.session->stats().connects, 0u);
+}
+
+TEST(SickSession, PolledScans) {
+  auto cfg = fast_recorded();
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::a, /*stream=*/false);
+  const auto end = d.clock.now_ns() + 3000 * kMs;
+  while (d.session->state() != State::streaming && d.clock.now_ns() < end) (void)d.session->poll(20 * kMs);
+  ASSERT_EQ(d.session->state(), State::streaming);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(d.session->request_scan());
+    Event e = Event::none;
+    while (e != Event::scan && d.clock.now_ns() < end) e = d.session->poll(20 * kMs);
+    ASSERT_EQ(e, Event::scan);
+    EXPECT_TRUE(d.session->scan().polled);
+  }
+  EXPECT_EQ(d.session->stats().scans, 3u);
+  emu.stop();
+  const auto req = emu.requests();
+  EXPECT_EQ(std::count(req.begin(), req.end(), std::string("sRN LMDscandata")), 3);
+  EXPECT_EQ(std::count(req.begin(), req.end(), std::string("sEN LMDscandata")), 0);
+}
