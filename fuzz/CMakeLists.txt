@@ -15,3 +15,25 @@ foreach(target capsule_distance control_step)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   sidestep_warnings(fuzz_${target})
 endforeach()
+
+# The SICK TiM framing and parser: both deframers and the LMDscandata parser.
+foreach(target cola_a_deframer cola_b_deframer lmdscandata)
+  if(target STREQUAL lmdscandata)
+    set(main lmdscandata.cpp)
+  else()
+    set(main cola_deframer.cpp)
+  endif()
+  # The driver's sources are compiled into the target, instrumented, so
+  # that the fuzzer sees their coverage (the library itself is not).
+  add_executable(fuzz_${target} ${main}
+    ${PROJECT_SOURCE_DIR}/drivers/sick_tim/src/cola.cpp
+    ${PROJECT_SOURCE_DIR}/drivers/sick_tim/src/lmdscandata.cpp)
+  target_include_directories(fuzz_${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                     ${PROJECT_SOURCE_DIR}/drivers/sick_tim/include)
+  target_compile_options(fuzz_${target} PRIVATE
+    -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+  sidestep_warnings(fuzz_${target})
+endforeach()
+target_compile_definitions(fuzz_cola_a_deframer PRIVATE SIDESTEP_FUZZ_COLA=Cola::a)
+target_compile_definitions(fuzz_cola_b_deframer PRIVATE SIDESTEP_FUZZ_COLA=Cola::b)

@@ -11,7 +11,7 @@ source tests/deps.sh
 sidestep_install_deps
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz -j "$(nproc)"
-for target in capsule_distance control_step; do
+for target in capsule_distance control_step cola_a_deframer cola_b_deframer lmdscandata; do
   work=build/fuzz-corpus/${target}
   mkdir -p "$work"
   log=build/fuzz/${target}.log
