@@ -61,6 +61,7 @@ sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_sick_framing SOURCES test_sick_framing.cpp LIBS sidestep::sick_tim LABEL drivers)
 sidestep_test(test_sick_session SOURCES test_sick_session.cpp LIBS sidestep::sick_tim_emulator LABEL drivers)
+sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::alloc_counter)
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the
 # sanitizer build: its static library needs the sanitizer runtime, which an

@@ -9,9 +9,9 @@ sidestep_warnings(sidestep_sick_tim)
 sidestep_sanitize(sidestep_sick_tim)
 
 # The device side on loopback (tests, the tool's tests, the simulation).
-add_library(sidestep_sick_tim_emulator STATIC emulator/emulator.cpp)
+add_library(sidestep_sick_tim_emulator STATIC emulator/emulator.cpp emulator/scene.cpp)
 add_library(sidestep::sick_tim_emulator ALIAS sidestep_sick_tim_emulator)
 target_include_directories(sidestep_sick_tim_emulator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/emulator)
-target_link_libraries(sidestep_sick_tim_emulator PUBLIC sidestep::sick_tim)
+target_link_libraries(sidestep_sick_tim_emulator PUBLIC sidestep::sick_tim sidestep::core)
 sidestep_warnings(sidestep_sick_tim_emulator)
 sidestep_sanitize(sidestep_sick_tim_emulator)

@@ -5,6 +5,7 @@
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/human.hpp"
 #include "sidestep/core/kinematics.hpp"
+#include "sidestep/core/legs.hpp"
 #include "sidestep/core/path.hpp"
 #include "sidestep/core/robot_model.hpp"
 #include "sidestep/core/types.hpp"
