@@ -15,3 +15,14 @@ target_include_directories(sidestep_sick_tim_emulator PUBLIC ${CMAKE_CURRENT_SOU
 target_link_libraries(sidestep_sick_tim_emulator PUBLIC sidestep::sick_tim sidestep::core)
 sidestep_warnings(sidestep_sick_tim_emulator)
 sidestep_sanitize(sidestep_sick_tim_emulator)
+
+# sidestep-scan: the commissioning tool (also cross-built: it runs on the
+# industrial PC). CLI11 and nlohmann-json are header-only: the host copies
+# serve every target.
+find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+add_executable(sidestep-scan tool/sidestep_scan.cpp)
+target_link_libraries(sidestep-scan PRIVATE sidestep::sick_tim sidestep::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+sidestep_warnings(sidestep-scan)
+sidestep_sanitize(sidestep-scan)
+install(TARGETS sidestep-scan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,210 @@
+// sidestep-scan: the commissioning check of a SICK TiM/LMS scanner.
+//
+//   sidestep-scan HOST[:PORT] [--cola a|b] [--count N] [--json]
+//
+// Connects (port 2112 by default), runs the start-up sequence (login,
+// encoding, start measurement, run, start streaming), and prints one line
+// per scan: a summary, or with --json an object with telegram_counter,
+// scan_counter, scan_frequency_hz, start_angle_deg, step_deg (the wire
+// angles), ranges_m (null = no echo), rssi (or null) and people (x, y, vx,
+// vy in the scanner frame). Warnings go to stderr. Exit status: 0 after N
+// scans (or on Ctrl-C), 2 cannot connect, 3 the scanner rejected a
+// request, 4 no scan arrived in time, 1 usage.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sidestep/core/legs.hpp"
+#include "sidestep/drivers/sick_tim/session.hpp"
+
+using namespace sidestep;
+using namespace sidestep::drivers::sick_tim;
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+constexpr std::int64_t kSecond = 1'000'000'000;
+
+nlohmann::json scan_json(const Scan& s, const LegPerception<double>& perception) {
+  nlohmann::json j;
+  j["telegram_counter"] = s.telegram_counter;
+  j["scan_counter"] = s.scan_counter;
+  j["scan_frequency_hz"] = s.scan_frequency_centihz / 100.0;
+  const Channel* d = s.distance();
+  j["start_angle_deg"] = d ? d->start_angle_1e4deg / 1e4 : 0.0;
+  j["step_deg"] = d ? d->step_1e4deg / 1e4 : 0.0;
+  nlohmann::json ranges = nlohmann::json::array();
+  if (d) {
+    for (int i = 0; i < d->count; ++i) {
+      const double r = range_m(*d, i);
+      if (std::isnan(r)) ranges.push_back(nullptr);
+      else ranges.push_back(r);
+    }
+  }
+  j["ranges_m"] = std::move(ranges);
+  if (const Channel* q = s.rssi()) {
+    nlohmann::json rssi = nlohmann::json::array();
+    for (int i = 0; i < q->count; ++i) rssi.push_back(q->values[i]);
+    j["rssi"] = std::move(rssi);
+  } else {
+    j["rssi"] = nullptr;
+  }
+  nlohmann::json people = nlohmann::json::array();
+  for (const auto& t : perception.tracker().tracks()) {
+    if (t.state != TrackState::confirmed && t.state != TrackState::stale) continue;
+    people.push_back({{"id", t.id},
+                      {"x", t.p.x()},
+                      {"y", t.p.y()},
+                      {"vx", t.v.x()},
+                      {"vy", t.v.y()},
+                      {"confidence", t.confidence},
+                      {"stale", t.state == TrackState::stale}});
+  }
+  j["people"] = std::move(people);
+  return j;
+}
+
+void print_text(const Scan& s, const LegPerception<double>& perception) {
+  const Channel* d = s.distance();
+  int no_echo = 0;
+  if (d) {
+    for (int i = 0; i < d->count; ++i) no_echo += d->values[i] == 0;
+  }
+  std::printf("scan %u telegram %u  %.2f Hz  %d points %.4f..%.4f deg  %d no echo  RSSI %s  people",
+              s.scan_counter, s.telegram_counter, s.scan_frequency_centihz / 100.0, d ? d->count : 0,
+              d ? angle_deg(*d, 0) : 0.0, d ? angle_deg(*d, d->count - 1) : 0.0, no_echo,
+              s.rssi() ? (s.rssi()->bits == 8 ? "8-bit" : "16-bit") : "none");
+  int n = 0;
+  for (const auto& t : perception.tracker().tracks()) {
+    if (t.state != TrackState::confirmed && t.state != TrackState::stale) continue;
+    std::printf(" (%.2f, %.2f m)", t.p.x(), t.p.y());
+    ++n;
+  }
+  if (n == 0) std::printf(" none");
+  std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sidestep-scan: check a SICK TiM/LMS scanner over SOPAS (TCP) before wiring a cell"};
+  std::string target;
+  std::string cola = "b";
+  int count = 10;
+  bool json = false;
+  double timeout_s = 3.0;
+  std::string password = "F4724744";
+  app.add_option("target", target, "HOST[:PORT] of the scanner (port 2112 if omitted)")->required();
+  app.add_option("--cola", cola, "encoding: a (ASCII) or b (binary)")->check(CLI::IsMember({"a", "b"}));
+  app.add_option("--count", count, "scans to print, 0 for until Ctrl-C")->check(CLI::NonNegativeNumber);
+  app.add_flag("--json", json, "one JSON object per scan");
+  app.add_option("--timeout", timeout_s, "seconds to wait for each reply and for scans")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--password", password, "SetAccessMode level-3 password hash (hex)");
+  CLI11_PARSE(app, argc, argv);
+
+  std::string host = target;
+  std::uint16_t port = 2112;
+  if (const auto colon = target.rfind(':'); colon != std::string::npos) {
+    host = target.substr(0, colon);
+    try {
+      const int p = std::stoi(target.substr(colon + 1));
+      if (p <= 0 || p > 65535) throw std::out_of_range("port");
+      port = static_cast<std::uint16_t>(p);
+    } catch (const std::exception&) {
+      std::fprintf(stderr, "sidestep-scan: bad port in '%s'\n", target.c_str());
+      return 1;
+    }
+  }
+  SessionConfig cfg;
+  cfg.host = host.c_str();
+  cfg.port = port;
+  cfg.cola = cola == "a" ? Cola::a : Cola::b;
+  cfg.password = static_cast<std::uint32_t>(std::stoul(password, nullptr, 16));
+  cfg.connect_timeout_ns = static_cast<std::int64_t>(timeout_s * kSecond);
+  cfg.reply_timeout_ns = static_cast<std::int64_t>(timeout_s * kSecond);
+  cfg.reconnect_after_ns = static_cast<std::int64_t>(2 * timeout_s * kSecond);
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  hal::MonotonicClock clock;
+  hal::TcpClient link;
+  auto session = std::make_unique<Session>(cfg, link, clock);
+  // People in the scanner frame: the identity mount.
+  auto perception = std::make_unique<LegPerception<double>>(ScannerMount<double>{});
+  std::vector<double> ranges(kMaxPoints);
+
+  int printed = 0;
+  const std::int64_t start = clock.now_ns();
+  std::int64_t configured_at = -1;
+  while (!g_stop && (count == 0 || printed < count)) {
+    const Event e = session->poll(100'000'000);
+    switch (e) {
+      case Event::connect_failed:
+        std::fprintf(stderr, "sidestep-scan: cannot connect to %s:%u: %s\n", host.c_str(), port,
+                     hal::to_string(session->last_io().status));
+        return 2;
+      case Event::rejected:
+        std::fprintf(stderr, "sidestep-scan: the scanner rejected a request: %s\n", session->last_error());
+        return 3;
+      case Event::reply_timeout:
+        std::fprintf(stderr, "sidestep-scan: warning: %s within %.1f s; continuing\n", session->last_error(),
+                     timeout_s);
+        break;
+      case Event::disconnected:
+        std::fprintf(stderr, "sidestep-scan: warning: %s; reconnecting\n", session->last_error());
+        break;
+      case Event::configured:
+        configured_at = clock.now_ns();
+        break;
+      case Event::stale:
+        std::fprintf(stderr, "sidestep-scan: warning: no scan for %.2f s\n", cfg.stale_after_ns / 1e9);
+        break;
+      case Event::scan: {
+        const Scan& s = session->scan();
+        if (const Channel* d = s.distance()) {
+          for (int i = 0; i < d->count; ++i) ranges[i] = range_m(*d, i);
+          perception->process(ranges.data(), d->count, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4,
+                              double(session->last_scan_ns() - start) * 1e-9);
+        }
+        if (json) std::printf("%s\n", scan_json(s, *perception).dump().c_str());
+        else print_text(s, *perception);
+        std::fflush(stdout);
+        ++printed;
+        break;
+      }
+      default:
+        break;
+    }
+    // Configured (or still configuring) and nothing came: give up clearly.
+    const std::int64_t since = configured_at >= 0 ? configured_at : start;
+    const std::int64_t limit = configured_at >= 0 ? cfg.reply_timeout_ns : 6 * cfg.reply_timeout_ns;
+    if (printed == 0 && clock.now_ns() - since > limit) {
+      const auto& f = session->framing();
+      std::fprintf(stderr,
+                   "sidestep-scan: no scan from %s:%u within %.1f s (state %s; %llu frames, %llu garbage bytes, "
+                   "%llu parse errors%s)\n",
+                   host.c_str(), port, double(clock.now_ns() - start) / 1e9, to_string(session->state()),
+                   static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
+                   static_cast<unsigned long long>(session->stats().parse_errors),
+                   f.garbage_bytes > 0 && f.frames == 0 ? "; is this a SICK scanner speaking this CoLa?" : "");
+      return 4;
+    }
+  }
+  session->stop();
+  const auto& st = session->stats();
+  std::fprintf(stderr,
+               "sidestep-scan: %d scans; %llu missed, %llu parse errors, %llu checksum errors, %llu reconnects\n",
+               printed, static_cast<unsigned long long>(st.scans_missed),
+               static_cast<unsigned long long>(st.parse_errors),
+               static_cast<unsigned long long>(session->framing().checksum_errors),
+               static_cast<unsigned long long>(st.connects > 0 ? st.connects - 1 : 0));
+  return 0;
+}
