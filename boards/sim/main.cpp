@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool no_plots = false, quiet = false;
   int replay = -1;
+  std::string human_source = "truth";
   std::vector<std::string> sets;
   app.add_option("--scenario", scenario_name, "a shipped scenario name or a YAML file")->capture_default_str();
   app.add_option("--out", out_dir, "output folder")->required();
@@ -52,6 +53,10 @@ int main(int argc, char** argv) {
   app.add_option("--replay", replay, "run campaign run K alone (same --seed), with all outputs")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--set", sets, "override a gain: NAME=VALUE (AvoidanceParams field)");
+  app.add_option("--human-source", human_source,
+                 "truth (the scenario's human) or laser (legs rendered as TiM781S scans, served by the scanner "
+                 "emulator on loopback, read by the real driver and the leg perception)")
+      ->check(CLI::IsMember({"truth", "laser"}))->capture_default_str();
   app.add_flag("--no-plots", no_plots, "do not call the plotting script");
   app.add_flag("--quiet", quiet, "print only errors and the result line");
   CLI11_PARSE(app, argc, argv);
@@ -77,6 +82,10 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (runs > 0 && human_source == "laser") {
+    std::fprintf(stderr, "sidestep-sim: --human-source laser runs single scenarios, not campaigns\n");
+    return 2;
+  }
   if (runs > 0) {
     const double r = rate > 0 ? rate : scenario->rate_hz;
     std::printf("sidestep-sim: campaign of %d randomised runs on %s at %.0f Hz, seed %llu, both strategies\n", runs,
@@ -91,6 +100,7 @@ int main(int argc, char** argv) {
   sidestep::sim::RunOptions opt;
   opt.strategy = strategy == "stop" ? sidestep::sim::Strategy::stop : sidestep::sim::Strategy::avoid;
   opt.rate_hz = rate;
+  opt.human_source = human_source == "laser" ? sidestep::sim::HumanSource::laser : sidestep::sim::HumanSource::truth;
   const auto result = sidestep::sim::run(*scenario, opt);
   if (const auto err = sidestep::sim::write_outputs(result, out_dir); !err.empty()) {
     std::fprintf(stderr, "sidestep-sim: %s\n", err.c_str());
@@ -110,6 +120,12 @@ int main(int argc, char** argv) {
     // Only meaningful where the robot starts at rest and has to react (config2).
     if (scenario->criteria.reaction_distance_m && s.reaction_distance_m >= 0) {
       std::printf("  robot reacted at  d_min %.3f m\n", s.reaction_distance_m);
+    }
+    if (s.laser_scans >= 0) {
+      std::printf("  laser path        %d scans through the driver (%d lost); base position error p50 %.3f m, "
+                  "p95 %.3f m, max %.3f m; first estimate at %.2f s; %d steps with the person near and no estimate\n",
+                  s.laser_scans, s.laser_scans_lost, s.laser_error_p50_m, s.laser_error_p95_m, s.laser_error_max_m,
+                  s.laser_first_estimate_s, s.laser_steps_without_estimate);
     }
     std::printf("  max |qd|/limit    %.3f, max joint accel %.2f rad/s^2, max command step %.4f rad\n",
                 s.max_joint_speed_ratio, s.max_joint_accel_rad_s2, s.max_command_step_rad);

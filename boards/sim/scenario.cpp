@@ -137,6 +137,20 @@ Scenario parse(const YAML::Node& root) {
   } else {
     throw Error{"human: missing (give one keyframe far away for an empty cell)"};
   }
+  if (const auto l = root["laser"]) {
+    s.laser.x_m = l["x"].as<double>(s.laser.x_m);
+    s.laser.y_m = l["y"].as<double>(s.laser.y_m);
+    s.laser.height_above_floor_m = l["height_above_floor_m"].as<double>(s.laser.height_above_floor_m);
+    s.laser.yaw_rad = l["yaw_deg"].as<double>(s.laser.yaw_rad / kDeg) * kDeg;
+    s.laser.rate_hz = l["rate_hz"].as<double>(s.laser.rate_hz);
+    const std::string cola = l["cola"].as<std::string>("b");
+    if (cola != "a" && cola != "b") throw Error{"laser.cola: '" + cola + "' (a or b)"};
+    s.laser.cola_a = cola == "a";
+    s.laser.table_legs = l["table_legs"].as<bool>(s.laser.table_legs);
+    s.laser.noise_m = l["noise_m"].as<double>(s.laser.noise_m);
+    if (!(s.laser.rate_hz > 0 && s.laser.rate_hz <= 50)) throw Error{"laser.rate_hz: in (0, 50]"};
+    if (!(s.laser.noise_m >= 0 && s.laser.noise_m < 0.1)) throw Error{"laser.noise_m: in [0, 0.1)"};
+  }
   s.hold_goal_in_safety_zone = root["hold_goal_in_safety_zone"].as<bool>(false);
   s.working_guard_m = root["working_guard_m"].as<double>(s.working_guard_m);
   if (const auto st = root["stop"]) {

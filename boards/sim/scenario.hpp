@@ -27,6 +27,18 @@ struct Criteria {
   std::optional<double> reaction_speed_mps;      ///< TCP speed that counts as "starts to move" (default 0.02)
 };
 
+/// The laser scanner of the cell (used with --human-source laser).
+struct LaserSetup {
+  double x_m = 0.45, y_m = 0.0;      ///< robot base frame
+  double height_above_floor_m = 0.30;///< scan plane: shin height
+  double yaw_rad = 0.0;              ///< the scanner's forward axis
+  double rate_hz = 15.0;
+  bool cola_a = false;               ///< CoLa A instead of B on the loopback link
+  bool table_legs = true;            ///< the robot table's four legs (5 cm) are in the scene
+  double table_half_x_m = 0.30, table_half_y_m = 0.40;
+  double noise_m = 0.01;             ///< half-width of the (seeded) range noise
+};
+
 struct Scenario {
   std::string name, description, source;
   double rate_hz = 25;
@@ -52,6 +64,7 @@ struct Scenario {
   double stop_resume_m = 0.6;      ///< and resume above this
   double stop_ramp_s = 0.2;        ///< speed override ramp (both ways)
   Criteria criteria{};
+  LaserSetup laser{};
 };
 
 /// Loads a scenario: NAME (a file in the shipped scenarios folder) or a path.

@@ -2,6 +2,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <memory>
+
+#include "laser.hpp"
+
 #include <filesystem>
 #include <fstream>
 
@@ -126,10 +131,54 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   bool below_allowed = false;
   const int steps = static_cast<int>(std::ceil(s.duration_s * sum.rate_hz));
 
+  // The laser path: the controller's human base comes from the driver and
+  // the leg perception; the statistics always use the ground truth.
+  std::unique_ptr<LaserHuman> laser;
+  ObstacleSet<double> truth_obstacles;
+  RobotCapsuleSet<double> robot_caps;
+  if (opt.human_source == HumanSource::laser) {
+    sum.human_source = "laser";
+    laser = std::make_unique<LaserHuman>(s);
+    if (const std::string err = laser->start(); !err.empty()) {
+      sum.failed.push_back(err);
+      return res;
+    }
+  }
+
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt;
     human_at(s, t, hp, hv);
     (void)human_capsules(hp, hv, HumanDimensions<double>{}, obstacles);
+    if (laser) {
+      truth_obstacles = obstacles;
+      const HumanBodyPose<double> truth = human_pose_at(s, t);
+      const HumanBodyPose<double> a = human_pose_at(s, t - 1e-3), b = human_pose_at(s, t + 1e-3);
+      const Vec2<double> v_truth((b.x_m - a.x_m) / 2e-3, (b.y_m - a.y_m) / 2e-3);
+      laser->update(t, truth, v_truth);
+      Vec2<double> pe, ve;
+      if (laser->estimate(t, pe, ve)) {
+        HumanBodyPose<double> est = truth;
+        est.x_m = pe.x();
+        est.y_m = pe.y();
+        HumanSkeleton<double> he = skeleton_from_pose(s.dims, est), hve = hv;
+        const Vec3<double> dv(ve.x() - v_truth.x(), ve.y() - v_truth.y(), 0.0);
+        hve.torso_bottom += dv;
+        hve.head_top += dv;
+        for (int i = 0; i < 2; ++i) {
+          hve.shoulder[i] += dv;
+          hve.elbow[i] += dv;
+          hve.hand[i] += dv;
+        }
+        (void)human_capsules(he, hve, HumanDimensions<double>{}, obstacles);
+        auto& ls = laser->stats();
+        ls.errors_m.push_back((pe - Vec2<double>(truth.x_m, truth.y_m)).norm());
+        ++ls.steps_estimated;
+        if (ls.first_estimate_t_s < 0) ls.first_estimate_t_s = t;
+      } else {
+        obstacles.clear();  // nobody seen: the controller knows of no human
+        if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) ++laser->stats().steps_without;
+      }
+    }
     const int seg = goal.segment;
     // The guard of CA-off segments, on the distance of the previous cycle.
     if (s.working_guard_m > 0) {
@@ -142,6 +191,17 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     in.avoidance_enabled = opt.strategy == Strategy::avoid && ca;
     const StepStatus st = control_step(model, s.params, state, in, obstacles, out);
     if (st != StepStatus::ok) ++sum.step_errors;  // the command is zero: hold
+    // The distance that counts: to the real human (the same as the
+    // controller's unless the laser path estimates the human).
+    double d_true = out.d_min_m;
+    if (laser) {
+      KinematicsData<double, 7> kt;
+      forward_kinematics(model.chain, in.q_rad, kt);
+      place_robot_capsules(model, kt, robot_caps);
+      SetDistance<double, kMaxRobotCapsules> md;
+      d_true = min_distance(robot_caps, truth_obstacles, md) == DistanceStatus::ok ? md.closest.distance
+                                                                                    : -1.0;
+    }
     VecN<double, 7> qd = out.qd_cmd;
     bool hold = false;
     const char* mode = in.avoidance_enabled ? (path[seg].avoidance_enabled ? "avoid" : "guard") : "working";
@@ -164,10 +224,10 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     for (int i = 0; i < 7; ++i) qd_real[i] = std::clamp(qd_real[i], -model.qd_max_radps[i], model.qd_max_radps[i]);
 
     // Statistics.
-    if (k == 0 && out.d_min_m <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
-    sum.min_distance_m = std::min(sum.min_distance_m, out.d_min_m);
-    if (out.d_min_m <= 0) sum.contact = true;
-    if (out.d_min_m <= min_allowed) below_allowed = true;
+    if (k == 0 && d_true <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
+    sum.min_distance_m = std::min(sum.min_distance_m, d_true);
+    if (d_true <= 0) sum.contact = true;
+    if (d_true <= min_allowed) below_allowed = true;
     for (int i = 0; i < 7; ++i) {
       sum.max_joint_speed_ratio = std::max(sum.max_joint_speed_ratio, std::abs(qd_real[i]) / model.qd_max_radps[i]);
       if (k > 0) {
@@ -180,13 +240,14 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     Mat3N<double, 7> J;
     eef_position_jacobian(kin, J);
     const double ee_speed = (J * qd_real).norm();
-    if (sum.reaction_distance_m < 0 && ee_speed > reaction_speed && t > 0.5) sum.reaction_distance_m = out.d_min_m;
-    if (out.d_min_m <= sum.min_distance_m) {
+    if (sum.reaction_distance_m < 0 && ee_speed > reaction_speed && t > 0.5) sum.reaction_distance_m = d_true;
+    if (d_true <= sum.min_distance_m) {
+      const ObstacleSet<double>& real = laser ? truth_obstacles : obstacles;
       res.human_at_closest.clear();
-      for (int j = 0; j < obstacles.size(); ++j) res.human_at_closest.push_back(obstacles[j]);
+      for (int j = 0; j < real.size(); ++j) res.human_at_closest.push_back(real[j]);
     }
     if (opt.keep_trace) {
-      res.trace.push_back({t, in.q_rad, qd_real, kin.tcp.p, in.goal_m, ee_speed, out.d_min_m, out.v_rel_mps,
+      res.trace.push_back({t, in.q_rad, qd_real, kin.tcp.p, in.goal_m, ee_speed, d_true, out.v_rel_mps,
                            out.p_robot, out.p_obstacle, out.robot_capsule, out.obstacle_capsule, seg, mode,
                            out.gamma, out.beta, hold});
     }
@@ -205,6 +266,20 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   forward_kinematics(model.chain, in.q_rad, kin);
   sum.final_error_m = (kin.tcp.p - end).norm();
   sum.goal_reached = goal.finished && sum.final_error_m < s.criteria.final_error_at_most_m;
+  if (laser) {
+    auto& ls = laser->stats();
+    sum.laser_scans = ls.scans;
+    sum.laser_scans_lost = ls.scans_lost;
+    sum.laser_steps_without_estimate = ls.steps_without;
+    sum.laser_first_estimate_s = ls.first_estimate_t_s;
+    if (!ls.errors_m.empty()) {
+      std::vector<double> e = ls.errors_m;
+      std::sort(e.begin(), e.end());
+      sum.laser_error_p50_m = e[e.size() / 2];
+      sum.laser_error_p95_m = e[std::min(e.size() - 1, e.size() * 95 / 100)];
+      sum.laser_error_max_m = e.back();
+    }
+  }
 
   // Criteria.
   auto fail = [&](const std::string& why) { sum.failed.push_back(why); };
@@ -246,8 +321,19 @@ std::string summary_json(const Summary& s) {
                       {"max_command_step_rad", s.max_command_step_rad},
                       {"reaction_distance_m", s.reaction_distance_m < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.reaction_distance_m)},
                       {"step_errors", s.step_errors},
+                      {"human_source", s.human_source},
                       {"passed", s.passed},
                       {"failed", s.failed}};
+  if (s.laser_scans >= 0) {
+    auto opt = [](double v) { return v < 0 ? nlohmann::json(nullptr) : nlohmann::json(v); };
+    j["laser"] = {{"scans", s.laser_scans},
+                  {"scans_lost", s.laser_scans_lost},
+                  {"steps_without_estimate_near", s.laser_steps_without_estimate},
+                  {"first_estimate_s", opt(s.laser_first_estimate_s)},
+                  {"position_error_p50_m", opt(s.laser_error_p50_m)},
+                  {"position_error_p95_m", opt(s.laser_error_p95_m)},
+                  {"position_error_max_m", opt(s.laser_error_max_m)}};
+  }
   return j.dump(2);
 }
 

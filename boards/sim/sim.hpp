@@ -9,11 +9,16 @@
 namespace sidestep::sim {
 
 enum class Strategy { avoid, stop };
+/// Where the controller's human comes from: the scenario's ground truth,
+/// or the laser path (emulated TiM781S on loopback, the real driver, leg
+/// perception) for the base position, the arms still from ground truth.
+enum class HumanSource { truth, laser };
 
 struct RunOptions {
   Strategy strategy = Strategy::avoid;
   double rate_hz = 0;       ///< 0: the scenario's
   bool keep_trace = true;   ///< record every step (off for campaigns)
+  HumanSource human_source = HumanSource::truth;
 };
 
 struct TraceRow {
@@ -38,6 +43,12 @@ struct Summary {
   double max_joint_speed_ratio = 0, max_joint_accel_rad_s2 = 0, max_command_step_rad = 0;
   double reaction_distance_m = -1;  ///< d_min when the TCP first moved faster than the reaction speed
   int step_errors = 0;
+  std::string human_source = "truth";
+  /// Laser source only: scans through the driver, base-position error
+  /// (m) over the steps with an estimate, and steps with the person near
+  /// (within 2.5 m) but no estimate.
+  int laser_scans = -1, laser_scans_lost = 0, laser_steps_without_estimate = 0;
+  double laser_error_p50_m = -1, laser_error_p95_m = -1, laser_error_max_m = -1, laser_first_estimate_s = -1;
   bool passed = false;
   std::vector<std::string> failed;
 };

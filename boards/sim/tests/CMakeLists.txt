@@ -38,6 +38,17 @@ foreach(rate ${campaign_rates})
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
   set_tests_properties(sim.campaign.${rate}Hz PROPERTIES LABELS sim TIMEOUT 900)
 endforeach()
+# The laser path in the loop: the three paper configurations with the
+# human's base position from the emulated TiM781S, the real driver and the
+# leg perception. Criteria as with ground truth; p95 base error <= 6 cm.
+foreach(scenario config1-y config2 config3)
+  add_test(NAME sim.${scenario}.laser
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 -DEXPECT=pass
+                   "-DARGS=--human-source;laser" -DLASER_P95_MAX=0.06
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-laser
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+  set_tests_properties(sim.${scenario}.laser PROPERTIES LABELS sim)
+endforeach()
 # A malformed scenario is refused with the file and the field named.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml "name: bad\npath:\n  - {type: spline, to: [0, 0, 0], speed_mps: 1}\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
 add_test(NAME sim.bad_scenario_is_refused

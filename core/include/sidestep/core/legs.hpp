@@ -227,6 +227,8 @@ struct TrackerParams {
   double lost_s = 1.0;        ///< no update for this long: dropped
   double v_max_mps = 3.0;     ///< velocity estimates are clamped to this (walking and running)
   double one_leg_weight = 0.6;///< confidence weight of a one-leg observation
+  double one_leg_alpha_scale = 0.3;  ///< a lone leg is up to a stride from the person's centre: a weak
+                                     ///< position update, and none of the velocity
 };
 
 template <typename S>
@@ -333,8 +335,12 @@ class PersonTracker {
   void correct(Track<S>& k, const PersonObservation<S>& o, S t_s) noexcept {
     const S dt = t_s - k.last_seen_s;
     const Vec2<S> r = o.p - k.p;  // innovation against the prediction
-    k.p += S(prm_.alpha) * r;
-    if (dt > S(1e-6)) k.v += (S(prm_.beta) / dt) * r;
+    if (o.both_legs) {
+      k.p += S(prm_.alpha) * r;
+      if (dt > S(1e-6)) k.v += (S(prm_.beta) / dt) * r;
+    } else {
+      k.p += S(prm_.alpha * prm_.one_leg_alpha_scale) * r;
+    }
     const S vn = k.v.norm();
     if (vn > S(prm_.v_max_mps)) k.v *= S(prm_.v_max_mps) / vn;
     k.last_seen_s = t_s;

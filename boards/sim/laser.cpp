@@ -1,0 +1,116 @@
+#include "laser.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "emulator.hpp"
+#include "scene.hpp"
+#include "sidestep/drivers/sick_tim/session.hpp"
+#include "sidestep/hal/byte_stream.hpp"
+
+namespace sidestep::sim {
+
+namespace st = drivers::sick_tim;
+
+namespace {
+constexpr std::int64_t kMs = 1'000'000;
+}
+
+LaserHuman::LaserHuman(const Scenario& s)
+    : setup_(s.laser),
+      floor_z_m_(s.keyframes.empty() ? 0.0 : s.keyframes.front().pose.floor_z_m),
+      clock_(std::make_unique<hal::MonotonicClock>()),
+      link_(std::make_unique<hal::TcpClient>()),
+      scan_(std::make_unique<st::Scan>()),
+      ranges_(st::kMaxPoints) {
+  ScannerMount<double> m{setup_.x_m, setup_.y_m, floor_z_m_ + setup_.height_above_floor_m, setup_.yaw_rad, false};
+  perception_ = std::make_unique<LegPerception<double>>(m);
+}
+
+LaserHuman::~LaserHuman() {
+  if (session_) session_->stop();
+  if (emu_) emu_->stop();
+}
+
+std::string LaserHuman::start() {
+  st::EmulatorConfig ec;
+  ec.manual = true;
+  emu_ = std::make_unique<st::Emulator>(ec);
+  const std::uint16_t port = emu_->start();
+  if (port == 0) return "laser: cannot start the scanner emulator on 127.0.0.1";
+  st::SessionConfig sc;
+  sc.host = "127.0.0.1";
+  sc.port = port;
+  sc.cola = setup_.cola_a ? st::Cola::a : st::Cola::b;
+  // Simulated time runs faster than the wall clock: no staleness from the
+  // wall clock here; the simulation waits for each scan instead.
+  sc.stale_after_ns = 3600'000 * kMs;
+  sc.reconnect_after_ns = 3600'000 * kMs;
+  session_ = std::make_unique<st::Session>(sc, *link_, *clock_);
+  const std::int64_t end = clock_->now_ns() + 5000 * kMs;
+  while (session_->state() != st::State::streaming && clock_->now_ns() < end) {
+    const st::Event e = session_->poll(50 * kMs);
+    if (e == st::Event::rejected || e == st::Event::connect_failed) {
+      return std::string("laser: the driver could not start: ") + session_->last_error();
+    }
+  }
+  if (session_->state() != st::State::streaming || !emu_->wait_streaming(2.0)) {
+    return "laser: the driver did not reach streaming within 5 s";
+  }
+  return {};
+}
+
+void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2<double>& truth_velocity) {
+  const double speed = truth_velocity.norm();
+  walked_m_ += speed * std::max(0.0, t - last_t_);
+  last_t_ = t;
+  if (t + 1e-9 < next_scan_t_) return;
+  next_scan_t_ += 1.0 / setup_.rate_hz;
+  // The scene: the person's legs (swinging while walking, about 1.4 m per
+  // gait cycle) and the robot table's legs.
+  st::Scene scene;
+  const double swing = std::min(0.25, 0.35 * speed) * std::sin(2 * 3.14159265358979323846 * walked_m_ / 1.4);
+  const double heading = speed > 0.05 ? std::atan2(truth_velocity.y(), truth_velocity.x()) : truth.yaw_rad;
+  st::add_person_legs(scene, truth.x_m, truth.y_m, heading, swing);
+  if (setup_.table_legs) {
+    for (const double sx : {-1.0, 1.0}) {
+      for (const double sy : {-1.0, 1.0}) {
+        scene.circles.push_back({sx * setup_.table_half_x_m, sy * setup_.table_half_y_m, 0.025});
+      }
+    }
+  }
+  const ScannerMount<double> mount = perception_->mount();
+  st::render_scan(scene, mount, st::ScanGeometry{}, *scan_, setup_.noise_m, ++scan_index_);
+  if (!emu_->publish(*scan_)) {
+    ++stats_.scans_lost;
+    return;
+  }
+  // Lockstep: wait for this scan to come through the driver.
+  const std::uint64_t before = session_->stats().scans;
+  const std::int64_t end = clock_->now_ns() + 1000 * kMs;
+  while (session_->stats().scans == before && clock_->now_ns() < end) (void)session_->poll(100 * kMs);
+  if (session_->stats().scans == before) {
+    ++stats_.scans_lost;
+    return;
+  }
+  const st::Channel* d = session_->scan().distance();
+  if (!d) {
+    ++stats_.scans_lost;
+    return;
+  }
+  for (int i = 0; i < d->count; ++i) ranges_[std::size_t(i)] = st::range_m(*d, i);
+  perception_->process(ranges_.data(), d->count, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4, t);
+  last_scan_t_ = t;
+  ++stats_.scans;
+}
+
+bool LaserHuman::estimate(double t, Vec2<double>& p, Vec2<double>& v) const {
+  const Track<double>* k = perception_->tracker().nearest(Vec2<double>::Zero());
+  if (!k) return false;
+  const double dt = last_scan_t_ >= 0 ? t - last_scan_t_ : 0.0;
+  p = k->p + k->v * dt;
+  v = k->v;
+  return true;
+}
+
+}  // namespace sidestep::sim
