@@ -60,7 +60,7 @@ sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal s
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_sick_framing SOURCES test_sick_framing.cpp LIBS sidestep::sick_tim LABEL drivers)
-sidestep_test(test_sick_session SOURCES test_sick_session.cpp LIBS sidestep::sick_tim_emulator LABEL drivers)
+sidestep_test(test_sick_session SOURCES test_sick_session.cpp LIBS sidestep::sick_tim_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_scan_tool SOURCES test_scan_tool.cpp
               LIBS sidestep::sick_tim_emulator nlohmann_json::nlohmann_json LABEL drivers)
 # In a cross build the tool runs under the same emulator as the tests.

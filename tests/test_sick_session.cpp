@@ -4,12 +4,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "emulator.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
+#include "sidestep/hal/alloc_counter.hpp"
 
 using namespace sidestep::drivers::sick_tim;
 namespace hal = sidestep::hal;
@@ -296,4 +300,85 @@ TEST(SickSession, PolledScans) {
   const auto req = emu.requests();
   EXPECT_EQ(std::count(req.begin(), req.end(), std::string("sRN LMDscandata")), 3);
   EXPECT_EQ(std::count(req.begin(), req.end(), std::string("sEN LMDscandata")), 0);
+}
+
+TEST(SickSession, StreamingAllocatesNothing) {
+  auto cfg = fast_recorded(200);
+  Emulator emu(cfg);
+  Driver d(emu.start(), Cola::b);
+  (void)d.run_until_scans(5, 5000);
+  ASSERT_EQ(d.session->state(), State::streaming);
+  // The driver thread from here on: poll, read, deframe, parse, counters.
+  const auto end = d.clock.now_ns() + 5000 * kMs;
+  sidestep::hal::alloc_count_start();
+  while (d.session->stats().scans < 40 && d.clock.now_ns() < end) (void)d.session->poll(20 * kMs);
+  const auto n = sidestep::hal::alloc_count_stop();
+  EXPECT_EQ(d.session->stats().scans, 40u);
+  EXPECT_EQ(n, 0);
+}
+
+TEST(SickSession, EmulatorRepliesMatchTheRealScanner) {
+  // The replies a real TiM781S sent (the recording) to requests the
+  // emulator answers, compared byte for byte.
+  std::ifstream f(kRecording, std::ios::binary);
+  const std::vector<std::uint8_t> all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::vector<std::vector<std::uint8_t>> recorded_replies;
+  for (std::size_t i = 0; i + 8 < all.size() && recorded_replies.size() < 80;) {
+    const std::uint32_t len = (std::uint32_t(all[i + 4]) << 24) | (std::uint32_t(all[i + 5]) << 16) |
+                              (std::uint32_t(all[i + 6]) << 8) | all[i + 7];
+    recorded_replies.emplace_back(all.begin() + long(i), all.begin() + long(i + 9 + len));
+    i += 9 + len;
+  }
+  auto recorded_reply = [&](const std::string& head) -> std::vector<std::uint8_t> {
+    for (const auto& r : recorded_replies) {
+      if (std::string(r.begin() + 8, r.begin() + 8 + long(std::min(head.size(), r.size() - 9))) == head) return r;
+    }
+    return {};
+  };
+  EmulatorConfig cfg = fast_recorded();
+  Emulator emu(cfg);
+  hal::TcpClient c;
+  ASSERT_TRUE(c.connect("127.0.0.1", emu.start(), 1000 * kMs).ok());
+  struct Case {
+    const char* request;
+    std::vector<Arg> args;
+    const char* reply_head;
+  };
+  const std::vector<Case> cases = {{"sWN EIHstCola", {{1, 1}}, "sWA EIHstCola"},
+                                   {"sRN SCdevicestate", {}, "sRA SCdevicestate"},
+                                   {"sMN LMCstartmeas", {}, "sAN LMCstartmeas"},
+                                   {"sMN Run", {}, "sAN Run"},
+                                   {"sEN LMDscandata", {{1, 1}}, "sEA LMDscandata"}};
+  auto d = std::make_unique<Deframer>(Cola::b);
+  int compared = 0;
+  for (const auto& k : cases) {
+    const auto want = recorded_reply(k.reply_head);
+    ASSERT_FALSE(want.empty()) << k.reply_head << " is not in the recording";
+    std::vector<std::uint8_t> req(64);
+    req.resize(encode_command(Cola::b, k.request, k.args, req));
+    ASSERT_TRUE(c.write_all(req, 100 * kMs).ok());
+    // Read until the reply (scans may follow the last one).
+    std::span<const std::uint8_t> p;
+    bool got = false;
+    const auto end = hal::MonotonicClock{}.now_ns() + 1000 * kMs;
+    std::uint8_t buf[4096];
+    while (!got && hal::MonotonicClock{}.now_ns() < end) {
+      const auto r = c.read_some(buf, 50 * kMs);
+      if (!r.ok()) continue;
+      (void)d->push(std::span<const std::uint8_t>(buf, r.bytes));
+      while (d->next(p)) {
+        if (std::string(p.begin(), p.begin() + long(std::min(p.size(), std::strlen(k.reply_head)))) == k.reply_head) {
+          std::vector<std::uint8_t> framed(p.size() + 9);
+          framed.resize(frame_payload(Cola::b, p, framed));
+          EXPECT_EQ(framed, want) << k.reply_head;
+          got = true;
+          ++compared;
+          break;
+        }
+      }
+    }
+    EXPECT_TRUE(got) << "no reply to " << k.request;
+  }
+  EXPECT_EQ(compared, 5);
+  emu.stop();
 }

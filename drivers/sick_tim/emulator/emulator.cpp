@@ -190,7 +190,8 @@ void Emulator::answer(hal::FdStream& fd, Cola c, const Bytes& p, bool& streaming
     const bool ok = !cfg_.faults.reject_login && pw == cfg_.password;
     reply("sAN SetAccessMode", {Arg{ok ? 1u : 0u, 1}});
   } else if (t.type == "sWN" && name == "EIHstCola") {
-    reply("sWA EIHstCola", {});
+    // A write's acknowledgement ends with a space, as the real scanner's does.
+    (void)send_frame(fd, c, text("sWA EIHstCola "), false);
   } else if (t.type == "sRN" && name == "FirmwareVersion") {
     if (c == Cola::b) {
       Bytes pl = text("sRA FirmwareVersion ");
