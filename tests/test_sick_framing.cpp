@@ -12,18 +12,15 @@
 
 #include "sidestep/drivers/sick_tim/cola.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
+#include "support/test_data.hpp"
 
 using namespace sidestep::drivers::sick_tim;
-using Bytes = std::vector<std::uint8_t>;
+using sidestep::test::Bytes;
+using sidestep::test::read_file;
 
 namespace {
 
-const std::string kData = SIDESTEP_TEST_DATA_DIR "/sick/";
-
-Bytes read_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return Bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+const std::string kData = sidestep::test::kSickData;
 
 Bytes hex(const std::string& h) {
   Bytes out;
