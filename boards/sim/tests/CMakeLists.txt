@@ -62,3 +62,20 @@ add_test(NAME sim.config3.deterministic
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/determinism
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_deterministic.cmake)
 set_tests_properties(sim.config3.deterministic PROPERTIES LABELS sim)
+# The laser path is deterministic too: the simulation waits for each scan.
+add_test(NAME sim.config3.laser_deterministic
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25 "-DARGS=--human-source;laser"
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/determinism-laser
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_deterministic.cmake)
+set_tests_properties(sim.config3.laser_deterministic PROPERTIES LABELS sim)
+# The controller really runs on the laser estimate: with the scanner turned
+# away (the person in its 90 deg blind sector), nobody is seen, the robot
+# does not avoid, and config1-y's criteria fail.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/../scenarios/config1-y.yaml blind)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/config1-y-blind-laser.yaml "${blind}\nlaser: {yaw_deg: 180}\n")
+add_test(NAME sim.config1-y.blind_laser_fails
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config1-y-blind-laser.yaml
+                 -DRATE=25 -DEXPECT=fail "-DARGS=--human-source;laser"
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/blind-laser
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config1-y.blind_laser_fails PROPERTIES LABELS sim)

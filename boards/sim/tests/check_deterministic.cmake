@@ -1,9 +1,13 @@
 # ctest driver: two runs of the same scenario give identical trace.csv and
-# summary.json, byte for byte. Inputs: SIM, SCENARIO, RATE, OUT.
+# summary.json, byte for byte. Inputs: SIM, SCENARIO, RATE, OUT, ARGS
+# (extra sim arguments, ;-separated).
 foreach(n 1 2)
   file(REMOVE_RECURSE "${OUT}/${n}")
-  execute_process(COMMAND ${SIM} --scenario ${SCENARIO} --rate ${RATE} --out ${OUT}/${n} --no-plots --quiet
+  execute_process(COMMAND ${SIM} --scenario ${SCENARIO} --rate ${RATE} --out ${OUT}/${n} --no-plots --quiet ${ARGS}
                   RESULT_VARIABLE rc)
+  if(NOT EXISTS "${OUT}/${n}/summary.json")
+    message(FATAL_ERROR "run ${n} wrote no summary.json (exit ${rc})")
+  endif()
 endforeach()
 foreach(f trace.csv summary.json)
   file(SHA256 "${OUT}/1/${f}" a)
