@@ -8,3 +8,12 @@ namespace sidestep {
 SIDESTEP_FOR_SHIPPED_CONFIGS(SIDESTEP_INSTANTIATE_CONFIG)
 #undef SIDESTEP_INSTANTIATE_CONFIG
 }  // namespace sidestep
+
+// The leg perception, compiled here too so that it is checked under the
+// core's flags (users instantiate it implicitly; no extern declaration).
+namespace sidestep {
+template class PersonTracker<double, 8>;
+template class PersonTracker<float, 8>;
+template class LegPerception<double>;
+template class LegPerception<float>;
+}  // namespace sidestep
