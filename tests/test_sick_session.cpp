@@ -148,6 +148,7 @@ TEST(SickSession, StallGivesStaleWithinABoundedTime) {
   ASSERT_GT(stale_at, 0) << "no stale event during a 1 s stall";
   EXPECT_TRUE(d.session->stale());
   const double after_ms = double(stale_at - last) / 1e6;
+  RecordProperty("stale_after_ms", std::to_string(after_ms));
   EXPECT_GE(after_ms, 200.0);  // not before stale_after
   EXPECT_LT(after_ms, 300.0);  // and within stale_after + 100 ms
   // The stream resumes; the flag clears with the next scan.
@@ -194,6 +195,8 @@ TEST(SickSession, CorruptionIsCountedAndSurvivedB) {
   const auto corrupted = d.session->framing().checksum_errors;
   EXPECT_GE(corrupted, 19u);  // 100 sent, every fifth bad
   EXPECT_EQ(d.session->stats().scans_missed, corrupted);  // each one is a gap in the scan counter
+  RecordProperty("checksum_errors", std::to_string(corrupted));
+  RecordProperty("corrupted_sent", std::to_string(emu.corrupted_sent.load()));
   EXPECT_EQ(d.session->stats().parse_errors, 0u);
 }
 
