@@ -15,6 +15,7 @@
 #include <cstring>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "sidestep/hal/alloc_counter.hpp"
 #include "sidestep/hal/byte_stream.hpp"
@@ -202,4 +203,74 @@ TEST(HalBackoff, DoublesToTheBoundAndResets) {
   EXPECT_EQ(b.next(), 1000 * kMs);
   b.reset();
   EXPECT_EQ(b.next(), 100 * kMs);
+}
+
+TEST(HalTcp, ReconnectWithBoundedBackoffOnTheCallersClock) {
+  std::uint16_t port;
+  {
+    TcpListener l;
+    ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
+    port = l.port();
+  }
+  ManualClock clock;  // the test drives time
+  TcpClient c;
+  EXPECT_EQ(c.reconnect(clock.now_ns(), 100 * kMs).status, IoStatus::not_open);  // no target yet
+  c.set_target("127.0.0.1", port, Backoff(100 * kMs, 400 * kMs));
+  // Nobody listens: each failed attempt pushes the next one out, 100, 200, 400, 400 ms.
+  std::vector<std::int64_t> gaps;
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_TRUE(c.reconnect_due(clock.now_ns()));
+    EXPECT_EQ(c.reconnect(clock.now_ns(), 100 * kMs).status, IoStatus::refused);
+    gaps.push_back(c.next_attempt_ns() - clock.now_ns());
+    // Not due before then: no attempt is made.
+    clock.advance_ns(gaps.back() - 1);
+    EXPECT_FALSE(c.reconnect_due(clock.now_ns()));
+    EXPECT_EQ(c.reconnect(clock.now_ns(), 100 * kMs).status, IoStatus::timeout);
+    clock.advance_ns(1);
+  }
+  EXPECT_EQ(gaps, (std::vector<std::int64_t>{100 * kMs, 200 * kMs, 400 * kMs, 400 * kMs}));
+  // The device comes up on that port: the next due attempt connects.
+  TcpListener l;
+  ASSERT_TRUE(l.listen("127.0.0.1", port).ok());
+  EXPECT_TRUE(c.reconnect(clock.now_ns(), 1000 * kMs).ok());
+  EXPECT_TRUE(c.is_open());
+  // The connection fails later: closed, and the back-off continues until
+  // the caller says the link proved good.
+  c.schedule_reconnect(clock.now_ns());
+  EXPECT_FALSE(c.is_open());
+  EXPECT_EQ(c.next_attempt_ns() - clock.now_ns(), 400 * kMs);
+  c.reset_backoff();
+  c.schedule_reconnect(clock.now_ns());
+  EXPECT_EQ(c.next_attempt_ns() - clock.now_ns(), 100 * kMs);
+}
+
+TEST(HalTcp, CloseGracefullyDeliversEverythingThenEndOfStream) {
+  TcpListener l;
+  ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
+  TcpClient c;
+  ASSERT_TRUE(c.connect("127.0.0.1", l.port(), 1000 * kMs).ok());
+  FdStream server;
+  ASSERT_TRUE(l.accept(server, 1000 * kMs).ok());
+  std::vector<std::uint8_t> big(200000, 0x5a);
+  // The peer reads everything, then sees the end of the stream, and closes.
+  std::thread peer([&] {
+    std::size_t got = 0;
+    std::array<std::uint8_t, 4096> buf{};
+    for (;;) {
+      const auto r = server.read_some(buf, 2000 * kMs);
+      if (!r.ok()) {
+        EXPECT_EQ(r.status, IoStatus::closed);
+        break;
+      }
+      got += r.bytes;
+    }
+    EXPECT_EQ(got, big.size());
+    server.close();
+  });
+  ASSERT_TRUE(c.write_all(big, 2000 * kMs).ok());
+  const auto t0 = MonotonicClock{}.now_ns();
+  c.close_gracefully(2000 * kMs);
+  EXPECT_LT(MonotonicClock{}.now_ns() - t0, 1500 * kMs);  // returned on the peer's close, not the timeout
+  EXPECT_FALSE(c.is_open());
+  peer.join();
 }

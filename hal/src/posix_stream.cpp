@@ -201,6 +201,28 @@ IoResult TcpClient::connect(const char* host, std::uint16_t port, std::int64_t t
   return {IoStatus::ok, 0, 0};
 }
 
+IoResult TcpClient::reconnect(std::int64_t now_ns, std::int64_t timeout_ns) noexcept {
+  if (host_ == nullptr) return {IoStatus::not_open, 0, 0};
+  if (!reconnect_due(now_ns)) return {IoStatus::timeout, 0, 0};
+  const IoResult r = connect(host_, port_, timeout_ns);
+  if (!r.ok()) next_attempt_ns_ = now_ns + backoff_.next();
+  return r;
+}
+
+void TcpClient::close_gracefully(std::int64_t timeout_ns) noexcept {
+  if (!is_open()) return;
+  (void)::shutdown(fd(), SHUT_WR);
+  const std::int64_t deadline = mono_ns() + (timeout_ns > 0 ? timeout_ns : 0);
+  std::uint8_t sink[512];
+  for (;;) {
+    const std::int64_t left = deadline - mono_ns();
+    if (left <= 0) break;
+    const IoResult r = read_some(sink, left);
+    if (!r.ok()) break;  // closed by the peer, timeout or error: done
+  }
+  close();
+}
+
 IoResult TcpListener::listen(const char* address, std::uint16_t port) noexcept {
   close();
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);

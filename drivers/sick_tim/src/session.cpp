@@ -57,8 +57,8 @@ Session::Session(const SessionConfig& cfg, hal::TcpClient& link, const hal::Cloc
     : cfg_(cfg),
       link_(link),
       clock_(clock),
-      backoff_(cfg.backoff_initial_ns, cfg.backoff_max_ns),
       deframer_(cfg.cola) {
+  link_.set_target(cfg.host, cfg.port, hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns));
   const std::uint32_t cola_b = cfg.cola == Cola::b ? 1u : 0u;
   steps_[nsteps_++] = {"sMN SetAccessMode", "sAN", "SetAccessMode", {Arg{cfg.access_level, 1}, Arg{cfg.password, 4}}, 2, 1};
   steps_[nsteps_++] = {"sWN EIHstCola", "sWA", "EIHstCola", {Arg{cola_b, 1}, Arg{0, 0}}, 1, -1};
@@ -83,11 +83,10 @@ bool Session::send(const Step& s) noexcept {
 }
 
 Event Session::drop(const char* why, std::int64_t now) noexcept {
-  link_.close();
+  link_.schedule_reconnect(now);
   deframer_.reset();
   rx_off_ = rx_len_ = 0;
   state_ = State::disconnected;
-  next_attempt_ns_ = now + backoff_.next();
   ++stats_.disconnects;
   set_error(why);
   return Event::disconnected;
@@ -95,9 +94,8 @@ Event Session::drop(const char* why, std::int64_t now) noexcept {
 
 Event Session::try_connect(std::int64_t now) noexcept {
   ++stats_.connect_attempts;
-  last_io_ = link_.connect(cfg_.host, cfg_.port, cfg_.connect_timeout_ns);
+  last_io_ = link_.reconnect(now, cfg_.connect_timeout_ns);  // schedules the next attempt on failure
   if (!last_io_.ok()) {
-    next_attempt_ns_ = clock_.now_ns() + backoff_.next();
     set_error("connect: ", hal::to_string(last_io_.status));
     return Event::connect_failed;
   }
@@ -116,7 +114,7 @@ Event Session::next_step(std::int64_t now) noexcept {
   if (step_ >= nsteps_) {
     state_ = State::streaming;
     stream_start_ns_ = now;
-    backoff_.reset();
+    link_.reset_backoff();  // the scanner answered: the link is good
     return Event::configured;
   }
   if (!step_sent_) {
@@ -195,8 +193,8 @@ Event Session::poll(std::int64_t timeout_ns) noexcept {
     std::int64_t now = clock_.now_ns();
     if (state_ == State::stopped) return Event::none;
     if (state_ == State::disconnected) {
-      if (now >= next_attempt_ns_) return try_connect(now);
-      const std::int64_t until = next_attempt_ns_ < deadline ? next_attempt_ns_ : deadline;
+      if (link_.reconnect_due(now)) return try_connect(now);
+      const std::int64_t until = link_.next_attempt_ns() < deadline ? link_.next_attempt_ns() : deadline;
       if (until <= now) return Event::none;
       (void)hal::sleep_until_ns(hal::MonotonicClock{}.now_ns() + (until - now));
       continue;
@@ -285,7 +283,7 @@ void Session::stop() noexcept {
       }
     }
   }
-  link_.close();
+  link_.close_gracefully(cfg_.reply_timeout_ns);
   state_ = State::stopped;
 }
 

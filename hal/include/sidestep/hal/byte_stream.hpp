@@ -68,11 +68,68 @@ class FdStream : public ByteStream {
   int fd_ = -1;
 };
 
+/// Bounded exponential back-off for reconnection: first `initial_ns`, then
+/// doubling up to `max_ns`; reset() after a success.
+class Backoff {
+ public:
+  constexpr Backoff(std::int64_t initial_ns = 100'000'000, std::int64_t max_ns = 5'000'000'000) noexcept
+      : initial_ns_(initial_ns), max_ns_(max_ns), next_ns_(initial_ns) {}
+  /// The delay before the next attempt; grows the one after.
+  [[nodiscard]] std::int64_t next() noexcept {
+    const std::int64_t d = next_ns_;
+    next_ns_ = next_ns_ >= max_ns_ / 2 ? max_ns_ : next_ns_ * 2;
+    return d;
+  }
+  void reset() noexcept { next_ns_ = initial_ns_; }
+
+ private:
+  std::int64_t initial_ns_, max_ns_, next_ns_;
+};
+
 /// A TCP client. connect() resolves the host (name or address), connects
-/// non-blocking within the timeout and sets TCP_NODELAY.
+/// non-blocking within the timeout and sets TCP_NODELAY. For a device link,
+/// set_target() once, then reconnect() on the caller's clock: an attempt
+/// is made only when due, and each failure (of the attempt, or of the
+/// connection, reported with schedule_reconnect) pushes the next attempt out
+/// by the bounded back-off. The caller resets the back-off once the
+/// connection has proved good (e.g. the device answered), so that a peer
+/// that accepts and drops at once is not hammered.
 class TcpClient final : public FdStream {
  public:
   [[nodiscard]] IoResult connect(const char* host, std::uint16_t port, std::int64_t timeout_ns) noexcept;
+
+  /// Where reconnect() connects (the host string must outlive the client).
+  void set_target(const char* host, std::uint16_t port, Backoff backoff = Backoff{}) noexcept {
+    host_ = host;
+    port_ = port;
+    backoff_ = backoff;
+    next_attempt_ns_ = 0;
+  }
+  /// Whether an attempt is due at `now_ns` (always, before the first failure).
+  [[nodiscard]] bool reconnect_due(std::int64_t now_ns) const noexcept { return now_ns >= next_attempt_ns_; }
+  [[nodiscard]] std::int64_t next_attempt_ns() const noexcept { return next_attempt_ns_; }
+  /// One attempt at the target if due (`not_open` if no target is set,
+  /// `timeout` without trying if not due). A failed attempt schedules the
+  /// next one at now + back-off.
+  [[nodiscard]] IoResult reconnect(std::int64_t now_ns, std::int64_t timeout_ns) noexcept;
+  /// The connection failed (peer closed, stalled): close it and schedule
+  /// the next attempt at now + back-off.
+  void schedule_reconnect(std::int64_t now_ns) noexcept {
+    close();
+    next_attempt_ns_ = now_ns + backoff_.next();
+  }
+  /// The connection proved good: the next failure waits the initial delay.
+  void reset_backoff() noexcept { backoff_.reset(); }
+  /// A clean close: shut down the sending side (the peer sees the end of
+  /// the stream after everything sent), read and drop what still comes
+  /// until the peer closes or `timeout_ns`, then close.
+  void close_gracefully(std::int64_t timeout_ns) noexcept;
+
+ private:
+  const char* host_ = nullptr;
+  std::uint16_t port_ = 0;
+  Backoff backoff_{};
+  std::int64_t next_attempt_ns_ = 0;
 };
 
 /// A listening TCP socket (the device side of emulators and tests).
@@ -105,24 +162,6 @@ class SerialStream final : public FdStream {
 
  private:
   bool tty_ = false;
-};
-
-/// Bounded exponential back-off for reconnection: first `initial_ns`, then
-/// doubling up to `max_ns`; reset() after a success.
-class Backoff {
- public:
-  constexpr Backoff(std::int64_t initial_ns = 100'000'000, std::int64_t max_ns = 5'000'000'000) noexcept
-      : initial_ns_(initial_ns), max_ns_(max_ns), next_ns_(initial_ns) {}
-  /// The delay before the next attempt; grows the one after.
-  [[nodiscard]] std::int64_t next() noexcept {
-    const std::int64_t d = next_ns_;
-    next_ns_ = next_ns_ >= max_ns_ / 2 ? max_ns_ : next_ns_ * 2;
-    return d;
-  }
-  void reset() noexcept { next_ns_ = initial_ns_; }
-
- private:
-  std::int64_t initial_ns_, max_ns_, next_ns_;
 };
 
 }  // namespace sidestep::hal

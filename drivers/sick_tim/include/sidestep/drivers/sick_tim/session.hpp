@@ -111,9 +111,7 @@ class Session {
   SessionConfig cfg_;
   hal::TcpClient& link_;
   const hal::Clock& clock_;
-  hal::Backoff backoff_;
   State state_ = State::disconnected;
-  std::int64_t next_attempt_ns_ = 0;
   std::array<Step, 6> steps_{};
   int nsteps_ = 0, step_ = 0;
   bool step_sent_ = false;
