@@ -29,6 +29,17 @@ std::span<const std::uint8_t> bytes_of(const char* s) {
   return {reinterpret_cast<const std::uint8_t*>(s), std::strlen(s)};
 }
 
+/// A listener, a client connected to it and the accepted server side.
+struct Loopback {
+  TcpListener listener;
+  TcpClient client;
+  FdStream server;
+  bool up() {
+    return listener.listen("127.0.0.1", 0).ok() && listener.port() != 0 &&
+           client.connect("127.0.0.1", listener.port(), 1000 * kMs).ok() && listener.accept(server, 1000 * kMs).ok();
+  }
+};
+
 std::string read_exactly(ByteStream& s, std::size_t n, std::int64_t timeout_ns) {
   std::string out;
   std::array<std::uint8_t, 256> buf{};
@@ -44,13 +55,10 @@ std::string read_exactly(ByteStream& s, std::size_t n, std::int64_t timeout_ns) 
 }  // namespace
 
 TEST(HalTcp, LoopbackRoundTripTimeoutAndClose) {
-  TcpListener l;
-  ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
-  ASSERT_NE(l.port(), 0);
-  TcpClient c;
-  ASSERT_TRUE(c.connect("127.0.0.1", l.port(), 1000 * kMs).ok());
-  FdStream server;
-  ASSERT_TRUE(l.accept(server, 1000 * kMs).ok());
+  Loopback lo;
+  ASSERT_TRUE(lo.up());
+  TcpClient& c = lo.client;
+  FdStream& server = lo.server;
 
   ASSERT_TRUE(c.write_all(bytes_of("hello scanner"), 100 * kMs).ok());
   EXPECT_EQ(read_exactly(server, 13, 1000 * kMs), "hello scanner");
@@ -172,12 +180,10 @@ TEST(HalStream, SocketpairAsAdoptedStream) {
 }
 
 TEST(HalStream, ReadWritePathAllocatesNothing) {
-  TcpListener l;
-  ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
-  TcpClient c;
-  ASSERT_TRUE(c.connect("127.0.0.1", l.port(), 1000 * kMs).ok());
-  FdStream server;
-  ASSERT_TRUE(l.accept(server, 1000 * kMs).ok());
+  Loopback lo;
+  ASSERT_TRUE(lo.up());
+  TcpClient& c = lo.client;
+  FdStream& server = lo.server;
   std::array<std::uint8_t, 64> buf{};
   const std::uint8_t msg[32] = {1, 2, 3};
   alloc_count_start();
@@ -245,12 +251,10 @@ TEST(HalTcp, ReconnectWithBoundedBackoffOnTheCallersClock) {
 }
 
 TEST(HalTcp, CloseGracefullyDeliversEverythingThenEndOfStream) {
-  TcpListener l;
-  ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
-  TcpClient c;
-  ASSERT_TRUE(c.connect("127.0.0.1", l.port(), 1000 * kMs).ok());
-  FdStream server;
-  ASSERT_TRUE(l.accept(server, 1000 * kMs).ok());
+  Loopback lo;
+  ASSERT_TRUE(lo.up());
+  TcpClient& c = lo.client;
+  FdStream& server = lo.server;
   std::vector<std::uint8_t> big(200000, 0x5a);
   // The peer reads everything, then sees the end of the stream, and closes.
   std::thread peer([&] {
