@@ -306,6 +306,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
 }
 
 std::string summary_json(const Summary& s) {
+  auto opt = [](double v) { return v < 0 ? nlohmann::json(nullptr) : nlohmann::json(v); };  // < 0: none
   nlohmann::json j = {{"scenario", s.scenario},
                       {"strategy", s.strategy},
                       {"rate_hz", s.rate_hz},
@@ -313,19 +314,18 @@ std::string summary_json(const Summary& s) {
                       {"critical_distance_m", s.critical_distance_m},
                       {"contact", s.contact},
                       {"goal_reached", s.goal_reached},
-                      {"completion_time_s", s.completion_time_s < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.completion_time_s)},
+                      {"completion_time_s", opt(s.completion_time_s)},
                       {"nominal_time_s", s.nominal_time_s},
                       {"final_error_m", s.final_error_m},
                       {"max_joint_speed_ratio", s.max_joint_speed_ratio},
                       {"max_joint_accel_rad_s2", s.max_joint_accel_rad_s2},
                       {"max_command_step_rad", s.max_command_step_rad},
-                      {"reaction_distance_m", s.reaction_distance_m < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.reaction_distance_m)},
+                      {"reaction_distance_m", opt(s.reaction_distance_m)},
                       {"step_errors", s.step_errors},
                       {"human_source", s.human_source},
                       {"passed", s.passed},
                       {"failed", s.failed}};
   if (s.laser_scans >= 0) {
-    auto opt = [](double v) { return v < 0 ? nlohmann::json(nullptr) : nlohmann::json(v); };
     j["laser"] = {{"scans", s.laser_scans},
                   {"scans_lost", s.laser_scans_lost},
                   {"steps_without_estimate_near", s.laser_steps_without_estimate},

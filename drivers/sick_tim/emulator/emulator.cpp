@@ -64,24 +64,20 @@ Emulator::Emulator(EmulatorConfig cfg) : cfg_(std::move(cfg)) {}
 Emulator::~Emulator() { stop(); }
 
 std::uint16_t Emulator::start(std::uint16_t port) {
-  auto* l = new hal::TcpListener;
-  if (!l->listen("127.0.0.1", port).ok()) {
-    delete l;
-    return 0;
-  }
-  port_ = l->port();
+  if (!listener_.listen("127.0.0.1", port).ok()) return 0;
+  port_ = listener_.port();
   stop_ = false;
-  thread_ = std::thread([this, l] {
+  thread_ = std::thread([this] {
     while (!stop_) {
       hal::FdStream client;
-      const auto r = l->accept(client, 50'000'000);
+      const auto r = listener_.accept(client, 50'000'000);
       if (!r.ok()) continue;
       ++connections;
       if (cfg_.faults.refuse) continue;  // closes on scope exit
       serve(client);
       streaming_ = false;
     }
-    delete l;
+    listener_.close();
   });
   return port_;
 }

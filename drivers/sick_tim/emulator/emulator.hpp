@@ -77,7 +77,7 @@ class Emulator {
   bool send_scan(hal::FdStream& out, Cola c, Scan s);
 
   EmulatorConfig cfg_;
-  int listen_fd_ = -1;
+  hal::TcpListener listener_;
   std::uint16_t port_ = 0;
   std::thread thread_;
   std::atomic<bool> stop_{false};
