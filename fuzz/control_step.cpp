@@ -3,7 +3,9 @@
 //   - status ok: every command is finite and within its joint speed limit;
 //   - any other status: the command is exactly zero (hold) and the state is
 //     unchanged.
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 
 #include "fuzz_input.hpp"
@@ -42,7 +44,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (tweak & 32) p.v_rep_max_mps = in.number(mode);
   p.keep_orientation = tweak & 64;
 
+  // The model is checked once; an invalid one must be refused by make and
+  // then by every step.
+  sidestep::ControllerModel<S, 7> cm;
+  const auto made = sidestep::ControllerModel<S, 7>::make(model, p, cm);
+  check(made.ok() == cm.valid(), "make reports what it made");
+  check(made.ok() || made.status == sidestep::StepStatus::invalid_parameters, "only the gains were perturbed");
   sidestep::ControllerState<S> state;
+  sidestep::ControllerData<S, 7> work;
   sidestep::ObstacleSet<S> obstacles;
   const int n_obstacles = in.byte() % 9;
   for (int k = 0; k < n_obstacles; ++k) {
@@ -58,17 +67,26 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   sidestep::StepInput<S, 7> step;
   sidestep::StepOutput<S, 7> out;
   const int cycles = 1 + in.byte() % 4;
-  S t = 0;
+  // Arbitrary numbers of seconds to integer nanoseconds, any sign, clamped
+  // to +-1e18 ns (32 years) so that the harness itself cannot overflow.
+  auto to_ns = [](S sec) -> std::int64_t {
+    if (!(sec == sec)) return 0;
+    const S x = sec * S(1e9);
+    if (x > S(1e18)) return std::int64_t{1'000'000'000'000'000'000};
+    if (x < S(-1e18)) return -std::int64_t{1'000'000'000'000'000'000};
+    return static_cast<std::int64_t>(x);
+  };
+  std::int64_t t = 0;
   for (int n = 0; n < cycles; ++n) {
     for (int i = 0; i < 7; ++i) step.q_rad[i] = in.number(mode) * 2.0;
     for (int i = 0; i < 7; ++i) step.qd_radps[i] = in.number(mode);
     for (int i = 0; i < 3; ++i) step.goal_m[i] = in.number(mode);
-    step.dt_s = (in.byte() & 1) ? in.number(mode) : 0.04;
-    t += (in.byte() & 1) ? in.number(mode) : 0.04;
-    step.t_s = t;
+    step.dt_ns = (in.byte() & 1) ? to_ns(in.number(mode)) : 40'000'000;
+    t = (in.byte() & 1) ? to_ns(in.number(mode)) : t + 40'000'000;
+    step.t_ns = t;
     step.avoidance_enabled = in.byte() & 1;
     const sidestep::ControllerState<S> before = state;
-    const auto st = sidestep::control_step(model, p, state, step, obstacles, out);
+    const auto st = sidestep::control_step(cm, state, work, step, obstacles, out);
     if (st == sidestep::StepStatus::ok) {
       for (int i = 0; i < 7; ++i) {
         check(std::isfinite(out.qd_cmd[i]), "finite command", out.qd_cmd[i]);
@@ -76,10 +94,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
     } else {
       check(out.qd_cmd.isZero(0), "hold on error");
+      check(made.ok() || st == sidestep::StepStatus::model_not_validated, "an unmade model is refused");
       check(out.diag.status == st, "diagnostic matches status");
       check(std::memcmp(&before, &state, sizeof state) == 0 ||
                 (before.initialized == state.initialized && before.psi_i == state.psi_i &&
-                 before.t_switch_s == state.t_switch_s),
+                 before.t_switch_ns == state.t_switch_ns),
             "state unchanged on error");
     }
   }

@@ -4,6 +4,7 @@
 // the obstacle with d_min > d_cr at every step and reach the goal.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "sidestep/core/sidestep.hpp"
@@ -32,18 +33,20 @@ struct Scene {
 template <typename S>
 sidestep::VecN<S, 7> settle(const sidestep::RobotModel<S, 7>& model, sidestep::VecN<S, 7> q,
                             const sidestep::Vec3<S>& target) {
-  sidestep::AvoidanceParams<S> p;
+  sidestep::ControllerModel<S, 7> cm;
+  EXPECT_TRUE((sidestep::ControllerModel<S, 7>::make(model, sidestep::AvoidanceParams<S>{}, cm).ok()));
   sidestep::ControllerState<S> st;
+  sidestep::ControllerData<S, 7> data;
   sidestep::ObstacleSet<S> none;
   sidestep::StepInput<S, 7> in;
   sidestep::StepOutput<S, 7> out;
-  in.dt_s = S(0.001);
+  in.dt_ns = 1'000'000;
   in.q_rad = q;
   in.goal_m = target;
   for (int k = 0; k < 5000; ++k) {
-    in.t_s = S(k) * in.dt_s;
-    EXPECT_EQ(sidestep::control_step(model, p, st, in, none, out), sidestep::StepStatus::ok);
-    in.q_rad += out.qd_cmd * in.dt_s;
+    in.t_ns = k * in.dt_ns;
+    EXPECT_EQ(sidestep::control_step(cm, st, data, in, none, out), sidestep::StepStatus::ok);
+    in.q_rad += out.qd_cmd * S(0.001);
   }
   return in.q_rad;
 }
@@ -72,19 +75,26 @@ LoopResult run(double rate_hz, const Scene& scene, const sidestep::AvoidancePara
   const V centre = V(0.55, 0.0, 0.45) + scene.offset;
   EXPECT_TRUE(obstacles.push({(centre - 0.05 * scene.axis).cast<S>(), (centre + 0.3 * scene.axis).cast<S>(), S(0.066)}));
 
+  sidestep::ControllerModel<S, 7> cm;
+  if (!sidestep::ControllerModel<S, 7>::make(model, params, cm).ok()) {
+    LoopResult bad;
+    bad.all_ok = false;
+    return bad;
+  }
   sidestep::ControllerState<S> state;
+  sidestep::ControllerData<S, 7> data;
   sidestep::StepInput<S, 7> in;
   sidestep::StepOutput<S, 7> out;
   const S dt = S(1.0 / rate_hz);
-  in.dt_s = dt;
+  in.dt_ns = std::llround(1e9 / rate_hz);
   in.q_rad = q;
   LoopResult r;
   const int steps = static_cast<int>(10.0 * rate_hz);
   for (int k = 0; k < steps; ++k) {
-    in.t_s = S(k) * dt;
+    in.t_ns = k * in.dt_ns;
     in.goal_m = sidestep::goal_position(path, goal);
     in.avoidance_enabled = scene.avoid;
-    if (sidestep::control_step(model, params, state, in, obstacles, out) != sidestep::StepStatus::ok) {
+    if (sidestep::control_step(cm, state, data, in, obstacles, out) != sidestep::StepStatus::ok) {
       r.all_ok = false;
       break;
     }

@@ -3,9 +3,12 @@
 // integral and the joint limits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "sidestep/core/sidestep.hpp"
 
@@ -15,6 +18,9 @@ namespace law = sidestep::law;
 using P = sidestep::AvoidanceParams<double>;
 using Q = sidestep::VecN<double, 7>;
 using V = Eigen::Vector3d;
+
+/// Seconds to the step's integer nanoseconds.
+std::int64_t ns(double s) { return std::llround(s * 1e9); }
 
 template <typename F>
 void expect_continuous_at(F f, double x0, double tol, const char* what) {
@@ -145,18 +151,29 @@ struct Cell {
       sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
   P params{};
   sidestep::ControllerState<double> state{};
+  sidestep::ControllerModel<double, 7> cm{};
+  sidestep::ControllerData<double, 7> data{};
   sidestep::ObstacleSet<double> obstacles{};
   sidestep::StepInput<double, 7> in{};
   sidestep::StepOutput<double, 7> out{};
   Cell() {
     in.q_rad << 0.0, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0;
-    in.dt_s = 0.001;
+    in.dt_ns = 1'000'000;
     sidestep::KinematicsData<double, 7> kin;
     sidestep::forward_kinematics(model.chain, in.q_rad, kin);
     in.goal_m = kin.tcp.p + V(0, 0.05, 0);
     ee = kin.tcp.p;
   }
-  sidestep::StepStatus step() { return sidestep::control_step(model, params, state, in, obstacles, out); }
+  /// Makes the model from `model` and `params` (as edited by the test), then
+  /// steps. A model that fails validation reports like a step would.
+  sidestep::StepStatus step() {
+    const auto d = sidestep::ControllerModel<double, 7>::make(model, params, cm);
+    if (!d.ok()) {
+      out.diag = d;
+      return d.status;
+    }
+    return sidestep::control_step(cm, state, data, in, obstacles, out);
+  }
   V ee;
 };
 
@@ -185,7 +202,7 @@ TEST(ControlStep, RepulsionPushesAwayAlongSAndRisesWithGamma) {
   ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.1 + 0.066 + 0.08, 0), cell.ee + V(0.5, 0.1 + 0.066 + 0.08, 0), 0.066}));
   double prev_gamma = -1;
   for (int k = 0; k < 50; ++k) {
-    cell.in.t_s = k * 0.01;
+    cell.in.t_ns = ns(k * 0.01);
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
     EXPECT_GT(cell.out.gamma, prev_gamma);
     prev_gamma = cell.out.gamma;
@@ -206,19 +223,19 @@ TEST(ControlStep, ControllerSwitchRestartsGamma) {
   Cell cell;
   ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.3, 0), cell.ee + V(0.5, 0.3, 0), 0.066}));
   for (int k = 0; k < 100; ++k) {
-    cell.in.t_s = k * 0.01;
+    cell.in.t_ns = ns(k * 0.01);
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   }
   EXPECT_GT(cell.out.gamma, 0.99);
   cell.in.avoidance_enabled = false;
-  cell.in.t_s += 0.01;
+  cell.in.t_ns += ns(0.01);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   EXPECT_EQ(cell.out.v_rep_mod_mps, 0.0);
   cell.in.avoidance_enabled = true;
-  cell.in.t_s += 0.01;
+  cell.in.t_ns += ns(0.01);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   EXPECT_EQ(cell.out.gamma, 0.0);  // restarted: repulsion rises again from zero
-  cell.in.t_s += 0.01;
+  cell.in.t_ns += ns(0.01);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   EXPECT_NEAR(cell.out.gamma, 1 - std::exp(-0.01 / cell.params.tau_s()), 1e-12);
 }
@@ -226,20 +243,20 @@ TEST(ControlStep, ControllerSwitchRestartsGamma) {
 TEST(ControlStep, IntegralFreezesInsideTheSafetyZoneAndAccumulatesOutside) {
   Cell cell;
   cell.in.goal_m = cell.ee + V(0, 0.02, 0);
-  cell.in.t_s = 0;
+  cell.in.t_ns = ns(0);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   const V psi_free = cell.state.psi_i;
   EXPECT_GT(psi_free.y(), 0.0);  // -K_i * e * dt with e = -0.02 y
   // Put an obstacle inside d0.
   ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.0, 0.25), cell.ee + V(0.5, 0.0, 0.25), 0.066}));
   for (int k = 1; k < 20; ++k) {
-    cell.in.t_s = k * 0.001;
+    cell.in.t_ns = ns(k * 0.001);
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
     ASSERT_TRUE(cell.out.in_safety_zone);
     ASSERT_EQ(cell.state.psi_i, psi_free);
   }
   cell.obstacles.clear();
-  cell.in.t_s = 0.02;
+  cell.in.t_ns = ns(0.02);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   EXPECT_GT(cell.state.psi_i.y(), psi_free.y());
 }
@@ -286,31 +303,38 @@ TEST(ControlStep, BadInputHoldsWithAClearError) {
     Cell cell;
     cell.in.q_rad[2] = nan;
     EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
-    EXPECT_EQ(cell.out.diag.index, 2);
+    EXPECT_EQ(cell.out.diag.input, sidestep::InputField::q);
+    EXPECT_EQ(cell.out.diag.element, 2);
+    EXPECT_TRUE(std::isnan(cell.out.diag.value));
     EXPECT_EQ(cell.out.qd_cmd, Q::Zero());
   }
   {
     Cell cell;
     cell.in.qd_radps[5] = std::numeric_limits<double>::infinity();
     EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
-    EXPECT_EQ(cell.out.diag.index, 7 + 5);
+    EXPECT_EQ(cell.out.diag.input, sidestep::InputField::qd);
+    EXPECT_EQ(cell.out.diag.element, 5);
   }
   {
     Cell cell;
-    cell.in.goal_m.x() = nan;
+    cell.in.goal_m.y() = nan;
     EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
+    EXPECT_EQ(cell.out.diag.input, sidestep::InputField::goal_position);
+    EXPECT_EQ(cell.out.diag.element, 1);
   }
   {
     Cell cell;
-    cell.in.dt_s = 0;
+    cell.in.dt_ns = 0;
     EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_time);
+    EXPECT_EQ(cell.out.diag.input, sidestep::InputField::period);
   }
   {
     Cell cell;
     ASSERT_TRUE(cell.obstacles.push({V(1, 1, 1), V(1, 1, 1), 0.1}));
     ASSERT_TRUE(cell.obstacles.push({V(nan, 1, 1), V(1, 1, 1), 0.1}));
     EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_obstacle);
-    EXPECT_EQ(cell.out.diag.index, 1);
+    EXPECT_EQ(cell.out.diag.obstacle, 1);
+    EXPECT_EQ(cell.out.diag.robot_capsule, -1);
     EXPECT_EQ(cell.out.qd_cmd, Q::Zero());
     EXPECT_FALSE(cell.state.initialized) << "an error leaves the state unchanged";
   }
@@ -318,19 +342,23 @@ TEST(ControlStep, BadInputHoldsWithAClearError) {
     Cell cell;
     cell.params.lambda_m = 0;
     EXPECT_EQ(cell.step(), sidestep::StepStatus::invalid_parameters);
-    EXPECT_EQ(cell.out.diag.index, static_cast<int>(sidestep::ParamId::lambda));
+    EXPECT_EQ(cell.out.diag.param, sidestep::ParamId::lambda_m);
+    EXPECT_EQ(cell.out.diag.value, 0.0);
   }
   {
     Cell cell;
     cell.params.l2_m = cell.params.l1_m;
     EXPECT_EQ(cell.step(), sidestep::StepStatus::invalid_parameters);
+    EXPECT_EQ(cell.out.diag.param, sidestep::ParamId::l1_m);
   }
   {
     Cell cell;
-    cell.in.t_s = 1.0;
+    cell.in.t_ns = ns(1.0);
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
-    cell.in.t_s = 0.5;  // the clock went backwards
+    cell.in.t_ns = ns(0.5);  // the clock went backwards
     EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_time);
+    EXPECT_EQ(cell.out.diag.input, sidestep::InputField::time);
+    EXPECT_EQ(cell.out.diag.time_ns, ns(0.5));
   }
 }
 
@@ -340,7 +368,7 @@ TEST(ControlStep, PenetrationSaturatesAndStaysFinite) {
   ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.02, 0), cell.ee + V(0.5, 0.02, 0), 0.066},
                                   V(0, -2, 0), V(0, -2, 0)));
   for (int k = 0; k < 200; ++k) {
-    cell.in.t_s = k * 0.004;
+    cell.in.t_ns = ns(k * 0.004);
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
     ASSERT_LT(cell.out.d_min_m, 0.0);
     ASSERT_TRUE(sidestep::all_finite(cell.out.qd_cmd));
@@ -384,21 +412,23 @@ TEST(ControlStep, IsBitwiseDeterministic) {
 TEST(ControlStep, FloatBuildsAndAgreesWithDouble) {
   Cell cell;
   ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.25, 0), cell.ee + V(0.5, 0.25, 0), 0.066}));
-  cell.in.t_s = 0.5;
+  cell.in.t_ns = ns(0.5);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   const auto mf = sidestep::make_iiwa<float>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
-  sidestep::AvoidanceParams<float> pf;
+  sidestep::ControllerModel<float, 7> cmf;
+  ASSERT_TRUE((sidestep::ControllerModel<float, 7>::make(mf, sidestep::AvoidanceParams<float>{}, cmf).ok()));
   sidestep::ControllerState<float> sf;
+  sidestep::ControllerData<float, 7> df;
   sidestep::ObstacleSet<float> of;
   const auto& o = cell.obstacles[0];
   ASSERT_TRUE(of.push({o.a.cast<float>(), o.b.cast<float>(), float(o.radius)}));
   sidestep::StepInput<float, 7> inf;
   inf.q_rad = cell.in.q_rad.cast<float>();
-  inf.dt_s = 0.001f;
-  inf.t_s = 0.5f;
+  inf.dt_ns = 1'000'000;
+  inf.t_ns = ns(0.5);
   inf.goal_m = cell.in.goal_m.cast<float>();
   sidestep::StepOutput<float, 7> outf;
-  ASSERT_EQ(sidestep::control_step(mf, pf, sf, inf, of, outf), sidestep::StepStatus::ok);
+  ASSERT_EQ(sidestep::control_step(cmf, sf, df, inf, of, outf), sidestep::StepStatus::ok);
   EXPECT_LT((outf.qd_cmd.cast<double>() - cell.out.qd_cmd).norm(), 1e-3);
 }
 
@@ -423,7 +453,7 @@ TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
     cell.in.qd_radps.setZero();
     double prev = 0;
     for (int k = 1; k <= 100; ++k) {
-      cell.in.t_s = k * cell.in.dt_s;
+      cell.in.t_ns = k * cell.in.dt_ns;
       ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
       cell.in.qd_radps.setZero();  // robot still: the raw v_rel is -v_human . s = s_y
       ASSERT_NEAR(cell.out.v_rel_raw_mps, cell.out.s.y(), 1e-12);
@@ -442,6 +472,156 @@ TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
       EXPECT_NEAR(cell.out.v_rel_mps, cell.out.v_rel_raw_mps * (1 - std::pow(1 - a, 100)), 1e-9);
     }
   }
+}
+
+}  // namespace
+
+namespace {
+
+// --- The model is checked once, when it is made ------------------------------
+
+TEST(ControllerModel, ADefaultModelIsRefusedByTheStep) {
+  Cell cell;
+  sidestep::ControllerModel<double, 7> unmade;
+  EXPECT_FALSE(unmade.valid());
+  EXPECT_EQ(sidestep::control_step(unmade, cell.state, cell.data, cell.in, cell.obstacles, cell.out),
+            sidestep::StepStatus::model_not_validated);
+  EXPECT_EQ(cell.out.qd_cmd, Q::Zero());
+  EXPECT_FALSE(cell.state.initialized);
+}
+
+TEST(ControllerModel, EveryModelFaultIsNamed) {
+  using sidestep::ModelField;
+  struct Case {
+    const char* what;
+    void (*edit)(sidestep::RobotModel<double, 7>&);
+    ModelField field;
+    int element;
+  };
+  const Case cases[] = {
+      {"no capsule", [](auto& m) { m.n_capsules = 0; }, ModelField::n_capsules, -1},
+      {"too many", [](auto& m) { m.n_capsules = sidestep::kMaxRobotCapsules + 1; }, ModelField::n_capsules, -1},
+      {"limits crossed", [](auto& m) { m.q_max_rad[4] = m.q_min_rad[4]; }, ModelField::q_limits, 4},
+      {"limit NaN", [](auto& m) { m.q_min_rad[1] = std::nan(""); }, ModelField::q_limits, 1},
+      {"speed 0", [](auto& m) { m.qd_max_radps[6] = 0; }, ModelField::qd_max, 6},
+      {"speed inf", [](auto& m) { m.qd_max_radps[0] = INFINITY; }, ModelField::qd_max, 0},
+      {"link 8", [](auto& m) { m.capsules[1].link = 8; }, ModelField::capsule_link, 1},
+      {"link -1", [](auto& m) { m.capsules[0].link = -1; }, ModelField::capsule_link, 0},
+      {"radius < 0", [](auto& m) { m.capsules[2].radius_m = -0.01; }, ModelField::capsule_geometry, 2},
+      {"endpoint NaN", [](auto& m) { m.capsules[2].b_local.x() = std::nan(""); }, ModelField::capsule_geometry, 2},
+  };
+  for (const Case& c : cases) {
+    auto robot = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
+    c.edit(robot);
+    sidestep::ControllerModel<double, 7> cm;
+    const auto d = sidestep::ControllerModel<double, 7>::make(robot, P{}, cm);
+    EXPECT_EQ(d.status, sidestep::StepStatus::invalid_model) << c.what;
+    EXPECT_EQ(d.model, c.field) << c.what;
+    EXPECT_EQ(d.element, c.element) << c.what;
+    EXPECT_FALSE(cm.valid()) << c.what;
+  }
+  // And the unedited model is accepted.
+  sidestep::ControllerModel<double, 7> cm;
+  EXPECT_TRUE((sidestep::ControllerModel<double, 7>::make(
+                  sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_14_r820, sidestep::IiwaFlange::none),
+                  P{}, cm)
+                  .ok()));
+  EXPECT_TRUE(cm.valid());
+}
+
+TEST(Params, TheTableNamesEveryFieldAndItsDefault) {
+  const P p{};
+  ASSERT_EQ(sidestep::kParamCount, 19);
+  for (int i = 0; i < sidestep::kParamCount; ++i) {
+    const auto& info = sidestep::kParams[i];
+    const auto id = static_cast<sidestep::ParamId>(i);
+    EXPECT_EQ(sidestep::find_param(info.name), id) << info.name;
+    EXPECT_EQ(p[id], info.default_value) << info.name;
+    EXPECT_FALSE(info.unit.empty()) << info.name;
+    EXPECT_TRUE(sidestep::in_range(info.range, info.default_value)) << info.name;
+  }
+  EXPECT_EQ(sidestep::find_param("no_such_gain"), sidestep::ParamId::none);
+  // Access by id reaches the named member.
+  P q{};
+  q[sidestep::find_param("k1_mps")] = 0.25;
+  EXPECT_EQ(q.k1_mps, 0.25);
+  // Each range is enforced, one parameter at a time.
+  for (int i = 0; i < sidestep::kParamCount; ++i) {
+    const auto id = static_cast<sidestep::ParamId>(i);
+    P bad{};
+    bad[id] = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_EQ(sidestep::first_invalid_param(bad), id) << sidestep::kParams[i].name;
+    bad[id] = -1.0;
+    EXPECT_EQ(sidestep::first_invalid_param(bad), id) << sidestep::kParams[i].name;
+  }
+  P frac{};
+  frac.joint_speed_fraction = 1.5;
+  EXPECT_EQ(sidestep::first_invalid_param(frac), sidestep::ParamId::joint_speed_fraction);
+}
+
+TEST(ControllerData, HoldsWhatTheStepComputed) {
+  Cell cell;
+  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.3, 0), cell.ee + V(0.5, 0.3, 0), 0.066}));
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  ASSERT_TRUE(cell.data.kinematics_valid);
+  ASSERT_TRUE(cell.data.distance_valid);
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(cell.model.chain, cell.in.q_rad, kin);
+  EXPECT_EQ(cell.data.kin.tcp.p, kin.tcp.p);
+  EXPECT_EQ(cell.data.kin.tcp.R, kin.tcp.R);
+  sidestep::RobotCapsuleSet<double> caps;
+  sidestep::place_robot_capsules(cell.model, kin, caps);
+  ASSERT_EQ(cell.data.robot.size(), caps.size());
+  for (int i = 0; i < caps.size(); ++i) EXPECT_EQ(cell.data.robot[i].a, caps[i].a);
+  EXPECT_EQ(cell.data.distance.closest.distance, cell.out.d_min_m);
+  EXPECT_EQ(cell.data.distance.robot_index, cell.out.robot_capsule);
+  sidestep::Mat3N<double, 7> J;
+  sidestep::point_jacobian(kin, cell.model.capsules[cell.out.robot_capsule].link, cell.out.p_robot, J);
+  EXPECT_EQ(cell.data.J_cp, J);
+  sidestep::eef_position_jacobian(kin, J);
+  EXPECT_EQ(cell.data.J_e_pos, J);
+  // An error before the kinematics clears the flags: nothing stale is read.
+  cell.in.q_rad[0] = std::nan("");
+  EXPECT_NE(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_FALSE(cell.data.kinematics_valid);
+  EXPECT_FALSE(cell.data.distance_valid);
+}
+
+TEST(ControlStep, TenHoursIntoAShiftFloatStepsAsAtTheStart) {
+  // Time is integer nanoseconds: the law sees only differences, so a float
+  // controller 10 h into a shift computes bit for bit what it computed at
+  // t = 0. (A float second count has a resolution of 4 ms at 10 h.)
+  const auto robot = sidestep::make_iiwa<float>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
+  sidestep::ControllerModel<float, 7> cm;
+  ASSERT_TRUE((sidestep::ControllerModel<float, 7>::make(robot, sidestep::AvoidanceParams<float>{}, cm).ok()));
+  auto run = [&](std::int64_t t0_ns, std::vector<float>& trace) {
+    sidestep::ControllerState<float> st;
+    sidestep::ControllerData<float, 7> data;
+    sidestep::StepInput<float, 7> in;
+    sidestep::StepOutput<float, 7> out;
+    sidestep::ObstacleSet<float> obstacles;
+    in.q_rad << 0.0f, 0.6f, 0.0f, -1.2f, 0.0f, 1.0f, 0.0f;
+    in.dt_ns = 1'000'000;
+    sidestep::KinematicsData<float, 7> kin;
+    sidestep::forward_kinematics(robot.chain, in.q_rad, kin);
+    in.goal_m = kin.tcp.p + sidestep::Vec3<float>(0.0f, 0.05f, 0.0f);
+    const sidestep::Vec3<float> o = kin.tcp.p + sidestep::Vec3<float>(0.0f, 0.3f, 0.0f);
+    EXPECT_TRUE(obstacles.push({o - sidestep::Vec3<float>(0.5f, 0.0f, 0.0f), o + sidestep::Vec3<float>(0.5f, 0.0f, 0.0f), 0.066f}));
+    for (int k = 0; k < 300; ++k) {
+      in.t_ns = t0_ns + k * in.dt_ns;
+      in.avoidance_enabled = (k / 100) % 2 == 0;  // two controller switches
+      ASSERT_EQ(sidestep::control_step(cm, st, data, in, obstacles, out), sidestep::StepStatus::ok);
+      trace.push_back(out.gamma);
+      for (int i = 0; i < 7; ++i) trace.push_back(out.qd_cmd[i]);
+      in.q_rad += out.qd_cmd * 0.001f;
+    }
+  };
+  std::vector<float> at_start, late;
+  run(0, at_start);
+  run(36'000 * std::int64_t{1'000'000'000}, late);
+  ASSERT_EQ(at_start.size(), late.size());
+  EXPECT_EQ(0, std::memcmp(at_start.data(), late.data(), at_start.size() * sizeof(float)));
+  EXPECT_GT(*std::max_element(at_start.begin(), at_start.end()), 0.0f);
 }
 
 }  // namespace

@@ -166,7 +166,8 @@ TEST(CapsuleSetMinimum, EmptyObstaclesAndBadObstacle) {
   ASSERT_TRUE(obstacles.push({V(1, 0, 0), V(1, 0, 1), 0.1}));
   ASSERT_TRUE(obstacles.push({V(1, 0, std::nan("")), V(1, 0, 1), 0.1}));
   EXPECT_EQ(sidestep::min_distance(robot, obstacles, md), DistanceStatus::non_finite_input);
-  EXPECT_EQ(md.bad_index, 1);
+  EXPECT_EQ(md.bad_obstacle, 1);
+  EXPECT_EQ(md.bad_robot_capsule, -1);
 }
 
 TEST(CapsuleSet, CapacityIsEnforced) {

@@ -9,6 +9,8 @@
 #define SIDESTEP_NO_EXTERN_TEMPLATES
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <cstdlib>
 
 #include "sidestep/core/sidestep.hpp"
@@ -37,6 +39,7 @@ void full_step_allocates_nothing() {
                                             sidestep::IiwaFlange::media_flange_electric);
   sidestep::AvoidanceParams<S> params;
   sidestep::ControllerState<S> state;
+  sidestep::ControllerData<S, 7> data;
   sidestep::ObstacleSet<S> obstacles;
   sidestep::HumanSkeleton<S> pose, vel;
   pose.torso_bottom = {S(0.9), S(0), S(0.8)};
@@ -49,18 +52,20 @@ void full_step_allocates_nothing() {
   sidestep::StepInput<S, 7> in;
   in.q_rad << S(0), S(0.6), S(0), S(-1.2), S(0), S(1.0), S(0);
   in.qd_radps.setConstant(S(0.1));
-  in.dt_s = S(0.001);
+  in.dt_ns = 1'000'000;
   in.goal_m = {S(0.5), S(0.1), S(0.6)};
   sidestep::StepOutput<S, 7> out;
   int k = 0;
   for (bool orientation : {false, true}) {
     params.keep_orientation = orientation;
+    sidestep::ControllerModel<S, 7> cm;
+    ASSERT_TRUE((sidestep::ControllerModel<S, 7>::make(model, params, cm).ok()));
     sidestep::hal::alloc_count_start();
     Eigen::internal::set_is_malloc_allowed(false);
     sidestep::StepStatus st = sidestep::StepStatus::ok;
     for (int n = 0; n < 100 && st == sidestep::StepStatus::ok; ++n, ++k) {
-      in.t_s = S(k) * in.dt_s;
-      st = sidestep::control_step(model, params, state, in, obstacles, out);
+      in.t_ns = k * in.dt_ns;
+      st = sidestep::control_step(cm, state, data, in, obstacles, out);
     }
     Eigen::internal::set_is_malloc_allowed(true);
     const auto allocations = sidestep::hal::alloc_count_stop();
@@ -69,6 +74,44 @@ void full_step_allocates_nothing() {
     EXPECT_EQ(allocations, 0);
   }
 }
+
+/// The whole cell cycle: person policy (fresh, remembered, lost), goal,
+/// stops and the law.
+template <typename S>
+void cell_step_allocates_nothing() {
+  const auto robot = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
+                                            sidestep::IiwaFlange::media_flange_electric);
+  sidestep::Path<S, 16> path;
+  ASSERT_EQ(path.push({{S(0.5), S(-0.2), S(0.5)}, {S(0.5), S(0.2), S(0.5)}, S(0.2), true}), sidestep::PathStatus::ok);
+  sidestep::CellConfig<S> cfg;
+  cfg.person_timeout_ns = 100'000'000;
+  auto cell = std::make_unique<sidestep::CellController<S, 7, 16>>();
+  ASSERT_TRUE(cell->make(robot, sidestep::AvoidanceParams<S>{}, cfg, path).ok());
+  sidestep::ObstacleSet<S> person;
+  ASSERT_TRUE(person.push({{S(0.6), S(0), S(0.4)}, {S(0.6), S(0), S(0.9)}, S(0.1)}));
+  sidestep::CellInput<S, 7> in;
+  in.q_rad << S(0), S(0.6), S(0), S(-1.2), S(0), S(1.0), S(0);
+  in.dt_ns = 1'000'000;
+  sidestep::CellOutput<S, 7> out;
+  sidestep::hal::alloc_count_start();
+  Eigen::internal::set_is_malloc_allowed(false);
+  int remembered = 0, lost = 0;
+  for (int k = 0; k < 300; ++k) {
+    in.t_ns = k * in.dt_ns;
+    in.report = k < 50 ? sidestep::SensorReport::people : sidestep::SensorReport::empty;
+    (void)cell->step(in, person, out);
+    remembered += out.person_remembered;
+    lost += out.stop_reason == sidestep::StopReason::person_lost;
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  const auto allocations = sidestep::hal::alloc_count_stop();
+  EXPECT_GT(remembered, 0);
+  EXPECT_GT(lost, 0);
+  EXPECT_EQ(allocations, 0);
+}
+
+TEST(NoHeap, CellStepDouble) { cell_step_allocates_nothing<double>(); }
+TEST(NoHeap, CellStepFloat) { cell_step_allocates_nothing<float>(); }
 
 TEST(NoHeap, FullControlStepDouble) { full_step_allocates_nothing<double>(); }
 TEST(NoHeap, FullControlStepFloat) { full_step_allocates_nothing<float>(); }

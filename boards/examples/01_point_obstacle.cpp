@@ -18,6 +18,10 @@ int main() {
                                                  sidestep::IiwaFlange::media_flange_electric,
                                                  sidestep::Frame<double>::translation({0, 0, 0.10}));
   const sidestep::AvoidanceParams<double> params;  // documented defaults
+  // The model is checked once, here; the loop never re-checks it.
+  sidestep::ControllerModel<double, 7> cm;
+  if (const auto d = sidestep::ControllerModel<double, 7>::make(model, params, cm); !d.ok()) return 2;
+  sidestep::ControllerData<double, 7> data;  // the step's workspace, built once
   sidestep::StepInput<double, 7> in;
   const V start(0.55, -0.4, 0.45), end(0.55, 0.5, 0.45);
   sidestep::ControllerState<double> state;
@@ -26,12 +30,12 @@ int main() {
 
   // Jog to the start of the path with the law itself (no obstacle yet).
   in.q_rad << -0.6, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0;
-  in.dt_s = 0.001;
+  in.dt_ns = 1'000'000;  // 1 kHz; times are integer nanoseconds
   in.goal_m = start;
   for (int k = 0; k < 5000; ++k) {
-    in.t_s = k * in.dt_s;
-    if (sidestep::control_step(model, params, state, in, obstacles, out) != sidestep::StepStatus::ok) return 2;
-    in.q_rad += out.qd_cmd * in.dt_s;
+    in.t_ns = k * in.dt_ns;
+    if (sidestep::control_step(cm, state, data, in, obstacles, out) != sidestep::StepStatus::ok) return 2;
+    in.q_rad += out.qd_cmd * 0.001;
   }
   state.reset();
   sidestep::KinematicsData<double, 7> kin;
@@ -43,19 +47,19 @@ int main() {
   if (!obstacles.push({centre, centre, 0.05})) return 2;
 
   const double rate_hz = 25.0, dt = 1.0 / rate_hz;
-  in.dt_s = dt;
+  in.dt_ns = 40'000'000;
   double min_d = 1e9, t_min = 0;
   for (int k = 0; k < static_cast<int>(8.0 * rate_hz); ++k) {
-    in.t_s = k * dt;
+    in.t_ns = k * in.dt_ns;
     in.goal_m = sidestep::goal_position(path, goal);
-    const sidestep::StepStatus st = sidestep::control_step(model, params, state, in, obstacles, out);
+    const sidestep::StepStatus st = sidestep::control_step(cm, state, data, in, obstacles, out);
     if (st != sidestep::StepStatus::ok) {
-      std::printf("control step failed: status %d, index %d\n", static_cast<int>(st), out.diag.index);
+      std::printf("control step failed: status %d\n", static_cast<int>(st));
       return 1;
     }
     if (out.d_min_m < min_d) {
       min_d = out.d_min_m;
-      t_min = in.t_s;
+      t_min = k * dt;
     }
     in.q_rad += out.qd_cmd * dt;
     in.qd_radps = out.qd_cmd;

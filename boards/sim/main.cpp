@@ -78,7 +78,9 @@ int main(int argc, char** argv) {
     }
   }
   if (const auto d = sidestep::validate(scenario->params); d.status != sidestep::StepStatus::ok) {
-    std::fprintf(stderr, "sidestep-sim: invalid parameter #%d = %g\n", d.index, d.value);
+    const auto& info = sidestep::kParams[static_cast<int>(d.param)];
+    std::fprintf(stderr, "sidestep-sim: params.%.*s = %g %.*s is out of its range\n", int(info.name.size()),
+                 info.name.data(), d.value, int(info.unit.size()), info.unit.data());
     return 2;
   }
 

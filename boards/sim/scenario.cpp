@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <cmath>
 #include <map>
 
 namespace sidestep::sim {
@@ -26,20 +27,13 @@ ArmAngles<double> arm(const YAML::Node& n, const std::string& field) {
   return {n[0].as<double>() * kDeg, n[1].as<double>() * kDeg, n[2].as<double>() * kDeg};
 }
 
-double* param_field(AvoidanceParams<double>& p, const std::string& name) {
-  const std::map<std::string, double*> fields = {
-      {"d_cr_m", &p.d_cr_m},         {"d1_m", &p.d1_m},
-      {"c_v_s", &p.c_v_s},           {"k1_mps", &p.k1_mps},
-      {"k2", &p.k2},                 {"l1_m", &p.l1_m},
-      {"l2_m", &p.l2_m},             {"v_rep_max_mps", &p.v_rep_max_mps},
-      {"v_max_mps", &p.v_max_mps},   {"a_max_mps2", &p.a_max_mps2},
-      {"k_p_per_s", &p.k_p_per_s},   {"k_i_per_s2", &p.k_i_per_s2},
-      {"v_att_max_mps", &p.v_att_max_mps}, {"k_o_per_s", &p.k_o_per_s},
-      {"lambda_m", &p.lambda_m},     {"joint_speed_fraction", &p.joint_speed_fraction},
-      {"q_limit_margin_rad", &p.q_limit_margin_rad}, {"q_limit_band_rad", &p.q_limit_band_rad},
-      {"v_rel_filter_tau_s", &p.v_rel_filter_tau_s}};
-  const auto it = fields.find(name);
-  return it == fields.end() ? nullptr : it->second;
+const char* range_text(ParamRange r) {
+  switch (r) {
+    case ParamRange::nonneg: return ">= 0";
+    case ParamRange::positive: return "> 0";
+    case ParamRange::fraction: return "in (0, 1]";
+  }
+  return "?";
 }
 
 Scenario parse(const YAML::Node& root) {
@@ -78,9 +72,9 @@ Scenario parse(const YAML::Node& root) {
         s.params.keep_orientation = kv.second.as<bool>();
         continue;
       }
-      double* f = param_field(s.params, key);
-      if (!f) throw Error{"params." + key + ": unknown parameter"};
-      *f = kv.second.as<double>();
+      const ParamId id = find_param(key);
+      if (id == ParamId::none) throw Error{"params." + key + ": unknown parameter"};
+      s.params[id] = kv.second.as<double>();
     }
   }
   const auto path = root["path"];
@@ -151,12 +145,20 @@ Scenario parse(const YAML::Node& root) {
     if (!(s.laser.rate_hz > 0 && s.laser.rate_hz <= 50)) throw Error{"laser.rate_hz: in (0, 50]"};
     if (!(s.laser.noise_m >= 0 && s.laser.noise_m < 0.1)) throw Error{"laser.noise_m: in [0, 0.1)"};
   }
-  s.hold_goal_in_safety_zone = root["hold_goal_in_safety_zone"].as<bool>(false);
-  s.working_guard_m = root["working_guard_m"].as<double>(s.working_guard_m);
+  CellConfig<double>& c = s.cell;
+  c.hold_goal_in_safety_zone = root["hold_goal_in_safety_zone"].as<bool>(false);
+  c.working_guard_m = root["working_guard_m"].as<double>(c.working_guard_m);
   if (const auto st = root["stop"]) {
-    s.stop_separation_m = st["separation_m"].as<double>(s.stop_separation_m);
-    s.stop_resume_m = st["resume_m"].as<double>(s.stop_resume_m);
-    s.stop_ramp_s = st["ramp_s"].as<double>(s.stop_ramp_s);
+    c.stop_separation_m = st["separation_m"].as<double>(c.stop_separation_m);
+    c.stop_resume_m = st["resume_m"].as<double>(c.stop_resume_m);
+    c.stop_ramp_s = st["ramp_s"].as<double>(c.stop_ramp_s);
+  }
+  if (const auto pp = root["person_policy"]) {
+    auto ns = [](double sec) { return static_cast<std::int64_t>(std::llround(sec * 1e9)); };
+    c.person_speed_mps = pp["speed_mps"].as<double>(c.person_speed_mps);
+    c.person_timeout_ns = ns(pp["timeout_s"].as<double>(seconds<double>(c.person_timeout_ns)));
+    c.sensor_timeout_ns = ns(pp["sensor_timeout_s"].as<double>(seconds<double>(c.sensor_timeout_ns)));
+    c.trust_empty_scan = pp["trust_empty_scan"].as<bool>(c.trust_empty_scan);
   }
   if (const auto c = root["criteria"]) {
     if (c["min_distance_above_m"]) s.criteria.min_distance_above_m = c["min_distance_above_m"].as<double>();
@@ -170,9 +172,17 @@ Scenario parse(const YAML::Node& root) {
     }
     if (c["reaction_speed_mps"]) s.criteria.reaction_speed_mps = c["reaction_speed_mps"].as<double>();
   }
-  if (const Diagnostic<double> d = validate(s.params); d.status != StepStatus::ok) {
-    throw Error{"params: invalid value " + std::to_string(d.value) + " (parameter #" + std::to_string(d.index) + ")"};
+  if (const ParamId bad = first_invalid_param(s.params); bad != ParamId::none) {
+    const ParamInfo& info = kParams[static_cast<int>(bad)];
+    const std::string why = bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : std::string("must be ") + range_text(info.range);
+    throw Error{"params." + std::string(info.name) + ": " + std::to_string(s.params[bad]) + " " +
+                std::string(info.unit) + " " + why};
   }
+  if (!(c.stop_resume_m >= c.stop_separation_m)) throw Error{"stop.resume_m: must be >= stop.separation_m"};
+  if (!(c.stop_ramp_s > 0)) throw Error{"stop.ramp_s: must be > 0"};
+  if (!(c.person_speed_mps > 0)) throw Error{"person_policy.speed_mps: must be > 0"};
+  if (c.person_timeout_ns <= 0) throw Error{"person_policy.timeout_s: must be > 0"};
+  if (c.sensor_timeout_ns <= 0) throw Error{"person_policy.sensor_timeout_s: must be > 0"};
   return s;
 }
 
@@ -181,9 +191,9 @@ Scenario parse(const YAML::Node& root) {
 std::string scenarios_dir() { return SIDESTEP_SIM_SCENARIOS_DIR; }
 
 bool set_param(AvoidanceParams<double>& p, const std::string& name, double value) {
-  double* f = param_field(p, name);
-  if (!f) return false;
-  *f = value;
+  const ParamId id = find_param(name);
+  if (id == ParamId::none) return false;
+  p[id] = value;
   return true;
 }
 

@@ -51,18 +51,12 @@ struct Scenario {
   std::vector<PathSegment<double>> path;
   HumanBodyDims<double> dims{};
   std::vector<HumanKeyframe> keyframes;
-  /// The paper's automotive algorithm: on a CA segment the goal point stops
-  /// while the human is in the safety zone (the integral freezes there in
-  /// any case). Off: the goal keeps moving (configurations 1 and 2).
-  bool hold_goal_in_safety_zone = false;
-  /// Guard on CA-off (working) segments: below this d_min the controller
-  /// switches to avoidance and the goal waits; the working controller
-  /// resumes above guard + 0.1 m. Not in the paper (which relies on the
-  /// iiwa's own collision detection there); <= 0 turns the guard off.
-  double working_guard_m = 0.25;
-  double stop_separation_m = 0.5;  ///< stop strategy: stop below this d_min
-  double stop_resume_m = 0.6;      ///< and resume above this
-  double stop_ramp_s = 0.2;        ///< speed override ramp (both ways)
+  /// The cell's logic (core/cell.hpp): the automotive goal hold, the
+  /// working-segment guard (not in the paper, which relies on the iiwa's own
+  /// collision detection there), the stop strategy's separation and ramp,
+  /// and the policy for a person the sensor no longer reports. The
+  /// strategy itself is chosen per run (RunOptions).
+  CellConfig<double> cell{};
   Criteria criteria{};
   LaserSetup laser{};
 };

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "laser.hpp"
+#include "sim_robot.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -31,20 +32,32 @@ void human_at(const Scenario& s, double t, HumanSkeleton<double>& pose, HumanSke
 
 /// Jogs the TCP to `target` with the law itself (no human), at 1 kHz.
 VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const V3& target) {
-  AvoidanceParams<double> p;
+  ControllerModel<double, 7> cm;
+  if (!ControllerModel<double, 7>::make(m, AvoidanceParams<double>{}, cm).ok()) return q;
   ControllerState<double> st;
+  ControllerData<double, 7> data;
   ObstacleSet<double> none;
   StepInput<double, 7> in;
   StepOutput<double, 7> out;
-  in.dt_s = 0.001;
+  in.dt_ns = 1'000'000;
   in.q_rad = q;
   in.goal_m = target;
   for (int k = 0; k < 8000; ++k) {
-    in.t_s = k * in.dt_s;
-    if (control_step(m, p, st, in, none, out) != StepStatus::ok) break;
-    in.q_rad += out.qd_cmd * in.dt_s;
+    in.t_ns = k * in.dt_ns;
+    if (control_step(cm, st, data, in, none, out) != StepStatus::ok) break;
+    in.q_rad += out.qd_cmd * 0.001;
   }
   return in.q_rad;
+}
+
+const char* mode_name(CellMode m) {
+  switch (m) {
+    case CellMode::avoid: return "avoid";
+    case CellMode::guard: return "guard";
+    case CellMode::working: return "working";
+    case CellMode::stopped: return "stopped";
+  }
+  return "?";
 }
 
 }  // namespace
@@ -94,7 +107,8 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   sum.strategy = opt.strategy == Strategy::avoid ? "avoid" : "stop";
   sum.rate_hz = opt.rate_hz > 0 ? opt.rate_hz : s.rate_hz;
   sum.critical_distance_m = s.params.d_cr_m;
-  const double dt = 1.0 / sum.rate_hz;
+  const std::int64_t dt_ns = std::llround(1e9 / sum.rate_hz);
+  const double dt = seconds<double>(dt_ns);
 
   const auto model = make_iiwa<double>(s.variant, s.flange, Frame<double>::translation(s.tool_m));
   Path<double, 16> path;
@@ -107,25 +121,25 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   }
   const V3 end = path[path.size() - 1].end_m;
 
-  StepInput<double, 7> in;
-  in.dt_s = dt;
-  in.q_rad = settle(model, s.q0_rad, path[0].start_m);
-  {
-    // The goal orientation (used with keep_orientation) is the TCP's at the start.
-    KinematicsData<double, 7> k0;
-    forward_kinematics(model.chain, in.q_rad, k0);
-    in.goal_R = k0.tcp.R;
+  // The cell: the same core code a real cell runs (path, goal, modes, stops,
+  // the person policy and the law). The sim only feeds it and plays robot.
+  CellConfig<double> cc = s.cell;
+  cc.strategy = opt.strategy == Strategy::avoid ? CellStrategy::avoid : CellStrategy::stop;
+  auto cell = std::make_unique<CellController<double, 7, 16>>();
+  if (const CellDiagnostic<double> d = cell->make(model, s.params, cc, path); !d.ok()) {
+    sum.failed.push_back("cell: invalid configuration (field " + std::to_string(int(d.field)) + ", status " +
+                         std::to_string(int(d.controller.status)) + ")");
+    return res;
   }
-  ControllerState<double> state;
-  StepOutput<double, 7> out;
-  GoalPoint<double> goal;
-  ObstacleSet<double> obstacles;
+  SimulatedIiwa robot(model, settle(model, s.q0_rad, path[0].start_m));
+  hal::RobotState<7> rs;
+  (void)robot.read_state(rs);
+
+  CellOutput<double, 7> out;
+  ObstacleSet<double> observed;
   HumanSkeleton<double> hp, hv;
-  VecN<double, 7> qd_prev = VecN<double, 7>::Zero(), q_cmd_prev = in.q_rad;
-  double override_ratio = 1.0;  // stop strategy: speed override, ramped
-  bool stopped = false;
-  bool guarded = false;
-  double last_d_min = std::numeric_limits<double>::infinity();
+  VecN<double, 7> qd_prev = VecN<double, 7>::Zero();
+  VecN<double, 7> q_cmd_prev = Eigen::Map<const VecN<double, 7>>(rs.q_rad.data());
   const double reaction_speed = s.criteria.reaction_speed_mps.value_or(0.02);
   const double min_allowed = s.criteria.min_distance_above_m.value_or(s.params.d_cr_m);
   bool below_allowed = false;
@@ -135,7 +149,6 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   // the leg perception; the statistics always use the ground truth.
   std::unique_ptr<LaserHuman> laser;
   ObstacleSet<double> truth_obstacles;
-  RobotCapsuleSet<double> robot_caps;
   if (opt.human_source == HumanSource::laser) {
     sum.human_source = "laser";
     laser = std::make_unique<LaserHuman>(s);
@@ -146,11 +159,19 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   }
 
   for (int k = 0; k <= steps; ++k) {
-    const double t = k * dt;
+    const std::int64_t t_ns = k * dt_ns;
+    const double t = seconds<double>(t_ns);
+    (void)robot.read_state(rs);
+    CellInput<double, 7> ci;
+    ci.t_ns = t_ns;
+    ci.dt_ns = dt_ns;
+    ci.q_rad = Eigen::Map<const VecN<double, 7>>(rs.q_rad.data());
+    ci.qd_radps = Eigen::Map<const VecN<double, 7>>(rs.qd_radps.data());
+    ci.report = SensorReport::people;  // ground truth: always a fresh observation
     human_at(s, t, hp, hv);
-    (void)human_capsules(hp, hv, HumanDimensions<double>{}, obstacles);
+    (void)human_capsules(hp, hv, HumanDimensions<double>{}, observed);
+    truth_obstacles = observed;
     if (laser) {
-      truth_obstacles = obstacles;
       const HumanBodyPose<double> truth = human_pose_at(s, t);
       const HumanBodyPose<double> a = human_pose_at(s, t - 1e-3), b = human_pose_at(s, t + 1e-3);
       const Vec2<double> v_truth((b.x_m - a.x_m) / 2e-3, (b.y_m - a.y_m) / 2e-3);
@@ -169,59 +190,56 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
           hve.elbow[i] += dv;
           hve.hand[i] += dv;
         }
-        (void)human_capsules(he, hve, HumanDimensions<double>{}, obstacles);
+        (void)human_capsules(he, hve, HumanDimensions<double>{}, observed);
         auto& ls = laser->stats();
         ls.errors_m.push_back((pe - Vec2<double>(truth.x_m, truth.y_m)).norm());
         ++ls.steps_estimated;
         if (ls.first_estimate_t_s < 0) ls.first_estimate_t_s = t;
       } else {
-        obstacles.clear();  // nobody seen: the controller knows of no human
+        // The scanner is alive (lockstep) and sees nobody. The cell decides
+        // what that means (core/cell.hpp: unknown is not empty).
+        observed.clear();
+        ci.report = SensorReport::empty;
         if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) ++laser->stats().steps_without;
       }
     }
-    const int seg = goal.segment;
-    // The guard of CA-off segments, on the distance of the previous cycle.
-    if (s.working_guard_m > 0) {
-      if (!guarded && last_d_min < s.working_guard_m) guarded = true;
-      if (guarded && last_d_min > s.working_guard_m + 0.1) guarded = false;
-    }
-    const bool ca = path[seg].avoidance_enabled || (guarded && opt.strategy == Strategy::avoid);
-    in.t_s = t;
-    in.goal_m = goal_position(path, goal);
-    in.avoidance_enabled = opt.strategy == Strategy::avoid && ca;
-    const StepStatus st = control_step(model, s.params, state, in, obstacles, out);
+    const StepStatus st = cell->step(ci, observed, out);
     if (st != StepStatus::ok) ++sum.step_errors;  // the command is zero: hold
+    if (out.person_remembered) ++sum.steps_person_remembered;
+    if (out.stop_reason == StopReason::person_lost || out.stop_reason == StopReason::no_sensor_data) {
+      ++sum.steps_person_stop;
+    }
+    // What the step computed at this q: FK, the robot's capsules, J_e.
+    const ControllerData<double, 7>& data = cell->data();
+    KinematicsData<double, 7> kin_fallback;
+    Mat3N<double, 7> J_fallback;
+    if (!data.kinematics_valid) {
+      forward_kinematics(model.chain, ci.q_rad, kin_fallback);
+      eef_position_jacobian(kin_fallback, J_fallback);
+    }
+    const KinematicsData<double, 7>& kin = data.kinematics_valid ? data.kin : kin_fallback;
+    const Mat3N<double, 7>& J = data.kinematics_valid ? data.J_e_pos : J_fallback;
     // The distance that counts: to the real human (the same as the
     // controller's unless the laser path estimates the human).
-    double d_true = out.d_min_m;
-    if (laser) {
-      KinematicsData<double, 7> kt;
-      forward_kinematics(model.chain, in.q_rad, kt);
-      place_robot_capsules(model, kt, robot_caps);
+    double d_true = out.law.d_min_m;
+    if (laser || out.person_remembered) {
       SetDistance<double, kMaxRobotCapsules> md;
-      d_true = min_distance(robot_caps, truth_obstacles, md) == DistanceStatus::ok ? md.closest.distance
-                                                                                    : -1.0;
+      RobotCapsuleSet<double> caps;
+      place_robot_capsules(model, kin, caps);
+      d_true = min_distance(caps, truth_obstacles, md) == DistanceStatus::ok ? md.closest.distance : -1.0;
     }
-    VecN<double, 7> qd = out.qd_cmd;
-    bool hold = false;
-    const char* mode = in.avoidance_enabled ? (path[seg].avoidance_enabled ? "avoid" : "guard") : "working";
-    last_d_min = out.d_min_m;
-    if (opt.strategy == Strategy::stop) {
-      if (!stopped && out.d_min_m < s.stop_separation_m) stopped = true;
-      if (stopped && out.d_min_m > s.stop_resume_m) stopped = false;
-      const double step = dt / s.stop_ramp_s;
-      override_ratio = stopped ? std::max(0.0, override_ratio - step) : std::min(1.0, override_ratio + step);
-      qd *= override_ratio;
-      hold = override_ratio < 1.0;
-      if (stopped) mode = "stopped";
-    } else {
-      hold = (s.hold_goal_in_safety_zone && ca && out.in_safety_zone) ||  // automotive algorithm: the goal waits
-             (ca && !path[seg].avoidance_enabled);                      // guarded working segment
-    }
+
     // The simulated iiwa: position commands, joint speed limited per model.
-    const VecN<double, 7> q_cmd = in.q_rad + qd * dt;
-    VecN<double, 7> qd_real = (q_cmd - in.q_rad) / dt;
-    for (int i = 0; i < 7; ++i) qd_real[i] = std::clamp(qd_real[i], -model.qd_max_radps[i], model.qd_max_radps[i]);
+    const VecN<double, 7> q_cmd = ci.q_rad + out.qd_cmd * dt;
+    hal::JointCommand<7> cmd;
+    cmd.t_ns = t_ns;
+    for (int i = 0; i < 7; ++i) {
+      cmd.q_rad[i] = q_cmd[i];
+      cmd.qd_radps[i] = out.qd_cmd[i];
+    }
+    if (robot.send(cmd) != hal::RobotLinkStatus::ok) ++sum.commands_rejected;
+    robot.advance(t_ns + dt_ns, dt);
+    const VecN<double, 7> qd_real = robot.joint_speeds();
 
     // Statistics.
     if (k == 0 && d_true <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
@@ -235,37 +253,29 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
         sum.max_command_step_rad = std::max(sum.max_command_step_rad, std::abs(q_cmd[i] - q_cmd_prev[i]));
       }
     }
-    KinematicsData<double, 7> kin;
-    forward_kinematics(model.chain, in.q_rad, kin);
-    Mat3N<double, 7> J;
-    eef_position_jacobian(kin, J);
     const double ee_speed = (J * qd_real).norm();
     if (sum.reaction_distance_m < 0 && ee_speed > reaction_speed && t > 0.5) sum.reaction_distance_m = d_true;
     if (d_true <= sum.min_distance_m) {
-      const ObstacleSet<double>& real = laser ? truth_obstacles : obstacles;
       res.human_at_closest.clear();
-      for (int j = 0; j < real.size(); ++j) res.human_at_closest.push_back(real[j]);
+      for (int j = 0; j < truth_obstacles.size(); ++j) res.human_at_closest.push_back(truth_obstacles[j]);
     }
     if (opt.keep_trace) {
-      res.trace.push_back({t, in.q_rad, qd_real, kin.tcp.p, in.goal_m, ee_speed, d_true, out.v_rel_mps,
-                           out.p_robot, out.p_obstacle, out.robot_capsule, out.obstacle_capsule, seg, mode,
-                           out.gamma, out.beta, hold});
+      const auto& law = out.law;
+      res.trace.push_back({t, ci.q_rad, qd_real, kin.tcp.p, out.goal_m, ee_speed, d_true, law.v_rel_mps, law.p_robot,
+                           law.p_obstacle, law.robot_capsule, law.obstacle_capsule, out.segment, mode_name(out.mode),
+                           law.gamma, law.beta, out.goal_held});
     }
-    if (goal.finished && sum.completion_time_s < 0 && (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
+    if (cell->goal().finished && sum.completion_time_s < 0 && (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
       sum.completion_time_s = t;
     }
-    // Next state.
-    in.q_rad += qd_real * dt;
-    in.qd_radps = qd_real;
     qd_prev = qd_real;
     q_cmd_prev = q_cmd;
-    advance_goal(path, dt * (opt.strategy == Strategy::stop ? override_ratio : 1.0),
-                 opt.strategy == Strategy::avoid && hold, goal);
   }
+  (void)robot.read_state(rs);
   KinematicsData<double, 7> kin;
-  forward_kinematics(model.chain, in.q_rad, kin);
+  forward_kinematics(model.chain, VecN<double, 7>(Eigen::Map<const VecN<double, 7>>(rs.q_rad.data())), kin);
   sum.final_error_m = (kin.tcp.p - end).norm();
-  sum.goal_reached = goal.finished && sum.final_error_m < s.criteria.final_error_at_most_m;
+  sum.goal_reached = cell->goal().finished && sum.final_error_m < s.criteria.final_error_at_most_m;
   if (laser) {
     auto& ls = laser->stats();
     sum.laser_scans = ls.scans;
@@ -301,6 +311,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   }
   if (sum.max_joint_speed_ratio > 1.0 + 1e-12) fail("max_joint_speed_ratio above 1");
   if (sum.step_errors > 0) fail("step_errors: " + std::to_string(sum.step_errors));
+  if (sum.commands_rejected > 0) fail("commands_rejected: " + std::to_string(sum.commands_rejected));
   sum.passed = sum.failed.empty();
   return res;
 }
@@ -322,6 +333,9 @@ std::string summary_json(const Summary& s) {
                       {"max_command_step_rad", s.max_command_step_rad},
                       {"reaction_distance_m", opt(s.reaction_distance_m)},
                       {"step_errors", s.step_errors},
+                      {"commands_rejected", s.commands_rejected},
+                      {"steps_person_remembered", s.steps_person_remembered},
+                      {"steps_person_stop", s.steps_person_stop},
                       {"human_source", s.human_source},
                       {"passed", s.passed},
                       {"failed", s.failed}};

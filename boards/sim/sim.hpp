@@ -43,6 +43,9 @@ struct Summary {
   double max_joint_speed_ratio = 0, max_joint_accel_rad_s2 = 0, max_command_step_rad = 0;
   double reaction_distance_m = -1;  ///< d_min when the TCP first moved faster than the reaction speed
   int step_errors = 0;
+  int commands_rejected = 0;        ///< commands the (simulated) robot link refused
+  int steps_person_remembered = 0;  ///< cycles on a remembered (unseen, inflated) person
+  int steps_person_stop = 0;        ///< cycles stopped by the person policy (lost person, no data)
   std::string human_source = "truth";
   /// Laser source only: scans through the driver, base-position error
   /// (m) over the steps with an estimate, and steps with the person near

@@ -87,17 +87,19 @@ struct Cell {
   sidestep::RobotModel<double, 7> model = sidestep::make_iiwa<double>(
       sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
       sidestep::Frame<double>::translation({0, 0, 0.10}));
-  sidestep::AvoidanceParams<double> params{};
+  sidestep::ControllerModel<double, 7> cm{};
   sidestep::ControllerState<double> state{};
+  sidestep::ControllerData<double, 7> data{};
   sidestep::ObstacleSet<double> obstacles{};
   sidestep::StepInput<double, 7> in{};
   sidestep::StepOutput<double, 7> out{};
   sidestep::HumanSkeleton<double> pose{}, vel{};
   Eigen::Vector3d tcp0;
 
-  Cell(double dt) {
+  explicit Cell(std::int64_t dt_ns) {
+    (void)sidestep::ControllerModel<double, 7>::make(model, sidestep::AvoidanceParams<double>{}, cm);
     in.q_rad << -0.3, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0;
-    in.dt_s = dt;
+    in.dt_ns = dt_ns;
     sidestep::KinematicsData<double, 7> kin;
     sidestep::forward_kinematics(model.chain, in.q_rad, kin);
     tcp0 = kin.tcp.p;
@@ -110,16 +112,17 @@ struct Cell {
     pose.elbow = {V(base + V(0, 0.25, 1.15)), V(base + V(-0.25, -0.2, 1.3))};
     pose.hand = {V(base + V(0, 0.25, 0.9)), V(base + V(-0.5, -0.2, 1.2))};
   }
-  /// One cycle at time t: the right hand oscillates 0.25 m at 0.5 Hz.
-  sidestep::StepStatus step(double t) noexcept {
+  /// One cycle at time t_ns: the right hand oscillates 0.25 m at 0.5 Hz.
+  sidestep::StepStatus step(std::int64_t t_ns) noexcept {
+    const double t = double(t_ns) * 1e-9;
     const double phase = 3.14159265358979 * t;
     sidestep::HumanSkeleton<double> p = pose;
     p.hand[1] = Eigen::Vector3d(tcp0.x() + 0.2 + 0.25 * std::sin(phase), tcp0.y(), tcp0.z());
     vel.hand[1] = Eigen::Vector3d(0.25 * 3.14159265358979 * std::cos(phase), 0, 0);
     (void)sidestep::human_capsules(p, vel, sidestep::HumanDimensions<double>{}, obstacles);
-    in.t_s = t;
-    const auto st = sidestep::control_step(model, params, state, in, obstacles, out);
-    in.q_rad += out.qd_cmd * in.dt_s;
+    in.t_ns = t_ns;
+    const auto st = sidestep::control_step(cm, state, data, in, obstacles, out);
+    in.q_rad += out.qd_cmd * sidestep::seconds<double>(in.dt_ns);
     in.qd_radps = out.qd_cmd;
     return st;
   }
@@ -135,8 +138,8 @@ void rt_loop(const sidestep::hal::RtConfig& cfg, std::int64_t period_ns, std::in
     delete probe;
   }
   o.counter_works = sidestep::hal::alloc_count_stop() >= 1;
-  Cell cell(double(period_ns) * 1e-9);
-  (void)cell.step(0.0);  // warm up caches and the state before measuring
+  Cell cell(period_ns);
+  (void)cell.step(0);  // warm up caches and the state before measuring
   const sidestep::hal::MonotonicClock clock;
   const std::int64_t t0 = clock.now_ns() + 10 * period_ns;
   std::int64_t next = t0;
@@ -145,7 +148,7 @@ void rt_loop(const sidestep::hal::RtConfig& cfg, std::int64_t period_ns, std::in
     (void)sidestep::hal::sleep_until_ns(next);
     const std::int64_t wake = clock.now_ns();
     g_latency.add(wake - next);
-    if (cell.step(double(next - t0) * 1e-9) != sidestep::StepStatus::ok) ++o.step_errors;
+    if (cell.step(next - t0) != sidestep::StepStatus::ok) ++o.step_errors;
     const std::int64_t done = clock.now_ns();
     g_compute.add(done - wake);
     ++o.cycles;

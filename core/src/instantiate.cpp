@@ -16,4 +16,6 @@ template class PersonTracker<double, 8>;
 template class PersonTracker<float, 8>;
 template class LegPerception<double>;
 template class LegPerception<float>;
+template class CellController<double, 7, 16>;
+template class CellController<float, 7, 16>;
 }  // namespace sidestep

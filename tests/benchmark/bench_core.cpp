@@ -190,17 +190,17 @@ BENCHMARK(BM_Kinematics_kdl);
 // --- 3. The full control cycle -----------------------------------------------------
 
 void BM_Cycle_sidestep(benchmark::State& state) {
-  const Model m = model();
-  const sidestep::AvoidanceParams<double> p;
+  const auto cm = controller_model();
   LargeSet obstacles;
   scene(Scene::near_human, static_cast<int>(state.range(0)), obstacles);
   const auto in = cycle_input();
   sidestep::StepOutput<double, 7> out;
+  sidestep::ControllerData<double, 7> data;
   for (auto _ : state) {
     sidestep::ControllerState<double> st;
     st.initialized = true;
     st.avoidance_enabled = true;
-    benchmark::DoNotOptimize(sidestep::control_step(m, p, st, in, obstacles, out));
+    benchmark::DoNotOptimize(sidestep::control_step(cm, st, data, in, obstacles, out));
     benchmark::DoNotOptimize(out.qd_cmd.data());
   }
   state.counters["d_min_m"] = out.d_min_m;

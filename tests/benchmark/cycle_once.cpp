@@ -29,8 +29,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "unknown scene or N outside [5, %d]\n", sidestep::kMaxObstacles);
     return 2;
   }
-  const Model m = model();
-  const sidestep::AvoidanceParams<double> p;
+  const auto cm = controller_model();
+  sidestep::ControllerData<double, 7> data;
   sidestep::ObstacleSet<double> obstacles;
   scene(static_cast<Scene>(kind), n, obstacles);
   const auto in = cycle_input();
@@ -39,9 +39,9 @@ int main(int argc, char** argv) {
   st.initialized = true;
   st.avoidance_enabled = true;
   sidestep::ControllerState<double> warm = st;
-  if (sidestep::control_step(m, p, warm, in, obstacles, out) != sidestep::StepStatus::ok) return 1;
+  if (sidestep::control_step(cm, warm, data, in, obstacles, out) != sidestep::StepStatus::ok) return 1;
   CALLGRIND_START_INSTRUMENTATION;
-  const auto status = sidestep::control_step(m, p, st, in, obstacles, out);
+  const auto status = sidestep::control_step(cm, st, data, in, obstacles, out);
   CALLGRIND_STOP_INSTRUMENTATION;
   std::printf("%s: %d obstacles, status %d, d_min %.4f m, in safety zone %d\n", argv[1], n,
               static_cast<int>(status), out.d_min_m, int(out.in_safety_zone));

@@ -3,6 +3,8 @@
 // obstacle scenes. sidestep and the references read the same data.
 #pragma once
 
+#include <cstdlib>
+
 #include <random>
 #include <vector>
 
@@ -105,12 +107,19 @@ void scene(Scene kind, int total, CapsuleSet<double, Cap>& out) {
   }
 }
 
+/// The benchmark robot with the default gains, validated once.
+inline ControllerModel<double, 7> controller_model() {
+  ControllerModel<double, 7> cm;
+  if (!ControllerModel<double, 7>::make(model(), AvoidanceParams<double>{}, cm).ok()) std::abort();
+  return cm;
+}
+
 inline StepInput<double, 7> cycle_input() {
   StepInput<double, 7> in;
   in.q_rad = work_pose();
   in.qd_radps.setConstant(0.2);
-  in.dt_s = 0.001;
-  in.t_s = 1.0;
+  in.dt_ns = 1'000'000;
+  in.t_ns = 1'000'000'000;
   KinematicsData<double, 7> kin;
   forward_kinematics(model().chain, in.q_rad, kin);
   in.goal_m = kin.tcp.p + V(0, 0.01, 0);

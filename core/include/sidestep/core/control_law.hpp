@@ -14,101 +14,159 @@
 
 #include <Eigen/Cholesky>
 
+#include <cstdint>
+
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/kinematics.hpp"
+#include "sidestep/core/params.hpp"
 #include "sidestep/core/robot_model.hpp"
 
 namespace sidestep {
 
-/// Every gain of the law, with its unit and default. The defaults are the
-/// values tuned for the iiwa cell of the paper (docs/control-law.md).
-template <typename S>
-struct AvoidanceParams {
-  // Repulsion (eq. v_rep1, d0, v_rep2, c)
-  S d_cr_m = S(0.03);     ///< critical distance: the robot must not come closer
-  S d1_m = S(0.12);       ///< minimum width of the influence band beyond d_cr
-  S c_v_s = S(0.30);      ///< growth of d0 with approach speed: d0 = d1 - c_v v_rel
-  S k1_mps = S(0.05);     ///< distance repulsion gain
-  S k2 = S(1.0);          ///< relative-velocity damping gain (dimensionless)
-  S l1_m = S(0.10);       ///< full damping below this d_min
-  S l2_m = S(0.47);       ///< no damping above this d_min
-  S v_rep_max_mps = S(0.8);  ///< saturation of the repulsion speed (also below d_cr)
-  /// Time constant of a first-order low-pass on v_rel (0: none). Not in the
-  /// paper: v_rel contains the robot's own velocity, which the law itself
-  /// sets, so unfiltered it closes a one-step loop (d0, beta and v_rep2 flip
-  /// every cycle). The filter state lives in ControllerState.
-  S v_rel_filter_tau_s = S(0.1);
-  // Reshaping (algorithm "Modified repulsion vector"): tau = v_max / (5 a_max)
-  S v_max_mps = S(0.5);    ///< max EEF curvilinear speed during avoidance
-  S a_max_mps2 = S(1.0);   ///< max EEF curvilinear acceleration during avoidance
-  // Attraction (eq. v_e.att, psi_p, psi_i, beta)
-  S k_p_per_s = S(4.0);    ///< proportional gain K_p
-  S k_i_per_s2 = S(4.0);   ///< quasi-integral gain K_i
-  S v_att_max_mps = S(0.5);  ///< cap on |v_e.att| (not in the paper; keeps the return to the path gentle)
-  bool keep_orientation = false;  ///< 6-D attraction: also hold the goal orientation
-  S k_o_per_s = S(2.0);    ///< orientation gain when keep_orientation
-  // Damped least squares
-  S lambda_m = S(0.05);    ///< damping constant lambda of DLS (Buss 2004)
-  // Joint limits
-  S joint_speed_fraction = S(1.0);   ///< command at most this fraction of qd_max
-  S q_limit_margin_rad = S(0.035);   ///< stay this far inside the position limits
-  S q_limit_band_rad = S(0.2);       ///< speed towards a limit fades to 0 over this band
-
-  [[nodiscard]] S tau_s() const noexcept { return v_max_mps / (S(5) * a_max_mps2); }
-};
-
 enum class StepStatus : unsigned char {
   ok = 0,
-  invalid_parameters,  ///< diag.index names the parameter (ParamId)
-  invalid_model,       ///< limits or capsules of the robot model are unusable
-  non_finite_input,    ///< q, qd, goal or time not finite; diag.index = element
-  bad_time,            ///< dt <= 0, or t earlier than the last switch time
-  bad_obstacle,        ///< obstacle diag.index is non-finite or out of range
+  invalid_parameters,  ///< diag.param names the parameter
+  invalid_model,       ///< diag.model names what of the robot model is unusable
+  model_not_validated, ///< the ControllerModel was not made by ControllerModel::make
+  non_finite_input,    ///< diag.input and diag.element name the element
+  bad_time,            ///< dt <= 0, or t earlier than the last cycle (diag.time_ns)
+  bad_obstacle,        ///< obstacle capsule diag.obstacle is non-finite or out of range
+  bad_robot_capsule,   ///< robot capsule diag.robot_capsule came out non-finite or out of range
   non_finite_result,   ///< numerical failure; the command was replaced by zero
 };
 
-/// Which parameter failed validation.
-enum class ParamId : int {
-  none = -1, d_cr, d1, c_v, k1, k2, l1_l2, v_rep_max, v_max, a_max, k_p, k_i,
-  v_att_max, k_o, lambda, joint_speed_fraction, q_limit_margin, q_limit_band, v_rel_filter,
+/// Which input of a step failed.
+enum class InputField : unsigned char { none, q, qd, goal_position, goal_orientation, period, time };
+
+/// Which part of the robot model failed validation.
+enum class ModelField : unsigned char {
+  none,
+  n_capsules,        ///< no capsule, or more than kMaxRobotCapsules
+  q_limits,          ///< q_max <= q_min or not finite (element = joint)
+  qd_max,            ///< speed limit not finite and > 0 (element = joint)
+  capsule_link,      ///< capsule on a link outside 0..N (element = capsule)
+  capsule_geometry,  ///< capsule endpoint or radius not finite / out of range (element = capsule)
 };
 
-/// What failed, where, and the offending value: enough to act on without a log.
+/// What failed, where, and the offending value: enough to act on without a
+/// log. Only the fields that belong to the status are set; the others keep
+/// their "none" values.
 template <typename S>
 struct Diagnostic {
   StepStatus status = StepStatus::ok;
-  int index = -1;
-  S value = S(0);
+  ParamId param = ParamId::none;        ///< invalid_parameters
+  ModelField model = ModelField::none;  ///< invalid_model
+  InputField input = InputField::none;  ///< non_finite_input, bad_time
+  int element = -1;        ///< joint, vector element or model capsule index
+  int robot_capsule = -1;  ///< bad_robot_capsule
+  int obstacle = -1;       ///< bad_obstacle
+  std::int64_t time_ns = 0;  ///< bad_time: the offending time or period
+  S value = S(0);          ///< the offending value, where there is one
+  [[nodiscard]] bool ok() const noexcept { return status == StepStatus::ok; }
 };
 
+/// The parameters' check, as a Diagnostic (invalid_parameters + the first
+/// parameter out of its range, see params.hpp).
 template <typename S>
 [[nodiscard]] Diagnostic<S> validate(const AvoidanceParams<S>& p) noexcept {
-  auto bad = [](ParamId id, S v) noexcept {
-    return Diagnostic<S>{StepStatus::invalid_parameters, static_cast<int>(id), v};
+  Diagnostic<S> d;
+  const ParamId bad = first_invalid_param(p);
+  if (bad == ParamId::none) return d;
+  d.status = StepStatus::invalid_parameters;
+  d.param = bad;
+  d.value = p[bad];
+  return d;
+}
+
+/// The robot model's check: capsules, limits.
+template <typename S, int N>
+[[nodiscard]] Diagnostic<S> validate(const RobotModel<S, N>& m) noexcept {
+  Diagnostic<S> d;
+  auto bad = [&d](ModelField f, int element, S value) noexcept {
+    d.status = StepStatus::invalid_model;
+    d.model = f;
+    d.element = element;
+    d.value = value;
+    return d;
   };
-  auto nonneg = [](S v) noexcept { return std::isfinite(v) && v >= S(0); };
-  auto pos = [](S v) noexcept { return std::isfinite(v) && v > S(0); };
-  if (!nonneg(p.d_cr_m)) return bad(ParamId::d_cr, p.d_cr_m);
-  if (!pos(p.d1_m)) return bad(ParamId::d1, p.d1_m);
-  if (!nonneg(p.c_v_s)) return bad(ParamId::c_v, p.c_v_s);
-  if (!nonneg(p.k1_mps)) return bad(ParamId::k1, p.k1_mps);
-  if (!nonneg(p.k2)) return bad(ParamId::k2, p.k2);
-  if (!nonneg(p.l1_m) || !pos(p.l2_m) || !(p.l2_m > p.l1_m)) return bad(ParamId::l1_l2, p.l1_m);
-  if (!pos(p.v_rep_max_mps)) return bad(ParamId::v_rep_max, p.v_rep_max_mps);
-  if (!pos(p.v_max_mps)) return bad(ParamId::v_max, p.v_max_mps);
-  if (!pos(p.a_max_mps2)) return bad(ParamId::a_max, p.a_max_mps2);
-  if (!nonneg(p.k_p_per_s)) return bad(ParamId::k_p, p.k_p_per_s);
-  if (!nonneg(p.k_i_per_s2)) return bad(ParamId::k_i, p.k_i_per_s2);
-  if (!pos(p.v_att_max_mps)) return bad(ParamId::v_att_max, p.v_att_max_mps);
-  if (!nonneg(p.k_o_per_s)) return bad(ParamId::k_o, p.k_o_per_s);
-  if (!pos(p.lambda_m)) return bad(ParamId::lambda, p.lambda_m);
-  if (!pos(p.joint_speed_fraction) || p.joint_speed_fraction > S(1)) {
-    return bad(ParamId::joint_speed_fraction, p.joint_speed_fraction);
+  if (m.n_capsules < 1 || m.n_capsules > kMaxRobotCapsules) {
+    return bad(ModelField::n_capsules, -1, S(m.n_capsules));
   }
-  if (!nonneg(p.q_limit_margin_rad)) return bad(ParamId::q_limit_margin, p.q_limit_margin_rad);
-  if (!pos(p.q_limit_band_rad)) return bad(ParamId::q_limit_band, p.q_limit_band_rad);
-  if (!nonneg(p.v_rel_filter_tau_s)) return bad(ParamId::v_rel_filter, p.v_rel_filter_tau_s);
-  return {};
+  for (int i = 0; i < N; ++i) {
+    if (!std::isfinite(m.q_min_rad[i]) || !std::isfinite(m.q_max_rad[i]) || !(m.q_max_rad[i] > m.q_min_rad[i])) {
+      return bad(ModelField::q_limits, i, m.q_max_rad[i]);
+    }
+    if (!(m.qd_max_radps[i] > S(0)) || !std::isfinite(m.qd_max_radps[i])) {
+      return bad(ModelField::qd_max, i, m.qd_max_radps[i]);
+    }
+  }
+  for (int k = 0; k < m.n_capsules; ++k) {
+    const LinkCapsule<S>& c = m.capsules[k];
+    if (c.link < 0 || c.link > N) return bad(ModelField::capsule_link, k, S(c.link));
+    if (!finite_and_within(c.a_local, kMaxCoordinate_m<S>) || !finite_and_within(c.b_local, kMaxCoordinate_m<S>) ||
+        !std::isfinite(c.radius_m) || !(c.radius_m >= S(0)) || c.radius_m > kMaxCoordinate_m<S>) {
+      return bad(ModelField::capsule_geometry, k, c.radius_m);
+    }
+  }
+  return d;
+}
+
+/// The constant description of a controller: the robot and the gains,
+/// checked once when it is made (Pinocchio's Model). control_step reads it
+/// and never re-checks it; a default-constructed model is refused.
+template <typename S, int N>
+class ControllerModel {
+  static_assert(N > 0, "a robot needs at least one joint");
+
+ public:
+  ControllerModel() = default;
+
+  /// Checks robot and params; on success `out` holds them and is valid.
+  /// On failure `out` is left invalid and the Diagnostic says why.
+  [[nodiscard]] static Diagnostic<S> make(const RobotModel<S, N>& robot, const AvoidanceParams<S>& params,
+                                          ControllerModel& out) noexcept {
+    out = ControllerModel{};
+    if (const Diagnostic<S> d = validate(params); !d.ok()) return d;
+    if (const Diagnostic<S> d = validate(robot); !d.ok()) return d;
+    out.robot_ = robot;
+    out.params_ = params;
+    out.tau_s_ = params.tau_s();
+    out.valid_ = true;
+    return {};
+  }
+
+  [[nodiscard]] bool valid() const noexcept { return valid_; }
+  [[nodiscard]] const RobotModel<S, N>& robot() const noexcept { return robot_; }
+  [[nodiscard]] const AvoidanceParams<S>& params() const noexcept { return params_; }
+  [[nodiscard]] S tau_s() const noexcept { return tau_s_; }
+
+ private:
+  RobotModel<S, N> robot_{};
+  AvoidanceParams<S> params_{};
+  S tau_s_ = S(0);
+  bool valid_ = false;
+};
+
+/// The workspace of one step (Pinocchio's Data), owned by the caller and
+/// built once. After a step it holds what the step computed at the
+/// measured q, for boards and supervisors to read instead of recomputing.
+template <typename S, int N>
+struct ControllerData {
+  bool kinematics_valid = false;     ///< kin, robot and J_e_pos hold the last step's q
+  bool distance_valid = false;       ///< distance holds the last step's set distance
+  KinematicsData<S, N> kin{};        ///< every frame and the TCP (robot base frame)
+  RobotCapsuleSet<S> robot{};        ///< the robot's capsules in the world
+  SetDistance<S, kMaxRobotCapsules> distance{};  ///< robot capsules x obstacles
+  Mat3N<S, N> J_cp = Mat3N<S, N>::Zero();      ///< point Jacobian at the closest robot point (zero: no pair)
+  Mat3N<S, N> J_e_pos = Mat3N<S, N>::Zero();   ///< TCP positional Jacobian
+  Mat6N<S, N> J_e = Mat6N<S, N>::Zero();       ///< TCP geometric Jacobian (keep_orientation only)
+};
+
+/// Nanoseconds to seconds in S. Durations only (differences of times):
+/// a shift's absolute time does not fit a float's 24-bit mantissa.
+template <typename S>
+[[nodiscard]] constexpr S seconds(std::int64_t ns) noexcept {
+  return S(ns) / S(1e9);
 }
 
 // --- The paper's equations, one function each ----------------------------------
@@ -182,13 +240,15 @@ void dls(const Eigen::Matrix<S, R, N>& J, const Eigen::Matrix<S, R, 1>& v, S lam
 }  // namespace law
 
 /// What the controller remembers between cycles (the paper's t0 and psi_i).
+/// Times are integer nanoseconds of the caller's clock: a float second
+/// count would lose millisecond resolution within hours of a shift.
 template <typename S>
 struct ControllerState {
   bool initialized = false;
   bool avoidance_enabled = false;  ///< mode of the last cycle
-  S t_switch_s = S(0);             ///< t0: time of the last controller switch
+  std::int64_t t_switch_ns = 0;    ///< t0: time of the last controller switch
   Vec3<S> psi_i = Vec3<S>::Zero();  ///< quasi-integral term (m/s)
-  S t_last_s = S(0);
+  std::int64_t t_last_ns = 0;
   bool v_rel_valid = false;  ///< v_rel_filtered holds a value
   S v_rel_filtered_mps = S(0);
 
@@ -198,8 +258,8 @@ struct ControllerState {
 
 template <typename S, int N>
 struct StepInput {
-  S t_s = S(0);       ///< time now (s), from the caller's clock
-  S dt_s = S(0);      ///< cycle period (s) used for the integral and the limits, > 0
+  std::int64_t t_ns = 0;   ///< time now (ns), from the caller's clock; >= 0 and never decreasing
+  std::int64_t dt_ns = 0;  ///< cycle period (ns) used for the integral and the limits, > 0
   VecN<S, N> q_rad = VecN<S, N>::Zero();      ///< measured joint positions
   VecN<S, N> qd_radps = VecN<S, N>::Zero();   ///< measured (or last commanded) joint speeds
   Vec3<S> goal_m = Vec3<S>::Zero();           ///< goal point p_g on the nominal path
@@ -239,70 +299,102 @@ struct StepOutput {
 };
 
 /// One controller cycle. Returns the status (also in out.diag). On any error
-/// the command is zero (hold) and the state is left unchanged.
+/// the command is zero (hold) and the state is left unchanged. The model
+/// was checked when it was made; only the inputs are checked here.
+/// `data` is the caller's workspace; after the call it holds the
+/// kinematics, capsules and distances at in.q (see its valid flags).
 template <typename S, int N, int Cap>
-[[nodiscard]] StepStatus control_step(const RobotModel<S, N>& model, const AvoidanceParams<S>& p,
-                                      ControllerState<S>& state, const StepInput<S, N>& in,
-                                      const CapsuleSet<S, Cap>& obstacles,
-                                      StepOutput<S, N>& out) noexcept {
+[[nodiscard]] StepStatus control_step(const ControllerModel<S, N>& cm, ControllerState<S>& state,
+                                      ControllerData<S, N>& data, const StepInput<S, N>& in,
+                                      const CapsuleSet<S, Cap>& obstacles, StepOutput<S, N>& out) noexcept {
   out = StepOutput<S, N>{};
-  auto fail = [&](StepStatus st, int index, S value) noexcept {
+  data.kinematics_valid = false;
+  data.distance_valid = false;
+  auto fail = [&](Diagnostic<S> d) noexcept {
     out.qd_cmd.setZero();
-    out.diag = Diagnostic<S>{st, index, value};
-    return st;
+    out.diag = d;
+    return d.status;
+  };
+  auto bad_input = [&](StepStatus st, InputField f, int element, S value) noexcept {
+    Diagnostic<S> d;
+    d.status = st;
+    d.input = f;
+    d.element = element;
+    d.value = value;
+    return fail(d);
   };
 
   // --- Inputs ---------------------------------------------------------------
-  if (const Diagnostic<S> d = validate(p); d.status != StepStatus::ok) {
-    return fail(d.status, d.index, d.value);
+  if (!cm.valid()) {
+    Diagnostic<S> d;
+    d.status = StepStatus::model_not_validated;
+    return fail(d);
   }
-  if (model.n_capsules < 1 || model.n_capsules > kMaxRobotCapsules) {
-    return fail(StepStatus::invalid_model, -1, S(model.n_capsules));
-  }
+  const RobotModel<S, N>& model = cm.robot();
+  const AvoidanceParams<S>& p = cm.params();
   for (int i = 0; i < N; ++i) {
-    if (!(model.qd_max_radps[i] > S(0)) || !std::isfinite(model.qd_max_radps[i]) ||
-        !(model.q_max_rad[i] > model.q_min_rad[i])) {
-      return fail(StepStatus::invalid_model, i, model.qd_max_radps[i]);
-    }
-  }
-  for (int i = 0; i < N; ++i) {
-    if (!std::isfinite(in.q_rad[i])) return fail(StepStatus::non_finite_input, i, in.q_rad[i]);
+    if (!std::isfinite(in.q_rad[i])) return bad_input(StepStatus::non_finite_input, InputField::q, i, in.q_rad[i]);
     if (!std::isfinite(in.qd_radps[i])) {
-      return fail(StepStatus::non_finite_input, N + i, in.qd_radps[i]);
+      return bad_input(StepStatus::non_finite_input, InputField::qd, i, in.qd_radps[i]);
     }
   }
-  if (!all_finite(in.goal_m) || !all_finite(in.goal_R)) {
-    return fail(StepStatus::non_finite_input, 2 * N, S(0));
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(in.goal_m[i])) {
+      return bad_input(StepStatus::non_finite_input, InputField::goal_position, i, in.goal_m[i]);
+    }
   }
-  if (!std::isfinite(in.t_s) || !std::isfinite(in.dt_s)) {
-    return fail(StepStatus::non_finite_input, 2 * N + 1, in.t_s);
+  for (int i = 0; i < 9; ++i) {
+    if (!std::isfinite(in.goal_R.data()[i])) {
+      return bad_input(StepStatus::non_finite_input, InputField::goal_orientation, i, in.goal_R.data()[i]);
+    }
   }
-  if (!(in.dt_s > S(0))) return fail(StepStatus::bad_time, 0, in.dt_s);
-  if (state.initialized && in.t_s < state.t_last_s) return fail(StepStatus::bad_time, 1, in.t_s);
+  if (in.dt_ns <= 0) {
+    Diagnostic<S> d;
+    d.status = StepStatus::bad_time;
+    d.input = InputField::period;
+    d.time_ns = in.dt_ns;
+    return fail(d);
+  }
+  // A negative time is refused too: with 0 <= t_switch <= t, the duration
+  // t - t_switch can never overflow.
+  if (in.t_ns < 0 || (state.initialized && in.t_ns < state.t_last_ns)) {
+    Diagnostic<S> d;
+    d.status = StepStatus::bad_time;
+    d.input = InputField::time;
+    d.time_ns = in.t_ns;
+    return fail(d);
+  }
+  const S dt_s = seconds<S>(in.dt_ns);
 
   // --- Kinematics and distance --------------------------------------------------
-  KinematicsData<S, N> kin;
+  KinematicsData<S, N>& kin = data.kin;
   forward_kinematics(model.chain, in.q_rad, kin);
-  RobotCapsuleSet<S> robot;
-  place_robot_capsules(model, kin, robot);
-  SetDistance<S, kMaxRobotCapsules> md;
-  const DistanceStatus ds = min_distance(robot, obstacles, md);
+  place_robot_capsules(model, kin, data.robot);
+  eef_position_jacobian(kin, data.J_e_pos);
+  data.kinematics_valid = true;
+  SetDistance<S, kMaxRobotCapsules>& md = data.distance;
+  const DistanceStatus ds = min_distance(data.robot, obstacles, md);
   if (ds != DistanceStatus::ok) {
-    if (md.bad_index >= 0) return fail(StepStatus::bad_obstacle, md.bad_index, S(0));
-    return fail(StepStatus::non_finite_input, 2 * N + 2, S(0));
+    Diagnostic<S> d;
+    d.status = md.bad_obstacle >= 0 ? StepStatus::bad_obstacle : StepStatus::bad_robot_capsule;
+    d.obstacle = md.bad_obstacle;
+    d.robot_capsule = md.bad_robot_capsule;
+    return fail(d);
   }
+  data.distance_valid = true;
 
   // --- Controller switch (algorithm "Modified repulsion vector") ---------------
   ControllerState<S> next = state;
   if (!next.initialized || next.avoidance_enabled != in.avoidance_enabled) {
-    next.t_switch_s = in.t_s;
+    next.t_switch_ns = in.t_ns;
     next.avoidance_enabled = in.avoidance_enabled;
     next.initialized = true;
   }
-  next.t_last_s = in.t_s;
+  next.t_last_ns = in.t_ns;
 
   // --- Repulsion ---------------------------------------------------------------
-  Mat3N<S, N> J_cp = Mat3N<S, N>::Zero();
+  Mat3N<S, N>& J_cp = data.J_cp;
+  J_cp.setZero();
   VecN<S, N> qd_rep = VecN<S, N>::Zero();
   const bool have_pair = md.robot_index >= 0;
   if (have_pair) {
@@ -312,7 +404,7 @@ template <typename S, int N, int Cap>
     out.robot_capsule = md.robot_index;
     out.obstacle_capsule = md.obstacle_index;
     out.s = r.direction;
-    out.p_robot = r.surface1(robot[md.robot_index].radius);
+    out.p_robot = r.surface1(data.robot[md.robot_index].radius);
     out.p_obstacle = r.surface2(obstacles[md.obstacle_index].radius);
     point_jacobian(kin, link, out.p_robot, J_cp);
     Vec3<S> v_robot;
@@ -322,7 +414,7 @@ template <typename S, int N, int Cap>
     if (!next.v_rel_valid || !(p.v_rel_filter_tau_s > S(0))) {
       next.v_rel_filtered_mps = out.v_rel_raw_mps;
     } else {
-      const S alpha = in.dt_s / (p.v_rel_filter_tau_s + in.dt_s);
+      const S alpha = dt_s / (p.v_rel_filter_tau_s + dt_s);
       next.v_rel_filtered_mps += alpha * (out.v_rel_raw_mps - next.v_rel_filtered_mps);
     }
     next.v_rel_valid = true;
@@ -336,7 +428,7 @@ template <typename S, int N, int Cap>
     out.v_rep1_mps = law::v_rep1(p.k1_mps, out.d0_m, out.d_min_m, p.d_cr_m, p.v_rep_max_mps);
     out.c = law::c(out.d_min_m, p.l1_m, p.l2_m);
     out.v_rep2_mps = law::v_rep2(out.c, p.k2, out.v_rel_mps);
-    out.gamma = law::gamma(in.t_s - next.t_switch_s, p.tau_s());
+    out.gamma = law::gamma(seconds<S>(in.t_ns - next.t_switch_ns), cm.tau_s());
     const S v_rep = std::min(out.v_rep1_mps + out.v_rep2_mps, p.v_rep_max_mps);
     out.v_rep_mod_mps = out.gamma * v_rep;
     out.v_cp_rep = out.v_rep_mod_mps * out.s;
@@ -350,7 +442,7 @@ template <typename S, int N, int Cap>
   out.ee_m = kin.tcp.p;
   out.error_m = out.ee_m - in.goal_m;
   const bool freeze = in.avoidance_enabled && out.in_safety_zone;
-  if (!freeze) next.psi_i -= p.k_i_per_s2 * in.dt_s * out.error_m;
+  if (!freeze) next.psi_i -= p.k_i_per_s2 * dt_s * out.error_m;
   Vec3<S> v_lin = out.beta * (-p.k_p_per_s * out.error_m + next.psi_i);
   const S v_lin_norm = v_lin.norm();
   if (v_lin_norm > p.v_att_max_mps) v_lin *= p.v_att_max_mps / v_lin_norm;
@@ -360,13 +452,10 @@ template <typename S, int N, int Cap>
     const Mat3<S> R_err = in.goal_R * kin.tcp.R.transpose();
     const Eigen::AngleAxis<S> aa(R_err);
     out.v_att.template tail<3>() = out.beta * p.k_o_per_s * aa.angle() * aa.axis();
-    Mat6N<S, N> J_e;
-    eef_jacobian(kin, J_e);
-    law::dls(J_e, Vec6<S>(out.v_att), p.lambda_m, qd_att);
+    eef_jacobian(kin, data.J_e);
+    law::dls(data.J_e, Vec6<S>(out.v_att), p.lambda_m, qd_att);
   } else {
-    Mat3N<S, N> J_e;
-    eef_position_jacobian(kin, J_e);
-    law::dls(J_e, v_lin, p.lambda_m, qd_att);
+    law::dls(data.J_e_pos, v_lin, p.lambda_m, qd_att);
   }
 
   // --- q_dot = q_dot_att + q_dot_rep, then the joint limits --------------------
@@ -396,14 +485,16 @@ template <typename S, int N, int Cap>
     const S room = qd[i] > S(0) ? model.q_max_rad[i] - p.q_limit_margin_rad - in.q_rad[i]
                                 : in.q_rad[i] - (model.q_min_rad[i] + p.q_limit_margin_rad);
     const S room_pos = room > S(0) ? room : S(0);
-    const S allowed = std::min(v_lim * clamp01(room_pos / p.q_limit_band_rad), room_pos / in.dt_s);
+    const S allowed = std::min(v_lim * clamp01(room_pos / p.q_limit_band_rad), room_pos / dt_s);
     if (std::abs(qd[i]) > allowed) {
       qd[i] = qd[i] > S(0) ? allowed : -allowed;
       ++out.position_limited;
     }
   }
   if (!all_finite(qd) || !std::isfinite(ratio)) {
-    return fail(StepStatus::non_finite_result, -1, S(0));
+    Diagnostic<S> d;
+    d.status = StepStatus::non_finite_result;
+    return fail(d);
   }
   out.qd_cmd = qd;
   state = next;

@@ -286,6 +286,12 @@ class CapsuleSet {
   int size_ = 0;
 };
 
+/// Obstacle capacity of the shipped configurations: a human is 5 capsules,
+/// so this holds several people plus static fixtures.
+inline constexpr int kMaxObstacles = 32;
+template <typename S>
+using ObstacleSet = CapsuleSet<S, kMaxObstacles>;
+
 /// Result of the minimum over a robot set x obstacle set.
 template <typename S, int RobotCapacity>
 struct SetDistance {
@@ -296,7 +302,10 @@ struct SetDistance {
   /// obstacle) and which obstacle gives it.
   std::array<S, RobotCapacity> robot_min{};
   std::array<int, RobotCapacity> robot_min_obstacle{};
-  int bad_index = -1;  ///< on error: obstacle (>= 0) or -(robot index) - 2
+  /// On error, the capsule that failed validation: exactly one of these is
+  /// >= 0 (the other stays -1).
+  int bad_robot_capsule = -1;
+  int bad_obstacle = -1;
 };
 
 namespace detail {
@@ -323,7 +332,8 @@ template <typename S>
 
 /// Minimum distance between every robot capsule and every obstacle capsule.
 /// Ties keep the first pair in (obstacle, robot) order. An invalid capsule
-/// anywhere aborts with its status (see capsule_distance) and bad_index.
+/// anywhere aborts with its status (see capsule_distance) and names the capsule
+/// (bad_robot_capsule or bad_obstacle).
 ///
 /// Broad phase: a pair is skipped when the gap between the two capsules'
 /// axis-aligned boxes already exceeds that robot capsule's minimum so far.
@@ -336,7 +346,8 @@ template <typename S, int RC, int OC>
                                           SetDistance<S, RC>& out) noexcept {
   out.robot_index = -1;
   out.obstacle_index = -1;
-  out.bad_index = -1;
+  out.bad_robot_capsule = -1;
+  out.bad_obstacle = -1;
   out.closest = CapsuleDistance<S>{};
   for (int i = 0; i < RC; ++i) {
     out.robot_min[i] = std::numeric_limits<S>::infinity();
@@ -346,7 +357,7 @@ template <typename S, int RC, int OC>
   for (int i = 0; i < robot.size(); ++i) {
     const DistanceStatus st = validate(robot[i]);
     if (st != DistanceStatus::ok) {
-      out.bad_index = -i - 2;
+      out.bad_robot_capsule = i;
       return st;
     }
     robot_box[i] = detail::aabb(robot[i]);
@@ -354,7 +365,7 @@ template <typename S, int RC, int OC>
   for (int j = 0; j < obstacles.size(); ++j) {
     const DistanceStatus st = validate(obstacles[j]);
     if (st != DistanceStatus::ok) {
-      out.bad_index = j;
+      out.bad_obstacle = j;
       return st;
     }
   }

@@ -9,15 +9,6 @@
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/kinematics.hpp"
 
-namespace sidestep {
-
-/// Obstacle capacity of the shipped control step: a human is 5 capsules.
-inline constexpr int kMaxObstacles = 32;
-template <typename S>
-using ObstacleSet = CapsuleSet<S, kMaxObstacles>;
-
-}  // namespace sidestep
-
 #define SIDESTEP_FOR_SHIPPED_CONFIGS(X) \
   X(double, 7)                          \
   X(float, 7)
@@ -32,7 +23,7 @@ using ObstacleSet = CapsuleSet<S, kMaxObstacles>;
   EXTERN template void forward_kinematics<S, N>(                                   \
       const ChainModel<S, N>&, const VecN<S, N>&, KinematicsData<S, N>&) noexcept;             \
   EXTERN template StepStatus control_step<S, N, kMaxObstacles>(        \
-      const RobotModel<S, N>&, const AvoidanceParams<S>&, ControllerState<S>&,                 \
+      const ControllerModel<S, N>&, ControllerState<S>&, ControllerData<S, N>&,                \
       const StepInput<S, N>&, const CapsuleSet<S, kMaxObstacles>&, StepOutput<S, N>&) noexcept;
 
 #if !defined(SIDESTEP_NO_EXTERN_TEMPLATES) && !defined(SIDESTEP_INSTANTIATING)

@@ -34,9 +34,6 @@
 
 namespace sidestep {
 
-template <typename S>
-using Vec2 = Eigen::Matrix<S, 2, 1>;
-
 /// Where the scanner sits in the robot base frame.
 template <typename S>
 struct ScannerMount {

@@ -1,11 +1,13 @@
 // sidestep core: everything in one include.
 #pragma once
 
+#include "sidestep/core/cell.hpp"
 #include "sidestep/core/control_law.hpp"
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/human.hpp"
 #include "sidestep/core/kinematics.hpp"
 #include "sidestep/core/legs.hpp"
+#include "sidestep/core/params.hpp"
 #include "sidestep/core/path.hpp"
 #include "sidestep/core/robot_model.hpp"
 #include "sidestep/core/types.hpp"

@@ -16,6 +16,8 @@
 namespace sidestep {
 
 template <typename S>
+using Vec2 = Eigen::Matrix<S, 2, 1>;
+template <typename S>
 using Vec3 = Eigen::Matrix<S, 3, 1>;
 template <typename S>
 using Vec6 = Eigen::Matrix<S, 6, 1>;

@@ -1,0 +1,310 @@
+// sidestep core: the cell's logic around the control law, one cycle at a
+// time. Every cell (the simulation, an industrial PC) runs this same code:
+//   - what the controller assumes about people it cannot see (the person
+//     policy below: unknown is not empty),
+//   - the goal point along the path, held while the person is in the safety
+//     zone (the paper's automotive algorithm) or while guarding,
+//   - the guard on CA-off (working) segments,
+//   - the stop strategy (the industrial baseline) and the safety stops, as a
+//     speed override ramped over stop_ramp_s,
+//   - the control law (control_step).
+// Pure, noexcept, allocation-free; time comes in as integer nanoseconds.
+//
+// The person policy. Each cycle the board reports what its sensor says:
+//   people   a fresh observation, the obstacle set holds the person(s);
+//   empty    a fresh observation that saw nobody;
+//   no_data  nothing fresh (late scan, link down).
+// A person who was seen and is no longer reported (empty or no_data) is
+// kept, as last seen, with every capsule's radius inflated by
+// person_speed_mps x the time since last seen: wherever they walked since,
+// they are inside. After person_timeout_ns the cell stops (ramped), unless
+// trust_empty_scan is set and the sensor reports `empty` (for example a
+// safety-rated protective field that proves the area empty); then the
+// memory is cleared and work resumes. A stop for a lost person lasts until
+// the sensor reports people again or the operator calls acknowledge_clear().
+// With nobody remembered, `empty` is accepted (the cell starts with its area
+// clear, and a person entering crosses the sensor's field); `no_data` for
+// longer than sensor_timeout_ns stops the cell until data returns.
+#pragma once
+
+#include <cstdint>
+
+#include "sidestep/core/control_law.hpp"
+#include "sidestep/core/path.hpp"
+
+namespace sidestep {
+
+enum class CellStrategy : unsigned char {
+  avoid,  ///< sidestep: bend the path around the person
+  stop,   ///< the industrial baseline: stop below stop_separation_m
+};
+
+/// What the cell does this cycle.
+enum class CellMode : unsigned char {
+  avoid,    ///< CA segment: the law with repulsion
+  guard,    ///< CA-off segment, person within the guard: repulsion on, goal held
+  working,  ///< CA-off segment: attraction only
+  stopped,  ///< a stop (see StopReason) is ramping the speed down or holds it at 0
+};
+
+enum class StopReason : unsigned char {
+  none,
+  separation,      ///< stop strategy: d_min < stop_separation_m
+  person_lost,     ///< a person was seen and is unknown for longer than person_timeout
+  no_sensor_data,  ///< the sensor delivered nothing fresh for longer than sensor_timeout
+  step_error,      ///< the law refused its input (the command is zero: hold)
+};
+
+enum class SensorReport : unsigned char { people, empty, no_data };
+
+/// The cell's configuration. Units in the names; times in ns.
+template <typename S>
+struct CellConfig {
+  CellStrategy strategy = CellStrategy::avoid;
+  /// The automotive algorithm: on a CA segment the goal waits while the
+  /// person is in the safety zone. Off: the goal keeps moving.
+  bool hold_goal_in_safety_zone = false;
+  /// Guard on CA-off segments: below this d_min avoidance switches on and
+  /// the goal waits; it switches off above guard + guard_hysteresis. <= 0: off.
+  S working_guard_m = S(0.25);
+  S guard_hysteresis_m = S(0.1);
+  S stop_separation_m = S(0.5);  ///< stop strategy: stop below this d_min
+  S stop_resume_m = S(0.6);      ///< and resume above this
+  S stop_ramp_s = S(0.2);        ///< speed override ramp, both ways (every stop)
+  /// The person policy (see the header comment).
+  S person_speed_mps = S(1.6);   ///< how fast an unseen person may move (ISO 13855 walking speed)
+  std::int64_t person_timeout_ns = 1'000'000'000;  ///< keep a lost person this long, then stop
+  std::int64_t sensor_timeout_ns = 500'000'000;    ///< nothing fresh this long (nobody remembered): stop
+  bool trust_empty_scan = false;  ///< `empty` proves the area empty (a protective field)
+};
+
+enum class CellField : unsigned char {
+  none, working_guard, guard_hysteresis, stop_separation, stop_resume, stop_ramp, person_speed,
+  person_timeout, sensor_timeout, path,
+};
+
+/// A configuration error of the cell: which field, and its value.
+template <typename S>
+struct CellDiagnostic {
+  CellField field = CellField::none;
+  S value = S(0);
+  Diagnostic<S> controller{};  ///< the model's own check
+  [[nodiscard]] bool ok() const noexcept { return field == CellField::none && controller.ok(); }
+};
+
+template <typename S, int N>
+struct CellInput {
+  std::int64_t t_ns = 0;   ///< time now (ns), >= 0, never decreasing
+  std::int64_t dt_ns = 0;  ///< cycle period (ns), > 0
+  VecN<S, N> q_rad = VecN<S, N>::Zero();     ///< measured joint positions
+  VecN<S, N> qd_radps = VecN<S, N>::Zero();  ///< measured (or last commanded) joint speeds
+  SensorReport report = SensorReport::no_data;
+};
+
+template <typename S, int N>
+struct CellOutput {
+  VecN<S, N> qd_cmd = VecN<S, N>::Zero();  ///< joint speeds to command (rad/s), after the override
+  CellMode mode = CellMode::avoid;
+  StopReason stop_reason = StopReason::none;
+  S override_ratio = S(1);   ///< the speed override applied (1: none, 0: stopped)
+  bool goal_held = false;    ///< the goal point waited this cycle
+  int segment = 0;           ///< the goal's segment during the cycle
+  Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
+  StepStatus status = StepStatus::ok;
+  StepOutput<S, N> law{};    ///< the law's values (d_min, closest pair, gamma, beta, ...)
+  /// The person the law was given: fresh (age 0), remembered (age > 0,
+  /// radii inflated by inflation_m) or none.
+  bool person_remembered = false;
+  std::int64_t person_age_ns = 0;
+  S inflation_m = S(0);
+};
+
+/// The cell: path, goal point, mode, person policy and law. Build it once
+/// (it holds the path, the model and the step's workspace), then call step
+/// every cycle.
+template <typename S, int N, int PathCap = 16>
+class CellController {
+ public:
+  CellController() = default;
+
+  /// Checks the configuration and the controller model; on success the
+  /// cell is ready at the start of the path.
+  [[nodiscard]] CellDiagnostic<S> make(const RobotModel<S, N>& robot, const AvoidanceParams<S>& params,
+                                       const CellConfig<S>& cfg, const Path<S, PathCap>& path) noexcept {
+    *this = CellController{};
+    CellDiagnostic<S> d;
+    auto bad = [&d](CellField f, S v) noexcept {
+      d.field = f;
+      d.value = v;
+      return d;
+    };
+    auto finite_nonneg = [](S v) noexcept { return std::isfinite(v) && v >= S(0); };
+    if (!std::isfinite(cfg.working_guard_m)) return bad(CellField::working_guard, cfg.working_guard_m);
+    if (!finite_nonneg(cfg.guard_hysteresis_m)) return bad(CellField::guard_hysteresis, cfg.guard_hysteresis_m);
+    if (!finite_nonneg(cfg.stop_separation_m)) return bad(CellField::stop_separation, cfg.stop_separation_m);
+    if (!(cfg.stop_resume_m >= cfg.stop_separation_m) || !std::isfinite(cfg.stop_resume_m)) {
+      return bad(CellField::stop_resume, cfg.stop_resume_m);
+    }
+    if (!(cfg.stop_ramp_s > S(0)) || !std::isfinite(cfg.stop_ramp_s)) return bad(CellField::stop_ramp, cfg.stop_ramp_s);
+    if (!(cfg.person_speed_mps > S(0)) || !std::isfinite(cfg.person_speed_mps)) {
+      return bad(CellField::person_speed, cfg.person_speed_mps);
+    }
+    if (cfg.person_timeout_ns <= 0) return bad(CellField::person_timeout, S(cfg.person_timeout_ns));
+    if (cfg.sensor_timeout_ns <= 0) return bad(CellField::sensor_timeout, S(cfg.sensor_timeout_ns));
+    if (path.size() == 0) return bad(CellField::path, S(0));
+    d.controller = ControllerModel<S, N>::make(robot, params, model_);
+    if (!d.controller.ok()) return d;
+    cfg_ = cfg;
+    path_ = path;
+    return d;
+  }
+
+  [[nodiscard]] bool valid() const noexcept { return model_.valid(); }
+
+  /// One cycle. `observed` is the sensor's obstacle set (read only when
+  /// in.report is `people`). Returns the law's status; on an error the
+  /// command is zero and the cell holds.
+  [[nodiscard]] StepStatus step(const CellInput<S, N>& in, const ObstacleSet<S>& observed,
+                                CellOutput<S, N>& out) noexcept {
+    out = CellOutput<S, N>{};
+    if (!started_) {
+      // The goal orientation (keep_orientation) is the TCP's at the start.
+      KinematicsData<S, N> k0;
+      forward_kinematics(model_.robot().chain, in.q_rad, k0);
+      goal_R_ = k0.tcp.R;
+      t_last_data_ns_ = in.t_ns;
+      started_ = true;
+    }
+    const StopReason person_stop = resolve_person(in, observed, out);
+    const S dt_s = seconds<S>(in.dt_ns);
+
+    // The guard of CA-off segments, on the distance of the previous cycle.
+    const int seg = goal_.segment;
+    out.segment = seg;
+    if (cfg_.working_guard_m > S(0)) {
+      if (!guarded_ && last_d_min_ < cfg_.working_guard_m) guarded_ = true;
+      if (guarded_ && last_d_min_ > cfg_.working_guard_m + cfg_.guard_hysteresis_m) guarded_ = false;
+    }
+    const bool avoid = cfg_.strategy == CellStrategy::avoid;
+    const bool ca_segment = path_[seg].avoidance_enabled;
+    const bool ca = ca_segment || (guarded_ && avoid);
+
+    StepInput<S, N> si;
+    si.t_ns = in.t_ns;
+    si.dt_ns = in.dt_ns;
+    si.q_rad = in.q_rad;
+    si.qd_radps = in.qd_radps;
+    si.goal_m = goal_position(path_, goal_);
+    si.goal_R = goal_R_;
+    si.avoidance_enabled = avoid && ca;
+    out.goal_m = si.goal_m;
+    out.status = control_step(model_, state_, data_, si, obstacles_, out.law);
+    out.mode = si.avoidance_enabled ? (ca_segment ? CellMode::avoid : CellMode::guard) : CellMode::working;
+    last_d_min_ = out.law.d_min_m;
+
+    // Stops: the separation rule of the stop strategy, the person policy
+    // and a refused step, all through one ramped override.
+    if (!avoid) {
+      if (!separation_stop_ && out.law.d_min_m < cfg_.stop_separation_m) separation_stop_ = true;
+      if (separation_stop_ && out.law.d_min_m > cfg_.stop_resume_m) separation_stop_ = false;
+    }
+    StopReason reason = person_stop;
+    if (reason == StopReason::none && separation_stop_) reason = StopReason::separation;
+    if (out.status != StepStatus::ok) reason = StopReason::step_error;
+    const S ramp = dt_s / cfg_.stop_ramp_s;
+    override_ = reason != StopReason::none ? std::max(S(0), override_ - ramp) : std::min(S(1), override_ + ramp);
+    out.override_ratio = override_;
+    out.stop_reason = reason;
+    if (reason != StopReason::none) out.mode = CellMode::stopped;
+    out.qd_cmd = out.law.qd_cmd * override_;
+
+    // The goal point.
+    if (avoid) {
+      out.goal_held = (cfg_.hold_goal_in_safety_zone && ca && out.law.in_safety_zone) ||  // automotive algorithm
+                      (ca && !ca_segment) ||                                                 // guarded working segment
+                      out.status != StepStatus::ok;
+    } else {
+      out.goal_held = override_ < S(1);
+    }
+    advance_goal(path_, dt_s * override_, avoid && out.goal_held, goal_);
+    return out.status;
+  }
+
+  /// The operator confirms that nobody is in the cell: forget a lost person.
+  void acknowledge_clear() noexcept {
+    remembered_ = false;
+    person_lost_ = false;
+  }
+
+  [[nodiscard]] const ControllerData<S, N>& data() const noexcept { return data_; }
+  [[nodiscard]] const ControllerModel<S, N>& model() const noexcept { return model_; }
+  [[nodiscard]] const Path<S, PathCap>& path() const noexcept { return path_; }
+  [[nodiscard]] const GoalPoint<S>& goal() const noexcept { return goal_; }
+  /// The obstacles the law was given in the last cycle (fresh or remembered).
+  [[nodiscard]] const ObstacleSet<S>& obstacles() const noexcept { return obstacles_; }
+  [[nodiscard]] const CellConfig<S>& config() const noexcept { return cfg_; }
+
+ private:
+  /// The person policy: fills obstacles_ and returns the stop it calls for.
+  StopReason resolve_person(const CellInput<S, N>& in, const ObstacleSet<S>& observed,
+                            CellOutput<S, N>& out) noexcept {
+    if (in.report != SensorReport::no_data) t_last_data_ns_ = in.t_ns;
+    if (in.report == SensorReport::people && !observed.empty()) {
+      obstacles_ = observed;
+      last_seen_ = observed;
+      t_seen_ns_ = in.t_ns;
+      remembered_ = true;
+      person_lost_ = false;
+      return StopReason::none;
+    }
+    const bool empty = in.report == SensorReport::empty || (in.report == SensorReport::people && observed.empty());
+    if (remembered_) {
+      const std::int64_t age = in.t_ns - t_seen_ns_;
+      if (age > cfg_.person_timeout_ns) {
+        if (empty && cfg_.trust_empty_scan) {
+          remembered_ = false;  // the area is proven empty
+        } else {
+          person_lost_ = true;
+          remembered_ = false;
+        }
+      } else {
+        const S grow = cfg_.person_speed_mps * seconds<S>(age);
+        obstacles_.clear();
+        for (int i = 0; i < last_seen_.size(); ++i) {
+          Capsule<S> c = last_seen_[i];
+          c.radius += grow;
+          (void)obstacles_.push(c);  // endpoint velocities unknown: zero
+        }
+        out.person_remembered = true;
+        out.person_age_ns = age;
+        out.inflation_m = grow;
+        return StopReason::none;
+      }
+    }
+    obstacles_.clear();
+    if (person_lost_) return StopReason::person_lost;
+    if (in.t_ns - t_last_data_ns_ > cfg_.sensor_timeout_ns) return StopReason::no_sensor_data;
+    return StopReason::none;
+  }
+
+  ControllerModel<S, N> model_{};
+  ControllerState<S> state_{};
+  ControllerData<S, N> data_{};
+  CellConfig<S> cfg_{};
+  Path<S, PathCap> path_{};
+  GoalPoint<S> goal_{};
+  Mat3<S> goal_R_ = Mat3<S>::Identity();
+  ObstacleSet<S> obstacles_{};
+  ObstacleSet<S> last_seen_{};
+  std::int64_t t_seen_ns_ = 0;
+  std::int64_t t_last_data_ns_ = 0;
+  bool remembered_ = false;
+  bool person_lost_ = false;
+  bool started_ = false;
+  bool guarded_ = false;
+  bool separation_stop_ = false;
+  S override_ = S(1);
+  S last_d_min_ = std::numeric_limits<S>::infinity();
+};
+
+}  // namespace sidestep

@@ -1,0 +1,279 @@
+// The cell's logic (core/cell.hpp): the person policy (unknown is not
+// empty), the stops and their ramp, the guard on working segments, the
+// goal hold, and the configuration check. The law underneath is tested in
+// test_control_law.cpp; here the cell must give the law's own command when
+// nothing else applies.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "sidestep/core/sidestep.hpp"
+
+namespace {
+
+using V = Eigen::Vector3d;
+using Q = sidestep::VecN<double, 7>;
+using Cell = sidestep::CellController<double, 7, 16>;
+constexpr std::int64_t kMs = 1'000'000;
+
+struct Rig {
+  sidestep::RobotModel<double, 7> robot =
+      sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none);
+  sidestep::AvoidanceParams<double> params{};
+  sidestep::CellConfig<double> cfg{};
+  sidestep::Path<double, 16> path{};
+  Cell cell{};
+  sidestep::CellInput<double, 7> in{};
+  sidestep::CellOutput<double, 7> out{};
+  sidestep::ObstacleSet<double> person{};
+  V tcp;
+
+  explicit Rig(bool ca_segment = true) {
+    in.q_rad << 0.0, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0;
+    in.dt_ns = 10 * kMs;
+    sidestep::KinematicsData<double, 7> kin;
+    sidestep::forward_kinematics(robot.chain, in.q_rad, kin);
+    tcp = kin.tcp.p;
+    EXPECT_EQ(path.push({tcp, tcp + V(0, 0.3, 0), 0.1, ca_segment}), sidestep::PathStatus::ok);
+    // A forearm-sized capsule 0.3 m beside the TCP.
+    EXPECT_TRUE(person.push({tcp + V(-0.3, 0.0, 0.3), tcp + V(0.3, 0.0, 0.3), 0.05}));
+  }
+  bool make() { return cell.make(robot, params, cfg, path).ok(); }
+  sidestep::StepStatus step(sidestep::SensorReport r) {
+    in.report = r;
+    const auto st = cell.step(in, person, out);
+    in.t_ns += in.dt_ns;
+    return st;
+  }
+};
+
+TEST(Cell, WithNothingElseToDoItCommandsWhatTheLawCommands) {
+  Rig rig;
+  ASSERT_TRUE(rig.make());
+  sidestep::ControllerModel<double, 7> cm;
+  ASSERT_TRUE((sidestep::ControllerModel<double, 7>::make(rig.robot, rig.params, cm).ok()));
+  sidestep::ControllerState<double> st;
+  sidestep::ControllerData<double, 7> data;
+  sidestep::StepOutput<double, 7> law;
+  sidestep::GoalPoint<double> goal;
+  sidestep::KinematicsData<double, 7> k0;
+  sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, k0);  // the cell's goal orientation
+  for (int k = 0; k < 50; ++k) {
+    sidestep::StepInput<double, 7> si;
+    si.t_ns = rig.in.t_ns;
+    si.dt_ns = rig.in.dt_ns;
+    si.q_rad = rig.in.q_rad;
+    si.goal_m = sidestep::goal_position(rig.path, goal);
+    si.goal_R = k0.tcp.R;
+    ASSERT_EQ(sidestep::control_step(cm, st, data, si, rig.person, law), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    ASSERT_EQ(0, std::memcmp(law.qd_cmd.data(), rig.out.qd_cmd.data(), sizeof(double) * 7)) << "cycle " << k;
+    ASSERT_EQ(rig.out.mode, sidestep::CellMode::avoid);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+    sidestep::advance_goal(rig.path, 0.01, false, goal);
+    rig.in.q_rad += law.qd_cmd * 0.01;
+  }
+}
+
+TEST(Cell, AStalePersonIsKeptAndGrowsAtWalkingSpeed) {
+  Rig rig;
+  ASSERT_TRUE(rig.make());
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  const double d_seen = rig.out.law.d_min_m;
+  EXPECT_FALSE(rig.out.person_remembered);
+  const std::int64_t t_seen = rig.in.t_ns - rig.in.dt_ns;
+  // The sensor loses the person: occlusion. They are kept, inflated.
+  for (int k = 0; k < 30; ++k) {
+    for (auto r : {sidestep::SensorReport::empty, sidestep::SensorReport::no_data}) {
+      const std::int64_t t = rig.in.t_ns;
+      ASSERT_EQ(rig.step(r), sidestep::StepStatus::ok);
+      ASSERT_TRUE(rig.out.person_remembered);
+      ASSERT_EQ(rig.out.person_age_ns, t - t_seen);
+      const double grow = 1.6 * double(t - t_seen) * 1e-9;
+      ASSERT_DOUBLE_EQ(rig.out.inflation_m, grow);
+      ASSERT_EQ(rig.cell.obstacles().size(), 1);
+      ASSERT_DOUBLE_EQ(rig.cell.obstacles()[0].radius, 0.05 + grow);
+      ASSERT_LT(rig.out.law.d_min_m, d_seen) << "the unseen person is closer than when last seen";
+      ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+    }
+  }
+}
+
+TEST(Cell, AfterTheTimeoutALostPersonStopsTheCellUntilSeenAgain) {
+  Rig rig;
+  rig.cfg.person_timeout_ns = 300 * kMs;
+  ASSERT_TRUE(rig.make());
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  const std::int64_t t_seen = rig.in.t_ns - rig.in.dt_ns;
+  int stopped_cycles = 0;
+  double arc_at_stop = -1;
+  for (int k = 0; k < 100; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+    const std::int64_t age = rig.in.t_ns - rig.in.dt_ns - t_seen;
+    if (age <= rig.cfg.person_timeout_ns) {
+      ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none) << "age " << age;
+      continue;
+    }
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::person_lost);
+    ASSERT_EQ(rig.out.mode, sidestep::CellMode::stopped);
+    ASSERT_FALSE(rig.out.person_remembered);
+    ++stopped_cycles;
+    // The override ramps down over stop_ramp_s (0.2 s = 20 cycles), then holds 0.
+    if (stopped_cycles >= 20) {
+      ASSERT_EQ(rig.out.override_ratio, 0.0);
+      ASSERT_EQ(rig.out.qd_cmd, Q::Zero());
+      if (arc_at_stop < 0) arc_at_stop = rig.cell.goal().arc_m;
+      ASSERT_EQ(rig.cell.goal().arc_m, arc_at_stop) << "the goal waits while stopped";
+    } else {
+      ASSERT_NEAR(rig.out.override_ratio, 1.0 - stopped_cycles * 0.05, 1e-12);
+    }
+  }
+  ASSERT_GT(stopped_cycles, 50);
+  // Seen again: the stop ends and the override ramps back up.
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  EXPECT_NEAR(rig.out.override_ratio, 0.05, 1e-12);
+}
+
+TEST(Cell, TheOperatorCanClearALostPerson) {
+  Rig rig;
+  rig.cfg.person_timeout_ns = 100 * kMs;
+  ASSERT_TRUE(rig.make());
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  for (int k = 0; k < 20; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+  ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::person_lost);
+  rig.cell.acknowledge_clear();
+  ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  EXPECT_TRUE(rig.cell.obstacles().empty());
+}
+
+TEST(Cell, ATrustedEmptyScanClearsTheAreaAfterTheTimeout) {
+  Rig rig;
+  rig.cfg.person_timeout_ns = 300 * kMs;
+  rig.cfg.trust_empty_scan = true;
+  ASSERT_TRUE(rig.make());
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  for (int k = 0; k < 60; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  }
+  EXPECT_FALSE(rig.out.person_remembered);
+  EXPECT_TRUE(rig.cell.obstacles().empty());
+  // But silence is not a proof, even when empty scans are trusted.
+  Rig quiet;
+  quiet.cfg.person_timeout_ns = 300 * kMs;
+  quiet.cfg.trust_empty_scan = true;
+  ASSERT_TRUE(quiet.make());
+  ASSERT_EQ(quiet.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  for (int k = 0; k < 60; ++k) ASSERT_EQ(quiet.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
+  EXPECT_EQ(quiet.out.stop_reason, sidestep::StopReason::person_lost);
+}
+
+TEST(Cell, NoSensorDataStopsAfterTheSensorTimeoutAndResumesWithData) {
+  Rig rig;
+  rig.cfg.sensor_timeout_ns = 200 * kMs;
+  ASSERT_TRUE(rig.make());
+  // At the start nobody is remembered: an empty scan is accepted.
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  }
+  const std::int64_t t_data = rig.in.t_ns - rig.in.dt_ns;
+  for (int k = 0; k < 40; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
+    const bool late = rig.in.t_ns - rig.in.dt_ns - t_data > rig.cfg.sensor_timeout_ns;
+    ASSERT_EQ(rig.out.stop_reason, late ? sidestep::StopReason::no_sensor_data : sidestep::StopReason::none);
+  }
+  ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+}
+
+TEST(Cell, TheStopStrategyStopsBelowTheSeparationAndResumesAboveIt) {
+  Rig rig;
+  rig.cfg.strategy = sidestep::CellStrategy::stop;
+  rig.cfg.stop_separation_m = 0.5;
+  rig.cfg.stop_resume_m = 0.6;
+  ASSERT_TRUE(rig.make());
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  ASSERT_LT(rig.out.law.d_min_m, 0.5);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::separation);
+  EXPECT_EQ(rig.out.mode, sidestep::CellMode::stopped);
+  EXPECT_EQ(rig.out.law.v_rep_mod_mps, 0.0) << "the baseline never repels";
+  // The person leaves to 0.55 m: still stopped (hysteresis); at 1 m: resumes.
+  rig.person.clear();
+  ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.0, 5.0), rig.tcp + V(0.3, 0.0, 5.0), 0.05}));
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  EXPECT_GT(rig.out.override_ratio, 0.0);
+}
+
+TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
+  Rig rig(/*ca_segment=*/false);
+  rig.cfg.working_guard_m = 0.25;
+  ASSERT_TRUE(rig.make());
+  // First cycle: the guard reads the previous cycle's distance (none yet).
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.mode, sidestep::CellMode::working);
+  ASSERT_LT(rig.out.law.d_min_m, 0.25);
+  const double arc = rig.cell.goal().arc_m;
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.mode, sidestep::CellMode::guard);
+  EXPECT_TRUE(rig.out.goal_held);
+  EXPECT_EQ(rig.cell.goal().arc_m, arc);
+  // Guard off: a working segment ignores the person.
+  Rig off(false);
+  off.cfg.working_guard_m = 0;
+  ASSERT_TRUE(off.make());
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(off.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(off.out.mode, sidestep::CellMode::working);
+  EXPECT_EQ(off.out.law.v_rep_mod_mps, 0.0);
+}
+
+TEST(Cell, ARefusedStepHoldsWithTheGoal) {
+  Rig rig;
+  ASSERT_TRUE(rig.make());
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  const double arc = rig.cell.goal().arc_m;
+  rig.in.q_rad[3] = std::nan("");
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::non_finite_input);
+  EXPECT_EQ(rig.out.qd_cmd, Q::Zero());
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::step_error);
+  EXPECT_TRUE(rig.out.goal_held);
+  EXPECT_EQ(rig.cell.goal().arc_m, arc);
+}
+
+TEST(Cell, EveryConfigurationFaultIsNamed) {
+  using F = sidestep::CellField;
+  struct Case {
+    void (*edit)(Rig&);
+    F field;
+  };
+  const Case cases[] = {
+      {[](Rig& r) { r.cfg.working_guard_m = NAN; }, F::working_guard},
+      {[](Rig& r) { r.cfg.guard_hysteresis_m = -0.1; }, F::guard_hysteresis},
+      {[](Rig& r) { r.cfg.stop_separation_m = -1; }, F::stop_separation},
+      {[](Rig& r) { r.cfg.stop_resume_m = 0.1; }, F::stop_resume},
+      {[](Rig& r) { r.cfg.stop_ramp_s = 0; }, F::stop_ramp},
+      {[](Rig& r) { r.cfg.person_speed_mps = 0; }, F::person_speed},
+      {[](Rig& r) { r.cfg.person_timeout_ns = 0; }, F::person_timeout},
+      {[](Rig& r) { r.cfg.sensor_timeout_ns = -5; }, F::sensor_timeout},
+      {[](Rig& r) { r.path = {}; }, F::path},
+  };
+  for (const Case& c : cases) {
+    Rig rig;
+    c.edit(rig);
+    const auto d = rig.cell.make(rig.robot, rig.params, rig.cfg, rig.path);
+    EXPECT_EQ(d.field, c.field);
+    EXPECT_FALSE(d.ok());
+    EXPECT_FALSE(rig.cell.valid());
+  }
+  Rig bad_gain;
+  bad_gain.params.k1_mps = -1;
+  const auto d = bad_gain.cell.make(bad_gain.robot, bad_gain.params, bad_gain.cfg, bad_gain.path);
+  EXPECT_EQ(d.field, F::none);
+  EXPECT_EQ(d.controller.param, sidestep::ParamId::k1_mps);
+  EXPECT_FALSE(d.ok());
+}
+
+}  // namespace
