@@ -7,6 +7,11 @@ target_include_directories(sidestep_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_compile_features(sidestep_hal PUBLIC cxx_std_20)
 find_package(Threads REQUIRED)
 target_link_libraries(sidestep_hal PUBLIC Threads::Threads)
+# Like the core and the drivers: errors are values, no exceptions. (RTTI
+# stays: its polymorphic streams are subclassed by RTTI-enabled tools.)
+# (The allocation counter below replaces operator new, which must be able
+# to throw std::bad_alloc, so it keeps exceptions.)
+target_compile_options(sidestep_hal PRIVATE -fno-exceptions)
 sidestep_warnings(sidestep_hal)
 sidestep_sanitize(sidestep_hal)
 

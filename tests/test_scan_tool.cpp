@@ -185,4 +185,10 @@ TEST(ScanTool, BadArgumentsAreUsageErrors) {
   EXPECT_NE(run_tool("").status, 0);
   EXPECT_NE(run_tool("127.0.0.1 --cola c").status, 0);
   EXPECT_EQ(run_tool("127.0.0.1:99999").status, 1);
+  // A bad password is a usage error with a message, never an uncaught exception.
+  for (const char* pw : {"XYZ", "-1", "12xyz", "123456789", "''"}) {
+    const ToolRun r = run_tool(std::string("127.0.0.1 --count 1 --timeout 0.2 --password ") + pw);
+    EXPECT_EQ(r.status, 1) << pw;
+    EXPECT_NE(r.err.find("--password"), std::string::npos) << pw << ": " << r.err;
+  }
 }

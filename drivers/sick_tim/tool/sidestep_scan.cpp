@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include <csignal>
+#include <charconv>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -127,7 +128,19 @@ int main(int argc, char** argv) {
   cfg.host = host.c_str();
   cfg.port = port;
   cfg.cola = cola == "a" ? Cola::a : Cola::b;
-  cfg.password = static_cast<std::uint32_t>(std::stoul(password, nullptr, 16));
+  {
+    // Up to 8 hex digits, nothing else (std::stoul would throw, or accept
+    // "12xyz" and a leading minus).
+    std::uint32_t pw = 0;
+    const char* b = password.data();
+    const char* e = b + password.size();
+    const auto [end, ec] = std::from_chars(b, e, pw, 16);
+    if (password.empty() || password.size() > 8 || ec != std::errc{} || end != e) {
+      std::fprintf(stderr, "sidestep-scan: --password '%s': expected 1 to 8 hex digits\n", password.c_str());
+      return 1;
+    }
+    cfg.password = pw;
+  }
   cfg.connect_timeout_ns = static_cast<std::int64_t>(timeout_s * kSecond);
   cfg.reply_timeout_ns = static_cast<std::int64_t>(timeout_s * kSecond);
   cfg.reconnect_after_ns = static_cast<std::int64_t>(2 * timeout_s * kSecond);
