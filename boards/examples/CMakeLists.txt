@@ -1,6 +1,6 @@
 # Numbered runnable examples. Each is a small host program that uses the core
 # the way a board does; ctest runs every one of them (label "example").
-foreach(example 01_point_obstacle)
+foreach(example 01_point_obstacle 02_closest_pair 03_custom_robot 04_cell_1khz)
   add_executable(${example} ${example}.cpp)
   target_link_libraries(${example} PRIVATE sidestep::core)
   sidestep_warnings(${example})
