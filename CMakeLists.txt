@@ -31,9 +31,8 @@ add_subdirectory(core)
 add_subdirectory(hal)
 add_subdirectory(drivers)
 add_subdirectory(boards/timing)
-if(NOT CMAKE_CROSSCOMPILING)
-  add_subdirectory(boards/sim)
-endif()
+add_subdirectory(boards/tools)
+add_subdirectory(boards/sim)  # on a cross build: only the scan scene renderer
 
 if(SIDESTEP_BUILD_EXAMPLES)
   add_subdirectory(boards/examples)

@@ -63,13 +63,14 @@ sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
 sidestep_test(test_sick_framing SOURCES test_sick_framing.cpp LIBS sidestep::sick_tim LABEL drivers)
 sidestep_test(test_sick_session SOURCES test_sick_session.cpp LIBS sidestep::sick_tim_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_scan_tool SOURCES test_scan_tool.cpp
-              LIBS sidestep::sick_tim_emulator nlohmann_json::nlohmann_json LABEL drivers)
+              LIBS sidestep::sick_tim_emulator sidestep::scan_scene nlohmann_json::nlohmann_json LABEL drivers)
 # In a cross build the tool runs under the same emulator as the tests.
 list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " tool_emulator)
 target_compile_definitions(test_scan_tool PRIVATE
   SIDESTEP_SCAN_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-scan>")
 add_dependencies(test_scan_tool sidestep-scan)
-sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::alloc_counter)
+sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
+sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the
 # sanitizer build: its static library needs the sanitizer runtime, which an

@@ -9,12 +9,13 @@
 #include <vector>
 
 #include "emulator.hpp"
-#include "scene.hpp"
+#include "scan_scene.hpp"
 #include "sidestep/core/legs.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::sick_tim;
+using namespace sidestep::sim;
 
 namespace {
 
@@ -30,8 +31,8 @@ struct Pipeline {
   void feed(const Scan& s, double t_s) {
     const Channel* d = s.distance();
     ASSERT_NE(d, nullptr);
-    for (int i = 0; i < d->count; ++i) ranges[i] = S(range_m(*d, i));
-    perception->process(ranges.data(), d->count, S(d->start_angle_1e4deg / 1e4), S(d->step_1e4deg / 1e4), S(t_s));
+    const int n = static_cast<int>(ranges_m(*d, std::span<S>(ranges)));
+    perception->process(ranges.data(), n, S(d->start_angle_1e4deg / 1e4), S(d->step_1e4deg / 1e4), S(t_s));
   }
   void feed_scene(const Scene& sc, double t_s, const ScanGeometry& g = {}) {
     ScannerMount<double> m{double(perception->mount().x_m), double(perception->mount().y_m),
@@ -234,7 +235,7 @@ TEST(Legs, ProcessAllocatesNothingAndIsDeterministic) {
   s.segments.push_back({3, -3, 3, 3});
   render_scan(s, ScannerMount<double>{}, ScanGeometry{}, *a.scan);
   const Channel* d = a.scan->distance();
-  for (int i = 0; i < d->count; ++i) a.ranges[i] = range_m(*d, i);
+  ASSERT_EQ(ranges_m(*d, std::span<double>(a.ranges)), std::size_t(d->count));
   hal::alloc_count_start();
   for (int k = 0; k < 50; ++k) a.perception->process(a.ranges.data(), d->count, -45.0, 0.3333, k / 15.0);
   EXPECT_EQ(hal::alloc_count_stop(), 0);

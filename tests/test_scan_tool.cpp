@@ -16,9 +16,10 @@
 #include <vector>
 
 #include "emulator.hpp"
-#include "scene.hpp"
+#include "scan_scene.hpp"
 
 using namespace sidestep::drivers::sick_tim;
+using namespace sidestep::sim;
 
 namespace {
 

@@ -1,11 +1,24 @@
-# boards/sim: the host cell simulation (sidestep-sim) and its scenarios.
+# boards/sim: the host cell simulation (sidestep-sim) and its scenarios,
+# and the scan scene renderer (also cross-built: the perception tests run
+# on every target).
+add_library(sidestep_scan_scene STATIC scene/scan_scene.cpp)
+add_library(sidestep::scan_scene ALIAS sidestep_scan_scene)
+target_include_directories(sidestep_scan_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/scene)
+target_link_libraries(sidestep_scan_scene PUBLIC sidestep::core sidestep::sick_tim)
+sidestep_warnings(sidestep_scan_scene)
+sidestep_sanitize(sidestep_scan_scene)
+
+if(CMAKE_CROSSCOMPILING)
+  return()
+endif()
+
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 find_package(nlohmann_json REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 
 add_library(sidestep_sim STATIC scenario.cpp sim.cpp campaign.cpp laser.cpp)
 target_include_directories(sidestep_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sidestep_sim PUBLIC sidestep::core sidestep::hal PRIVATE sidestep::sick_tim_emulator yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(sidestep_sim PUBLIC sidestep::core sidestep::hal PRIVATE sidestep::sick_tim_emulator sidestep::scan_scene yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(sidestep_sim PRIVATE
   SIDESTEP_SIM_SCENARIOS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
 sidestep_warnings(sidestep_sim)

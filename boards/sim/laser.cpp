@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "emulator.hpp"
-#include "scene.hpp"
+#include "scan_scene.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
 #include "sidestep/hal/byte_stream.hpp"
 
@@ -68,10 +68,10 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
   next_scan_t_ += 1.0 / setup_.rate_hz;
   // The scene: the person's legs (swinging while walking, about 1.4 m per
   // gait cycle) and the robot table's legs.
-  st::Scene scene;
+  Scene scene;
   const double swing = std::min(0.25, 0.35 * speed) * std::sin(2 * 3.14159265358979323846 * walked_m_ / 1.4);
   const double heading = speed > 0.05 ? std::atan2(truth_velocity.y(), truth_velocity.x()) : truth.yaw_rad;
-  st::add_person_legs(scene, truth.x_m, truth.y_m, heading, swing);
+  add_person_legs(scene, truth.x_m, truth.y_m, heading, swing);
   if (setup_.table_legs) {
     for (const double sx : {-1.0, 1.0}) {
       for (const double sy : {-1.0, 1.0}) {
@@ -80,7 +80,7 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
     }
   }
   const ScannerMount<double> mount = perception_->mount();
-  st::render_scan(scene, mount, st::ScanGeometry{}, *scan_, setup_.noise_m, ++scan_index_);
+  render_scan(scene, mount, ScanGeometry{}, *scan_, setup_.noise_m, ++scan_index_);
   if (!emu_->publish(*scan_)) {
     ++stats_.scans_lost;
     return;
@@ -98,8 +98,8 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
     ++stats_.scans_lost;
     return;
   }
-  for (int i = 0; i < d->count; ++i) ranges_[std::size_t(i)] = st::range_m(*d, i);
-  perception_->process(ranges_.data(), d->count, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4, t);
+  const int n = static_cast<int>(st::ranges_m(*d, std::span<double>(ranges_)));
+  perception_->process(ranges_.data(), n, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4, t);
   last_scan_t_ = t;
   ++stats_.scans;
 }

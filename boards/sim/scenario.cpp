@@ -145,20 +145,20 @@ Scenario parse(const YAML::Node& root) {
     if (!(s.laser.rate_hz > 0 && s.laser.rate_hz <= 50)) throw Error{"laser.rate_hz: in (0, 50]"};
     if (!(s.laser.noise_m >= 0 && s.laser.noise_m < 0.1)) throw Error{"laser.noise_m: in [0, 0.1)"};
   }
-  CellConfig<double>& c = s.cell;
-  c.hold_goal_in_safety_zone = root["hold_goal_in_safety_zone"].as<bool>(false);
-  c.working_guard_m = root["working_guard_m"].as<double>(c.working_guard_m);
+  CellConfig<double>& cell = s.cell;
+  cell.hold_goal_in_safety_zone = root["hold_goal_in_safety_zone"].as<bool>(false);
+  cell.working_guard_m = root["working_guard_m"].as<double>(cell.working_guard_m);
   if (const auto st = root["stop"]) {
-    c.stop_separation_m = st["separation_m"].as<double>(c.stop_separation_m);
-    c.stop_resume_m = st["resume_m"].as<double>(c.stop_resume_m);
-    c.stop_ramp_s = st["ramp_s"].as<double>(c.stop_ramp_s);
+    cell.stop_separation_m = st["separation_m"].as<double>(cell.stop_separation_m);
+    cell.stop_resume_m = st["resume_m"].as<double>(cell.stop_resume_m);
+    cell.stop_ramp_s = st["ramp_s"].as<double>(cell.stop_ramp_s);
   }
   if (const auto pp = root["person_policy"]) {
     auto ns = [](double sec) { return static_cast<std::int64_t>(std::llround(sec * 1e9)); };
-    c.person_speed_mps = pp["speed_mps"].as<double>(c.person_speed_mps);
-    c.person_timeout_ns = ns(pp["timeout_s"].as<double>(seconds<double>(c.person_timeout_ns)));
-    c.sensor_timeout_ns = ns(pp["sensor_timeout_s"].as<double>(seconds<double>(c.sensor_timeout_ns)));
-    c.trust_empty_scan = pp["trust_empty_scan"].as<bool>(c.trust_empty_scan);
+    cell.person_speed_mps = pp["speed_mps"].as<double>(cell.person_speed_mps);
+    cell.person_timeout_ns = ns(pp["timeout_s"].as<double>(seconds<double>(cell.person_timeout_ns)));
+    cell.sensor_timeout_ns = ns(pp["sensor_timeout_s"].as<double>(seconds<double>(cell.sensor_timeout_ns)));
+    cell.trust_empty_scan = pp["trust_empty_scan"].as<bool>(cell.trust_empty_scan);
   }
   if (const auto c = root["criteria"]) {
     if (c["min_distance_above_m"]) s.criteria.min_distance_above_m = c["min_distance_above_m"].as<double>();
@@ -178,11 +178,11 @@ Scenario parse(const YAML::Node& root) {
     throw Error{"params." + std::string(info.name) + ": " + std::to_string(s.params[bad]) + " " +
                 std::string(info.unit) + " " + why};
   }
-  if (!(c.stop_resume_m >= c.stop_separation_m)) throw Error{"stop.resume_m: must be >= stop.separation_m"};
-  if (!(c.stop_ramp_s > 0)) throw Error{"stop.ramp_s: must be > 0"};
-  if (!(c.person_speed_mps > 0)) throw Error{"person_policy.speed_mps: must be > 0"};
-  if (c.person_timeout_ns <= 0) throw Error{"person_policy.timeout_s: must be > 0"};
-  if (c.sensor_timeout_ns <= 0) throw Error{"person_policy.sensor_timeout_s: must be > 0"};
+  if (!(cell.stop_resume_m >= cell.stop_separation_m)) throw Error{"stop.resume_m: must be >= stop.separation_m"};
+  if (!(cell.stop_ramp_s > 0)) throw Error{"stop.ramp_s: must be > 0"};
+  if (!(cell.person_speed_mps > 0)) throw Error{"person_policy.speed_mps: must be > 0"};
+  if (cell.person_timeout_ns <= 0) throw Error{"person_policy.timeout_s: must be > 0"};
+  if (cell.sensor_timeout_ns <= 0) throw Error{"person_policy.sensor_timeout_s: must be > 0"};
   return s;
 }
 

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "sidestep/drivers/hex.hpp"
 #include "sidestep/hal/byte_stream.hpp"
 
 namespace sidestep::drivers::sick_tim {
@@ -22,39 +23,22 @@ double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-/// One request off the front of `buf`, in whichever encoding it came.
-/// Returns false if no complete request is there yet; drops garbage.
-bool take_request(Bytes& buf, Bytes& payload, Cola& c) {
-  for (;;) {
-    auto stx = std::find(buf.begin(), buf.end(), std::uint8_t{0x02});
-    buf.erase(buf.begin(), stx);
-    if (buf.empty()) return false;
-    if (buf.size() >= 4 && buf[1] == 0x02 && buf[2] == 0x02 && buf[3] == 0x02) {
-      if (buf.size() < 8) return false;
-      const std::uint32_t len = (std::uint32_t(buf[4]) << 24) | (std::uint32_t(buf[5]) << 16) |
-                                (std::uint32_t(buf[6]) << 8) | buf[7];
-      if (len == 0 || len > 4096) {
-        buf.erase(buf.begin());
-        continue;
-      }
-      if (buf.size() < 9 + len) return false;
-      payload.assign(buf.begin() + 8, buf.begin() + 8 + len);
-      const bool good = xor_checksum(payload) == buf[8 + len];
-      buf.erase(buf.begin(), buf.begin() + 9 + len);
-      if (!good) continue;
-      c = Cola::b;
+/// The encoding of a connection, from its first frame start: 02 02 02 02
+/// is CoLa B, 02 and anything else CoLa A. False until enough bytes came.
+/// Bytes before the first STX are garbage either way.
+bool detect_cola(const Bytes& buf, Cola& c) {
+  const auto stx = std::find(buf.begin(), buf.end(), std::uint8_t{0x02});
+  if (stx == buf.end()) return false;
+  const auto left = buf.end() - stx;
+  for (std::ptrdiff_t i = 1; i < 4; ++i) {
+    if (i >= left) return false;
+    if (stx[i] != 0x02) {
+      c = Cola::a;
       return true;
     }
-    if (buf.size() >= 2 && buf[1] == 0x02) {  // "02 02" then not a full marker yet
-      if (buf.size() < 4) return false;
-    }
-    auto etx = std::find(buf.begin() + 1, buf.end(), std::uint8_t{0x03});
-    if (etx == buf.end()) return false;
-    payload.assign(buf.begin() + 1, etx);
-    buf.erase(buf.begin(), etx + 1);
-    c = Cola::a;
-    return true;
   }
+  c = Cola::b;
+  return true;
 }
 
 }  // namespace
@@ -109,6 +93,17 @@ bool Emulator::wait_streaming(double timeout_s) {
   return streaming_;
 }
 
+bool Emulator::send_framed(hal::FdStream& out, const std::uint8_t* frame, std::size_t size) {
+  bool ok = true;
+  const std::size_t chunk = cfg_.faults.split_chunk > 0 ? cfg_.faults.split_chunk : size;
+  for (std::size_t off = 0; off < size && ok; off += chunk) {
+    const std::size_t n = std::min(chunk, size - off);
+    ok = out.write_all(std::span<const std::uint8_t>(frame + off, n), 1'000'000'000).ok();
+    if (cfg_.faults.split_chunk > 0) std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  return ok;
+}
+
 bool Emulator::send_frame(hal::FdStream& out, Cola c, const Bytes& payload, bool corrupt) {
   Bytes frame(payload.size() + 9);
   frame.resize(frame_payload(c, payload, frame));
@@ -116,14 +111,7 @@ bool Emulator::send_frame(hal::FdStream& out, Cola c, const Bytes& payload, bool
     if (c == Cola::b) frame.back() ^= 0x5a;  // a wrong checksum
     else if (frame.size() > 40) frame[frame.size() / 2] = 'G';  // not a hex digit
   }
-  bool ok = true;
-  const std::size_t chunk = cfg_.faults.split_chunk > 0 ? cfg_.faults.split_chunk : frame.size();
-  for (std::size_t off = 0; off < frame.size() && ok; off += chunk) {
-    const std::size_t n = std::min(chunk, frame.size() - off);
-    ok = out.write_all(std::span<const std::uint8_t>(frame.data() + off, n), 1'000'000'000).ok();
-    if (cfg_.faults.split_chunk > 0) std::this_thread::sleep_for(std::chrono::microseconds(200));
-  }
-  return ok;
+  return send_framed(out, frame.data(), frame.size());
 }
 
 bool Emulator::send_scan(hal::FdStream& out, Cola c, Scan s) {
@@ -149,7 +137,8 @@ bool Emulator::send_scan(hal::FdStream& out, Cola c, Scan s) {
   return ok;
 }
 
-void Emulator::answer(hal::FdStream& fd, Cola c, const Bytes& p, bool& streaming, Cola& stream_cola) {
+void Emulator::answer(hal::FdStream& fd, Cola c, std::span<const std::uint8_t> p, bool& streaming,
+                      Cola& stream_cola) {
   Telegram t;
   if (!split_telegram(p, t)) return;
   const std::string name(t.name);
@@ -161,16 +150,16 @@ void Emulator::answer(hal::FdStream& fd, Cola c, const Bytes& p, bool& streaming
     if (ig == name) return;
   }
   auto reply = [&](const char* head, std::initializer_list<Arg> args) {
-    Bytes out(256);
-    out.resize(encode_command(c, head, std::span<const Arg>(args.begin(), args.size()), out));
-    // encode_command framed it; unframe to reuse send_frame's fault logic.
-    Bytes payload = c == Cola::b ? Bytes(out.begin() + 8, out.end() - 1) : Bytes(out.begin() + 1, out.end() - 1);
-    (void)send_frame(fd, c, payload, false);
+    std::uint8_t out[256];
+    const std::size_t n = encode_command(c, head, std::span<const Arg>(args.begin(), args.size()), out);
+    (void)send_framed(fd, out, n);
   };
   auto arg_value = [&]() -> long {
     if (t.args.empty()) return -1;
     if (c == Cola::b) return t.args[0];
-    return std::strtol(std::string(t.args.begin(), t.args.end()).c_str(), nullptr, 16);
+    const std::string a(t.args.begin(), t.args.end());
+    std::uint32_t v = 0;
+    return parse_hex(std::string_view(a).substr(0, a.find(' ')), v) ? long(v) : -1;
   };
   if (t.type == "sMN" && name == "SetAccessMode") {
     // The password follows the level: 4 bytes (B) or the second token (A).
@@ -181,7 +170,7 @@ void Emulator::answer(hal::FdStream& fd, Cola c, const Bytes& p, bool& streaming
     } else if (c == Cola::a) {
       const std::string a(t.args.begin(), t.args.end());
       const auto sp = a.find(' ');
-      if (sp != std::string::npos) pw = static_cast<std::uint32_t>(std::strtoul(a.c_str() + sp + 1, nullptr, 16));
+      if (sp != std::string::npos && !parse_hex(std::string_view(a).substr(sp + 1), pw)) pw = 0;
     }
     const bool ok = !cfg_.faults.reject_login && pw == cfg_.password;
     reply("sAN SetAccessMode", {Arg{ok ? 1u : 0u, 1}});
@@ -221,7 +210,11 @@ void Emulator::answer(hal::FdStream& fd, Cola c, const Bytes& p, bool& streaming
 }
 
 void Emulator::serve(hal::FdStream& s) {
-  Bytes in;
+  // Requests go through the driver's own deframer, in the encoding the
+  // client opened with (the first frame start tells).
+  auto deframer = std::make_unique<Deframer>(Cola::b, 4096);
+  bool cola_known = false;
+  Bytes before;  // bytes up to the first complete frame start
   std::uint8_t buf[4096];
   bool streaming = cfg_.faults.stream_on_connect;
   Cola stream_cola = cfg_.stream_cola_default;
@@ -234,10 +227,26 @@ void Emulator::serve(hal::FdStream& s) {
   while (!stop_) {
     const auto r = s.read_some(buf, 2'000'000);
     if (r.status == hal::IoStatus::closed || r.status == hal::IoStatus::error) break;
-    if (r.ok()) in.insert(in.end(), buf, buf + r.bytes);
-    Bytes payload;
-    Cola c;
-    while (take_request(in, payload, c)) answer(s, c, payload, streaming, stream_cola);
+    if (r.ok()) {
+      std::span<const std::uint8_t> chunk(buf, r.bytes);
+      if (!cola_known) {
+        before.insert(before.end(), buf, buf + r.bytes);
+        Cola c;
+        if (detect_cola(before, c)) {
+          cola_known = true;
+          deframer->set_cola(c);
+          chunk = std::span<const std::uint8_t>(before);
+        } else {
+          chunk = {};
+        }
+      }
+      std::span<const std::uint8_t> payload;
+      while (!chunk.empty()) {
+        chunk = chunk.subspan(deframer->push(chunk));
+        while (deframer->next(payload)) answer(s, deframer->cola(), payload, streaming, stream_cola);
+      }
+      while (deframer->next(payload)) answer(s, deframer->cola(), payload, streaming, stream_cola);
+    }
     if (!streaming) continue;
     if (cfg_.manual) {
       std::unique_lock<std::mutex> g(m_);

@@ -1,9 +1,10 @@
 // A SICK TiM on loopback: the device side of the SOPAS protocol, for
 // tests, the commissioning tool's tests and the simulation board. It
-// answers the start-up requests as the real log (shared/data/sick/
+// answers the start-up requests as the real log (tests/data/sick/
 // tim5xx-startup-log.txt) shows, replies in the encoding of each request,
 // streams scans at a fixed rate (or when published, in manual mode) and
-// injects faults. It is a test tool: it allocates and uses threads freely.
+// injects faults. Requests are read with the driver's own Deframer, in the
+// encoding the client opened the connection with. It is a test tool: it allocates and uses threads freely.
 #pragma once
 
 #include <atomic>
@@ -72,8 +73,9 @@ class Emulator {
  private:
   void run();
   void serve(hal::FdStream& s);
+  bool send_framed(hal::FdStream& s, const std::uint8_t* frame, std::size_t size);
   bool send_frame(hal::FdStream& s, Cola c, const std::vector<std::uint8_t>& payload, bool corrupt);
-  void answer(hal::FdStream& s, Cola c, const std::vector<std::uint8_t>& payload, bool& streaming, Cola& stream_cola);
+  void answer(hal::FdStream& s, Cola c, std::span<const std::uint8_t> payload, bool& streaming, Cola& stream_cola);
   bool send_scan(hal::FdStream& out, Cola c, Scan s);
 
   EmulatorConfig cfg_;

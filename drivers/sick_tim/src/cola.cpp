@@ -1,5 +1,7 @@
 #include "sidestep/drivers/sick_tim/cola.hpp"
 
+#include "sidestep/drivers/hex.hpp"
+
 #include <cstring>
 
 namespace sidestep::drivers::sick_tim {
@@ -169,15 +171,9 @@ std::size_t encode_command(Cola c, std::string_view command, std::span<const Arg
   for (const Arg& a : args) {
     if (c == Cola::a) {
       put(' ');
-      static constexpr char kHex[] = "0123456789ABCDEF";
       char digits[8];
-      int k = 0;
-      std::uint32_t v = a.value;
-      do {
-        digits[k++] = kHex[v & 0xf];
-        v >>= 4;
-      } while (v != 0);
-      while (k > 0) put(static_cast<std::uint8_t>(digits[--k]));
+      const std::size_t k = format_hex(a.value, digits);
+      for (std::size_t i = 0; i < k; ++i) put(static_cast<std::uint8_t>(digits[i]));
     } else {
       if (&a == args.data()) put(' ');  // one space between the name and binary data
       for (int b = a.width - 1; b >= 0; --b) put(std::uint8_t(a.value >> (8 * b)));

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <string_view>
 
+#include "sidestep/drivers/hex.hpp"
+
 namespace sidestep::drivers::sick_tim {
 
 namespace {
@@ -90,16 +92,9 @@ class AsciiReader {
       return 0;
     }
     std::uint32_t v = 0;
-    for (const char ch : t) {
-      int d;
-      if (ch >= '0' && ch <= '9') d = ch - '0';
-      else if (ch >= 'A' && ch <= 'F') d = ch - 'A' + 10;
-      else if (ch >= 'a' && ch <= 'f') d = ch - 'a' + 10;
-      else {
-        err_ = ParseError::bad_token;
-        return 0;
-      }
-      v = (v << 4) | std::uint32_t(d);
+    if (!parse_hex(t, v)) {
+      err_ = ParseError::bad_token;
+      return 0;
     }
     return v;
   }
@@ -338,14 +333,9 @@ class Writer {
       return;
     }
     put(' ');
-    static constexpr char kHex[] = "0123456789ABCDEF";
     char d[8];
-    int k = 0;
-    do {
-      d[k++] = kHex[v & 0xf];
-      v >>= 4;
-    } while (v != 0);
-    while (k > 0) put(std::uint8_t(d[--k]));
+    const std::size_t k = format_hex(v, d);
+    for (std::size_t i = 0; i < k; ++i) put(std::uint8_t(d[i]));
   }
   void f32(float f) noexcept {
     const auto v = std::bit_cast<std::uint32_t>(f);
@@ -355,8 +345,9 @@ class Writer {
     }
     // CoLa A floats are the eight hex digits of the IEEE bits.
     put(' ');
-    static constexpr char kHex[] = "0123456789ABCDEF";
-    for (int k = 7; k >= 0; --k) put(std::uint8_t(kHex[(v >> (4 * k)) & 0xf]));
+    char d[8];
+    const std::size_t k = format_hex(v, d, 8);
+    for (std::size_t i = 0; i < k; ++i) put(std::uint8_t(d[i]));
   }
   void name(const char* n, std::size_t len) noexcept {
     if (c_ == Cola::a) put(' ');

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "sidestep/drivers/hex.hpp"
+
 namespace sidestep::drivers::sick_tim {
 
 namespace {
@@ -12,18 +14,11 @@ namespace {
 long first_value(Cola c, std::span<const std::uint8_t> args) noexcept {
   if (args.empty()) return -1;
   if (c == Cola::b) return args[0];
-  long v = 0;
-  std::size_t i = 0;
-  for (; i < args.size() && args[i] != ' ' && i < 8; ++i) {
-    const char ch = static_cast<char>(args[i]);
-    int d;
-    if (ch >= '0' && ch <= '9') d = ch - '0';
-    else if (ch >= 'A' && ch <= 'F') d = ch - 'A' + 10;
-    else if (ch >= 'a' && ch <= 'f') d = ch - 'a' + 10;
-    else return -1;
-    v = v * 16 + d;
-  }
-  return i == 0 ? -1 : v;
+  std::size_t n = 0;
+  while (n < args.size() && args[n] != ' ') ++n;
+  std::uint32_t v = 0;
+  if (!parse_hex(std::string_view(reinterpret_cast<const char*>(args.data()), n), v)) return -1;
+  return long(v);
 }
 
 }  // namespace

@@ -78,6 +78,15 @@ struct Scan {
 /// Distance in metres of point i of a distance channel: raw * 0.001 *
 /// scale + offset. NaN for raw 0 (no echo).
 [[nodiscard]] double range_m(const Channel& c, int i) noexcept;
+/// Every range of a distance channel in metres (NaN: no echo) into `out`,
+/// as T (float or double). Returns how many were written: the channel's
+/// count, or out.size() if that is smaller.
+template <typename T>
+[[nodiscard]] std::size_t ranges_m(const Channel& c, std::span<T> out) noexcept {
+  const std::size_t n = std::size_t(c.count) < out.size() ? std::size_t(c.count) : out.size();
+  for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<T>(range_m(c, static_cast<int>(i)));
+  return n;
+}
 /// Wire angle (deg) of point i: (start + i * step) / 10000.
 [[nodiscard]] double angle_deg(const Channel& c, int i) noexcept;
 

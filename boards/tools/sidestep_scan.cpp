@@ -14,13 +14,13 @@
 #include <nlohmann/json.hpp>
 
 #include <csignal>
-#include <charconv>
 #include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "sidestep/core/legs.hpp"
+#include "sidestep/drivers/hex.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
 
 using namespace sidestep;
@@ -132,10 +132,7 @@ int main(int argc, char** argv) {
     // Up to 8 hex digits, nothing else (std::stoul would throw, or accept
     // "12xyz" and a leading minus).
     std::uint32_t pw = 0;
-    const char* b = password.data();
-    const char* e = b + password.size();
-    const auto [end, ec] = std::from_chars(b, e, pw, 16);
-    if (password.empty() || password.size() > 8 || ec != std::errc{} || end != e) {
+    if (!sidestep::drivers::parse_hex(password, pw)) {
       std::fprintf(stderr, "sidestep-scan: --password '%s': expected 1 to 8 hex digits\n", password.c_str());
       return 1;
     }
@@ -183,8 +180,8 @@ int main(int argc, char** argv) {
       case Event::scan: {
         const Scan& s = session->scan();
         if (const Channel* d = s.distance()) {
-          for (int i = 0; i < d->count; ++i) ranges[i] = range_m(*d, i);
-          perception->process(ranges.data(), d->count, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4,
+          const int n = static_cast<int>(ranges_m(*d, std::span<double>(ranges)));
+          perception->process(ranges.data(), n, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4,
                               double(session->last_scan_ns() - start) * 1e-9);
         }
         if (json) std::printf("%s\n", scan_json(s, *perception).dump().c_str());

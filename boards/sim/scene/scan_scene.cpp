@@ -1,11 +1,13 @@
-#include "scene.hpp"
+#include "scan_scene.hpp"
 
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <random>
 
-namespace sidestep::drivers::sick_tim {
+namespace sidestep::sim {
+
+using drivers::sick_tim::Channel;
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
@@ -90,4 +92,4 @@ void add_person_legs(Scene& scene, double x_m, double y_m, double yaw_rad, doubl
   }
 }
 
-}  // namespace sidestep::drivers::sick_tim
+}  // namespace sidestep::sim

@@ -1,8 +1,10 @@
-// Synthetic scans: a 2-D scene on the scan plane (circles for legs and
-// poles, segments for walls and table edges) rendered as a SICK scanner
-// would see it, into a Scan with a DIST1 channel in millimetres (and an
-// RSSI1 channel). For the emulator, the perception tests and the
-// simulation board. Angles follow the wire convention (see
+// boards/sim: synthetic scans. A 2-D scene on the scan plane (circles for
+// legs and poles, segments for walls and table edges) rendered as a SICK
+// scanner would see it, into the driver's Scan with a DIST1 channel in
+// millimetres (and an RSSI1 channel), for the emulator to serve. Used by
+// the simulation's laser path and by the perception and tool tests. It
+// lives with the simulation, not in drivers/: it needs the core's scanner
+// mount, and drivers never include the core. Angles follow the wire convention (see
 // core/legs.hpp: a wire angle a points along a - 90 deg of the scanner's x).
 #pragma once
 
@@ -12,7 +14,9 @@
 #include "sidestep/core/legs.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 
-namespace sidestep::drivers::sick_tim {
+namespace sidestep::sim {
+
+using drivers::sick_tim::Scan;
 
 struct Circle {
   double x_m, y_m, r_m;
@@ -51,4 +55,4 @@ void render_scan(const Scene& scene, const ScannerMount<double>& mount, const Sc
 void add_person_legs(Scene& scene, double x_m, double y_m, double yaw_rad, double swing_m = 0.0,
                      double leg_radius_m = 0.06, double half_gap_m = 0.10);
 
-}  // namespace sidestep::drivers::sick_tim
+}  // namespace sidestep::sim

@@ -1,0 +1,12 @@
+# boards/tools: applications that wire a driver to the core, run on the
+# workstation and on the industrial PC (so they are cross-built too).
+
+# sidestep-scan: the SICK commissioning tool (driver + leg perception).
+# CLI11 and nlohmann-json are header-only: the host copies serve every target.
+find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+add_executable(sidestep-scan sidestep_scan.cpp)
+target_link_libraries(sidestep-scan PRIVATE sidestep::sick_tim sidestep::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+sidestep_warnings(sidestep-scan)
+sidestep_sanitize(sidestep-scan)
+install(TARGETS sidestep-scan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
