@@ -219,35 +219,76 @@ TEST(HalTcp, ReconnectWithBoundedBackoffOnTheCallersClock) {
     port = l.port();
   }
   ManualClock clock;  // the test drives time
-  TcpClient c;
-  EXPECT_EQ(c.reconnect(clock.now_ns(), 100 * kMs).status, IoStatus::not_open);  // no target yet
-  c.set_target("127.0.0.1", port, Backoff(100 * kMs, 400 * kMs));
+  TcpClient c(clock);
+  Reconnector r(Backoff(100 * kMs, 400 * kMs));
+  EXPECT_EQ(r.attempt(c, clock.now_ns(), 100 * kMs).status, IoStatus::not_open);  // no target yet
+  c.set_target("127.0.0.1", port);
+  r = Reconnector(Backoff(100 * kMs, 400 * kMs));
   // Nobody listens: each failed attempt pushes the next one out, 100, 200, 400, 400 ms.
   std::vector<std::int64_t> gaps;
   for (int i = 0; i < 4; ++i) {
-    ASSERT_TRUE(c.reconnect_due(clock.now_ns()));
-    EXPECT_EQ(c.reconnect(clock.now_ns(), 100 * kMs).status, IoStatus::refused);
-    gaps.push_back(c.next_attempt_ns() - clock.now_ns());
+    ASSERT_TRUE(r.due(clock.now_ns()));
+    EXPECT_EQ(r.attempt(c, clock.now_ns(), 100 * kMs).status, IoStatus::refused);
+    gaps.push_back(r.next_attempt_ns() - clock.now_ns());
     // Not due before then: no attempt is made.
     clock.advance_ns(gaps.back() - 1);
-    EXPECT_FALSE(c.reconnect_due(clock.now_ns()));
-    EXPECT_EQ(c.reconnect(clock.now_ns(), 100 * kMs).status, IoStatus::timeout);
+    EXPECT_FALSE(r.due(clock.now_ns()));
+    EXPECT_EQ(r.attempt(c, clock.now_ns(), 100 * kMs).status, IoStatus::timeout);
     clock.advance_ns(1);
   }
   EXPECT_EQ(gaps, (std::vector<std::int64_t>{100 * kMs, 200 * kMs, 400 * kMs, 400 * kMs}));
   // The device comes up on that port: the next due attempt connects.
   TcpListener l;
   ASSERT_TRUE(l.listen("127.0.0.1", port).ok());
-  EXPECT_TRUE(c.reconnect(clock.now_ns(), 1000 * kMs).ok());
+  EXPECT_TRUE(r.attempt(c, clock.now_ns(), 1000 * kMs).ok());
   EXPECT_TRUE(c.is_open());
   // The connection fails later: closed, and the back-off continues until
   // the caller says the link proved good.
-  c.schedule_reconnect(clock.now_ns());
+  r.failed(c, clock.now_ns());
   EXPECT_FALSE(c.is_open());
-  EXPECT_EQ(c.next_attempt_ns() - clock.now_ns(), 400 * kMs);
-  c.reset_backoff();
-  c.schedule_reconnect(clock.now_ns());
-  EXPECT_EQ(c.next_attempt_ns() - clock.now_ns(), 100 * kMs);
+  EXPECT_EQ(r.next_attempt_ns() - clock.now_ns(), 400 * kMs);
+  r.succeeded();
+  r.failed(c, clock.now_ns());
+  EXPECT_EQ(r.next_attempt_ns() - clock.now_ns(), 100 * kMs);
+}
+
+TEST(HalStreams, DeadlinesReadTheInjectedClock) {
+  // On a ManualClock a read with an hour's timeout does not block: the
+  // deadline is in the clock's time, which only its owner moves. What is
+  // already there is read.
+  ManualClock clock;
+  Loopback lo;
+  ASSERT_TRUE(lo.up());
+  lo.client.set_clock(clock);
+  std::uint8_t buf[16] = {1, 2, 3, 4};
+  const MonotonicClock wall;
+  const std::int64_t t0 = wall.now_ns();
+  EXPECT_EQ(lo.client.read_some(buf, 3600'000 * kMs).status, IoStatus::timeout);
+  EXPECT_LT(wall.now_ns() - t0, 100 * kMs);
+  ASSERT_TRUE(lo.server.write_all(std::span<const std::uint8_t>(buf, 4), 100 * kMs).ok());
+  IoResult r;
+  const std::int64_t end = wall.now_ns() + 1000 * kMs;
+  do {
+    r = lo.client.read_some(buf, 3600'000 * kMs);
+  } while (r.status == IoStatus::timeout && wall.now_ns() < end);
+  EXPECT_TRUE(r.ok());
+  EXPECT_EQ(r.bytes, 4u);
+  // On the monotonic clock the same timeout is a real wait.
+  lo.client.set_clock(monotonic_clock());
+  const std::int64_t t1 = wall.now_ns();
+  EXPECT_EQ(lo.client.read_some(buf, 150 * kMs).status, IoStatus::timeout);
+  EXPECT_GE(wall.now_ns() - t1, 150 * kMs);
+}
+
+TEST(HalStreams, CloseGracefullyOnANonSocketJustCloses) {
+  int p[2];
+  ASSERT_EQ(::pipe(p), 0);
+  FdStream w(p[1]);
+  FdStream rd(p[0]);
+  w.close_gracefully(1000 * kMs);
+  EXPECT_FALSE(w.is_open());
+  std::uint8_t b;
+  EXPECT_EQ(rd.read_some(std::span<std::uint8_t>(&b, 1), 100 * kMs).status, IoStatus::closed);
 }
 
 TEST(HalTcp, CloseGracefullyDeliversEverythingThenEndOfStream) {

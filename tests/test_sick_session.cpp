@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
+#include <thread>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -36,8 +38,7 @@ struct Driver {
   std::unique_ptr<Session> session;
   Driver(std::uint16_t port, Cola c, bool stream = true) {
     SessionConfig cfg;
-    cfg.host = "127.0.0.1";
-    cfg.port = port;
+    link.set_target("127.0.0.1", port);
     cfg.cola = c;
     cfg.reply_timeout_ns = 300 * kMs;
     cfg.stale_after_ns = 200 * kMs;
@@ -167,9 +168,7 @@ TEST(SickSession, LongStallReconnects) {
   hal::MonotonicClock clock;
   hal::TcpClient link;
   SessionConfig sc;
-  sc.host = "127.0.0.1";
-  sc.port = emu.port() ? emu.port() : 0;
-  sc.port = emu.start();
+  link.set_target("127.0.0.1", emu.start());
   sc.stale_after_ns = 100 * kMs;
   sc.reconnect_after_ns = 400 * kMs;
   sc.backoff_initial_ns = 20 * kMs;
@@ -383,5 +382,70 @@ TEST(SickSession, EmulatorRepliesMatchTheRealScanner) {
     EXPECT_TRUE(got) << "no reply to " << k.request;
   }
   EXPECT_EQ(compared, 5);
+  emu.stop();
+}
+
+namespace {
+
+/// Polls without blocking (the session's clock is a ManualClock) until `done`
+/// or a wall-clock guard of 3 s; returns the events seen.
+template <typename F>
+std::vector<Event> pump(Session& s, F done) {
+  std::vector<Event> events;
+  const hal::MonotonicClock wall;
+  const std::int64_t end = wall.now_ns() + 3000 * kMs;
+  while (!done() && wall.now_ns() < end) {
+    const Event e = s.poll(0);
+    if (e != Event::none) events.push_back(e);
+    else std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  return events;
+}
+
+}  // namespace
+
+TEST(SickSession, EveryDeadlineIsOnTheInjectedClock) {
+  // The session runs on a ManualClock: the stale and reconnect deadlines are
+  // the real defaults (250 ms, 2 s), met to the nanosecond of that clock,
+  // whatever the wall clock does. The link's own I/O waits are real.
+  EmulatorConfig ec = fast_recorded();
+  ec.manual = true;
+  Emulator emu(ec);
+  hal::ManualClock clock;
+  clock.set_ns(1'000'000'000);
+  hal::TcpClient link;
+  link.set_target("127.0.0.1", emu.start());
+  SessionConfig sc;  // defaults: stale after 250 ms, reconnect after 2 s, reply timeout 1 s
+  Session s(sc, link, clock);
+  (void)pump(s, [&] { return s.state() == State::streaming; });
+  ASSERT_EQ(s.state(), State::streaming);
+  ASSERT_TRUE(emu.wait_streaming(2.0));
+  // A scan at t = 1 s.
+  ASSERT_TRUE(emu.publish(recorded()[0]));
+  (void)pump(s, [&] { return s.stats().scans == 1; });
+  ASSERT_EQ(s.stats().scans, 1u);
+  EXPECT_EQ(s.last_scan_ns(), 1'000'000'000);
+  EXPECT_FALSE(s.stale());
+  // 250 ms later to the nanosecond: not yet stale; one more nanosecond: stale.
+  clock.set_ns(1'250'000'000);
+  EXPECT_EQ(s.poll(100 * kMs), Event::none);
+  EXPECT_FALSE(s.stale());
+  clock.advance_ns(1);
+  EXPECT_EQ(s.poll(100 * kMs), Event::stale);
+  EXPECT_TRUE(s.stale());
+  // 2 s after the scan: still on this connection; one nanosecond more: it
+  // gives up on the stalled link, and reconnects when the back-off allows.
+  clock.set_ns(3'000'000'000);
+  EXPECT_EQ(s.poll(0), Event::none);
+  EXPECT_EQ(s.stats().stall_reconnects, 0u);
+  clock.advance_ns(1);
+  EXPECT_EQ(s.poll(0), Event::disconnected);
+  EXPECT_EQ(s.stats().stall_reconnects, 1u);
+  EXPECT_EQ(s.poll(0), Event::none) << "the back-off (100 ms) has not passed on the session's clock";
+  clock.advance_ns(100 * kMs);
+  const auto events = pump(s, [&] { return s.state() == State::streaming; });
+  EXPECT_EQ(s.state(), State::streaming);
+  EXPECT_EQ(count(events, Event::connected), 1);
+  EXPECT_EQ(s.stats().connects, 2u);
   emu.stop();
 }

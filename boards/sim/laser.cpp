@@ -1,7 +1,9 @@
 #include "laser.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <thread>
 
 #include "emulator.hpp"
 #include "scan_scene.hpp"
@@ -19,7 +21,7 @@ constexpr std::int64_t kMs = 1'000'000;
 LaserHuman::LaserHuman(const Scenario& s)
     : setup_(s.laser),
       floor_z_m_(s.keyframes.empty() ? 0.0 : s.keyframes.front().pose.floor_z_m),
-      clock_(std::make_unique<hal::MonotonicClock>()),
+      clock_(std::make_unique<hal::ManualClock>()),
       link_(std::make_unique<hal::TcpClient>()),
       scan_(std::make_unique<st::Scan>()),
       ranges_(st::kMaxPoints) {
@@ -39,20 +41,19 @@ std::string LaserHuman::start() {
   const std::uint16_t port = emu_->start();
   if (port == 0) return "laser: cannot start the scanner emulator on 127.0.0.1";
   st::SessionConfig sc;
-  sc.host = "127.0.0.1";
-  sc.port = port;
+  link_->set_target("127.0.0.1", port);
   sc.cola = setup_.cola_a ? st::Cola::a : st::Cola::b;
-  // Simulated time runs faster than the wall clock: no staleness from the
-  // wall clock here; the simulation waits for each scan instead.
-  sc.stale_after_ns = 3600'000 * kMs;
-  sc.reconnect_after_ns = 3600'000 * kMs;
+  // The driver runs on simulated time (a ManualClock the simulation sets):
+  // its stale and reconnect deadlines are the real defaults, in sim time.
+  // The link's own I/O waits are real (connecting to the emulator).
   session_ = std::make_unique<st::Session>(sc, *link_, *clock_);
-  const std::int64_t end = clock_->now_ns() + 5000 * kMs;
-  while (session_->state() != st::State::streaming && clock_->now_ns() < end) {
-    const st::Event e = session_->poll(50 * kMs);
+  const std::int64_t end = wall_.now_ns() + 5000 * kMs;
+  while (session_->state() != st::State::streaming && wall_.now_ns() < end) {
+    const st::Event e = session_->poll(0);
     if (e == st::Event::rejected || e == st::Event::connect_failed) {
       return std::string("laser: the driver could not start: ") + session_->last_error();
     }
+    if (e == st::Event::none) std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
   if (session_->state() != st::State::streaming || !emu_->wait_streaming(2.0)) {
     return "laser: the driver did not reach streaming within 5 s";
@@ -61,6 +62,7 @@ std::string LaserHuman::start() {
 }
 
 void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2<double>& truth_velocity) {
+  clock_->set_ns(std::llround(t * 1e9));
   const double speed = truth_velocity.norm();
   walked_m_ += speed * std::max(0.0, t - last_t_);
   last_t_ = t;
@@ -85,10 +87,13 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
     ++stats_.scans_lost;
     return;
   }
-  // Lockstep: wait for this scan to come through the driver.
+  // Lockstep: wait (in wall time, sim time standing still) for this scan
+  // to come through the driver.
   const std::uint64_t before = session_->stats().scans;
-  const std::int64_t end = clock_->now_ns() + 1000 * kMs;
-  while (session_->stats().scans == before && clock_->now_ns() < end) (void)session_->poll(100 * kMs);
+  const std::int64_t end = wall_.now_ns() + 1000 * kMs;
+  while (session_->stats().scans == before && wall_.now_ns() < end) {
+    if (session_->poll(0) == st::Event::none) std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
   if (session_->stats().scans == before) {
     ++stats_.scans_lost;
     return;

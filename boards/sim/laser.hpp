@@ -20,9 +20,10 @@ class Emulator;
 class Session;
 struct Scan;
 }  // namespace sidestep::drivers::sick_tim
+#include "sidestep/hal/clock.hpp"
+
 namespace sidestep::hal {
 class TcpClient;
-class MonotonicClock;
 }  // namespace sidestep::hal
 
 namespace sidestep::sim {
@@ -56,7 +57,8 @@ class LaserHuman {
   LaserSetup setup_;
   double floor_z_m_;
   std::unique_ptr<drivers::sick_tim::Emulator> emu_;
-  std::unique_ptr<hal::MonotonicClock> clock_;
+  std::unique_ptr<hal::ManualClock> clock_;  ///< the driver's clock: simulated time
+  hal::MonotonicClock wall_;                 ///< only for the lockstep's give-up bounds
   std::unique_ptr<hal::TcpClient> link_;
   std::unique_ptr<drivers::sick_tim::Session> session_;
   std::unique_ptr<drivers::sick_tim::Scan> scan_;

@@ -125,8 +125,6 @@ int main(int argc, char** argv) {
     }
   }
   SessionConfig cfg;
-  cfg.host = host.c_str();
-  cfg.port = port;
   cfg.cola = cola == "a" ? Cola::a : Cola::b;
   {
     // Up to 8 hex digits, nothing else (std::stoul would throw, or accept
@@ -145,7 +143,8 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   hal::MonotonicClock clock;
-  hal::TcpClient link;
+  hal::TcpClient link(clock);
+  link.set_target(host.c_str(), port);
   auto session = std::make_unique<Session>(cfg, link, clock);
   // People in the scanner frame: the identity mount.
   auto perception = std::make_unique<LegPerception<double>>(ScannerMount<double>{});

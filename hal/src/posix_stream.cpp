@@ -18,20 +18,20 @@ namespace sidestep::hal {
 
 namespace {
 
-std::int64_t mono_ns() noexcept { return MonotonicClock{}.now_ns(); }
-
-/// poll() for `events` until `deadline_ns`; restarts after signals.
-/// Returns >0 ready, 0 timeout, <0 error (errno set).
-int wait_fd(int fd, short events, std::int64_t deadline_ns, short& revents) noexcept {
+/// poll() for `events` until `deadline_ns` on `clock`; restarts after
+/// signals. Returns >0 ready, 0 timeout, <0 error (errno set). On a clock
+/// that cannot wait (ManualClock) it only checks readiness: the deadline is
+/// in the owner's time, and the owner calls again after moving it.
+int wait_fd(int fd, short events, std::int64_t deadline_ns, const Clock& clock, short& revents) noexcept {
   for (;;) {
-    const std::int64_t left = deadline_ns - mono_ns();
-    const int ms = left <= 0 ? 0 : static_cast<int>((left + 999'999) / 1'000'000);
+    const std::int64_t left = deadline_ns - clock.now_ns();
+    const int ms = left <= 0 || !clock.can_wait() ? 0 : static_cast<int>((left + 999'999) / 1'000'000);
     pollfd p{fd, events, 0};
     const int rc = ::poll(&p, 1, ms);
     if (rc < 0 && errno == EINTR) continue;
     revents = p.revents;
-    if (rc == 0 && left > 0) continue;  // poll's ms rounding woke us early
-    return rc;
+    if (rc != 0 || ms == 0) return rc;
+    // poll's ms rounding woke us early: wait the rest.
   }
 }
 
@@ -105,7 +105,7 @@ void FdStream::close() noexcept {
 IoResult FdStream::read_some(std::span<std::uint8_t> buf, std::int64_t timeout_ns) noexcept {
   if (fd_ < 0) return {IoStatus::not_open, 0, EBADF};
   if (buf.empty()) return {IoStatus::ok, 0, 0};
-  const std::int64_t deadline = mono_ns() + (timeout_ns > 0 ? timeout_ns : 0);
+  const std::int64_t deadline = clock().now_ns() + (timeout_ns > 0 ? timeout_ns : 0);
   for (;;) {
     const ssize_t n = ::read(fd_, buf.data(), buf.size());
     if (n > 0) return {IoStatus::ok, static_cast<std::size_t>(n), 0};
@@ -115,7 +115,7 @@ IoResult FdStream::read_some(std::span<std::uint8_t> buf, std::int64_t timeout_n
     if (errno == EIO) return {IoStatus::closed, 0, EIO};
     if (errno != EAGAIN && errno != EWOULDBLOCK) return from_errno(errno);
     short rev = 0;
-    const int rc = wait_fd(fd_, POLLIN, deadline, rev);
+    const int rc = wait_fd(fd_, POLLIN, deadline, clock(), rev);
     if (rc < 0) return from_errno(errno);
     if (rc == 0) return {IoStatus::timeout, 0, 0};
     // POLLHUP/POLLERR: the next read() reports what happened.
@@ -124,7 +124,7 @@ IoResult FdStream::read_some(std::span<std::uint8_t> buf, std::int64_t timeout_n
 
 IoResult FdStream::write_all(std::span<const std::uint8_t> data, std::int64_t timeout_ns) noexcept {
   if (fd_ < 0) return {IoStatus::not_open, 0, EBADF};
-  const std::int64_t deadline = mono_ns() + (timeout_ns > 0 ? timeout_ns : 0);
+  const std::int64_t deadline = clock().now_ns() + (timeout_ns > 0 ? timeout_ns : 0);
   std::size_t done = 0;
   while (done < data.size()) {
     // MSG_NOSIGNAL where it is a socket; write() for ttys and pipes.
@@ -141,7 +141,7 @@ IoResult FdStream::write_all(std::span<const std::uint8_t> data, std::int64_t ti
       return r;
     }
     short rev = 0;
-    const int rc = wait_fd(fd_, POLLOUT, deadline, rev);
+    const int rc = wait_fd(fd_, POLLOUT, deadline, clock(), rev);
     if (rc < 0) {
       IoResult r = from_errno(errno);
       r.bytes = done;
@@ -157,7 +157,7 @@ IoResult FdStream::write_all(std::span<const std::uint8_t> data, std::int64_t ti
 
 IoResult TcpClient::connect(const char* host, std::uint16_t port, std::int64_t timeout_ns) noexcept {
   close();
-  const std::int64_t deadline = mono_ns() + (timeout_ns > 0 ? timeout_ns : 0);
+  const std::int64_t deadline = clock().now_ns() + (timeout_ns > 0 ? timeout_ns : 0);
   addrinfo hints{};
   hints.ai_family = AF_INET;
   hints.ai_socktype = SOCK_STREAM;
@@ -181,7 +181,7 @@ IoResult TcpClient::connect(const char* host, std::uint16_t port, std::int64_t t
   }
   if (rc < 0) {
     short rev = 0;
-    rc = wait_fd(fd, POLLOUT, deadline, rev);
+    rc = wait_fd(fd, POLLOUT, deadline, clock(), rev);
     if (rc <= 0) {
       const int e = rc < 0 ? errno : ETIMEDOUT;
       ::close(fd);
@@ -201,21 +201,16 @@ IoResult TcpClient::connect(const char* host, std::uint16_t port, std::int64_t t
   return {IoStatus::ok, 0, 0};
 }
 
-IoResult TcpClient::reconnect(std::int64_t now_ns, std::int64_t timeout_ns) noexcept {
-  if (host_ == nullptr) return {IoStatus::not_open, 0, 0};
-  if (!reconnect_due(now_ns)) return {IoStatus::timeout, 0, 0};
-  const IoResult r = connect(host_, port_, timeout_ns);
-  if (!r.ok()) next_attempt_ns_ = now_ns + backoff_.next();
-  return r;
-}
-
-void TcpClient::close_gracefully(std::int64_t timeout_ns) noexcept {
+void FdStream::close_gracefully(std::int64_t timeout_ns) noexcept {
   if (!is_open()) return;
-  (void)::shutdown(fd(), SHUT_WR);
-  const std::int64_t deadline = mono_ns() + (timeout_ns > 0 ? timeout_ns : 0);
+  if (::shutdown(fd_, SHUT_WR) != 0) {  // not a socket (a tty, a pipe): nothing to drain
+    close();
+    return;
+  }
+  const std::int64_t deadline = clock().now_ns() + (timeout_ns > 0 ? timeout_ns : 0);
   std::uint8_t sink[512];
   for (;;) {
-    const std::int64_t left = deadline - mono_ns();
+    const std::int64_t left = deadline - clock().now_ns();
     if (left <= 0) break;
     const IoResult r = read_some(sink, left);
     if (!r.ok()) break;  // closed by the peer, timeout or error: done
@@ -250,7 +245,7 @@ IoResult TcpListener::listen(const char* address, std::uint16_t port) noexcept {
 
 IoResult TcpListener::accept(FdStream& out, std::int64_t timeout_ns) noexcept {
   if (fd_ < 0) return {IoStatus::not_open, 0, EBADF};
-  const std::int64_t deadline = mono_ns() + (timeout_ns > 0 ? timeout_ns : 0);
+  const std::int64_t deadline = clock_->now_ns() + (timeout_ns > 0 ? timeout_ns : 0);
   for (;;) {
     const int c = ::accept4(fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (c >= 0) {
@@ -262,7 +257,7 @@ IoResult TcpListener::accept(FdStream& out, std::int64_t timeout_ns) noexcept {
     if (errno == EINTR || errno == ECONNABORTED) continue;
     if (errno != EAGAIN && errno != EWOULDBLOCK) return from_errno(errno);
     short rev = 0;
-    const int rc = wait_fd(fd_, POLLIN, deadline, rev);
+    const int rc = wait_fd(fd_, POLLIN, deadline, *clock_, rev);
     if (rc < 0) return from_errno(errno);
     if (rc == 0) return {IoStatus::timeout, 0, 0};
   }
@@ -278,6 +273,8 @@ void TcpListener::close() noexcept {
 IoResult SerialStream::open(const char* path, int baud) noexcept {
   close();
   tty_ = false;
+  path_ = path;
+  baud_ = baud;
   const int fd = ::open(path, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) return from_errno(errno);
   if (::isatty(fd)) {

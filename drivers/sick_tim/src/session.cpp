@@ -48,12 +48,12 @@ const char* to_string(Event e) noexcept {
   return "?";
 }
 
-Session::Session(const SessionConfig& cfg, hal::TcpClient& link, const hal::Clock& clock) noexcept
+Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept
     : cfg_(cfg),
       link_(link),
       clock_(clock),
+      reconnector_(hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns)),
       deframer_(cfg.cola) {
-  link_.set_target(cfg.host, cfg.port, hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns));
   const std::uint32_t cola_b = cfg.cola == Cola::b ? 1u : 0u;
   steps_[nsteps_++] = {"sMN SetAccessMode", "sAN", "SetAccessMode", {Arg{cfg.access_level, 1}, Arg{cfg.password, 4}}, 2, 1};
   steps_[nsteps_++] = {"sWN EIHstCola", "sWA", "EIHstCola", {Arg{cola_b, 1}, Arg{0, 0}}, 1, -1};
@@ -78,7 +78,7 @@ bool Session::send(const Step& s) noexcept {
 }
 
 Event Session::drop(const char* why, std::int64_t now) noexcept {
-  link_.schedule_reconnect(now);
+  reconnector_.failed(link_, now);
   deframer_.reset();
   rx_off_ = rx_len_ = 0;
   state_ = State::disconnected;
@@ -89,7 +89,7 @@ Event Session::drop(const char* why, std::int64_t now) noexcept {
 
 Event Session::try_connect(std::int64_t now) noexcept {
   ++stats_.connect_attempts;
-  last_io_ = link_.reconnect(now, cfg_.connect_timeout_ns);  // schedules the next attempt on failure
+  last_io_ = reconnector_.attempt(link_, now, cfg_.connect_timeout_ns);  // schedules the next attempt on failure
   if (!last_io_.ok()) {
     set_error("connect: ", hal::to_string(last_io_.status));
     return Event::connect_failed;
@@ -109,7 +109,7 @@ Event Session::next_step(std::int64_t now) noexcept {
   if (step_ >= nsteps_) {
     state_ = State::streaming;
     stream_start_ns_ = now;
-    link_.reset_backoff();  // the scanner answered: the link is good
+    reconnector_.succeeded();  // the scanner answered: the link is good
     return Event::configured;
   }
   if (!step_sent_) {
@@ -184,14 +184,16 @@ Event Session::handle_frame(std::span<const std::uint8_t> payload, std::int64_t 
 Event Session::poll(std::int64_t timeout_ns) noexcept {
   const std::int64_t t0 = clock_.now_ns();
   const std::int64_t deadline = t0 + (timeout_ns > 0 ? timeout_ns : 0);
+  bool did_read = false;
   for (;;) {
     std::int64_t now = clock_.now_ns();
     if (state_ == State::stopped) return Event::none;
     if (state_ == State::disconnected) {
-      if (link_.reconnect_due(now)) return try_connect(now);
-      const std::int64_t until = link_.next_attempt_ns() < deadline ? link_.next_attempt_ns() : deadline;
+      if (reconnector_.due(now)) return try_connect(now);
+      const std::int64_t until = reconnector_.next_attempt_ns() < deadline ? reconnector_.next_attempt_ns() : deadline;
       if (until <= now) return Event::none;
-      (void)hal::sleep_until_ns(hal::MonotonicClock{}.now_ns() + (until - now));
+      if (!clock_.can_wait()) return Event::none;  // a clock its owner moves: called again later
+      clock_.sleep_until_ns(until);
       continue;
     }
     // Frames already buffered come first, then bytes of the last read
@@ -229,7 +231,9 @@ Event Session::poll(std::int64_t timeout_ns) noexcept {
         return drop("no scan within reconnect_after_ns: reconnecting", now);
       }
     }
-    if (now >= deadline) return Event::none;
+    // Past the deadline: done, once at least one read has been tried (so
+    // that poll(0) takes what has arrived).
+    if (now >= deadline && did_read) return Event::none;
     std::int64_t wait = deadline - now;
     if (state_ == State::configuring && step_sent_ && step_deadline_ns_ - now < wait) wait = step_deadline_ns_ - now;
     if (!stale_reported_ && last_scan_ns_ >= 0) {
@@ -238,12 +242,16 @@ Event Session::poll(std::int64_t timeout_ns) noexcept {
     }
     if (wait < 0) wait = 0;
     const hal::IoResult r = link_.read_some(rx_, wait);
+    did_read = true;
     if (r.ok()) {
       rx_off_ = 0;
       rx_len_ = r.bytes;
       continue;
     }
-    if (r.status == hal::IoStatus::timeout) continue;
+    if (r.status == hal::IoStatus::timeout) {
+      if (!clock_.can_wait()) return Event::none;  // a clock its owner moves: called again later
+      continue;
+    }
     last_io_ = r;
     return drop(r.status == hal::IoStatus::closed ? "the scanner closed the connection" : "read error", now);
   }

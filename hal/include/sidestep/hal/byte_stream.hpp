@@ -2,8 +2,11 @@
 // ordered stream of bytes: a TCP connection, a serial tty (including a
 // Bluetooth /dev/rfcommN, which is a tty), a raw RFCOMM socket or any other
 // file descriptor. Every call is non-blocking underneath (poll with a
-// timeout) and every failure is a value. Nothing here allocates after the
-// object is built, except name resolution in TcpClient::connect.
+// timeout) and every failure is a value. Every deadline is read from the
+// stream's clock (the process's CLOCK_MONOTONIC unless one is given), so a
+// driver on a ManualClock has deadlines in that clock's time. Nothing here
+// allocates after the object is built, except name resolution in
+// TcpClient::connect.
 #pragma once
 
 #include <cstddef>
@@ -44,13 +47,26 @@ class ByteStream {
   [[nodiscard]] virtual IoResult write_all(std::span<const std::uint8_t> data, std::int64_t timeout_ns) noexcept = 0;
   [[nodiscard]] virtual bool is_open() const noexcept = 0;
   virtual void close() noexcept = 0;
+  /// Opens the stream's own target again (a TCP address, a device path)
+  /// within `timeout_ns`; `not_open` if it has none (an adopted descriptor).
+  [[nodiscard]] virtual IoResult reopen(std::int64_t timeout_ns) noexcept {
+    (void)timeout_ns;
+    return {IoStatus::not_open, 0, 0};
+  }
+  /// A clean close: streams that can (sockets) shut down the sending side,
+  /// drain what still comes until the peer closes or `timeout_ns`, then
+  /// close; the others just close.
+  virtual void close_gracefully(std::int64_t timeout_ns) noexcept {
+    (void)timeout_ns;
+    close();
+  }
 };
 
 /// A stream over a file descriptor it owns (set O_NONBLOCK on adoption).
 class FdStream : public ByteStream {
  public:
-  FdStream() noexcept = default;
-  explicit FdStream(int fd) noexcept { adopt(fd); }
+  explicit FdStream(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
+  explicit FdStream(int fd, const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) { adopt(fd); }
   ~FdStream() override { close(); }
   FdStream(const FdStream&) = delete;
   FdStream& operator=(const FdStream&) = delete;
@@ -63,9 +79,14 @@ class FdStream : public ByteStream {
   [[nodiscard]] IoResult write_all(std::span<const std::uint8_t> data, std::int64_t timeout_ns) noexcept override;
   [[nodiscard]] bool is_open() const noexcept override { return fd_ >= 0; }
   void close() noexcept override;
+  void close_gracefully(std::int64_t timeout_ns) noexcept override;
+  /// The clock every deadline of this stream reads.
+  void set_clock(const Clock& clock) noexcept { clock_ = &clock; }
+  [[nodiscard]] const Clock& clock() const noexcept { return *clock_; }
 
  private:
   int fd_ = -1;
+  const Clock* clock_;
 };
 
 /// Bounded exponential back-off for reconnection: first `initial_ns`, then
@@ -86,56 +107,68 @@ class Backoff {
   std::int64_t initial_ns_, max_ns_, next_ns_;
 };
 
-/// A TCP client. connect() resolves the host (name or address), connects
-/// non-blocking within the timeout and sets TCP_NODELAY. For a device link,
-/// set_target() once, then reconnect() on the caller's clock: an attempt
-/// is made only when due, and each failure (of the attempt, or of the
-/// connection, reported with schedule_reconnect) pushes the next attempt out
-/// by the bounded back-off. The caller resets the back-off once the
-/// connection has proved good (e.g. the device answered), so that a peer
-/// that accepts and drops at once is not hammered.
-class TcpClient final : public FdStream {
+/// When to reopen a device link: an attempt only when due, and each
+/// failure (of the attempt, or of the connection) pushes the next one out by
+/// the bounded back-off, on the caller's clock. The caller calls
+/// succeeded() once the link has proved good (the device answered), so that
+/// a peer that accepts and drops at once is not hammered. Works over any
+/// ByteStream that can reopen itself (TcpClient, SerialStream).
+class Reconnector {
  public:
-  [[nodiscard]] IoResult connect(const char* host, std::uint16_t port, std::int64_t timeout_ns) noexcept;
-
-  /// Where reconnect() connects (the host string must outlive the client).
-  void set_target(const char* host, std::uint16_t port, Backoff backoff = Backoff{}) noexcept {
-    host_ = host;
-    port_ = port;
-    backoff_ = backoff;
-    next_attempt_ns_ = 0;
-  }
+  explicit Reconnector(Backoff backoff = Backoff{}) noexcept : backoff_(backoff) {}
   /// Whether an attempt is due at `now_ns` (always, before the first failure).
-  [[nodiscard]] bool reconnect_due(std::int64_t now_ns) const noexcept { return now_ns >= next_attempt_ns_; }
+  [[nodiscard]] bool due(std::int64_t now_ns) const noexcept { return now_ns >= next_attempt_ns_; }
   [[nodiscard]] std::int64_t next_attempt_ns() const noexcept { return next_attempt_ns_; }
-  /// One attempt at the target if due (`not_open` if no target is set,
-  /// `timeout` without trying if not due). A failed attempt schedules the
-  /// next one at now + back-off.
-  [[nodiscard]] IoResult reconnect(std::int64_t now_ns, std::int64_t timeout_ns) noexcept;
+  /// One attempt (stream.reopen) if due, `timeout` without trying if not.
+  /// A failed attempt schedules the next at now + back-off.
+  [[nodiscard]] IoResult attempt(ByteStream& stream, std::int64_t now_ns, std::int64_t timeout_ns) noexcept {
+    if (!due(now_ns)) return {IoStatus::timeout, 0, 0};
+    const IoResult r = stream.reopen(timeout_ns);
+    if (!r.ok()) next_attempt_ns_ = now_ns + backoff_.next();
+    return r;
+  }
   /// The connection failed (peer closed, stalled): close it and schedule
   /// the next attempt at now + back-off.
-  void schedule_reconnect(std::int64_t now_ns) noexcept {
-    close();
+  void failed(ByteStream& stream, std::int64_t now_ns) noexcept {
+    stream.close();
     next_attempt_ns_ = now_ns + backoff_.next();
   }
-  /// The connection proved good: the next failure waits the initial delay.
-  void reset_backoff() noexcept { backoff_.reset(); }
-  /// A clean close: shut down the sending side (the peer sees the end of
-  /// the stream after everything sent), read and drop what still comes
-  /// until the peer closes or `timeout_ns`, then close.
-  void close_gracefully(std::int64_t timeout_ns) noexcept;
+  /// The link proved good: the next failure waits the initial delay.
+  void succeeded() noexcept { backoff_.reset(); }
+
+ private:
+  Backoff backoff_;
+  std::int64_t next_attempt_ns_ = 0;
+};
+
+/// A TCP client. connect() resolves the host (name or address), connects
+/// non-blocking within the timeout and sets TCP_NODELAY. For a device link,
+/// set_target() once; reopen() (through a Reconnector) connects there.
+class TcpClient final : public FdStream {
+ public:
+  explicit TcpClient(const Clock& clock = monotonic_clock()) noexcept : FdStream(clock) {}
+  [[nodiscard]] IoResult connect(const char* host, std::uint16_t port, std::int64_t timeout_ns) noexcept;
+
+  /// Where reopen() connects (the host string must outlive the client).
+  void set_target(const char* host, std::uint16_t port) noexcept {
+    host_ = host;
+    port_ = port;
+  }
+  /// Connects to the target (`not_open` if none is set).
+  [[nodiscard]] IoResult reopen(std::int64_t timeout_ns) noexcept override {
+    if (host_ == nullptr) return {IoStatus::not_open, 0, 0};
+    return connect(host_, port_, timeout_ns);
+  }
 
  private:
   const char* host_ = nullptr;
   std::uint16_t port_ = 0;
-  Backoff backoff_{};
-  std::int64_t next_attempt_ns_ = 0;
 };
 
 /// A listening TCP socket (the device side of emulators and tests).
 class TcpListener {
  public:
-  TcpListener() noexcept = default;
+  explicit TcpListener(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
   ~TcpListener() { close(); }
   TcpListener(const TcpListener&) = delete;
   TcpListener& operator=(const TcpListener&) = delete;
@@ -149,6 +182,7 @@ class TcpListener {
  private:
   int fd_ = -1;
   std::uint16_t port_ = 0;
+  const Clock* clock_;
 };
 
 /// A serial stream: opens a tty (or anything openable), and applies raw
@@ -156,11 +190,21 @@ class TcpListener {
 /// /dev/rfcommN, a pty and a plain pipe all fit.
 class SerialStream final : public FdStream {
  public:
+  explicit SerialStream(const Clock& clock = monotonic_clock()) noexcept : FdStream(clock) {}
+  /// Opens `path` (which must outlive the stream) at `baud`; reopen() opens
+  /// the same again.
   [[nodiscard]] IoResult open(const char* path, int baud) noexcept;
+  [[nodiscard]] IoResult reopen(std::int64_t timeout_ns) noexcept override {
+    (void)timeout_ns;  // opening a tty does not block
+    if (path_ == nullptr) return {IoStatus::not_open, 0, 0};
+    return open(path_, baud_);
+  }
   /// Whether termios was applied on open (the descriptor is a tty).
   [[nodiscard]] bool is_tty() const noexcept { return tty_; }
 
  private:
+  const char* path_ = nullptr;
+  int baud_ = 0;
   bool tty_ = false;
 };
 

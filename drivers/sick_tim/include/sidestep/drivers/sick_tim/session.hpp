@@ -1,7 +1,11 @@
-// The SOPAS session with a SICK TiM scanner over TCP: an explicit state
-// machine for connect, configure, stream and reconnect, driven by poll().
-// Nothing allocates after construction (hal::TcpClient::connect resolves
-// the host name, which may allocate; use a numeric address in a cell).
+// The SOPAS session with a SICK TiM scanner: an explicit state machine for
+// connect, configure, stream and reconnect, driven by poll(). It talks over
+// any hal::ByteStream that can reopen itself (a TcpClient with its target
+// set: TCP 2112; a SerialStream for the scanners' USB/serial port), and
+// every deadline reads the clock it is given (a ManualClock in tests and in
+// the simulation). Nothing allocates after construction (TcpClient::connect
+// resolves the host name, which may allocate; use a numeric address in a
+// cell).
 #pragma once
 
 #include <array>
@@ -14,9 +18,8 @@
 
 namespace sidestep::drivers::sick_tim {
 
+/// Where to connect is the stream's business (TcpClient::set_target).
 struct SessionConfig {
-  const char* host = "192.168.0.1";
-  std::uint16_t port = 2112;
   Cola cola = Cola::b;                      ///< the encoding to talk (and to select with EIHstCola)
   std::uint8_t access_level = 3;            ///< SetAccessMode level (3: authorised client)
   std::uint32_t password = 0xF4724744;      ///< the level-3 password hash of TiM5xx
@@ -65,7 +68,7 @@ struct SessionStats {
 
 class Session {
  public:
-  Session(const SessionConfig& cfg, hal::TcpClient& link, const hal::Clock& clock) noexcept;
+  Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept;
 
   /// One step of the state machine: connects when due, sends the next
   /// start-up request, waits up to `timeout_ns` for bytes and handles them.
@@ -109,8 +112,9 @@ class Session {
   void set_error(const char* a, const char* b = "") noexcept;
 
   SessionConfig cfg_;
-  hal::TcpClient& link_;
+  hal::ByteStream& link_;
   const hal::Clock& clock_;
+  hal::Reconnector reconnector_;
   State state_ = State::disconnected;
   std::array<Step, 6> steps_{};
   int nsteps_ = 0, step_ = 0;
