@@ -21,32 +21,38 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+/// Seconds to the perception's integer nanoseconds.
+std::int64_t ns(double t_s) { return std::llround(t_s * 1e9); }
+
+/// The perception's model, its data (built once, on the heap: large) and a
+/// scan buffer.
 template <typename S = double>
 struct Pipeline {
-  std::unique_ptr<LegPerception<S>> perception;
+  LegModel<S> model;
+  std::unique_ptr<LegData<S>> data = std::make_unique<LegData<S>>();
   std::unique_ptr<Scan> scan = std::make_unique<Scan>();
   std::vector<S> ranges = std::vector<S>(kMaxPoints);
-  explicit Pipeline(const ScannerMount<S>& m = {}) : perception(std::make_unique<LegPerception<S>>(m)) {}
+  explicit Pipeline(const ScannerMount<S>& m = {}) { model.mount = m; }
 
   void feed(const Scan& s, double t_s) {
     const Channel* d = s.distance();
     ASSERT_NE(d, nullptr);
-    const int n = static_cast<int>(ranges_m(*d, std::span<S>(ranges)));
-    perception->process(ranges.data(), n, S(d->start_angle_1e4deg / 1e4), S(d->step_1e4deg / 1e4), S(t_s));
+    const std::size_t n = ranges_m(*d, std::span<S>(ranges));
+    perceive(model, *data, std::span<const S>(ranges.data(), n), S(d->start_angle_1e4deg / 1e4),
+             S(d->step_1e4deg / 1e4), ns(t_s));
   }
   void feed_scene(const Scene& sc, double t_s, const ScanGeometry& g = {}) {
-    ScannerMount<double> m{double(perception->mount().x_m), double(perception->mount().y_m),
-                           double(perception->mount().z_m), double(perception->mount().yaw_rad),
-                           perception->mount().upside_down};
+    const ScannerMount<S>& mm = model.mount;
+    ScannerMount<double> m{double(mm.x_m), double(mm.y_m), double(mm.z_m), double(mm.yaw_rad), mm.upside_down};
     render_scan(sc, m, g, *scan);
     feed(*scan, t_s);
   }
   int confirmed() const {
     int n = 0;
-    for (const auto& k : perception->tracker().tracks()) n += k.state == TrackState::confirmed;
+    for (const auto& k : data->tracker.tracks) n += k.state == TrackState::confirmed;
     return n;
   }
-  const Track<S>* person() const { return perception->tracker().nearest(Vec2<S>::Zero()); }
+  const Track<S>* person() const { return nearest_person(data->tracker, Vec2<S>(Vec2<S>::Zero())); }
 };
 
 Scene person_at(double x, double y, double yaw = 0.0, double swing = 0.0) {
@@ -156,7 +162,7 @@ TEST(Legs, EmptyScanNoPerson) {
   Pipeline<> p;
   for (int k = 0; k < 20; ++k) p.feed_scene(Scene{}, k / 15.0);
   EXPECT_EQ(p.person(), nullptr);
-  for (const auto& k : p.perception->tracker().tracks()) EXPECT_EQ(k.state, TrackState::free);
+  for (const auto& k : p.data->tracker.tracks) EXPECT_EQ(k.state, TrackState::free);
 }
 
 TEST(Legs, PersonLeavingGoesStaleThenLost) {
@@ -197,7 +203,7 @@ TEST(Legs, MountingPoseIsApplied) {
   ScanPoints<double, 4> pts;
   const double r[3] = {2.0, 2.0, std::nan("")};
   ScannerMount<double> m{1.0, -0.5, 0.0, kPi / 2, false};
-  ASSERT_EQ(scan_to_points(r, 3, 90.0, 90.0, m, 0.05, 10.0, pts), 3);
+  ASSERT_EQ(scan_to_points(std::span<const double>(r, 3), 90.0, 90.0, m, 0.05, 10.0, pts), 3);
   EXPECT_NEAR(pts.p[0].x(), 1.0, 1e-12);   // forward = base +y
   EXPECT_NEAR(pts.p[0].y(), 1.5, 1e-12);
   EXPECT_NEAR(pts.p[1].x(), -1.0, 1e-12);  // wire 180 deg = scanner left = base -x
@@ -237,9 +243,10 @@ TEST(Legs, ProcessAllocatesNothingAndIsDeterministic) {
   const Channel* d = a.scan->distance();
   ASSERT_EQ(ranges_m(*d, std::span<double>(a.ranges)), std::size_t(d->count));
   hal::alloc_count_start();
-  for (int k = 0; k < 50; ++k) a.perception->process(a.ranges.data(), d->count, -45.0, 0.3333, k / 15.0);
+  const std::span<const double> r(a.ranges.data(), d->count);
+  for (int k = 0; k < 50; ++k) perceive(a.model, *a.data, r, -45.0, 0.3333, ns(k / 15.0));
   EXPECT_EQ(hal::alloc_count_stop(), 0);
-  for (int k = 0; k < 50; ++k) b.perception->process(a.ranges.data(), d->count, -45.0, 0.3333, k / 15.0);
+  for (int k = 0; k < 50; ++k) perceive(b.model, *b.data, r, -45.0, 0.3333, ns(k / 15.0));
   const auto* ta = a.person();
   const auto* tb = b.person();
   ASSERT_TRUE(ta && tb);
@@ -260,11 +267,8 @@ TEST(Legs, RecordedTim781sSession) {
   for (std::size_t k = 0; k < scans.size(); ++k) {
     p.feed(scans[k], double(scans[k].time_since_startup_us) * 1e-6);
     max_confirmed = std::max(max_confirmed, p.confirmed());
-    const std::array<LegCandidate<double>, 32>* legs;
-    max_legs = std::max(max_legs, p.perception->legs(legs));
-    const std::array<PersonObservation<double>, 32>* obs;
-    const int no = p.perception->observations(obs);
-    for (int i = 0; i < no; ++i) pairs += (*obs)[i].both_legs;
+    max_legs = std::max(max_legs, p.data->n_legs);
+    for (int i = 0; i < p.data->n_observations; ++i) pairs += p.data->observations[i].both_legs;
   }
   EXPECT_LE(max_legs, 2);
   EXPECT_EQ(pairs, 0);

@@ -24,9 +24,9 @@ LaserHuman::LaserHuman(const Scenario& s)
       clock_(std::make_unique<hal::ManualClock>()),
       link_(std::make_unique<hal::TcpClient>()),
       scan_(std::make_unique<st::Scan>()),
+      people_(std::make_unique<LegData<double>>()),
       ranges_(st::kMaxPoints) {
-  ScannerMount<double> m{setup_.x_m, setup_.y_m, floor_z_m_ + setup_.height_above_floor_m, setup_.yaw_rad, false};
-  perception_ = std::make_unique<LegPerception<double>>(m);
+  perception_.mount = {setup_.x_m, setup_.y_m, floor_z_m_ + setup_.height_above_floor_m, setup_.yaw_rad, false};
 }
 
 LaserHuman::~LaserHuman() {
@@ -81,7 +81,7 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
       }
     }
   }
-  const ScannerMount<double> mount = perception_->mount();
+  const ScannerMount<double> mount = perception_.mount;
   render_scan(scene, mount, ScanGeometry{}, *scan_, setup_.noise_m, ++scan_index_);
   if (!emu_->publish(*scan_)) {
     ++stats_.scans_lost;
@@ -103,14 +103,15 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
     ++stats_.scans_lost;
     return;
   }
-  const int n = static_cast<int>(st::ranges_m(*d, std::span<double>(ranges_)));
-  perception_->process(ranges_.data(), n, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4, t);
+  const std::size_t n = st::ranges_m(*d, std::span<double>(ranges_));
+  perceive(perception_, *people_, std::span<const double>(ranges_.data(), n), d->start_angle_1e4deg / 1e4,
+           d->step_1e4deg / 1e4, clock_->now_ns());
   last_scan_t_ = t;
   ++stats_.scans;
 }
 
 bool LaserHuman::estimate(double t, Vec2<double>& p, Vec2<double>& v) const {
-  const Track<double>* k = perception_->tracker().nearest(Vec2<double>::Zero());
+  const Track<double>* k = nearest_person(people_->tracker, Vec2<double>(Vec2<double>::Zero()));
   if (!k) return false;
   const double dt = last_scan_t_ >= 0 ? t - last_scan_t_ : 0.0;
   p = k->p + k->v * dt;

@@ -62,7 +62,8 @@ class LaserHuman {
   std::unique_ptr<hal::TcpClient> link_;
   std::unique_ptr<drivers::sick_tim::Session> session_;
   std::unique_ptr<drivers::sick_tim::Scan> scan_;
-  std::unique_ptr<LegPerception<double>> perception_;
+  std::unique_ptr<LegData<double>> people_;  ///< the perception's data (large: on the heap, built once)
+  LegModel<double> perception_;
   std::vector<double> ranges_;
   double next_scan_t_ = 0, last_scan_t_ = -1, walked_m_ = 0, last_t_ = 0;
   std::uint32_t scan_index_ = 0;

@@ -33,7 +33,7 @@ void on_signal(int) { g_stop = 1; }
 
 constexpr std::int64_t kSecond = 1'000'000'000;
 
-nlohmann::json scan_json(const Scan& s, const LegPerception<double>& perception) {
+nlohmann::json scan_json(const Scan& s, const LegData<double>& seen) {
   nlohmann::json j;
   j["telegram_counter"] = s.telegram_counter;
   j["scan_counter"] = s.scan_counter;
@@ -58,7 +58,7 @@ nlohmann::json scan_json(const Scan& s, const LegPerception<double>& perception)
     j["rssi"] = nullptr;
   }
   nlohmann::json people = nlohmann::json::array();
-  for (const auto& t : perception.tracker().tracks()) {
+  for (const auto& t : seen.tracker.tracks) {
     if (t.state != TrackState::confirmed && t.state != TrackState::stale) continue;
     people.push_back({{"id", t.id},
                       {"x", t.p.x()},
@@ -72,7 +72,7 @@ nlohmann::json scan_json(const Scan& s, const LegPerception<double>& perception)
   return j;
 }
 
-void print_text(const Scan& s, const LegPerception<double>& perception) {
+void print_text(const Scan& s, const LegData<double>& seen) {
   const Channel* d = s.distance();
   int no_echo = 0;
   if (d) {
@@ -83,7 +83,7 @@ void print_text(const Scan& s, const LegPerception<double>& perception) {
               d ? angle_deg(*d, 0) : 0.0, d ? angle_deg(*d, d->count - 1) : 0.0, no_echo,
               s.rssi() ? (s.rssi()->bits == 8 ? "8-bit" : "16-bit") : "none");
   int n = 0;
-  for (const auto& t : perception.tracker().tracks()) {
+  for (const auto& t : seen.tracker.tracks) {
     if (t.state != TrackState::confirmed && t.state != TrackState::stale) continue;
     std::printf(" (%.2f, %.2f m)", t.p.x(), t.p.y());
     ++n;
@@ -147,7 +147,8 @@ int main(int argc, char** argv) {
   link.set_target(host.c_str(), port);
   auto session = std::make_unique<Session>(cfg, link, clock);
   // People in the scanner frame: the identity mount.
-  auto perception = std::make_unique<LegPerception<double>>(ScannerMount<double>{});
+  const LegModel<double> perception{};  // people in the scanner frame: the identity mount
+  auto people = std::make_unique<LegData<double>>();
   std::vector<double> ranges(kMaxPoints);
 
   int printed = 0;
@@ -179,12 +180,12 @@ int main(int argc, char** argv) {
       case Event::scan: {
         const Scan& s = session->scan();
         if (const Channel* d = s.distance()) {
-          const int n = static_cast<int>(ranges_m(*d, std::span<double>(ranges)));
-          perception->process(ranges.data(), n, d->start_angle_1e4deg / 1e4, d->step_1e4deg / 1e4,
-                              double(session->last_scan_ns() - start) * 1e-9);
+          const std::size_t n = ranges_m(*d, std::span<double>(ranges));
+          perceive(perception, *people, std::span<const double>(ranges.data(), n), d->start_angle_1e4deg / 1e4,
+                   d->step_1e4deg / 1e4, session->last_scan_ns());
         }
-        if (json) std::printf("%s\n", scan_json(s, *perception).dump().c_str());
-        else print_text(s, *perception);
+        if (json) std::printf("%s\n", scan_json(s, *people).dump().c_str());
+        else print_text(s, *people);
         std::fflush(stdout);
         ++printed;
         break;
