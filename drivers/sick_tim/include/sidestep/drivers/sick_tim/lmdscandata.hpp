@@ -3,7 +3,7 @@
 // (big-endian binary). Parsed into a fixed-capacity Scan: no heap, every
 // length checked against the telegram, an error value for anything else.
 // Wire layout (CoLa B, offsets from the first 02 of the frame) is in
-// ../shared/reference/protocols.md and drivers/sick_tim/README.md.
+// drivers/sick_tim/README.md.
 #pragma once
 
 #include <array>
