@@ -251,7 +251,7 @@ void Emulator::serve(hal::FdStream& s) {
     if (cfg_.manual) {
       std::unique_lock<std::mutex> g(m_);
       while (!queue_.empty()) {
-        Scan sc = std::move(queue_.front());
+        Scan sc = queue_.front();
         queue_.pop_front();
         g.unlock();
         (void)send_scan(s, stream_cola, sc);

@@ -87,7 +87,7 @@ class AsciiReader {
   std::uint32_t u(int width) noexcept {
     std::string_view t = token();
     if (err_ != ParseError::ok) return 0;
-    if (t.size() > std::size_t(2 * width)) {
+    if (t.size() > 2 * std::size_t(width)) {
       err_ = ParseError::bad_token;
       return 0;
     }
