@@ -49,9 +49,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto s12 = sidestep::capsule_distance(c[0], c[1], r12);
   const auto s21 = sidestep::capsule_distance(c[1], c[0], r21);
   check(s12 == s21, "status symmetric");
-  const bool finite = sidestep::all_finite(c[0].a) && sidestep::all_finite(c[0].b) &&
-                      sidestep::all_finite(c[1].a) && sidestep::all_finite(c[1].b) &&
-                      std::isfinite(c[0].radius) && std::isfinite(c[1].radius);
+  const bool finite = sidestep::all_finite(c[0].a) && sidestep::all_finite(c[0].b) && sidestep::all_finite(c[1].a) &&
+                      sidestep::all_finite(c[1].b) && std::isfinite(c[0].radius) && std::isfinite(c[1].radius);
   if (!finite) {
     check(s12 == sidestep::DistanceStatus::non_finite_input, "non-finite input reported");
   }
@@ -80,8 +79,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const long double ref = sidestep::testing::reference_distance(c[0], c[1]);
   check(std::abs(static_cast<long double>(d) - ref) <= 1e-12L * static_cast<long double>(scale),
-        "long-double reference", d,
-        static_cast<double>(ref));
+        "long-double reference", d, static_cast<double>(ref));
 
   sidestep::CapsuleDistance<float> rf;
   const sidestep::Capsule<float> f0{c[0].a.cast<float>(), c[0].b.cast<float>(), float(c[0].radius)};

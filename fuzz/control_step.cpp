@@ -27,10 +27,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   sidestep::fuzz::Input in(data, size);
   const int mode = in.byte();
   const bool big = in.byte() & 1;
-  static const auto model7 = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                                    sidestep::IiwaFlange::media_flange_electric);
-  static const auto model14 = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_14_r820,
-                                                     sidestep::IiwaFlange::none);
+  static const auto model7 =
+      sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric);
+  static const auto model14 =
+      sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_14_r820, sidestep::IiwaFlange::none);
   const auto& model = big ? model14 : model7;
 
   sidestep::AvoidanceParams<S> p;

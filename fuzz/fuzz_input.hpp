@@ -29,8 +29,10 @@ class Input {
   /// m, 2 a 16-bit mantissa times 2^(exponent byte - 128).
   double number(int mode) {
     switch (mode % 3) {
-      case 0: return raw_double();
-      case 1: return 0.05 * static_cast<std::int8_t>(byte()) / 2.0;
+      case 0:
+        return raw_double();
+      case 1:
+        return 0.05 * static_cast<std::int8_t>(byte()) / 2.0;
       default: {
         const int mant = static_cast<std::int16_t>(byte() | (byte() << 8));
         const int exp = int(byte()) - 128;

@@ -10,6 +10,7 @@ SIDESTEP_DEBS=(
   libgtest-dev libgmock-dev          # tests
   libfcl-dev liborocos-kdl-dev       # test oracles only: capsule distance, kinematics
   clang-14 libclang-rt-14-dev        # fuzz targets (libFuzzer)
+  clang-format-14 clang-tidy-14      # format and static checks of changed files (tests/lint.sh)
   g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
   libcli11-dev nlohmann-json3-dev    # tools: command lines, JSON results
   libyaml-cpp-dev python3-matplotlib # the cell simulation: scenario files, plots

@@ -2,7 +2,9 @@
 # The test suite: installs the Debian packages it needs, then configures,
 # builds and runs ctest for the host presets (debug with ASan + UBSan, and
 # release) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
-# qemu-user), then runs each fuzz target for 60 s (SIDESTEP_FUZZ_SECONDS).
+# qemu-user), checks the format and runs clang-tidy on the C++ files changed
+# since the style was adopted (tests/lint.sh), then runs each fuzz target
+# for 60 s (SIDESTEP_FUZZ_SECONDS).
 # Exit status is non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,6 +20,10 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   cmake --build --preset "${preset}" -j "${jobs}"
   echo "=== ${preset}: ctest"
   ctest --preset "${preset}" -j "${jobs}"
+  if [ "${preset}" = host-release ]; then
+    echo "=== format and static checks of the changed files"
+    bash tests/lint.sh
+  fi
 done
 echo "=== benchmarks: build, and one short pass so they keep working"
 cmake --preset bench >/dev/null

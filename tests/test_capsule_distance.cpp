@@ -45,8 +45,7 @@ double fcl_signed_distance(const Capsule<double>& c1, const Capsule<double>& c2)
   return dist;
 }
 
-double point_segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                              const Eigen::Vector3d& b) {
+double point_segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const Eigen::Vector3d d = b - a;
   const double dd = d.squaredNorm();
   double t = dd > 0 ? (p - a).dot(d) / dd : 0;
@@ -77,8 +76,8 @@ TEST(CapsuleDistanceOracle, AgreesWithFclOnRandomSetWithDegenerateCases) {
       // reference must confirm our value.
       const long double exact = sidestep::testing::reference_distance(p.c1, p.c2);
       ASSERT_LE(std::abs(static_cast<long double>(r.distance) - exact), 1e-12L * scale)
-          << "seed " << kSeed << " pair " << i << " kind " << sidestep::testing::kind_name(p.kind)
-          << " ours " << r.distance << " fcl " << ref;
+          << "seed " << kSeed << " pair " << i << " kind " << sidestep::testing::kind_name(p.kind) << " ours "
+          << r.distance << " fcl " << ref;
       ++fcl_outliers;
     }
     // The closest points lie on the axes, at the reported parameters, and
@@ -109,10 +108,11 @@ TEST(CapsuleDistanceOracle, AgreesWithFclOnRandomSetWithDegenerateCases) {
     std::printf("  %-18s %7d pairs, worst |ours - fcl| = %.3e m\n",
                 sidestep::testing::kind_name(static_cast<PairKind>(k)), per_kind[k], worst_kind[k]);
   }
-  std::printf("  %d pairs (%d degenerate): worst |ours - fcl| %.3e m, point off axis %.3e m, "
-              "distance reproduction %.3e m, |s| - 1 %.3e; %d pairs > 1e-9 m from FCL, "
-              "all confirmed by the long-double reference\n",
-              kPairs, degenerate, worst, worst_on_segment, worst_reproduce, worst_unit, fcl_outliers);
+  std::printf(
+      "  %d pairs (%d degenerate): worst |ours - fcl| %.3e m, point off axis %.3e m, "
+      "distance reproduction %.3e m, |s| - 1 %.3e; %d pairs > 1e-9 m from FCL, "
+      "all confirmed by the long-double reference\n",
+      kPairs, degenerate, worst, worst_on_segment, worst_reproduce, worst_unit, fcl_outliers);
 }
 
 TEST(CapsuleDistanceOracle, AgreesWithLongDoubleReferenceAndIsNeverWorseThanFcl) {
@@ -126,15 +126,13 @@ TEST(CapsuleDistanceOracle, AgreesWithLongDoubleReferenceAndIsNeverWorseThanFcl)
     const long double ref = sidestep::testing::reference_distance(p.c1, p.c2);
     const double scale = std::max(1.0, p.c1.a.cwiseAbs().maxCoeff() / 10.0);
     const double err = static_cast<double>(std::abs(static_cast<long double>(r.distance) - ref));
-    const double err_fcl = static_cast<double>(
-        std::abs(static_cast<long double>(fcl_signed_distance(p.c1, p.c2)) - ref));
+    const double err_fcl =
+        static_cast<double>(std::abs(static_cast<long double>(fcl_signed_distance(p.c1, p.c2)) - ref));
     worst = std::max(worst, err / scale);
     worst_fcl = std::max(worst_fcl, err_fcl / scale);
-    ASSERT_LE(err, 1e-10 * scale) << "pair " << i << " kind "
-                                  << sidestep::testing::kind_name(p.kind);
+    ASSERT_LE(err, 1e-10 * scale) << "pair " << i << " kind " << sidestep::testing::kind_name(p.kind);
   }
-  std::printf("  5000 pairs vs long-double reference: worst error ours %.3e m, fcl %.3e m\n",
-              worst, worst_fcl);
+  std::printf("  5000 pairs vs long-double reference: worst error ours %.3e m, fcl %.3e m\n", worst, worst_fcl);
 }
 
 TEST(CapsuleDistanceOracle, IsSymmetricUnderSwap) {

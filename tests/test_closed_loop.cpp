@@ -23,8 +23,8 @@ struct LoopResult {
 };
 
 struct Scene {
-  V offset;   ///< obstacle centre relative to the path midpoint
-  V axis;     ///< obstacle axis direction
+  V offset;  ///< obstacle centre relative to the path midpoint
+  V axis;    ///< obstacle axis direction
   bool avoid = true;
 };
 
@@ -55,9 +55,9 @@ template <typename S>
 LoopResult run(double rate_hz, const Scene& scene, const sidestep::AvoidanceParams<S>& params) {
   using VS = sidestep::Vec3<S>;
   using QS = sidestep::VecN<S, 7>;
-  const auto model = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                            sidestep::IiwaFlange::media_flange_electric,
-                                            sidestep::Frame<S>::translation({S(0), S(0), S(0.10)}));
+  const auto model =
+      sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
+                             sidestep::Frame<S>::translation({S(0), S(0), S(0.10)}));
   // A 0.9 m line along +y in front of the robot; the obstacle, a forearm
   // reaching in from the far side of the table, lies across it 0.4 m from the
   // start, so the end is outside its influence band.
@@ -73,7 +73,8 @@ LoopResult run(double rate_hz, const Scene& scene, const sidestep::AvoidancePara
   sidestep::GoalPoint<S> goal;
   sidestep::ObstacleSet<S> obstacles;
   const V centre = V(0.55, 0.0, 0.45) + scene.offset;
-  EXPECT_TRUE(obstacles.push({(centre - 0.05 * scene.axis).cast<S>(), (centre + 0.3 * scene.axis).cast<S>(), S(0.066)}));
+  EXPECT_TRUE(
+      obstacles.push({(centre - 0.05 * scene.axis).cast<S>(), (centre + 0.3 * scene.axis).cast<S>(), S(0.066)}));
 
   sidestep::ControllerModel<S, 7> cm;
   if (!sidestep::ControllerModel<S, 7>::make(model, params, cm).ok()) {
@@ -112,10 +113,10 @@ LoopResult run(double rate_hz, const Scene& scene, const sidestep::AvoidancePara
 }
 
 const Scene kScenes[] = {
-    {V(0, 0, -0.12), V(1, 0, 0)},                   // across, below the path
-    {V(0, 0, -0.10), V(1, 0, 0.3).normalized()},    // inclined up
-    {V(0, 0, -0.12), V(1, 0.3, 0).normalized()},    // skewed in the plane
-    {V(0, 0, -0.08), V(1, 0, -0.2).normalized()},   // inclined down
+    {V(0, 0, -0.12), V(1, 0, 0)},                  // across, below the path
+    {V(0, 0, -0.10), V(1, 0, 0.3).normalized()},   // inclined up
+    {V(0, 0, -0.12), V(1, 0.3, 0).normalized()},   // skewed in the plane
+    {V(0, 0, -0.08), V(1, 0, -0.2).normalized()},  // inclined down
 };
 
 template <typename S>
@@ -135,9 +136,7 @@ void goes_around_every_scene(double rate) {
 
 class ClosedLoop : public ::testing::TestWithParam<double> {};
 
-TEST_P(ClosedLoop, GoesAroundAForearmAcrossThePathAndReachesTheGoal) {
-  goes_around_every_scene<double>(GetParam());
-}
+TEST_P(ClosedLoop, GoesAroundAForearmAcrossThePathAndReachesTheGoal) { goes_around_every_scene<double>(GetParam()); }
 
 TEST_P(ClosedLoop, GoesAroundInFloatToo) { goes_around_every_scene<float>(GetParam()); }
 

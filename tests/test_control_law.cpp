@@ -57,13 +57,12 @@ TEST(LawEquations, VRep1IsContinuousAtD0AndZeroBeyond) {
 TEST(LawEquations, VRep1SaturatesAtAndBelowCriticalDistance) {
   const double k1 = 0.15, d0 = 0.25, dcr = 0.03, vmax = 0.8;
   EXPECT_EQ(law::v_rep1(k1, d0, dcr, dcr, vmax), vmax);
-  EXPECT_EQ(law::v_rep1(k1, d0, dcr - 0.01, dcr, vmax), vmax);   // denominator negative
+  EXPECT_EQ(law::v_rep1(k1, d0, dcr - 0.01, dcr, vmax), vmax);    // denominator negative
   EXPECT_EQ(law::v_rep1(k1, d0, -0.5, dcr, vmax), vmax);          // deep penetration
   EXPECT_EQ(law::v_rep1(k1, d0, dcr + 1e-300, dcr, vmax), vmax);  // denominator ~ 0
   // The saturation point is where the formula reaches vmax: continuous there.
   const double knee = dcr + k1 * d0 / (vmax + k1);
-  expect_continuous_at([&](double d) { return law::v_rep1(k1, d0, d, dcr, vmax); }, knee, 1.0,
-                       "v_rep1 knee");
+  expect_continuous_at([&](double d) { return law::v_rep1(k1, d0, d, dcr, vmax); }, knee, 1.0, "v_rep1 knee");
   for (double d = -1; d < 1; d += 1e-3) EXPECT_TRUE(std::isfinite(law::v_rep1(k1, d0, d, dcr, vmax)));
 }
 
@@ -199,7 +198,8 @@ TEST(ControlStep, RepulsionPushesAwayAlongSAndRisesWithGamma) {
   for (int k = 0; k < 3; ++k) cell.model.capsules[k].radius_m = 0.1;
   cell.in.goal_m = cell.ee;  // no attraction error
   // A forearm-sized capsule 8 cm beside the TCP capsule, across y.
-  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.1 + 0.066 + 0.08, 0), cell.ee + V(0.5, 0.1 + 0.066 + 0.08, 0), 0.066}));
+  ASSERT_TRUE(
+      cell.obstacles.push({cell.ee + V(-0.5, 0.1 + 0.066 + 0.08, 0), cell.ee + V(0.5, 0.1 + 0.066 + 0.08, 0), 0.066}));
   double prev_gamma = -1;
   for (int k = 0; k < 50; ++k) {
     cell.in.t_ns = ns(k * 0.01);
@@ -365,8 +365,8 @@ TEST(ControlStep, BadInputHoldsWithAClearError) {
 TEST(ControlStep, PenetrationSaturatesAndStaysFinite) {
   Cell cell;
   // Obstacle through the TCP capsule, approaching fast.
-  ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.02, 0), cell.ee + V(0.5, 0.02, 0), 0.066},
-                                  V(0, -2, 0), V(0, -2, 0)));
+  ASSERT_TRUE(
+      cell.obstacles.push({cell.ee + V(-0.5, 0.02, 0), cell.ee + V(0.5, 0.02, 0), 0.066}, V(0, -2, 0), V(0, -2, 0)));
   for (int k = 0; k < 200; ++k) {
     cell.in.t_ns = ns(k * 0.004);
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
@@ -448,8 +448,8 @@ TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
     ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);  // no motion yet: v_rel = 0 seeds the filter
     EXPECT_EQ(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
     cell.obstacles.clear();
-    ASSERT_TRUE(cell.obstacles.push({cell.ee + V(-0.5, 0.6, 0), cell.ee + V(0.5, 0.6, 0), 0.05}, V(0, -1, 0),
-                                    V(0, -1, 0)));
+    ASSERT_TRUE(
+        cell.obstacles.push({cell.ee + V(-0.5, 0.6, 0), cell.ee + V(0.5, 0.6, 0), 0.05}, V(0, -1, 0), V(0, -1, 0)));
     cell.in.qd_radps.setZero();
     double prev = 0;
     for (int k = 1; k <= 100; ++k) {
@@ -461,7 +461,7 @@ TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
       if (tau == 0) {
         ASSERT_EQ(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
       } else {
-        ASSERT_LT(cell.out.v_rel_mps, prev);   // moves monotonically towards the raw value
+        ASSERT_LT(cell.out.v_rel_mps, prev);  // moves monotonically towards the raw value
         ASSERT_GT(cell.out.v_rel_mps, cell.out.v_rel_raw_mps);
         prev = cell.out.v_rel_mps;
       }
@@ -522,10 +522,10 @@ TEST(ControllerModel, EveryModelFaultIsNamed) {
   }
   // And the unedited model is accepted.
   sidestep::ControllerModel<double, 7> cm;
-  EXPECT_TRUE((sidestep::ControllerModel<double, 7>::make(
-                  sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_14_r820, sidestep::IiwaFlange::none),
-                  P{}, cm)
-                  .ok()));
+  EXPECT_TRUE(
+      (sidestep::ControllerModel<double, 7>::make(
+           sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_14_r820, sidestep::IiwaFlange::none), P{}, cm)
+           .ok()));
   EXPECT_TRUE(cm.valid());
 }
 
@@ -606,7 +606,8 @@ TEST(ControlStep, TenHoursIntoAShiftFloatStepsAsAtTheStart) {
     sidestep::forward_kinematics(robot.chain, in.q_rad, kin);
     in.goal_m = kin.tcp.p + sidestep::Vec3<float>(0.0f, 0.05f, 0.0f);
     const sidestep::Vec3<float> o = kin.tcp.p + sidestep::Vec3<float>(0.0f, 0.3f, 0.0f);
-    EXPECT_TRUE(obstacles.push({o - sidestep::Vec3<float>(0.5f, 0.0f, 0.0f), o + sidestep::Vec3<float>(0.5f, 0.0f, 0.0f), 0.066f}));
+    EXPECT_TRUE(obstacles.push(
+        {o - sidestep::Vec3<float>(0.5f, 0.0f, 0.0f), o + sidestep::Vec3<float>(0.5f, 0.0f, 0.0f), 0.066f}));
     for (int k = 0; k < 300; ++k) {
       in.t_ns = t0_ns + k * in.dt_ns;
       in.avoidance_enabled = (k / 100) % 2 == 0;  // two controller switches

@@ -141,8 +141,15 @@ TEST(CapsuleSetMinimum, MatchesAllPairsAndReportsPerRobotMinima) {
     for (int j = 0; j < no; ++j) {
       for (int i = 0; i < nr; ++i) {
         const double d = dist(robot[i], obstacles[j]).distance;
-        if (d < row[i]) { row[i] = d; rj[i] = j; }
-        if (d < best) { best = d; bi = i; bj = j; }
+        if (d < row[i]) {
+          row[i] = d;
+          rj[i] = j;
+        }
+        if (d < best) {
+          best = d;
+          bi = i;
+          bj = j;
+        }
       }
     }
     for (int i = 0; i < nr; ++i) {

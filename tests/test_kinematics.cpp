@@ -34,10 +34,8 @@ KDL::Chain to_kdl(const Model& m) {
     chain.addSegment(KDL::Segment(joint, tip));
   }
   const auto& t = m.chain.tool;
-  KDL::Rotation R(t.R(0, 0), t.R(0, 1), t.R(0, 2), t.R(1, 0), t.R(1, 1), t.R(1, 2), t.R(2, 0),
-                  t.R(2, 1), t.R(2, 2));
-  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None),
-                                KDL::Frame(R, KDL::Vector(t.p.x(), t.p.y(), t.p.z()))));
+  KDL::Rotation R(t.R(0, 0), t.R(0, 1), t.R(0, 2), t.R(1, 0), t.R(1, 1), t.R(1, 2), t.R(2, 0), t.R(2, 1), t.R(2, 2));
+  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), KDL::Frame(R, KDL::Vector(t.p.x(), t.p.y(), t.p.z()))));
   return chain;
 }
 
@@ -127,8 +125,8 @@ TEST_P(KinematicsVsKdl, EveryFrameAndEveryPointJacobianAgree) {
     sidestep::eef_position_jacobian(kin, Jp);
     ASSERT_EQ(Jp, Je.topRows<3>());
   }
-  std::printf("  %d configs: worst |FK - KDL| %.3e, |J_cp - KDL| %.3e, |J_e - KDL| %.3e\n",
-              kConfigs, worst_fk, worst_jac, worst_eef);
+  std::printf("  %d configs: worst |FK - KDL| %.3e, |J_cp - KDL| %.3e, |J_e - KDL| %.3e\n", kConfigs, worst_fk,
+              worst_jac, worst_eef);
 }
 
 INSTANTIATE_TEST_SUITE_P(BothIiwaModels, KinematicsVsKdl,
@@ -160,8 +158,8 @@ TEST(Kinematics, JacobiansMatchCentralFiniteDifferences) {
       // Angular velocity from the rotation difference: vee(R+ R-^T) / 2h
       const Eigen::AngleAxisd aa(kp.tcp.R * km.tcp.R.transpose());
       const Eigen::Vector3d w = aa.axis() * aa.angle() / (2 * h);
-      const double e = std::max({(dp - Je.col(i).head<3>()).norm(), (w - Je.col(i).tail<3>()).norm(),
-                                 (dl - J.col(i)).norm()});
+      const double e =
+          std::max({(dp - Je.col(i).head<3>()).norm(), (w - Je.col(i).tail<3>()).norm(), (dl - J.col(i)).norm()});
       worst = std::max(worst, e);
       ASSERT_LE(e, 1e-8) << "config " << n << " joint " << i;
     }
@@ -172,16 +170,19 @@ TEST(Kinematics, JacobiansMatchCentralFiniteDifferences) {
 TEST(Kinematics, ReferenceCheckValuesAtZero) {
   const Q zero = Q::Zero();
   sidestep::KinematicsData<double, 7> kin;
-  sidestep::forward_kinematics(sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none).chain, zero, kin);
+  sidestep::forward_kinematics(sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none).chain, zero,
+                               kin);
   EXPECT_NEAR(kin.frame[7].p.z(), 1.266, 1e-15);
   EXPECT_NEAR(kin.frame[7].p.head<2>().norm(), 0.0, 1e-15);
-  sidestep::forward_kinematics(sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_14_r820, IiwaFlange::none).chain, zero, kin);
+  sidestep::forward_kinematics(sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_14_r820, IiwaFlange::none).chain, zero,
+                               kin);
   EXPECT_NEAR(kin.frame[7].p.z(), 1.306, 1e-15);
   sidestep::forward_kinematics(
       sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_electric).chain, zero, kin);
   EXPECT_NEAR(kin.tcp.p.z(), 1.266 + 0.035, 1e-15);
   sidestep::forward_kinematics(
-      sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_touch_pneumatic).chain, zero, kin);
+      sidestep::make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_touch_pneumatic).chain, zero,
+      kin);
   EXPECT_NEAR(kin.tcp.p.z(), 1.266 + 0.061, 1e-15);
 }
 
@@ -204,9 +205,9 @@ TEST(Kinematics, RobotCapsulesSitOnTheArm) {
   sidestep::RobotCapsuleSet<double> caps;
   sidestep::place_robot_capsules(m, kin, caps);
   ASSERT_EQ(caps.size(), 3);
-  EXPECT_TRUE(caps[0].a.isApprox(Eigen::Vector3d(0, 0, 0.34)));   // shoulder
-  EXPECT_TRUE(caps[0].b.isApprox(Eigen::Vector3d(0, 0, 0.74)));   // elbow
-  EXPECT_TRUE(caps[1].b.isApprox(Eigen::Vector3d(0, 0, 1.14)));   // wrist
+  EXPECT_TRUE(caps[0].a.isApprox(Eigen::Vector3d(0, 0, 0.34)));  // shoulder
+  EXPECT_TRUE(caps[0].b.isApprox(Eigen::Vector3d(0, 0, 0.74)));  // elbow
+  EXPECT_TRUE(caps[1].b.isApprox(Eigen::Vector3d(0, 0, 1.14)));  // wrist
   EXPECT_TRUE(caps[2].a.isApprox(Eigen::Vector3d(0, 0, 1.14)));
   EXPECT_TRUE(caps[2].b.isApprox(Eigen::Vector3d(0, 0, 1.366)));  // TCP: flange + 0.1 m tool
 }

@@ -139,8 +139,8 @@ TEST(Legs, ClutterIsNotAPerson) {
   }
   // A wall behind, a square pillar (four segments) and a thick pole (30 cm).
   s.segments.push_back({4.0, -4.0, 4.0, 4.0});
-  for (const auto& e : std::vector<Segment>{{-1.0, 1.0, -0.9, 1.0}, {-0.9, 1.0, -0.9, 1.1}, {-0.9, 1.1, -1.0, 1.1},
-                                            {-1.0, 1.1, -1.0, 1.0}}) {
+  for (const auto& e : std::vector<Segment>{
+           {-1.0, 1.0, -0.9, 1.0}, {-0.9, 1.0, -0.9, 1.1}, {-0.9, 1.1, -1.0, 1.1}, {-1.0, 1.1, -1.0, 1.0}}) {
     s.segments.push_back(e);
   }
   s.circles.push_back({-1.5, -1.5, 0.15});
@@ -204,7 +204,7 @@ TEST(Legs, MountingPoseIsApplied) {
   const double r[3] = {2.0, 2.0, std::nan("")};
   ScannerMount<double> m{1.0, -0.5, 0.0, kPi / 2, false};
   ASSERT_EQ(scan_to_points(std::span<const double>(r, 3), 90.0, 90.0, m, 0.05, 10.0, pts), 3);
-  EXPECT_NEAR(pts.p[0].x(), 1.0, 1e-12);   // forward = base +y
+  EXPECT_NEAR(pts.p[0].x(), 1.0, 1e-12);  // forward = base +y
   EXPECT_NEAR(pts.p[0].y(), 1.5, 1e-12);
   EXPECT_NEAR(pts.p[1].x(), -1.0, 1e-12);  // wire 180 deg = scanner left = base -x
   EXPECT_NEAR(pts.p[1].y(), -0.5, 1e-12);

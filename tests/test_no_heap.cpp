@@ -35,8 +35,8 @@ TEST(NoHeap, TheCountersSeeAnAllocation) {
 
 template <typename S>
 void full_step_allocates_nothing() {
-  const auto model = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                            sidestep::IiwaFlange::media_flange_electric);
+  const auto model =
+      sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric);
   sidestep::AvoidanceParams<S> params;
   sidestep::ControllerState<S> state;
   sidestep::ControllerData<S, 7> data;
@@ -79,8 +79,8 @@ void full_step_allocates_nothing() {
 /// stops and the law.
 template <typename S>
 void cell_step_allocates_nothing() {
-  const auto robot = sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                            sidestep::IiwaFlange::media_flange_electric);
+  const auto robot =
+      sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric);
   sidestep::Path<S, 16> path;
   ASSERT_EQ(path.push({{S(0.5), S(-0.2), S(0.5)}, {S(0.5), S(0.2), S(0.5)}, S(0.2), true}), sidestep::PathStatus::ok);
   sidestep::CellConfig<S> cfg;

@@ -74,8 +74,8 @@ TEST(Path, ArcSegmentFollowsTheCircleAtConstantSpeed) {
     sidestep::advance_goal(path, 0.01, false, g);
     const V p = sidestep::goal_position(path, g);
     EXPECT_NEAR((p - arc.centre_m).norm(), 0.2, 1e-12);  // on the circle
-    EXPECT_NEAR(p.z(), 0.4, 1e-12);                        // in its plane
-    EXPECT_NEAR((p - prev).norm(), 0.001, 1e-6);           // 0.1 m/s * 10 ms
+    EXPECT_NEAR(p.z(), 0.4, 1e-12);                      // in its plane
+    EXPECT_NEAR((p - prev).norm(), 0.001, 1e-6);         // 0.1 m/s * 10 ms
     prev = p;
   }
   sidestep::advance_goal(path, 10.0, false, g);

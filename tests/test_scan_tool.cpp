@@ -51,7 +51,8 @@ ToolRun run_tool(const std::string& args) {
 }
 
 const std::vector<Scan>& recorded() {
-  static const std::vector<Scan> s = load_recorded_scans(SIDESTEP_TEST_DATA_DIR "/sick/tim781s-2021-01-25/scanner-to-host.bin");
+  static const std::vector<Scan> s =
+      load_recorded_scans(SIDESTEP_TEST_DATA_DIR "/sick/tim781s-2021-01-25/scanner-to-host.bin");
   return s;
 }
 
@@ -82,8 +83,10 @@ TEST(ScanTool, JsonLinesCarryTheScan) {
     ASSERT_EQ(ranges.size(), 811u);
     for (std::size_t k = 0; k < ranges.size(); ++k) {
       const std::uint16_t raw = want.distance()->values[k];
-      if (raw == 0) EXPECT_TRUE(ranges[k].is_null());
-      else EXPECT_DOUBLE_EQ(ranges[k].get<double>(), raw * 0.001);
+      if (raw == 0)
+        EXPECT_TRUE(ranges[k].is_null());
+      else
+        EXPECT_DOUBLE_EQ(ranges[k].get<double>(), raw * 0.001);
     }
     ASSERT_TRUE(j["rssi"].is_array());
     EXPECT_EQ(j["rssi"][0].get<int>(), want.rssi()->values[0]);

@@ -24,7 +24,8 @@ const std::string kData = sidestep::test::kSickData;
 
 Bytes hex(const std::string& h) {
   Bytes out;
-  for (std::size_t i = 0; i + 1 < h.size(); i += 2) out.push_back(std::uint8_t(std::stoul(h.substr(i, 2), nullptr, 16)));
+  for (std::size_t i = 0; i + 1 < h.size(); i += 2)
+    out.push_back(std::uint8_t(std::stoul(h.substr(i, 2), nullptr, 16)));
   return out;
 }
 
@@ -138,8 +139,10 @@ TEST(ColaB, RandomCorruptionNeverYieldsAWrongFrame) {
   for (int i = 0; i < 500; ++i) {
     std::string text = "sSN LMDscandata frame-" + std::to_string(i);
     Bytes f = b_frame(text);
-    if (rng() % 4 == 0) f[rng() % f.size()] ^= std::uint8_t(1 + rng() % 255);
-    else sent.push_back(text);
+    if (rng() % 4 == 0)
+      f[rng() % f.size()] ^= std::uint8_t(1 + rng() % 255);
+    else
+      sent.push_back(text);
     stream.insert(stream.end(), f.begin(), f.end());
   }
   Deframer d(Cola::b);

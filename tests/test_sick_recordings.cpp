@@ -131,8 +131,8 @@ TEST(SickRecordings, Tim781sAll140ScansMatchInRandomChunks) {
   const Bytes bytes = read_file(kData + "tim781s-2021-01-25/scanner-to-host.bin");
   const auto expected = read_jsonl(kData + "tim781s-2021-01-25/expected-scans.jsonl");
   ASSERT_EQ(expected.size(), 140u);
-  for (const std::size_t max_chunk : {std::size_t(1), std::size_t(7), std::size_t(64), std::size_t(1500),
-                                      std::size_t(5000), std::size_t(40000)}) {
+  for (const std::size_t max_chunk :
+       {std::size_t(1), std::size_t(7), std::size_t(64), std::size_t(1500), std::size_t(5000), std::size_t(40000)}) {
     for (const unsigned seed : {1u, 2u, 3u}) {
       SCOPED_TRACE("max chunk " + std::to_string(max_chunk) + ", seed " + std::to_string(seed));
       std::mt19937 rng(seed);

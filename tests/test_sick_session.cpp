@@ -104,8 +104,8 @@ TEST_P(SickSessionCola, EveryRecordedScanArrivesInOrder) {
   emu.stop();
   // The start-up sequence as the emulator saw it, then the stop.
   const auto req = emu.requests();
-  const std::vector<std::string> want_req = {"sMN SetAccessMode", "sWN EIHstCola", "sMN LMCstartmeas", "sMN Run",
-                                             "sEN LMDscandata", "sEN LMDscandata"};
+  const std::vector<std::string> want_req = {"sMN SetAccessMode", "sWN EIHstCola",   "sMN LMCstartmeas",
+                                             "sMN Run",           "sEN LMDscandata", "sEN LMDscandata"};
   EXPECT_EQ(req, want_req);
 }
 
@@ -192,7 +192,7 @@ TEST(SickSession, CorruptionIsCountedAndSurvivedB) {
   (void)d.run_until_scans(80, 20000);
   EXPECT_EQ(d.session->stats().scans, 80u);
   const auto corrupted = d.session->framing().checksum_errors;
-  EXPECT_GE(corrupted, 19u);  // 100 sent, every fifth bad
+  EXPECT_GE(corrupted, 19u);                              // 100 sent, every fifth bad
   EXPECT_EQ(d.session->stats().scans_missed, corrupted);  // each one is a gap in the scan counter
   RecordProperty("checksum_errors", std::to_string(corrupted));
   RecordProperty("corrupted_sent", std::to_string(emu.corrupted_sent.load()));
@@ -396,8 +396,10 @@ std::vector<Event> pump(Session& s, F done) {
   const std::int64_t end = wall.now_ns() + 3000 * kMs;
   while (!done() && wall.now_ns() < end) {
     const Event e = s.poll(0);
-    if (e != Event::none) events.push_back(e);
-    else std::this_thread::sleep_for(std::chrono::microseconds(200));
+    if (e != Event::none)
+      events.push_back(e);
+    else
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
   return events;
 }

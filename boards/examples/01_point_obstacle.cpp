@@ -14,9 +14,9 @@
 
 int main() {
   using V = Eigen::Vector3d;
-  const auto model = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                                 sidestep::IiwaFlange::media_flange_electric,
-                                                 sidestep::Frame<double>::translation({0, 0, 0.10}));
+  const auto model =
+      sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
+                                  sidestep::Frame<double>::translation({0, 0, 0.10}));
   const sidestep::AvoidanceParams<double> params;  // documented defaults
   // The model is checked once, here; the loop never re-checks it.
   sidestep::ControllerModel<double, 7> cm;
@@ -67,9 +67,10 @@ int main() {
   }
   sidestep::forward_kinematics(model.chain, in.q_rad, kin);
   const double err = (kin.tcp.p - end).norm();
-  std::printf("example 01 (point obstacle, %.0f Hz): closest approach %.3f m at t = %.2f s "
-              "(d_cr = %.3f m), final TCP error %.4f m\n",
-              rate_hz, min_d, t_min, params.d_cr_m, err);
+  std::printf(
+      "example 01 (point obstacle, %.0f Hz): closest approach %.3f m at t = %.2f s "
+      "(d_cr = %.3f m), final TCP error %.4f m\n",
+      rate_hz, min_d, t_min, params.d_cr_m, err);
   const bool ok = min_d > params.d_cr_m && err < 0.005;
   std::printf("%s\n", ok ? "PASS" : "FAIL");
   return ok ? 0 : 1;

@@ -14,9 +14,9 @@
 
 int main() {
   using V = Eigen::Vector3d;
-  const auto robot = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                                 sidestep::IiwaFlange::media_flange_electric,
-                                                 sidestep::Frame<double>::translation({0, 0, 0.10}));
+  const auto robot =
+      sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
+                                  sidestep::Frame<double>::translation({0, 0, 0.10}));
   sidestep::ControllerModel<double, 7> cm;
   if (!sidestep::ControllerModel<double, 7>::make(robot, sidestep::AvoidanceParams<double>{}, cm).ok()) return 2;
 

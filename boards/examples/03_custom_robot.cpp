@@ -62,9 +62,10 @@ int main() {
   }
   sidestep::forward_kinematics(arm.chain, in.q_rad, kin);
   const double err = (kin.tcp.p - end).norm();
-  std::printf("example 03 (3-joint planar arm, 100 Hz): start (%.3f, %.3f), closest approach to the post %.3f m "
-              "(d_cr %.3f m), final error %.4f m\n",
-              start.x(), start.y(), min_d, params.d_cr_m, err);
+  std::printf(
+      "example 03 (3-joint planar arm, 100 Hz): start (%.3f, %.3f), closest approach to the post %.3f m "
+      "(d_cr %.3f m), final error %.4f m\n",
+      start.x(), start.y(), min_d, params.d_cr_m, err);
   const bool ok = min_d > params.d_cr_m && err < 0.005;
   std::printf("%s\n", ok ? "PASS" : "FAIL");
   return ok ? 0 : 1;

@@ -16,9 +16,9 @@
 
 int main() {
   using V = Eigen::Vector3d;
-  const auto robot = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800,
-                                                 sidestep::IiwaFlange::media_flange_electric,
-                                                 sidestep::Frame<double>::translation({0, 0, 0.10}));
+  const auto robot =
+      sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
+                                  sidestep::Frame<double>::translation({0, 0, 0.10}));
   sidestep::CellInput<double, 7> in;
   in.q_rad << -0.6, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0;
   sidestep::KinematicsData<double, 7> kin;

@@ -45,7 +45,7 @@ Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const Camp
   const V3 shoulder = stand + V3(-std::sin(yaw), std::cos(yaw), 0) * (-s.dims.shoulder_half_width_m) +
                       V3(0, 0, floor_z + s.dims.shoulder_height_m);
   V3 d = (target - shoulder).normalized();
-  const double bx = std::cos(yaw) * d.x() + std::sin(yaw) * d.y();   // body frame
+  const double bx = std::cos(yaw) * d.x() + std::sin(yaw) * d.y();  // body frame
   const double by = -std::sin(yaw) * d.x() + std::cos(yaw) * d.y();
   ArmAngles<double> reach_arm{std::acos(std::clamp(-d.z(), -1.0, 1.0)), std::atan2(-by, bx), 0.0};
   ArmAngles<double> rest{0.1, 0.0, 0.3};
@@ -59,11 +59,12 @@ Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const Camp
   const double t_walk = move_time(2.5, v_walk);
   const double t_reach = move_time(reach * reach_arm.elevation, v_hand);
   const double t_hes = move_time(reach * 0.4 * reach_arm.elevation, v_hand);
-  const double arrive = uni(0.5, std::max(1.0, 0.8 * [&] {
-    double t = 0;
-    for (const auto& sg : s.path) t += sg.length_m() / sg.speed_mps;
-    return t;
-  }()));
+  const double arrive = uni(0.5, std::max(
+                                     1.0, 0.8 * [&] {
+                                       double t = 0;
+                                       for (const auto& sg : s.path) t += sg.length_m() / sg.speed_mps;
+                                       return t;
+                                     }()));
   s.keyframes.clear();
   auto key = [&](double t, const V3& at, const ArmAngles<double>& right) {
     HumanKeyframe k;
@@ -115,9 +116,10 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         ++res.completed[k];
         res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
       }
-      row[k == 0 ? "avoid" : "stop"] = {{"min_distance_m", sum.min_distance_m}, {"contact", sum.contact},
-                                         {"goal_reached", sum.goal_reached},
-                                         {"completion_time_s", sum.completion_time_s}};
+      row[k == 0 ? "avoid" : "stop"] = {{"min_distance_m", sum.min_distance_m},
+                                        {"contact", sum.contact},
+                                        {"goal_reached", sum.goal_reached},
+                                        {"completion_time_s", sum.completion_time_s}};
     }
     rows.push_back(row);
     if (progress && (runs < 10 || (i + 1) % (runs / 10) == 0)) {
@@ -132,12 +134,13 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
   };
   nlohmann::json agg = {{"base_scenario", base.name}, {"runs", runs}, {"seed", seed}, {"rate_hz", rate_hz}};
   for (int k = 0; k < 2; ++k) {
-    agg[k == 0 ? "avoid" : "stop"] = {
-        {"contacts", res.contacts[k]},
-        {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
-        {"min_margin_over_critical_m", res.min_margin_m[k]},
-        {"time_penalty_s", {{"p50", pct(res.penalty_s[k], 0.5)}, {"p90", pct(res.penalty_s[k], 0.9)},
-                            {"max", pct(res.penalty_s[k], 1.0)}}}};
+    agg[k == 0 ? "avoid" : "stop"] = {{"contacts", res.contacts[k]},
+                                      {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
+                                      {"min_margin_over_critical_m", res.min_margin_m[k]},
+                                      {"time_penalty_s",
+                                       {{"p50", pct(res.penalty_s[k], 0.5)},
+                                        {"p90", pct(res.penalty_s[k], 0.9)},
+                                        {"max", pct(res.penalty_s[k], 1.0)}}}};
   }
   res.json = agg.dump(2);
   if (!out_dir.empty()) {

@@ -26,7 +26,7 @@ struct CampaignLimits {
 
 struct CampaignResult {
   int runs = 0;
-  int contacts[2] = {0, 0};           ///< [avoid, stop]
+  int contacts[2] = {0, 0};  ///< [avoid, stop]
   int completed[2] = {0, 0};
   double min_margin_m[2] = {1e9, 1e9};  ///< min over runs of d_min - d_cr
   std::vector<double> penalty_s[2];     ///< completion time - nominal, completed runs

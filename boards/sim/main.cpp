@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", scenario_name, "a shipped scenario name or a YAML file")->capture_default_str();
   app.add_option("--out", out_dir, "output folder")->required();
   app.add_option("--strategy", strategy, "avoid (sidestep) or stop (industrial baseline)")
-      ->check(CLI::IsMember({"avoid", "stop"}))->capture_default_str();
+      ->check(CLI::IsMember({"avoid", "stop"}))
+      ->capture_default_str();
   app.add_option("--rate", rate, "control rate in Hz (default: the scenario's)")->check(CLI::PositiveNumber);
   app.add_option("--runs", runs, "randomised campaign of N runs (both strategies)")->check(CLI::NonNegativeNumber);
   app.add_option("--seed", seed, "campaign seed")->capture_default_str();
@@ -56,7 +57,8 @@ int main(int argc, char** argv) {
   app.add_option("--human-source", human_source,
                  "truth (the scenario's human) or laser (legs rendered as TiM781S scans, served by the scanner "
                  "emulator on loopback, read by the real driver and the leg perception)")
-      ->check(CLI::IsMember({"truth", "laser"}))->capture_default_str();
+      ->check(CLI::IsMember({"truth", "laser"}))
+      ->capture_default_str();
   app.add_flag("--no-plots", no_plots, "do not call the plotting script");
   app.add_flag("--quiet", quiet, "print only errors and the result line");
   CLI11_PARSE(app, argc, argv);
@@ -124,10 +126,11 @@ int main(int argc, char** argv) {
       std::printf("  robot reacted at  d_min %.3f m\n", s.reaction_distance_m);
     }
     if (s.laser_scans >= 0) {
-      std::printf("  laser path        %d scans through the driver (%d lost); base position error p50 %.3f m, "
-                  "p95 %.3f m, max %.3f m; first estimate at %.2f s; %d steps with the person near and no estimate\n",
-                  s.laser_scans, s.laser_scans_lost, s.laser_error_p50_m, s.laser_error_p95_m, s.laser_error_max_m,
-                  s.laser_first_estimate_s, s.laser_steps_without_estimate);
+      std::printf(
+          "  laser path        %d scans through the driver (%d lost); base position error p50 %.3f m, "
+          "p95 %.3f m, max %.3f m; first estimate at %.2f s; %d steps with the person near and no estimate\n",
+          s.laser_scans, s.laser_scans_lost, s.laser_error_p50_m, s.laser_error_p95_m, s.laser_error_max_m,
+          s.laser_first_estimate_s, s.laser_steps_without_estimate);
     }
     std::printf("  max |qd|/limit    %.3f, max joint accel %.2f rad/s^2, max command step %.4f rad\n",
                 s.max_joint_speed_ratio, s.max_joint_accel_rad_s2, s.max_command_step_rad);

@@ -29,9 +29,12 @@ ArmAngles<double> arm(const YAML::Node& n, const std::string& field) {
 
 const char* range_text(ParamRange r) {
   switch (r) {
-    case ParamRange::nonneg: return ">= 0";
-    case ParamRange::positive: return "> 0";
-    case ParamRange::fraction: return "in (0, 1]";
+    case ParamRange::nonneg:
+      return ">= 0";
+    case ParamRange::positive:
+      return "> 0";
+    case ParamRange::fraction:
+      return "in (0, 1]";
   }
   return "?";
 }
@@ -47,9 +50,12 @@ Scenario parse(const YAML::Node& root) {
 
   if (const auto r = root["robot"]) {
     const std::string model = r["model"].as<std::string>("iiwa7");
-    if (model == "iiwa7") s.variant = IiwaVariant::lbr_iiwa_7_r800;
-    else if (model == "iiwa14") s.variant = IiwaVariant::lbr_iiwa_14_r820;
-    else throw Error{"robot.model: '" + model + "' (iiwa7 or iiwa14)"};
+    if (model == "iiwa7")
+      s.variant = IiwaVariant::lbr_iiwa_7_r800;
+    else if (model == "iiwa14")
+      s.variant = IiwaVariant::lbr_iiwa_14_r820;
+    else
+      throw Error{"robot.model: '" + model + "' (iiwa7 or iiwa14)"};
     const std::string flange = r["flange"].as<std::string>("media_flange_electric");
     const std::map<std::string, IiwaFlange> flanges = {
         {"none", IiwaFlange::none},
@@ -85,26 +91,35 @@ Scenario parse(const YAML::Node& root) {
     const std::string where = "path[" + std::to_string(i) + "]";
     PathSegment<double> seg;
     const std::string type = n["type"].as<std::string>("line");
-    if (type == "line") seg.type = SegmentType::line;
-    else if (type == "arc") seg.type = SegmentType::arc;
-    else throw Error{where + ".type: '" + type + "' (line or arc)"};
-    if (n["from"]) seg.start_m = vec3(n["from"], where + ".from");
-    else if (i > 0) seg.start_m = prev;
-    else throw Error{where + ".from: the first segment needs a start"};
+    if (type == "line")
+      seg.type = SegmentType::line;
+    else if (type == "arc")
+      seg.type = SegmentType::arc;
+    else
+      throw Error{where + ".type: '" + type + "' (line or arc)"};
+    if (n["from"])
+      seg.start_m = vec3(n["from"], where + ".from");
+    else if (i > 0)
+      seg.start_m = prev;
+    else
+      throw Error{where + ".from: the first segment needs a start"};
     seg.end_m = vec3(n["to"], where + ".to");
     if (seg.type == SegmentType::arc) seg.centre_m = vec3(n["centre"], where + ".centre");
     seg.speed_mps = n["speed_mps"].as<double>(0);
     seg.avoidance_enabled = n["avoidance"].as<bool>(true);
     Path<double, 1> check;
     if (check.push(seg) != PathStatus::ok) {
-      throw Error{where + ": invalid segment (speed must be > 0; an arc's ends must lie on one circle about its centre)"};
+      throw Error{where +
+                  ": invalid segment (speed must be > 0; an arc's ends must lie on one circle about its centre)"};
     }
     s.path.push_back(seg);
     prev = seg.end_m;
   }
   if (const auto h = root["human"]) {
     if (const auto d = h["dims"]) {
-      auto get = [&](const char* k, double& f) { if (d[k]) f = d[k].as<double>(); };
+      auto get = [&](const char* k, double& f) {
+        if (d[k]) f = d[k].as<double>();
+      };
       get("torso_bottom_height_m", s.dims.torso_bottom_height_m);
       get("head_top_height_m", s.dims.head_top_height_m);
       get("shoulder_height_m", s.dims.shoulder_height_m);
@@ -165,7 +180,8 @@ Scenario parse(const YAML::Node& root) {
     if (c["min_distance_at_most_m"]) s.criteria.min_distance_at_most_m = c["min_distance_at_most_m"].as<double>();
     s.criteria.goal_reached = c["goal_reached"].as<bool>(true);
     s.criteria.final_error_at_most_m = c["final_error_at_most_m"].as<double>(0.005);
-    if (c["completion_time_at_most_s"]) s.criteria.completion_time_at_most_s = c["completion_time_at_most_s"].as<double>();
+    if (c["completion_time_at_most_s"])
+      s.criteria.completion_time_at_most_s = c["completion_time_at_most_s"].as<double>();
     if (const auto r = c["reaction_distance_m"]) {
       if (!r.IsSequence() || r.size() != 2) throw Error{"criteria.reaction_distance_m: expected [low, high]"};
       s.criteria.reaction_distance_m = std::make_pair(r[0].as<double>(), r[1].as<double>());
@@ -174,7 +190,8 @@ Scenario parse(const YAML::Node& root) {
   }
   if (const ParamId bad = first_invalid_param(s.params); bad != ParamId::none) {
     const ParamInfo& info = kParams[static_cast<int>(bad)];
-    const std::string why = bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : std::string("must be ") + range_text(info.range);
+    const std::string why =
+        bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : std::string("must be ") + range_text(info.range);
     throw Error{"params." + std::string(info.name) + ": " + std::to_string(s.params[bad]) + " " +
                 std::string(info.unit) + " " + why};
   }

@@ -24,19 +24,19 @@ struct Criteria {
   double final_error_at_most_m = 0.005;
   std::optional<double> completion_time_at_most_s;
   std::optional<std::pair<double, double>> reaction_distance_m;  ///< d_min when the robot starts to move
-  std::optional<double> reaction_speed_mps;      ///< TCP speed that counts as "starts to move" (default 0.02)
+  std::optional<double> reaction_speed_mps;  ///< TCP speed that counts as "starts to move" (default 0.02)
 };
 
 /// The laser scanner of the cell (used with --human-source laser).
 struct LaserSetup {
-  double x_m = 0.45, y_m = 0.0;      ///< robot base frame
-  double height_above_floor_m = 0.30;///< scan plane: shin height
-  double yaw_rad = 0.0;              ///< the scanner's forward axis
+  double x_m = 0.45, y_m = 0.0;        ///< robot base frame
+  double height_above_floor_m = 0.30;  ///< scan plane: shin height
+  double yaw_rad = 0.0;                ///< the scanner's forward axis
   double rate_hz = 15.0;
-  bool cola_a = false;               ///< CoLa A instead of B on the loopback link
-  bool table_legs = true;            ///< the robot table's four legs (5 cm) are in the scene
+  bool cola_a = false;     ///< CoLa A instead of B on the loopback link
+  bool table_legs = true;  ///< the robot table's four legs (5 cm) are in the scene
   double table_half_x_m = 0.30, table_half_y_m = 0.40;
-  double noise_m = 0.01;             ///< half-width of the (seeded) range noise
+  double noise_m = 0.01;  ///< half-width of the (seeded) range noise
 };
 
 struct Scenario {

@@ -52,10 +52,14 @@ VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const 
 
 const char* mode_name(CellMode m) {
   switch (m) {
-    case CellMode::avoid: return "avoid";
-    case CellMode::guard: return "guard";
-    case CellMode::working: return "working";
-    case CellMode::stopped: return "stopped";
+    case CellMode::avoid:
+      return "avoid";
+    case CellMode::guard:
+      return "guard";
+    case CellMode::working:
+      return "working";
+    case CellMode::stopped:
+      return "stopped";
   }
   return "?";
 }
@@ -72,8 +76,8 @@ HumanBodyPose<double> human_pose_at(const Scenario& s, double t) {
   // interior keyframes; zero tangent at the ends and where a channel holds
   // (equal neighbouring values), so standing still stays still.
   auto channels = [](const HumanBodyPose<double>& p) {
-    return std::array<double, 10>{p.x_m, p.y_m, p.floor_z_m, p.yaw_rad, p.left.elevation, p.left.azimuth,
-                                  p.left.elbow, p.right.elevation, p.right.azimuth, p.right.elbow};
+    return std::array<double, 10>{p.x_m,          p.y_m,        p.floor_z_m,       p.yaw_rad,       p.left.elevation,
+                                  p.left.azimuth, p.left.elbow, p.right.elevation, p.right.azimuth, p.right.elbow};
   };
   const auto a = channels(k[i - 1].pose), b = channels(k[i].pose);
   const double t0 = k[i - 1].t_s, t1 = k[i].t_s, h = t1 - t0, u = (t - t0) / h;
@@ -265,7 +269,8 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            law.p_obstacle, law.robot_capsule, law.obstacle_capsule, out.segment, mode_name(out.mode),
                            law.gamma, law.beta, out.goal_held});
     }
-    if (cell->goal().finished && sum.completion_time_s < 0 && (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
+    if (cell->goal().finished && sum.completion_time_s < 0 &&
+        (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
       sum.completion_time_s = t;
     }
     qd_prev = qd_real;
@@ -293,12 +298,16 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
 
   // Criteria.
   auto fail = [&](const std::string& why) { sum.failed.push_back(why); };
-  if (below_allowed) fail("min_distance_above_m: came within " + std::to_string(sum.min_distance_m) + " m (limit " + std::to_string(min_allowed) + ")");
+  if (below_allowed)
+    fail("min_distance_above_m: came within " + std::to_string(sum.min_distance_m) + " m (limit " +
+         std::to_string(min_allowed) + ")");
   if (sum.contact) fail("contact: a capsule distance reached 0");
   if (s.criteria.min_distance_at_most_m && sum.min_distance_m > *s.criteria.min_distance_at_most_m) {
-    fail("min_distance_at_most_m: closest approach " + std::to_string(sum.min_distance_m) + " m, the human was never in the way");
+    fail("min_distance_at_most_m: closest approach " + std::to_string(sum.min_distance_m) +
+         " m, the human was never in the way");
   }
-  if (s.criteria.goal_reached && !sum.goal_reached) fail("goal_reached: final error " + std::to_string(sum.final_error_m) + " m");
+  if (s.criteria.goal_reached && !sum.goal_reached)
+    fail("goal_reached: final error " + std::to_string(sum.final_error_m) + " m");
   if (s.criteria.completion_time_at_most_s &&
       (sum.completion_time_s < 0 || sum.completion_time_s > *s.criteria.completion_time_at_most_s)) {
     fail("completion_time_at_most_s: " + std::to_string(sum.completion_time_s) + " s");
@@ -368,11 +377,11 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
     csv << row.t;
     for (int i = 0; i < 7; ++i) csv << ',' << row.q[i];
     for (int i = 0; i < 7; ++i) csv << ',' << row.qd[i];
-    csv << ',' << row.ee.x() << ',' << row.ee.y() << ',' << row.ee.z() << ',' << row.ee_speed << ','
-        << row.goal.x() << ',' << row.goal.y() << ',' << row.goal.z() << ',' << row.d_min << ',' << row.v_rel << ','
-        << row.p_robot.x() << ',' << row.p_robot.y() << ',' << row.p_robot.z() << ',' << row.p_human.x() << ','
-        << row.p_human.y() << ',' << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ','
-        << row.segment << ',' << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << '\n';
+    csv << ',' << row.ee.x() << ',' << row.ee.y() << ',' << row.ee.z() << ',' << row.ee_speed << ',' << row.goal.x()
+        << ',' << row.goal.y() << ',' << row.goal.z() << ',' << row.d_min << ',' << row.v_rel << ',' << row.p_robot.x()
+        << ',' << row.p_robot.y() << ',' << row.p_robot.z() << ',' << row.p_human.x() << ',' << row.p_human.y() << ','
+        << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ',' << row.segment << ','
+        << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << '\n';
   }
   std::ofstream caps(dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

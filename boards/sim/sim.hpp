@@ -16,8 +16,8 @@ enum class HumanSource { truth, laser };
 
 struct RunOptions {
   Strategy strategy = Strategy::avoid;
-  double rate_hz = 0;       ///< 0: the scenario's
-  bool keep_trace = true;   ///< record every step (off for campaigns)
+  double rate_hz = 0;      ///< 0: the scenario's
+  bool keep_trace = true;  ///< record every step (off for campaigns)
   HumanSource human_source = HumanSource::truth;
 };
 
@@ -60,7 +60,7 @@ struct RunResult {
   Summary summary;
   std::vector<TraceRow> trace;
   std::vector<Capsule<double>> human_at_closest;  ///< the five capsules at the closest approach
-  std::vector<V3> nominal;                         ///< the nominal path, sampled
+  std::vector<V3> nominal;                        ///< the nominal path, sampled
 };
 
 /// The human's pose at time t: keyframes with smooth (C1, zero velocity at

@@ -37,7 +37,10 @@ class Histogram {
   void add(std::int64_t ns) noexcept {
     if (ns < 0) ns = 0;
     const std::int64_t b = ns / bin_ns_;
-    if (b < kBins) ++bins_[b]; else ++overflow_;
+    if (b < kBins)
+      ++bins_[b];
+    else
+      ++overflow_;
     ++count_;
     min_ = std::min(min_, ns);
     max_ = std::max(max_, ns);
@@ -54,9 +57,14 @@ class Histogram {
   }
   [[nodiscard]] nlohmann::json summary_us() const {
     auto us = [](std::int64_t ns) { return double(ns) / 1000.0; };
-    return {{"count", count_}, {"min", us(min_)}, {"p50", us(quantile_ns(0.5))},
-            {"p99", us(quantile_ns(0.99))}, {"p99_9", us(quantile_ns(0.999))}, {"max", us(max_)},
-            {"overflow", overflow_}, {"bin_us", us(bin_ns_)}};
+    return {{"count", count_},
+            {"min", us(min_)},
+            {"p50", us(quantile_ns(0.5))},
+            {"p99", us(quantile_ns(0.99))},
+            {"p99_9", us(quantile_ns(0.999))},
+            {"max", us(max_)},
+            {"overflow", overflow_},
+            {"bin_us", us(bin_ns_)}};
   }
   [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
 
@@ -84,9 +92,9 @@ struct RtOutcome {
 /// towards the TCP, the hand moving back and forth so that every branch of
 /// the law runs.
 struct Cell {
-  sidestep::RobotModel<double, 7> model = sidestep::make_iiwa<double>(
-      sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
-      sidestep::Frame<double>::translation({0, 0, 0.10}));
+  sidestep::RobotModel<double, 7> model =
+      sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
+                                  sidestep::Frame<double>::translation({0, 0, 0.10}));
   sidestep::ControllerModel<double, 7> cm{};
   sidestep::ControllerState<double> state{};
   sidestep::ControllerData<double, 7> data{};
@@ -162,8 +170,7 @@ void rt_loop(const sidestep::hal::RtConfig& cfg, std::int64_t period_ns, std::in
   o.allocations = sidestep::hal::alloc_count_stop();
   // Every period is either a measured cycle or a missed one, exactly.
   o.bookkeeping_ok = (next - t0) == (o.cycles + o.missed_periods) * period_ns &&
-                     std::int64_t(g_latency.count()) == o.cycles &&
-                     std::int64_t(g_compute.count()) == o.cycles;
+                     std::int64_t(g_latency.count()) == o.cycles && std::int64_t(g_compute.count()) == o.cycles;
 }
 
 void load_loop(int cpu, std::atomic<bool>& stop, std::vector<char>& a, std::vector<char>& b) {
@@ -203,9 +210,8 @@ nlohmann::json parse_cyclictest(const std::string& path) {
     }
     return double(max_us);
   };
-  return {{"ran", true}, {"count", total + overflow}, {"min", double(min_us)}, {"p50", q(0.5)},
-          {"p99", q(0.99)}, {"p99_9", q(0.999)}, {"max", double(max_us)}, {"overflow", overflow},
-          {"bin_us", 1.0}};
+  return {{"ran", true},       {"count", total + overflow}, {"min", double(min_us)}, {"p50", q(0.5)}, {"p99", q(0.99)},
+          {"p99_9", q(0.999)}, {"max", double(max_us)},     {"overflow", overflow},  {"bin_us", 1.0}};
 }
 
 }  // namespace
@@ -225,8 +231,9 @@ int main(int argc, char** argv) {
   app.add_option("--cyclictest", cyclictest, "cyclictest binary (rt-tests)");
   app.add_flag("--no-load", no_load, "do not run the load thread");
   app.add_flag("--no-cyclictest", no_cyclictest, "do not run cyclictest");
-  app.add_flag("--check", check,
-               "exit 1 unless: zero allocations (counter verified), exact bookkeeping, no step error, compute p99 < period/10");
+  app.add_flag(
+      "--check", check,
+      "exit 1 unless: zero allocations (counter verified), exact bookkeeping, no step error, compute p99 < period/10");
   CLI11_PARSE(app, argc, argv);
 
   const std::int64_t period_ns = std::int64_t(period_us) * 1000;
@@ -238,9 +245,21 @@ int main(int argc, char** argv) {
   pid_t ct_pid = -1;
   const std::string ct_out = (json_path.empty() ? std::string("rt-timing") : json_path) + ".cyclictest.txt";
   if (!no_cyclictest) {
-    std::vector<std::string> args = {cyclictest, "-m", "-q", "-t", "1", "-a", std::to_string(cpu),
-                                     "-p", std::to_string(priority - 1), "-i", std::to_string(period_us),
-                                     "-l", std::to_string(cycles), "-h", "20000"};
+    std::vector<std::string> args = {cyclictest,
+                                     "-m",
+                                     "-q",
+                                     "-t",
+                                     "1",
+                                     "-a",
+                                     std::to_string(cpu),
+                                     "-p",
+                                     std::to_string(priority - 1),
+                                     "-i",
+                                     std::to_string(period_us),
+                                     "-l",
+                                     std::to_string(cycles),
+                                     "-h",
+                                     "20000"};
     std::vector<char*> cargs;
     for (auto& s : args) cargs.push_back(s.data());
     cargs.push_back(nullptr);
@@ -284,9 +303,8 @@ int main(int argc, char** argv) {
       std::printf("  %-30s not run\n", name);
       return;
     }
-    std::printf("  %-30s min %8.1f  p50 %8.1f  p99 %8.1f  p99.9 %8.1f  max %8.1f us\n", name,
-                j["min"].get<double>(), j["p50"].get<double>(), j["p99"].get<double>(),
-                j["p99_9"].get<double>(), j["max"].get<double>());
+    std::printf("  %-30s min %8.1f  p50 %8.1f  p99 %8.1f  p99.9 %8.1f  max %8.1f us\n", name, j["min"].get<double>(),
+                j["p50"].get<double>(), j["p99"].get<double>(), j["p99_9"].get<double>(), j["max"].get<double>());
   };
   row("controller wake-up latency", lat);
   row("cyclictest latency (same CPU)", ct);
@@ -300,13 +318,22 @@ int main(int argc, char** argv) {
                       comp["p99"].get<double>() < period_us / 10.0;
   if (!json_path.empty()) {
     nlohmann::json j = {
-        {"config", {{"period_us", period_us}, {"cycles", cycles}, {"cpu", cpu}, {"priority", priority},
-                    {"load_cpu", no_load ? -1 : load_cpu}}},
+        {"config",
+         {{"period_us", period_us},
+          {"cycles", cycles},
+          {"cpu", cpu},
+          {"priority", priority},
+          {"load_cpu", no_load ? -1 : load_cpu}}},
         {"rt", {{"ok", o.rt.ok()}, {"failed_step", sidestep::hal::to_string(o.rt.failed)}, {"errno", o.rt.error}}},
-        {"controller", {{"wakeup_latency_us", lat}, {"compute_us", comp}, {"cycles", o.cycles},
-                        {"missed_periods", o.missed_periods}, {"step_errors", o.step_errors},
-                        {"allocations", o.allocations}, {"allocation_counter_verified", o.counter_works},
-                        {"bookkeeping_ok", o.bookkeeping_ok}}},
+        {"controller",
+         {{"wakeup_latency_us", lat},
+          {"compute_us", comp},
+          {"cycles", o.cycles},
+          {"missed_periods", o.missed_periods},
+          {"step_errors", o.step_errors},
+          {"allocations", o.allocations},
+          {"allocation_counter_verified", o.counter_works},
+          {"bookkeeping_ok", o.bookkeeping_ok}}},
         {"cyclictest_latency_us", ct},
         {"check_passed", passed}};
     std::ofstream(json_path) << j.dump(2) << "\n";

@@ -45,8 +45,10 @@ nlohmann::json scan_json(const Scan& s, const LegData<double>& seen) {
   if (d) {
     for (int i = 0; i < d->count; ++i) {
       const double r = range_m(*d, i);
-      if (std::isnan(r)) ranges.push_back(nullptr);
-      else ranges.push_back(r);
+      if (std::isnan(r))
+        ranges.push_back(nullptr);
+      else
+        ranges.push_back(r);
     }
   }
   j["ranges_m"] = std::move(ranges);
@@ -78,9 +80,9 @@ void print_text(const Scan& s, const LegData<double>& seen) {
   if (d) {
     for (int i = 0; i < d->count; ++i) no_echo += d->values[i] == 0;
   }
-  std::printf("scan %u telegram %u  %.2f Hz  %d points %.4f..%.4f deg  %d no echo  RSSI %s  people",
-              s.scan_counter, s.telegram_counter, s.scan_frequency_centihz / 100.0, d ? d->count : 0,
-              d ? angle_deg(*d, 0) : 0.0, d ? angle_deg(*d, d->count - 1) : 0.0, no_echo,
+  std::printf("scan %u telegram %u  %.2f Hz  %d points %.4f..%.4f deg  %d no echo  RSSI %s  people", s.scan_counter,
+              s.telegram_counter, s.scan_frequency_centihz / 100.0, d ? d->count : 0, d ? angle_deg(*d, 0) : 0.0,
+              d ? angle_deg(*d, d->count - 1) : 0.0, no_echo,
               s.rssi() ? (s.rssi()->bits == 8 ? "8-bit" : "16-bit") : "none");
   int n = 0;
   for (const auto& t : seen.tracker.tracks) {
@@ -106,8 +108,7 @@ int main(int argc, char** argv) {
   app.add_option("--cola", cola, "encoding: a (ASCII) or b (binary)")->check(CLI::IsMember({"a", "b"}));
   app.add_option("--count", count, "scans to print, 0 for until Ctrl-C")->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "one JSON object per scan");
-  app.add_option("--timeout", timeout_s, "seconds to wait for each reply and for scans")
-      ->check(CLI::PositiveNumber);
+  app.add_option("--timeout", timeout_s, "seconds to wait for each reply and for scans")->check(CLI::PositiveNumber);
   app.add_option("--password", password, "SetAccessMode level-3 password hash (hex)");
   CLI11_PARSE(app, argc, argv);
 
@@ -184,8 +185,10 @@ int main(int argc, char** argv) {
           perceive(perception, *people, std::span<const double>(ranges.data(), n), d->start_angle_1e4deg / 1e4,
                    d->step_1e4deg / 1e4, session->last_scan_ns());
         }
-        if (json) std::printf("%s\n", scan_json(s, *people).dump().c_str());
-        else print_text(s, *people);
+        if (json)
+          std::printf("%s\n", scan_json(s, *people).dump().c_str());
+        else
+          print_text(s, *people);
         std::fflush(stdout);
         ++printed;
         break;
@@ -210,11 +213,10 @@ int main(int argc, char** argv) {
   }
   session->stop();
   const auto& st = session->stats();
-  std::fprintf(stderr,
-               "sidestep-scan: %d scans; %llu missed, %llu parse errors, %llu checksum errors, %llu reconnects\n",
-               printed, static_cast<unsigned long long>(st.scans_missed),
-               static_cast<unsigned long long>(st.parse_errors),
-               static_cast<unsigned long long>(session->framing().checksum_errors),
-               static_cast<unsigned long long>(st.connects > 0 ? st.connects - 1 : 0));
+  std::fprintf(
+      stderr, "sidestep-scan: %d scans; %llu missed, %llu parse errors, %llu checksum errors, %llu reconnects\n",
+      printed, static_cast<unsigned long long>(st.scans_missed), static_cast<unsigned long long>(st.parse_errors),
+      static_cast<unsigned long long>(session->framing().checksum_errors),
+      static_cast<unsigned long long>(st.connects > 0 ? st.connects - 1 : 0));
   return 0;
 }

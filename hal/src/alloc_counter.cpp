@@ -64,7 +64,7 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::f
 // The sanitizer runtime's hook API (<sanitizer/allocator_interface.h>, which
 // gcc does not ship).
 extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, std::size_t),
-                                                          void (*)(const volatile void*));
+                                                         void (*)(const volatile void*));
 namespace {
 void malloc_hook(const volatile void*, std::size_t) { note(); }
 void free_hook(const volatile void*) {}

@@ -11,9 +11,7 @@ std::int64_t MonotonicClock::now_ns() const noexcept {
   return std::int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
-void MonotonicClock::sleep_until_ns(std::int64_t deadline_ns) const noexcept {
-  (void)hal::sleep_until_ns(deadline_ns);
-}
+void MonotonicClock::sleep_until_ns(std::int64_t deadline_ns) const noexcept { (void)hal::sleep_until_ns(deadline_ns); }
 
 const Clock& monotonic_clock() noexcept {
   static const MonotonicClock clock;

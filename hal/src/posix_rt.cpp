@@ -44,10 +44,14 @@ RtResult make_current_thread_rt(const RtConfig& c) noexcept {
 
 const char* to_string(RtStep step) noexcept {
   switch (step) {
-    case RtStep::none: return "none";
-    case RtStep::lock_memory: return "mlockall";
-    case RtStep::affinity: return "CPU affinity";
-    case RtStep::scheduler: return "SCHED_FIFO";
+    case RtStep::none:
+      return "none";
+    case RtStep::lock_memory:
+      return "mlockall";
+    case RtStep::affinity:
+      return "CPU affinity";
+    case RtStep::scheduler:
+      return "SCHED_FIFO";
   }
   return "?";
 }

@@ -62,15 +62,24 @@ void set_nonblocking(int fd) noexcept {
 
 speed_t baud_constant(int baud) noexcept {
   switch (baud) {
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    case 460800: return B460800;
-    case 921600: return B921600;
-    default: return B0;
+    case 9600:
+      return B9600;
+    case 19200:
+      return B19200;
+    case 38400:
+      return B38400;
+    case 57600:
+      return B57600;
+    case 115200:
+      return B115200;
+    case 230400:
+      return B230400;
+    case 460800:
+      return B460800;
+    case 921600:
+      return B921600;
+    default:
+      return B0;
   }
 }
 
@@ -78,13 +87,20 @@ speed_t baud_constant(int baud) noexcept {
 
 const char* to_string(IoStatus s) noexcept {
   switch (s) {
-    case IoStatus::ok: return "ok";
-    case IoStatus::timeout: return "timeout";
-    case IoStatus::closed: return "closed by peer";
-    case IoStatus::not_open: return "not open";
-    case IoStatus::refused: return "connection refused";
-    case IoStatus::unreachable: return "unreachable";
-    case IoStatus::error: return "system error";
+    case IoStatus::ok:
+      return "ok";
+    case IoStatus::timeout:
+      return "timeout";
+    case IoStatus::closed:
+      return "closed by peer";
+    case IoStatus::not_open:
+      return "not open";
+    case IoStatus::refused:
+      return "connection refused";
+    case IoStatus::unreachable:
+      return "unreachable";
+    case IoStatus::error:
+      return "system error";
   }
   return "?";
 }

@@ -35,10 +35,9 @@ KDL::Chain to_kdl(const Model& m) {
   KDL::Chain chain;
   for (int i = 0; i < 7; ++i) {
     const double al = m.chain.alpha_prev_rad(i);
-    chain.addSegment(KDL::Segment(KDL::Joint(KDL::Vector::Zero(), KDL::Vector(0, -std::sin(al), std::cos(al)),
-                                             KDL::Joint::RotAxis),
-                                  KDL::Frame(KDL::Rotation::RotX(al),
-                                             KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m(i)))));
+    chain.addSegment(
+        KDL::Segment(KDL::Joint(KDL::Vector::Zero(), KDL::Vector(0, -std::sin(al), std::cos(al)), KDL::Joint::RotAxis),
+                     KDL::Frame(KDL::Rotation::RotX(al), KDL::Rotation::RotX(al) * KDL::Vector(0, 0, m.chain.d_m(i)))));
   }
   const auto& t = m.chain.tool.p;
   chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), KDL::Frame(KDL::Vector(t.x(), t.y(), t.z()))));
@@ -84,8 +83,8 @@ const PairSet& pair_set() {
 
 void per_pair(benchmark::State& state, double max_diff) {
   // Seconds per pair (the report converts to ns).
-  state.counters["s_per_pair"] =
-      benchmark::Counter(double(state.iterations()) * kPairs, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["s_per_pair"] = benchmark::Counter(double(state.iterations()) * kPairs,
+                                                    benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["max_abs_diff_m"] = max_diff;
 }
 
@@ -248,7 +247,13 @@ void BM_Cycle_fcl_kdl(benchmark::State& state) {
         double d;
         V w1, w2;
         fcl::detail::capsuleCapsuleDistance(rs[k], rx[k], os[j], ox[j], &d, &w1, &w2);
-        if (d < best) { best = d; bk = k; bj = j; w1b = w1; w2b = w2; }
+        if (d < best) {
+          best = d;
+          bk = k;
+          bj = j;
+          w1b = w1;
+          w2b = w2;
+        }
       }
     }
     const V s = (w1b - w2b).normalized();

@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   CALLGRIND_START_INSTRUMENTATION;
   const auto status = sidestep::control_step(cm, st, data, in, obstacles, out);
   CALLGRIND_STOP_INSTRUMENTATION;
-  std::printf("%s: %d obstacles, status %d, d_min %.4f m, in safety zone %d\n", argv[1], n,
-              static_cast<int>(status), out.d_min_m, int(out.in_safety_zone));
+  std::printf("%s: %d obstacles, status %d, d_min %.4f m, in safety zone %d\n", argv[1], n, static_cast<int>(status),
+              out.d_min_m, int(out.in_safety_zone));
   return status == sidestep::StepStatus::ok ? 0 : 1;
 }

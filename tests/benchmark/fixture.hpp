@@ -73,7 +73,8 @@ void scene(Scene kind, int total, CapsuleSet<double, Cap>& out) {
   pose.head_top = base + V(0, 0, 1.65);
   pose.shoulder = {V(base + V(0, 0.2, 1.45)), V(base + V(0, -0.2, 1.45))};
   pose.elbow = {V(base + V(0, 0.25, 1.15)), V(base + V(-0.25, -0.2, 1.3))};
-  pose.hand = {V(base + V(0, 0.25, 0.9)), V(kind == Scene::all_far ? V(base + V(-0.5, -0.2, 1.2)) : V(kin.tcp.p + V(0.1, 0, 0)))};
+  pose.hand = {V(base + V(0, 0.25, 0.9)),
+               V(kind == Scene::all_far ? V(base + V(-0.5, -0.2, 1.2)) : V(kin.tcp.p + V(0.1, 0, 0)))};
   vel.hand[1] = V(-0.5, 0, 0);
   (void)human_capsules(pose, vel, HumanDimensions<double>{}, out);
   std::mt19937_64 rng(kSeed + static_cast<int>(kind));

@@ -14,23 +14,22 @@ namespace sidestep::testing {
 
 enum class PairKind : int {
   general = 0,
-  parallel,          ///< same direction, offset
+  parallel,  ///< same direction, offset
   anti_parallel,
-  nearly_parallel,   ///< 1e-9 rad apart
-  intersecting,      ///< axes cross at an interior point
+  nearly_parallel,  ///< 1e-9 rad apart
+  intersecting,     ///< axes cross at an interior point
   collinear_overlap,
-  zero_length_one,   ///< capsule 2 is a sphere
+  zero_length_one,  ///< capsule 2 is a sphere
   zero_length_both,
   large_coordinates,  ///< whole pair shifted 1e3 m away
-  touching,          ///< surfaces exactly in contact (distance 0)
+  touching,           ///< surfaces exactly in contact (distance 0)
   count
 };
 
 inline const char* kind_name(PairKind k) {
-  static const char* names[] = {"general",         "parallel",        "anti_parallel",
-                                "nearly_parallel", "intersecting",    "collinear_overlap",
-                                "zero_length_one", "zero_length_both", "large_coordinates",
-                                "touching"};
+  static const char* names[] = {"general",           "parallel",          "anti_parallel",   "nearly_parallel",
+                                "intersecting",      "collinear_overlap", "zero_length_one", "zero_length_both",
+                                "large_coordinates", "touching"};
   return names[static_cast<int>(k)];
 }
 
@@ -119,7 +118,8 @@ class CaseGenerator {
         p.c2 = {c, c, r2};
         break;
       }
-      case PairKind::count: break;
+      case PairKind::count:
+        break;
     }
     if (uni(0, 1) < 0.5) std::swap(p.c1.a, p.c1.b);  // endpoint order must not matter
     return p;
@@ -162,9 +162,17 @@ inline long double reference_distance(const Capsule<double>& c1, const Capsule<d
   LD f1 = g(x1), f2 = g(x2);
   for (int i = 0; i < 200; ++i) {
     if (f1 < f2) {
-      hi = x2; x2 = x1; f2 = f1; x1 = hi - phi * (hi - lo); f1 = g(x1);
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - phi * (hi - lo);
+      f1 = g(x1);
     } else {
-      lo = x1; x1 = x2; f1 = f2; x2 = lo + phi * (hi - lo); f2 = g(x2);
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + phi * (hi - lo);
+      f2 = g(x2);
     }
   }
   LD best = std::min({g(0), g(1), g((lo + hi) / 2)});

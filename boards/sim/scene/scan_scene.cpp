@@ -84,7 +84,7 @@ void render_scan(const Scene& scene, const ScannerMount<double>& mount, const Sc
 void add_person_legs(Scene& scene, double x_m, double y_m, double yaw_rad, double swing_m, double leg_radius_m,
                      double half_gap_m) {
   const double fx = std::cos(yaw_rad), fy = std::sin(yaw_rad);  // facing
-  const double lx = -fy, ly = fx;                                // left
+  const double lx = -fy, ly = fx;                               // left
   for (int side = -1; side <= 1; side += 2) {
     const double sw = side * swing_m;  // one forward, the other back
     scene.circles.push_back(

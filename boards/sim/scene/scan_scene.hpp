@@ -34,7 +34,7 @@ struct ScanGeometry {
   std::int32_t start_angle_1e4deg = -450000;  ///< TiM781: -45 deg .. 225 deg
   std::uint16_t step_1e4deg = 3333;           ///< 0.3333 deg
   std::uint16_t count = 811;
-  double max_range_m = 25.0;                  ///< beyond: no echo (raw 0)
+  double max_range_m = 25.0;  ///< beyond: no echo (raw 0)
   std::uint32_t scan_frequency_centihz = 1500;
 };
 

@@ -19,9 +19,7 @@ using Bytes = std::vector<std::uint8_t>;
 
 Bytes text(const char* s) { return Bytes(s, s + std::strlen(s)); }
 
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 /// The encoding of a connection, from its first frame start: 02 02 02 02
 /// is CoLa B, 02 and anything else CoLa A. False until enough bytes came.
@@ -108,8 +106,10 @@ bool Emulator::send_frame(hal::FdStream& out, Cola c, const Bytes& payload, bool
   Bytes frame(payload.size() + 9);
   frame.resize(frame_payload(c, payload, frame));
   if (corrupt) {
-    if (c == Cola::b) frame.back() ^= 0x5a;  // a wrong checksum
-    else if (frame.size() > 40) frame[frame.size() / 2] = 'G';  // not a hex digit
+    if (c == Cola::b)
+      frame.back() ^= 0x5a;  // a wrong checksum
+    else if (frame.size() > 40)
+      frame[frame.size() / 2] = 'G';  // not a hex digit
   }
   return send_framed(out, frame.data(), frame.size());
 }
@@ -137,8 +137,7 @@ bool Emulator::send_scan(hal::FdStream& out, Cola c, Scan s) {
   return ok;
 }
 
-void Emulator::answer(hal::FdStream& fd, Cola c, std::span<const std::uint8_t> p, bool& streaming,
-                      Cola& stream_cola) {
+void Emulator::answer(hal::FdStream& fd, Cola c, std::span<const std::uint8_t> p, bool& streaming, Cola& stream_cola) {
   Telegram t;
   if (!split_telegram(p, t)) return;
   const std::string name(t.name);

@@ -24,24 +24,24 @@
 namespace sidestep::drivers::sick_tim {
 
 struct EmulatorFaults {
-  int drop_after_scans = -1;       ///< close the connection after this many scans (first connection only)
-  int stall_after_scans = -1;      ///< then send nothing for stall_s (connection kept open)
+  int drop_after_scans = -1;   ///< close the connection after this many scans (first connection only)
+  int stall_after_scans = -1;  ///< then send nothing for stall_s (connection kept open)
   double stall_s = 0;
-  int corrupt_every = 0;           ///< corrupt every k-th scan: B flips the checksum, A breaks a token
-  std::size_t split_chunk = 0;     ///< send every frame in chunks of this many bytes
-  int garbage_every = 0;           ///< put 7 bytes of garbage before every k-th scan
-  std::vector<std::string> ignore; ///< request names left unanswered ("LMCstartmeas", ...)
-  bool reject_login = false;       ///< answer SetAccessMode with 0
-  bool stream_on_connect = false;  ///< stream without being asked (a scanner left streaming)
-  bool refuse = false;             ///< accept and close at once, every time
+  int corrupt_every = 0;            ///< corrupt every k-th scan: B flips the checksum, A breaks a token
+  std::size_t split_chunk = 0;      ///< send every frame in chunks of this many bytes
+  int garbage_every = 0;            ///< put 7 bytes of garbage before every k-th scan
+  std::vector<std::string> ignore;  ///< request names left unanswered ("LMCstartmeas", ...)
+  bool reject_login = false;        ///< answer SetAccessMode with 0
+  bool stream_on_connect = false;   ///< stream without being asked (a scanner left streaming)
+  bool refuse = false;              ///< accept and close at once, every time
 };
 
 struct EmulatorConfig {
   double rate_hz = 15.0;
-  bool manual = false;              ///< scans go out only through publish()
-  bool renumber = true;             ///< overwrite the counters and times of the scans it sends
-  Cola stream_cola_default = Cola::b; ///< encoding of scans when streaming starts without a request
-  std::vector<Scan> scans;          ///< cycled through when not manual (at least one unless manual)
+  bool manual = false;                 ///< scans go out only through publish()
+  bool renumber = true;                ///< overwrite the counters and times of the scans it sends
+  Cola stream_cola_default = Cola::b;  ///< encoding of scans when streaming starts without a request
+  std::vector<Scan> scans;             ///< cycled through when not manual (at least one unless manual)
   EmulatorFaults faults;
   std::uint32_t password = 0xF4724744;
 };

@@ -126,7 +126,7 @@ bool Deframer::next_a(std::span<const std::uint8_t>& payload) noexcept {
     }
     if (restart) continue;
     if (j >= tail_) return false;  // incomplete; wait for more
-    if (j == head_ + 1) {  // STX ETX: an empty frame
+    if (j == head_ + 1) {          // STX ETX: an empty frame
       ++stats_.bad_bytes;
       stats_.garbage_bytes += 2;
       head_ = j + 1;

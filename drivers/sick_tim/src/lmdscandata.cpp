@@ -286,17 +286,28 @@ double angle_deg(const Channel& c, int i) noexcept {
 
 const char* to_string(ParseError e) noexcept {
   switch (e) {
-    case ParseError::ok: return "ok";
-    case ParseError::not_scandata: return "not an LMDscandata telegram";
-    case ParseError::truncated: return "telegram ends inside a field";
-    case ParseError::trailing_data: return "data after the last block";
-    case ParseError::bad_token: return "malformed CoLa A token";
-    case ParseError::too_many_encoders: return "too many encoders";
-    case ParseError::too_many_channels: return "too many channels";
-    case ParseError::too_many_points: return "too many points in a channel";
-    case ParseError::bad_channel_name: return "bad channel name";
-    case ParseError::bad_block_flag: return "optional-block flag not 0 or 1";
-    case ParseError::bad_angle_step: return "angular step 0";
+    case ParseError::ok:
+      return "ok";
+    case ParseError::not_scandata:
+      return "not an LMDscandata telegram";
+    case ParseError::truncated:
+      return "telegram ends inside a field";
+    case ParseError::trailing_data:
+      return "data after the last block";
+    case ParseError::bad_token:
+      return "malformed CoLa A token";
+    case ParseError::too_many_encoders:
+      return "too many encoders";
+    case ParseError::too_many_channels:
+      return "too many channels";
+    case ParseError::too_many_points:
+      return "too many points in a channel";
+    case ParseError::bad_channel_name:
+      return "bad channel name";
+    case ParseError::bad_block_flag:
+      return "optional-block flag not 0 or 1";
+    case ParseError::bad_angle_step:
+      return "angular step 0";
   }
   return "?";
 }

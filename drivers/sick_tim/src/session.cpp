@@ -25,25 +25,38 @@ long first_value(Cola c, std::span<const std::uint8_t> args) noexcept {
 
 const char* to_string(State s) noexcept {
   switch (s) {
-    case State::disconnected: return "disconnected";
-    case State::configuring: return "configuring";
-    case State::streaming: return "streaming";
-    case State::stopped: return "stopped";
+    case State::disconnected:
+      return "disconnected";
+    case State::configuring:
+      return "configuring";
+    case State::streaming:
+      return "streaming";
+    case State::stopped:
+      return "stopped";
   }
   return "?";
 }
 
 const char* to_string(Event e) noexcept {
   switch (e) {
-    case Event::none: return "none";
-    case Event::connected: return "connected";
-    case Event::configured: return "configured";
-    case Event::scan: return "scan";
-    case Event::stale: return "stale";
-    case Event::reply_timeout: return "reply timeout";
-    case Event::rejected: return "rejected";
-    case Event::disconnected: return "disconnected";
-    case Event::connect_failed: return "connect failed";
+    case Event::none:
+      return "none";
+    case Event::connected:
+      return "connected";
+    case Event::configured:
+      return "configured";
+    case Event::scan:
+      return "scan";
+    case Event::stale:
+      return "stale";
+    case Event::reply_timeout:
+      return "reply timeout";
+    case Event::rejected:
+      return "rejected";
+    case Event::disconnected:
+      return "disconnected";
+    case Event::connect_failed:
+      return "connect failed";
   }
   return "?";
 }
@@ -55,7 +68,8 @@ Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clo
       reconnector_(hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns)),
       deframer_(cfg.cola) {
   const std::uint32_t cola_b = cfg.cola == Cola::b ? 1u : 0u;
-  steps_[nsteps_++] = {"sMN SetAccessMode", "sAN", "SetAccessMode", {Arg{cfg.access_level, 1}, Arg{cfg.password, 4}}, 2, 1};
+  steps_[nsteps_++] = {
+      "sMN SetAccessMode", "sAN", "SetAccessMode", {Arg{cfg.access_level, 1}, Arg{cfg.password, 4}}, 2, 1};
   steps_[nsteps_++] = {"sWN EIHstCola", "sWA", "EIHstCola", {Arg{cola_b, 1}, Arg{0, 0}}, 1, -1};
   steps_[nsteps_++] = {"sMN LMCstartmeas", "sAN", "LMCstartmeas", {}, 0, 0};
   steps_[nsteps_++] = {"sMN Run", "sAN", "Run", {}, 0, 1};

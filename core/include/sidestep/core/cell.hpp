@@ -72,15 +72,23 @@ struct CellConfig {
   S stop_resume_m = S(0.6);      ///< and resume above this
   S stop_ramp_s = S(0.2);        ///< speed override ramp, both ways (every stop)
   /// The person policy (see the header comment).
-  S person_speed_mps = S(1.6);   ///< how fast an unseen person may move (ISO 13855 walking speed)
+  S person_speed_mps = S(1.6);                     ///< how fast an unseen person may move (ISO 13855 walking speed)
   std::int64_t person_timeout_ns = 1'000'000'000;  ///< keep a lost person this long, then stop
   std::int64_t sensor_timeout_ns = 500'000'000;    ///< nothing fresh this long (nobody remembered): stop
-  bool trust_empty_scan = false;  ///< `empty` proves the area empty (a protective field)
+  bool trust_empty_scan = false;                   ///< `empty` proves the area empty (a protective field)
 };
 
 enum class CellField : unsigned char {
-  none, working_guard, guard_hysteresis, stop_separation, stop_resume, stop_ramp, person_speed,
-  person_timeout, sensor_timeout, path,
+  none,
+  working_guard,
+  guard_hysteresis,
+  stop_separation,
+  stop_resume,
+  stop_ramp,
+  person_speed,
+  person_timeout,
+  sensor_timeout,
+  path,
 };
 
 /// A configuration error of the cell: which field, and its value.
@@ -94,8 +102,8 @@ struct CellDiagnostic {
 
 template <typename S, int N>
 struct CellInput {
-  std::int64_t t_ns = 0;   ///< time now (ns), >= 0, never decreasing
-  std::int64_t dt_ns = 0;  ///< cycle period (ns), > 0
+  std::int64_t t_ns = 0;                     ///< time now (ns), >= 0, never decreasing
+  std::int64_t dt_ns = 0;                    ///< cycle period (ns), > 0
   VecN<S, N> q_rad = VecN<S, N>::Zero();     ///< measured joint positions
   VecN<S, N> qd_radps = VecN<S, N>::Zero();  ///< measured (or last commanded) joint speeds
   SensorReport report = SensorReport::no_data;
@@ -106,12 +114,12 @@ struct CellOutput {
   VecN<S, N> qd_cmd = VecN<S, N>::Zero();  ///< joint speeds to command (rad/s), after the override
   CellMode mode = CellMode::avoid;
   StopReason stop_reason = StopReason::none;
-  S override_ratio = S(1);   ///< the speed override applied (1: none, 0: stopped)
-  bool goal_held = false;    ///< the goal point waited this cycle
-  int segment = 0;           ///< the goal's segment during the cycle
+  S override_ratio = S(1);           ///< the speed override applied (1: none, 0: stopped)
+  bool goal_held = false;            ///< the goal point waited this cycle
+  int segment = 0;                   ///< the goal's segment during the cycle
   Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
   StepStatus status = StepStatus::ok;
-  StepOutput<S, N> law{};    ///< the law's values (d_min, closest pair, gamma, beta, ...)
+  StepOutput<S, N> law{};  ///< the law's values (d_min, closest pair, gamma, beta, ...)
   /// The person the law was given: fresh (age 0), remembered (age > 0,
   /// radii inflated by inflation_m) or none.
   bool person_remembered = false;
@@ -221,7 +229,7 @@ class CellController {
     // The goal point.
     if (avoid) {
       out.goal_held = (cfg_.hold_goal_in_safety_zone && ca && out.law.in_safety_zone) ||  // automotive algorithm
-                      (ca && !ca_segment) ||                                                 // guarded working segment
+                      (ca && !ca_segment) ||                                              // guarded working segment
                       out.status != StepStatus::ok;
     } else {
       out.goal_held = override_ < S(1);
@@ -246,8 +254,7 @@ class CellController {
 
  private:
   /// The person policy: fills obstacles_ and returns the stop it calls for.
-  StopReason resolve_person(const CellInput<S, N>& in, const ObstacleSet<S>& observed,
-                            CellOutput<S, N>& out) noexcept {
+  StopReason resolve_person(const CellInput<S, N>& in, const ObstacleSet<S>& observed, CellOutput<S, N>& out) noexcept {
     if (in.report != SensorReport::no_data) t_last_data_ns_ = in.t_ns;
     if (in.report == SensorReport::people && !observed.empty()) {
       obstacles_ = observed;

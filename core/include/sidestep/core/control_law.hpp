@@ -25,14 +25,14 @@ namespace sidestep {
 
 enum class StepStatus : unsigned char {
   ok = 0,
-  invalid_parameters,  ///< diag.param names the parameter
-  invalid_model,       ///< diag.model names what of the robot model is unusable
-  model_not_validated, ///< the ControllerModel was not made by ControllerModel::make
-  non_finite_input,    ///< diag.input and diag.element name the element
-  bad_time,            ///< dt <= 0, or t earlier than the last cycle (diag.time_ns)
-  bad_obstacle,        ///< obstacle capsule diag.obstacle is non-finite or out of range
-  bad_robot_capsule,   ///< robot capsule diag.robot_capsule came out non-finite or out of range
-  non_finite_result,   ///< numerical failure; the command was replaced by zero
+  invalid_parameters,   ///< diag.param names the parameter
+  invalid_model,        ///< diag.model names what of the robot model is unusable
+  model_not_validated,  ///< the ControllerModel was not made by ControllerModel::make
+  non_finite_input,     ///< diag.input and diag.element name the element
+  bad_time,             ///< dt <= 0, or t earlier than the last cycle (diag.time_ns)
+  bad_obstacle,         ///< obstacle capsule diag.obstacle is non-finite or out of range
+  bad_robot_capsule,    ///< robot capsule diag.robot_capsule came out non-finite or out of range
+  non_finite_result,    ///< numerical failure; the command was replaced by zero
 };
 
 /// Which input of a step failed.
@@ -57,11 +57,11 @@ struct Diagnostic {
   ParamId param = ParamId::none;        ///< invalid_parameters
   ModelField model = ModelField::none;  ///< invalid_model
   InputField input = InputField::none;  ///< non_finite_input, bad_time
-  int element = -1;        ///< joint, vector element or model capsule index
-  int robot_capsule = -1;  ///< bad_robot_capsule
-  int obstacle = -1;       ///< bad_obstacle
-  std::int64_t time_ns = 0;  ///< bad_time: the offending time or period
-  S value = S(0);          ///< the offending value, where there is one
+  int element = -1;                     ///< joint, vector element or model capsule index
+  int robot_capsule = -1;               ///< bad_robot_capsule
+  int obstacle = -1;                    ///< bad_obstacle
+  std::int64_t time_ns = 0;             ///< bad_time: the offending time or period
+  S value = S(0);                       ///< the offending value, where there is one
   [[nodiscard]] bool ok() const noexcept { return status == StepStatus::ok; }
 };
 
@@ -152,14 +152,14 @@ class ControllerModel {
 /// measured q, for boards and supervisors to read instead of recomputing.
 template <typename S, int N>
 struct ControllerData {
-  bool kinematics_valid = false;     ///< kin, robot and J_e_pos hold the last step's q
-  bool distance_valid = false;       ///< distance holds the last step's set distance
-  KinematicsData<S, N> kin{};        ///< every frame and the TCP (robot base frame)
-  RobotCapsuleSet<S> robot{};        ///< the robot's capsules in the world
+  bool kinematics_valid = false;                 ///< kin, robot and J_e_pos hold the last step's q
+  bool distance_valid = false;                   ///< distance holds the last step's set distance
+  KinematicsData<S, N> kin{};                    ///< every frame and the TCP (robot base frame)
+  RobotCapsuleSet<S> robot{};                    ///< the robot's capsules in the world
   SetDistance<S, kMaxRobotCapsules> distance{};  ///< robot capsules x obstacles
-  Mat3N<S, N> J_cp = Mat3N<S, N>::Zero();      ///< point Jacobian at the closest robot point (zero: no pair)
-  Mat3N<S, N> J_e_pos = Mat3N<S, N>::Zero();   ///< TCP positional Jacobian
-  Mat6N<S, N> J_e = Mat6N<S, N>::Zero();       ///< TCP geometric Jacobian (keep_orientation only)
+  Mat3N<S, N> J_cp = Mat3N<S, N>::Zero();        ///< point Jacobian at the closest robot point (zero: no pair)
+  Mat3N<S, N> J_e_pos = Mat3N<S, N>::Zero();     ///< TCP positional Jacobian
+  Mat6N<S, N> J_e = Mat6N<S, N>::Zero();         ///< TCP geometric Jacobian (keep_orientation only)
 };
 
 /// Nanoseconds to seconds in S. Durations only (differences of times):
@@ -228,8 +228,7 @@ template <typename S>
 
 /// Damped least squares: x = J^T (J J^T + lambda^2 I)^-1 v. |x| <= |v| / (2 lambda).
 template <typename S, int R, int N>
-void dls(const Eigen::Matrix<S, R, N>& J, const Eigen::Matrix<S, R, 1>& v, S lambda,
-         VecN<S, N>& x) noexcept {
+void dls(const Eigen::Matrix<S, R, N>& J, const Eigen::Matrix<S, R, 1>& v, S lambda, VecN<S, N>& x) noexcept {
   Eigen::Matrix<S, R, R> A;
   A.noalias() = J * J.transpose();
   A.diagonal().array() += lambda * lambda;
@@ -245,8 +244,8 @@ void dls(const Eigen::Matrix<S, R, N>& J, const Eigen::Matrix<S, R, 1>& v, S lam
 template <typename S>
 struct ControllerState {
   bool initialized = false;
-  bool avoidance_enabled = false;  ///< mode of the last cycle
-  std::int64_t t_switch_ns = 0;    ///< t0: time of the last controller switch
+  bool avoidance_enabled = false;   ///< mode of the last cycle
+  std::int64_t t_switch_ns = 0;     ///< t0: time of the last controller switch
   Vec3<S> psi_i = Vec3<S>::Zero();  ///< quasi-integral term (m/s)
   std::int64_t t_last_ns = 0;
   bool v_rel_valid = false;  ///< v_rel_filtered holds a value
@@ -258,12 +257,12 @@ struct ControllerState {
 
 template <typename S, int N>
 struct StepInput {
-  std::int64_t t_ns = 0;   ///< time now (ns), from the caller's clock; >= 0 and never decreasing
-  std::int64_t dt_ns = 0;  ///< cycle period (ns) used for the integral and the limits, > 0
-  VecN<S, N> q_rad = VecN<S, N>::Zero();      ///< measured joint positions
-  VecN<S, N> qd_radps = VecN<S, N>::Zero();   ///< measured (or last commanded) joint speeds
-  Vec3<S> goal_m = Vec3<S>::Zero();           ///< goal point p_g on the nominal path
-  Mat3<S> goal_R = Mat3<S>::Identity();       ///< goal orientation (keep_orientation only)
+  std::int64_t t_ns = 0;                     ///< time now (ns), from the caller's clock; >= 0 and never decreasing
+  std::int64_t dt_ns = 0;                    ///< cycle period (ns) used for the integral and the limits, > 0
+  VecN<S, N> q_rad = VecN<S, N>::Zero();     ///< measured joint positions
+  VecN<S, N> qd_radps = VecN<S, N>::Zero();  ///< measured (or last commanded) joint speeds
+  Vec3<S> goal_m = Vec3<S>::Zero();          ///< goal point p_g on the nominal path
+  Mat3<S> goal_R = Mat3<S>::Identity();      ///< goal orientation (keep_orientation only)
   /// Collision avoidance active (CA segment). Toggling it is a controller
   /// switch and restarts gamma. Off: pure attraction, no repulsion, beta = 1.
   bool avoidance_enabled = true;
@@ -280,22 +279,22 @@ struct StepOutput {
   Vec3<S> p_robot = Vec3<S>::Zero();     ///< closest point on the robot's surface (CP)
   Vec3<S> p_obstacle = Vec3<S>::Zero();  ///< closest point on the obstacle's surface
   Vec3<S> s = Vec3<S>::UnitZ();          ///< unit repulsion direction
-  S v_rel_mps = S(0);          ///< filtered (see v_rel_filter_tau_s); this drives d0 and v_rep2
-  S v_rel_raw_mps = S(0);      ///< (J_cp q_dot - v_human) . s before the filter
+  S v_rel_mps = S(0);                    ///< filtered (see v_rel_filter_tau_s); this drives d0 and v_rep2
+  S v_rel_raw_mps = S(0);                ///< (J_cp q_dot - v_human) . s before the filter
   S d0_m = S(0);
   S c = S(0);
   S v_rep1_mps = S(0);
   S v_rep2_mps = S(0);
   S gamma = S(0);
-  S v_rep_mod_mps = S(0);   ///< gamma * min(v_rep1 + v_rep2, v_rep_max)
+  S v_rep_mod_mps = S(0);  ///< gamma * min(v_rep1 + v_rep2, v_rep_max)
   S beta = S(1);
-  bool in_safety_zone = false;  ///< d_min - d_cr < d0: the integral is frozen
+  bool in_safety_zone = false;        ///< d_min - d_cr < d0: the integral is frozen
   Vec3<S> ee_m = Vec3<S>::Zero();     ///< TCP position
   Vec3<S> error_m = Vec3<S>::Zero();  ///< e = p_e - p_g
   Vec6<S> v_att = Vec6<S>::Zero();    ///< attraction twist (angular part zero unless keep_orientation)
   Vec3<S> v_cp_rep = Vec3<S>::Zero();
-  S speed_scale = S(1);       ///< uniform factor applied for the joint speed limits
-  int position_limited = 0;   ///< joints whose speed the position limits reduced
+  S speed_scale = S(1);      ///< uniform factor applied for the joint speed limits
+  int position_limited = 0;  ///< joints whose speed the position limits reduced
 };
 
 /// One controller cycle. Returns the status (also in out.diag). On any error

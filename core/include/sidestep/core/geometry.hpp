@@ -39,10 +39,10 @@ enum class DirectionSource : unsigned char {
 
 template <typename S>
 struct CapsuleDistance {
-  S distance = S(0);            ///< signed surface distance (m); < 0: penetration
-  S axis_distance = S(0);       ///< distance between the two axes (m), >= 0
-  S s = S(0);                   ///< parameter of p1 on capsule 1's axis, in [0, 1]
-  S t = S(0);                   ///< parameter of p2 on capsule 2's axis, in [0, 1]
+  S distance = S(0);             ///< signed surface distance (m); < 0: penetration
+  S axis_distance = S(0);        ///< distance between the two axes (m), >= 0
+  S s = S(0);                    ///< parameter of p1 on capsule 1's axis, in [0, 1]
+  S t = S(0);                    ///< parameter of p2 on capsule 2's axis, in [0, 1]
   Vec3<S> p1 = Vec3<S>::Zero();  ///< closest point on capsule 1's axis
   Vec3<S> p2 = Vec3<S>::Zero();  ///< closest point on capsule 2's axis
   /// Unit separation direction from capsule 2 towards capsule 1 ("robot point
@@ -81,8 +81,7 @@ namespace detail {
 /// Parameter in [0, 1] of the point of segment (o, o + dir) closest to x,
 /// where dd = dir.dot(dir). A zero-length segment gives 0.
 template <typename S>
-[[nodiscard]] S project_param(const Vec3<S>& x, const Vec3<S>& o, const Vec3<S>& dir,
-                              S dd) noexcept {
+[[nodiscard]] S project_param(const Vec3<S>& x, const Vec3<S>& o, const Vec3<S>& dir, S dd) noexcept {
   if (!(dd > S(0))) return S(0);
   return clamp01((x - o).dot(dir) / dd);
 }
@@ -152,8 +151,7 @@ template <typename S>
 namespace detail {
 /// The distance kernel for capsules already validated.
 template <typename S>
-void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2,
-                            CapsuleDistance<S>& out) noexcept {
+void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2, CapsuleDistance<S>& out) noexcept {
   const Vec3<S> u = c1.b - c1.a;
   const Vec3<S> v = c2.b - c2.a;
   const S uu = u.dot(u);
@@ -214,8 +212,7 @@ void capsule_distance_valid(const Capsule<S>& c1, const Capsule<S>& c2,
   const Vec3<S> centre_gap = S(0.5) * ((c1.a + c1.b) - (c2.a + c2.b));
   const bool has_u = u.cwiseAbs().maxCoeff() > S(0);
   const bool has_v = v.cwiseAbs().maxCoeff() > S(0);
-  const Vec3<S> n_unit = has_u && has_v ? Vec3<S>(detail::unit_of(u).cross(detail::unit_of(v)))
-                                        : Vec3<S>::Zero();
+  const Vec3<S> n_unit = has_u && has_v ? Vec3<S>(detail::unit_of(u).cross(detail::unit_of(v))) : Vec3<S>::Zero();
   // The axes span a plane only if their cross product is not lost in rounding.
   if (n_unit.norm() > S(64) * std::numeric_limits<S>::epsilon()) {
     out.direction = detail::orient(detail::unit_of(n_unit), centre_gap);
@@ -275,9 +272,7 @@ class CapsuleSet {
   [[nodiscard]] const Vec3<S>& vel_a(int i) const noexcept { return vel_a_[i]; }
   [[nodiscard]] const Vec3<S>& vel_b(int i) const noexcept { return vel_b_[i]; }
   /// Velocity of the axis point at parameter t (linear interpolation).
-  [[nodiscard]] Vec3<S> point_velocity(int i, S t) const noexcept {
-    return (S(1) - t) * vel_a_[i] + t * vel_b_[i];
-  }
+  [[nodiscard]] Vec3<S> point_velocity(int i, S t) const noexcept { return (S(1) - t) * vel_a_[i] + t * vel_b_[i]; }
 
  private:
   std::array<Capsule<S>, Capacity> items_{};
@@ -295,8 +290,8 @@ using ObstacleSet = CapsuleSet<S, kMaxObstacles>;
 /// Result of the minimum over a robot set x obstacle set.
 template <typename S, int RobotCapacity>
 struct SetDistance {
-  int robot_index = -1;     ///< closest robot capsule, -1 if either set is empty
-  int obstacle_index = -1;  ///< closest obstacle capsule
+  int robot_index = -1;          ///< closest robot capsule, -1 if either set is empty
+  int obstacle_index = -1;       ///< closest obstacle capsule
   CapsuleDistance<S> closest{};  ///< the pair result (capsule 1 = robot)
   /// Per robot capsule: its minimum distance over all obstacles (+inf if no
   /// obstacle) and which obstacle gives it.
@@ -341,8 +336,7 @@ template <typename S>
 /// all-pairs computation; the cost stays linear in the number of obstacles
 /// with a small constant when most of them are far.
 template <typename S, int RC, int OC>
-[[nodiscard]] DistanceStatus min_distance(const CapsuleSet<S, RC>& robot,
-                                          const CapsuleSet<S, OC>& obstacles,
+[[nodiscard]] DistanceStatus min_distance(const CapsuleSet<S, RC>& robot, const CapsuleSet<S, OC>& obstacles,
                                           SetDistance<S, RC>& out) noexcept {
   out.robot_index = -1;
   out.obstacle_index = -1;

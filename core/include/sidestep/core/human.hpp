@@ -48,13 +48,13 @@ template <typename S, int Cap>
   out.clear();
   bool ok = true;
   for (int side = 0; side < 2; ++side) {
-    ok = ok && out.push({pose.shoulder[side], pose.elbow[side], dims.upper_arm_radius_m},
-                        velocity.shoulder[side], velocity.elbow[side]);
-    ok = ok && out.push({pose.elbow[side], pose.hand[side], dims.forearm_radius_m},
-                        velocity.elbow[side], velocity.hand[side]);
+    ok = ok && out.push({pose.shoulder[side], pose.elbow[side], dims.upper_arm_radius_m}, velocity.shoulder[side],
+                        velocity.elbow[side]);
+    ok = ok && out.push({pose.elbow[side], pose.hand[side], dims.forearm_radius_m}, velocity.elbow[side],
+                        velocity.hand[side]);
   }
-  ok = ok && out.push({pose.torso_bottom, pose.head_top, dims.torso_radius_m},
-                      velocity.torso_bottom, velocity.head_top);
+  ok =
+      ok && out.push({pose.torso_bottom, pose.head_top, dims.torso_radius_m}, velocity.torso_bottom, velocity.head_top);
   return ok;
 }
 
@@ -68,7 +68,7 @@ struct HumanBodyDims {
   S shoulder_height_m = S(1.45);
   S shoulder_half_width_m = S(0.20);
   S upper_arm_m = S(0.30);
-  S forearm_m = S(0.33);              ///< elbow to hand centre
+  S forearm_m = S(0.33);  ///< elbow to hand centre
 };
 
 /// One arm's joint angles (rad).
@@ -90,8 +90,7 @@ struct HumanBodyPose {
 
 /// Key points of the body for a pose (the body frame: x forward, y left, z up).
 template <typename S>
-[[nodiscard]] HumanSkeleton<S> skeleton_from_pose(const HumanBodyDims<S>& d,
-                                                  const HumanBodyPose<S>& p) noexcept {
+[[nodiscard]] HumanSkeleton<S> skeleton_from_pose(const HumanBodyDims<S>& d, const HumanBodyPose<S>& p) noexcept {
   const S cy = std::cos(p.yaw_rad), sy = std::sin(p.yaw_rad);
   auto world = [&](const Vec3<S>& b) noexcept {
     return Vec3<S>(p.x_m + cy * b.x() - sy * b.y(), p.y_m + sy * b.x() + cy * b.y(), p.floor_z_m + b.z());
@@ -103,8 +102,8 @@ template <typename S>
     const S out = side == 0 ? S(1) : S(-1);  // the left arm's outside is +y
     const ArmAngles<S>& a = side == 0 ? p.left : p.right;
     const Vec3<S> shoulder(S(0), out * d.shoulder_half_width_m, d.shoulder_height_m);
-    const Vec3<S> u(std::sin(a.elevation) * std::cos(a.azimuth),
-                    out * std::sin(a.elevation) * std::sin(a.azimuth), -std::cos(a.elevation));
+    const Vec3<S> u(std::sin(a.elevation) * std::cos(a.azimuth), out * std::sin(a.elevation) * std::sin(a.azimuth),
+                    -std::cos(a.elevation));
     // The elbow bends about the horizontal axis across the upper arm (u x z);
     // for a vertical upper arm, about the body's -y.
     Vec3<S> axis = u.cross(Vec3<S>::UnitZ());

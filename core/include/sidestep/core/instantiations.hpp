@@ -13,18 +13,17 @@
   X(double, 7)                          \
   X(float, 7)
 
-#define SIDESTEP_DECLARE_CONFIG(EXTERN, S, N)                                                  \
-  EXTERN template DistanceStatus capsule_distance<S>(                  \
-      const Capsule<S>&, const Capsule<S>&, CapsuleDistance<S>&) noexcept;                     \
-  EXTERN template DistanceStatus min_distance<S, kMaxRobotCapsules,    \
-                                                                      kMaxObstacles>(          \
-      const CapsuleSet<S, kMaxRobotCapsules>&, const CapsuleSet<S, kMaxObstacles>&,            \
-      SetDistance<S, kMaxRobotCapsules>&) noexcept;                                            \
-  EXTERN template void forward_kinematics<S, N>(                                   \
-      const ChainModel<S, N>&, const VecN<S, N>&, KinematicsData<S, N>&) noexcept;             \
-  EXTERN template StepStatus control_step<S, N, kMaxObstacles>(        \
-      const ControllerModel<S, N>&, ControllerState<S>&, ControllerData<S, N>&,                \
-      const StepInput<S, N>&, const CapsuleSet<S, kMaxObstacles>&, StepOutput<S, N>&) noexcept;
+#define SIDESTEP_DECLARE_CONFIG(EXTERN, S, N)                                                           \
+  EXTERN template DistanceStatus capsule_distance<S>(const Capsule<S>&, const Capsule<S>&,              \
+                                                     CapsuleDistance<S>&) noexcept;                     \
+  EXTERN template DistanceStatus min_distance<S, kMaxRobotCapsules, kMaxObstacles>(                     \
+      const CapsuleSet<S, kMaxRobotCapsules>&, const CapsuleSet<S, kMaxObstacles>&,                     \
+      SetDistance<S, kMaxRobotCapsules>&) noexcept;                                                     \
+  EXTERN template void forward_kinematics<S, N>(const ChainModel<S, N>&, const VecN<S, N>&,             \
+                                                KinematicsData<S, N>&) noexcept;                        \
+  EXTERN template StepStatus control_step<S, N, kMaxObstacles>(                                         \
+      const ControllerModel<S, N>&, ControllerState<S>&, ControllerData<S, N>&, const StepInput<S, N>&, \
+      const CapsuleSet<S, kMaxObstacles>&, StepOutput<S, N>&) noexcept;
 
 #if !defined(SIDESTEP_NO_EXTERN_TEMPLATES) && !defined(SIDESTEP_INSTANTIATING)
 namespace sidestep {

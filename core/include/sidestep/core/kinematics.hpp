@@ -42,8 +42,8 @@ class ChainModel {
   std::array<S, N> alpha_prev_{};  ///< alpha_{i-1}
   std::array<S, N> cos_alpha_{};
   std::array<S, N> sin_alpha_{};
-  std::array<S, N> a_prev_{};      ///< a_{i-1}
-  std::array<S, N> d_{};           ///< d_i
+  std::array<S, N> a_prev_{};        ///< a_{i-1}
+  std::array<S, N> d_{};             ///< d_i
   std::array<S, N> theta_offset_{};  ///< theta_i, added to q_i
 };
 
@@ -58,7 +58,7 @@ struct KinematicsData {
 template <typename S>
 [[nodiscard]] Frame<S> mdh_transform(S ca, S sa, S a_prev, S ct, S st, S d) noexcept {
   Frame<S> f;
-  f.R << ct, -st, S(0),  //
+  f.R << ct, -st, S(0),       //
       st * ca, ct * ca, -sa,  //
       st * sa, ct * sa, ca;
   f.p << a_prev, -sa * d, ca * d;
@@ -66,8 +66,7 @@ template <typename S>
 }
 
 template <typename S, int N>
-void forward_kinematics(const ChainModel<S, N>& model, const VecN<S, N>& q,
-                        KinematicsData<S, N>& data) noexcept {
+void forward_kinematics(const ChainModel<S, N>& model, const VecN<S, N>& q, KinematicsData<S, N>& data) noexcept {
   data.frame[0] = model.base;
   for (int i = 0; i < N; ++i) {
     const S theta = q[i] + model.theta_offset_rad(i);
@@ -82,8 +81,7 @@ void forward_kinematics(const ChainModel<S, N>& model, const VecN<S, N>& q,
 /// `link` (0 = base .. N). Column i-1 (joint i) is z_i x (p - o_i) for
 /// i <= link and zero beyond: joints after the link do not move the point.
 template <typename S, int N>
-void point_jacobian(const KinematicsData<S, N>& data, int link, const Vec3<S>& p,
-                    Mat3N<S, N>& J) noexcept {
+void point_jacobian(const KinematicsData<S, N>& data, int link, const Vec3<S>& p, Mat3N<S, N>& J) noexcept {
   J.setZero();
   const int last = link < N ? link : N;
   for (int i = 1; i <= last; ++i) {

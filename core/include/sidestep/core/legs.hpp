@@ -63,8 +63,8 @@ struct ScanPoints {
 /// [min_range_m, max_range_m] are marked invalid. Returns the points kept
 /// (the rest of `ranges` beyond MaxPoints is ignored and counted out).
 template <typename S, int MaxPoints>
-int scan_to_points(std::span<const S> ranges, S start_deg, S step_deg, const ScannerMount<S>& mount,
-                   S min_range_m, S max_range_m, ScanPoints<S, MaxPoints>& out) noexcept {
+int scan_to_points(std::span<const S> ranges, S start_deg, S step_deg, const ScannerMount<S>& mount, S min_range_m,
+                   S max_range_m, ScanPoints<S, MaxPoints>& out) noexcept {
   const int count = ranges.size() < std::size_t(MaxPoints) ? int(ranges.size()) : MaxPoints;
   const int n = count;
   const S deg = S(3.14159265358979323846) / S(180);
@@ -86,22 +86,22 @@ int scan_to_points(std::span<const S> ranges, S start_deg, S step_deg, const Sca
 
 template <typename S>
 struct LegParams {
-  S jump_m = S(0.08);          ///< a range step larger than this between neighbours splits a cluster
-  int min_points = 3;          ///< fewer points: not a leg
-  S width_min_m = S(0.06);     ///< chord between the cluster's ends
+  S jump_m = S(0.08);       ///< a range step larger than this between neighbours splits a cluster
+  int min_points = 3;       ///< fewer points: not a leg
+  S width_min_m = S(0.06);  ///< chord between the cluster's ends
   S width_max_m = S(0.25);
   S fit_radius_min_m = S(0.03), fit_radius_max_m = S(0.10);  ///< circle fit of the points (a leg: 4-9 cm)
   S fit_rms_max_m = S(0.015);
   S chord_beam_cos_max = S(0.6);  ///< |cos| of the angle between the cluster's chord and the beam: a leg
                                   ///< faces the scanner; a surface seen at a grazing angle does not
-  S pair_max_m = S(0.60);      ///< two leg centres at most this far apart make a person
+  S pair_max_m = S(0.60);         ///< two leg centres at most this far apart make a person
 };
 
 template <typename S>
 struct LegCandidate {
   Vec2<S> c = Vec2<S>::Zero();  ///< centre of the leg, base frame
   S width_m = S(0);
-  S radius_m = S(0);            ///< of the circle fit
+  S radius_m = S(0);  ///< of the circle fit
 };
 
 /// Capacities of one scan's leg candidates and person observations.
@@ -115,7 +115,7 @@ struct CircleFit {
   bool ok = false;  ///< false: singular (collinear points) or not finite
   Vec2<S> centre = Vec2<S>::Zero();
   S radius_m = S(0);
-  S rms_m = S(0);   ///< RMS of the points' distances to the circle
+  S rms_m = S(0);  ///< RMS of the points' distances to the circle
 };
 
 /// Circle through points first..last in the least-squares sense (algebraic fit).
@@ -243,16 +243,16 @@ enum class TrackState : std::uint8_t {
 
 template <typename S>
 struct TrackerParams {
-  S alpha = S(0.5);         ///< position gain of the alpha-beta filter
-  S beta = S(0.2);          ///< velocity gain (x 1/dt)
-  S gate_m = S(0.6);        ///< an observation farther than this from a prediction is not that track's
-  int confirm_hits = 3;     ///< two-leg observations before a track is confirmed
-  std::int64_t stale_ns = 300'000'000;  ///< no update for this long: stale
-  std::int64_t lost_ns = 1'000'000'000; ///< no update for this long: dropped
-  S v_max_mps = S(3.0);     ///< velocity estimates are clamped to this (walking and running)
-  S one_leg_weight = S(0.6);  ///< confidence weight of a one-leg observation
-  S one_leg_alpha_scale = S(0.3);  ///< a lone leg is up to a stride from the person's centre: a weak
-                                   ///< position update, and none of the velocity
+  S alpha = S(0.5);                      ///< position gain of the alpha-beta filter
+  S beta = S(0.2);                       ///< velocity gain (x 1/dt)
+  S gate_m = S(0.6);                     ///< an observation farther than this from a prediction is not that track's
+  int confirm_hits = 3;                  ///< two-leg observations before a track is confirmed
+  std::int64_t stale_ns = 300'000'000;   ///< no update for this long: stale
+  std::int64_t lost_ns = 1'000'000'000;  ///< no update for this long: dropped
+  S v_max_mps = S(3.0);                  ///< velocity estimates are clamped to this (walking and running)
+  S one_leg_weight = S(0.6);             ///< confidence weight of a one-leg observation
+  S one_leg_alpha_scale = S(0.3);        ///< a lone leg is up to a stride from the person's centre: a weak
+                                         ///< position update, and none of the velocity
 };
 
 template <typename S>
@@ -261,8 +261,8 @@ struct Track {
   TrackState state = TrackState::free;
   Vec2<S> p = Vec2<S>::Zero(), v = Vec2<S>::Zero();
   S confidence = S(0);  ///< [0, 1]
-  int hits = 0;       ///< observations that updated it
-  int pair_hits = 0;  ///< of which with both legs
+  int hits = 0;         ///< observations that updated it
+  int pair_hits = 0;    ///< of which with both legs
   std::int64_t last_seen_ns = 0, last_t_ns = 0;
 };
 
@@ -305,8 +305,8 @@ void correct_track(const TrackerParams<S>& prm, Track<S>& k, const PersonObserva
 /// pair inside the gate), correct, age the rest, start tracks from
 /// unclaimed two-leg observations.
 template <typename S, int MaxTracks>
-void track_people(const TrackerParams<S>& prm, TrackerData<S, MaxTracks>& data, const PersonObservations<S>& obs,
-                  int n, std::int64_t t_ns) noexcept {
+void track_people(const TrackerParams<S>& prm, TrackerData<S, MaxTracks>& data, const PersonObservations<S>& obs, int n,
+                  std::int64_t t_ns) noexcept {
   constexpr int MaxObs = kMaxPersonObservations;
   auto& tracks = data.tracks;
   for (Track<S>& k : tracks) {

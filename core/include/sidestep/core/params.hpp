@@ -22,30 +22,30 @@ namespace sidestep {
 enum class ParamRange : std::uint8_t { nonneg, positive, fraction };
 
 // X(name, default, unit, range, description)
-#define SIDESTEP_AVOIDANCE_PARAMS(X)                                                              \
-  /* Repulsion (eq. v_rep1, d0, v_rep2, c) */                                                     \
+#define SIDESTEP_AVOIDANCE_PARAMS(X)                                                            \
+  /* Repulsion (eq. v_rep1, d0, v_rep2, c) */                                                   \
   X(d_cr_m, 0.03, "m", nonneg, "critical distance: the robot must not come closer")             \
   X(d1_m, 0.12, "m", positive, "minimum width of the influence band beyond d_cr")               \
-  X(c_v_s, 0.30, "s", nonneg, "growth of d0 with approach speed: d0 = d1 - c_v v_rel")         \
+  X(c_v_s, 0.30, "s", nonneg, "growth of d0 with approach speed: d0 = d1 - c_v v_rel")          \
   X(k1_mps, 0.05, "m/s", nonneg, "distance repulsion gain")                                     \
   X(k2, 1.0, "1", nonneg, "relative-velocity damping gain")                                     \
   X(l1_m, 0.10, "m", nonneg, "full damping below this d_min (l1 < l2)")                         \
-  X(l2_m, 0.47, "m", positive, "no damping above this d_min")                                    \
+  X(l2_m, 0.47, "m", positive, "no damping above this d_min")                                   \
   X(v_rep_max_mps, 0.8, "m/s", positive, "saturation of the repulsion speed (also below d_cr)") \
-  X(v_rel_filter_tau_s, 0.1, "s", nonneg, "time constant of the low-pass on v_rel (0: none)")  \
-  /* Reshaping (algorithm "Modified repulsion vector"): tau = v_max / (5 a_max) */                \
-  X(v_max_mps, 0.5, "m/s", positive, "max EEF curvilinear speed during avoidance")             \
-  X(a_max_mps2, 1.0, "m/s^2", positive, "max EEF curvilinear acceleration during avoidance")   \
-  /* Attraction (eq. v_e.att, psi_p, psi_i, beta) */                                              \
+  X(v_rel_filter_tau_s, 0.1, "s", nonneg, "time constant of the low-pass on v_rel (0: none)")   \
+  /* Reshaping (algorithm "Modified repulsion vector"): tau = v_max / (5 a_max) */              \
+  X(v_max_mps, 0.5, "m/s", positive, "max EEF curvilinear speed during avoidance")              \
+  X(a_max_mps2, 1.0, "m/s^2", positive, "max EEF curvilinear acceleration during avoidance")    \
+  /* Attraction (eq. v_e.att, psi_p, psi_i, beta) */                                            \
   X(k_p_per_s, 4.0, "1/s", nonneg, "proportional gain K_p")                                     \
   X(k_i_per_s2, 4.0, "1/s^2", nonneg, "quasi-integral gain K_i")                                \
   X(v_att_max_mps, 0.5, "m/s", positive, "cap on |v_e.att| (not in the paper)")                 \
   X(k_o_per_s, 2.0, "1/s", nonneg, "orientation gain when keep_orientation")                    \
-  /* Damped least squares */                                                                      \
-  X(lambda_m, 0.05, "m", positive, "damping constant lambda of DLS (Buss 2004)")               \
-  /* Joint limits */                                                                              \
-  X(joint_speed_fraction, 1.0, "1", fraction, "command at most this fraction of qd_max")       \
-  X(q_limit_margin_rad, 0.035, "rad", nonneg, "stay this far inside the position limits")      \
+  /* Damped least squares */                                                                    \
+  X(lambda_m, 0.05, "m", positive, "damping constant lambda of DLS (Buss 2004)")                \
+  /* Joint limits */                                                                            \
+  X(joint_speed_fraction, 1.0, "1", fraction, "command at most this fraction of qd_max")        \
+  X(q_limit_margin_rad, 0.035, "rad", nonneg, "stay this far inside the position limits")       \
   X(q_limit_band_rad, 0.2, "rad", positive, "speed towards a limit fades to 0 over this band")
 
 /// One parameter of the law, by name. `none` is no parameter (a diagnostic
@@ -54,7 +54,7 @@ enum class ParamId : std::uint8_t {
 #define SIDESTEP_PARAM_ID(name, def, unit, range, doc) name,
   SIDESTEP_AVOIDANCE_PARAMS(SIDESTEP_PARAM_ID)
 #undef SIDESTEP_PARAM_ID
-  none,
+      none,
 };
 inline constexpr int kParamCount = static_cast<int>(ParamId::none);
 
@@ -95,16 +95,16 @@ struct AvoidanceParams {
   [[nodiscard]] S& operator[](ParamId id) noexcept {
     switch (id) {
 #define SIDESTEP_PARAM_CASE(name, def, unit, range, doc) \
-  case ParamId::name: return name;
+  case ParamId::name:                                    \
+    return name;
       SIDESTEP_AVOIDANCE_PARAMS(SIDESTEP_PARAM_CASE)
 #undef SIDESTEP_PARAM_CASE
-      case ParamId::none: break;
+      case ParamId::none:
+        break;
     }
     return d_cr_m;  // unreachable for a valid id
   }
-  [[nodiscard]] S operator[](ParamId id) const noexcept {
-    return const_cast<AvoidanceParams&>(*this)[id];
-  }
+  [[nodiscard]] S operator[](ParamId id) const noexcept { return const_cast<AvoidanceParams&>(*this)[id]; }
 };
 
 /// True if v lies in the range (and is finite).
@@ -112,9 +112,12 @@ template <typename S>
 [[nodiscard]] constexpr bool in_range(ParamRange r, S v) noexcept {
   if (!std::isfinite(v)) return false;
   switch (r) {
-    case ParamRange::nonneg: return v >= S(0);
-    case ParamRange::positive: return v > S(0);
-    case ParamRange::fraction: return v > S(0) && v <= S(1);
+    case ParamRange::nonneg:
+      return v >= S(0);
+    case ParamRange::positive:
+      return v > S(0);
+    case ParamRange::fraction:
+      return v > S(0) && v <= S(1);
   }
   return false;
 }

@@ -64,8 +64,8 @@ class Path {
       // or half turn, nor a zero one.
       const S ra = (seg.start_m - seg.centre_m).norm(), rb = (seg.end_m - seg.centre_m).norm();
       const S angle = seg.arc_angle_rad();
-      if (!all_finite(seg.centre_m) || !(ra > S(1e-3)) || std::abs(ra - rb) > S(1e-3) ||
-          !(angle > S(1e-3)) || !(angle < S(3.14159265358979323846) - S(1e-3))) {
+      if (!all_finite(seg.centre_m) || !(ra > S(1e-3)) || std::abs(ra - rb) > S(1e-3) || !(angle > S(1e-3)) ||
+          !(angle < S(3.14159265358979323846) - S(1e-3))) {
         return PathStatus::invalid_segment;
       }
     }

@@ -49,20 +49,23 @@ void place_robot_capsules(const RobotModel<S, N>& model, const KinematicsData<S,
 // --- KUKA LBR iiwa -----------------------------------------------------------
 
 enum class IiwaFlange : unsigned char {
-  none,                    ///< 0 m
-  media_flange_electric,   ///< 0.035 m
-  media_flange_pneumatic,  ///< 0.035 m
+  none,                          ///< 0 m
+  media_flange_electric,         ///< 0.035 m
+  media_flange_pneumatic,        ///< 0.035 m
   media_flange_io_pneumatic,     ///< 0.035 m
   media_flange_touch_pneumatic,  ///< 0.061 m
 };
 
 [[nodiscard]] constexpr double flange_height_m(IiwaFlange f) noexcept {
   switch (f) {
-    case IiwaFlange::none: return 0.0;
+    case IiwaFlange::none:
+      return 0.0;
     case IiwaFlange::media_flange_electric:
     case IiwaFlange::media_flange_pneumatic:
-    case IiwaFlange::media_flange_io_pneumatic: return 0.035;
-    case IiwaFlange::media_flange_touch_pneumatic: return 0.061;
+    case IiwaFlange::media_flange_io_pneumatic:
+      return 0.035;
+    case IiwaFlange::media_flange_touch_pneumatic:
+      return 0.061;
   }
   return 0.0;
 }
@@ -74,8 +77,8 @@ enum class IiwaVariant : unsigned char { lbr_iiwa_7_r800, lbr_iiwa_14_r820 };
 /// belongs in the critical distance d_cr, not here.
 template <typename S>
 struct IiwaCapsuleRadii {
-  S upper_arm_m = S(0.12);  ///< R1: shoulder (frame 2) to elbow (frame 4)
-  S forearm_m = S(0.11);    ///< R2: elbow to wrist (frame 6)
+  S upper_arm_m = S(0.12);   ///< R1: shoulder (frame 2) to elbow (frame 4)
+  S forearm_m = S(0.11);     ///< R2: elbow to wrist (frame 6)
   S wrist_tool_m = S(0.10);  ///< R3: wrist to TCP, covers the tool
 };
 
@@ -87,16 +90,14 @@ struct IiwaCapsuleRadii {
 ///   R2 on link 5: (0,0,-d5) .. (0,0,0), elbow to wrist
 ///   R3 on link 7: (0,0,-d7) .. tool.p, wrist to TCP
 template <typename S>
-[[nodiscard]] RobotModel<S, 7> make_iiwa(IiwaVariant variant, IiwaFlange flange,
-                                         const Frame<S>& tool = Frame<S>{},
+[[nodiscard]] RobotModel<S, 7> make_iiwa(IiwaVariant variant, IiwaFlange flange, const Frame<S>& tool = Frame<S>{},
                                          const IiwaCapsuleRadii<S>& radii = {}) noexcept {
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
   constexpr double kHalfPi = 3.14159265358979323846 / 2.0;
   const bool big = variant == IiwaVariant::lbr_iiwa_14_r820;
   RobotModel<S, 7> m;
   const double alpha[7] = {0.0, -kHalfPi, kHalfPi, kHalfPi, -kHalfPi, -kHalfPi, kHalfPi};
-  const double d[7] = {big ? 0.360 : 0.340, 0.0, big ? 0.420 : 0.400, 0.0, 0.400, 0.0,
-                       0.126 + flange_height_m(flange)};
+  const double d[7] = {big ? 0.360 : 0.340, 0.0, big ? 0.420 : 0.400, 0.0, 0.400, 0.0, 0.126 + flange_height_m(flange)};
   const double qmax_deg[7] = {170, 120, 170, 120, 170, 120, 175};
   const double v7_deg[7] = {98, 98, 100, 130, 140, 180, 180};
   const double v14_deg[7] = {85, 85, 100, 75, 130, 135, 135};

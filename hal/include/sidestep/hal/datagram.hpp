@@ -41,13 +41,13 @@ class Datagram {
 
 /// A CAN (or CAN FD) frame.
 struct CanFrame {
-  std::uint32_t id = 0;        ///< 11-bit, or 29-bit with `extended`
+  std::uint32_t id = 0;  ///< 11-bit, or 29-bit with `extended`
   bool extended = false;
-  bool remote = false;         ///< RTR
-  bool fd = false;             ///< CAN FD (up to 64 data bytes)
-  std::uint8_t size = 0;       ///< data bytes used
+  bool remote = false;    ///< RTR
+  bool fd = false;        ///< CAN FD (up to 64 data bytes)
+  std::uint8_t size = 0;  ///< data bytes used
   std::array<std::uint8_t, 64> data{};
-  std::int64_t t_ns = 0;       ///< receive time
+  std::int64_t t_ns = 0;  ///< receive time
 };
 
 enum class BusState : std::uint8_t { active, warning, passive, bus_off };

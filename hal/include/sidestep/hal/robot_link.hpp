@@ -23,17 +23,17 @@ enum class RobotLinkState : std::uint8_t {
 
 enum class RobotLinkStatus : std::uint8_t {
   ok,
-  not_ready,      ///< the link is not in a state for this call
-  stale,          ///< no new measurement since the last read
-  rejected,       ///< the command was refused before it left (non-finite, out of limits)
-  io_error,       ///< the transport failed
+  not_ready,  ///< the link is not in a state for this call
+  stale,      ///< no new measurement since the last read
+  rejected,   ///< the command was refused before it left (non-finite, out of limits)
+  io_error,   ///< the transport failed
 };
 
 /// The measured state of an N-joint robot.
 template <int N>
 struct RobotState {
-  std::int64_t t_ns = 0;         ///< when it was measured (board clock)
-  std::uint64_t sequence = 0;    ///< increases with every new measurement
+  std::int64_t t_ns = 0;              ///< when it was measured (board clock)
+  std::uint64_t sequence = 0;         ///< increases with every new measurement
   std::array<double, N> q_rad{};      ///< measured joint positions
   std::array<double, N> qd_radps{};   ///< measured (or estimated) joint speeds
   std::array<double, N> q_cmd_rad{};  ///< the last command the robot took (its echo)

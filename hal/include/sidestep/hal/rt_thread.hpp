@@ -4,9 +4,9 @@
 namespace sidestep::hal {
 
 struct RtConfig {
-  int cpu = 1;            ///< pin to this CPU; -1: leave the affinity alone
-  int priority = 80;      ///< SCHED_FIFO priority, 1..99; 0: stay SCHED_OTHER
-  bool lock_memory = true;  ///< mlockall(MCL_CURRENT | MCL_FUTURE)
+  int cpu = 1;                            ///< pin to this CPU; -1: leave the affinity alone
+  int priority = 80;                      ///< SCHED_FIFO priority, 1..99; 0: stay SCHED_OTHER
+  bool lock_memory = true;                ///< mlockall(MCL_CURRENT | MCL_FUTURE)
   int prefault_stack_bytes = 256 * 1024;  ///< touch this much stack up front
 };
 

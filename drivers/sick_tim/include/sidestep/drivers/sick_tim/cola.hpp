@@ -17,13 +17,13 @@ enum class Cola : std::uint8_t { a, b };
 
 /// Everything the deframer threw away, by kind. Bytes are counted once.
 struct DeframerStats {
-  std::uint64_t frames = 0;             ///< complete, valid frames delivered
-  std::uint64_t garbage_bytes = 0;      ///< bytes outside any frame (skipped while resynchronising)
-  std::uint64_t checksum_errors = 0;    ///< CoLa B: XOR byte did not match
-  std::uint64_t bad_length = 0;         ///< CoLa B: length 0 or above the limit
-  std::uint64_t oversize = 0;           ///< CoLa A: no ETX within the limit
-  std::uint64_t truncated = 0;          ///< CoLa A: a new STX before the ETX
-  std::uint64_t bad_bytes = 0;          ///< CoLa A: a control byte inside a frame
+  std::uint64_t frames = 0;           ///< complete, valid frames delivered
+  std::uint64_t garbage_bytes = 0;    ///< bytes outside any frame (skipped while resynchronising)
+  std::uint64_t checksum_errors = 0;  ///< CoLa B: XOR byte did not match
+  std::uint64_t bad_length = 0;       ///< CoLa B: length 0 or above the limit
+  std::uint64_t oversize = 0;         ///< CoLa A: no ETX within the limit
+  std::uint64_t truncated = 0;        ///< CoLa A: a new STX before the ETX
+  std::uint64_t bad_bytes = 0;        ///< CoLa A: a control byte inside a frame
   [[nodiscard]] std::uint64_t errors() const noexcept {
     return checksum_errors + bad_length + oversize + truncated + bad_bytes;
   }

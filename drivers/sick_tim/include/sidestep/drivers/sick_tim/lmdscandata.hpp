@@ -16,16 +16,16 @@
 
 namespace sidestep::drivers::sick_tim {
 
-inline constexpr int kMaxPoints = 2048;     ///< per channel (LMS511: 1141; TiM781: 811)
-inline constexpr int kMaxChannels16 = 5;    ///< DIST1..2, RSSI1..2, ANGL1 ...
+inline constexpr int kMaxPoints = 2048;   ///< per channel (LMS511: 1141; TiM781: 811)
+inline constexpr int kMaxChannels16 = 5;  ///< DIST1..2, RSSI1..2, ANGL1 ...
 inline constexpr int kMaxChannels8 = 5;
 inline constexpr int kMaxEncoders = 4;
-inline constexpr int kMaxText = 32;         ///< device name / comment bytes kept
+inline constexpr int kMaxText = 32;  ///< device name / comment bytes kept
 
 struct Channel {
-  std::array<char, 6> name{};   ///< "DIST1", "RSSI1", ... NUL-terminated
-  std::uint8_t bits = 16;       ///< 16 or 8
-  float scale = 1.0f;           ///< raw -> value: raw * scale + offset (DIST: mm, so x 0.001 for m)
+  std::array<char, 6> name{};  ///< "DIST1", "RSSI1", ... NUL-terminated
+  std::uint8_t bits = 16;      ///< 16 or 8
+  float scale = 1.0f;          ///< raw -> value: raw * scale + offset (DIST: mm, so x 0.001 for m)
   float offset = 0.0f;
   std::int32_t start_angle_1e4deg = 0;  ///< as on the wire (not rotated)
   std::uint16_t step_1e4deg = 0;
@@ -92,16 +92,16 @@ template <typename T>
 
 enum class ParseError : std::uint8_t {
   ok,
-  not_scandata,       ///< not "sSN LMDscandata" / "sRA LMDscandata"
-  truncated,          ///< the telegram ends inside a field
-  trailing_data,      ///< bytes (B) or tokens (A) left after the last block
-  bad_token,          ///< CoLa A: a token is not hex, or too long for its field
+  not_scandata,   ///< not "sSN LMDscandata" / "sRA LMDscandata"
+  truncated,      ///< the telegram ends inside a field
+  trailing_data,  ///< bytes (B) or tokens (A) left after the last block
+  bad_token,      ///< CoLa A: a token is not hex, or too long for its field
   too_many_encoders,
   too_many_channels,
   too_many_points,
-  bad_channel_name,   ///< not five printable characters
-  bad_block_flag,     ///< an optional-block flag other than 0 or 1
-  bad_angle_step,     ///< step 0 with more than one point
+  bad_channel_name,  ///< not five printable characters
+  bad_block_flag,    ///< an optional-block flag other than 0 or 1
+  bad_angle_step,    ///< step 0 with more than one point
 };
 
 [[nodiscard]] const char* to_string(ParseError e) noexcept;

@@ -20,16 +20,16 @@ namespace sidestep::drivers::sick_tim {
 
 /// Where to connect is the stream's business (TcpClient::set_target).
 struct SessionConfig {
-  Cola cola = Cola::b;                      ///< the encoding to talk (and to select with EIHstCola)
-  std::uint8_t access_level = 3;            ///< SetAccessMode level (3: authorised client)
-  std::uint32_t password = 0xF4724744;      ///< the level-3 password hash of TiM5xx
+  Cola cola = Cola::b;                  ///< the encoding to talk (and to select with EIHstCola)
+  std::uint8_t access_level = 3;        ///< SetAccessMode level (3: authorised client)
+  std::uint32_t password = 0xF4724744;  ///< the level-3 password hash of TiM5xx
   std::int64_t connect_timeout_ns = 1'000'000'000;
-  std::int64_t reply_timeout_ns = 1'000'000'000;   ///< per start-up request
-  std::int64_t stale_after_ns = 250'000'000;       ///< no scan for this long: stale (15 Hz: ~4 periods)
-  std::int64_t reconnect_after_ns = 2'000'000'000; ///< no scan for this long while streaming: reconnect
+  std::int64_t reply_timeout_ns = 1'000'000'000;    ///< per start-up request
+  std::int64_t stale_after_ns = 250'000'000;        ///< no scan for this long: stale (15 Hz: ~4 periods)
+  std::int64_t reconnect_after_ns = 2'000'000'000;  ///< no scan for this long while streaming: reconnect
   std::int64_t backoff_initial_ns = 100'000'000;
   std::int64_t backoff_max_ns = 2'000'000'000;
-  bool stream = true;                       ///< false: configure only, then poll with request_scan()
+  bool stream = true;  ///< false: configure only, then poll with request_scan()
 };
 
 enum class State : std::uint8_t {
@@ -44,13 +44,13 @@ enum class State : std::uint8_t {
 enum class Event : std::uint8_t {
   none,
   connected,
-  configured,       ///< the start-up sequence finished (some requests may have timed out)
-  scan,             ///< a new scan is in scan()
-  stale,            ///< no scan for stale_after_ns since the last one (once per gap; stale() is also true before the first scan)
-  reply_timeout,    ///< a start-up request went unanswered; moving on (a warning)
-  rejected,         ///< the scanner answered a start-up request with an error: see last_error()
-  disconnected,     ///< the connection dropped or was dropped (stall, error); reconnecting
-  connect_failed,   ///< an attempt failed; see last_io()
+  configured,  ///< the start-up sequence finished (some requests may have timed out)
+  scan,        ///< a new scan is in scan()
+  stale,  ///< no scan for stale_after_ns since the last one (once per gap; stale() is also true before the first scan)
+  reply_timeout,   ///< a start-up request went unanswered; moving on (a warning)
+  rejected,        ///< the scanner answered a start-up request with an error: see last_error()
+  disconnected,    ///< the connection dropped or was dropped (stall, error); reconnecting
+  connect_failed,  ///< an attempt failed; see last_io()
 };
 
 [[nodiscard]] const char* to_string(Event e) noexcept;
@@ -97,12 +97,12 @@ class Session {
 
  private:
   struct Step {
-    const char* command;       ///< e.g. "sMN SetAccessMode"
-    const char* reply_type;    ///< e.g. "sAN"
-    const char* reply_name;    ///< e.g. "SetAccessMode"
+    const char* command;     ///< e.g. "sMN SetAccessMode"
+    const char* reply_type;  ///< e.g. "sAN"
+    const char* reply_name;  ///< e.g. "SetAccessMode"
     std::array<Arg, 2> args;
     std::uint8_t nargs;
-    int expect;                ///< required first reply value, or -1: any
+    int expect;  ///< required first reply value, or -1: any
   };
   [[nodiscard]] Event try_connect(std::int64_t now) noexcept;
   [[nodiscard]] bool send(const Step& s) noexcept;

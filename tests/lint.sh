@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Format and static checks on the C++ files a change touches: every C++
+# file added or changed since the commit that adopted .clang-format (or
+# since SIDESTEP_LINT_BASE), plus untracked ones, must be clang-format clean
+# (.clang-format); those that are in build/host-release/compile_commands.json
+# must pass clang-tidy (.clang-tidy, warnings are errors). Called by
+# tests/run.sh after the host-release build; run by hand the same way:
+#   bash tests/lint.sh              (the changed files)
+#   SIDESTEP_LINT_BASE=HEAD~3 bash tests/lint.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+db=build/host-release/compile_commands.json
+base=${SIDESTEP_LINT_BASE:-$(git log --diff-filter=A --format=%H -- .clang-format 2>/dev/null | tail -1)}
+if [ -z "$base" ]; then
+  echo "lint: no git history to compare with; checking every tracked C++ file"
+  mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h' 2>/dev/null || find core hal drivers boards tests fuzz -name '*.[ch]pp')
+else
+  mapfile -t files < <({ git diff --name-only --diff-filter=ACMR "$base" -- '*.cpp' '*.hpp' '*.h';
+                         git ls-files --others --exclude-standard -- '*.cpp' '*.hpp' '*.h'; } | sort -u)
+fi
+echo "lint: ${#files[@]} changed C++ file(s) since ${base:-the start}"
+((${#files[@]} == 0)) && { echo "lint: nothing to check"; exit 0; }
+
+status=0
+for f in "${files[@]}"; do
+  [ -f "$f" ] || continue
+  if ! clang-format-14 --dry-run -Werror "$f" 2>/dev/null; then
+    echo "lint: $f is not clang-format clean (clang-format-14 -i $f)"
+    status=1
+  fi
+done
+
+tidy=()
+for f in "${files[@]}"; do
+  case "$f" in *.cpp) [ -f "$db" ] && grep -q "\"file\": \"$(pwd)/$f\"" "$db" && tidy+=("$f") ;; esac
+done
+echo "lint: clang-tidy on ${#tidy[@]} translation unit(s)"
+if ((${#tidy[@]} > 0)); then
+  if ! printf '%s\n' "${tidy[@]}" | xargs -P "$(nproc)" -n 1 clang-tidy-14 -p build/host-release --quiet; then
+    echo "lint: clang-tidy found problems (above)"
+    status=1
+  fi
+fi
+if ((status == 0)); then echo "lint: clean"; fi
+exit "$status"
