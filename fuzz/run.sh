@@ -9,9 +9,11 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 source tests/deps.sh
 sidestep_install_deps
+targets=(capsule_distance control_step cola_a_deframer cola_b_deframer lmdscandata)
 cmake --preset fuzz >/dev/null
-cmake --build --preset fuzz -j "$(nproc)"
-for target in capsule_distance control_step cola_a_deframer cola_b_deframer lmdscandata; do
+# Only the fuzz targets (the preset would also build the boards).
+cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
+for target in "${targets[@]}"; do
   work=build/fuzz-corpus/${target}
   mkdir -p "$work"
   log=build/fuzz/${target}.log

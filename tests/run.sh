@@ -27,7 +27,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
 done
 echo "=== benchmarks: build, and one short pass so they keep working"
 cmake --preset bench >/dev/null
-cmake --build --preset bench -j "${jobs}"
+cmake --build --preset bench -j "${jobs}" --target bench_core cycle_once
 build/bench/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
 build/bench/tests/benchmark/cycle_once near_human 32
 

@@ -14,7 +14,7 @@ reps=10
 min_time=0.5
 if [ "${1:-}" = "--quick" ]; then reps=3; min_time=0.1; fi
 cmake --preset bench >/dev/null
-cmake --build --preset bench -j "$(nproc)" >/dev/null
+cmake --build --preset bench -j "$(nproc)" --target bench_core cycle_once >/dev/null
 out=build/results
 mkdir -p "$out"
 echo "=== Google Benchmark (${reps} repetitions)"

@@ -1,5 +1,5 @@
 // sidestep core: the shipped configurations (float and double, 7 joints, the
-// default obstacle capacity) are compiled once, in core/src/instantiate.cpp,
+// default obstacle capacity) are compiled once, in core/src/instantiate_*.cpp,
 // with the core's own flags. Define SIDESTEP_NO_EXTERN_TEMPLATES to compile
 // them in the including translation unit instead (the no-heap test does, so
 // that its allocation traps see every line of the core).
