@@ -73,7 +73,8 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
   Scene scene;
   const double swing = std::min(0.25, 0.35 * speed) * std::sin(2 * 3.14159265358979323846 * walked_m_ / 1.4);
   const double heading = speed > 0.05 ? std::atan2(truth_velocity.y(), truth_velocity.x()) : truth.yaw_rad;
-  add_person_legs(scene, truth.x_m, truth.y_m, heading, swing);
+  const bool occluded = t >= setup_.occluded_from_s && t < setup_.occluded_until_s;
+  if (!occluded) add_person_legs(scene, truth.x_m, truth.y_m, heading, swing);
   if (setup_.table_legs) {
     for (const double sx : {-1.0, 1.0}) {
       for (const double sy : {-1.0, 1.0}) {

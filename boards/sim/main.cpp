@@ -59,6 +59,11 @@ int main(int argc, char** argv) {
                  "emulator on loopback, read by the real driver and the leg perception)")
       ->check(CLI::IsMember({"truth", "laser"}))
       ->capture_default_str();
+  std::vector<double> occlude;
+  app.add_option("--occlude", occlude,
+                 "laser path: the person is hidden from the scanner from FROM to TO seconds (an occlusion; "
+                 "the cell's person policy keeps them)")
+      ->expected(2);
   app.add_flag("--no-plots", no_plots, "do not call the plotting script");
   app.add_flag("--quiet", quiet, "print only errors and the result line");
   CLI11_PARSE(app, argc, argv);
@@ -86,6 +91,14 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (!occlude.empty()) {
+    if (human_source != "laser" || !(occlude[1] > occlude[0])) {
+      std::fprintf(stderr, "sidestep-sim: --occlude FROM TO needs --human-source laser and TO > FROM\n");
+      return 2;
+    }
+    scenario->laser.occluded_from_s = occlude[0];
+    scenario->laser.occluded_until_s = occlude[1];
+  }
   if (runs > 0 && human_source == "laser") {
     std::fprintf(stderr, "sidestep-sim: --human-source laser runs single scenarios, not campaigns\n");
     return 2;

@@ -37,6 +37,8 @@ struct LaserSetup {
   bool table_legs = true;  ///< the robot table's four legs (5 cm) are in the scene
   double table_half_x_m = 0.30, table_half_y_m = 0.40;
   double noise_m = 0.01;  ///< half-width of the (seeded) range noise
+  /// An occlusion: from..until (s) the person's legs are not in the scans.
+  double occluded_from_s = -1, occluded_until_s = -1;
 };
 
 struct Scenario {

@@ -49,6 +49,27 @@ foreach(scenario config1-y config2 config3)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
   set_tests_properties(sim.${scenario}.laser PROPERTIES LABELS sim)
 endforeach()
+# Unknown is not empty, in the loop: the person is hidden from the scanner
+# from 2 s to 5 s while reaching over the card. The core's person policy
+# keeps them (inflated), then stops the cell, and resumes when they are seen
+# again: criteria pass. The negative control trusts empty scans after 40 ms
+# (nobody seen means nobody there, the old board behaviour) and touches the
+# hand.
+add_test(NAME sim.config3.laser_occluded_person_is_kept
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25 -DEXPECT=pass
+                 "-DARGS=--human-source;laser;--occlude;2.0;5.0" -DPERSON_POLICY=1
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-occluded
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/../scenarios/config3.yaml config3_text)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/config3-trusting.yaml
+     "${config3_text}person_policy: {timeout_s: 0.04, trust_empty_scan: true}\n")
+add_test(NAME sim.config3.laser_occluded_trusting_empty_fails
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config3-trusting.yaml -DRATE=25
+                 -DEXPECT=fail "-DARGS=--human-source;laser;--occlude;2.0;5.0"
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-trusting
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config3.laser_occluded_person_is_kept sim.config3.laser_occluded_trusting_empty_fails
+                     PROPERTIES LABELS sim)
 # A malformed scenario is refused with the file and the field named.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml "name: bad\npath:\n  - {type: spline, to: [0, 0, 0], speed_mps: 1}\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
 add_test(NAME sim.bad_scenario_is_refused

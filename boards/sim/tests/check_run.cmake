@@ -1,6 +1,7 @@
 # ctest driver: run sidestep-sim on one scenario, then assert from its
 # summary.json. Inputs: SIM, SCENARIO, RATE, OUT, EXPECT (pass|fail), ARGS
-# (extra sim arguments, ;-separated).
+# (extra sim arguments, ;-separated), PERSON_POLICY (set: the run must have
+# kept a remembered person and stopped for a lost one).
 file(REMOVE_RECURSE "${OUT}")
 execute_process(COMMAND ${SIM} --scenario ${SCENARIO} --rate ${RATE} --out ${OUT} --no-plots --quiet ${ARGS}
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -26,6 +27,15 @@ if(EXPECT STREQUAL "pass")
 else()
   if(passed OR nfailed EQUAL 0 OR rc EQUAL 0)
     message(FATAL_ERROR "expected the criteria to fail: ${json}")
+  endif()
+endif()
+# The person policy was exercised: cycles on a remembered person, and a stop.
+if(DEFINED PERSON_POLICY)
+  string(JSON remembered GET "${json}" steps_person_remembered)
+  string(JSON stopped GET "${json}" steps_person_stop)
+  message(STATUS "person policy: ${remembered} cycles remembered, ${stopped} cycles stopped")
+  if(NOT remembered GREATER 0 OR NOT stopped GREATER 0)
+    message(FATAL_ERROR "the person policy did not act: ${json}")
   endif()
 endif()
 # The laser path (--human-source laser): every scan went through the driver
