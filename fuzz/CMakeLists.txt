@@ -30,6 +30,7 @@ foreach(target cola_a_deframer cola_b_deframer lmdscandata)
     ${PROJECT_SOURCE_DIR}/drivers/sick_tim/src/lmdscandata.cpp)
   target_include_directories(fuzz_${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                                      ${PROJECT_SOURCE_DIR}/drivers/sick_tim/include)
+  target_link_libraries(fuzz_${target} PRIVATE sidestep::drivers_common)  # header only: the hex codec
   target_compile_options(fuzz_${target} PRIVATE
     -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
