@@ -32,6 +32,7 @@ add_subdirectory(hal)
 add_subdirectory(drivers)
 add_subdirectory(boards/timing)
 add_subdirectory(boards/tools)
+add_subdirectory(boards/common)
 add_subdirectory(boards/sim)  # on a cross build: only the scan scene renderer
 
 if(SIDESTEP_BUILD_EXAMPLES)

@@ -1,10 +1,7 @@
 name: config1-xy
 description: "paper configuration 1: inclined forearm, path in the plane z = 0.25 from (0.38, -0.26) to (0.8, 0.3)"
-rate_hz: 25
 duration_s: 12
-robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [-30, 50, 0, -70, 0, 60, 0]}
-path:
-  - {type: line, from: [0.38, -0.26, 0.25], to: [0.80, 0.30, 0.25], speed_mps: 0.20, avoidance: true}
+board: paper-c1-plane-xy              # boards/cells/paper-c1-plane-xy.yaml: robot, path, cell logic
 human:
   # The robot stands on a 0.85 m table; the person stands beyond the line's far
   # side, the straight right arm inclined down towards it, the hand 8 cm short of it.

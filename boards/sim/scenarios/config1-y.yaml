@@ -1,10 +1,7 @@
 name: config1-y
 description: "paper configuration 1: line along y at 0.26 m/s, a forearm along x across the path"
-rate_hz: 25
 duration_s: 10
-robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [-35, 35, 0, -75, 0, 70, 0]}
-path:
-  - {type: line, from: [0.7, -0.40, 0.842], to: [0.7, 0.50, 0.842], speed_mps: 0.26, avoidance: true}
+board: paper-c1-line-y              # boards/cells/paper-c1-line-y.yaml: robot, path, cell logic
 human:
   # The robot stands on a 0.65 m table; the person faces it (-x) with the
   # right forearm held horizontally along x, 12 cm below the path, the hand

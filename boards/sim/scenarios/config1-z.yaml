@@ -1,10 +1,7 @@
 name: config1-z
 description: "paper configuration 1: path along -z from 0.9 to 0.2 m, a forearm along x in the way"
-rate_hz: 25
 duration_s: 12
-robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
-path:
-  - {type: line, from: [0.7, 0.0, 0.90], to: [0.7, 0.0, 0.20], speed_mps: 0.20, avoidance: true}
+board: paper-c1-line-z              # boards/cells/paper-c1-line-z.yaml: robot, path, cell logic
 human:
   # The robot stands on a 0.65 m table; the person faces it (-x) with the
   # right forearm horizontal along x at 0.62 m, the hand 8 cm short of the line.

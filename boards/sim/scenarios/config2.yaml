@@ -1,10 +1,7 @@
 name: config2
 description: "paper configuration 2: the robot holds its home pose; a person walks in from the side and leaves"
-rate_hz: 25
 duration_s: 12
-robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
-path:
-  - {type: line, from: [0.50, 0.0, 0.60], to: [0.50, 0.0, 0.60], speed_mps: 0.1, avoidance: true}
+board: paper-c2-home              # boards/cells/paper-c2-home.yaml: robot, path, cell logic
 human:
   floor_z_m: -0.85
   keyframes:

@@ -1,16 +1,7 @@
 name: config3
 description: "paper configuration 3: door card; CA on segments 1 and 3, off on segment 2 (clip insertion); a co-worker places a sticker with a back-and-forth hand"
-rate_hz: 25
 duration_s: 20
-robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [-35, 40, 0, -80, 0, 60, 0]}
-path:
-  # 1: from home down to the first clip (collision avoidance on)
-  - {type: line, from: [0.45, -0.35, 0.70], to: [0.62, -0.05, 0.50], speed_mps: 0.20, avoidance: true}
-  # 2: clip insertion along the card's curved edge, reduced speed (collision avoidance off)
-  - {type: arc, to: [0.77, 0.10, 0.50], centre: [0.62, 0.10, 0.50], speed_mps: 0.05, avoidance: false}
-  # 3: back up and away (collision avoidance on)
-  - {type: line, to: [0.45, 0.35, 0.70], speed_mps: 0.20, avoidance: true}
-hold_goal_in_safety_zone: true   # the paper's automotive algorithm
+board: paper-c3-door-card              # boards/cells/paper-c3-door-card.yaml: robot, path, cell logic
 human:
   # The co-worker walks in while the robot is on segment 1, reaches over the
   # card to the sticker spot beside it, moves the hand back and forth, holds

@@ -3,6 +3,16 @@
 # and a 200-run randomised campaign per rate has no contact and >= 95 %
 # completion.
 set(sim $<TARGET_FILE:sidestep-sim>)
+# A variant of a shipped scenario whose board file gets extra keys: writes
+# OUT-board.yaml (the board plus EXTRA) and OUT.yaml (the scenario, pointing
+# at it) into the build folder.
+function(scenario_variant out scenario board extra)
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/../scenarios/${scenario}.yaml text)
+  file(READ ${PROJECT_SOURCE_DIR}/boards/cells/${board}.yaml board_text)
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${out}-board.yaml "${board_text}${extra}\n")
+  string(REPLACE "board: ${board}" "board: ${CMAKE_CURRENT_BINARY_DIR}/${out}-board.yaml" text "${text}")
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${out}.yaml "${text}")
+endfunction()
 foreach(scenario config1-y config1-z config1-xy config2 config3)
   foreach(rate 25 1000)
     add_test(NAME sim.${scenario}.${rate}Hz
@@ -60,9 +70,7 @@ add_test(NAME sim.config3.laser_occluded_person_is_kept
                  "-DARGS=--human-source;laser;--occlude;2.0;5.0" -DPERSON_POLICY=1
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-occluded
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/../scenarios/config3.yaml config3_text)
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/config3-trusting.yaml
-     "${config3_text}person_policy: {timeout_s: 0.04, trust_empty_scan: true}\n")
+scenario_variant(config3-trusting config3 paper-c3-door-card "person_policy: {timeout_s: 0.04, trust_empty_scan: true}")
 add_test(NAME sim.config3.laser_occluded_trusting_empty_fails
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config3-trusting.yaml -DRATE=25
                  -DEXPECT=fail "-DARGS=--human-source;laser;--occlude;2.0;5.0"
@@ -71,13 +79,30 @@ add_test(NAME sim.config3.laser_occluded_trusting_empty_fails
 set_tests_properties(sim.config3.laser_occluded_person_is_kept sim.config3.laser_occluded_trusting_empty_fails
                      PROPERTIES LABELS sim)
 # A malformed scenario is refused with the file and the field named.
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml "name: bad\npath:\n  - {type: spline, to: [0, 0, 0], speed_mps: 1}\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml "name: bad\nboard:\n  path:\n    - {type: spline, to: [0, 0, 0], speed_mps: 1}\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
 add_test(NAME sim.bad_scenario_is_refused
          COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/bad)
 set_tests_properties(sim.bad_scenario_is_refused sim.config1-y.zero_repulsion_fails sim.config3.stop_baseline_is_touched
                      PROPERTIES LABELS sim)
 set_tests_properties(sim.bad_scenario_is_refused PROPERTIES
-                     PASS_REGULAR_EXPRESSION "bad.yaml: path\\[0\\].type: 'spline' \\(line or arc\\)")
+                     PASS_REGULAR_EXPRESSION "bad.yaml: board.path\\[0\\].type: 'spline' \\(line or arc\\)")
+# A misspelt key is refused, never silently a default; so is a missing board
+# file, and a board file's own error names that file and the field.
+scenario_variant(config3-misspelt config3 paper-c3-door-card "person_polcy: {timeout_s: 2}")
+add_test(NAME sim.misspelt_board_key_is_refused
+         COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/config3-misspelt.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/misspelt)
+set_tests_properties(sim.misspelt_board_key_is_refused PROPERTIES LABELS sim
+                     PASS_REGULAR_EXPRESSION "config3-misspelt-board.yaml: person_polcy: unknown key")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/no-board.yaml "name: nb\nboard: no-such-cell\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
+add_test(NAME sim.unknown_board_is_refused
+         COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/no-board.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/nb)
+set_tests_properties(sim.unknown_board_is_refused PROPERTIES LABELS sim
+                     PASS_REGULAR_EXPRESSION "no-board.yaml: board: no board 'no-such-cell'")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/old-style.yaml "name: old\nboard: paper-c1-line-y\npath: []\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")
+add_test(NAME sim.cell_keys_in_a_scenario_are_refused
+         COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/old-style.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/old)
+set_tests_properties(sim.cell_keys_in_a_scenario_are_refused PROPERTIES LABELS sim
+                     PASS_REGULAR_EXPRESSION "old-style.yaml: path: unknown key \\(the cell's keys")
 add_test(NAME sim.config3.deterministic
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=1000
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/determinism
@@ -92,8 +117,7 @@ set_tests_properties(sim.config3.laser_deterministic PROPERTIES LABELS sim)
 # The controller really runs on the laser estimate: with the scanner turned
 # away (the person in its 90 deg blind sector), nobody is seen, the robot
 # does not avoid, and config1-y's criteria fail.
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/../scenarios/config1-y.yaml blind)
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/config1-y-blind-laser.yaml "${blind}\nlaser: {yaw_deg: 180}\n")
+scenario_variant(config1-y-blind-laser config1-y paper-c1-line-y "laser: {yaw_deg: 180}")
 add_test(NAME sim.config1-y.blind_laser_fails
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config1-y-blind-laser.yaml
                  -DRATE=25 -DEXPECT=fail "-DARGS=--human-source;laser"

@@ -1,0 +1,7 @@
+# The cell of scenario config1-z (boards/sim/scenarios/config1-z.yaml): robot, start pose,
+# path and the cell logic. Format: docs/scenarios.md ("Board files").
+name: paper-c1-line-z
+rate_hz: 25
+robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
+path:
+  - {type: line, from: [0.7, 0.0, 0.90], to: [0.7, 0.0, 0.20], speed_mps: 0.20, avoidance: true}

@@ -1,0 +1,7 @@
+# The cell of scenario config2 (boards/sim/scenarios/config2.yaml): robot, start pose,
+# path and the cell logic. Format: docs/scenarios.md ("Board files").
+name: paper-c2-home
+rate_hz: 25
+robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
+path:
+  - {type: line, from: [0.50, 0.0, 0.60], to: [0.50, 0.0, 0.60], speed_mps: 0.1, avoidance: true}

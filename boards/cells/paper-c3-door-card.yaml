@@ -1,0 +1,13 @@
+# The cell of scenario config3 (boards/sim/scenarios/config3.yaml): robot, start pose,
+# path and the cell logic. Format: docs/scenarios.md ("Board files").
+name: paper-c3-door-card
+rate_hz: 25
+robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [-35, 40, 0, -80, 0, 60, 0]}
+path:
+  # 1: from home down to the first clip (collision avoidance on)
+  - {type: line, from: [0.45, -0.35, 0.70], to: [0.62, -0.05, 0.50], speed_mps: 0.20, avoidance: true}
+  # 2: clip insertion along the card's curved edge, reduced speed (collision avoidance off)
+  - {type: arc, to: [0.77, 0.10, 0.50], centre: [0.62, 0.10, 0.50], speed_mps: 0.05, avoidance: false}
+  # 3: back up and away (collision avoidance on)
+  - {type: line, to: [0.45, 0.35, 0.70], speed_mps: 0.20, avoidance: true}
+hold_goal_in_safety_zone: true   # the paper's automotive algorithm

@@ -1,0 +1,75 @@
+// boards/common: a board description, the data of one cell. What describes
+// the cell (robot, tool, start pose, gains, the nominal path, the cell's
+// logic and its person policy, the laser scanner's mount) is here; what
+// describes a test (the human's script, criteria, duration) is the
+// scenario's (boards/sim/scenario.hpp), which names or embeds a board.
+//
+// One schema and one loader (yaml-cpp), with errors that name the file and
+// the field, for sidestep-sim and the coming industrial-PC cell. Board files
+// live in boards/cells/ (format in docs/scenarios.md). Units: m, s, rad
+// (degrees only where the key says _deg); robot base frame.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sidestep/core/sidestep.hpp"
+
+namespace YAML {
+class Node;
+}
+
+namespace sidestep::boards {
+
+using V3 = Eigen::Vector3d;
+
+/// The cell's laser scanner (used with --human-source laser). The last
+/// three groups describe the simulated scene, not the scanner.
+struct LaserSetup {
+  double x_m = 0.45, y_m = 0.0;        ///< robot base frame
+  double height_above_floor_m = 0.30;  ///< scan plane: shin height
+  double yaw_rad = 0.0;                ///< the scanner's forward axis
+  double rate_hz = 15.0;
+  bool cola_a = false;     ///< CoLa A instead of B on the link
+  bool table_legs = true;  ///< simulation: the robot table's four legs (5 cm) are in the scene
+  double table_half_x_m = 0.30, table_half_y_m = 0.40;
+  double noise_m = 0.01;  ///< simulation: half-width of the (seeded) range noise
+  /// Simulation: an occlusion, from..until (s) the person's legs are not in the scans.
+  double occluded_from_s = -1, occluded_until_s = -1;
+};
+
+struct Board {
+  std::string board_name;    ///< the board's `name`
+  std::string board_source;  ///< its file, or "embedded"
+  double rate_hz = 25;       ///< control rate (DirectServo 25 Hz; FRI up to 1 kHz)
+  IiwaVariant variant = IiwaVariant::lbr_iiwa_7_r800;
+  IiwaFlange flange = IiwaFlange::media_flange_electric;
+  V3 tool_m = V3(0, 0, 0.10);                        ///< TCP in the flange frame
+  VecN<double, 7> q0_rad = VecN<double, 7>::Zero();  ///< start pose (jogged to the path's start)
+  AvoidanceParams<double> params{};
+  std::vector<PathSegment<double>> path;
+  /// The cell's logic (core/cell.hpp): the automotive goal hold, the
+  /// working-segment guard, the stop strategy's separation and ramp, and
+  /// the person policy. The strategy itself is chosen per run.
+  CellConfig<double> cell{};
+  LaserSetup laser{};
+};
+
+/// Reads the board keys of `node` into `out` (defaults where a key is
+/// absent). `where` prefixes every field name in errors ("" for a board
+/// file, "board." for one embedded in a scenario). False and a message
+/// naming the field on any error.
+[[nodiscard]] bool parse_board(const YAML::Node& node, const std::string& where, Board& out, std::string& error);
+
+/// Loads a board file: NAME (boards/cells/NAME.yaml) or a path. On error
+/// returns nullopt and a message naming the file and the field.
+[[nodiscard]] std::optional<Board> load_board(const std::string& name_or_path, std::string& error);
+
+/// The folder of the shipped board files.
+[[nodiscard]] std::string cells_dir();
+
+/// Sets one AvoidanceParams field by name ("k1_mps", 0). False if unknown.
+[[nodiscard]] bool set_param(AvoidanceParams<double>& p, const std::string& name, double value);
+
+}  // namespace sidestep::boards
