@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "sidestep/drivers/hex.hpp"
 #include "sidestep/drivers/sick_tim/cola.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "support/test_data.hpp"

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "sidestep/drivers/hex.hpp"
 #include "sidestep/drivers/sick_tim/cola.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "support/test_data.hpp"
@@ -33,7 +34,8 @@ std::vector<nlohmann::json> read_jsonl(const std::string& path) {
 }
 
 float float_from_hex(const std::string& h) {
-  const auto bits = static_cast<std::uint32_t>(std::stoul(h, nullptr, 16));
+  std::uint32_t bits = 0;
+  EXPECT_TRUE(sidestep::drivers::parse_hex(h, bits)) << h;
   float f;
   std::memcpy(&f, &bits, 4);
   return f;
