@@ -1,16 +1,25 @@
 #!/usr/bin/env bash
 # Format and static checks on the C++ files a change touches: every C++
-# file added or changed since the commit that adopted .clang-format (or
-# since SIDESTEP_LINT_BASE), plus untracked ones, must be clang-format clean
-# (.clang-format); those that are in build/host-release/compile_commands.json
-# must pass clang-tidy (.clang-tidy, warnings are errors). Called by
+# file added or changed since the base, plus untracked ones, must be
+# clang-format clean (.clang-format); those that are in
+# build/host-release/compile_commands.json must pass clang-tidy
+# (.clang-tidy, warnings are errors). The base is
+# SIDESTEP_LINT_BASE if set, else the newest commit older than 12 hours
+# (what a session submits is younger), but never older than the commit
+# that adopted .clang-format. Called by
 # tests/run.sh after the host-release build; run by hand the same way:
 #   bash tests/lint.sh              (the changed files)
 #   SIDESTEP_LINT_BASE=HEAD~3 bash tests/lint.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 db=build/host-release/compile_commands.json
-base=${SIDESTEP_LINT_BASE:-$(git log --diff-filter=A --format=%H -- .clang-format 2>/dev/null | tail -1)}
+adopted=$(git log --diff-filter=A --format=%H -- .clang-format 2>/dev/null | tail -1)
+recent=$(git rev-list -1 --before='12 hours ago' HEAD 2>/dev/null || true)
+base=${SIDESTEP_LINT_BASE:-$adopted}
+if [ -z "${SIDESTEP_LINT_BASE:-}" ] && [ -n "$recent" ] && [ -n "$adopted" ] &&
+   git merge-base --is-ancestor "$adopted" "$recent" 2>/dev/null; then
+  base=$recent
+fi
 if [ -z "$base" ]; then
   echo "lint: no git history to compare with; checking every tracked C++ file"
   mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h' 2>/dev/null || find core hal drivers boards tests fuzz -name '*.[ch]pp')

@@ -15,13 +15,6 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)
 # assumed), with the target's sysroot for its shared libraries.
 set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64 -L /usr/aarch64-linux-gnu)
 
-# The CPU is chosen independently of the toolchain: -DSIDESTEP_CPU=<file in
-# cpu/ without .cmake> (or the preset's cache variable); this is the default.
-if(NOT SIDESTEP_CPU)
-  set(SIDESTEP_CPU armv8-a)
-endif()
-if(NOT EXISTS ${CMAKE_CURRENT_LIST_DIR}/cpu/${SIDESTEP_CPU}.cmake)
-  message(FATAL_ERROR "SIDESTEP_CPU=${SIDESTEP_CPU}: no toolchains/cpu/${SIDESTEP_CPU}.cmake")
-endif()
-list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES SIDESTEP_CPU)
-include(${CMAKE_CURRENT_LIST_DIR}/cpu/${SIDESTEP_CPU}.cmake)
+# The CPU file (cpu/), chosen independently: -DSIDESTEP_CPU=... overrides.
+set(SIDESTEP_CPU_DEFAULT armv8-a)
+include(${CMAKE_CURRENT_LIST_DIR}/select-cpu.cmake)

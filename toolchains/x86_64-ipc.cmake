@@ -7,13 +7,6 @@ set(CMAKE_C_COMPILER gcc)
 set(CMAKE_CXX_COMPILER g++)
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-static-libstdc++ -static-libgcc")
 
-# The CPU is chosen independently of the toolchain: -DSIDESTEP_CPU=<file in
-# cpu/ without .cmake> (or the preset's cache variable); this is the default.
-if(NOT SIDESTEP_CPU)
-  set(SIDESTEP_CPU x86-64-v2)
-endif()
-if(NOT EXISTS ${CMAKE_CURRENT_LIST_DIR}/cpu/${SIDESTEP_CPU}.cmake)
-  message(FATAL_ERROR "SIDESTEP_CPU=${SIDESTEP_CPU}: no toolchains/cpu/${SIDESTEP_CPU}.cmake")
-endif()
-list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES SIDESTEP_CPU)
-include(${CMAKE_CURRENT_LIST_DIR}/cpu/${SIDESTEP_CPU}.cmake)
+# The CPU file (cpu/), chosen independently: -DSIDESTEP_CPU=... overrides.
+set(SIDESTEP_CPU_DEFAULT x86-64-v2)
+include(${CMAKE_CURRENT_LIST_DIR}/select-cpu.cmake)

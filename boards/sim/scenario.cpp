@@ -22,14 +22,9 @@ ArmAngles<double> arm(const YAML::Node& n, const std::string& field) {
 
 /// Every key must be known: a misspelt key is an error, never a default.
 void check_keys(const YAML::Node& node, std::initializer_list<const char*> allowed, const std::string& where) {
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    bool known = false;
-    for (const char* a : allowed) known = known || key == a;
-    if (!known) {
-      throw Error{where + key + ": unknown key" +
-                  (where.empty() ? " (the cell's keys, robot, path, params, ..., go in the board)" : "")};
-    }
+  if (const std::string k = boards::unknown_key(node, allowed); !k.empty()) {
+    throw Error{where + k + ": unknown key" +
+                (where.empty() ? " (the cell's keys, robot, path, params, ..., go in the board)" : "")};
   }
 }
 

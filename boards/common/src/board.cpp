@@ -33,15 +33,8 @@ const char* range_text(ParamRange r) {
   return "?";
 }
 
-/// Every key of `node` must be one of `allowed`: a misspelt key is an error,
-/// never silently a default.
 void check_keys(const YAML::Node& node, std::initializer_list<const char*> allowed, const std::string& where) {
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    bool known = false;
-    for (const char* a : allowed) known = known || key == a;
-    if (!known) throw Error{where + key + ": unknown key"};
-  }
+  if (const std::string k = unknown_key(node, allowed); !k.empty()) throw Error{where + k + ": unknown key"};
 }
 
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
@@ -211,6 +204,16 @@ std::optional<Board> load_board(const std::string& name_or_path, std::string& er
   b.board_source = file.string();
   if (b.board_name.empty()) b.board_name = file.stem().string();
   return b;
+}
+
+std::string unknown_key(const YAML::Node& node, std::initializer_list<const char*> allowed) {
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    bool known = false;
+    for (const char* a : allowed) known = known || key == a;
+    if (!known) return key;
+  }
+  return {};
 }
 
 bool set_param(AvoidanceParams<double>& p, const std::string& name, double value) {

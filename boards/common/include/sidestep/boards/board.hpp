@@ -10,6 +10,7 @@
 // (degrees only where the key says _deg); robot base frame.
 #pragma once
 
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <vector>
@@ -68,6 +69,10 @@ struct Board {
 
 /// The folder of the shipped board files.
 [[nodiscard]] std::string cells_dir();
+
+/// The first key of the map `node` that is not in `allowed`, or "" if all
+/// are known (a misspelt key is an error, never silently a default).
+[[nodiscard]] std::string unknown_key(const YAML::Node& node, std::initializer_list<const char*> allowed);
 
 /// Sets one AvoidanceParams field by name ("k1_mps", 0). False if unknown.
 [[nodiscard]] bool set_param(AvoidanceParams<double>& p, const std::string& name, double value);
