@@ -208,7 +208,7 @@ std::optional<Board> load_board(const std::string& name_or_path, std::string& er
 
 std::string unknown_key(const YAML::Node& node, std::initializer_list<const char*> allowed) {
   for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
+    std::string key = kv.first.as<std::string>();
     bool known = false;
     for (const char* a : allowed) known = known || key == a;
     if (!known) return key;
