@@ -53,6 +53,7 @@ sidestep_test(test_cell SOURCES test_cell.cpp)
 sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 sidestep_test(test_path_human SOURCES test_path_human.cpp)
 sidestep_test(test_no_heap SOURCES test_no_heap.cpp LIBS sidestep::alloc_counter)
+sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::yaml_cpp LABEL boards)
 
 # hal, the SICK TiM driver and the perception pipeline. nlohmann-json is
 # header-only and architecture-independent: the host copy serves cross builds.

@@ -33,3 +33,42 @@ sidestep_install_deps() {
   $sudo apt-get update -qq
   $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 }
+
+# The ARM64 build's target libraries that Debian's cross toolchain lacks
+# (today: yaml-cpp, for the board loader, linked statically). Debian ships
+# them as arm64 packages; libyaml-cpp-dev is not co-installable across
+# architectures, so its arm64 package is unpacked into a local overlay
+# (build/deps/aarch64-linux-gnu) that toolchains/aarch64-linux-gnu.cmake adds
+# to its find roots. Needs the arm64 package lists (dpkg --add-architecture
+# arm64; nothing arm64 is installed into the system). Does nothing when the
+# overlay is there.
+SIDESTEP_ARM64_OVERLAY_DEBS=(libyaml-cpp-dev)
+
+sidestep_arm64_overlay() {
+  local root
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/build/deps/aarch64-linux-gnu"
+  if [ -f "${root}/.complete" ]; then
+    return 0
+  fi
+  echo "sidestep: unpacking the arm64 target libraries into ${root}: ${SIDESTEP_ARM64_OVERLAY_DEBS[*]}"
+  local sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+    $sudo dpkg --add-architecture arm64
+    $sudo apt-get update -qq
+  fi
+  local tmp
+  tmp="$(mktemp -d)"
+  chmod 0755 "${tmp}"  # apt's download user writes here
+  local debs=()
+  for p in "${SIDESTEP_ARM64_OVERLAY_DEBS[@]}"; do debs+=("${p}:arm64"); done
+  if ! (cd "${tmp}" && apt-get download -qq "${debs[@]}" 2>/dev/null); then
+    $sudo apt-get update -qq
+    (cd "${tmp}" && apt-get download -qq "${debs[@]}")
+  fi
+  rm -rf "${root}"
+  mkdir -p "${root}"
+  for deb in "${tmp}"/*.deb; do dpkg-deb -x "${deb}" "${root}"; done
+  rm -rf "${tmp}"
+  touch "${root}/.complete"
+}

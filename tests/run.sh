@@ -10,6 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 source tests/deps.sh
 sidestep_install_deps
+sidestep_arm64_overlay
 
 jobs=$(nproc)
 # host-debug: ASan + UBSan. host-release: -O3. x86_64-ipc: x86-64-v2 with

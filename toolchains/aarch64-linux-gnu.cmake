@@ -5,7 +5,13 @@ set(CMAKE_SYSTEM_PROCESSOR aarch64)
 set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
 set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
 
-set(CMAKE_FIND_ROOT_PATH /usr/aarch64-linux-gnu)
+# Find roots: the cross toolchain's sysroot, then the overlay of arm64
+# target libraries that tests/deps.sh (sidestep_arm64_overlay) unpacks from
+# Debian's arm64 packages (yaml-cpp). -DSIDESTEP_AARCH64_OVERLAY=DIR points
+# elsewhere, e.g. at a full target sysroot.
+set(SIDESTEP_AARCH64_OVERLAY "${CMAKE_CURRENT_LIST_DIR}/../build/deps/aarch64-linux-gnu"
+    CACHE PATH "extra find root with arm64 target libraries")
+set(CMAKE_FIND_ROOT_PATH /usr/aarch64-linux-gnu ${SIDESTEP_AARCH64_OVERLAY})
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)

@@ -1,14 +1,27 @@
 # boards/common: what every board shares: the board description and its
-# loader (yaml-cpp). Host builds only for now: Debian's yaml-cpp for arm64
-# needs a multiarch sysroot that the cross presets do not set up yet.
+# loader (yaml-cpp). Built for every preset, since the industrial-PC cell
+# reads the same files. Cross builds link yaml-cpp statically, so the target
+# needs no yaml-cpp of its own: x86_64-ipc takes the host's libyaml-cpp.a,
+# aarch64 the arm64 one from the overlay that tests/deps.sh unpacks
+# (toolchains/aarch64-linux-gnu.cmake).
 if(CMAKE_CROSSCOMPILING)
-  return()
+  find_path(SIDESTEP_YAML_CPP_INCLUDE_DIR yaml-cpp/yaml.h REQUIRED)
+  find_library(SIDESTEP_YAML_CPP_LIBRARY NAMES libyaml-cpp.a REQUIRED)
+  add_library(sidestep_yaml_cpp STATIC IMPORTED GLOBAL)
+  set_target_properties(sidestep_yaml_cpp PROPERTIES IMPORTED_LOCATION ${SIDESTEP_YAML_CPP_LIBRARY}
+                                                     INTERFACE_INCLUDE_DIRECTORIES ${SIDESTEP_YAML_CPP_INCLUDE_DIR})
+  add_library(sidestep::yaml_cpp ALIAS sidestep_yaml_cpp)
+else()
+  find_package(yaml-cpp REQUIRED)
+  set_target_properties(yaml-cpp PROPERTIES IMPORTED_GLOBAL TRUE)
+  add_library(sidestep::yaml_cpp ALIAS yaml-cpp)
 endif()
-find_package(yaml-cpp REQUIRED)
+message(STATUS "sidestep: yaml-cpp for the board loader: ${SIDESTEP_YAML_CPP_LIBRARY}${yaml-cpp_DIR}")
+
 add_library(sidestep_board STATIC src/board.cpp)
 add_library(sidestep::board ALIAS sidestep_board)
 target_include_directories(sidestep_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sidestep_board PUBLIC sidestep::core PRIVATE yaml-cpp)
+target_link_libraries(sidestep_board PUBLIC sidestep::core PRIVATE sidestep::yaml_cpp)
 target_compile_definitions(sidestep_board PRIVATE SIDESTEP_CELLS_DIR="${PROJECT_SOURCE_DIR}/boards/cells")
 sidestep_warnings(sidestep_board)
 sidestep_sanitize(sidestep_board)

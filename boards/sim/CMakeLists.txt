@@ -12,13 +12,12 @@ if(CMAKE_CROSSCOMPILING)
   return()
 endif()
 
-find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 find_package(nlohmann_json REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 
 add_library(sidestep_sim STATIC scenario.cpp sim.cpp campaign.cpp laser.cpp)
 target_include_directories(sidestep_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sidestep_sim PUBLIC sidestep::core sidestep::hal sidestep::board PRIVATE sidestep::sick_tim_emulator sidestep::scan_scene yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(sidestep_sim PUBLIC sidestep::core sidestep::hal sidestep::board PRIVATE sidestep::sick_tim_emulator sidestep::scan_scene sidestep::yaml_cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(sidestep_sim PRIVATE
   SIDESTEP_SIM_SCENARIOS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
 sidestep_warnings(sidestep_sim)

@@ -10,14 +10,19 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-struct Error {
-  std::string what;
-};
+using Error = boards::FieldError;
+using boards::read_flag;
+using boards::read_number;
+using boards::read_text;
 
 ArmAngles<double> arm(const YAML::Node& n, const std::string& field) {
   if (!n) return {};
   if (!n.IsSequence() || n.size() != 3) throw Error{field + ": expected [elevation, azimuth, elbow] in degrees"};
-  return {n[0].as<double>() * kDeg, n[1].as<double>() * kDeg, n[2].as<double>() * kDeg};
+  ArmAngles<double> a;
+  a.elevation = read_number(n[0], field + "[0]") * kDeg;
+  a.azimuth = read_number(n[1], field + "[1]") * kDeg;
+  a.elbow = read_number(n[2], field + "[2]") * kDeg;
+  return a;
 }
 
 /// Every key must be known: a misspelt key is an error, never a default.
@@ -31,30 +36,33 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> allow
 Scenario parse(const YAML::Node& root) {
   check_keys(root, {"name", "description", "duration_s", "board", "rate_hz", "human", "criteria"}, "");
   Scenario s;
-  s.name = root["name"].as<std::string>("");
+  s.name = read_text(root["name"], "name", "");
   if (s.name.empty()) throw Error{"name: missing"};
-  s.description = root["description"].as<std::string>("");
-  s.duration_s = root["duration_s"].as<double>(10);
+  s.description = read_text(root["description"], "description", "");
+  s.duration_s = read_number(root["duration_s"], "duration_s", 10);
   if (!(s.duration_s > 0)) throw Error{"duration_s: must be > 0"};
   // The cell: a board file by name, or embedded.
   const auto b = root["board"];
   std::string error;
   if (!b) throw Error{"board: missing (the name of a file in " + boards::cells_dir() + ", or the board's keys)"};
   if (b.IsScalar()) {
-    const auto board = boards::load_board(b.as<std::string>(), error);
+    const auto board = boards::load_board(b.Scalar(), error);
     if (!board) throw Error{"board: " + error};
     static_cast<boards::Board&>(s) = *board;
   } else {
     if (!boards::parse_board(b, "board.", s, error)) throw Error{error};
     s.board_source = "embedded";
   }
-  if (root["rate_hz"]) s.rate_hz = root["rate_hz"].as<double>();  // the test may run the cell at another rate
+  s.rate_hz = read_number(root["rate_hz"], "rate_hz", s.rate_hz);  // the test may run the cell at another rate
   if (!(s.rate_hz > 0)) throw Error{"rate_hz: must be > 0"};
   if (const auto h = root["human"]) {
+    check_keys(h, {"dims", "floor_z_m", "keyframes"}, "human.");
     if (const auto d = h["dims"]) {
-      auto get = [&](const char* k, double& f) {
-        if (d[k]) f = d[k].as<double>();
-      };
+      check_keys(d,
+                 {"torso_bottom_height_m", "head_top_height_m", "shoulder_height_m", "shoulder_half_width_m",
+                  "upper_arm_m", "forearm_m"},
+                 "human.dims.");
+      auto get = [&](const char* k, double& f) { f = read_number(d[k], std::string("human.dims.") + k, f); };
       get("torso_bottom_height_m", s.dims.torso_bottom_height_m);
       get("head_top_height_m", s.dims.head_top_height_m);
       get("shoulder_height_m", s.dims.shoulder_height_m);
@@ -68,11 +76,12 @@ Scenario parse(const YAML::Node& root) {
       const auto n = kf[i];
       const std::string where = "human.keyframes[" + std::to_string(i) + "]";
       HumanKeyframe k;
-      k.t_s = n["t"].as<double>();
-      k.pose.x_m = n["x"].as<double>();
-      k.pose.y_m = n["y"].as<double>();
-      k.pose.floor_z_m = h["floor_z_m"].as<double>(0.0);
-      k.pose.yaw_rad = n["yaw_deg"].as<double>(180) * kDeg;
+      check_keys(n, {"t", "x", "y", "yaw_deg", "left", "right"}, where + ".");
+      k.t_s = read_number(n["t"], where + ".t");
+      k.pose.x_m = read_number(n["x"], where + ".x");
+      k.pose.y_m = read_number(n["y"], where + ".y");
+      k.pose.floor_z_m = read_number(h["floor_z_m"], "human.floor_z_m", 0.0);
+      k.pose.yaw_rad = read_number(n["yaw_deg"], where + ".yaw_deg", 180) * kDeg;
       k.pose.left = arm(n["left"], where + ".left");
       k.pose.right = arm(n["right"], where + ".right");
       if (!s.keyframes.empty() && !(k.t_s > s.keyframes.back().t_s)) throw Error{where + ".t: times must increase"};
@@ -86,17 +95,21 @@ Scenario parse(const YAML::Node& root) {
                {"min_distance_above_m", "min_distance_at_most_m", "goal_reached", "final_error_at_most_m",
                 "completion_time_at_most_s", "reaction_distance_m", "reaction_speed_mps"},
                "criteria.");
-    if (c["min_distance_above_m"]) s.criteria.min_distance_above_m = c["min_distance_above_m"].as<double>();
-    if (c["min_distance_at_most_m"]) s.criteria.min_distance_at_most_m = c["min_distance_at_most_m"].as<double>();
-    s.criteria.goal_reached = c["goal_reached"].as<bool>(true);
-    s.criteria.final_error_at_most_m = c["final_error_at_most_m"].as<double>(0.005);
-    if (c["completion_time_at_most_s"])
-      s.criteria.completion_time_at_most_s = c["completion_time_at_most_s"].as<double>();
+    auto optional = [&](const char* k, std::optional<double>& f) {
+      if (c[k]) f = read_number(c[k], std::string("criteria.") + k);
+    };
+    optional("min_distance_above_m", s.criteria.min_distance_above_m);
+    optional("min_distance_at_most_m", s.criteria.min_distance_at_most_m);
+    s.criteria.goal_reached = read_flag(c["goal_reached"], "criteria.goal_reached", true);
+    s.criteria.final_error_at_most_m =
+        read_number(c["final_error_at_most_m"], "criteria.final_error_at_most_m", s.criteria.final_error_at_most_m);
+    optional("completion_time_at_most_s", s.criteria.completion_time_at_most_s);
     if (const auto r = c["reaction_distance_m"]) {
       if (!r.IsSequence() || r.size() != 2) throw Error{"criteria.reaction_distance_m: expected [low, high]"};
-      s.criteria.reaction_distance_m = std::make_pair(r[0].as<double>(), r[1].as<double>());
+      s.criteria.reaction_distance_m = std::make_pair(read_number(r[0], "criteria.reaction_distance_m[0]"),
+                                                      read_number(r[1], "criteria.reaction_distance_m[1]"));
     }
-    if (c["reaction_speed_mps"]) s.criteria.reaction_speed_mps = c["reaction_speed_mps"].as<double>();
+    optional("reaction_speed_mps", s.criteria.reaction_speed_mps);
   }
   return s;
 }

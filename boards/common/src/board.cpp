@@ -12,16 +12,16 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-struct Error {
-  std::string what;
-};
+using Error = FieldError;
 
 V3 vec3(const YAML::Node& n, const std::string& field) {
   if (!n || !n.IsSequence() || n.size() != 3) throw Error{field + ": expected [x, y, z]"};
-  return {n[0].as<double>(), n[1].as<double>(), n[2].as<double>()};
+  V3 v;
+  for (int i = 0; i < 3; ++i) v[i] = read_number(n[i], field + "[" + std::to_string(i) + "]", 0);
+  return v;
 }
 
-const char* range_text(ParamRange r) {
+const char* range_read_text(ParamRange r) {
   switch (r) {
     case ParamRange::nonneg:
       return ">= 0";
@@ -42,19 +42,19 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
              {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
               "working_guard_m", "stop", "person_policy"},
              w);
-  b.board_name = root["name"].as<std::string>(b.board_name);
-  b.rate_hz = root["rate_hz"].as<double>(b.rate_hz);
+  b.board_name = read_text(root["name"], w + "name", b.board_name);
+  b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
   if (!(b.rate_hz > 0)) throw Error{w + "rate_hz: must be > 0"};
   if (const auto r = root["robot"]) {
     check_keys(r, {"model", "flange", "tool_m", "q0_deg"}, w + "robot.");
-    const std::string model = r["model"].as<std::string>("iiwa7");
+    const std::string model = read_text(r["model"], w + "robot.model", "iiwa7");
     if (model == "iiwa7")
       b.variant = IiwaVariant::lbr_iiwa_7_r800;
     else if (model == "iiwa14")
       b.variant = IiwaVariant::lbr_iiwa_14_r820;
     else
       throw Error{w + "robot.model: '" + model + "' (iiwa7 or iiwa14)"};
-    const std::string flange = r["flange"].as<std::string>("media_flange_electric");
+    const std::string flange = read_text(r["flange"], w + "robot.flange", "media_flange_electric");
     const std::map<std::string, IiwaFlange> flanges = {
         {"none", IiwaFlange::none},
         {"media_flange_electric", IiwaFlange::media_flange_electric},
@@ -66,25 +66,26 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     if (r["tool_m"]) b.tool_m = vec3(r["tool_m"], w + "robot.tool_m");
     if (const auto q = r["q0_deg"]) {
       if (!q.IsSequence() || q.size() != 7) throw Error{w + "robot.q0_deg: expected 7 angles"};
-      for (int i = 0; i < 7; ++i) b.q0_rad[i] = q[i].as<double>() * kDeg;
+      for (int i = 0; i < 7; ++i)
+        b.q0_rad[i] = read_number(q[i], w + "robot.q0_deg[" + std::to_string(i) + "]", 0) * kDeg;
     }
   }
   if (const auto p = root["params"]) {
     for (const auto& kv : p) {
       const std::string key = kv.first.as<std::string>();
       if (key == "keep_orientation") {
-        b.params.keep_orientation = kv.second.as<bool>();
+        b.params.keep_orientation = read_flag(kv.second, w + "params.keep_orientation", false);
         continue;
       }
       const ParamId id = find_param(key);
       if (id == ParamId::none) throw Error{w + "params." + key + ": unknown parameter"};
-      b.params[id] = kv.second.as<double>();
+      b.params[id] = read_number(kv.second, w + "params." + key, 0);
     }
   }
   if (const ParamId bad = first_invalid_param(b.params); bad != ParamId::none) {
     const ParamInfo& info = kParams[static_cast<int>(bad)];
     const std::string why =
-        bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : std::string("must be ") + range_text(info.range);
+        bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : std::string("must be ") + range_read_text(info.range);
     throw Error{w + "params." + std::string(info.name) + ": " + std::to_string(b.params[bad]) + " " +
                 std::string(info.unit) + " " + why};
   }
@@ -96,7 +97,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     const auto n = path[i];
     const std::string where = w + "path[" + std::to_string(i) + "]";
     PathSegment<double> seg;
-    const std::string type = n["type"].as<std::string>("line");
+    const std::string type = read_text(n["type"], where + ".type", "line");
     if (type == "line")
       seg.type = SegmentType::line;
     else if (type == "arc")
@@ -111,8 +112,8 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
       throw Error{where + ".from: the first segment needs a start"};
     seg.end_m = vec3(n["to"], where + ".to");
     if (seg.type == SegmentType::arc) seg.centre_m = vec3(n["centre"], where + ".centre");
-    seg.speed_mps = n["speed_mps"].as<double>(0);
-    seg.avoidance_enabled = n["avoidance"].as<bool>(true);
+    seg.speed_mps = read_number(n["speed_mps"], where + ".speed_mps", 0);
+    seg.avoidance_enabled = read_flag(n["avoidance"], where + ".avoidance", true);
     Path<double, 1> check;
     if (check.push(seg) != PathStatus::ok) {
       throw Error{where +
@@ -126,37 +127,48 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     check_keys(l, {"x", "y", "height_above_floor_m", "yaw_deg", "rate_hz", "cola", "table_legs", "noise_m"},
                w + "laser.");
     LaserSetup& s = b.laser;
-    s.x_m = l["x"].as<double>(s.x_m);
-    s.y_m = l["y"].as<double>(s.y_m);
-    s.height_above_floor_m = l["height_above_floor_m"].as<double>(s.height_above_floor_m);
-    s.yaw_rad = l["yaw_deg"].as<double>(s.yaw_rad / kDeg) * kDeg;
-    s.rate_hz = l["rate_hz"].as<double>(s.rate_hz);
-    const std::string cola = l["cola"].as<std::string>("b");
+    s.x_m = read_number(l["x"], w + "laser.x", s.x_m);
+    s.y_m = read_number(l["y"], w + "laser.y", s.y_m);
+    s.height_above_floor_m =
+        read_number(l["height_above_floor_m"], w + "laser.height_above_floor_m", s.height_above_floor_m);
+    s.yaw_rad = read_number(l["yaw_deg"], w + "laser.yaw_deg", s.yaw_rad / kDeg) * kDeg;
+    s.rate_hz = read_number(l["rate_hz"], w + "laser.rate_hz", s.rate_hz);
+    const std::string cola = read_text(l["cola"], w + "laser.cola", "b");
     if (cola != "a" && cola != "b") throw Error{w + "laser.cola: '" + cola + "' (a or b)"};
     s.cola_a = cola == "a";
-    s.table_legs = l["table_legs"].as<bool>(s.table_legs);
-    s.noise_m = l["noise_m"].as<double>(s.noise_m);
+    s.table_legs = read_flag(l["table_legs"], w + "laser.table_legs", s.table_legs);
+    s.noise_m = read_number(l["noise_m"], w + "laser.noise_m", s.noise_m);
     if (!(s.rate_hz > 0 && s.rate_hz <= 50)) throw Error{w + "laser.rate_hz: in (0, 50]"};
     if (!(s.noise_m >= 0 && s.noise_m < 0.1)) throw Error{w + "laser.noise_m: in [0, 0.1)"};
   }
   CellConfig<double>& cell = b.cell;
-  cell.hold_goal_in_safety_zone = root["hold_goal_in_safety_zone"].as<bool>(cell.hold_goal_in_safety_zone);
-  cell.working_guard_m = root["working_guard_m"].as<double>(cell.working_guard_m);
+  cell.hold_goal_in_safety_zone =
+      read_flag(root["hold_goal_in_safety_zone"], w + "hold_goal_in_safety_zone", cell.hold_goal_in_safety_zone);
+  cell.working_guard_m = read_number(root["working_guard_m"], w + "working_guard_m", cell.working_guard_m);
   if (const auto st = root["stop"]) {
     check_keys(st, {"separation_m", "resume_m", "ramp_s"}, w + "stop.");
-    cell.stop_separation_m = st["separation_m"].as<double>(cell.stop_separation_m);
-    cell.stop_resume_m = st["resume_m"].as<double>(cell.stop_resume_m);
-    cell.stop_ramp_s = st["ramp_s"].as<double>(cell.stop_ramp_s);
+    cell.stop_separation_m = read_number(st["separation_m"], w + "stop.separation_m", cell.stop_separation_m);
+    cell.stop_resume_m = read_number(st["resume_m"], w + "stop.resume_m", cell.stop_resume_m);
+    cell.stop_ramp_s = read_number(st["ramp_s"], w + "stop.ramp_s", cell.stop_ramp_s);
   }
   if (const auto pp = root["person_policy"]) {
     check_keys(pp, {"speed_mps", "timeout_s", "sensor_timeout_s", "trust_empty_scan"}, w + "person_policy.");
-    auto ns = [](double sec) { return static_cast<std::int64_t>(std::llround(sec * 1e9)); };
-    cell.person_speed_mps = pp["speed_mps"].as<double>(cell.person_speed_mps);
-    cell.person_timeout_ns = ns(pp["timeout_s"].as<double>(seconds<double>(cell.person_timeout_ns)));
-    cell.sensor_timeout_ns = ns(pp["sensor_timeout_s"].as<double>(seconds<double>(cell.sensor_timeout_ns)));
-    cell.trust_empty_scan = pp["trust_empty_scan"].as<bool>(cell.trust_empty_scan);
+    // Timeouts in (0, 60] s: a person is never remembered for a shift, and
+    // the conversion to ns stays far from overflow.
+    auto ns = [&](const char* key, std::int64_t fallback_ns) {
+      const std::string field = w + "person_policy." + key;
+      const double sec = read_number(pp[key], field, seconds<double>(fallback_ns));
+      if (!(sec > 0 && sec <= 60)) throw Error{field + ": must be in (0, 60] s"};
+      return static_cast<std::int64_t>(std::llround(sec * 1e9));
+    };
+    cell.person_speed_mps = read_number(pp["speed_mps"], w + "person_policy.speed_mps", cell.person_speed_mps);
+    cell.person_timeout_ns = ns("timeout_s", cell.person_timeout_ns);
+    cell.sensor_timeout_ns = ns("sensor_timeout_s", cell.sensor_timeout_ns);
+    cell.trust_empty_scan =
+        read_flag(pp["trust_empty_scan"], w + "person_policy.trust_empty_scan", cell.trust_empty_scan);
   }
   if (!(cell.stop_resume_m >= cell.stop_separation_m)) throw Error{w + "stop.resume_m: must be >= stop.separation_m"};
+  if (!(cell.working_guard_m >= 0)) throw Error{w + "working_guard_m: must be >= 0"};
   if (!(cell.stop_ramp_s > 0)) throw Error{w + "stop.ramp_s: must be > 0"};
   if (!(cell.person_speed_mps > 0)) throw Error{w + "person_policy.speed_mps: must be > 0"};
   if (cell.person_timeout_ns <= 0) throw Error{w + "person_policy.timeout_s: must be > 0"};
@@ -214,6 +226,32 @@ std::string unknown_key(const YAML::Node& node, std::initializer_list<const char
     if (!known) return key;
   }
   return {};
+}
+
+double read_number(const YAML::Node& n, const std::string& field, double fallback) {
+  if (!n) return fallback;
+  double v = 0;
+  if (!n.IsScalar() || !YAML::convert<double>::decode(n, v)) throw FieldError{field + ": expected a number"};
+  if (!std::isfinite(v)) throw FieldError{field + ": must be finite"};
+  return v;
+}
+
+double read_number(const YAML::Node& n, const std::string& field) {
+  if (!n) throw FieldError{field + ": missing"};
+  return read_number(n, field, 0);
+}
+
+bool read_flag(const YAML::Node& n, const std::string& field, bool fallback) {
+  if (!n) return fallback;
+  bool v = false;
+  if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) throw FieldError{field + ": expected true or false"};
+  return v;
+}
+
+std::string read_text(const YAML::Node& n, const std::string& field, const std::string& fallback) {
+  if (!n) return fallback;
+  if (!n.IsScalar()) throw FieldError{field + ": expected a string"};
+  return n.Scalar();
 }
 
 bool set_param(AvoidanceParams<double>& p, const std::string& name, double value) {

@@ -74,6 +74,19 @@ struct Board {
 /// are known (a misspelt key is an error, never silently a default).
 [[nodiscard]] std::string unknown_key(const YAML::Node& node, std::initializer_list<const char*> allowed);
 
+/// Field-named readers shared by the board and scenario loaders. They throw
+/// FieldError (a message that starts with the field) where yaml-cpp's
+/// as<T>(fallback) would silently return the fallback for a value that does
+/// not convert. Numbers must be finite. An absent node gives `fallback`; the
+/// overloads without one require the field.
+struct FieldError {
+  std::string what;
+};
+[[nodiscard]] double read_number(const YAML::Node& n, const std::string& field, double fallback);
+[[nodiscard]] double read_number(const YAML::Node& n, const std::string& field);
+[[nodiscard]] bool read_flag(const YAML::Node& n, const std::string& field, bool fallback);
+[[nodiscard]] std::string read_text(const YAML::Node& n, const std::string& field, const std::string& fallback);
+
 /// Sets one AvoidanceParams field by name ("k1_mps", 0). False if unknown.
 [[nodiscard]] bool set_param(AvoidanceParams<double>& p, const std::string& name, double value);
 

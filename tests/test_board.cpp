@@ -1,0 +1,200 @@
+// The board loader (boards/common), on every preset: the industrial-PC
+// cell reads the same files as sidestep-sim, so the loader is tested where
+// the cell runs (x86_64-ipc natively, aarch64 under qemu-user). The
+// expected values are the ones this test writes into its own YAML, and the
+// unit conversions are computed here, not by the loader.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "sidestep/boards/board.hpp"
+
+namespace sb = sidestep::boards;
+using sidestep::AvoidanceParams;
+using sidestep::CellConfig;
+using sidestep::IiwaFlange;
+using sidestep::IiwaVariant;
+using sidestep::SegmentType;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A board that sets every key to a value other than its default.
+const char* const kFull = R"(
+name: test-cell
+rate_hz: 100
+robot: {model: iiwa14, flange: none, tool_m: [0.01, -0.02, 0.15], q0_deg: [10, 20, -30, -60, 5, 45, -90]}
+params: {d_cr_m: 0.05, k1_mps: 0.07, keep_orientation: true}
+path:
+  - {type: line, from: [0.6, -0.3, 0.5], to: [0.6, 0.3, 0.5], speed_mps: 0.2, avoidance: false}
+  - {type: arc, to: [0.6, 0.5, 0.7], centre: [0.6, 0.3, 0.7], speed_mps: 0.1}
+laser: {x: 0.5, y: -0.1, height_above_floor_m: 0.25, yaw_deg: 90, rate_hz: 25, cola: a, table_legs: false, noise_m: 0.02}
+hold_goal_in_safety_zone: true
+working_guard_m: 0.3
+stop: {separation_m: 0.4, resume_m: 0.55, ramp_s: 0.3}
+person_policy: {speed_mps: 2.0, timeout_s: 0.75, sensor_timeout_s: 0.25, trust_empty_scan: true}
+)";
+
+// The board parsed from `text`, or the loader's message in `error`.
+bool parse(const std::string& text, sb::Board& b, std::string& error) {
+  return sb::parse_board(YAML::Load(text), "", b, error);
+}
+
+// The loader's error for kFull with the first `from` replaced by `to`.
+std::string error_of(const std::string& from, const std::string& to) {
+  std::string text = kFull;
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  text.replace(at, from.size(), to);
+  sb::Board b;
+  std::string error;
+  EXPECT_FALSE(parse(text, b, error)) << "accepted: " << to;
+  return error;
+}
+
+}  // namespace
+
+TEST(BoardLoader, EveryKeyReachesItsField) {
+  sb::Board b;
+  std::string error;
+  ASSERT_TRUE(parse(kFull, b, error)) << error;
+  EXPECT_EQ(b.board_name, "test-cell");
+  EXPECT_EQ(b.rate_hz, 100.0);
+  EXPECT_EQ(b.variant, IiwaVariant::lbr_iiwa_14_r820);
+  EXPECT_EQ(b.flange, IiwaFlange::none);
+  EXPECT_EQ(b.tool_m, sb::V3(0.01, -0.02, 0.15));
+  const double q0_deg[7] = {10, 20, -30, -60, 5, 45, -90};
+  for (int i = 0; i < 7; ++i) EXPECT_DOUBLE_EQ(b.q0_rad[i], q0_deg[i] * kPi / 180) << i;
+  EXPECT_EQ(b.params.d_cr_m, 0.05);
+  EXPECT_EQ(b.params.k1_mps, 0.07);
+  EXPECT_TRUE(b.params.keep_orientation);
+  EXPECT_EQ(b.params.k2, AvoidanceParams<double>{}.k2);  // not in the file: the default
+  ASSERT_EQ(b.path.size(), 2u);
+  EXPECT_EQ(b.path[0].type, SegmentType::line);
+  EXPECT_EQ(b.path[0].start_m, sb::V3(0.6, -0.3, 0.5));
+  EXPECT_EQ(b.path[0].end_m, sb::V3(0.6, 0.3, 0.5));
+  EXPECT_EQ(b.path[0].speed_mps, 0.2);
+  EXPECT_FALSE(b.path[0].avoidance_enabled);
+  EXPECT_EQ(b.path[1].type, SegmentType::arc);
+  EXPECT_EQ(b.path[1].start_m, b.path[0].end_m);  // no `from`: the previous segment's end
+  EXPECT_EQ(b.path[1].centre_m, sb::V3(0.6, 0.3, 0.7));
+  EXPECT_TRUE(b.path[1].avoidance_enabled);  // the default
+  EXPECT_EQ(b.laser.x_m, 0.5);
+  EXPECT_EQ(b.laser.y_m, -0.1);
+  EXPECT_EQ(b.laser.height_above_floor_m, 0.25);
+  EXPECT_DOUBLE_EQ(b.laser.yaw_rad, kPi / 2);
+  EXPECT_EQ(b.laser.rate_hz, 25.0);
+  EXPECT_TRUE(b.laser.cola_a);
+  EXPECT_FALSE(b.laser.table_legs);
+  EXPECT_EQ(b.laser.noise_m, 0.02);
+  EXPECT_TRUE(b.cell.hold_goal_in_safety_zone);
+  EXPECT_EQ(b.cell.working_guard_m, 0.3);
+  EXPECT_EQ(b.cell.stop_separation_m, 0.4);
+  EXPECT_EQ(b.cell.stop_resume_m, 0.55);
+  EXPECT_EQ(b.cell.stop_ramp_s, 0.3);
+  EXPECT_EQ(b.cell.person_speed_mps, 2.0);
+  EXPECT_EQ(b.cell.person_timeout_ns, 750'000'000);
+  EXPECT_EQ(b.cell.sensor_timeout_ns, 250'000'000);
+  EXPECT_TRUE(b.cell.trust_empty_scan);
+}
+
+TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
+  sb::Board b;
+  std::string error;
+  ASSERT_TRUE(parse("path: [{from: [0.6, 0, 0.5], to: [0.6, 0.2, 0.5], speed_mps: 0.1}]", b, error)) << error;
+  const CellConfig<double> cell{};
+  EXPECT_EQ(b.rate_hz, 25.0);
+  EXPECT_EQ(b.variant, IiwaVariant::lbr_iiwa_7_r800);
+  EXPECT_EQ(b.tool_m, sb::V3(0, 0, 0.10));
+  EXPECT_EQ(b.params.d_cr_m, 0.03);  // params.hpp's default
+  EXPECT_EQ(b.cell.person_timeout_ns, cell.person_timeout_ns);
+  EXPECT_EQ(b.cell.sensor_timeout_ns, cell.sensor_timeout_ns);
+  EXPECT_EQ(b.cell.trust_empty_scan, false);  // silence never proves the cell empty
+  EXPECT_EQ(b.cell.working_guard_m, cell.working_guard_m);
+}
+
+TEST(BoardLoader, ErrorsNameTheField) {
+  struct Case {
+    const char* from;      // text in kFull
+    const char* to;        // what replaces it
+    const char* expected;  // the loader's message
+    bool prefix;           // expected is only the message's start
+  };
+  const Case cases[] = {
+      {"flange: none", "flang: none", "robot.flang: unknown key", false},
+      {"model: iiwa14", "model: iiwa99", "robot.model: 'iiwa99' (iiwa7 or iiwa14)", false},
+      {"q0_deg: [10, 20, -30, -60, 5, 45, -90]", "q0_deg: [10, 20, -30, -60, 5, 45]", "robot.q0_deg: expected 7 angles",
+       false},
+      {"q0_deg: [10, 20,", "q0_deg: [10, ten,", "robot.q0_deg[1]: expected a number", false},
+      {"tool_m: [0.01, -0.02, 0.15]", "tool_m: [0.01, .nan, 0.15]", "robot.tool_m[1]: must be finite", false},
+      {"rate_hz: 100", "rate_hz: .inf", "rate_hz: must be finite", false},
+      {"rate_hz: 100", "rate_hz: 0", "rate_hz: must be > 0", false},
+      {"k1_mps: 0.07", "k1_mps: -0.07", "params.k1_mps: -0.070000 m/s must be >= 0", false},
+      {"k1_mps: 0.07", "k_1: 0.07", "params.k_1: unknown parameter", false},
+      {"type: arc", "type: spline", "path[1].type: 'spline' (line or arc)", false},
+      {"avoidance: false", "avoidance: ture", "path[0].avoidance: expected true or false", false},
+      {"centre: [0.6, 0.3, 0.7]", "centre: [0.6, 0.3, 0.9]", "path[1]: invalid segment", true},
+      {"cola: a", "cola: c", "laser.cola: 'c' (a or b)", false},
+      {"rate_hz: 25", "rate_hz: 80", "laser.rate_hz: in (0, 50]", false},
+      {"resume_m: 0.55", "resume_m: 0.35", "stop.resume_m: must be >= stop.separation_m", false},
+      {"timeout_s: 0.75", "timeout_s: 0", "person_policy.timeout_s: must be in (0, 60] s", false},
+      {"timeout_s: 0.75", "timeout_s: 1e300", "person_policy.timeout_s: must be in (0, 60] s", false},
+      {"trust_empty_scan: true", "trust_empty_scan: [true]", "person_policy.trust_empty_scan: expected true or false",
+       false},
+      {"name: test-cell", "name: {first: test}", "name: expected a string", false},
+      {"working_guard_m: 0.3", "working_guard_m: -0.3", "working_guard_m: must be >= 0", false},
+  };
+  for (const Case& c : cases) {
+    const std::string error = error_of(c.from, c.to);
+    if (c.prefix) {
+      EXPECT_EQ(error.rfind(c.expected, 0), 0u) << c.to << " -> " << error;
+    } else {
+      EXPECT_EQ(error, c.expected) << c.to;
+    }
+  }
+}
+
+TEST(BoardLoader, EmbeddedBoardsPrefixTheirFields) {
+  sb::Board b;
+  std::string error;
+  EXPECT_FALSE(sb::parse_board(YAML::Load("{rate_hz: -1, path: []}"), "board.", b, error));
+  EXPECT_EQ(error, "board.rate_hz: must be > 0");
+  EXPECT_FALSE(sb::parse_board(YAML::Load("[1, 2]"), "board.", b, error));
+  EXPECT_EQ(error, "board: expected a map of keys");
+}
+
+TEST(BoardLoader, FilesAndNames) {
+  // Every shipped board loads, and names itself after its file.
+  int shipped = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(sb::cells_dir())) {
+    if (entry.path().extension() != ".yaml") continue;
+    std::string error;
+    const auto b = sb::load_board(entry.path().stem().string(), error);
+    ASSERT_TRUE(b) << error;
+    EXPECT_EQ(b->board_name, entry.path().stem().string());
+    EXPECT_EQ(b->board_source, entry.path().string());
+    EXPECT_FALSE(b->path.empty());
+    ++shipped;
+  }
+  EXPECT_GE(shipped, 5);
+
+  std::string error;
+  EXPECT_FALSE(sb::load_board("no-such-cell", error));
+  EXPECT_EQ(error.rfind("no board 'no-such-cell'", 0), 0u) << error;
+
+  // A syntax error names the file and the line.
+  const auto file = std::filesystem::temp_directory_path() / "sidestep-test-board-syntax.yaml";
+  {
+    std::ofstream out(file);
+    out << "name: broken\nrate_hz: [25\npath: []\n";
+  }
+  EXPECT_FALSE(sb::load_board(file.string(), error));
+  EXPECT_EQ(error.rfind(file.string() + ": yaml-cpp: error at line", 0), 0u) << error;
+  std::filesystem::remove(file);
+}
