@@ -1,6 +1,8 @@
 // libFuzzer target: the control step. Arbitrary joint states, times, goals,
-// gains and obstacle capsules (possibly NaN, inf, huge). Invariants:
-//   - status ok: every command is finite and within its joint speed limit;
+// gains, obstacle capsules and estimate bounds (possibly NaN, inf, huge).
+// Invariants:
+//   - status ok: every command is finite and within its joint speed limit,
+//     d_cr_effective is not below d_cr, and the effective gamma is in [0, 1];
 //   - any other status: the command is exactly zero (hold) and the state is
 //     unchanged.
 #include <cstdint>
@@ -85,6 +87,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     t = (in.byte() & 1) ? to_ns(in.number(mode)) : t + 40'000'000;
     step.t_ns = t;
     step.avoidance_enabled = in.byte() & 1;
+    // d_cr_effective's inputs: the estimate's error bound and latency (any
+    // value; negative, NaN and inf must be refused by name).
+    const int bounds = in.byte();
+    step.estimate_error_m = (bounds & 1) ? in.number(mode) : S(0);
+    step.latency_ns = (bounds & 2) ? to_ns(in.number(mode)) : 0;
     const sidestep::ControllerState<S> before = state;
     const auto st = sidestep::control_step(cm, state, work, step, obstacles, out);
     if (st == sidestep::StepStatus::ok) {
@@ -92,6 +99,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         check(std::isfinite(out.qd_cmd[i]), "finite command", out.qd_cmd[i]);
         check(std::abs(out.qd_cmd[i]) <= model.qd_max_radps[i], "within speed limit", out.qd_cmd[i]);
       }
+      check(step.estimate_error_m >= 0 && step.latency_ns >= 0, "bad bounds are refused");
+      check(!(out.d_cr_eff_m < cm.params().d_cr_m), "d_cr_effective never below d_cr", out.d_cr_eff_m);
+      check(out.gamma >= 0 && out.gamma <= 1, "effective gamma in [0, 1]", out.gamma);
     } else {
       check(out.qd_cmd.isZero(0), "hold on error");
       check(made.ok() || st == sidestep::StepStatus::model_not_validated, "an unmade model is refused");

@@ -34,9 +34,11 @@ params: {d_cr_m: 0.05, k1_mps: 0.07, keep_orientation: true}
 path:
   - {type: line, from: [0.6, -0.3, 0.5], to: [0.6, 0.3, 0.5], speed_mps: 0.2, avoidance: false}
   - {type: arc, to: [0.6, 0.5, 0.7], centre: [0.6, 0.3, 0.7], speed_mps: 0.1}
-laser: {x: 0.5, y: -0.1, height_above_floor_m: 0.25, yaw_deg: 90, rate_hz: 25, cola: a, table_legs: false, noise_m: 0.02}
+laser: {x: 0.5, y: -0.1, height_above_floor_m: 0.25, yaw_deg: 90, rate_hz: 25, cola: a, table_legs: false, noise_m: 0.02, error_bound_m: 0.08}
 hold_goal_in_safety_zone: true
 working_guard_m: 0.3
+working_guard_growth_s: 0.4
+person_estimate: {error_m: 0.06, latency_s: 0.12}
 stop: {separation_m: 0.4, resume_m: 0.55, ramp_s: 0.3}
 person_policy: {speed_mps: 2.0, timeout_s: 0.75, sensor_timeout_s: 0.25, trust_empty_scan: true}
 )";
@@ -93,8 +95,12 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_TRUE(b.laser.cola_a);
   EXPECT_FALSE(b.laser.table_legs);
   EXPECT_EQ(b.laser.noise_m, 0.02);
+  EXPECT_EQ(b.laser.error_bound_m, 0.08);
   EXPECT_TRUE(b.cell.hold_goal_in_safety_zone);
   EXPECT_EQ(b.cell.working_guard_m, 0.3);
+  EXPECT_EQ(b.cell.working_guard_growth_s, 0.4);
+  EXPECT_EQ(b.cell.estimate_error_m, 0.06);
+  EXPECT_EQ(b.cell.estimate_latency_ns, 120'000'000);
   EXPECT_EQ(b.cell.stop_separation_m, 0.4);
   EXPECT_EQ(b.cell.stop_resume_m, 0.55);
   EXPECT_EQ(b.cell.stop_ramp_s, 0.3);
@@ -117,6 +123,8 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.cell.sensor_timeout_ns, cell.sensor_timeout_ns);
   EXPECT_EQ(b.cell.trust_empty_scan, false);  // silence never proves the cell empty
   EXPECT_EQ(b.cell.working_guard_m, cell.working_guard_m);
+  EXPECT_EQ(b.cell.estimate_error_m, 0.0);  // ground truth unless the board says otherwise
+  EXPECT_EQ(b.cell.estimate_latency_ns, 0);
 }
 
 TEST(BoardLoader, ErrorsNameTheField) {
@@ -149,6 +157,9 @@ TEST(BoardLoader, ErrorsNameTheField) {
        false},
       {"name: test-cell", "name: {first: test}", "name: expected a string", false},
       {"working_guard_m: 0.3", "working_guard_m: -0.3", "working_guard_m: must be >= 0", false},
+      {"error_m: 0.06", "error_m: -0.06", "person_estimate.error_m: must be in [0, 1] m", false},
+      {"latency_s: 0.12", "latency_s: 5", "person_estimate.latency_s: must be in [0, 1] s", false},
+      {"latency_s: 0.12", "latency: 0.12", "person_estimate.latency: unknown key", false},
   };
   for (const Case& c : cases) {
     const std::string error = error_of(c.from, c.to);

@@ -67,6 +67,8 @@ TEST(Cell, WithNothingElseToDoItCommandsWhatTheLawCommands) {
     si.goal_R = k0.tcp.R;
     ASSERT_EQ(sidestep::control_step(cm, st, data, si, rig.person, law), sidestep::StepStatus::ok);
     ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    // Bit for bit (the claim), hence memcmp and not a value comparison.
+    // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
     ASSERT_EQ(0, std::memcmp(law.qd_cmd.data(), rig.out.qd_cmd.data(), sizeof(double) * 7)) << "cycle " << k;
     ASSERT_EQ(rig.out.mode, sidestep::CellMode::avoid);
     ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
@@ -230,6 +232,33 @@ TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
   EXPECT_EQ(off.out.law.v_rep_mod_mps, 0.0);
 }
 
+// The guard grows with the closing speed: a person beyond the 0.25 m guard
+// but closing fast engages it; the same person standing still does not.
+TEST(Cell, TheGuardDistanceGrowsWithTheClosingSpeed) {
+  for (const double speed : {1.5, 0.0}) {
+    Rig rig(/*ca_segment=*/false);
+    rig.cfg.working_guard_m = 0.25;
+    rig.cfg.working_guard_growth_s = 0.3;
+    rig.person.clear();
+    const V towards(0, -speed, 0);
+    ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.6, 0.0), rig.tcp + V(0.3, 0.6, 0.0), 0.05}, towards, towards));
+    ASSERT_TRUE(rig.make());
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    const double d = rig.out.law.d_min_m, closing = rig.out.law.closing_mps;
+    ASSERT_GT(d, 0.25 + 0.1);  // beyond the static guard and its hysteresis
+    ASSERT_LT(d, 0.25 + 0.3 * 1.5);
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    EXPECT_EQ(rig.out.guard_m, 0.25 + 0.3 * closing) << speed;
+    if (speed > 0) {
+      EXPECT_GT(closing, 1.4);
+      EXPECT_EQ(rig.out.mode, sidestep::CellMode::guard);
+      EXPECT_TRUE(rig.out.goal_held);
+    } else {
+      EXPECT_EQ(rig.out.mode, sidestep::CellMode::working);
+    }
+  }
+}
+
 TEST(Cell, ARefusedStepHoldsWithTheGoal) {
   Rig rig;
   ASSERT_TRUE(rig.make());
@@ -252,6 +281,9 @@ TEST(Cell, EveryConfigurationFaultIsNamed) {
   const Case cases[] = {
       {[](Rig& r) { r.cfg.working_guard_m = NAN; }, F::working_guard},
       {[](Rig& r) { r.cfg.guard_hysteresis_m = -0.1; }, F::guard_hysteresis},
+      {[](Rig& r) { r.cfg.working_guard_growth_s = -0.3; }, F::working_guard_growth},
+      {[](Rig& r) { r.cfg.estimate_error_m = INFINITY; }, F::estimate_error},
+      {[](Rig& r) { r.cfg.estimate_latency_ns = -1; }, F::estimate_latency},
       {[](Rig& r) { r.cfg.stop_separation_m = -1; }, F::stop_separation},
       {[](Rig& r) { r.cfg.stop_resume_m = 0.1; }, F::stop_resume},
       {[](Rig& r) { r.cfg.stop_ramp_s = 0; }, F::stop_ramp},

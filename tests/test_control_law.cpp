@@ -240,6 +240,85 @@ TEST(ControlStep, ControllerSwitchRestartsGamma) {
   EXPECT_NEAR(cell.out.gamma, 1 - std::exp(-0.01 / cell.params.tau_s()), 1e-12);
 }
 
+TEST(Law, GammaThreatIsTheShareOfTheRampTheMarginCannotWaitFor) {
+  const double h = 0.3;                             // horizon: 3 tau
+  EXPECT_EQ(law::gamma_threat(0.1, 0.0, h), 0.0);   // nobody closing: the paper's gamma
+  EXPECT_EQ(law::gamma_threat(0.1, -1.0, h), 0.0);  // (closing is >= 0 by definition)
+  EXPECT_EQ(law::gamma_threat(0.0, 0.5, h), 1.0);   // at d_cr
+  EXPECT_EQ(law::gamma_threat(-0.01, 0.5, h), 1.0);
+  EXPECT_NEAR(law::gamma_threat(0.6, 1.0, h), 0.5, 1e-15);  // would reach d_cr in 0.6 s: half
+  EXPECT_EQ(law::gamma_threat(0.1, 2.0, h), 1.0);           // 2 m/s, 10 cm: no ramp at all
+  double prev = 1.0;
+  for (double gap = 0.01; gap < 1.0; gap += 0.01) {  // continuous and falling with the gap
+    const double t = law::gamma_threat(gap, 1.0, h);
+    EXPECT_LE(t, prev);
+    EXPECT_LE(prev - t, 0.5);
+    prev = t;
+  }
+}
+
+// A hand that closes fast right after a controller switch gets the full
+// repulsion at once; the same scene standing still ramps in with the
+// paper's gamma (the test above).
+TEST(ControlStep, FastClosingHandBypassesTheRampAfterASwitch) {
+  Cell cell;
+  cell.in.goal_m = cell.ee;
+  const V hand = cell.ee + V(0, 0.35, 0);
+  const V towards(0, -2.0, 0);  // 2 m/s at the robot (ISO 13855 hand speed)
+  ASSERT_TRUE(cell.obstacles.push({hand - V(0.5, 0, 0), hand + V(0.5, 0, 0), 0.066}, towards, towards));
+  cell.in.t_ns = ns(1.0);
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);                   // first cycle: a switch, the ramp's gamma is 0
+  EXPECT_NEAR(cell.out.closing_mps, towards.dot(cell.out.s), 1e-12);  // the robot is at rest
+  EXPECT_GT(cell.out.closing_mps, 1.8);
+  const double gap = cell.out.d_min_m - cell.out.d_cr_eff_m;
+  ASSERT_GT(gap, 0.0);
+  EXPECT_LT(gap, 3 * cell.params.tau_s() * 2.0);  // the ramp would finish after the hand arrived
+  EXPECT_EQ(cell.out.gamma_threat, 1.0);
+  EXPECT_EQ(cell.out.gamma, 1.0);
+  EXPECT_GT(cell.out.v_rep_mod_mps, 0.0);
+  EXPECT_EQ(cell.out.v_rep_mod_mps, std::min(cell.out.v_rep1_mps + cell.out.v_rep2_mps, cell.params.v_rep_max_mps));
+  // The same hand at rest: the paper's gamma, 0 at the switch.
+  Cell still;
+  still.in.goal_m = still.ee;
+  ASSERT_TRUE(still.obstacles.push({hand - V(0.5, 0, 0), hand + V(0.5, 0, 0), 0.066}));
+  still.in.t_ns = ns(1.0);
+  ASSERT_EQ(still.step(), sidestep::StepStatus::ok);
+  EXPECT_EQ(still.out.gamma_threat, 0.0);
+  EXPECT_EQ(still.out.gamma, 0.0);
+}
+
+// d_cr_effective = d_cr + the estimate's error bound + closing speed x
+// (latency + period), and the law keeps that distance: the band, v_rep1 and
+// beta all see it.
+TEST(ControlStep, EffectiveCriticalDistanceAddsErrorAndLatency) {
+  Cell cell;
+  const V hand = cell.ee + V(0, 0.3, 0);
+  const V towards(0, -1.0, 0);
+  ASSERT_TRUE(cell.obstacles.push({hand - V(0.5, 0, 0), hand + V(0.5, 0, 0), 0.066}, towards, towards));
+  cell.in.t_ns = ns(1.0);
+  cell.in.dt_ns = 40'000'000;
+  cell.in.estimate_error_m = 0.05;
+  cell.in.latency_ns = 60'000'000;
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  const double closing = towards.dot(cell.out.s);  // the robot is at rest
+  EXPECT_GT(closing, 0.9);
+  EXPECT_NEAR(cell.out.closing_mps, closing, 1e-12);
+  EXPECT_NEAR(cell.out.d_cr_eff_m, cell.params.d_cr_m + 0.05 + closing * (0.06 + 0.04), 1e-12);
+  EXPECT_EQ(cell.out.v_rep1_mps, law::v_rep1(cell.params.k1_mps, cell.out.d0_m, cell.out.d_min_m, cell.out.d_cr_eff_m,
+                                             cell.params.v_rep_max_mps));
+  EXPECT_EQ(cell.out.beta, law::beta(cell.out.d_min_m, cell.out.d_cr_eff_m, cell.out.d0_m));
+  // Bad bounds are refused with the field named, and the command is zero.
+  cell.state.reset();
+  cell.in.estimate_error_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
+  EXPECT_EQ(cell.out.diag.input, sidestep::InputField::estimate_error);
+  EXPECT_TRUE(cell.out.qd_cmd.isZero());
+  cell.in.estimate_error_m = 0.0;
+  cell.in.latency_ns = -1;
+  EXPECT_EQ(cell.step(), sidestep::StepStatus::bad_time);
+  EXPECT_EQ(cell.out.diag.input, sidestep::InputField::latency);
+}
+
 TEST(ControlStep, IntegralFreezesInsideTheSafetyZoneAndAccumulatesOutside) {
   Cell cell;
   cell.in.goal_m = cell.ee + V(0, 0.02, 0);
@@ -405,6 +484,8 @@ TEST(ControlStep, IsBitwiseDeterministic) {
       c->in.qd_radps.setConstant(0.1);
     }
     ASSERT_EQ(a.step(), b.step());
+    // Bit for bit (the claim), hence memcmp and not a value comparison.
+    // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
     ASSERT_EQ(0, std::memcmp(a.out.qd_cmd.data(), b.out.qd_cmd.data(), sizeof(double) * 7));
   }
 }

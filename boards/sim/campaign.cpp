@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -111,30 +112,40 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
       opt.keep_trace = false;
       const Summary sum = run(s, opt).summary;
       if (sum.contact) ++res.contacts[k];
-      res.min_margin_m[k] = std::min(res.min_margin_m[k], sum.min_distance_m - sum.critical_distance_m);
+      if (sum.steps_below_critical > 0) ++res.runs_below_critical[k];
+      res.steps_below_critical[k] += sum.steps_below_critical;
+      if (sum.min_distance_m - sum.critical_distance_m < res.min_margin_m[k]) {
+        res.min_margin_m[k] = sum.min_distance_m - sum.critical_distance_m;
+        res.worst_run[k] = i;
+      }
       if (sum.goal_reached && sum.completion_time_s >= 0) {
         ++res.completed[k];
         res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
       }
       row[k == 0 ? "avoid" : "stop"] = {{"min_distance_m", sum.min_distance_m},
                                         {"contact", sum.contact},
+                                        {"steps_below_critical", sum.steps_below_critical},
                                         {"goal_reached", sum.goal_reached},
                                         {"completion_time_s", sum.completion_time_s}};
     }
     rows.push_back(row);
     if (progress && (runs < 10 || (i + 1) % (runs / 10) == 0)) {
-      std::printf("  campaign: %d/%d runs, contacts avoid %d stop %d\n", i + 1, runs, res.contacts[0], res.contacts[1]);
+      std::printf("  campaign: %d/%d runs, runs below d_cr avoid %d stop %d, contacts avoid %d stop %d\n", i + 1, runs,
+                  res.runs_below_critical[0], res.runs_below_critical[1], res.contacts[0], res.contacts[1]);
       std::fflush(stdout);
     }
   }
   auto pct = [](std::vector<double> v, double p) {
     if (v.empty()) return -1.0;
     std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(std::lround(p * double(v.size() - 1))))];
   };
   nlohmann::json agg = {{"base_scenario", base.name}, {"runs", runs}, {"seed", seed}, {"rate_hz", rate_hz}};
   for (int k = 0; k < 2; ++k) {
-    agg[k == 0 ? "avoid" : "stop"] = {{"contacts", res.contacts[k]},
+    agg[k == 0 ? "avoid" : "stop"] = {{"runs_below_critical", res.runs_below_critical[k]},
+                                      {"steps_below_critical", res.steps_below_critical[k]},
+                                      {"contacts", res.contacts[k]},
+                                      {"worst_run", res.worst_run[k]},
                                       {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
                                       {"min_margin_over_critical_m", res.min_margin_m[k]},
                                       {"time_penalty_s",

@@ -27,6 +27,11 @@ struct CampaignLimits {
 struct CampaignResult {
   int runs = 0;
   int contacts[2] = {0, 0};  ///< [avoid, stop]
+  /// Runs with at least one cycle below d_cr, and those cycles in all runs:
+  /// the promise is 0, a contact is only the worst of them.
+  int runs_below_critical[2] = {0, 0};
+  long long steps_below_critical[2] = {0, 0};
+  int worst_run[2] = {-1, -1};  ///< the run with the smallest d_min - d_cr
   int completed[2] = {0, 0};
   double min_margin_m[2] = {1e9, 1e9};  ///< min over runs of d_min - d_cr
   std::vector<double> penalty_s[2];     ///< completion time - nominal, completed runs

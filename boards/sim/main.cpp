@@ -52,7 +52,9 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate, "control rate in Hz (default: the scenario's)")->check(CLI::PositiveNumber);
   app.add_option("--runs", runs, "randomised campaign of N runs (both strategies)")->check(CLI::NonNegativeNumber);
   app.add_option("--seed", seed, "campaign seed")->capture_default_str();
-  app.add_option("--replay", replay, "run campaign run K alone (same --seed), with all outputs")
+  app.add_option("--replay", replay,
+                 "run campaign run K alone (same --seed; with --runs N, K < N), with all outputs: a campaign's "
+                 "command plus --replay K replays its run K")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--set", sets, "override a gain: NAME=VALUE (AvoidanceParams field)");
   app.add_option("--human-source", human_source,
@@ -104,7 +106,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sidestep-sim: --human-source laser runs single scenarios, not campaigns\n");
     return 2;
   }
-  if (runs > 0) {
+  if (replay >= 0 && runs > 0 && replay >= runs) {
+    std::fprintf(stderr, "sidestep-sim: --replay %d is not a run of a %d-run campaign (0..%d)\n", replay, runs,
+                 runs - 1);
+    return 2;
+  }
+  if (runs > 0 && replay < 0) {
     const double r = rate > 0 ? rate : scenario->rate_hz;
     std::printf("sidestep-sim: campaign of %d randomised runs on %s at %.0f Hz, seed %llu, both strategies\n", runs,
                 scenario->name.c_str(), r, static_cast<unsigned long long>(seed));

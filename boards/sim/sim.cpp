@@ -129,6 +129,13 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   // the person policy and the law). The sim only feeds it and plays robot.
   CellConfig<double> cc = s.cell;
   cc.strategy = opt.strategy == Strategy::avoid ? CellStrategy::avoid : CellStrategy::stop;
+  if (opt.human_source == HumanSource::laser) {
+    // d_cr_effective on the laser estimate: its error bound and one scan
+    // period of age (the board's person_estimate, if larger, wins).
+    cc.estimate_error_m = std::max(cc.estimate_error_m, s.laser.error_bound_m);
+    cc.estimate_latency_ns =
+        std::max(cc.estimate_latency_ns, static_cast<std::int64_t>(std::llround(1e9 / s.laser.rate_hz)));
+  }
   auto cell = std::make_unique<CellController<double, 7, 16>>();
   if (const CellDiagnostic<double> d = cell->make(model, s.params, cc, path); !d.ok()) {
     sum.failed.push_back("cell: invalid configuration (field " + std::to_string(int(d.field)) + ", status " +
@@ -249,6 +256,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     if (k == 0 && d_true <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
     sum.min_distance_m = std::min(sum.min_distance_m, d_true);
     if (d_true <= 0) sum.contact = true;
+    if (d_true < s.params.d_cr_m) ++sum.steps_below_critical;
     if (d_true <= min_allowed) below_allowed = true;
     for (int i = 0; i < 7; ++i) {
       sum.max_joint_speed_ratio = std::max(sum.max_joint_speed_ratio, std::abs(qd_real[i]) / model.qd_max_radps[i]);
@@ -265,9 +273,26 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
     if (opt.keep_trace) {
       const auto& law = out.law;
-      res.trace.push_back({t, ci.q_rad, qd_real, kin.tcp.p, out.goal_m, ee_speed, d_true, law.v_rel_mps, law.p_robot,
-                           law.p_obstacle, law.robot_capsule, law.obstacle_capsule, out.segment, mode_name(out.mode),
-                           law.gamma, law.beta, out.goal_held});
+      res.trace.push_back({t,
+                           ci.q_rad,
+                           qd_real,
+                           kin.tcp.p,
+                           out.goal_m,
+                           ee_speed,
+                           d_true,
+                           law.v_rel_mps,
+                           law.p_robot,
+                           law.p_obstacle,
+                           law.robot_capsule,
+                           law.obstacle_capsule,
+                           out.segment,
+                           mode_name(out.mode),
+                           law.gamma,
+                           law.beta,
+                           out.goal_held,
+                           law.d_cr_eff_m,
+                           law.gamma_threat,
+                           out.guard_m});
     }
     if (cell->goal().finished && sum.completion_time_s < 0 &&
         (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
@@ -332,6 +357,7 @@ std::string summary_json(const Summary& s) {
                       {"rate_hz", s.rate_hz},
                       {"min_distance_m", s.min_distance_m},
                       {"critical_distance_m", s.critical_distance_m},
+                      {"steps_below_critical", s.steps_below_critical},
                       {"contact", s.contact},
                       {"goal_reached", s.goal_reached},
                       {"completion_time_s", opt(s.completion_time_s)},
@@ -371,7 +397,7 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
   for (int i = 1; i <= 7; ++i) csv << ",qd" << i << "_cmd_radps";
   csv << ",ee_x_m,ee_y_m,ee_z_m,ee_speed_mps,goal_x_m,goal_y_m,goal_z_m,d_min_m,v_rel_mps,"
          "robot_point_x_m,robot_point_y_m,robot_point_z_m,human_point_x_m,human_point_y_m,human_point_z_m,"
-         "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held\n";
+         "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held,d_cr_eff_m,gamma_threat,guard_m\n";
   csv.precision(9);
   for (const auto& row : r.trace) {
     csv << row.t;
@@ -381,7 +407,8 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
         << ',' << row.goal.y() << ',' << row.goal.z() << ',' << row.d_min << ',' << row.v_rel << ',' << row.p_robot.x()
         << ',' << row.p_robot.y() << ',' << row.p_robot.z() << ',' << row.p_human.x() << ',' << row.p_human.y() << ','
         << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ',' << row.segment << ','
-        << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << '\n';
+        << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << ',' << row.d_cr_eff << ','
+        << row.gamma_threat << ',' << row.guard << '\n';
   }
   std::ofstream caps(dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

@@ -31,6 +31,7 @@ struct TraceRow {
   const char* mode;
   double gamma, beta;
   bool hold;
+  double d_cr_eff, gamma_threat, guard;
 };
 
 struct Summary {
@@ -38,6 +39,7 @@ struct Summary {
   double rate_hz = 0;
   double min_distance_m = 1e9, critical_distance_m = 0;
   bool contact = false;
+  int steps_below_critical = 0;  ///< cycles with the true d_min below d_cr (the promise: 0)
   bool goal_reached = false;
   double completion_time_s = -1, nominal_time_s = 0, final_error_m = 0;
   double max_joint_speed_ratio = 0, max_joint_accel_rad_s2 = 0, max_command_step_rad = 0;

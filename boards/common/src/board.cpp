@@ -40,7 +40,7 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> allow
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
   check_keys(root,
              {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
-              "working_guard_m", "stop", "person_policy"},
+              "working_guard_m", "working_guard_growth_s", "stop", "person_policy", "person_estimate"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
@@ -124,8 +124,9 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   }
   if (b.path.size() > 16) throw Error{w + "path: at most 16 segments"};
   if (const auto l = root["laser"]) {
-    check_keys(l, {"x", "y", "height_above_floor_m", "yaw_deg", "rate_hz", "cola", "table_legs", "noise_m"},
-               w + "laser.");
+    check_keys(
+        l, {"x", "y", "height_above_floor_m", "yaw_deg", "rate_hz", "cola", "table_legs", "noise_m", "error_bound_m"},
+        w + "laser.");
     LaserSetup& s = b.laser;
     s.x_m = read_number(l["x"], w + "laser.x", s.x_m);
     s.y_m = read_number(l["y"], w + "laser.y", s.y_m);
@@ -138,6 +139,8 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     s.cola_a = cola == "a";
     s.table_legs = read_flag(l["table_legs"], w + "laser.table_legs", s.table_legs);
     s.noise_m = read_number(l["noise_m"], w + "laser.noise_m", s.noise_m);
+    s.error_bound_m = read_number(l["error_bound_m"], w + "laser.error_bound_m", s.error_bound_m);
+    if (!(s.error_bound_m >= 0 && s.error_bound_m <= 1)) throw Error{w + "laser.error_bound_m: in [0, 1] m"};
     if (!(s.rate_hz > 0 && s.rate_hz <= 50)) throw Error{w + "laser.rate_hz: in (0, 50]"};
     if (!(s.noise_m >= 0 && s.noise_m < 0.1)) throw Error{w + "laser.noise_m: in [0, 0.1)"};
   }
@@ -145,6 +148,19 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   cell.hold_goal_in_safety_zone =
       read_flag(root["hold_goal_in_safety_zone"], w + "hold_goal_in_safety_zone", cell.hold_goal_in_safety_zone);
   cell.working_guard_m = read_number(root["working_guard_m"], w + "working_guard_m", cell.working_guard_m);
+  cell.working_guard_growth_s =
+      read_number(root["working_guard_growth_s"], w + "working_guard_growth_s", cell.working_guard_growth_s);
+  if (!(cell.working_guard_growth_s >= 0)) throw Error{w + "working_guard_growth_s: must be >= 0"};
+  if (const auto pe = root["person_estimate"]) {
+    check_keys(pe, {"error_m", "latency_s"}, w + "person_estimate.");
+    cell.estimate_error_m = read_number(pe["error_m"], w + "person_estimate.error_m", cell.estimate_error_m);
+    const double latency = read_number(pe["latency_s"], w + "person_estimate.latency_s", 0);
+    if (!(cell.estimate_error_m >= 0 && cell.estimate_error_m <= 1)) {
+      throw Error{w + "person_estimate.error_m: must be in [0, 1] m"};
+    }
+    if (!(latency >= 0 && latency <= 1)) throw Error{w + "person_estimate.latency_s: must be in [0, 1] s"};
+    cell.estimate_latency_ns = static_cast<std::int64_t>(std::llround(latency * 1e9));
+  }
   if (const auto st = root["stop"]) {
     check_keys(st, {"separation_m", "resume_m", "ramp_s"}, w + "stop.");
     cell.stop_separation_m = read_number(st["separation_m"], w + "stop.separation_m", cell.stop_separation_m);

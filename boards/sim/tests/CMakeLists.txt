@@ -34,26 +34,45 @@ add_test(NAME sim.config3.stop_baseline_is_touched
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
 # The campaigns of the acceptance criteria run in the optimised builds; the
 # sanitizer build runs a short one (the same code, under ASan and UBSan).
+# Each entry: rate, runs, seed. The long campaigns (10 000 runs at 25 Hz,
+# 1000 at 1 kHz, several seeds) are boards/sim/campaigns.sh.
 if(SIDESTEP_SANITIZE)
-  set(campaign_rates 25)
-  set(campaign_runs 20)
+  set(campaigns "25 20 1")
 else()
-  set(campaign_rates 25 1000)
-  set(campaign_runs 200)
+  set(campaigns "25 1000 1" "25 1000 2" "1000 200 1")
 endif()
-foreach(rate ${campaign_rates})
-  add_test(NAME sim.campaign.${rate}Hz
-           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=${campaign_runs}
-                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}
+foreach(c ${campaigns})
+  separate_arguments(c)
+  list(GET c 0 rate)
+  list(GET c 1 runs)
+  list(GET c 2 seed)
+  add_test(NAME sim.campaign.${rate}Hz.seed${seed}
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=${runs} -DSEED=${seed}
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}-${seed}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
-  set_tests_properties(sim.campaign.${rate}Hz PROPERTIES LABELS sim TIMEOUT 900)
+  set_tests_properties(sim.campaign.${rate}Hz.seed${seed} PROPERTIES LABELS sim TIMEOUT 900)
 endforeach()
+# A campaign's command plus --replay K replays its run K: the replayed run's
+# closest approach is the one the campaign recorded for run K.
+add_test(NAME sim.campaign.replay_is_run_k
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/replay
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_replay.cmake)
+set_tests_properties(sim.campaign.replay_is_run_k PROPERTIES LABELS sim)
 # The laser path in the loop: the three paper configurations with the
 # human's base position from the emulated TiM781S, the real driver and the
 # leg perception. Criteria as with ground truth; p95 base error <= 6 cm.
+# config1-y: d_cr_effective carries the tracker's 6 cm error bound, and the
+# path's end then lies inside the inflated forearm's band: the robot keeps
+# the larger margin and stops 1 to 3 cm short of the end (docs/scenarios.md;
+# the precise return is the smoothness issue's). Everything else must pass.
 foreach(scenario config1-y config2 config3)
+  if(scenario STREQUAL "config1-y")
+    set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
+  else()
+    set(expect "-DEXPECT=pass")
+  endif()
   add_test(NAME sim.${scenario}.laser
-           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 -DEXPECT=pass
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
                    "-DARGS=--human-source;laser" -DLASER_P95_MAX=0.06
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-laser
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)

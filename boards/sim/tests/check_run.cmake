@@ -1,5 +1,7 @@
 # ctest driver: run sidestep-sim on one scenario, then assert from its
-# summary.json. Inputs: SIM, SCENARIO, RATE, OUT, EXPECT (pass|fail), ARGS
+# summary.json. Inputs: SIM, SCENARIO, RATE, OUT, EXPECT (pass|fail|safe;
+# safe: no cycle below d_cr, no contact, and the only failed criteria are
+# those named in ALLOWED, |-separated prefixes of the failure messages), ARGS
 # (extra sim arguments, ;-separated), PERSON_POLICY (set: the run must have
 # kept a remembered person and stopped for a lost one).
 file(REMOVE_RECURSE "${OUT}")
@@ -23,6 +25,29 @@ if(EXPECT STREQUAL "pass")
   endif()
   if(min_d LESS_EQUAL d_cr OR ratio GREATER 1.0)
     message(FATAL_ERROR "summary inconsistent with passed: ${json}")
+  endif()
+elseif(EXPECT STREQUAL "safe")
+  string(JSON below GET "${json}" steps_below_critical)
+  if(contact OR NOT below EQUAL 0 OR min_d LESS_EQUAL d_cr)
+    message(FATAL_ERROR "expected the margin kept: ${below} cycles below d_cr: ${json}")
+  endif()
+  string(REPLACE "|" ";" ALLOWED "${ALLOWED}")
+  if(nfailed GREATER 0)
+    math(EXPR last "${nfailed} - 1")
+    foreach(i RANGE ${last})
+      string(JSON why GET "${json}" failed ${i})
+      set(allowed_one OFF)
+      foreach(a ${ALLOWED})
+        string(FIND "${why}" "${a}" at)
+        if(at EQUAL 0)
+          set(allowed_one ON)
+        endif()
+      endforeach()
+      if(NOT allowed_one)
+        message(FATAL_ERROR "failed on a criterion outside ALLOWED (${ALLOWED}): ${why}")
+      endif()
+      message(STATUS "allowed failure: ${why}")
+    endforeach()
   endif()
 else()
   if(passed OR nfailed EQUAL 0 OR rc EQUAL 0)

@@ -67,6 +67,10 @@ struct CellConfig {
   /// Guard on CA-off segments: below this d_min avoidance switches on and
   /// the goal waits; it switches off above guard + guard_hysteresis. <= 0: off.
   S working_guard_m = S(0.25);
+  /// The guard distance grows with the closing speed, as d0 does: it
+  /// engages below working_guard_m + working_guard_growth_s x closing speed
+  /// (a hand at 2 m/s: 0.85 m), so that repulsion has time to act.
+  S working_guard_growth_s = S(0.3);
   S guard_hysteresis_m = S(0.1);
   S stop_separation_m = S(0.5);  ///< stop strategy: stop below this d_min
   S stop_resume_m = S(0.6);      ///< and resume above this
@@ -76,11 +80,19 @@ struct CellConfig {
   std::int64_t person_timeout_ns = 1'000'000'000;  ///< keep a lost person this long, then stop
   std::int64_t sensor_timeout_ns = 500'000'000;    ///< nothing fresh this long (nobody remembered): stop
   bool trust_empty_scan = false;                   ///< `empty` proves the area empty (a protective field)
+  /// The human estimate's bounds, for d_cr_effective (StepInput): its
+  /// position error bound (0: ground truth; the laser tracker and the IMU
+  /// chain document theirs in docs/control-law.md) and its age when the
+  /// command is computed (sensor to command). The law adds one control
+  /// period itself.
+  S estimate_error_m = S(0);
+  std::int64_t estimate_latency_ns = 0;
 };
 
 enum class CellField : unsigned char {
   none,
   working_guard,
+  working_guard_growth,
   guard_hysteresis,
   stop_separation,
   stop_resume,
@@ -88,6 +100,8 @@ enum class CellField : unsigned char {
   person_speed,
   person_timeout,
   sensor_timeout,
+  estimate_error,
+  estimate_latency,
   path,
 };
 
@@ -117,6 +131,7 @@ struct CellOutput {
   S override_ratio = S(1);           ///< the speed override applied (1: none, 0: stopped)
   bool goal_held = false;            ///< the goal point waited this cycle
   int segment = 0;                   ///< the goal's segment during the cycle
+  S guard_m = S(0);                  ///< the working guard's distance this cycle (0: guard off)
   Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
   StepStatus status = StepStatus::ok;
   StepOutput<S, N> law{};  ///< the law's values (d_min, closest pair, gamma, beta, ...)
@@ -148,6 +163,11 @@ class CellController {
     };
     auto finite_nonneg = [](S v) noexcept { return std::isfinite(v) && v >= S(0); };
     if (!std::isfinite(cfg.working_guard_m)) return bad(CellField::working_guard, cfg.working_guard_m);
+    if (!finite_nonneg(cfg.working_guard_growth_s)) {
+      return bad(CellField::working_guard_growth, cfg.working_guard_growth_s);
+    }
+    if (!finite_nonneg(cfg.estimate_error_m)) return bad(CellField::estimate_error, cfg.estimate_error_m);
+    if (cfg.estimate_latency_ns < 0) return bad(CellField::estimate_latency, S(cfg.estimate_latency_ns));
     if (!finite_nonneg(cfg.guard_hysteresis_m)) return bad(CellField::guard_hysteresis, cfg.guard_hysteresis_m);
     if (!finite_nonneg(cfg.stop_separation_m)) return bad(CellField::stop_separation, cfg.stop_separation_m);
     if (!(cfg.stop_resume_m >= cfg.stop_separation_m) || !std::isfinite(cfg.stop_resume_m)) {
@@ -190,8 +210,10 @@ class CellController {
     const int seg = goal_.segment;
     out.segment = seg;
     if (cfg_.working_guard_m > S(0)) {
-      if (!guarded_ && last_d_min_ < cfg_.working_guard_m) guarded_ = true;
-      if (guarded_ && last_d_min_ > cfg_.working_guard_m + cfg_.guard_hysteresis_m) guarded_ = false;
+      const S guard = cfg_.working_guard_m + cfg_.working_guard_growth_s * last_closing_mps_;
+      out.guard_m = guard;
+      if (!guarded_ && last_d_min_ < guard) guarded_ = true;
+      if (guarded_ && last_d_min_ > guard + cfg_.guard_hysteresis_m) guarded_ = false;
     }
     const bool avoid = cfg_.strategy == CellStrategy::avoid;
     const bool ca_segment = path_[seg].avoidance_enabled;
@@ -205,10 +227,13 @@ class CellController {
     si.goal_m = goal_position(path_, goal_);
     si.goal_R = goal_R_;
     si.avoidance_enabled = avoid && ca;
+    si.estimate_error_m = cfg_.estimate_error_m;
+    si.latency_ns = cfg_.estimate_latency_ns;
     out.goal_m = si.goal_m;
     out.status = control_step(model_, state_, data_, si, obstacles_, out.law);
     out.mode = si.avoidance_enabled ? (ca_segment ? CellMode::avoid : CellMode::guard) : CellMode::working;
     last_d_min_ = out.law.d_min_m;
+    last_closing_mps_ = out.law.closing_mps;
 
     // Stops: the separation rule of the stop strategy, the person policy
     // and a refused step, all through one ramped override.
@@ -312,6 +337,7 @@ class CellController {
   bool separation_stop_ = false;
   S override_ = S(1);
   S last_d_min_ = std::numeric_limits<S>::infinity();
+  S last_closing_mps_ = S(0);
 };
 
 }  // namespace sidestep

@@ -36,7 +36,17 @@ enum class StepStatus : unsigned char {
 };
 
 /// Which input of a step failed.
-enum class InputField : unsigned char { none, q, qd, goal_position, goal_orientation, period, time };
+enum class InputField : unsigned char {
+  none,
+  q,
+  qd,
+  goal_position,
+  goal_orientation,
+  period,
+  time,
+  estimate_error,  ///< StepInput::estimate_error_m: not finite, or < 0
+  latency,         ///< StepInput::latency_ns: < 0
+};
 
 /// Which part of the robot model failed validation.
 enum class ModelField : unsigned char {
@@ -226,6 +236,23 @@ template <typename S>
   return S(2) / (S(1) + std::exp(-x * x)) - S(1);
 }
 
+/// The margin rule for gamma. gamma ramps the repulsion in over ~3 tau
+/// after a controller switch, for a continuous command. When the closing
+/// speed would carry the person to d_cr before that ramp completes, the
+/// ramp must not delay the repulsion:
+///   theta = clamp(horizon * closing / (d_min - d_cr), 0, 1)  (1 at or below d_cr),
+///   gamma_eff = gamma + (1 - gamma) theta,
+/// horizon = 3 tau, closing = max(0, -v_rel). With nobody approaching
+/// (closing = 0) gamma_eff = gamma: the paper's continuity is kept wherever
+/// the margin allows it.
+template <typename S>
+[[nodiscard]] S gamma_threat(S gap, S closing_mps, S horizon_s) noexcept {
+  if (!(closing_mps > S(0))) return S(0);
+  if (!(gap > S(0))) return S(1);
+  const S x = horizon_s * closing_mps;
+  return x >= gap ? S(1) : x / gap;
+}
+
 /// Damped least squares: x = J^T (J J^T + lambda^2 I)^-1 v. |x| <= |v| / (2 lambda).
 template <typename S, int R, int N>
 void dls(const Eigen::Matrix<S, R, N>& J, const Eigen::Matrix<S, R, 1>& v, S lambda, VecN<S, N>& x) noexcept {
@@ -266,6 +293,12 @@ struct StepInput {
   /// Collision avoidance active (CA segment). Toggling it is a controller
   /// switch and restarts gamma. Off: pure attraction, no repulsion, beta = 1.
   bool avoidance_enabled = true;
+  /// d_cr_effective = d_cr + estimate_error_m + closing speed x (latency_ns
+  /// + dt_ns): the bound of the human estimate's position error (0 for
+  /// ground truth) and the distance the person closes while the estimate
+  /// is old (sensor to command) and while this cycle's command is in force.
+  S estimate_error_m = S(0);
+  std::int64_t latency_ns = 0;
 };
 
 template <typename S, int N>
@@ -285,7 +318,10 @@ struct StepOutput {
   S c = S(0);
   S v_rep1_mps = S(0);
   S v_rep2_mps = S(0);
-  S gamma = S(0);
+  S gamma = S(0);          ///< the effective gamma: gamma + (1 - gamma) gamma_threat
+  S gamma_threat = S(0);   ///< see law::gamma_threat
+  S closing_mps = S(0);    ///< max(0, -v_rel), the larger of the raw and filtered closing speeds
+  S d_cr_eff_m = S(0);     ///< d_cr_effective, the critical distance this cycle used
   S v_rep_mod_mps = S(0);  ///< gamma * min(v_rep1 + v_rep2, v_rep_max)
   S beta = S(1);
   bool in_safety_zone = false;        ///< d_min - d_cr < d0: the integral is frozen
@@ -363,6 +399,16 @@ template <typename S, int N, int Cap>
     d.time_ns = in.t_ns;
     return fail(d);
   }
+  if (!std::isfinite(in.estimate_error_m) || in.estimate_error_m < S(0)) {
+    return bad_input(StepStatus::non_finite_input, InputField::estimate_error, -1, in.estimate_error_m);
+  }
+  if (in.latency_ns < 0) {
+    Diagnostic<S> d;
+    d.status = StepStatus::bad_time;
+    d.input = InputField::latency;
+    d.time_ns = in.latency_ns;
+    return fail(d);
+  }
   const S dt_s = seconds<S>(in.dt_ns);
 
   // --- Kinematics and distance --------------------------------------------------
@@ -421,18 +467,23 @@ template <typename S, int N, int Cap>
   } else {
     next.v_rel_valid = false;
   }
+  out.closing_mps = have_pair ? std::max(S(0), -std::min(out.v_rel_mps, out.v_rel_raw_mps)) : S(0);
+  out.d_cr_eff_m = p.d_cr_m + in.estimate_error_m + out.closing_mps * seconds<S>(in.latency_ns + in.dt_ns);
+  const S d_cr = out.d_cr_eff_m;
   out.d0_m = law::d0(p.d1_m, p.c_v_s, out.v_rel_mps);
-  out.in_safety_zone = have_pair && (out.d_min_m - p.d_cr_m < out.d0_m);
+  out.in_safety_zone = have_pair && (out.d_min_m - d_cr < out.d0_m);
   if (in.avoidance_enabled && have_pair) {
-    out.v_rep1_mps = law::v_rep1(p.k1_mps, out.d0_m, out.d_min_m, p.d_cr_m, p.v_rep_max_mps);
+    out.v_rep1_mps = law::v_rep1(p.k1_mps, out.d0_m, out.d_min_m, d_cr, p.v_rep_max_mps);
     out.c = law::c(out.d_min_m, p.l1_m, p.l2_m);
     out.v_rep2_mps = law::v_rep2(out.c, p.k2, out.v_rel_mps);
-    out.gamma = law::gamma(seconds<S>(in.t_ns - next.t_switch_ns), cm.tau_s());
+    const S g = law::gamma(seconds<S>(in.t_ns - next.t_switch_ns), cm.tau_s());
+    out.gamma_threat = law::gamma_threat(out.d_min_m - d_cr, out.closing_mps, S(3) * cm.tau_s());
+    out.gamma = g + (S(1) - g) * out.gamma_threat;
     const S v_rep = std::min(out.v_rep1_mps + out.v_rep2_mps, p.v_rep_max_mps);
     out.v_rep_mod_mps = out.gamma * v_rep;
     out.v_cp_rep = out.v_rep_mod_mps * out.s;
     law::dls(J_cp, out.v_cp_rep, p.lambda_m, qd_rep);
-    out.beta = law::beta(out.d_min_m, p.d_cr_m, out.d0_m);
+    out.beta = law::beta(out.d_min_m, d_cr, out.d0_m);
   } else {
     out.beta = S(1);
   }

@@ -32,6 +32,11 @@ struct LaserSetup {
   double height_above_floor_m = 0.30;  ///< scan plane: shin height
   double yaw_rad = 0.0;                ///< the scanner's forward axis
   double rate_hz = 15.0;
+  /// The tracker's base-position error bound for d_cr_effective: the p95
+  /// measured through the real driver in the simulation (docs/scenarios.md,
+  /// 4 cm in config3 at 25 Hz; ctest requires <= 6 cm). Not a worst case:
+  /// where a walking person turns, single scans err by up to 0.23 m.
+  double error_bound_m = 0.06;
   bool cola_a = false;     ///< CoLa A instead of B on the link
   bool table_legs = true;  ///< simulation: the robot table's four legs (5 cm) are in the scene
   double table_half_x_m = 0.30, table_half_y_m = 0.40;

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The long campaigns of the safety acceptance (not per commit; CI runs the
+# short ones through ctest): config3 with a random human, both strategies,
+#   25 Hz:   SEEDS_25 seeds x RUNS_25 runs   (default 10 x 1000 = 10 000 runs)
+#   1 kHz:   SEEDS_1K seeds x RUNS_1K runs   (default 4 x 250 = 1000 runs)
+# Prints one row per campaign and the totals; exits 1 if any avoid run came
+# below d_cr. Results: build/results/campaigns/<rate>-<seed>/campaign.json,
+# and per run campaign_runs.json (replay a run with the printed command).
+#   bash boards/sim/campaigns.sh                      # about 3 min here
+#   SEEDS_25=20 RUNS_1K=1000 bash boards/sim/campaigns.sh
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+# boards/sim/run.sh installs, builds and runs sidestep-sim with the arguments.
+sim=build/host-release/boards/sim/sidestep-sim
+out=build/results/campaigns
+mkdir -p "${out}"
+
+run_set() {  # rate seeds runs
+  local rate=$1 seeds=$2 runs=$3
+  for seed in $(seq 1 "${seeds}"); do
+    local dir="${out}/${rate}-${seed}"
+    bash boards/sim/run.sh --scenario config3 --rate "${rate}" --runs "${runs}" --seed "${seed}" --out "${dir}" --quiet >/dev/null
+    echo "${dir}/campaign.json"
+  done
+}
+
+files=()
+while read -r f; do files+=("$f"); done < <(run_set 25 "${SEEDS_25:-10}" "${RUNS_25:-1000}"; run_set 1000 "${SEEDS_1K:-4}" "${RUNS_1K:-250}")
+python3 - "${sim}" "${files[@]}" <<'PY'
+import json, sys
+sim, files = sys.argv[1], sys.argv[2:]
+total = {}
+print(f"{'rate':>5} {'seed':>4} {'runs':>5} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15}")
+bad = 0
+for f in files:
+    j = json.load(open(f))
+    for k in ("avoid", "stop"):
+        a = j[k]
+        t = total.setdefault((j["rate_hz"], k), {"runs": 0, "below": 0, "contacts": 0, "worst": 1e9})
+        t["runs"] += j["runs"]; t["below"] += a["runs_below_critical"]; t["contacts"] += a["contacts"]
+        t["worst"] = min(t["worst"], a["min_margin_over_critical_m"])
+        p = a["time_penalty_s"]
+        print(f"{j['rate_hz']:>5.0f} {j['seed']:>4} {j['runs']:>5} | {k:8} {a['runs_below_critical']:>10} {a['steps_below_critical']:>7} "
+              f"{a['contacts']:>8} {a['min_margin_over_critical_m']:>+12.4f} {a['completion_rate']:>10.3f} {p['p50']:>7.2f} / {p['p90']:.2f}")
+        if k == "avoid" and a["runs_below_critical"] > 0:
+            bad += 1
+            print(f"      replay: {sim} --scenario config3 --rate {j['rate_hz']:.0f} --runs {j['runs']} --seed {j['seed']} "
+                  f"--replay {a['worst_run']} --out build/results/replay")
+print("totals:")
+for (rate, k), t in sorted(total.items()):
+    print(f"  {rate:>6.0f} Hz {k:5}: {t['runs']} runs, {t['below']} below d_cr, {t['contacts']} with contact, worst d_min - d_cr {t['worst']:+.4f} m")
+sys.exit(1 if bad else 0)
+PY
