@@ -1,8 +1,11 @@
 // libFuzzer target: the control step. Arbitrary joint states, times, goals,
 // gains, obstacle capsules and estimate bounds (possibly NaN, inf, huge).
+// The supervisor runs on each step's closest pair with fuzzed speeds.
 // Invariants:
 //   - status ok: every command is finite and within its joint speed limit,
 //     d_cr_effective is not below d_cr, and the effective gamma is in [0, 1];
+//   - the supervisor: scale in [0, 1], ok only at or beyond S_p, a stop
+//     has scale 0, and a non-finite input stops;
 //   - any other status: the command is exactly zero (hold) and the state is
 //     unchanged.
 #include <cstdint>
@@ -102,6 +105,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       check(step.estimate_error_m >= 0 && step.latency_ns >= 0, "bad bounds are refused");
       check(!(out.d_cr_eff_m < cm.params().d_cr_m), "d_cr_effective never below d_cr", out.d_cr_eff_m);
       check(out.gamma >= 0 && out.gamma <= 1, "effective gamma in [0, 1]", out.gamma);
+      // The supervisor on this step's pair, with fuzzed speeds and times.
+      sidestep::SupervisorInput<S> si;
+      si.separation_m = out.d_min_m;
+      si.human_speed_mps = out.human_speed_towards_mps;
+      si.robot_speed_towards_mps = in.number(mode);
+      si.stop_fraction = in.number(mode);
+      si.reaction_time_s = in.number(mode);
+      si.human_uncertainty_m = step.estimate_error_m;
+      sidestep::SupervisorOutput<S> so;
+      sidestep::supervise(sidestep::SupervisorConfig<S>{}, si, so);
+      check(so.speed_scale >= 0 && so.speed_scale <= 1, "supervisor scale in [0, 1]", so.speed_scale);
+      check(so.input_valid || so.verdict == sidestep::SupervisorVerdict::protective_stop, "unknown input stops");
+      check(so.verdict != sidestep::SupervisorVerdict::ok || (so.speed_scale == 1 && si.separation_m >= so.terms.s_p_m),
+            "ok only beyond S_p", so.terms.s_p_m);
+      check(so.verdict != sidestep::SupervisorVerdict::protective_stop || so.speed_scale == 0, "a stop stops");
     } else {
       check(out.qd_cmd.isZero(0), "hold on error");
       check(made.ok() || st == sidestep::StepStatus::model_not_validated, "an unmade model is refused");

@@ -39,7 +39,8 @@ hold_goal_in_safety_zone: true
 working_guard_m: 0.3
 working_guard_growth_s: 0.4
 person_estimate: {error_m: 0.06, latency_s: 0.12}
-stop: {separation_m: 0.4, resume_m: 0.55, ramp_s: 0.3}
+stop: {ramp_s: 0.3}
+supervisor: {enabled: false, extra_reaction_time_s: 0.04, stopping_time_s: 0.35, intrusion_m: 0.02, robot_uncertainty_m: 0.01, resume_margin_m: 0.1}
 person_policy: {speed_mps: 2.0, timeout_s: 0.75, sensor_timeout_s: 0.25, trust_empty_scan: true}
 )";
 
@@ -101,8 +102,12 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_EQ(b.cell.working_guard_growth_s, 0.4);
   EXPECT_EQ(b.cell.estimate_error_m, 0.06);
   EXPECT_EQ(b.cell.estimate_latency_ns, 120'000'000);
-  EXPECT_EQ(b.cell.stop_separation_m, 0.4);
-  EXPECT_EQ(b.cell.stop_resume_m, 0.55);
+  EXPECT_FALSE(b.cell.supervisor_enabled);
+  EXPECT_EQ(b.cell.supervisor.extra_reaction_time_s, 0.04);
+  EXPECT_EQ(b.cell.supervisor.stopping_time_s, 0.35);
+  EXPECT_EQ(b.cell.supervisor.intrusion_m, 0.02);
+  EXPECT_EQ(b.cell.supervisor.robot_uncertainty_m, 0.01);
+  EXPECT_EQ(b.cell.supervisor.resume_margin_m, 0.1);
   EXPECT_EQ(b.cell.stop_ramp_s, 0.3);
   EXPECT_EQ(b.cell.person_speed_mps, 2.0);
   EXPECT_EQ(b.cell.person_timeout_ns, 750'000'000);
@@ -125,6 +130,7 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.cell.working_guard_m, cell.working_guard_m);
   EXPECT_EQ(b.cell.estimate_error_m, 0.0);  // ground truth unless the board says otherwise
   EXPECT_EQ(b.cell.estimate_latency_ns, 0);
+  EXPECT_TRUE(b.cell.supervisor_enabled);  // the last line is on unless a board turns it off
 }
 
 TEST(BoardLoader, ErrorsNameTheField) {
@@ -150,7 +156,9 @@ TEST(BoardLoader, ErrorsNameTheField) {
       {"centre: [0.6, 0.3, 0.7]", "centre: [0.6, 0.3, 0.9]", "path[1]: invalid segment", true},
       {"cola: a", "cola: c", "laser.cola: 'c' (a or b)", false},
       {"rate_hz: 25", "rate_hz: 80", "laser.rate_hz: in (0, 50]", false},
-      {"resume_m: 0.55", "resume_m: 0.35", "stop.resume_m: must be >= stop.separation_m", false},
+      {"stop: {ramp_s: 0.3}", "stop: {ramp_s: 0.3, separation_m: 0.5}", "stop.separation_m: unknown key", false},
+      {"intrusion_m: 0.02", "intrusion_m: -0.02", "supervisor.intrusion_m: must be >= 0", false},
+      {"enabled: false", "enabled: no way", "supervisor.enabled: expected true or false", false},
       {"timeout_s: 0.75", "timeout_s: 0", "person_policy.timeout_s: must be in (0, 60] s", false},
       {"timeout_s: 0.75", "timeout_s: 1e300", "person_policy.timeout_s: must be in (0, 60] s", false},
       {"trust_empty_scan: true", "trust_empty_scan: [true]", "person_policy.trust_empty_scan: expected true or false",

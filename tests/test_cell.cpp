@@ -191,23 +191,69 @@ TEST(Cell, NoSensorDataStopsAfterTheSensorTimeoutAndResumesWithData) {
   EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
 }
 
-TEST(Cell, TheStopStrategyStopsBelowTheSeparationAndResumesAboveIt) {
+// The stop baseline is the supervisor alone, with ISO 13855's approach
+// speeds: S_p(0) = 2.0 m/s x (T_r + T_s) + Z_r within 0.5 m.
+TEST(Cell, TheStopStrategyIsTheSupervisorAloneWithIsoSpeeds) {
   Rig rig;
   rig.cfg.strategy = sidestep::CellStrategy::stop;
-  rig.cfg.stop_separation_m = 0.5;
-  rig.cfg.stop_resume_m = 0.6;
   ASSERT_TRUE(rig.make());
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   ASSERT_LT(rig.out.law.d_min_m, 0.5);
-  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::separation);
+  const auto& t = rig.out.supervisor.terms;
+  EXPECT_EQ(t.v_h_mps, 2.0);        // the person stands still: the ISO speed, not the measured 0
+  EXPECT_DOUBLE_EQ(t.t_r_s, 0.01);  // one period, no estimate latency
+  EXPECT_DOUBLE_EQ(t.t_s_s, rig.cfg.stop_ramp_s);
+  EXPECT_DOUBLE_EQ(t.s_p_rest_m, 2.0 * (0.01 + rig.cfg.stop_ramp_s) + rig.cfg.supervisor.robot_uncertainty_m);
+  EXPECT_EQ(rig.out.supervisor.verdict, sidestep::SupervisorVerdict::protective_stop);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::protective_stop);
   EXPECT_EQ(rig.out.mode, sidestep::CellMode::stopped);
   EXPECT_EQ(rig.out.law.v_rep_mod_mps, 0.0) << "the baseline never repels";
-  // The person leaves to 0.55 m: still stopped (hysteresis); at 1 m: resumes.
+  // The person leaves to 5 m: beyond S_p + the resume margin, it resumes.
   rig.person.clear();
   ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.0, 5.0), rig.tcp + V(0.3, 0.0, 5.0), 0.05}));
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.supervisor.terms.v_h_mps, 1.6);  // beyond 0.5 m
   EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
   EXPECT_GT(rig.out.override_ratio, 0.0);
+}
+
+// With avoidance, the supervisor holds every motion towards a person inside
+// S_p(0) and lets the robot move away.
+TEST(Cell, TheSupervisorHoldsMotionTowardsAPersonInsideSp) {
+  for (const bool enabled : {true, false}) {
+    Rig rig(/*ca_segment=*/false);
+    rig.cfg.working_guard_m = 0;  // only attraction: the goal leads the TCP towards the person
+    rig.cfg.supervisor_enabled = enabled;
+    rig.person.clear();
+    const V towards(0, -1.0, 0);
+    ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.3, 0.0), rig.tcp + V(0.3, 0.3, 0.0), 0.05}, towards, towards));
+    ASSERT_TRUE(rig.make());
+    int held = 0, moved = 0;
+    for (int k = 0; k < 40; ++k) {
+      const Q q = rig.in.q_rad;
+      ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+      const auto& sv = rig.out.supervisor;
+      const V v_cp = rig.cell.data().J_cp * rig.out.qd_cmd;
+      if (enabled && sv.verdict == sidestep::SupervisorVerdict::protective_stop) {
+        if (rig.out.supervisor_scale == 0.0) {
+          EXPECT_EQ(rig.out.qd_cmd, Q::Zero());
+          ++held;
+        } else {
+          EXPECT_GE(v_cp.dot(rig.out.law.s), -1e-12) << "moves away";
+        }
+      }
+      if (!enabled) {
+        EXPECT_EQ(rig.out.supervisor_scale, 1.0);
+        if (v_cp.dot(rig.out.law.s) < 0) ++moved;
+      }
+      rig.in.q_rad = q + rig.out.qd_cmd * 0.01;
+    }
+    if (enabled) {
+      EXPECT_GT(held, 0);
+    } else {
+      EXPECT_GT(moved, 0) << "without the supervisor the goal pulls the robot towards the person";
+    }
+  }
 }
 
 TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
@@ -284,8 +330,8 @@ TEST(Cell, EveryConfigurationFaultIsNamed) {
       {[](Rig& r) { r.cfg.working_guard_growth_s = -0.3; }, F::working_guard_growth},
       {[](Rig& r) { r.cfg.estimate_error_m = INFINITY; }, F::estimate_error},
       {[](Rig& r) { r.cfg.estimate_latency_ns = -1; }, F::estimate_latency},
-      {[](Rig& r) { r.cfg.stop_separation_m = -1; }, F::stop_separation},
-      {[](Rig& r) { r.cfg.stop_resume_m = 0.1; }, F::stop_resume},
+      {[](Rig& r) { r.cfg.supervisor.robot_uncertainty_m = -0.01; }, F::supervisor},
+      {[](Rig& r) { r.cfg.supervisor.extra_reaction_time_s = NAN; }, F::supervisor},
       {[](Rig& r) { r.cfg.stop_ramp_s = 0; }, F::stop_ramp},
       {[](Rig& r) { r.cfg.person_speed_mps = 0; }, F::person_speed},
       {[](Rig& r) { r.cfg.person_timeout_ns = 0; }, F::person_timeout},

@@ -114,6 +114,13 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
       if (sum.contact) ++res.contacts[k];
       if (sum.steps_below_critical > 0) ++res.runs_below_critical[k];
       res.steps_below_critical[k] += sum.steps_below_critical;
+      if (sum.steps_supervisor_stop > 0) {
+        if (res.runs_supervisor_stop[k]++ == 0) res.first_supervisor_stop_run[k] = i;
+      }
+      if (sum.steps_supervisor_slow > 0) ++res.runs_supervisor_slow[k];
+      if (sum.steps_supervisor_acted > 0) {
+        if (res.runs_supervisor_acted[k]++ == 0) res.first_supervisor_acted_run[k] = i;
+      }
       if (sum.min_distance_m - sum.critical_distance_m < res.min_margin_m[k]) {
         res.min_margin_m[k] = sum.min_distance_m - sum.critical_distance_m;
         res.worst_run[k] = i;
@@ -125,6 +132,9 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
       row[k == 0 ? "avoid" : "stop"] = {{"min_distance_m", sum.min_distance_m},
                                         {"contact", sum.contact},
                                         {"steps_below_critical", sum.steps_below_critical},
+                                        {"steps_supervisor_stop", sum.steps_supervisor_stop},
+                                        {"steps_supervisor_slow", sum.steps_supervisor_slow},
+                                        {"steps_supervisor_acted", sum.steps_supervisor_acted},
                                         {"goal_reached", sum.goal_reached},
                                         {"completion_time_s", sum.completion_time_s}};
     }
@@ -146,6 +156,11 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                                       {"steps_below_critical", res.steps_below_critical[k]},
                                       {"contacts", res.contacts[k]},
                                       {"worst_run", res.worst_run[k]},
+                                      {"runs_supervisor_stop", res.runs_supervisor_stop[k]},
+                                      {"runs_supervisor_slow", res.runs_supervisor_slow[k]},
+                                      {"first_supervisor_stop_run", res.first_supervisor_stop_run[k]},
+                                      {"runs_supervisor_acted", res.runs_supervisor_acted[k]},
+                                      {"first_supervisor_acted_run", res.first_supervisor_acted_run[k]},
                                       {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
                                       {"min_margin_over_critical_m", res.min_margin_m[k]},
                                       {"time_penalty_s",

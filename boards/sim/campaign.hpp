@@ -31,7 +31,12 @@ struct CampaignResult {
   /// the promise is 0, a contact is only the worst of them.
   int runs_below_critical[2] = {0, 0};
   long long steps_below_critical[2] = {0, 0};
-  int worst_run[2] = {-1, -1};  ///< the run with the smallest d_min - d_cr
+  int worst_run[2] = {-1, -1};           ///< the run with the smallest d_min - d_cr
+  int runs_supervisor_stop[2] = {0, 0};  ///< runs where the supervisor's protective stop acted
+  int runs_supervisor_slow[2] = {0, 0};  ///< runs where it slowed the robot
+  int first_supervisor_stop_run[2] = {-1, -1};
+  int runs_supervisor_acted[2] = {0, 0};  ///< runs where it changed the command
+  int first_supervisor_acted_run[2] = {-1, -1};
   int completed[2] = {0, 0};
   double min_margin_m[2] = {1e9, 1e9};  ///< min over runs of d_min - d_cr
   std::vector<double> penalty_s[2];     ///< completion time - nominal, completed runs

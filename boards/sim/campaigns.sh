@@ -30,24 +30,27 @@ python3 - "${sim}" "${files[@]}" <<'PY'
 import json, sys
 sim, files = sys.argv[1], sys.argv[2:]
 total = {}
-print(f"{'rate':>5} {'seed':>4} {'runs':>5} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15}")
+print(f"{'rate':>5} {'seed':>4} {'runs':>5} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15} | supervisor: runs with a stop verdict, runs it acted (first)")
 bad = 0
 for f in files:
     j = json.load(open(f))
     for k in ("avoid", "stop"):
         a = j[k]
-        t = total.setdefault((j["rate_hz"], k), {"runs": 0, "below": 0, "contacts": 0, "worst": 1e9})
+        t = total.setdefault((j["rate_hz"], k), {"runs": 0, "below": 0, "contacts": 0, "worst": 1e9, "verdict": 0, "acted": 0})
         t["runs"] += j["runs"]; t["below"] += a["runs_below_critical"]; t["contacts"] += a["contacts"]
+        t["verdict"] += a["runs_supervisor_stop"]; t["acted"] += a["runs_supervisor_acted"]
         t["worst"] = min(t["worst"], a["min_margin_over_critical_m"])
         p = a["time_penalty_s"]
         print(f"{j['rate_hz']:>5.0f} {j['seed']:>4} {j['runs']:>5} | {k:8} {a['runs_below_critical']:>10} {a['steps_below_critical']:>7} "
-              f"{a['contacts']:>8} {a['min_margin_over_critical_m']:>+12.4f} {a['completion_rate']:>10.3f} {p['p50']:>7.2f} / {p['p90']:.2f}")
+              f"{a['contacts']:>8} {a['min_margin_over_critical_m']:>+12.4f} {a['completion_rate']:>10.3f} {p['p50']:>7.2f} / {p['p90']:.2f} | "
+              f"{a['runs_supervisor_stop']} / {a['runs_supervisor_acted']} ({a['first_supervisor_acted_run']})")
         if k == "avoid" and a["runs_below_critical"] > 0:
             bad += 1
             print(f"      replay: {sim} --scenario config3 --rate {j['rate_hz']:.0f} --runs {j['runs']} --seed {j['seed']} "
                   f"--replay {a['worst_run']} --out build/results/replay")
 print("totals:")
 for (rate, k), t in sorted(total.items()):
-    print(f"  {rate:>6.0f} Hz {k:5}: {t['runs']} runs, {t['below']} below d_cr, {t['contacts']} with contact, worst d_min - d_cr {t['worst']:+.4f} m")
+    print(f"  {rate:>6.0f} Hz {k:5}: {t['runs']} runs, {t['below']} below d_cr, {t['contacts']} with contact, worst d_min - d_cr {t['worst']:+.4f} m, "
+          f"supervisor stop verdict in {t['verdict']} runs, acted in {t['acted']}")
 sys.exit(1 if bad else 0)
 PY

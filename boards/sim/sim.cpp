@@ -64,6 +64,18 @@ const char* mode_name(CellMode m) {
   return "?";
 }
 
+const char* verdict_name(SupervisorVerdict v) {
+  switch (v) {
+    case SupervisorVerdict::ok:
+      return "ok";
+    case SupervisorVerdict::slow:
+      return "slow";
+    case SupervisorVerdict::protective_stop:
+      return "protective_stop";
+  }
+  return "?";
+}
+
 }  // namespace
 
 HumanBodyPose<double> human_pose_at(const Scenario& s, double t) {
@@ -220,6 +232,12 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     if (out.stop_reason == StopReason::person_lost || out.stop_reason == StopReason::no_sensor_data) {
       ++sum.steps_person_stop;
     }
+    if (out.supervisor.verdict == SupervisorVerdict::slow) ++sum.steps_supervisor_slow;
+    if (out.supervisor_scale < 1.0 || out.stop_reason == StopReason::protective_stop) ++sum.steps_supervisor_acted;
+    if (out.supervisor.verdict == SupervisorVerdict::protective_stop) {
+      ++sum.steps_supervisor_stop;
+      if (sum.first_supervisor_stop_s < 0) sum.first_supervisor_stop_s = t;
+    }
     // What the step computed at this q: FK, the robot's capsules, J_e.
     const ControllerData<double, 7>& data = cell->data();
     KinematicsData<double, 7> kin_fallback;
@@ -292,7 +310,10 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            out.goal_held,
                            law.d_cr_eff_m,
                            law.gamma_threat,
-                           out.guard_m});
+                           out.guard_m,
+                           verdict_name(out.supervisor.verdict),
+                           out.supervisor.terms.s_p_m,
+                           out.supervisor_scale});
     }
     if (cell->goal().finished && sum.completion_time_s < 0 &&
         (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
@@ -371,6 +392,10 @@ std::string summary_json(const Summary& s) {
                       {"commands_rejected", s.commands_rejected},
                       {"steps_person_remembered", s.steps_person_remembered},
                       {"steps_person_stop", s.steps_person_stop},
+                      {"steps_supervisor_slow", s.steps_supervisor_slow},
+                      {"steps_supervisor_stop", s.steps_supervisor_stop},
+                      {"first_supervisor_stop_s", opt(s.first_supervisor_stop_s)},
+                      {"steps_supervisor_acted", s.steps_supervisor_acted},
                       {"human_source", s.human_source},
                       {"passed", s.passed},
                       {"failed", s.failed}};
@@ -397,7 +422,9 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
   for (int i = 1; i <= 7; ++i) csv << ",qd" << i << "_cmd_radps";
   csv << ",ee_x_m,ee_y_m,ee_z_m,ee_speed_mps,goal_x_m,goal_y_m,goal_z_m,d_min_m,v_rel_mps,"
          "robot_point_x_m,robot_point_y_m,robot_point_z_m,human_point_x_m,human_point_y_m,human_point_z_m,"
-         "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held,d_cr_eff_m,gamma_threat,guard_m\n";
+         "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held,d_cr_eff_m,gamma_threat,guard_m,supervisor,s_p_"
+         "m,"
+         "supervisor_scale\n";
   csv.precision(9);
   for (const auto& row : r.trace) {
     csv << row.t;
@@ -408,7 +435,8 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
         << ',' << row.p_robot.y() << ',' << row.p_robot.z() << ',' << row.p_human.x() << ',' << row.p_human.y() << ','
         << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ',' << row.segment << ','
         << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << ',' << row.d_cr_eff << ','
-        << row.gamma_threat << ',' << row.guard << '\n';
+        << row.gamma_threat << ',' << row.guard << ',' << row.supervisor << ',' << row.s_p << ',' << row.speed_scale
+        << '\n';
   }
   std::ofstream caps(dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

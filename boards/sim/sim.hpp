@@ -28,10 +28,12 @@ struct TraceRow {
   double ee_speed, d_min, v_rel;
   V3 p_robot, p_human;
   int robot_capsule, human_capsule, segment;
-  const char* mode;
+  const char* mode = "";
   double gamma, beta;
   bool hold;
   double d_cr_eff, gamma_threat, guard;
+  const char* supervisor = "";  // never null: a null char* would stop the trace's stream
+  double s_p, speed_scale;
 };
 
 struct Summary {
@@ -48,6 +50,10 @@ struct Summary {
   int commands_rejected = 0;        ///< commands the (simulated) robot link refused
   int steps_person_remembered = 0;  ///< cycles on a remembered (unseen, inflated) person
   int steps_person_stop = 0;        ///< cycles stopped by the person policy (lost person, no data)
+  int steps_supervisor_slow = 0;    ///< cycles the supervisor slowed (d_min < S_p at the commanded speed)
+  int steps_supervisor_stop = 0;    ///< cycles with the verdict protective_stop (d_min < S_p(0))
+  double first_supervisor_stop_s = -1;
+  int steps_supervisor_acted = 0;  ///< cycles the supervisor changed the command (scaled it, or its stop)
   std::string human_source = "truth";
   /// Laser source only: scans through the driver, base-position error
   /// (m) over the steps with an estimate, and steps with the person near

@@ -40,7 +40,7 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> allow
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
   check_keys(root,
              {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
-              "working_guard_m", "working_guard_growth_s", "stop", "person_policy", "person_estimate"},
+              "working_guard_m", "working_guard_growth_s", "stop", "person_policy", "person_estimate", "supervisor"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
@@ -162,9 +162,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     cell.estimate_latency_ns = static_cast<std::int64_t>(std::llround(latency * 1e9));
   }
   if (const auto st = root["stop"]) {
-    check_keys(st, {"separation_m", "resume_m", "ramp_s"}, w + "stop.");
-    cell.stop_separation_m = read_number(st["separation_m"], w + "stop.separation_m", cell.stop_separation_m);
-    cell.stop_resume_m = read_number(st["resume_m"], w + "stop.resume_m", cell.stop_resume_m);
+    check_keys(st, {"ramp_s"}, w + "stop.");
     cell.stop_ramp_s = read_number(st["ramp_s"], w + "stop.ramp_s", cell.stop_ramp_s);
   }
   if (const auto pp = root["person_policy"]) {
@@ -183,7 +181,24 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     cell.trust_empty_scan =
         read_flag(pp["trust_empty_scan"], w + "person_policy.trust_empty_scan", cell.trust_empty_scan);
   }
-  if (!(cell.stop_resume_m >= cell.stop_separation_m)) throw Error{w + "stop.resume_m: must be >= stop.separation_m"};
+  if (const auto sv = root["supervisor"]) {
+    SupervisorConfig<double>& c = cell.supervisor;
+    check_keys(sv,
+               {"enabled", "extra_reaction_time_s", "stopping_time_s", "intrusion_m", "robot_uncertainty_m",
+                "human_speed_floor_mps", "resume_margin_m"},
+               w + "supervisor.");
+    cell.supervisor_enabled = read_flag(sv["enabled"], w + "supervisor.enabled", cell.supervisor_enabled);
+    auto nonneg = [&](const char* key, double& field) {
+      field = read_number(sv[key], w + "supervisor." + key, field);
+      if (!(field >= 0)) throw Error{w + "supervisor." + key + ": must be >= 0"};
+    };
+    nonneg("extra_reaction_time_s", c.extra_reaction_time_s);
+    nonneg("stopping_time_s", c.stopping_time_s);
+    nonneg("intrusion_m", c.intrusion_m);
+    nonneg("robot_uncertainty_m", c.robot_uncertainty_m);
+    nonneg("human_speed_floor_mps", c.human_speed_floor_mps);
+    nonneg("resume_margin_m", c.resume_margin_m);
+  }
   if (!(cell.working_guard_m >= 0)) throw Error{w + "working_guard_m: must be >= 0"};
   if (!(cell.stop_ramp_s > 0)) throw Error{w + "stop.ramp_s: must be > 0"};
   if (!(cell.person_speed_mps > 0)) throw Error{w + "person_policy.speed_mps: must be > 0"};

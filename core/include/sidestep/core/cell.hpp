@@ -5,9 +5,14 @@
 //   - the goal point along the path, held while the person is in the safety
 //     zone (the paper's automotive algorithm) or while guarding,
 //   - the guard on CA-off (working) segments,
-//   - the stop strategy (the industrial baseline) and the safety stops, as a
-//     speed override ramped over stop_ramp_s,
-//   - the control law (control_step).
+//   - the control law (control_step),
+//   - the supervisor (core/supervisor.hpp, ISO/TS 15066 speed and
+//     separation monitoring) on the law's command, every cycle. With
+//     avoidance it holds any motion towards a person inside S_p(0) and
+//     slows one inside S_p; the stop strategy (the industrial baseline) is
+//     the supervisor alone, with ISO 13855's approach speeds, latched,
+//   - the stops (person policy, supervisor, refused step) as one speed
+//     override ramped over stop_ramp_s.
 // Pure, noexcept, allocation-free; time comes in as integer nanoseconds.
 //
 // The person policy. Each cycle the board reports what its sensor says:
@@ -31,12 +36,13 @@
 
 #include "sidestep/core/control_law.hpp"
 #include "sidestep/core/path.hpp"
+#include "sidestep/core/supervisor.hpp"
 
 namespace sidestep {
 
 enum class CellStrategy : unsigned char {
   avoid,  ///< sidestep: bend the path around the person
-  stop,   ///< the industrial baseline: stop below stop_separation_m
+  stop,   ///< the industrial baseline: no avoidance, the supervisor alone (ISO/TS 15066 SSM)
 };
 
 /// What the cell does this cycle.
@@ -49,10 +55,10 @@ enum class CellMode : unsigned char {
 
 enum class StopReason : unsigned char {
   none,
-  separation,      ///< stop strategy: d_min < stop_separation_m
-  person_lost,     ///< a person was seen and is unknown for longer than person_timeout
-  no_sensor_data,  ///< the sensor delivered nothing fresh for longer than sensor_timeout
-  step_error,      ///< the law refused its input (the command is zero: hold)
+  person_lost,      ///< a person was seen and is unknown for longer than person_timeout
+  no_sensor_data,   ///< the sensor delivered nothing fresh for longer than sensor_timeout
+  step_error,       ///< the law refused its input (the command is zero: hold)
+  protective_stop,  ///< the supervisor: d_min below the protective separation distance S_p(0)
 };
 
 enum class SensorReport : unsigned char { people, empty, no_data };
@@ -72,9 +78,7 @@ struct CellConfig {
   /// (a hand at 2 m/s: 0.85 m), so that repulsion has time to act.
   S working_guard_growth_s = S(0.3);
   S guard_hysteresis_m = S(0.1);
-  S stop_separation_m = S(0.5);  ///< stop strategy: stop below this d_min
-  S stop_resume_m = S(0.6);      ///< and resume above this
-  S stop_ramp_s = S(0.2);        ///< speed override ramp, both ways (every stop)
+  S stop_ramp_s = S(0.2);  ///< speed override ramp, both ways (every stop)
   /// The person policy (see the header comment).
   S person_speed_mps = S(1.6);                     ///< how fast an unseen person may move (ISO 13855 walking speed)
   std::int64_t person_timeout_ns = 1'000'000'000;  ///< keep a lost person this long, then stop
@@ -87,6 +91,12 @@ struct CellConfig {
   /// period itself.
   S estimate_error_m = S(0);
   std::int64_t estimate_latency_ns = 0;
+  /// The last line (core/supervisor.hpp), after the law, every cycle. Its
+  /// stopping time is the longer of supervisor.stopping_time_s and this
+  /// cell's stop ramp (stop_ramp_s), set by make(); T_r is the estimate's latency plus one period plus
+  /// supervisor.extra_reaction_time_s; Z_d is estimate_error_m.
+  bool supervisor_enabled = true;
+  SupervisorConfig<S> supervisor{};
 };
 
 enum class CellField : unsigned char {
@@ -94,14 +104,13 @@ enum class CellField : unsigned char {
   working_guard,
   working_guard_growth,
   guard_hysteresis,
-  stop_separation,
-  stop_resume,
   stop_ramp,
   person_speed,
   person_timeout,
   sensor_timeout,
   estimate_error,
   estimate_latency,
+  supervisor,
   path,
 };
 
@@ -134,7 +143,9 @@ struct CellOutput {
   S guard_m = S(0);                  ///< the working guard's distance this cycle (0: guard off)
   Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
   StepStatus status = StepStatus::ok;
-  StepOutput<S, N> law{};  ///< the law's values (d_min, closest pair, gamma, beta, ...)
+  StepOutput<S, N> law{};            ///< the law's values (d_min, closest pair, gamma, beta, ...)
+  SupervisorOutput<S> supervisor{};  ///< the last line's verdict and S_p's terms
+  S supervisor_scale = S(1);         ///< the scale the supervisor applied (1: it did not act)
   /// The person the law was given: fresh (age 0), remembered (age > 0,
   /// radii inflated by inflation_m) or none.
   bool person_remembered = false;
@@ -168,11 +179,15 @@ class CellController {
     }
     if (!finite_nonneg(cfg.estimate_error_m)) return bad(CellField::estimate_error, cfg.estimate_error_m);
     if (cfg.estimate_latency_ns < 0) return bad(CellField::estimate_latency, S(cfg.estimate_latency_ns));
-    if (!finite_nonneg(cfg.guard_hysteresis_m)) return bad(CellField::guard_hysteresis, cfg.guard_hysteresis_m);
-    if (!finite_nonneg(cfg.stop_separation_m)) return bad(CellField::stop_separation, cfg.stop_separation_m);
-    if (!(cfg.stop_resume_m >= cfg.stop_separation_m) || !std::isfinite(cfg.stop_resume_m)) {
-      return bad(CellField::stop_resume, cfg.stop_resume_m);
+    {
+      const SupervisorConfig<S>& sv = cfg.supervisor;
+      const S terms[] = {sv.extra_reaction_time_s, sv.stopping_time_s,       sv.intrusion_m,
+                         sv.robot_uncertainty_m,   sv.human_speed_floor_mps, sv.resume_margin_m};
+      for (const S v : terms) {
+        if (!finite_nonneg(v)) return bad(CellField::supervisor, v);
+      }
     }
+    if (!finite_nonneg(cfg.guard_hysteresis_m)) return bad(CellField::guard_hysteresis, cfg.guard_hysteresis_m);
     if (!(cfg.stop_ramp_s > S(0)) || !std::isfinite(cfg.stop_ramp_s)) return bad(CellField::stop_ramp, cfg.stop_ramp_s);
     if (!(cfg.person_speed_mps > S(0)) || !std::isfinite(cfg.person_speed_mps)) {
       return bad(CellField::person_speed, cfg.person_speed_mps);
@@ -183,6 +198,10 @@ class CellController {
     d.controller = ControllerModel<S, N>::make(robot, params, model_);
     if (!d.controller.ok()) return d;
     cfg_ = cfg;
+    // The cell stops the robot by its ramp; a robot that needs longer says so.
+    cfg_.supervisor.stopping_time_s = std::max(cfg.supervisor.stopping_time_s, cfg.stop_ramp_s);
+    // The stop baseline monitors no speed: ISO 13855's approach speeds.
+    if (cfg.strategy == CellStrategy::stop) cfg_.supervisor.iso13855_human_speed = true;
     path_ = path;
     return d;
   }
@@ -235,21 +254,24 @@ class CellController {
     last_d_min_ = out.law.d_min_m;
     last_closing_mps_ = out.law.closing_mps;
 
-    // Stops: the separation rule of the stop strategy, the person policy
-    // and a refused step, all through one ramped override.
-    if (!avoid) {
-      if (!separation_stop_ && out.law.d_min_m < cfg_.stop_separation_m) separation_stop_ = true;
-      if (separation_stop_ && out.law.d_min_m > cfg_.stop_resume_m) separation_stop_ = false;
-    }
+    // Stops: the person policy, the supervisor (the stop strategy's only
+    // rule) and a refused step, all through one ramped override.
     StopReason reason = person_stop;
-    if (reason == StopReason::none && separation_stop_) reason = StopReason::separation;
+    // The supervisor's scale takes effect at once when it falls. In the stop
+    // baseline it comes back over the stop ramp (no step up in speed when it
+    // lifts); with avoidance a retreat must never wait for a ramp.
+    const S verdict_scale = supervise_step(in, out);
+    supervisor_scale_ = avoid ? verdict_scale : std::min(verdict_scale, supervisor_scale_ + dt_s / cfg_.stop_ramp_s);
+    const S scale = supervisor_scale_;
+    if (reason == StopReason::none && supervisor_stop_) reason = StopReason::protective_stop;
     if (out.status != StepStatus::ok) reason = StopReason::step_error;
     const S ramp = dt_s / cfg_.stop_ramp_s;
     override_ = reason != StopReason::none ? std::max(S(0), override_ - ramp) : std::min(S(1), override_ + ramp);
     out.override_ratio = override_;
     out.stop_reason = reason;
     if (reason != StopReason::none) out.mode = CellMode::stopped;
-    out.qd_cmd = out.law.qd_cmd * override_;
+    out.supervisor_scale = scale;
+    out.qd_cmd = out.law.qd_cmd * (override_ * scale);
 
     // The goal point.
     if (avoid) {
@@ -278,6 +300,57 @@ class CellController {
   [[nodiscard]] const CellConfig<S>& config() const noexcept { return cfg_; }
 
  private:
+  /// The supervisor on this cycle's command (the law's, at the current
+  /// override): latches a protective stop, lifts it with resume_margin_m,
+  /// and returns the slow-down scale (1 unless `slow`).
+  S supervise_step(const CellInput<S, N>& in, CellOutput<S, N>& out) noexcept {
+    out.supervisor = SupervisorOutput<S>{};
+    out.supervisor.verdict = SupervisorVerdict::ok;
+    out.supervisor.speed_scale = S(1);
+    out.supervisor.input_valid = true;
+    if (!cfg_.supervisor_enabled || out.status != StepStatus::ok || out.law.robot_capsule < 0) {
+      supervisor_stop_ = supervisor_stop_ && cfg_.supervisor_enabled && out.law.robot_capsule >= 0;
+      return S(1);
+    }
+    const Vec3<S> v_cp = data_.J_cp * (out.law.qd_cmd * override_);
+    SupervisorInput<S> si;
+    si.separation_m = out.law.d_min_m;
+    si.human_speed_mps = out.law.human_speed_towards_mps;
+    // A remembered person's capsules grow at person_speed_mps: that is
+    // their approach speed.
+    if (out.person_remembered) si.human_speed_mps = std::max(si.human_speed_mps, cfg_.person_speed_mps);
+    si.robot_speed_towards_mps = -v_cp.dot(out.law.s);
+    si.stop_fraction = override_;
+    si.reaction_time_s = seconds<S>(cfg_.estimate_latency_ns + in.dt_ns);
+    si.human_uncertainty_m = cfg_.estimate_error_m;
+    supervise(cfg_.supervisor, si, out.supervisor);
+    const SupervisorOutput<S>& sv = out.supervisor;
+    if (cfg_.strategy == CellStrategy::avoid) {
+      // With avoidance the robot may always move away: a protective stop
+      // holds every motion towards the person (the robot terms of S_p),
+      // and a robot that retreats goes on (stopping it would only let
+      // the person close the gap: the campaigns in docs/scenarios.md).
+      if (sv.verdict == SupervisorVerdict::protective_stop) return si.robot_speed_towards_mps > S(0) ? S(0) : S(1);
+      return sv.verdict == SupervisorVerdict::slow ? sv.speed_scale : S(1);
+    }
+    // The stop baseline: the supervisor alone, latched, ramped. A stopped
+    // robot has a small S_p (no stopping time left); it resumes only where
+    // S_p at the speed it resumes to (the law's command, the whole stopping
+    // time) is clear by resume_margin_m.
+    if (sv.verdict == SupervisorVerdict::protective_stop) supervisor_stop_ = true;
+    if (supervisor_stop_ && sv.input_valid) {
+      SupervisorInput<S> resume = si;
+      resume.robot_speed_towards_mps = -(data_.J_cp * out.law.qd_cmd).dot(out.law.s);
+      resume.stop_fraction = S(1);
+      SupervisorOutput<S> at_speed;
+      supervise(cfg_.supervisor, resume, at_speed);
+      if (at_speed.input_valid && si.separation_m >= at_speed.terms.s_p_m + cfg_.supervisor.resume_margin_m) {
+        supervisor_stop_ = false;
+      }
+    }
+    return sv.verdict == SupervisorVerdict::slow ? sv.speed_scale : S(1);
+  }
+
   /// The person policy: fills obstacles_ and returns the stop it calls for.
   StopReason resolve_person(const CellInput<S, N>& in, const ObstacleSet<S>& observed, CellOutput<S, N>& out) noexcept {
     if (in.report != SensorReport::no_data) t_last_data_ns_ = in.t_ns;
@@ -334,7 +407,8 @@ class CellController {
   bool person_lost_ = false;
   bool started_ = false;
   bool guarded_ = false;
-  bool separation_stop_ = false;
+  bool supervisor_stop_ = false;
+  S supervisor_scale_ = S(1);
   S override_ = S(1);
   S last_d_min_ = std::numeric_limits<S>::infinity();
   S last_closing_mps_ = S(0);

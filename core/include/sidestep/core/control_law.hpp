@@ -318,11 +318,12 @@ struct StepOutput {
   S c = S(0);
   S v_rep1_mps = S(0);
   S v_rep2_mps = S(0);
-  S gamma = S(0);          ///< the effective gamma: gamma + (1 - gamma) gamma_threat
-  S gamma_threat = S(0);   ///< see law::gamma_threat
-  S closing_mps = S(0);    ///< max(0, -v_rel), the larger of the raw and filtered closing speeds
-  S d_cr_eff_m = S(0);     ///< d_cr_effective, the critical distance this cycle used
-  S v_rep_mod_mps = S(0);  ///< gamma * min(v_rep1 + v_rep2, v_rep_max)
+  S gamma = S(0);                    ///< the effective gamma: gamma + (1 - gamma) gamma_threat
+  S gamma_threat = S(0);             ///< see law::gamma_threat
+  S closing_mps = S(0);              ///< max(0, -v_rel), the larger of the raw and filtered closing speeds
+  S human_speed_towards_mps = S(0);  ///< the person's velocity at the closest point along s (> 0: approaching)
+  S d_cr_eff_m = S(0);               ///< d_cr_effective, the critical distance this cycle used
+  S v_rep_mod_mps = S(0);            ///< gamma * min(v_rep1 + v_rep2, v_rep_max)
   S beta = S(1);
   bool in_safety_zone = false;        ///< d_min - d_cr < d0: the integral is frozen
   Vec3<S> ee_m = Vec3<S>::Zero();     ///< TCP position
@@ -456,6 +457,7 @@ template <typename S, int N, int Cap>
     v_robot.noalias() = J_cp * in.qd_radps;
     const Vec3<S> v_human = obstacles.point_velocity(md.obstacle_index, r.t);
     out.v_rel_raw_mps = (v_robot - v_human).dot(out.s);
+    out.human_speed_towards_mps = v_human.dot(out.s);
     if (!next.v_rel_valid || !(p.v_rel_filter_tau_s > S(0))) {
       next.v_rel_filtered_mps = out.v_rel_raw_mps;
     } else {
