@@ -60,6 +60,7 @@ sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::y
 # header-only and architecture-independent: the host copy serves cross builds.
 find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
+sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_sick_framing SOURCES test_sick_framing.cpp LIBS sidestep::sick_tim LABEL drivers)

@@ -12,47 +12,14 @@
 #include <cstdio>
 #include <cstring>
 
+#include "posix_io.hpp"
 #include "sidestep/hal/byte_stream.hpp"
 
 namespace sidestep::hal {
 
 namespace {
-
-/// poll() for `events` until `deadline_ns` on `clock`; restarts after
-/// signals. Returns >0 ready, 0 timeout, <0 error (errno set). On a clock
-/// that cannot wait (ManualClock) it only checks readiness: the deadline is
-/// in the owner's time, and the owner calls again after moving it.
-int wait_fd(int fd, short events, std::int64_t deadline_ns, const Clock& clock, short& revents) noexcept {
-  for (;;) {
-    const std::int64_t left = deadline_ns - clock.now_ns();
-    const int ms = left <= 0 || !clock.can_wait() ? 0 : static_cast<int>((left + 999'999) / 1'000'000);
-    pollfd p{fd, events, 0};
-    const int rc = ::poll(&p, 1, ms);
-    if (rc < 0 && errno == EINTR) continue;
-    revents = p.revents;
-    if (rc != 0 || ms == 0) return rc;
-    // poll's ms rounding woke us early: wait the rest.
-  }
-}
-
-IoResult from_errno(int e) noexcept {
-  switch (e) {
-    case EPIPE:
-    case ECONNRESET:
-    case ENOTCONN:
-      return {IoStatus::closed, 0, e};
-    case ECONNREFUSED:
-      return {IoStatus::refused, 0, e};
-    case ENETUNREACH:
-    case EHOSTUNREACH:
-    case EADDRNOTAVAIL:
-      return {IoStatus::unreachable, 0, e};
-    case ETIMEDOUT:
-      return {IoStatus::timeout, 0, e};
-    default:
-      return {IoStatus::error, 0, e};
-  }
-}
+using detail::from_errno;
+using detail::wait_fd;
 
 void set_nonblocking(int fd) noexcept {
   const int fl = ::fcntl(fd, F_GETFL, 0);

@@ -4,10 +4,8 @@
 // session is written against ByteStream: pure parsers over the bytes of one
 // datagram or frame, a session on an injected clock, errors as values.
 //
-// These are the interfaces only. Their POSIX implementations (a UDP socket
-// bound to one peer; SocketCAN with filters and error frames) and the
-// in-process loopbacks for tests come with the robot-link and the sensor
-// work; nothing implements them yet.
+// Implementations: UdpLink (sidestep/hal/udp.hpp, UDP to one peer). The
+// SocketCAN FrameBus comes with the CAN sensors.
 #pragma once
 
 #include <array>
@@ -25,6 +23,7 @@ struct DatagramStats {
   std::uint64_t sent = 0;
   std::uint64_t wrong_source = 0;  ///< from another address than the configured peer: dropped
   std::uint64_t oversize = 0;      ///< larger than the caller's buffer: dropped, never parsed
+  std::uint64_t peer_errors = 0;   ///< ICMP errors the peer's host sent back (port unreachable, ...)
 };
 
 /// One datagram in, one out: connected to a single configured peer.
