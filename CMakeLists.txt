@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(sidestep VERSION 0.1.0 LANGUAGES CXX
+project(sidestep VERSION 0.1.0 LANGUAGES C CXX
         DESCRIPTION "On-line collision avoidance for collaborative robot arms")
 
 # Flags live on targets (see sidestep_warnings); nothing is set directory-wide

@@ -3,7 +3,7 @@
 # Warnings every project target gets.
 function(sidestep_warnings target)
   target_compile_options(${target} PRIVATE
-    -Wall -Wextra -Wshadow -Wdouble-promotion -Werror=unused-result -Wnon-virtual-dtor)
+    -Wall -Wextra -Wshadow -Wdouble-promotion -Werror=unused-result $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>)
 endfunction()
 
 # ASan + UBSan for the debug preset: every executable and library of the

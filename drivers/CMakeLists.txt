@@ -6,3 +6,4 @@ target_include_directories(sidestep_drivers_common INTERFACE ${CMAKE_CURRENT_SOU
 target_compile_features(sidestep_drivers_common INTERFACE cxx_std_20)
 
 add_subdirectory(sick_tim)
+add_subdirectory(kuka_fri)

@@ -38,3 +38,12 @@ foreach(target cola_a_deframer cola_b_deframer lmdscandata)
 endforeach()
 target_compile_definitions(fuzz_cola_a_deframer PRIVATE SIDESTEP_FUZZ_COLA=Cola::a)
 target_compile_definitions(fuzz_cola_b_deframer PRIVATE SIDESTEP_FUZZ_COLA=Cola::b)
+
+# The FRI monitoring-message decoder (drivers/kuka_fri, instrumented in this
+# preset; Debian's nanopb runtime underneath is not).
+add_executable(fuzz_fri_monitoring fri_monitoring.cpp)
+target_link_libraries(fuzz_fri_monitoring PRIVATE sidestep::kuka_fri)
+target_compile_options(fuzz_fri_monitoring PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_fri_monitoring PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_fri_monitoring)

@@ -22,7 +22,7 @@ find_package(fcl QUIET)
 find_package(orocos_kdl QUIET)
 
 function(sidestep_test name)
-  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "SERIAL" "LABEL" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE sidestep::core GTest::gtest_main ${T_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -32,8 +32,12 @@ function(sidestep_test name)
   if(NOT T_LABEL)
     set(T_LABEL core)
   endif()
+  set(serial FALSE)
+  if(T_SERIAL)
+    set(serial TRUE)  # timing on the real clock: nothing else runs beside it
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-                       PROPERTIES LABELS ${T_LABEL})
+                       PROPERTIES LABELS ${T_LABEL} RUN_SERIAL ${serial})
 endfunction()
 
 if(fcl_FOUND)
@@ -72,6 +76,23 @@ list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " tool_emulator)
 target_compile_definitions(test_scan_tool PRIVATE
   SIDESTEP_SCAN_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-scan>")
 add_dependencies(test_scan_tool sidestep-scan)
+sidestep_test(test_fri_codec SOURCES test_fri_codec.cpp LIBS sidestep::kuka_fri nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_fri_link SOURCES test_fri_link.cpp LIBS sidestep::kuka_fri_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
+sidestep_test(test_fri_realtime SERIAL SOURCES test_fri_realtime.cpp LIBS sidestep::kuka_fri_emulator sidestep::board LABEL drivers)
+# The FRI codec against python3-protobuf (the same schema compiled by
+# protoc): host builds only, the script runs the host's python.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_executable(fri_wire fri_wire.cpp)
+  target_link_libraries(fri_wire PRIVATE sidestep::kuka_fri_emulator)
+  sidestep_warnings(fri_wire)
+  sidestep_sanitize(fri_wire)
+  # Debian's python3 (python3-protobuf is a Debian package), not another one first on PATH.
+  find_program(SIDESTEP_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+  add_test(NAME fri.protobuf_crosscheck
+           COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/fri_protobuf_crosscheck.py
+                   $<TARGET_FILE:fri_wire> ${SIDESTEP_FRI_PROTO} 500)
+  set_tests_properties(fri.protobuf_crosscheck PROPERTIES LABELS drivers)
+endif()
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
 sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
 

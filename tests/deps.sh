@@ -14,6 +14,8 @@ SIDESTEP_DEBS=(
   g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
   libcli11-dev nlohmann-json3-dev    # tools: command lines, JSON results
   libyaml-cpp-dev python3-matplotlib # the cell simulation: scenario files, plots
+  nanopb libnanopb-dev zlib1g-dev    # FRI: protobuf schema compiler and runtime, 2.7's CRC-32
+  protobuf-compiler python3-protobuf # FRI: the independent protobuf cross-check (test only)
   rt-tests                           # cyclictest, the timing baseline
   libbenchmark-dev valgrind python3  # benchmarks and instruction counts
 )
@@ -35,19 +37,21 @@ sidestep_install_deps() {
 }
 
 # The ARM64 build's target libraries that Debian's cross toolchain lacks
-# (today: yaml-cpp, for the board loader, linked statically). Debian ships
+# (yaml-cpp for the board loader; nanopb and zlib for the FRI client; all
+# linked statically). Debian ships
 # them as arm64 packages; libyaml-cpp-dev is not co-installable across
 # architectures, so its arm64 package is unpacked into a local overlay
 # (build/deps/aarch64-linux-gnu) that toolchains/aarch64-linux-gnu.cmake adds
 # to its find roots. Needs the arm64 package lists (dpkg --add-architecture
 # arm64; nothing arm64 is installed into the system). Does nothing when the
 # overlay is there.
-SIDESTEP_ARM64_OVERLAY_DEBS=(libyaml-cpp-dev)
+SIDESTEP_ARM64_OVERLAY_DEBS=(libyaml-cpp-dev libnanopb-dev zlib1g-dev)
 
 sidestep_arm64_overlay() {
   local root
   root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/build/deps/aarch64-linux-gnu"
-  if [ -f "${root}/.complete" ]; then
+  # The marker names the packages unpacked: a longer list unpacks again.
+  if [ -f "${root}/.complete" ] && [ "$(cat "${root}/.complete")" = "${SIDESTEP_ARM64_OVERLAY_DEBS[*]}" ]; then
     return 0
   fi
   echo "sidestep: unpacking the arm64 target libraries into ${root}: ${SIDESTEP_ARM64_OVERLAY_DEBS[*]}"
@@ -70,5 +74,5 @@ sidestep_arm64_overlay() {
   mkdir -p "${root}"
   for deb in "${tmp}"/*.deb; do dpkg-deb -x "${deb}" "${root}"; done
   rm -rf "${tmp}"
-  touch "${root}/.complete"
+  echo "${SIDESTEP_ARM64_OVERLAY_DEBS[*]}" > "${root}/.complete"
 }

@@ -21,7 +21,7 @@ message(STATUS "sidestep: yaml-cpp for the board loader: ${SIDESTEP_YAML_CPP_LIB
 add_library(sidestep_board STATIC src/board.cpp)
 add_library(sidestep::board ALIAS sidestep_board)
 target_include_directories(sidestep_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sidestep_board PUBLIC sidestep::core PRIVATE sidestep::yaml_cpp)
+target_link_libraries(sidestep_board PUBLIC sidestep::core sidestep::drivers_common PRIVATE sidestep::yaml_cpp)
 target_compile_definitions(sidestep_board PRIVATE SIDESTEP_CELLS_DIR="${PROJECT_SOURCE_DIR}/boards/cells")
 sidestep_warnings(sidestep_board)
 sidestep_sanitize(sidestep_board)

@@ -1,0 +1,124 @@
+// The FRI client: the robot seam (hal::RobotLink<7>) over FRI's UDP
+// exchange. FRI is clocked by the robot: poll() waits for a monitoring
+// datagram, and every receiveMultiplier-th one is answered at once with a
+// command whose reflectedSequenceCounter echoes its sequenceCounter. The
+// answer carries joint positions only in COMMANDING_ACTIVE (the last target
+// given to send(), limited); in COMMANDING_WAIT it carries the robot's own
+// interpolator position (what KUKA's client does); in the monitoring states
+// it is the header alone.
+//
+// Safety reactions, latched until reset(): the link lost (no monitoring
+// message for lost_after_ns), the session falling below COMMANDING_ACTIVE
+// after it was active, a measured position that jumps, and a non-finite
+// command all stop the client answering: the controller's own FRI watchdog
+// then stops the robot. The reason is a value (stop_reason()). Nothing
+// allocates after construction.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "sidestep/drivers/joint_limits.hpp"
+#include "sidestep/drivers/kuka_fri/codec.hpp"
+#include "sidestep/hal/datagram.hpp"
+#include "sidestep/hal/robot_link.hpp"
+
+namespace sidestep::drivers::kuka_fri {
+
+struct ClientConfig {
+  Framing framing = Framing::bare;           ///< crc32 for FRI 2.7
+  JointLimits<kJoints> limits{};             ///< required: the robot's limits (a board fills them)
+  std::int64_t lost_after_ns = 100'000'000;  ///< no monitoring message this long (once one came): link lost
+  /// A measured joint moving more than jump_factor x qd_max x elapsed +
+  /// jump_slack_rad between two messages is a jump (a fault).
+  double jump_factor = 1.5;
+  double jump_slack_rad = 0.002;
+};
+
+enum class StopReason : std::uint8_t {
+  none,
+  link_lost,           ///< no monitoring message for lost_after_ns
+  session_dropped,     ///< the session left COMMANDING_ACTIVE
+  measured_jump,       ///< the measured position jumped
+  not_finite_command,  ///< send() was given NaN or infinity
+  bad_config,          ///< the limits are not valid: nothing is ever commanded
+};
+
+[[nodiscard]] const char* to_string(StopReason r) noexcept;
+
+enum class Event : std::uint8_t {
+  none,        ///< nothing arrived before the timeout
+  monitoring,  ///< a new monitoring message (answered if it was its turn)
+  dropped,     ///< a datagram was refused (decode error, old or duplicate sequence)
+  stopped,     ///< a safety reaction latched now: see stop_reason()
+};
+
+struct ClientStats {
+  std::uint64_t monitoring = 0;  ///< decoded and taken
+  std::uint64_t answered = 0;    ///< command messages sent
+  std::uint64_t commanded = 0;   ///< of those, with joint positions
+  std::uint64_t decode_errors = 0;
+  std::uint64_t bad_crc = 0;        ///< of the decode errors (2.7)
+  std::uint64_t out_of_order = 0;   ///< a sequence counter not newer than the last: dropped
+  std::uint64_t sequence_gaps = 0;  ///< monitoring messages missed (by their counters)
+  std::uint64_t send_errors = 0;
+  std::uint64_t position_clamped = 0, step_clamped = 0;
+  std::int64_t last_turnaround_ns = 0;  ///< receive to send of the last answer
+  std::int64_t max_turnaround_ns = 0;
+};
+
+class Client final : public hal::RobotLink<kJoints> {
+ public:
+  Client(const ClientConfig& cfg, hal::Datagram& link, const hal::Clock& clock) noexcept;
+
+  /// Waits up to `timeout_ns` for one datagram and handles it (answering
+  /// at once when it is its turn).
+  [[nodiscard]] Event poll(std::int64_t timeout_ns) noexcept;
+
+  hal::RobotLinkStatus read_state(hal::RobotState<kJoints>& out) noexcept override;
+  /// Sets the target of the next answers. A non-finite value latches
+  /// `not_finite_command`. Before COMMANDING_ACTIVE: `not_ready`, and not
+  /// kept (the first commanded answer starts from the robot's own position).
+  hal::RobotLinkStatus send(const hal::JointCommand<kJoints>& cmd) noexcept override;
+  hal::RobotLinkState state() const noexcept override;
+  const hal::RobotLinkStats& stats() const noexcept override { return link_stats_; }
+
+  [[nodiscard]] StopReason stop_reason() const noexcept { return stop_; }
+  /// Clears a latched stop; the client answers again (the robot's FRI
+  /// session must be restarted on the controller to move again).
+  void reset() noexcept;
+
+  [[nodiscard]] const Monitoring& last_monitoring() const noexcept { return last_; }
+  [[nodiscard]] bool has_monitoring() const noexcept { return have_last_; }
+  [[nodiscard]] SessionState session_state() const noexcept { return last_.session_state; }
+  [[nodiscard]] Quality quality() const noexcept { return last_.quality; }
+  [[nodiscard]] const ClientStats& client_stats() const noexcept { return stats_; }
+  [[nodiscard]] CodecError last_decode_error() const noexcept { return last_error_; }
+  /// The last joint positions sent (rad).
+  [[nodiscard]] const std::array<double, kJoints>& last_commanded() const noexcept { return commanded_; }
+
+ private:
+  [[nodiscard]] Event latch(StopReason r) noexcept;
+  [[nodiscard]] Event handle(std::span<const std::uint8_t> datagram, std::int64_t t_ns) noexcept;
+  void answer(std::int64_t t_recv_ns) noexcept;
+
+  ClientConfig cfg_;
+  hal::Datagram& link_;
+  const hal::Clock& clock_;
+  StopReason stop_ = StopReason::none;
+  Monitoring last_{}, work_{};
+  bool have_last_ = false, was_active_ = false;
+  std::int64_t last_rx_ns_ = 0;
+  std::uint32_t answer_count_ = 0;  ///< messages since the last answer
+  std::uint32_t own_sequence_ = 0;  ///< the client's command counter (first command: 0)
+  bool have_target_ = false, have_commanded_ = false;
+  std::array<double, kJoints> target_{}, commanded_{};
+  std::uint64_t state_sequence_ = 0, read_sequence_ = 0;
+  std::array<double, kJoints> qd_est_{};
+  CodecError last_error_ = CodecError::ok;
+  ClientStats stats_{};
+  hal::RobotLinkStats link_stats_{};
+  std::array<std::uint8_t, kMaxDatagram> rx_{}, tx_{};
+};
+
+}  // namespace sidestep::drivers::kuka_fri
