@@ -7,3 +7,4 @@ target_compile_features(sidestep_drivers_common INTERFACE cxx_std_20)
 
 add_subdirectory(sick_tim)
 add_subdirectory(kuka_fri)
+add_subdirectory(kuka_kst)

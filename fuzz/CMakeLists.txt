@@ -39,11 +39,16 @@ endforeach()
 target_compile_definitions(fuzz_cola_a_deframer PRIVATE SIDESTEP_FUZZ_COLA=Cola::a)
 target_compile_definitions(fuzz_cola_b_deframer PRIVATE SIDESTEP_FUZZ_COLA=Cola::b)
 
-# The FRI monitoring-message decoder (drivers/kuka_fri, instrumented in this
-# preset; Debian's nanopb runtime underneath is not).
-add_executable(fuzz_fri_monitoring fri_monitoring.cpp)
-target_link_libraries(fuzz_fri_monitoring PRIVATE sidestep::kuka_fri)
-target_compile_options(fuzz_fri_monitoring PRIVATE
-  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-target_link_options(fuzz_fri_monitoring PRIVATE -fsanitize=fuzzer,address,undefined)
-sidestep_warnings(fuzz_fri_monitoring)
+# The robot links' parsers: each target links its driver library, which this
+# preset instruments (drivers/kuka_*/CMakeLists.txt); Debian's nanopb runtime
+# under the FRI decoder is not instrumented.
+function(sidestep_fuzz_driver target library)
+  add_executable(fuzz_${target} ${target}.cpp)
+  target_link_libraries(fuzz_${target} PRIVATE ${library})
+  target_compile_options(fuzz_${target} PRIVATE
+    -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+  sidestep_warnings(fuzz_${target})
+endfunction()
+sidestep_fuzz_driver(fri_monitoring sidestep::kuka_fri)  # the FRI monitoring-message decoder
+sidestep_fuzz_driver(kst_reply sidestep::kuka_kst)       # the KST reply parser and line grammar

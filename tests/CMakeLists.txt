@@ -93,6 +93,8 @@ if(NOT CMAKE_CROSSCOMPILING)
                    $<TARGET_FILE:fri_wire> ${SIDESTEP_FRI_PROTO} 500)
   set_tests_properties(fri.protobuf_crosscheck PROPERTIES LABELS drivers)
 endif()
+sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
+sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
 sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
 
