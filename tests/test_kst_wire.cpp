@@ -3,6 +3,7 @@
 // replies in Java's Double.toString forms, and locale independence.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <clocale>
 #include <cmath>
 #include <cstring>
@@ -129,7 +130,7 @@ TEST(KstWire, JavasFormsRoundTripThroughOurParser) {
     const std::string s = java_double_to_string(v) + "_";
     Reply r;
     ASSERT_EQ(parse_reply(s, 1, r), WireError::ok) << s;
-    ASSERT_EQ(std::memcmp(&r.value[0], &v, sizeof v), 0) << s;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(r.value[0]), std::bit_cast<std::uint64_t>(v)) << s;
     ++n;
   }
   EXPECT_EQ(n, 100000);

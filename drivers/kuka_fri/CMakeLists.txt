@@ -11,7 +11,8 @@ find_library(SIDESTEP_ZLIB_LIBRARY NAMES libz.a z REQUIRED)
 find_path(SIDESTEP_ZLIB_INCLUDE_DIR zlib.h REQUIRED)
 message(STATUS "sidestep: nanopb ${SIDESTEP_NANOPB_LIBRARY}, zlib ${SIDESTEP_ZLIB_LIBRARY}")
 
-set(_fri_gen ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# (Outside any drivers/ path, so that clang-tidy's header filter skips nanopb's output.)
+set(_fri_gen ${PROJECT_BINARY_DIR}/generated/kuka_fri)
 add_custom_command(
   OUTPUT ${_fri_gen}/fri.pb.c ${_fri_gen}/fri.pb.h
   COMMAND ${CMAKE_COMMAND} -E make_directory ${_fri_gen}
