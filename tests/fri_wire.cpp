@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "emulator.hpp"
+#include "kuka_fri/emulator/emulator.hpp"
 #include "sidestep/drivers/kuka_fri/codec.hpp"
 #include "sidestep/hal/clock.hpp"
 

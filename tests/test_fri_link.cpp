@@ -3,12 +3,14 @@
 // a ManualClock moved one send period per cycle, the client answers each
 // datagram as it arrives, and the controller waits for that answer before
 // the next period; so the session, the quality and every fault are
-// deterministic. test_fri_realtime.cpp runs both sides on the real clock.
+// deterministic. A test sets the cycle's target before the cycle; the
+// client answers the cycle's message with it (as a board's send() would).
+// test_fri_realtime.cpp runs both sides on the real clock.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "emulator.hpp"
+#include "kuka_fri/emulator/emulator.hpp"
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
@@ -70,6 +72,8 @@ struct Rig {
       }
     }
     for (Event e; (e = cli->poll(0)) != Event::none;) last = e;  // duplicates, held datagrams
+    // The board's turn: the target set before this cycle (target()) answers.
+    cli->answer_now();
     // Wait for the answer only if the client sent one (every multiplier-th, never when stopped).
     if (cli->client_stats().answered != answered_seen) (void)ctl->await_answer(5 * kMs);
     answered_seen = cli->client_stats().answered;

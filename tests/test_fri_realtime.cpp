@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <thread>
 
-#include "emulator.hpp"
+#include "kuka_fri/emulator/emulator.hpp"
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/hal/rt_thread.hpp"
@@ -56,7 +56,8 @@ TEST(FriRealtime, OneKilohertzOnTheRealClock) {
   const auto end = hal::monotonic_clock().now_ns() + 600 * kMs;
   auto q = ccfg.q0_rad;
   while (hal::monotonic_clock().now_ns() < end) {
-    if (cli.poll(10 * kMs) == Event::monitoring && cli.state() == hal::RobotLinkState::commanding) {
+    const Event ev = cli.poll(10 * kMs);
+    if (ev == Event::monitoring && cli.state() == hal::RobotLinkState::commanding) {
       q[0] = 0.05 * std::sin(1e-9 * static_cast<double>(hal::monotonic_clock().now_ns()));
       (void)cli.send({0, q, {}});
     }

@@ -12,7 +12,7 @@
 #include <random>
 #include <string>
 
-#include "emulator.hpp"
+#include "kuka_kst/emulator/emulator.hpp"
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_kst/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"

@@ -10,7 +10,7 @@
 #include <random>
 #include <string>
 
-#include "emulator.hpp"
+#include "kuka_kst/emulator/emulator.hpp"
 #include "sidestep/drivers/kuka_kst/wire.hpp"
 
 using namespace sidestep::drivers::kuka_kst;

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   bool no_plots = false, quiet = false;
   int replay = -1;
   std::string human_source = "truth";
+  std::string robot_link = "direct";
   std::vector<std::string> sets;
   app.add_option("--scenario", scenario_name, "a shipped scenario name or a YAML file")->capture_default_str();
   app.add_option("--out", out_dir, "output folder")->required();
@@ -57,6 +58,11 @@ int main(int argc, char** argv) {
                  "command plus --replay K replays its run K")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--set", sets, "override a gain: NAME=VALUE (AvoidanceParams field)");
+  app.add_option("--robot-link", robot_link,
+                 "the robot behind: direct (in process), kst (DirectServo over TCP to the KST server emulator) "
+                 "or fri (FRI over UDP to the controller emulator; the rate must be 1000/N Hz, N = 1..10 ms)")
+      ->check(CLI::IsMember({"direct", "kst", "fri"}))
+      ->capture_default_str();
   app.add_option("--human-source", human_source,
                  "truth (the scenario's human) or laser (legs rendered as TiM781S scans, served by the scanner "
                  "emulator on loopback, read by the real driver and the leg perception)")
@@ -106,6 +112,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sidestep-sim: --human-source laser runs single scenarios, not campaigns\n");
     return 2;
   }
+  if (runs > 0 && replay < 0 && robot_link != "direct") {
+    std::fprintf(stderr, "sidestep-sim: --robot-link %s runs single scenarios (or --replay K), not campaigns\n",
+                 robot_link.c_str());
+    return 2;
+  }
   if (replay >= 0 && runs > 0 && replay >= runs) {
     std::fprintf(stderr, "sidestep-sim: --replay %d is not a run of a %d-run campaign (0..%d)\n", replay, runs,
                  runs - 1);
@@ -126,6 +137,9 @@ int main(int argc, char** argv) {
   opt.strategy = strategy == "stop" ? sidestep::sim::Strategy::stop : sidestep::sim::Strategy::avoid;
   opt.rate_hz = rate;
   opt.human_source = human_source == "laser" ? sidestep::sim::HumanSource::laser : sidestep::sim::HumanSource::truth;
+  opt.robot_link = robot_link == "kst"   ? sidestep::sim::RobotLinkKind::kst
+                   : robot_link == "fri" ? sidestep::sim::RobotLinkKind::fri
+                                         : sidestep::sim::RobotLinkKind::direct;
   const auto result = sidestep::sim::run(*scenario, opt);
   if (const auto err = sidestep::sim::write_outputs(result, out_dir); !err.empty()) {
     std::fprintf(stderr, "sidestep-sim: %s\n", err.c_str());
@@ -152,6 +166,13 @@ int main(int argc, char** argv) {
           "p95 %.3f m, max %.3f m; first estimate at %.2f s; %d steps with the person near and no estimate\n",
           s.laser_scans, s.laser_scans_lost, s.laser_error_p50_m, s.laser_error_p95_m, s.laser_error_max_m,
           s.laser_first_estimate_s, s.laser_steps_without_estimate);
+    }
+    if (s.robot_link != "direct") {
+      std::printf("  robot link        %s: %llu commands, %llu late or missed, max %s %.3f ms, stop: %s\n",
+                  s.robot_link.c_str(), static_cast<unsigned long long>(s.link_commands),
+                  static_cast<unsigned long long>(s.link_late),
+                  s.robot_link == "kst" ? "round trip" : "receive to send", s.link_round_trip_max_ms,
+                  s.link_stop_reason.c_str());
     }
     std::printf("  max |qd|/limit    %.3f, max joint accel %.2f rad/s^2, max command step %.4f rad\n",
                 s.max_joint_speed_ratio, s.max_joint_accel_rad_s2, s.max_command_step_rad);

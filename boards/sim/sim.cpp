@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "laser.hpp"
-#include "sim_robot.hpp"
+#include "robot_links.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -154,9 +154,16 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                          std::to_string(int(d.controller.status)) + ")");
     return res;
   }
-  SimulatedIiwa robot(model, settle(model, s.q0_rad, path[0].start_m));
+  sum.robot_link = to_string(opt.robot_link);
+  const std::unique_ptr<SimRobot> robot =
+      make_sim_robot(opt.robot_link, model, settle(model, s.q0_rad, path[0].start_m), dt);
+  if (const std::string err = robot->start(); !err.empty()) {
+    sum.failed.push_back(err);
+    return res;
+  }
   hal::RobotState<7> rs;
-  (void)robot.read_state(rs);
+  (void)robot->read_state(0, rs);
+  bool first_read = true;  // the start-up's state is this first cycle's (FRI: one monitoring message per cycle)
 
   CellOutput<double, 7> out;
   ObstacleSet<double> observed;
@@ -184,7 +191,9 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   for (int k = 0; k <= steps; ++k) {
     const std::int64_t t_ns = k * dt_ns;
     const double t = seconds<double>(t_ns);
-    (void)robot.read_state(rs);
+    if (!first_read) (void)robot->read_state(t_ns, rs);
+    first_read = false;
+    const VecN<double, 7> q_true = robot->q_true();  // where the robot is (a real link measures it late)
     CellInput<double, 7> ci;
     ci.t_ns = t_ns;
     ci.dt_ns = dt_ns;
@@ -251,24 +260,31 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     // The distance that counts: to the real human (the same as the
     // controller's unless the laser path estimates the human).
     double d_true = out.law.d_min_m;
-    if (laser || out.person_remembered) {
+    if (laser || out.person_remembered || opt.robot_link != RobotLinkKind::direct) {
       SetDistance<double, kMaxRobotCapsules> md;
       RobotCapsuleSet<double> caps;
-      place_robot_capsules(model, kin, caps);
+      KinematicsData<double, 7> kin_true;
+      forward_kinematics(model.chain, q_true, kin_true);
+      place_robot_capsules(model, kin_true, caps);
       d_true = min_distance(caps, truth_obstacles, md) == DistanceStatus::ok ? md.closest.distance : -1.0;
     }
 
     // The simulated iiwa: position commands, joint speed limited per model.
-    const VecN<double, 7> q_cmd = ci.q_rad + out.qd_cmd * dt;
+    // Behind a real link the next target grows from the last one the link
+    // sent (its measurement lags a cycle); direct, from the state itself.
+    const VecN<double, 7> q_base = robot->integrate_from_target()
+                                       ? VecN<double, 7>(Eigen::Map<const VecN<double, 7>>(rs.q_cmd_rad.data()))
+                                       : ci.q_rad;
+    const VecN<double, 7> q_cmd = q_base + out.qd_cmd * dt;
     hal::JointCommand<7> cmd;
     cmd.t_ns = t_ns;
     for (int i = 0; i < 7; ++i) {
       cmd.q_rad[i] = q_cmd[i];
       cmd.qd_radps[i] = out.qd_cmd[i];
     }
-    if (robot.send(cmd) != hal::RobotLinkStatus::ok) ++sum.commands_rejected;
-    robot.advance(t_ns + dt_ns, dt);
-    const VecN<double, 7> qd_real = robot.joint_speeds();
+    if (robot->send(cmd) != hal::RobotLinkStatus::ok) ++sum.commands_rejected;
+    robot->advance(t_ns + dt_ns, dt);
+    const VecN<double, 7> qd_real = robot->qd_true();
 
     // Statistics.
     if (k == 0 && d_true <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
@@ -322,9 +338,16 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     qd_prev = qd_real;
     q_cmd_prev = q_cmd;
   }
-  (void)robot.read_state(rs);
   KinematicsData<double, 7> kin;
-  forward_kinematics(model.chain, VecN<double, 7>(Eigen::Map<const VecN<double, 7>>(rs.q_rad.data())), kin);
+  forward_kinematics(model.chain, robot->q_true(), kin);
+  {
+    const LinkReport lr = robot->report();
+    sum.link_commands = lr.commands_sent;
+    sum.link_late = lr.replies_late;
+    sum.link_round_trip_max_ms = lr.round_trip_max_ms;
+    sum.link_stop_reason = lr.stop_reason;
+    sum.link_robot_refused = lr.robot_refused;
+  }
   sum.final_error_m = (kin.tcp.p - end).norm();
   sum.goal_reached = cell->goal().finished && sum.final_error_m < s.criteria.final_error_at_most_m;
   if (laser) {
@@ -367,6 +390,8 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   if (sum.max_joint_speed_ratio > 1.0 + 1e-12) fail("max_joint_speed_ratio above 1");
   if (sum.step_errors > 0) fail("step_errors: " + std::to_string(sum.step_errors));
   if (sum.commands_rejected > 0) fail("commands_rejected: " + std::to_string(sum.commands_rejected));
+  if (sum.link_stop_reason != "none") fail("robot link stopped: " + sum.link_stop_reason);
+  if (sum.link_robot_refused > 0) fail("the robot refused " + std::to_string(sum.link_robot_refused) + " targets");
   sum.passed = sum.failed.empty();
   return res;
 }
@@ -397,8 +422,16 @@ std::string summary_json(const Summary& s) {
                       {"first_supervisor_stop_s", opt(s.first_supervisor_stop_s)},
                       {"steps_supervisor_acted", s.steps_supervisor_acted},
                       {"human_source", s.human_source},
+                      {"robot_link", s.robot_link},
                       {"passed", s.passed},
                       {"failed", s.failed}};
+  if (s.robot_link != "direct") {
+    j["link"] = {{"commands_sent", s.link_commands},
+                 {"late_or_missed", s.link_late},
+                 {"round_trip_max_ms", s.link_round_trip_max_ms},
+                 {"stop_reason", s.link_stop_reason},
+                 {"robot_refused", s.link_robot_refused}};
+  }
   if (s.laser_scans >= 0) {
     j["laser"] = {{"scans", s.laser_scans},
                   {"scans_lost", s.laser_scans_lost},

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "robot_links.hpp"
 #include "scenario.hpp"
 
 namespace sidestep::sim {
@@ -19,6 +20,8 @@ struct RunOptions {
   double rate_hz = 0;      ///< 0: the scenario's
   bool keep_trace = true;  ///< record every step (off for campaigns)
   HumanSource human_source = HumanSource::truth;
+  /// The robot: in process, or behind the KST or FRI driver and its emulator.
+  RobotLinkKind robot_link = RobotLinkKind::direct;
 };
 
 struct TraceRow {
@@ -55,6 +58,11 @@ struct Summary {
   double first_supervisor_stop_s = -1;
   int steps_supervisor_acted = 0;  ///< cycles the supervisor changed the command (scaled it, or its stop)
   std::string human_source = "truth";
+  /// The robot link and what it counted (direct: commands only).
+  std::string robot_link = "direct";
+  std::uint64_t link_commands = 0, link_late = 0, link_robot_refused = 0;
+  double link_round_trip_max_ms = 0;
+  std::string link_stop_reason = "none";
   /// Laser source only: scans through the driver, base-position error
   /// (m) over the steps with an estimate, and steps with the person near
   /// (within 2.5 m) but no estimate.

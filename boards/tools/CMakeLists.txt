@@ -10,3 +10,13 @@ target_link_libraries(sidestep-scan PRIVATE sidestep::sick_tim sidestep::core CL
 sidestep_warnings(sidestep-scan)
 sidestep_sanitize(sidestep-scan)
 install(TARGETS sidestep-scan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# sidestep-robot: the robot-link commissioning tool (KST DirectServo, FRI).
+# It links the emulators (--emulate: the loopback runs) and the allocation
+# counter (it reports the heap allocations while streaming).
+add_executable(sidestep-robot sidestep_robot.cpp)
+target_link_libraries(sidestep-robot PRIVATE sidestep::kuka_kst_emulator sidestep::kuka_fri_emulator sidestep::board
+                                             sidestep::alloc_counter CLI11::CLI11 nlohmann_json::nlohmann_json)
+sidestep_warnings(sidestep-robot)
+sidestep_sanitize(sidestep-robot)
+install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -42,7 +42,8 @@ set_source_files_properties(${_fri_gen}/fri.pb.c PROPERTIES COMPILE_OPTIONS "-w"
 # The robot side on loopback (tests, the simulation, the tool's tests).
 add_library(sidestep_kuka_fri_emulator STATIC emulator/emulator.cpp)
 add_library(sidestep::kuka_fri_emulator ALIAS sidestep_kuka_fri_emulator)
-target_include_directories(sidestep_kuka_fri_emulator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/emulator)
+# Included as "kuka_fri/emulator/emulator.hpp" (every driver has an emulator.hpp).
+target_include_directories(sidestep_kuka_fri_emulator PUBLIC ${PROJECT_SOURCE_DIR}/drivers)
 target_link_libraries(sidestep_kuka_fri_emulator PUBLIC sidestep::kuka_fri)
 sidestep_warnings(sidestep_kuka_fri_emulator)
 sidestep_sanitize(sidestep_kuka_fri_emulator)

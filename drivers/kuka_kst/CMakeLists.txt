@@ -14,7 +14,8 @@ endif()
 # The server side on loopback (tests, the simulation, the tool's tests).
 add_library(sidestep_kuka_kst_emulator STATIC emulator/emulator.cpp)
 add_library(sidestep::kuka_kst_emulator ALIAS sidestep_kuka_kst_emulator)
-target_include_directories(sidestep_kuka_kst_emulator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/emulator)
+# Included as "kuka_kst/emulator/emulator.hpp" (every driver has an emulator.hpp).
+target_include_directories(sidestep_kuka_kst_emulator PUBLIC ${PROJECT_SOURCE_DIR}/drivers)
 target_link_libraries(sidestep_kuka_kst_emulator PUBLIC sidestep::kuka_kst)
 sidestep_warnings(sidestep_kuka_kst_emulator)
 sidestep_sanitize(sidestep_kuka_kst_emulator)

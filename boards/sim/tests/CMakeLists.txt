@@ -22,6 +22,18 @@ foreach(scenario config1-y config1-z config1-xy config2 config3)
     set_tests_properties(sim.${scenario}.${rate}Hz PROPERTIES LABELS sim)
   endforeach()
 endforeach()
+# Behind the real robot-link drivers and their emulators, over loopback:
+# one scenario per link here (the five scenarios x links table is
+# boards/sim/links.sh). The sanitizer build runs the FRI one at 5 ms.
+add_test(NAME sim.config3.kst_25Hz
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25 -DEXPECT=pass
+                 "-DARGS=--robot-link;kst" -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-kst
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+add_test(NAME sim.config2.fri_5ms
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config2 -DRATE=200 -DEXPECT=pass
+                 "-DARGS=--robot-link;fri" -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config2-fri
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config3.kst_25Hz sim.config2.fri_5ms PROPERTIES LABELS sim)
 add_test(NAME sim.config1-y.zero_repulsion_fails
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config1-y -DRATE=25 -DEXPECT=fail
                  "-DARGS=--set;k1_mps=0;--set;k2=0"

@@ -226,7 +226,14 @@ void Controller::run(std::int64_t duration_ns, const std::atomic<bool>& stop) no
   const std::int64_t start = clock_.now_ns();
   std::int64_t next = start;
   while (!stop.load(std::memory_order_relaxed) && next - start < duration_ns) {
-    step(clock_.now_ns());
+    const std::int64_t now = clock_.now_ns();
+    // A controller never sends a burst to catch up: woken late (this host
+    // is not a real-time controller), it restarts its period from now.
+    if (now > next + period / 2) {
+      ++stats_.overruns;
+      next = now;
+    }
+    step(now);
     next += period;
     clock_.sleep_until_ns(next);
   }

@@ -52,6 +52,7 @@ struct ControllerStats {
   std::uint64_t drops = 0;    ///< commanding sessions dropped to MONITORING_READY
   std::uint64_t lost = 0, duplicated = 0, reordered = 0, delayed = 0;
   std::uint64_t commanded_steps = 0;  ///< periods in COMMANDING_ACTIVE that moved the robot by a command
+  std::uint64_t overruns = 0;         ///< run(): woken more than half a period late (the host, not the protocol)
 };
 
 class Controller {

@@ -47,6 +47,7 @@ Event Client::latch(StopReason r) noexcept {
   if (stop_ != StopReason::none) return Event::none;
   stop_ = r;
   ++link_stats_.faults;
+  answer_pending_ = false;  // nothing more leaves
   return Event::stopped;
 }
 
@@ -55,6 +56,7 @@ void Client::reset() noexcept {
   stop_ = StopReason::none;
   was_active_ = false;
   have_target_ = have_commanded_ = false;
+  answer_pending_ = false;
   have_last_ = false;
 }
 
@@ -114,12 +116,27 @@ Event Client::handle(std::span<const std::uint8_t> datagram, std::int64_t t_ns) 
   const std::uint32_t multiplier = last_.receive_multiplier != 0 ? last_.receive_multiplier : 1;
   if (++answer_count_ >= multiplier) {
     answer_count_ = 0;
-    answer(t_ns);
+    if (answer_pending_) {  // the board did not answer the last one in time: it goes now, late
+      ++stats_.late_answers;
+      answer(pending_rx_ns_);
+    }
+    if (last_.session_state == SessionState::commanding_active) {
+      // Deferred: the board computes from this measurement and send() answers.
+      answer_pending_ = true;
+      pending_rx_ns_ = t_ns;
+    } else {
+      answer(t_ns);
+    }
   }
   return ev;
 }
 
+void Client::answer_now() noexcept {
+  if (answer_pending_) answer(pending_rx_ns_);
+}
+
 void Client::answer(std::int64_t t_recv_ns) noexcept {
+  answer_pending_ = false;
   Command c;
   c.sequence = own_sequence_;
   c.reflected_sequence = last_.sequence;
@@ -193,6 +210,7 @@ hal::RobotLinkStatus Client::send(const hal::JointCommand<kJoints>& cmd) noexcep
   }
   target_ = cmd.q_rad;
   have_target_ = true;
+  if (answer_pending_) answer(pending_rx_ns_);
   return hal::RobotLinkStatus::ok;
 }
 

@@ -1,11 +1,14 @@
 // The FRI client: the robot seam (hal::RobotLink<7>) over FRI's UDP
 // exchange. FRI is clocked by the robot: poll() waits for a monitoring
-// datagram, and every receiveMultiplier-th one is answered at once with a
-// command whose reflectedSequenceCounter echoes its sequenceCounter. The
-// answer carries joint positions only in COMMANDING_ACTIVE (the last target
-// given to send(), limited); in COMMANDING_WAIT it carries the robot's own
-// interpolator position (what KUKA's client does); in the monitoring states
-// it is the header alone.
+// datagram, and every receiveMultiplier-th one is answered with a command
+// whose reflectedSequenceCounter echoes its sequenceCounter. In
+// COMMANDING_ACTIVE the answer waits for the board: it reads the state,
+// computes, and send() answers with the new target (limited), so the
+// receive-to-send time is the board's cycle; answer_now() answers with the
+// last target instead, and an answer still pending when the next message
+// arrives goes out then, late and counted. In COMMANDING_WAIT the answer
+// carries the robot's own interpolator position (what KUKA's client does)
+// and in the monitoring states the header alone; both leave at once.
 //
 // Safety reactions, latched until reset(): the link lost (no monitoring
 // message for lost_after_ns), the session falling below COMMANDING_ACTIVE
@@ -62,6 +65,7 @@ struct ClientStats {
   std::uint64_t out_of_order = 0;   ///< a sequence counter not newer than the last: dropped
   std::uint64_t sequence_gaps = 0;  ///< monitoring messages missed (by their counters)
   std::uint64_t send_errors = 0;
+  std::uint64_t late_answers = 0;  ///< answers the board left pending until the next message
   std::uint64_t position_clamped = 0, step_clamped = 0;
   std::int64_t last_turnaround_ns = 0;  ///< receive to send of the last answer
   std::int64_t max_turnaround_ns = 0;
@@ -76,7 +80,7 @@ class Client final : public hal::RobotLink<kJoints> {
   [[nodiscard]] Event poll(std::int64_t timeout_ns) noexcept;
 
   hal::RobotLinkStatus read_state(hal::RobotState<kJoints>& out) noexcept override;
-  /// Sets the target of the next answers. A non-finite value latches
+  /// Sets the target, and answers the pending message with it. A non-finite value latches
   /// `not_finite_command`. Before COMMANDING_ACTIVE: `not_ready`, and not
   /// kept (the first commanded answer starts from the robot's own position).
   hal::RobotLinkStatus send(const hal::JointCommand<kJoints>& cmd) noexcept override;
@@ -84,6 +88,10 @@ class Client final : public hal::RobotLink<kJoints> {
   const hal::RobotLinkStats& stats() const noexcept override { return link_stats_; }
 
   [[nodiscard]] StopReason stop_reason() const noexcept { return stop_; }
+  /// Whether a COMMANDING_ACTIVE message waits for its answer.
+  [[nodiscard]] bool answer_pending() const noexcept { return answer_pending_; }
+  /// Answers the pending message with the last target (a board with nothing new).
+  void answer_now() noexcept;
   /// Clears a latched stop; the client answers again (the robot's FRI
   /// session must be restarted on the controller to move again).
   void reset() noexcept;
@@ -112,6 +120,8 @@ class Client final : public hal::RobotLink<kJoints> {
   std::uint32_t answer_count_ = 0;  ///< messages since the last answer
   std::uint32_t own_sequence_ = 0;  ///< the client's command counter (first command: 0)
   bool have_target_ = false, have_commanded_ = false;
+  bool answer_pending_ = false;
+  std::int64_t pending_rx_ns_ = 0;
   std::array<double, kJoints> target_{}, commanded_{};
   std::uint64_t state_sequence_ = 0, read_sequence_ = 0;
   std::array<double, kJoints> qd_est_{};

@@ -1,0 +1,489 @@
+// sidestep-robot: the commissioning check of the robot link.
+//
+//   sidestep-robot HOST[:PORT] --link kst|fri [--read] [--jog JOINT DEG] [--speed DEG_S]
+//                  [--count N] [--json] [--rate HZ] [--framing bare|crc32] [--emulate]
+//
+// KST: connects to the Sunrise Toolbox server (TCP, port 30001 by default),
+// starts DirectServo and streams jpJP_ targets at --rate (25 Hz). FRI: binds
+// UDP port PORT (30200 by default) and answers the controller at HOST at its
+// own send period. --read (the default) prints the measured joint positions
+// and the link state, one line per cycle for N cycles (KST holds the
+// position it found: the target is the first measurement). With --json each
+// line is an object: t_s, state, q_rad (7 numbers) and, for FRI, quality and
+// sequence. --jog moves one joint (1-7) by DEG (at most 10) at --speed
+// (default 5 deg/s) and back, and refuses a move that would come within 5
+// deg of a limit. A last line (stderr, or a JSON object with "summary")
+// gives commands sent, acknowledged and lost, the round trip (KST: target
+// to reply; FRI: receive to send) p50 / p99 / max and the heap allocations
+// while streaming. --emulate runs the device's emulator in-process on
+// loopback instead of a robot (HOST is ignored): the loopback runs of the
+// driver documentation, and the tool's tests.
+//
+// Exit status: 0 ok, 1 usage, 2 cannot connect, 3 rejected (nak, start-up
+// refused, or no COMMANDING_ACTIVE), 4 link lost (or any other stop while
+// streaming).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "kuka_fri/emulator/emulator.hpp"
+#include "kuka_kst/emulator/emulator.hpp"
+#include "sidestep/boards/robot_limits.hpp"
+#include "sidestep/core/robot_model.hpp"
+#include "sidestep/drivers/kuka_fri/client.hpp"
+#include "sidestep/drivers/kuka_kst/session.hpp"
+#include "sidestep/hal/alloc_counter.hpp"
+#include "sidestep/hal/rt_thread.hpp"
+#include "sidestep/hal/udp.hpp"
+
+using namespace sidestep;
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+constexpr std::int64_t kMs = 1'000'000;
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+struct Options {
+  std::string host;
+  std::uint16_t port = 0;
+  std::string link;
+  bool read = false, json = false, emulate = false;
+  std::vector<double> jog;  // joint (1-7), degrees
+  double speed_deg_s = 5;
+  int count = 50;
+  double rate_hz = 25;
+  std::string framing = "bare";
+  int emulate_window = 32;  // the FRI emulator's quality window (answers)
+};
+
+/// SCHED_FIFO for the calling thread where the system allows it (a cell's
+/// loop runs so; as an ordinary user the tool runs on without it).
+bool try_realtime() {
+  hal::RtConfig rt;
+  rt.cpu = -1;
+  rt.priority = 60;
+  rt.lock_memory = false;
+  return hal::make_current_thread_rt(rt).ok();
+}
+
+/// The jog: out by `dq` and back at `speed`, as a function of time (0 outside).
+double jog_offset(double t, double dq, double speed) {
+  const double leg = std::fabs(dq) / speed;
+  if (t <= 0 || t >= 2 * leg) return 0;
+  const double s = t < leg ? t / leg : (2 * leg - t) / leg;
+  return dq * s;
+}
+
+struct Timing {
+  std::vector<double> samples_ms;
+  void add(std::int64_t ns) { samples_ms.push_back(static_cast<double>(ns) * 1e-6); }
+  double pct(double p) {
+    if (samples_ms.empty()) return 0;
+    std::vector<double> v = samples_ms;
+    const auto k = static_cast<std::size_t>(
+        std::clamp(p * static_cast<double>(v.size() - 1), 0.0, static_cast<double>(v.size() - 1)));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  }
+  double max() const { return samples_ms.empty() ? 0 : *std::max_element(samples_ms.begin(), samples_ms.end()); }
+};
+
+/// One cycle's line, as the streaming loop hands it to the printer.
+struct Line {
+  double t = 0;
+  const char* state = "";  // a static string (to_string of a state)
+  std::array<double, 7> q{};
+  int quality = -1;
+  long long sequence = 0;
+};
+
+void print_line(const Options& o, double t, const char* state, const std::array<double, 7>& q, int quality,
+                long long sequence);
+
+/// The streaming loop never writes to stdout itself (a write to a pipe or a
+/// terminal can block for milliseconds, longer than an FRI period): it puts
+/// each line into this fixed ring (single producer, single consumer; full:
+/// the line is dropped and counted), and a printer thread writes them.
+class LinePrinter {
+ public:
+  explicit LinePrinter(const Options& o) : o_(o), thread_([this] { drain(); }) {}
+  ~LinePrinter() { finish(); }
+  void push(const Line& l) noexcept {
+    const std::size_t h = head_.load(std::memory_order_relaxed);
+    if (h - tail_.load(std::memory_order_acquire) >= ring_.size()) {
+      ++dropped_;
+      return;
+    }
+    ring_[h % ring_.size()] = l;
+    head_.store(h + 1, std::memory_order_release);
+  }
+  void finish() {
+    if (!thread_.joinable()) return;
+    done_ = true;
+    thread_.join();
+    if (dropped_ > 0) std::fprintf(stderr, "sidestep-robot: %llu lines not printed (output too slow)\n", dropped_);
+  }
+
+ private:
+  void drain() {
+    for (;;) {
+      const bool last = done_.load(std::memory_order_acquire);
+      std::size_t t = tail_.load(std::memory_order_relaxed);
+      const std::size_t h = head_.load(std::memory_order_acquire);
+      for (; t < h; ++t) {
+        const Line& l = ring_[t % ring_.size()];
+        print_line(o_, l.t, l.state, l.q, l.quality, l.sequence);
+        tail_.store(t + 1, std::memory_order_release);
+      }
+      if (last) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  const Options& o_;
+  std::array<Line, 8192> ring_{};
+  std::atomic<std::size_t> head_{0}, tail_{0};
+  std::atomic<bool> done_{false};
+  unsigned long long dropped_ = 0;
+  std::thread thread_;
+};
+
+void print_line(const Options& o, double t, const char* state, const std::array<double, 7>& q, int quality,
+                long long sequence) {
+  if (o.json) {
+    nlohmann::json j = {{"t_s", t}, {"state", state}, {"q_rad", q}};
+    if (quality >= 0) {
+      j["quality"] = quality;
+      j["sequence"] = sequence;
+    }
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("%8.3f s  %-12s q [rad]", t, state);
+    for (const double v : q) std::printf(" %+.5f", v);
+    if (quality >= 0) std::printf("  quality %d  seq %lld", quality, sequence);
+    std::printf("\n");
+  }
+}
+
+void print_summary(const Options& o, unsigned long long sent, unsigned long long acked, unsigned long long lost,
+                   Timing& rt, long long allocs, const char* stop) {
+  if (o.json) {
+    const nlohmann::json j = {{"summary",
+                               {{"link", o.link},
+                                {"commands_sent", sent},
+                                {"acknowledged", acked},
+                                {"lost", lost},
+                                {"round_trip_p50_ms", rt.pct(0.5)},
+                                {"round_trip_p99_ms", rt.pct(0.99)},
+                                {"round_trip_max_ms", rt.max()},
+                                {"allocations_while_streaming", allocs},
+                                {"stop_reason", stop}}}};
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::fprintf(stderr,
+                 "sidestep-robot: %s: %llu commands sent, %llu acknowledged, %llu lost; %s p50 %.3f ms, p99 %.3f ms, "
+                 "max %.3f ms; %lld allocations while streaming; stop: %s\n",
+                 o.link.c_str(), sent, acked, lost, o.link == "kst" ? "round trip" : "receive to send", rt.pct(0.5),
+                 rt.pct(0.99), rt.max(), allocs, stop);
+  }
+}
+
+/// Refuses a jog beyond 10 degrees or within 5 degrees of a limit. "" if fine.
+std::string check_jog(const Options& o, const drivers::JointLimits<7>& lim, const std::array<double, 7>& q) {
+  if (o.jog.empty()) return "";
+  const int j = static_cast<int>(o.jog[0]);
+  if (j < 1 || j > 7 || o.jog[0] != j) return "--jog: the joint is 1 to 7";
+  if (std::fabs(o.jog[1]) > 10) return "--jog: at most 10 degrees";
+  if (!(o.speed_deg_s > 0 && o.speed_deg_s <= 20)) return "--speed: 0 to 20 deg/s";
+  const auto k = static_cast<std::size_t>(j - 1);
+  const double to = q[k] + o.jog[1] * kDeg;
+  if (to > lim.q_max_rad[k] - 5 * kDeg || to < lim.q_min_rad[k] + 5 * kDeg) return "--jog: too near a limit";
+  return "";
+}
+
+int run_kst(const Options& o, const drivers::JointLimits<7>& lim) {
+  std::unique_ptr<drivers::kuka_kst::Server> emulator;
+  std::atomic<bool> stop_emulator{false};
+  std::thread emulator_thread;
+  std::string host = o.host;
+  std::uint16_t port = o.port ? o.port : drivers::kuka_kst::kDefaultPort;
+  if (o.emulate) {
+    drivers::kuka_kst::ServerConfig sc;
+    sc.limits = lim;
+    sc.q0_rad = {0.0, 0.35, 0.0, -1.22, 0.0, 1.57, 0.0};
+    emulator = std::make_unique<drivers::kuka_kst::Server>(sc, hal::monotonic_clock());
+    if (!emulator->listen()) return 2;
+    host = "127.0.0.1";
+    port = emulator->port();
+    emulator_thread = std::thread([&] {
+      (void)try_realtime();
+      emulator->run(24LL * 3600 * 1'000'000'000, stop_emulator);
+    });
+  }
+  const auto finish = [&](int rc) {
+    stop_emulator = true;
+    if (emulator_thread.joinable()) emulator_thread.join();
+    return rc;
+  };
+  hal::TcpClient tcp;
+  tcp.set_target(host.c_str(), port);
+  drivers::kuka_kst::SessionConfig cfg;
+  cfg.limits = lim;
+  cfg.period_ns = std::llround(1e9 / o.rate_hz);
+  drivers::kuka_kst::Session s(cfg, tcp, hal::monotonic_clock());
+  if (!s.start()) {
+    std::fprintf(stderr, "sidestep-robot: cannot connect to %s:%u: %s\n", host.c_str(), port,
+                 to_string(s.stop_reason()));
+    return finish(2);
+  }
+  while (s.session_state() == drivers::kuka_kst::State::configuring && !g_stop) (void)s.poll(50 * kMs);
+  if (s.session_state() != drivers::kuka_kst::State::servoing) {
+    std::fprintf(stderr, "sidestep-robot: start-up refused: %s\n", to_string(s.stop_reason()));
+    return finish(3);
+  }
+  hal::RobotState<7> st;
+  (void)s.read_state(st);
+  const std::array<double, 7> home = st.q_rad;
+  if (const std::string e = check_jog(o, lim, home); !e.empty()) {
+    std::fprintf(stderr, "sidestep-robot: %s\n", e.c_str());
+    s.stop();
+    for (int i = 0; i < 100 && s.session_state() == drivers::kuka_kst::State::stopping; ++i) (void)s.poll(10 * kMs);
+    return finish(1);
+  }
+  Timing rt;
+  rt.samples_ms.reserve(static_cast<std::size_t>(o.count) + 1000);
+  LinePrinter printer(o);
+  const std::int64_t period = cfg.period_ns;
+  const std::int64_t t0 = hal::monotonic_clock().now_ns();
+  std::int64_t next = t0;
+  long long allocs = 0;
+  int rc = 0;
+  const int count =
+      o.jog.empty()
+          ? o.count
+          : std::max(o.count, static_cast<int>(std::ceil(2 * std::fabs(o.jog[1]) / o.speed_deg_s * o.rate_hz)) + 5);
+  for (int k = 0; k < count && !g_stop; ++k) {
+    next += period;
+    hal::monotonic_clock().sleep_until_ns(next);
+    const double t = static_cast<double>(hal::monotonic_clock().now_ns() - t0) * 1e-9;
+    hal::JointCommand<7> c;
+    c.q_rad = home;
+    if (!o.jog.empty())
+      c.q_rad[static_cast<std::size_t>(o.jog[0]) - 1] += jog_offset(t, o.jog[1] * kDeg, o.speed_deg_s * kDeg);
+    hal::alloc_count_start();
+    const auto sent = s.send(c);
+    drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
+    while (sent == hal::RobotLinkStatus::ok && e == drivers::kuka_kst::Event::none &&
+           hal::monotonic_clock().now_ns() < next + period) {
+      e = s.poll(next + period - hal::monotonic_clock().now_ns());
+    }
+    allocs += hal::alloc_count_stop();
+    if (e == drivers::kuka_kst::Event::measured) rt.add(s.session_stats().last_round_trip_ns);
+    if (s.stop_reason() != drivers::kuka_kst::StopReason::none) {
+      rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? 3 : 4;
+      break;
+    }
+    (void)s.read_state(st);
+    printer.push({t, to_string(s.session_state()), st.q_rad, -1, 0});
+  }
+  printer.finish();
+  const auto& ss = s.session_stats();
+  const char* reason = to_string(s.stop_reason());
+  if (rc == 0) s.stop();
+  for (int i = 0; i < 200 && s.session_state() == drivers::kuka_kst::State::stopping; ++i) (void)s.poll(10 * kMs);
+  print_summary(o, ss.targets_sent, ss.measurements - 1, ss.targets_sent - (ss.measurements - 1), rt, allocs, reason);
+  return finish(rc);
+}
+
+int run_fri(const Options& o, const drivers::JointLimits<7>& lim) {
+  const drivers::kuka_fri::Framing framing =
+      o.framing == "crc32" ? drivers::kuka_fri::Framing::crc32 : drivers::kuka_fri::Framing::bare;
+  hal::UdpLink udp;
+  hal::UdpConfig uc;
+  uc.local_port = o.port ? o.port : drivers::kuka_fri::kDefaultPort;
+  uc.peer_address = o.host.c_str();
+  std::unique_ptr<hal::UdpLink> robot_udp;
+  std::unique_ptr<drivers::kuka_fri::Controller> emulator;
+  std::atomic<bool> stop_emulator{false};
+  std::thread emulator_thread;
+  if (o.emulate) {
+    uc.local_address = uc.peer_address = "127.0.0.1";
+    uc.local_port = 0;
+  }
+  if (!udp.open(uc).ok()) {
+    std::fprintf(stderr, "sidestep-robot: cannot bind UDP %s:%u\n", uc.local_address, uc.local_port);
+    return 2;
+  }
+  if (o.emulate) {
+    robot_udp = std::make_unique<hal::UdpLink>();
+    hal::UdpConfig rc;
+    rc.local_address = rc.peer_address = "127.0.0.1";
+    rc.peer_port = udp.local_port();
+    if (!robot_udp->open(rc).ok()) return 2;
+    drivers::kuka_fri::ControllerConfig cc;
+    cc.framing = framing;
+    cc.send_period_ms = static_cast<std::uint32_t>(std::lround(1000.0 / o.rate_hz));
+    cc.limits = lim;
+    cc.q0_rad = {0.0, 0.35, 0.0, -1.22, 0.0, 1.57, 0.0};
+    cc.quality_window = o.emulate_window;
+    emulator = std::make_unique<drivers::kuka_fri::Controller>(cc, *robot_udp, hal::monotonic_clock());
+  }
+  const auto finish = [&](int rc) {
+    stop_emulator = true;
+    if (emulator_thread.joinable()) emulator_thread.join();
+    return rc;
+  };
+  drivers::kuka_fri::ClientConfig kc;
+  kc.limits = lim;
+  kc.framing = framing;
+  drivers::kuka_fri::Client c(kc, udp, hal::monotonic_clock());
+  // The emulated controller starts sending once the client is there to answer.
+  if (emulator) {
+    emulator_thread = std::thread([&] {
+      (void)try_realtime();
+      emulator->run(24LL * 3600 * 1'000'000'000, stop_emulator);
+    });
+  }
+  // Wait for COMMANDING_ACTIVE (the robot application starts the overlay).
+  const std::int64_t give_up = hal::monotonic_clock().now_ns() + 10'000 * kMs;
+  bool any = false;
+  while (!g_stop && c.state() != hal::RobotLinkState::commanding && hal::monotonic_clock().now_ns() < give_up) {
+    any = c.poll(100 * kMs) == drivers::kuka_fri::Event::monitoring || any;
+  }
+  if (c.state() != hal::RobotLinkState::commanding) {
+    std::fprintf(stderr, "sidestep-robot: %s\n",
+                 any ? "no COMMANDING_ACTIVE within 10 s" : "no monitoring message within 10 s");
+    return finish(any ? 3 : 2);
+  }
+  c.answer_now();  // the first COMMANDING_ACTIVE message: hold where the robot is
+  hal::RobotState<7> st;
+  (void)c.read_state(st);
+  const std::array<double, 7> home = st.q_rad;
+  if (const std::string e = check_jog(o, lim, home); !e.empty()) {
+    std::fprintf(stderr, "sidestep-robot: %s\n", e.c_str());
+    return finish(1);
+  }
+  // The emulator's counters before streaming (read across threads: an
+  // estimate until the thread is joined; the final figures are read after).
+  const unsigned long long emulator_lost0 = emulator ? emulator->stats().missed + emulator->stats().late_answers : 0;
+  Timing rt;
+  rt.samples_ms.reserve(static_cast<std::size_t>(o.count) + 1000);
+  LinePrinter printer(o);
+  long long allocs = 0;
+  int rc = 0;
+  const std::uint64_t commanded0 = c.client_stats().commanded, gaps0 = c.client_stats().sequence_gaps;
+  const std::int64_t t0 = hal::monotonic_clock().now_ns();
+  const int period_ms = std::max(1, static_cast<int>(c.last_monitoring().send_period_ms));
+  const int count =
+      o.jog.empty()
+          ? o.count
+          : std::max(o.count,
+                     static_cast<int>(std::ceil(2 * std::fabs(o.jog[1]) / o.speed_deg_s * 1000.0 / period_ms)) + 5);
+  int printed = 0;
+  while (printed < count && !g_stop) {
+    hal::alloc_count_start();
+    const auto ev = c.poll(50 * kMs);
+    if (ev == drivers::kuka_fri::Event::monitoring && c.answer_pending()) {
+      (void)c.read_state(st);
+      const double t = static_cast<double>(hal::monotonic_clock().now_ns() - t0) * 1e-9;
+      hal::JointCommand<7> cmd;
+      cmd.q_rad = home;
+      if (!o.jog.empty())
+        cmd.q_rad[static_cast<std::size_t>(o.jog[0]) - 1] += jog_offset(t, o.jog[1] * kDeg, o.speed_deg_s * kDeg);
+      (void)c.send(cmd);
+      allocs += hal::alloc_count_stop();
+      rt.add(c.client_stats().last_turnaround_ns);
+      printer.push({t, drivers::kuka_fri::to_string(c.session_state()), st.q_rad, static_cast<int>(c.quality()),
+                    static_cast<long long>(c.last_monitoring().sequence)});
+      ++printed;
+    } else {
+      allocs += hal::alloc_count_stop();
+    }
+    if (c.stop_reason() != drivers::kuka_fri::StopReason::none) {
+      rc = 4;
+      break;
+    }
+  }
+  // Sent: the answers with joint positions while streaming. Acknowledged:
+  // FRI has no acknowledge; with --emulate, the answers the controller took
+  // in time; on a robot, the monitoring messages that followed without a
+  // gap. Lost: answers the controller missed or got late (--emulate), or
+  // monitoring messages missed by their counters.
+  printer.finish();
+  const auto& cs = c.client_stats();
+  const unsigned long long sent = cs.commanded - commanded0;
+  stop_emulator = true;
+  if (emulator_thread.joinable()) emulator_thread.join();
+  unsigned long long lost = cs.sequence_gaps - gaps0;
+  if (emulator) lost = emulator->stats().missed + emulator->stats().late_answers - emulator_lost0;
+  print_summary(o, sent, sent >= lost ? sent - lost : 0, lost, rt, allocs, to_string(c.stop_reason()));
+  if (emulator && emulator->stats().overruns > 0) {
+    std::fprintf(stderr, "sidestep-robot: the emulated controller woke late %llu times (this host's scheduling)\n",
+                 static_cast<unsigned long long>(emulator->stats().overruns));
+  }
+  return finish(rc);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sidestep-robot: check the robot link (KUKA DirectServo or FRI)"};
+  Options o;
+  std::string target;
+  app.add_option("target", target, "HOST[:PORT] of the robot controller")->required();
+  app.add_option("--link", o.link, "kst (Sunrise Toolbox DirectServo, TCP) or fri (FRI, UDP)")
+      ->required()
+      ->check(CLI::IsMember({"kst", "fri"}));
+  app.add_flag("--read", o.read, "print the measured joint positions and the link state (the default)");
+  app.add_option("--jog", o.jog, "JOINT DEG: move one joint (1-7) by DEG (at most 10) and back")->expected(2);
+  app.add_option("--speed", o.speed_deg_s, "jog speed, deg/s")->capture_default_str();
+  app.add_option("--count", o.count, "cycles to print")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_flag("--json", o.json, "one JSON object per line");
+  app.add_option("--rate", o.rate_hz, "KST: the streaming rate, Hz; with --emulate and FRI: 1000 / send period")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 1000.0));
+  app.add_option("--framing", o.framing, "FRI: bare (1.x-2.5) or crc32 (2.7)")
+      ->check(CLI::IsMember({"bare", "crc32"}))
+      ->capture_default_str();
+  app.add_flag("--emulate", o.emulate, "talk to the device emulator on loopback instead of a robot");
+  app.add_option("--emulate-window", o.emulate_window,
+                 "FRI --emulate: answers over which the emulator rates the quality (GOOD: at most 10 % missed)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 32));
+  CLI11_PARSE(app, argc, argv);
+  const auto colon = target.rfind(':');
+  o.host = target.substr(0, colon);
+  if (colon != std::string::npos) {
+    const long p = std::strtol(target.c_str() + colon + 1, nullptr, 10);
+    if (p <= 0 || p > 65535) {
+      std::fprintf(stderr, "sidestep-robot: bad port in %s\n", target.c_str());
+      return 1;
+    }
+    o.port = static_cast<std::uint16_t>(p);
+  }
+  if (!o.jog.empty() && (std::fabs(o.jog[1]) > 10 || o.jog[0] < 1 || o.jog[0] > 7)) {
+    std::fprintf(stderr, "sidestep-robot: --jog JOINT DEG: joint 1-7, at most 10 degrees\n");
+    return 1;
+  }
+  if (o.link == "kst" && o.rate_hz > 100) {
+    std::fprintf(stderr, "sidestep-robot: KST streams at 1 to 100 Hz\n");
+    return 1;
+  }
+  if (!try_realtime()) std::fprintf(stderr, "sidestep-robot: no SCHED_FIFO (not permitted): timing is best effort\n");
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const auto lim = boards::joint_limits_of(make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none));
+  return o.link == "kst" ? run_kst(o, lim) : run_fri(o, lim);
+}
