@@ -78,7 +78,11 @@ target_compile_definitions(test_scan_tool PRIVATE
 add_dependencies(test_scan_tool sidestep-scan)
 sidestep_test(test_fri_codec SOURCES test_fri_codec.cpp LIBS sidestep::kuka_fri nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_fri_link SOURCES test_fri_link.cpp LIBS sidestep::kuka_fri_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
-sidestep_test(test_fri_realtime SERIAL SOURCES test_fri_realtime.cpp LIBS sidestep::kuka_fri_emulator sidestep::board LABEL drivers)
+# Real-clock timing at 1 kHz: meaningful natively, not under qemu-user's
+# instruction translation (the aarch64 preset), where it is not built.
+if(NOT CMAKE_CROSSCOMPILING_EMULATOR)
+  sidestep_test(test_fri_realtime SERIAL SOURCES test_fri_realtime.cpp LIBS sidestep::kuka_fri_emulator sidestep::board LABEL drivers)
+endif()
 # The FRI codec against python3-protobuf (the same schema compiled by
 # protoc): host builds only, the script runs the host's python.
 if(NOT CMAKE_CROSSCOMPILING)
@@ -92,6 +96,11 @@ if(NOT CMAKE_CROSSCOMPILING)
            COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/fri_protobuf_crosscheck.py
                    $<TARGET_FILE:fri_wire> ${SIDESTEP_FRI_PROTO} 500)
   set_tests_properties(fri.protobuf_crosscheck PROPERTIES LABELS drivers)
+  # sidestep-robot against its emulators: exit codes, JSON lines, the jog.
+  add_test(NAME tools.sidestep_robot
+           COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/robot_tool_check.py
+                   $<TARGET_FILE:sidestep-robot>)
+  set_tests_properties(tools.sidestep_robot PROPERTIES LABELS drivers RUN_SERIAL TRUE)
 endif()
 sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
 sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)

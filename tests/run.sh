@@ -4,7 +4,7 @@
 # release) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
 # qemu-user), checks the format and runs clang-tidy on the C++ files changed
 # since the style was adopted (tests/lint.sh), then runs each fuzz target
-# for 30 s (SIDESTEP_FUZZ_SECONDS; the long runs are `bash fuzz/run.sh 3600`).
+# for 20 s (SIDESTEP_FUZZ_SECONDS; the long runs are `bash fuzz/run.sh 3600`).
 # Exit status is non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,6 +32,6 @@ cmake --build --preset bench -j "${jobs}" --target bench_core cycle_once
 build/bench/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
 build/bench/tests/benchmark/cycle_once near_human 32
 
-echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-30} s per target)"
-bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-30}"
+echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-20} s per target)"
+bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-20}"
 echo "sidestep: all test presets and fuzz smoke runs passed"

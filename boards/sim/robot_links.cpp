@@ -17,11 +17,12 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
-/// Runs `step` until `done` or 1 s of real time (loopback bytes arrive in
-/// microseconds; the bound only keeps a broken link from hanging the run).
+/// Runs `step` until `done` or `patience` of real time (loopback bytes
+/// arrive in microseconds; the bound only keeps a broken link from hanging
+/// the run, or ends a wait for bytes that are not coming).
 template <typename Step, typename Done>
-bool spin(Step&& step, Done&& done) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+bool spin(Step&& step, Done&& done, std::chrono::milliseconds patience = std::chrono::milliseconds(1000)) {
+  const auto end = std::chrono::steady_clock::now() + patience;
   while (!done()) {
     if (std::chrono::steady_clock::now() > end) return false;
     step();
@@ -81,14 +82,14 @@ class Kst final : public SimRobot {
     if (!session_->start()) return std::string("kst: ") + to_string(session_->stop_reason());
     for (int i = 0; i < 400 && session_->session_state() == drivers::kuka_kst::State::configuring; ++i) {
       drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
-      const bool got = spin(
+      // During the start wait nothing comes: a short wait, then time passes.
+      (void)spin(
           [&] {
             server_->poll(clock_.now_ns(), 0);
             e = session_->poll(0);
           },
-          [&] { return e != drivers::kuka_kst::Event::none; });
-      (void)got;
-      if (e == drivers::kuka_kst::Event::none) clock_.advance_ns(10 * kMs);  // the start wait passes
+          [&] { return e != drivers::kuka_kst::Event::none; }, std::chrono::milliseconds(20));
+      if (e == drivers::kuka_kst::Event::none) clock_.advance_ns(10 * kMs);
     }
     if (session_->session_state() != drivers::kuka_kst::State::servoing) {
       return std::string("kst: start-up failed: ") + to_string(session_->stop_reason());
