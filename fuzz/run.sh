@@ -13,14 +13,38 @@ targets=(capsule_distance control_step cola_a_deframer cola_b_deframer lmdscanda
 cmake --preset fuzz >/dev/null
 # Only the fuzz targets (the preset would also build the boards).
 cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
-for target in "${targets[@]}"; do
-  work=build/fuzz-corpus/${target}
+# One target per core at a time (each fuzzer is single-threaded), so the
+# run takes SECONDS x targets / cores.
+run_one() {
+  local target=$1
+  local work=build/fuzz-corpus/${target}
   mkdir -p "$work"
-  log=build/fuzz/${target}.log
-  echo "=== fuzz ${target}: ${seconds} s"
+  local log=build/fuzz/${target}.log
   build/fuzz/fuzz/fuzz_${target} -max_total_time="${seconds}" -print_final_stats=1 \
     -artifact_prefix=build/fuzz/${target}- \
-    "$work" "fuzz/corpus/${target}" >"$log" 2>&1 || { tail -40 "$log"; echo "fuzz ${target}: FAILED"; exit 1; }
-  execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}')
-  echo "fuzz ${target}: ${execs} executions, 0 findings"
+    "$work" "fuzz/corpus/${target}" >"$log" 2>&1
+}
+jobs=$(nproc)
+failed=0
+for ((i = 0; i < ${#targets[@]}; i += jobs)); do
+  batch=("${targets[@]:i:jobs}")
+  echo "=== fuzz ${batch[*]}: ${seconds} s each"
+  pids=()
+  for target in "${batch[@]}"; do
+    run_one "$target" &
+    pids+=($!)
+  done
+  for k in "${!batch[@]}"; do
+    target=${batch[$k]}
+    log=build/fuzz/${target}.log
+    if ! wait "${pids[$k]}"; then
+      tail -40 "$log"
+      echo "fuzz ${target}: FAILED"
+      failed=1
+      continue
+    fi
+    execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}')
+    echo "fuzz ${target}: ${execs} executions, 0 findings"
+  done
 done
+exit ${failed}

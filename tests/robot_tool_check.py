@@ -30,7 +30,7 @@ def check(cond, what):
 rc, out, err = run(["x", "--link", "kst", "--emulate", "--count", "10", "--json"])
 check(rc == 0, "kst --read exits 0 (got %d: %s)" % (rc, err))
 lines = [json.loads(l) for l in out.splitlines()]
-cycles = [l for l in lines if "summary" not in l]
+cycles = [l for l in lines if "q_rad" in l]
 check(len(cycles) == 10, "kst: 10 cycle lines (got %d)" % len(cycles))
 check(all(set(l) == {"t_s", "state", "q_rad"} and len(l["q_rad"]) == 7 for l in cycles), "kst: the line fields")
 summary = lines[-1].get("summary", {})
@@ -49,7 +49,11 @@ check(abs(q2[-1] - q2[0]) < math.radians(0.05), "kst jog: back within 0.05 deg")
 rc, out, err = run(["x", "--link", "fri", "--emulate", "--rate", "200", "--framing", "crc32", "--count", "40",
                     "--json"])
 check(rc == 0, "fri --read exits 0 (got %d: %s)" % (rc, err))
-cycles = [json.loads(l) for l in out.splitlines() if "summary" not in l]
+lines = [json.loads(l) for l in out.splitlines()]
+cycles = [l for l in lines if "q_rad" in l]
+emulator = [l["emulator"] for l in lines if "emulator" in l]
+check(len(emulator) == 1 and 0 < emulator[0]["round_trip_p50_ms"] <= emulator[0]["round_trip_p99_ms"],
+      "fri: the emulator's round trip p50 <= p99: %s" % emulator)
 check(len(cycles) == 40 and all(set(l) == {"t_s", "state", "q_rad", "quality", "sequence"} for l in cycles),
       "fri: 40 lines with quality and sequence")
 check(all(l["state"] == "COMMANDING_ACTIVE" for l in cycles), "fri: COMMANDING_ACTIVE throughout")

@@ -24,13 +24,16 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   if [ "${preset}" = host-release ]; then
     echo "=== format and static checks of the changed files"
     bash tests/lint.sh
+    # The benchmarks in the same tree (the core's objects are built once);
+    # the bench preset is for the long runs (tests/benchmark/run.sh).
+    echo "=== benchmarks: build, and one short pass so they keep working"
+    cmake --preset host-release -DSIDESTEP_BUILD_BENCHMARKS=ON >/dev/null
+    cmake --build --preset host-release -j "${jobs}" --target bench_core cycle_once
+    build/host-release/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
+    build/host-release/tests/benchmark/cycle_once near_human 32
+    cmake --preset host-release -DSIDESTEP_BUILD_BENCHMARKS=OFF >/dev/null
   fi
 done
-echo "=== benchmarks: build, and one short pass so they keep working"
-cmake --preset bench >/dev/null
-cmake --build --preset bench -j "${jobs}" --target bench_core cycle_once
-build/bench/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
-build/bench/tests/benchmark/cycle_once near_human 32
 
 echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-20} s per target)"
 bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-20}"

@@ -112,6 +112,10 @@ TEST(FriLink, SessionStepsToCommandingAndEchoesEveryCounter) {
   EXPECT_EQ(rig.ctl->stats().answers_on_time, rig.ctl->stats().sent - 1);  // the last one is awaited
   EXPECT_EQ(rig.cli->client_stats().answered, rig.ctl->stats().commands);
   EXPECT_EQ(rig.ctl->quality(), Quality::excellent);
+  // The controller timed every answer: sent to received, on its (real) clock.
+  EXPECT_GT(rig.ctl->stats().max_round_trip_ns, 0);
+  EXPECT_LE(rig.ctl->round_trip_percentile_ns(0.5), rig.ctl->round_trip_percentile_ns(0.99));
+  EXPECT_LE(rig.ctl->round_trip_percentile_ns(0.99), rig.ctl->stats().max_round_trip_ns + 10'000);
 
   // Move joint 1 by 0.1 rad: the robot gets there, never faster than its limit.
   auto q = rig.ccfg.q0_rad;

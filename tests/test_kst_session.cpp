@@ -205,6 +205,52 @@ TEST(KstSession, StallIsLinkLostAndStopsStreaming) {
   EXPECT_EQ(rig.session->session_state(), State::failed);
 }
 
+TEST(KstSession, DelayedRepliesAreCountedThenLinkLost) {
+  // Replies 50 ms late at 25 Hz: each arrives after the next target went
+  // out (counted as missing at send, then late), and the session goes on.
+  Rig rig;
+  rig.scfg.reply_delay_ns = 50 * kMs;
+  rig.kcfg.start_wait_ns = 0;
+  rig.kcfg.reply_timeout_ns = 1000 * kMs;
+  rig.open();
+  // The start-up replies come 50 ms late too: let the manual clock run.
+  ASSERT_TRUE(rig.session->start());
+  for (int i = 0; i < 50 && rig.session->session_state() == State::configuring; ++i) {
+    rig.clock.advance_ns(10 * kMs);
+    rig.settle(20);
+  }
+  ASSERT_EQ(rig.session->session_state(), State::servoing);
+  for (int i = 0; i < 20; ++i) {
+    rig.clock.advance_ns(40 * kMs);
+    rig.server->poll(rig.clock.now_ns(), 0);
+    hal::JointCommand<7> c;
+    c.q_rad = kHome;
+    ASSERT_EQ(rig.session->send(c), hal::RobotLinkStatus::ok) << i;
+    rig.settle(20);
+  }
+  const auto& s = rig.session->session_stats();
+  EXPECT_GE(s.missing_at_send, 15u);
+  EXPECT_GE(s.late_replies, 15u);
+  EXPECT_EQ(rig.session->stop_reason(), StopReason::none);
+  EXPECT_GE(s.max_round_trip_ns, 40 * kMs);  // measured on the session's clock
+  // Replies delayed beyond max_missing_replies periods: link lost.
+  Rig slow;
+  slow.scfg.reply_delay_ns = 400 * kMs;
+  slow.kcfg.start_wait_ns = 0;
+  slow.kcfg.reply_timeout_ns = 2000 * kMs;
+  slow.open();
+  ASSERT_TRUE(slow.session->start());
+  for (int i = 0; i < 200 && slow.session->session_state() == State::configuring; ++i) {
+    slow.clock.advance_ns(10 * kMs);
+    slow.settle(5);
+  }
+  ASSERT_EQ(slow.session->session_state(), State::servoing);
+  Event e = Event::none;
+  for (int i = 0; i < 10 && slow.session->stop_reason() == StopReason::none; ++i) e = slow.cycle(kHome);
+  (void)e;
+  EXPECT_EQ(slow.session->stop_reason(), StopReason::link_lost);
+}
+
 TEST(KstSession, DroppedConnectionIsAStop) {
   Rig rig;
   rig.scfg.drop_after_lines = 8;

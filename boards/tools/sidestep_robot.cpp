@@ -429,9 +429,17 @@ int run_fri(const Options& o, const drivers::JointLimits<7>& lim) {
   unsigned long long lost = cs.sequence_gaps - gaps0;
   if (emulator) lost = emulator->stats().missed + emulator->stats().late_answers - emulator_lost0;
   print_summary(o, sent, sent >= lost ? sent - lost : 0, lost, rt, allocs, to_string(c.stop_reason()));
-  if (emulator && emulator->stats().overruns > 0) {
-    std::fprintf(stderr, "sidestep-robot: the emulated controller woke late %llu times (this host's scheduling)\n",
-                 static_cast<unsigned long long>(emulator->stats().overruns));
+  if (emulator) {
+    // The round trip as the controller sees it: message sent to answer received.
+    const nlohmann::json j = {
+        {"emulator",
+         {{"round_trip_p50_ms", 1e-6 * static_cast<double>(emulator->round_trip_percentile_ns(0.5))},
+          {"round_trip_p99_ms", 1e-6 * static_cast<double>(emulator->round_trip_percentile_ns(0.99))},
+          {"round_trip_max_ms", 1e-6 * static_cast<double>(emulator->stats().max_round_trip_ns)},
+          {"monitoring_sent", emulator->stats().sent},
+          {"woke_late", emulator->stats().overruns},
+          {"session_drops", emulator->stats().drops}}}};
+    std::fprintf(o.json ? stdout : stderr, "%s\n", j.dump().c_str());
   }
   return finish(rc);
 }

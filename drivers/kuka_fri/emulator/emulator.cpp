@@ -1,5 +1,6 @@
 #include "emulator.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 
@@ -33,7 +34,7 @@ void Controller::take_answers(std::int64_t first_timeout_ns) noexcept {
     std::int64_t t = 0;
     const hal::IoResult r = link_.receive(rx_, timeout, t);
     if (!r.ok()) return;
-    on_datagram(std::span<const std::uint8_t>(rx_.data(), r.bytes));
+    on_datagram(std::span<const std::uint8_t>(rx_.data(), r.bytes), t);
     timeout = 0;
   }
 }
@@ -44,7 +45,7 @@ bool Controller::await_answer(std::int64_t timeout_ns) noexcept {
   return stats_.commands > before;
 }
 
-void Controller::on_datagram(std::span<const std::uint8_t> d) noexcept {
+void Controller::on_datagram(std::span<const std::uint8_t> d, std::int64_t t_ns) noexcept {
   Command c;
   if (decode_command(d, cfg_.framing, c) != CodecError::ok) {
     ++stats_.decode_errors;
@@ -54,6 +55,11 @@ void Controller::on_datagram(std::span<const std::uint8_t> d) noexcept {
   own_reflected_ = c.sequence;
   if (awaiting_ && !answered_ && c.reflected_sequence == expected_) {
     answered_ = true;
+    // The round trip: this message sent to its answer received, on the link's clock.
+    const std::int64_t rtt = t_ns - sent_at_ns_;
+    stats_.max_round_trip_ns = std::max(stats_.max_round_trip_ns, rtt);
+    const std::int64_t bin = std::clamp<std::int64_t>(rtt / kRoundTripBinNs, 0, kRoundTripBins - 1);
+    ++round_trip_bins_[static_cast<std::size_t>(bin)];
     on_command(c);
   } else {
     ++stats_.late_answers;
@@ -181,6 +187,7 @@ void Controller::send_monitoring(std::int64_t now_ns) noexcept {
   std::size_t n = 0;
   if (encode_monitoring(m, cfg_.framing, tx_, n) != CodecError::ok) return;
   ++stats_.sent;
+  sent_at_ns_ = clock_.now_ns();
   const std::span<const std::uint8_t> now(tx_.data(), n);
 
   // A datagram held back by the last period goes out first (late) or after this one (reordered).
@@ -219,6 +226,19 @@ void Controller::hold(std::span<const std::uint8_t> d, bool after_next) noexcept
   held_size_ = d.size();
   held_ = true;
   held_after_next_ = after_next;
+}
+
+std::int64_t Controller::round_trip_percentile_ns(double p) const noexcept {
+  std::uint64_t total = 0;
+  for (const std::uint32_t b : round_trip_bins_) total += b;
+  if (total == 0) return 0;
+  const auto want = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(total)));
+  std::uint64_t seen = 0;
+  for (std::size_t i = 0; i < round_trip_bins_.size(); ++i) {
+    seen += round_trip_bins_[i];
+    if (seen >= want) return static_cast<std::int64_t>(i + 1) * kRoundTripBinNs;  // the bin's upper edge
+  }
+  return kRoundTripBins * kRoundTripBinNs;
 }
 
 void Controller::run(std::int64_t duration_ns, const std::atomic<bool>& stop) noexcept {

@@ -51,8 +51,9 @@ struct ControllerStats {
   std::uint64_t refused = 0;  ///< commanded steps beyond the speed limit or positions beyond the limits
   std::uint64_t drops = 0;    ///< commanding sessions dropped to MONITORING_READY
   std::uint64_t lost = 0, duplicated = 0, reordered = 0, delayed = 0;
-  std::uint64_t commanded_steps = 0;  ///< periods in COMMANDING_ACTIVE that moved the robot by a command
-  std::uint64_t overruns = 0;         ///< run(): woken more than half a period late (the host, not the protocol)
+  std::uint64_t commanded_steps = 0;   ///< periods in COMMANDING_ACTIVE that moved the robot by a command
+  std::uint64_t overruns = 0;          ///< run(): woken more than half a period late (the host, not the protocol)
+  std::int64_t max_round_trip_ns = 0;  ///< a monitoring message sent to its answer received
 };
 
 class Controller {
@@ -81,12 +82,15 @@ class Controller {
   [[nodiscard]] const std::array<double, kJoints>& q_rad() const noexcept { return q_; }
   [[nodiscard]] const ControllerStats& stats() const noexcept { return stats_; }
   [[nodiscard]] std::uint32_t sequence() const noexcept { return sequence_; }
+  /// The round trip (monitoring message sent to its answer received, on
+  /// time) at percentile `p` (0..1), to the upper edge of its 10 us bin.
+  [[nodiscard]] std::int64_t round_trip_percentile_ns(double p) const noexcept;
   /// The largest commanded step seen, as a fraction of the speed limit x period.
   [[nodiscard]] double max_step_ratio() const noexcept { return max_step_ratio_; }
 
  private:
   void take_answers(std::int64_t first_timeout_ns) noexcept;
-  void on_datagram(std::span<const std::uint8_t> d) noexcept;
+  void on_datagram(std::span<const std::uint8_t> d, std::int64_t t_ns) noexcept;
   void on_command(const Command& c) noexcept;
   void update_session() noexcept;
   void send_monitoring(std::int64_t now_ns) noexcept;
@@ -113,6 +117,10 @@ class Controller {
   double jump_rad_ = 0;
   double max_step_ratio_ = 0;
   ControllerStats stats_{};
+  static constexpr std::int64_t kRoundTripBinNs = 10'000;
+  static constexpr std::int64_t kRoundTripBins = 1000;  // up to 10 ms
+  std::array<std::uint32_t, kRoundTripBins> round_trip_bins_{};
+  std::int64_t sent_at_ns_ = 0;
   bool armed_ = false;  ///< commanding asked for (cfg.command, restart_commanding)
   std::array<std::uint8_t, kMaxDatagram> rx_{}, tx_{}, held_buf_{};
   std::size_t held_size_ = 0;
