@@ -11,10 +11,10 @@
 #include <cmath>
 
 #include "kuka_fri/emulator/emulator.hpp"
-#include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 #include "sidestep/hal/udp.hpp"
+#include "support/iiwa_limits.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::kuka_fri;
@@ -22,9 +22,7 @@ using namespace sidestep::drivers::kuka_fri;
 namespace {
 constexpr std::int64_t kMs = 1'000'000;
 
-drivers::JointLimits<7> iiwa_limits() {
-  return boards::joint_limits_of(make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none));
-}
+using test::iiwa_limits;
 
 struct Rig {
   hal::ManualClock clock;  // the client's and the controller's time
@@ -243,6 +241,30 @@ TEST(FriLink, SessionDroppedByQualityIsAStop) {
   EXPECT_LT(rig.ctl->quality(), Quality::good);
   EXPECT_EQ(rig.cli->stop_reason(), StopReason::session_dropped);
   EXPECT_GE(rig.ctl->stats().drops, 1u);
+}
+
+TEST(FriLink, QualityRatesTheLastWindowOfAnswers) {
+  // A 100-answer window: 10 missed (10 %) keep GOOD and the session; once
+  // 100 answers came since, they have left the window (EXCELLENT); 11
+  // missed drop the session.
+  Rig rig;
+  rig.ccfg.quality_window = 100;
+  rig.open();
+  ASSERT_TRUE(rig.until_commanding());
+  for (int i = 0; i < 10; ++i) (void)rig.cycle(false);
+  for (int i = 0; i < 3; ++i) (void)rig.cycle();
+  EXPECT_EQ(rig.ctl->quality(), Quality::good);
+  EXPECT_EQ(rig.ctl->session_state(), SessionState::commanding_active);
+  EXPECT_EQ(rig.cli->stop_reason(), StopReason::none);
+  for (int i = 0; i < 97; ++i) (void)rig.cycle();
+  EXPECT_EQ(rig.ctl->quality(), Quality::good);  // one miss is still in the window
+  (void)rig.cycle();
+  EXPECT_EQ(rig.ctl->quality(), Quality::excellent);
+  EXPECT_EQ(rig.ctl->stats().missed, 10u);
+  for (int i = 0; i < 11; ++i) (void)rig.cycle(false);
+  for (int i = 0; i < 3; ++i) (void)rig.cycle();
+  EXPECT_EQ(rig.ctl->quality(), Quality::fair);
+  EXPECT_EQ(rig.cli->stop_reason(), StopReason::session_dropped);
 }
 
 TEST(FriLink, NonFiniteCommandIsAStop) {

@@ -8,10 +8,10 @@
 #include <thread>
 
 #include "kuka_fri/emulator/emulator.hpp"
-#include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/hal/rt_thread.hpp"
 #include "sidestep/hal/udp.hpp"
+#include "support/iiwa_limits.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::kuka_fri;
@@ -19,9 +19,7 @@ using namespace sidestep::drivers::kuka_fri;
 namespace {
 constexpr std::int64_t kMs = 1'000'000;
 
-drivers::JointLimits<7> iiwa_limits() {
-  return boards::joint_limits_of(make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none));
-}
+using test::iiwa_limits;
 }  // namespace
 
 TEST(FriRealtime, OneKilohertzOnTheRealClock) {

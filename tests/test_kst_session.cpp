@@ -13,9 +13,9 @@
 #include <string>
 
 #include "kuka_kst/emulator/emulator.hpp"
-#include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_kst/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
+#include "support/iiwa_limits.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::kuka_kst;
@@ -24,9 +24,7 @@ namespace {
 constexpr std::int64_t kMs = 1'000'000;
 const std::array<double, 7> kHome = {0.0, 0.35, 0.0, -1.22, 0.0, 1.57, 0.0};
 
-drivers::JointLimits<7> iiwa_limits() {
-  return boards::joint_limits_of(make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none));
-}
+using test::iiwa_limits;
 
 /// Calls `step` until `done` or `patience_ms` of real time.
 bool spin(std::int64_t patience_ms, const std::function<void()>& step, const std::function<bool()>& done) {

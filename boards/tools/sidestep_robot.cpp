@@ -469,7 +469,7 @@ int main(int argc, char** argv) {
   app.add_option("--emulate-window", o.emulate_window,
                  "FRI --emulate: answers over which the emulator rates the quality (GOOD: at most 10 % missed)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 32));
+      ->check(CLI::Range(1, drivers::kuka_fri::kMaxQualityWindow));
   CLI11_PARSE(app, argc, argv);
   const auto colon = target.rfind(':');
   o.host = target.substr(0, colon);

@@ -1,7 +1,6 @@
 #include "emulator.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 
 namespace sidestep::drivers::kuka_fri {
@@ -9,7 +8,7 @@ namespace sidestep::drivers::kuka_fri {
 Controller::Controller(const ControllerConfig& cfg, hal::Datagram& link, const hal::Clock& clock) noexcept
     : cfg_(cfg), link_(link), clock_(clock), rng_(cfg.seed), q_(cfg.q0_rad), ipo_(cfg.q0_rad) {
   if (cfg_.quality_window < 1) cfg_.quality_window = 1;
-  if (cfg_.quality_window > 32) cfg_.quality_window = 32;
+  if (cfg_.quality_window > kMaxQualityWindow) cfg_.quality_window = kMaxQualityWindow;
   if (cfg_.receive_multiplier < 1) cfg_.receive_multiplier = 1;
   armed_ = cfg_.command;
 }
@@ -117,17 +116,19 @@ void Controller::update_session() noexcept {
 void Controller::step(std::int64_t now_ns) noexcept {
   take_answers(0);
   if (awaiting_) {
-    history_ <<= 1;
+    const std::uint8_t missed = answered_ ? 0 : 1;
     if (answered_) {
       ++stats_.answers_on_time;
       ++consecutive_;
     } else {
-      history_ |= 1u;
       ++stats_.missed;
       consecutive_ = 0;
     }
-    const std::uint32_t mask = cfg_.quality_window >= 32 ? ~0u : (1u << cfg_.quality_window) - 1u;
-    const int misses = std::popcount(history_ & mask);
+    std::uint8_t& slot = history_[static_cast<std::size_t>(history_at_)];
+    history_misses_ += missed - slot;
+    slot = missed;
+    history_at_ = (history_at_ + 1) % cfg_.quality_window;
+    const int misses = history_misses_;
     const int w = cfg_.quality_window;
     quality_ = misses == 0        ? Quality::excellent
                : misses * 10 <= w ? Quality::good
@@ -255,7 +256,13 @@ void Controller::run(std::int64_t duration_ns, const std::atomic<bool>& stop) no
     }
     step(now);
     next += period;
-    clock_.sleep_until_ns(next);
+    // Wait for the answer until the next period, taking it as it arrives:
+    // the round trip is timed to the datagram, not to the next period.
+    if (!clock_.can_wait()) {
+      clock_.sleep_until_ns(next);
+      continue;
+    }
+    for (std::int64_t left = next - clock_.now_ns(); left > 0; left = next - clock_.now_ns()) take_answers(left);
   }
 }
 

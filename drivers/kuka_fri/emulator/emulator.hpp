@@ -26,6 +26,8 @@
 
 namespace sidestep::drivers::kuka_fri {
 
+inline constexpr int kMaxQualityWindow = 1000;
+
 struct ControllerConfig {
   Framing framing = Framing::bare;
   std::uint32_t send_period_ms = 5;  ///< 1, 2, 5 or 10
@@ -35,7 +37,7 @@ struct ControllerConfig {
   int ready_after = 5;      ///< answers in MONITORING_WAIT before MONITORING_READY
   int active_after = 5;     ///< answers in COMMANDING_WAIT before COMMANDING_ACTIVE
   bool command = true;      ///< the application asks for commanding once READY
-  int quality_window = 10;  ///< answers looked at for the quality
+  int quality_window = 10;  ///< answers looked at for the quality, 1 to kMaxQualityWindow
   // Faults: probability per monitoring message.
   double loss = 0, duplicate = 0, reorder = 0, late = 0;
   std::uint64_t seed = 1;
@@ -110,8 +112,9 @@ class Controller {
   bool awaiting_ = false, answered_ = false;
   bool have_command_ = false;
   std::array<double, kJoints> command_{};
-  int consecutive_ = 0;        ///< answers in a row in the current state
-  std::uint32_t history_ = 0;  ///< last quality_window answers, bit set = missed
+  int consecutive_ = 0;                                    ///< answers in a row in the current state
+  std::array<std::uint8_t, kMaxQualityWindow> history_{};  ///< the last quality_window answers, 1 = missed (a ring)
+  int history_at_ = 0, history_misses_ = 0;
   bool silent_ = false;
   int jump_joint_ = -1;
   double jump_rad_ = 0;
