@@ -3,7 +3,9 @@
 // The supervisor runs on each step's closest pair with fuzzed speeds.
 // Invariants:
 //   - status ok: every command is finite and within its joint speed limit,
-//     d_cr_effective is not below d_cr, and the effective gamma is in [0, 1];
+//     d_cr_effective is not below d_cr, the effective gamma is in [0, 1],
+//     a frozen integral does not move and the integral stays within
+//     0.5 K_p i_band (the goal's velocity and the freeze are fuzzed too);
 //   - the supervisor: scale in [0, 1], ok only at or beyond S_p, a stop
 //     has scale 0, and a non-finite input stops;
 //   - any other status: the command is exactly zero (hold) and the state is
@@ -86,6 +88,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int i = 0; i < 7; ++i) step.q_rad[i] = in.number(mode) * 2.0;
     for (int i = 0; i < 7; ++i) step.qd_radps[i] = in.number(mode);
     for (int i = 0; i < 3; ++i) step.goal_m[i] = in.number(mode);
+    // The goal's velocity (fed forward) and a frozen integral (the cell
+    // after a stop): any values.
+    const int goal_bits = in.byte();
+    for (int i = 0; i < 3; ++i) step.goal_velocity_mps[i] = (goal_bits & 1) ? in.number(mode) : S(0);
+    step.freeze_integral = (goal_bits & 2) != 0;
     step.dt_ns = (in.byte() & 1) ? to_ns(in.number(mode)) : 40'000'000;
     t = (in.byte() & 1) ? to_ns(in.number(mode)) : t + 40'000'000;
     step.t_ns = t;
@@ -105,6 +112,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       check(step.estimate_error_m >= 0 && step.latency_ns >= 0, "bad bounds are refused");
       check(!(out.d_cr_eff_m < cm.params().d_cr_m), "d_cr_effective never below d_cr", out.d_cr_eff_m);
       check(out.gamma >= 0 && out.gamma <= 1, "effective gamma in [0, 1]", out.gamma);
+      // The integral: unchanged when frozen, and never beyond half K_p x
+      // i_band (where it could hold the TCP outside its own band).
+      check(!step.freeze_integral || state.psi_i == before.psi_i, "a frozen integral does not move");
+      const S psi_max = S(0.5) * cm.params().k_p_per_s * cm.params().i_band_m;
+      check(state.psi_i.norm() <= psi_max * S(1.0001) || state.psi_i == before.psi_i, "integral bounded",
+            state.psi_i.norm());
       // The supervisor on this step's pair, with fuzzed speeds and times.
       sidestep::SupervisorInput<S> si;
       si.separation_m = out.d_min_m;

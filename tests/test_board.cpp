@@ -40,6 +40,7 @@ working_guard_m: 0.3
 working_guard_growth_s: 0.4
 person_estimate: {error_m: 0.06, latency_s: 0.12}
 stop: {ramp_s: 0.3}
+goal: {accel_mps2: 0.8, working_entry_m: 0.004}
 supervisor: {enabled: false, extra_reaction_time_s: 0.04, stopping_time_s: 0.35, intrusion_m: 0.02, robot_uncertainty_m: 0.01, resume_margin_m: 0.1}
 person_policy: {speed_mps: 2.0, timeout_s: 0.75, sensor_timeout_s: 0.25, trust_empty_scan: true}
 )";
@@ -109,6 +110,8 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_EQ(b.cell.supervisor.robot_uncertainty_m, 0.01);
   EXPECT_EQ(b.cell.supervisor.resume_margin_m, 0.1);
   EXPECT_EQ(b.cell.stop_ramp_s, 0.3);
+  EXPECT_EQ(b.cell.goal_accel_mps2, 0.8);
+  EXPECT_EQ(b.cell.working_entry_m, 0.004);
   EXPECT_EQ(b.cell.person_speed_mps, 2.0);
   EXPECT_EQ(b.cell.person_timeout_ns, 750'000'000);
   EXPECT_EQ(b.cell.sensor_timeout_ns, 250'000'000);
@@ -130,7 +133,9 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.cell.working_guard_m, cell.working_guard_m);
   EXPECT_EQ(b.cell.estimate_error_m, 0.0);  // ground truth unless the board says otherwise
   EXPECT_EQ(b.cell.estimate_latency_ns, 0);
-  EXPECT_TRUE(b.cell.supervisor_enabled);  // the last line is on unless a board turns it off
+  EXPECT_TRUE(b.cell.supervisor_enabled);    // the last line is on unless a board turns it off
+  EXPECT_EQ(b.cell.goal_accel_mps2, 1.0);    // the goal brakes to the path's end
+  EXPECT_EQ(b.cell.working_entry_m, 0.002);  // and waits for the TCP before a CA-off segment
 }
 
 TEST(BoardLoader, ErrorsNameTheField) {
@@ -168,6 +173,9 @@ TEST(BoardLoader, ErrorsNameTheField) {
       {"error_m: 0.06", "error_m: -0.06", "person_estimate.error_m: must be in [0, 1] m", false},
       {"latency_s: 0.12", "latency_s: 5", "person_estimate.latency_s: must be in [0, 1] s", false},
       {"latency_s: 0.12", "latency: 0.12", "person_estimate.latency: unknown key", false},
+      {"accel_mps2: 0.8", "accel_mps2: -1", "goal.accel_mps2: must be >= 0 (0: the paper's goal point)", false},
+      {"working_entry_m: 0.004", "working_entry_m: .nan", "goal.working_entry_m: must be finite", false},
+      {"working_entry_m: 0.004", "entry_m: 0.004", "goal.entry_m: unknown key", false},
   };
   for (const Case& c : cases) {
     const std::string error = error_of(c.from, c.to);

@@ -58,6 +58,10 @@ TEST(Cell, WithNothingElseToDoItCommandsWhatTheLawCommands) {
   sidestep::GoalPoint<double> goal;
   sidestep::KinematicsData<double, 7> k0;
   sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, k0);  // the cell's goal orientation
+  // The goal as the cell drives it with nothing to hold it: full rate, its
+  // acceleration bound, its velocity over the coming cycle fed forward.
+  sidestep::GoalDrive<double> drive;
+  drive.accel_mps2 = rig.cfg.goal_accel_mps2;
   for (int k = 0; k < 50; ++k) {
     sidestep::StepInput<double, 7> si;
     si.t_ns = rig.in.t_ns;
@@ -65,6 +69,7 @@ TEST(Cell, WithNothingElseToDoItCommandsWhatTheLawCommands) {
     si.q_rad = rig.in.q_rad;
     si.goal_m = sidestep::goal_position(rig.path, goal);
     si.goal_R = k0.tcp.R;
+    si.goal_velocity_mps = sidestep::goal_velocity(rig.path, goal, 0.01, drive);
     ASSERT_EQ(sidestep::control_step(cm, st, data, si, rig.person, law), sidestep::StepStatus::ok);
     ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
     // Bit for bit (the claim), hence memcmp and not a value comparison.
@@ -72,9 +77,83 @@ TEST(Cell, WithNothingElseToDoItCommandsWhatTheLawCommands) {
     ASSERT_EQ(0, std::memcmp(law.qd_cmd.data(), rig.out.qd_cmd.data(), sizeof(double) * 7)) << "cycle " << k;
     ASSERT_EQ(rig.out.mode, sidestep::CellMode::avoid);
     ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
-    sidestep::advance_goal(rig.path, 0.01, false, goal);
+    sidestep::advance_goal(rig.path, 0.01, drive, goal);
     rig.in.q_rad += law.qd_cmd * 0.01;
   }
+}
+
+namespace {
+/// Runs the rig (nobody near: the person capsule far away) for `seconds`,
+/// integrating the command; returns the largest TCP excursion past the
+/// path's end along +y, and calls `each` every cycle.
+template <typename F>
+double run_to_the_end(Rig& rig, double seconds, F each) {
+  rig.person.clear();
+  EXPECT_TRUE(rig.person.push({rig.tcp + V(3, 0, 0), rig.tcp + V(3, 0.1, 0), 0.05}));
+  const V end = rig.path[rig.path.size() - 1].end_m;
+  double past = -1;
+  for (int k = 0; k < static_cast<int>(seconds * 100); ++k) {
+    EXPECT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    rig.in.q_rad += rig.out.qd_cmd * 0.01;
+    sidestep::KinematicsData<double, 7> kin;
+    sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, kin);
+    if (rig.cell.goal().finished) past = std::max(past, (kin.tcp.p - end).y());
+    each(kin.tcp.p);
+  }
+  return past;
+}
+}  // namespace
+
+TEST(Cell, TheGoalBrakesToThePathsEndAndTheTcpStopsThere) {
+  // 0.3 m along +y at 0.1 m/s. With the defaults the TCP ends within
+  // 0.5 mm past the end; with the paper's goal and law (no feed-forward, an
+  // unbounded integral, a goal that stops dead) a PI tracking a ramp
+  // overshoots by about v / (e sqrt(K_i)): some 18 mm here.
+  Rig rig;
+  ASSERT_TRUE(rig.make());
+  double last_speed = 0, worst_change = 0;
+  const double past = run_to_the_end(rig, 6.0, [&](const V&) {
+    worst_change = std::max(worst_change, std::abs(rig.cell.goal().speed_mps - last_speed));
+    last_speed = rig.cell.goal().speed_mps;
+  });
+  EXPECT_TRUE(rig.cell.goal().finished);
+  EXPECT_LT(past, 0.0005);
+  EXPECT_GE(past, 0.0);
+  EXPECT_LE(worst_change, rig.cfg.goal_accel_mps2 * 0.01 * (1 + 1e-9));  // the goal's speed is rate limited
+
+  Rig paper;
+  paper.params.k_ff = 0;
+  paper.params.i_band_m = 1e9;
+  paper.cfg.goal_accel_mps2 = 0;
+  ASSERT_TRUE(paper.make());
+  const double paper_past = run_to_the_end(paper, 6.0, [](const V&) {});
+  EXPECT_GT(paper_past, 0.010);
+}
+
+TEST(Cell, TheGoalWaitsBeforeAWorkingSegmentUntilTheTcpIsThere) {
+  // A 2 cm CA segment, then a CA-off (working) one. The robot starts 2 cm
+  // off the path: the goal waits at the boundary until the TCP is within
+  // working_entry_m, so the working segment begins on the path. Without the
+  // wait (working_entry_m = 0) the goal enters with the TCP still off.
+  auto entry_error = [](double working_entry_m) {
+    Rig rig;
+    rig.path = {};
+    EXPECT_EQ(rig.path.push({rig.tcp, rig.tcp + V(0, 0.02, 0), 0.1, true}), sidestep::PathStatus::ok);
+    EXPECT_EQ(rig.path.push({rig.tcp + V(0, 0.02, 0), rig.tcp + V(0, 0.2, 0), 0.05, false}), sidestep::PathStatus::ok);
+    rig.in.q_rad[0] += 0.03;  // about 2 cm off, sideways
+    rig.cfg.working_entry_m = working_entry_m;
+    EXPECT_TRUE(rig.make());
+    double at_entry = -1;
+    (void)run_to_the_end(rig, 1.5, [&](const V& tcp) {
+      if (at_entry < 0 && rig.out.segment == 1) at_entry = (tcp - rig.out.goal_m).norm();
+    });
+    return at_entry;
+  };
+  const double waited = entry_error(0.002);
+  const double not_waited = entry_error(0.0);
+  EXPECT_GE(waited, 0.0);
+  EXPECT_LE(waited, 0.0025);  // within 2 mm when the goal crossed, plus one cycle's motion
+  EXPECT_GT(not_waited, 0.005);
 }
 
 TEST(Cell, AStalePersonIsKeptAndGrowsAtWalkingSpeed) {

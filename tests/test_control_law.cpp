@@ -321,6 +321,7 @@ TEST(ControlStep, EffectiveCriticalDistanceAddsErrorAndLatency) {
 
 TEST(ControlStep, IntegralFreezesInsideTheSafetyZoneAndAccumulatesOutside) {
   Cell cell;
+  cell.params.i_band_m = 0.05;  // the 2 cm error is inside the integral's band
   cell.in.goal_m = cell.ee + V(0, 0.02, 0);
   cell.in.t_ns = ns(0);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
@@ -338,6 +339,61 @@ TEST(ControlStep, IntegralFreezesInsideTheSafetyZoneAndAccumulatesOutside) {
   cell.in.t_ns = ns(0.02);
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   EXPECT_GT(cell.state.psi_i.y(), psi_free.y());
+}
+
+TEST(ControlStep, IntegralStoresNeitherALargeErrorNorACappedOne) {
+  // Outside the band (2 cm > i_band 1 cm) the integral does not move.
+  Cell cell;
+  cell.in.goal_m = cell.ee + V(0, 0.02, 0);
+  for (int k = 0; k < 20; ++k) {
+    cell.in.t_ns = ns(k * 0.001);
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    ASSERT_TRUE(cell.out.integral_held);
+    ASSERT_TRUE(cell.state.psi_i.isZero());
+  }
+  // Inside the band but with the attraction capped (K_p e = 0.08 m/s > 0.05):
+  // the error the cap holds back is not stored either.
+  cell.params.i_band_m = 1.0;
+  cell.params.v_att_max_mps = 0.05;
+  for (int k = 20; k < 40; ++k) {
+    cell.in.t_ns = ns(k * 0.001);
+    ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+    ASSERT_TRUE(cell.out.integral_held);
+    ASSERT_TRUE(cell.state.psi_i.isZero());
+  }
+  // Uncapped, it integrates: -K_i e dt per cycle.
+  cell.params.v_att_max_mps = 0.5;
+  cell.in.t_ns = ns(0.04);
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_FALSE(cell.out.integral_held);
+  EXPECT_NEAR(cell.state.psi_i.y(), -cell.params.k_i_per_s2 * 0.001 * cell.out.error_m.y(), 1e-15);
+  EXPECT_GT(cell.state.psi_i.y(), 0.0);
+}
+
+TEST(ControlStep, TheGoalVelocityIsFedForward) {
+  // The TCP on the goal, the goal moving at 0.1 m/s along y: with k_ff = 1
+  // the TCP is commanded the goal's velocity (DLS damps it by < 1 %); with
+  // k_ff = 0 (the paper) nothing moves it until an error builds up.
+  Cell cell;
+  cell.in.goal_m = cell.ee;
+  cell.in.goal_velocity_mps = V(0, 0.1, 0);
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  sidestep::Mat3N<double, 7> J;
+  sidestep::eef_position_jacobian(cell.data.kin, J);
+  const V v = J * cell.out.qd_cmd;
+  EXPECT_NEAR(v.y(), 0.1, 1e-3);
+  EXPECT_NEAR(v.x(), 0.0, 1e-3);
+  EXPECT_NEAR(v.z(), 0.0, 1e-3);
+  cell.params.k_ff = 0;
+  cell.state = {};
+  ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+  EXPECT_LT(cell.out.qd_cmd.norm(), 1e-12);
+  // A goal velocity that is not finite is an input error, and no motion.
+  cell.in.goal_velocity_mps = V(0, std::numeric_limits<double>::infinity(), 0);
+  EXPECT_EQ(cell.step(), sidestep::StepStatus::non_finite_input);
+  EXPECT_EQ(cell.out.diag.input, sidestep::InputField::goal_velocity);
+  EXPECT_EQ(cell.out.diag.element, 1);
+  EXPECT_TRUE(cell.out.qd_cmd.isZero());
 }
 
 TEST(ControlStep, SpeedLimitScalingKeepsTheDirection) {
@@ -612,7 +668,7 @@ TEST(ControllerModel, EveryModelFaultIsNamed) {
 
 TEST(Params, TheTableNamesEveryFieldAndItsDefault) {
   const P p{};
-  ASSERT_EQ(sidestep::kParamCount, 19);
+  ASSERT_EQ(sidestep::kParamCount, 21);
   for (int i = 0; i < sidestep::kParamCount; ++i) {
     const auto& info = sidestep::kParams[i];
     const auto id = static_cast<sidestep::ParamId>(i);

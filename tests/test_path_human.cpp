@@ -24,6 +24,103 @@ TEST(Path, GoalMovesAtSegmentSpeedAcrossSegmentsAndStopsAtTheEnd) {
   EXPECT_TRUE(sidestep::goal_position(path, g).isApprox(V(1, 0.2, 0)));
 }
 
+TEST(Path, TheDrivenGoalAcceleratesBrakesForSlowerSegmentsAndStopsAtTheEnd) {
+  // 1 m at 0.2 m/s, then 0.1 m at 0.05 m/s; a = 1 m/s^2, 1 ms cycles.
+  sidestep::Path<double, 3> path;
+  ASSERT_EQ(path.push({V(0, 0, 0), V(1, 0, 0), 0.2, true}), sidestep::PathStatus::ok);
+  ASSERT_EQ(path.push({V(1, 0, 0), V(1, 0.1, 0), 0.05, true}), sidestep::PathStatus::ok);
+  sidestep::GoalDrive<double> drive;
+  drive.accel_mps2 = 1.0;
+  sidestep::GoalPoint<double> g;
+  const double dt = 0.001, a_dt = 1.0 * dt;
+  double prev_speed = 0, t = 0, speed_at_corner = -1;
+  for (; !g.finished && t < 20; t += dt) {
+    const int seg = g.segment;
+    const V p0 = sidestep::goal_position(path, g);
+    const V v = sidestep::goal_velocity(path, g, dt, drive);
+    sidestep::advance_goal(path, dt, drive, g);
+    // The fed-forward velocity is the displacement this cycle makes.
+    EXPECT_LT((p0 + v * dt - sidestep::goal_position(path, g)).norm(), 1e-12);
+    // The speed changes by at most a dt per cycle (a braking cap can bite
+    // within a few ulps more), and never exceeds the segment's.
+    EXPECT_LE(std::abs(g.speed_mps - prev_speed), a_dt * (1 + 1e-6)) << t;
+    EXPECT_LE(g.speed_mps, path[g.segment].speed_mps + a_dt) << t;
+    if (seg == 0 && g.segment == 1) speed_at_corner = prev_speed;
+    prev_speed = g.speed_mps;
+  }
+  EXPECT_TRUE(g.finished);
+  EXPECT_TRUE(sidestep::goal_position(path, g).isApprox(V(1, 0.1, 0)));
+  EXPECT_LE(speed_at_corner, 0.05 + a_dt);  // braked for the slower segment
+  EXPECT_GE(speed_at_corner, 0.05 - 2 * a_dt);
+  // Time: 1 m at 0.2 with 0.2 s up and the braking to 0.05 (s = (v0^2 - v1^2) / 2a),
+  // then 0.1 m at 0.05 less the final braking: about 5.1 + 2.0 s.
+  const double t1 = 1.0 / 0.2 + 0.2 / 2 + (0.2 - 0.05) * (0.2 - 0.05) / (2 * 0.2 * 1.0);
+  const double t2 = 0.1 / 0.05 + 0.05 / 2;
+  EXPECT_NEAR(t, t1 + t2, 0.01);
+}
+
+TEST(Path, TheDrivenGoalWaitsBeforeAWorkingSegment) {
+  sidestep::Path<double, 3> path;
+  ASSERT_EQ(path.push({V(0, 0, 0), V(0.1, 0, 0), 0.1, true}), sidestep::PathStatus::ok);
+  ASSERT_EQ(path.push({V(0.1, 0, 0), V(0.2, 0, 0), 0.1, false}), sidestep::PathStatus::ok);
+  sidestep::GoalDrive<double> drive;
+  drive.accel_mps2 = 1.0;
+  drive.stop_before_working = true;
+  sidestep::GoalPoint<double> g;
+  for (int k = 0; k < 3000; ++k) sidestep::advance_goal(path, 0.001, drive, g);
+  EXPECT_EQ(g.segment, 0);  // waiting at the boundary, stopped
+  EXPECT_TRUE(sidestep::goal_position(path, g).isApprox(V(0.1, 0, 0), 1e-12));
+  EXPECT_EQ(g.speed_mps, 0.0);
+  drive.stop_before_working = false;
+  for (int k = 0; k < 100; ++k) sidestep::advance_goal(path, 0.001, drive, g);
+  EXPECT_EQ(g.segment, 1);
+  EXPECT_GT(g.speed_mps, 0.0);
+  EXPECT_LE(g.speed_mps, 0.1);
+  // A hold brakes the goal at a, it does not stop it dead; the paper's
+  // goal (accel 0) stops at once.
+  drive.rate = 0;
+  const double before = g.speed_mps;
+  sidestep::advance_goal(path, 0.001, drive, g);
+  EXPECT_NEAR(g.speed_mps, before - 0.001, 1e-12);
+  drive.accel_mps2 = 0;
+  const double arc = g.arc_m;
+  sidestep::advance_goal(path, 0.001, drive, g);
+  EXPECT_EQ(g.arc_m, arc);
+  EXPECT_EQ(g.speed_mps, 0.0);
+}
+
+TEST(Path, AGoalOnAPathOfNoLengthIsFinishedAtOnce) {
+  sidestep::Path<double, 2> path;
+  ASSERT_EQ(path.push({V(0.5, 0, 0.6), V(0.5, 0, 0.6), 0.1, true}), sidestep::PathStatus::ok);
+  sidestep::GoalDrive<double> drive;
+  drive.accel_mps2 = 1.0;
+  sidestep::GoalPoint<double> g;
+  sidestep::advance_goal(path, 0.04, drive, g);
+  EXPECT_TRUE(g.finished);
+  EXPECT_EQ(g.speed_mps, 0.0);
+  EXPECT_TRUE(sidestep::goal_velocity(path, g, 0.04, drive).isZero());
+  EXPECT_TRUE(path[0].tangent(0).isZero());
+}
+
+TEST(Path, TheTangentIsTheDerivativeOfThePoint) {
+  sidestep::PathSegment<double> arc;
+  arc.type = sidestep::SegmentType::arc;
+  arc.centre_m = V(0.5, 0, 0.4);
+  arc.start_m = V(0.7, 0, 0.4);
+  arc.end_m = V(0.5, 0.2, 0.3);
+  arc.start_m = arc.centre_m + (arc.start_m - arc.centre_m).normalized() * 0.2;
+  arc.end_m = arc.centre_m + (arc.end_m - arc.centre_m).normalized() * 0.2;
+  arc.speed_mps = 0.1;
+  const double L = arc.length_m(), h = 1e-6;
+  for (double s : {0.0 + h, 0.25 * L, 0.5 * L, 0.9 * L, L - h}) {
+    const V fd = (arc.at(s + h) - arc.at(s - h)) / (2 * h);
+    EXPECT_NEAR((arc.tangent(s) - fd).norm(), 0.0, 1e-8) << s;
+    EXPECT_NEAR(arc.tangent(s).norm(), 1.0, 1e-12);
+  }
+  sidestep::PathSegment<double> line{V(0, 0, 0), V(0, 3, 4), 0.1, true};
+  EXPECT_TRUE(line.tangent(1.0).isApprox(V(0, 0.6, 0.8)));
+}
+
 TEST(Path, RejectsBadSegmentsAndOverflow) {
   sidestep::Path<double, 1> path;
   EXPECT_EQ(path.push({V(0, 0, 0), V(1, 0, 0), 0.0, true}), sidestep::PathStatus::invalid_segment);

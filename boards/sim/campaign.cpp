@@ -125,6 +125,10 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         res.min_margin_m[k] = sum.min_distance_m - sum.critical_distance_m;
         res.worst_run[k] = i;
       }
+      res.max_overshoot_m[k] = std::max(res.max_overshoot_m[k], sum.overshoot_m);
+      res.max_working_deviation_m[k] =
+          std::max({res.max_working_deviation_m[k], sum.working_deviation_m, sum.working_entry_m});
+      res.max_joint_accel_rad_s2[k] = std::max(res.max_joint_accel_rad_s2[k], sum.max_joint_accel_rad_s2);
       if (sum.goal_reached && sum.completion_time_s >= 0) {
         ++res.completed[k];
         res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
@@ -136,7 +140,10 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                                         {"steps_supervisor_slow", sum.steps_supervisor_slow},
                                         {"steps_supervisor_acted", sum.steps_supervisor_acted},
                                         {"goal_reached", sum.goal_reached},
-                                        {"completion_time_s", sum.completion_time_s}};
+                                        {"completion_time_s", sum.completion_time_s},
+                                        {"overshoot_m", sum.overshoot_m},
+                                        {"working_deviation_m", std::max(sum.working_deviation_m, sum.working_entry_m)},
+                                        {"max_joint_accel_rad_s2", sum.max_joint_accel_rad_s2}};
     }
     rows.push_back(row);
     if (progress && (runs < 10 || (i + 1) % (runs / 10) == 0)) {
@@ -163,6 +170,9 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                                       {"first_supervisor_acted_run", res.first_supervisor_acted_run[k]},
                                       {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
                                       {"min_margin_over_critical_m", res.min_margin_m[k]},
+                                      {"max_overshoot_m", res.max_overshoot_m[k]},
+                                      {"max_working_deviation_m", res.max_working_deviation_m[k]},
+                                      {"max_joint_accel_rad_s2", res.max_joint_accel_rad_s2[k]},
                                       {"time_penalty_s",
                                        {{"p50", pct(res.penalty_s[k], 0.5)},
                                         {"p90", pct(res.penalty_s[k], 0.9)},

@@ -4,7 +4,8 @@
 #   25 Hz:   SEEDS_25 seeds x RUNS_25 runs   (default 10 x 1000 = 10 000 runs)
 #   1 kHz:   SEEDS_1K seeds x RUNS_1K runs   (default 4 x 250 = 1000 runs)
 # Prints one row per campaign and the totals; exits 1 if any avoid run came
-# below d_cr. Results: build/results/campaigns/<rate>-<seed>/campaign.json,
+# below d_cr. Columns: overshoot past the path's end, deviation off the
+# working segment, peak joint acceleration (rad/s^2), maxima per campaign. Results: build/results/campaigns/<rate>-<seed>/campaign.json,
 # and per run campaign_runs.json (replay a run with the printed command).
 #   bash boards/sim/campaigns.sh                      # about 3 min here
 #   SEEDS_25=20 RUNS_1K=1000 bash boards/sim/campaigns.sh
@@ -30,19 +31,23 @@ python3 - "${sim}" "${files[@]}" <<'PY'
 import json, sys
 sim, files = sys.argv[1], sys.argv[2:]
 total = {}
-print(f"{'rate':>5} {'seed':>4} {'runs':>5} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15} | supervisor: runs with a stop verdict, runs it acted (first)")
+print(f"{'rate':>5} {'seed':>4} {'runs':>5} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15} | {'overshoot':>9} {'working':>7} {'accel':>6} | supervisor: runs with a stop verdict, runs it acted (first)")
 bad = 0
 for f in files:
     j = json.load(open(f))
     for k in ("avoid", "stop"):
         a = j[k]
-        t = total.setdefault((j["rate_hz"], k), {"runs": 0, "below": 0, "contacts": 0, "worst": 1e9, "verdict": 0, "acted": 0})
+        t = total.setdefault((j["rate_hz"], k), {"runs": 0, "below": 0, "contacts": 0, "worst": 1e9, "verdict": 0, "acted": 0,
+                                                 "overshoot": 0, "working": 0, "accel": 0})
+        t["overshoot"] = max(t["overshoot"], a["max_overshoot_m"]); t["working"] = max(t["working"], a["max_working_deviation_m"])
+        t["accel"] = max(t["accel"], a["max_joint_accel_rad_s2"])
         t["runs"] += j["runs"]; t["below"] += a["runs_below_critical"]; t["contacts"] += a["contacts"]
         t["verdict"] += a["runs_supervisor_stop"]; t["acted"] += a["runs_supervisor_acted"]
         t["worst"] = min(t["worst"], a["min_margin_over_critical_m"])
         p = a["time_penalty_s"]
         print(f"{j['rate_hz']:>5.0f} {j['seed']:>4} {j['runs']:>5} | {k:8} {a['runs_below_critical']:>10} {a['steps_below_critical']:>7} "
               f"{a['contacts']:>8} {a['min_margin_over_critical_m']:>+12.4f} {a['completion_rate']:>10.3f} {p['p50']:>7.2f} / {p['p90']:.2f} | "
+              f"{a['max_overshoot_m'] * 1e3:>6.1f} mm {a['max_working_deviation_m'] * 1e3:>4.1f} mm {a['max_joint_accel_rad_s2']:>6.1f} | "
               f"{a['runs_supervisor_stop']} / {a['runs_supervisor_acted']} ({a['first_supervisor_acted_run']})")
         if k == "avoid" and a["runs_below_critical"] > 0:
             bad += 1
@@ -51,6 +56,7 @@ for f in files:
 print("totals:")
 for (rate, k), t in sorted(total.items()):
     print(f"  {rate:>6.0f} Hz {k:5}: {t['runs']} runs, {t['below']} below d_cr, {t['contacts']} with contact, worst d_min - d_cr {t['worst']:+.4f} m, "
+          f"max overshoot {t['overshoot'] * 1e3:.1f} mm, max working deviation {t['working'] * 1e3:.1f} mm, max joint acceleration {t['accel']:.1f} rad/s^2, "
           f"supervisor stop verdict in {t['verdict']} runs, acted in {t['acted']}")
 sys.exit(1 if bad else 0)
 PY

@@ -156,6 +156,12 @@ int main(int argc, char** argv) {
     } else {
       std::printf("  goal not reached  (final error %.4f m)\n", s.final_error_m);
     }
+    std::printf("  precision         overshoot past the end %.1f mm", s.overshoot_m * 1e3);
+    if (s.working_deviation_m > 0) {
+      std::printf(", off the working segment %.1f mm (%.1f mm on entry)", s.working_deviation_m * 1e3,
+                  s.working_entry_m * 1e3);
+    }
+    std::printf("\n");
     // Only meaningful where the robot starts at rest and has to react (config2).
     if (scenario->criteria.reaction_distance_m && s.reaction_distance_m >= 0) {
       std::printf("  robot reacted at  d_min %.3f m\n", s.reaction_distance_m);

@@ -93,7 +93,8 @@ Scenario parse(const YAML::Node& root) {
   if (const auto c = root["criteria"]) {
     check_keys(c,
                {"min_distance_above_m", "min_distance_at_most_m", "goal_reached", "final_error_at_most_m",
-                "completion_time_at_most_s", "reaction_distance_m", "reaction_speed_mps"},
+                "completion_time_at_most_s", "reaction_distance_m", "reaction_speed_mps", "overshoot_at_most_m",
+                "working_deviation_at_most_m"},
                "criteria.");
     auto optional = [&](const char* k, std::optional<double>& f) {
       if (c[k]) f = read_number(c[k], std::string("criteria.") + k);
@@ -104,6 +105,8 @@ Scenario parse(const YAML::Node& root) {
     s.criteria.final_error_at_most_m =
         read_number(c["final_error_at_most_m"], "criteria.final_error_at_most_m", s.criteria.final_error_at_most_m);
     optional("completion_time_at_most_s", s.criteria.completion_time_at_most_s);
+    optional("overshoot_at_most_m", s.criteria.overshoot_at_most_m);
+    optional("working_deviation_at_most_m", s.criteria.working_deviation_at_most_m);
     if (const auto r = c["reaction_distance_m"]) {
       if (!r.IsSequence() || r.size() != 2) throw Error{"criteria.reaction_distance_m: expected [low, high]"};
       s.criteria.reaction_distance_m = std::make_pair(read_number(r[0], "criteria.reaction_distance_m[0]"),

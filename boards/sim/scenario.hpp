@@ -25,6 +25,8 @@ struct Criteria {
   bool goal_reached = true;                      ///< TCP within final_error_at_most_m of the path end
   double final_error_at_most_m = 0.005;
   std::optional<double> completion_time_at_most_s;
+  std::optional<double> overshoot_at_most_m;                     ///< the TCP past the path's end (Summary::overshoot_m)
+  std::optional<double> working_deviation_at_most_m;             ///< off a CA-off segment, entry included
   std::optional<std::pair<double, double>> reaction_distance_m;  ///< d_min when the robot starts to move
   std::optional<double> reaction_speed_mps;  ///< TCP speed that counts as "starts to move" (default 0.02)
 };

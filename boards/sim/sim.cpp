@@ -136,6 +136,9 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     for (int k = 0; k <= 20; ++k) res.nominal.push_back(path[i].at(path[i].length_m() * k / 20.0));
   }
   const V3 end = path[path.size() - 1].end_m;
+  // The direction of arrival at the path's end (zero for a path of no length).
+  const V3 end_dir = path[path.size() - 1].tangent(path[path.size() - 1].length_m());
+  bool goal_moved_on_working = false;  // in the last cycle
 
   // The cell: the same core code a real cell runs (path, goal, modes, stops,
   // the person policy and the law). The sim only feeds it and plays robot.
@@ -331,6 +334,25 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            out.supervisor.terms.s_p_m,
                            out.supervisor_scale});
     }
+    // Precision, on the true TCP (a real link measures it a cycle late):
+    // past the path's end along the direction of arrival, once the goal is
+    // there and while nobody is in the safety zone (a person may push the
+    // robot anywhere); off the goal while working (CA off, nobody near)
+    // and the goal moving, and where the goal starts (or, after waiting
+    // for the TCP, resumes) moving on a working segment.
+    KinematicsData<double, 7> kin_now;
+    forward_kinematics(model.chain, q_true, kin_now);
+    if (cell->goal().finished && !out.law.in_safety_zone) {
+      sum.overshoot_m = std::max(sum.overshoot_m, (kin_now.tcp.p - end).dot(end_dir));
+    }
+    const bool goal_moves_on_working =
+        out.mode == CellMode::working && !path[out.segment].avoidance_enabled && !out.goal_held;
+    if (goal_moves_on_working) {
+      const double off = (kin_now.tcp.p - out.goal_m).norm();
+      sum.working_deviation_m = std::max(sum.working_deviation_m, off);
+      if (!goal_moved_on_working) sum.working_entry_m = std::max(sum.working_entry_m, off);
+    }
+    goal_moved_on_working = goal_moves_on_working;
     if (cell->goal().finished && sum.completion_time_s < 0 &&
         (kin.tcp.p - end).norm() < s.criteria.final_error_at_most_m) {
       sum.completion_time_s = t;
@@ -387,6 +409,14 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       fail("reaction_distance_m: reacted at " + std::to_string(sum.reaction_distance_m) + " m");
     }
   }
+  if (s.criteria.overshoot_at_most_m && sum.overshoot_m > *s.criteria.overshoot_at_most_m) {
+    fail("overshoot_at_most_m: " + std::to_string(sum.overshoot_m) + " m past the path's end");
+  }
+  if (s.criteria.working_deviation_at_most_m &&
+      std::max(sum.working_deviation_m, sum.working_entry_m) > *s.criteria.working_deviation_at_most_m) {
+    fail("working_deviation_at_most_m: " + std::to_string(sum.working_deviation_m) + " m off a CA-off segment (" +
+         std::to_string(sum.working_entry_m) + " m on entry)");
+  }
   if (sum.max_joint_speed_ratio > 1.0 + 1e-12) fail("max_joint_speed_ratio above 1");
   if (sum.step_errors > 0) fail("step_errors: " + std::to_string(sum.step_errors));
   if (sum.commands_rejected > 0) fail("commands_rejected: " + std::to_string(sum.commands_rejected));
@@ -409,6 +439,9 @@ std::string summary_json(const Summary& s) {
                       {"completion_time_s", opt(s.completion_time_s)},
                       {"nominal_time_s", s.nominal_time_s},
                       {"final_error_m", s.final_error_m},
+                      {"overshoot_m", s.overshoot_m},
+                      {"working_deviation_m", s.working_deviation_m},
+                      {"working_entry_m", s.working_entry_m},
                       {"max_joint_speed_ratio", s.max_joint_speed_ratio},
                       {"max_joint_accel_rad_s2", s.max_joint_accel_rad_s2},
                       {"max_command_step_rad", s.max_command_step_rad},

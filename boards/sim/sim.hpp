@@ -47,6 +47,12 @@ struct Summary {
   int steps_below_critical = 0;  ///< cycles with the true d_min below d_cr (the promise: 0)
   bool goal_reached = false;
   double completion_time_s = -1, nominal_time_s = 0, final_error_m = 0;
+  /// Precision (m): the TCP past the path's end along the direction of
+  /// arrival, once the goal is there and nobody is in the safety zone (0:
+  /// never past); the TCP off the goal point while the goal moves along a
+  /// working segment (CA off, nobody near), and where it starts or resumes
+  /// moving there (both 0: no working segment).
+  double overshoot_m = 0, working_deviation_m = 0, working_entry_m = 0;
   double max_joint_speed_ratio = 0, max_joint_accel_rad_s2 = 0, max_command_step_rad = 0;
   double reaction_distance_m = -1;  ///< d_min when the TCP first moved faster than the reaction speed
   int step_errors = 0;

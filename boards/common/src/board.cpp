@@ -38,10 +38,11 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> allow
 }
 
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
-  check_keys(root,
-             {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
-              "working_guard_m", "working_guard_growth_s", "stop", "person_policy", "person_estimate", "supervisor"},
-             w);
+  check_keys(
+      root,
+      {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
+       "working_guard_m", "working_guard_growth_s", "goal", "stop", "person_policy", "person_estimate", "supervisor"},
+      w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
   if (!(b.rate_hz > 0)) throw Error{w + "rate_hz: must be > 0"};
@@ -160,6 +161,13 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     }
     if (!(latency >= 0 && latency <= 1)) throw Error{w + "person_estimate.latency_s: must be in [0, 1] s"};
     cell.estimate_latency_ns = static_cast<std::int64_t>(std::llround(latency * 1e9));
+  }
+  if (const auto g = root["goal"]) {
+    check_keys(g, {"accel_mps2", "working_entry_m"}, w + "goal.");
+    cell.goal_accel_mps2 = read_number(g["accel_mps2"], w + "goal.accel_mps2", cell.goal_accel_mps2);
+    cell.working_entry_m = read_number(g["working_entry_m"], w + "goal.working_entry_m", cell.working_entry_m);
+    if (!(cell.goal_accel_mps2 >= 0)) throw Error{w + "goal.accel_mps2: must be >= 0 (0: the paper's goal point)"};
+    if (!(cell.working_entry_m >= 0)) throw Error{w + "goal.working_entry_m: must be >= 0 (0: no wait)"};
   }
   if (const auto st = root["stop"]) {
     check_keys(st, {"ramp_s"}, w + "stop.");

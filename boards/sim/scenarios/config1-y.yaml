@@ -12,3 +12,4 @@ human:
 criteria:
   min_distance_at_most_m: 0.15   # the forearm was really in the way
   completion_time_at_most_s: 10
+  overshoot_at_most_m: 0.005       # past the path's end, along the arrival (a workpiece would be there)

@@ -15,3 +15,4 @@ human:
 criteria:
   min_distance_at_most_m: 0.15
   completion_time_at_most_s: 10
+  overshoot_at_most_m: 0.005       # past the path's end, along the arrival (a workpiece would be there)

@@ -15,3 +15,4 @@ human:
 criteria:
   reaction_distance_m: [0.35, 0.65]   # the paper: the robot reacts at about 0.5 m
   min_distance_at_most_m: 0.35
+  overshoot_at_most_m: 0.005       # past the path's end, along the arrival (a workpiece would be there)

@@ -21,3 +21,5 @@ human:
 criteria:
   min_distance_at_most_m: 0.30      # the hand came close: the robot had to react
   completion_time_at_most_s: 18
+  overshoot_at_most_m: 0.005       # past the path's end, along the arrival (a workpiece would be there)
+  working_deviation_at_most_m: 0.002  # on the clip insertion (CA off), from its entry on

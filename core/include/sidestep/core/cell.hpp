@@ -79,6 +79,13 @@ struct CellConfig {
   S working_guard_growth_s = S(0.3);
   S guard_hysteresis_m = S(0.1);
   S stop_ramp_s = S(0.2);  ///< speed override ramp, both ways (every stop)
+  /// The goal point (docs/control-law.md, "The goal point"). Its speed
+  /// changes by at most goal_accel_mps2 and it brakes to stop at the path's
+  /// end (<= 0: at once, the paper's goal). It enters a CA-off segment only
+  /// with the TCP within working_entry_m of it, waiting at the boundary
+  /// (<= 0: it does not wait).
+  S goal_accel_mps2 = S(1.0);
+  S working_entry_m = S(0.002);
   /// The person policy (see the header comment).
   S person_speed_mps = S(1.6);                     ///< how fast an unseen person may move (ISO 13855 walking speed)
   std::int64_t person_timeout_ns = 1'000'000'000;  ///< keep a lost person this long, then stop
@@ -112,6 +119,7 @@ enum class CellField : unsigned char {
   estimate_latency,
   supervisor,
   path,
+  goal,  ///< goal_accel_mps2 or working_entry_m: not finite
 };
 
 /// A configuration error of the cell: which field, and its value.
@@ -194,6 +202,9 @@ class CellController {
     }
     if (cfg.person_timeout_ns <= 0) return bad(CellField::person_timeout, S(cfg.person_timeout_ns));
     if (cfg.sensor_timeout_ns <= 0) return bad(CellField::sensor_timeout, S(cfg.sensor_timeout_ns));
+    for (const S v : {cfg.goal_accel_mps2, cfg.working_entry_m}) {
+      if (!std::isfinite(v)) return bad(CellField::goal, v);
+    }
     if (path.size() == 0) return bad(CellField::path, S(0));
     d.controller = ControllerModel<S, N>::make(robot, params, model_);
     if (!d.controller.ok()) return d;
@@ -203,6 +214,7 @@ class CellController {
     // The stop baseline monitors no speed: ISO 13855's approach speeds.
     if (cfg.strategy == CellStrategy::stop) cfg_.supervisor.iso13855_human_speed = true;
     path_ = path;
+    drive_.accel_mps2 = cfg.goal_accel_mps2;
     return d;
   }
 
@@ -245,6 +257,8 @@ class CellController {
     si.qd_radps = in.qd_radps;
     si.goal_m = goal_position(path_, goal_);
     si.goal_R = goal_R_;
+    si.goal_velocity_mps = goal_velocity(path_, goal_, dt_s, drive_);   // the last cycle's drive
+    si.freeze_integral = override_ < S(1) || supervisor_scale_ < S(1);  // the last command was not carried out in full
     si.avoidance_enabled = avoid && ca;
     si.estimate_error_m = cfg_.estimate_error_m;
     si.latency_ns = cfg_.estimate_latency_ns;
@@ -273,15 +287,28 @@ class CellController {
     out.supervisor_scale = scale;
     out.qd_cmd = out.law.qd_cmd * (override_ * scale);
 
-    // The goal point.
+    // The goal point. On a working segment it moves only with the TCP on
+    // it (within working_entry_m): after a guard has pushed the robot off,
+    // it waits for the robot to come back, as it waits at the segment's
+    // start. It moves no faster than the override and the supervisor let
+    // the robot. It does run ahead of a robot held back by a person on a CA
+    // segment: that is what leads the robot around them.
+    const S lag_m = out.law.error_m.norm();
+    const bool waits_for_tcp = cfg_.working_entry_m > S(0) && !ca_segment && lag_m > cfg_.working_entry_m;
     if (avoid) {
       out.goal_held = (cfg_.hold_goal_in_safety_zone && ca && out.law.in_safety_zone) ||  // automotive algorithm
                       (ca && !ca_segment) ||                                              // guarded working segment
-                      out.status != StepStatus::ok;
+                      waits_for_tcp || out.status != StepStatus::ok;
     } else {
-      out.goal_held = override_ < S(1);
+      out.goal_held = override_ < S(1) || waits_for_tcp;
     }
-    advance_goal(path_, dt_s * override_, avoid && out.goal_held, goal_);
+    GoalDrive<S> drive;
+    drive.rate = (avoid && out.goal_held) || waits_for_tcp ? S(0) : S(1);
+    drive.scale = override_ * scale;
+    drive.accel_mps2 = cfg_.goal_accel_mps2;
+    drive.stop_before_working = cfg_.working_entry_m > S(0) && lag_m > cfg_.working_entry_m;
+    advance_goal(path_, dt_s, drive, goal_);
+    drive_ = drive;
     return out.status;
   }
 
@@ -398,6 +425,7 @@ class CellController {
   CellConfig<S> cfg_{};
   Path<S, PathCap> path_{};
   GoalPoint<S> goal_{};
+  GoalDrive<S> drive_{};  ///< how the goal moved in the last cycle
   Mat3<S> goal_R_ = Mat3<S>::Identity();
   ObstacleSet<S> obstacles_{};
   ObstacleSet<S> last_seen_{};

@@ -46,6 +46,7 @@ enum class InputField : unsigned char {
   time,
   estimate_error,  ///< StepInput::estimate_error_m: not finite, or < 0
   latency,         ///< StepInput::latency_ns: < 0
+  goal_velocity,   ///< StepInput::goal_velocity_mps: not finite
 };
 
 /// Which part of the robot model failed validation.
@@ -290,6 +291,14 @@ struct StepInput {
   VecN<S, N> qd_radps = VecN<S, N>::Zero();  ///< measured (or last commanded) joint speeds
   Vec3<S> goal_m = Vec3<S>::Zero();          ///< goal point p_g on the nominal path
   Mat3<S> goal_R = Mat3<S>::Identity();      ///< goal orientation (keep_orientation only)
+  /// The goal point's velocity (m/s, base frame; goal_velocity()), fed
+  /// forward with gain k_ff so that the integral need not carry it. Zero:
+  /// the paper's law.
+  Vec3<S> goal_velocity_mps = Vec3<S>::Zero();
+  /// The caller did not carry out the last command in full (a stop ramp,
+  /// the supervisor's scaling): the error that builds up meanwhile is not
+  /// the law's to integrate, and is not stored to be released at the restart.
+  bool freeze_integral = false;
   /// Collision avoidance active (CA segment). Toggling it is a controller
   /// switch and restarts gamma. Off: pure attraction, no repulsion, beta = 1.
   bool avoidance_enabled = true;
@@ -325,6 +334,7 @@ struct StepOutput {
   S d_cr_eff_m = S(0);               ///< d_cr_effective, the critical distance this cycle used
   S v_rep_mod_mps = S(0);            ///< gamma * min(v_rep1 + v_rep2, v_rep_max)
   S beta = S(1);
+  bool integral_held = false;         ///< the integral did not change: the safety zone, |e| >= i_band or the cap
   bool in_safety_zone = false;        ///< d_min - d_cr < d0: the integral is frozen
   Vec3<S> ee_m = Vec3<S>::Zero();     ///< TCP position
   Vec3<S> error_m = Vec3<S>::Zero();  ///< e = p_e - p_g
@@ -377,6 +387,9 @@ template <typename S, int N, int Cap>
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(in.goal_m[i])) {
       return bad_input(StepStatus::non_finite_input, InputField::goal_position, i, in.goal_m[i]);
+    }
+    if (!std::isfinite(in.goal_velocity_mps[i])) {
+      return bad_input(StepStatus::non_finite_input, InputField::goal_velocity, i, in.goal_velocity_mps[i]);
     }
   }
   for (int i = 0; i < 9; ++i) {
@@ -493,9 +506,30 @@ template <typename S, int N, int Cap>
   // --- Attraction (algorithm "Integral term of the attraction vector") --------
   out.ee_m = kin.tcp.p;
   out.error_m = out.ee_m - in.goal_m;
-  const bool freeze = in.avoidance_enabled && out.in_safety_zone;
-  if (!freeze) next.psi_i -= p.k_i_per_s2 * dt_s * out.error_m;
-  Vec3<S> v_lin = out.beta * (-p.k_p_per_s * out.error_m + next.psi_i);
+  // The goal's own velocity is fed forward (k_ff = 0: the paper's law). The
+  // integral is frozen in the safety zone (the paper), grows only while the
+  // error is within i_band, and not while the attraction is capped
+  // (anti-windup: an error the robot was held back from, or a step, is not
+  // stored to be released past the goal later).
+  const bool freeze =
+      (in.avoidance_enabled && out.in_safety_zone) || in.freeze_integral || !(out.error_m.norm() < p.i_band_m);
+  const Vec3<S> v_ff = p.k_ff * in.goal_velocity_mps;
+  if (!freeze) {
+    const Vec3<S> psi_try = next.psi_i - p.k_i_per_s2 * dt_s * out.error_m;
+    const bool capped = (out.beta * (v_ff - p.k_p_per_s * out.error_m + psi_try)).norm() > p.v_att_max_mps;
+    if (!capped || psi_try.norm() < next.psi_i.norm()) {
+      // Bounded so that it can never hold the TCP outside its own band: an
+      // integral frozen at |psi| = K_p e would keep the error at e for good.
+      const S psi_max = S(0.5) * p.k_p_per_s * p.i_band_m;
+      const S n = psi_try.norm();
+      next.psi_i = n > psi_max ? Vec3<S>(psi_try * (psi_max / n)) : psi_try;
+    } else {
+      out.integral_held = true;
+    }
+  } else {
+    out.integral_held = true;
+  }
+  Vec3<S> v_lin = out.beta * (v_ff - p.k_p_per_s * out.error_m + next.psi_i);
   const S v_lin_norm = v_lin.norm();
   if (v_lin_norm > p.v_att_max_mps) v_lin *= p.v_att_max_mps / v_lin_norm;
   out.v_att.template head<3>() = v_lin;

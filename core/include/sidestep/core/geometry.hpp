@@ -254,6 +254,13 @@ class CapsuleSet {
  public:
   static constexpr int capacity = Capacity;
 
+  /// Empty, with every slot defined (Eigen leaves a vector's value
+  /// undefined): a set copies whole, as the cell copies its obstacles.
+  CapsuleSet() noexcept {
+    vel_a_.fill(Vec3<S>::Zero());
+    vel_b_.fill(Vec3<S>::Zero());
+  }
+
   /// Appends a capsule; returns false (and changes nothing) when full.
   [[nodiscard]] bool push(const Capsule<S>& c, const Vec3<S>& vel_a = Vec3<S>::Zero(),
                           const Vec3<S>& vel_b = Vec3<S>::Zero()) noexcept {

@@ -40,6 +40,8 @@ enum class ParamRange : std::uint8_t { nonneg, positive, fraction };
   X(k_p_per_s, 4.0, "1/s", nonneg, "proportional gain K_p")                                     \
   X(k_i_per_s2, 4.0, "1/s^2", nonneg, "quasi-integral gain K_i")                                \
   X(v_att_max_mps, 0.5, "m/s", positive, "cap on |v_e.att| (not in the paper)")                 \
+  X(k_ff, 1.0, "1", nonneg, "feed-forward of the goal's velocity (0: the paper's law)")         \
+  X(i_band_m, 0.01, "m", positive, "the integral grows only while |e| < i_band (paper: 1e9)")   \
   X(k_o_per_s, 2.0, "1/s", nonneg, "orientation gain when keep_orientation")                    \
   /* Damped least squares */                                                                    \
   X(lambda_m, 0.05, "m", positive, "damping constant lambda of DLS (Buss 2004)")                \
