@@ -81,9 +81,9 @@ struct CellConfig {
   S stop_ramp_s = S(0.2);  ///< speed override ramp, both ways (every stop)
   /// The goal point (docs/control-law.md, "The goal point"). Its speed
   /// changes by at most goal_accel_mps2 and it brakes to stop at the path's
-  /// end (<= 0: at once, the paper's goal). It enters a CA-off segment only
-  /// with the TCP within working_entry_m of it, waiting at the boundary
-  /// (<= 0: it does not wait).
+  /// end (<= 0: at once, the paper's goal). It enters and moves along a
+  /// CA-off segment only with the TCP within working_entry_m of it, waiting
+  /// at the boundary or where it is (<= 0: it does not wait).
   S goal_accel_mps2 = S(1.0);
   S working_entry_m = S(0.002);
   /// The person policy (see the header comment).
