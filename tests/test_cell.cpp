@@ -443,3 +443,122 @@ TEST(Cell, EveryConfigurationFaultIsNamed) {
 }
 
 }  // namespace
+
+namespace {
+/// One capsule per body: a short vertical post at (x, y) beside the TCP,
+/// tagged `body`, moving at `v`.
+void post(sidestep::ObstacleSet<double>& set, const V& tcp, double x, double y, int body, const V& v = V::Zero()) {
+  ASSERT_TRUE(set.push({tcp + V(x, y, -0.1), tcp + V(x, y, 0.1), 0.05}, v, v, body));
+}
+}  // namespace
+
+// Several people: the policy is per body. A person missing from the
+// observation is kept as last seen and grows, while the others stay fresh
+// (their own radii and velocities), each body's capsules in tag order.
+TEST(Cell, SeveralPeopleOneMissingIsKeptAndGrowsTheOthersStayFresh) {
+  Rig rig;
+  rig.cfg.person_timeout_ns = 300 * kMs;
+  ASSERT_TRUE(rig.make());
+  const V walk(0.5, 0, 0);
+  rig.person.clear();
+  post(rig.person, rig.tcp, 0.0, 0.6, 7, walk);  // the tags need not be in order, nor small
+  post(rig.person, rig.tcp, 0.6, 0.0, 3);
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.bodies_fresh, 2);
+  EXPECT_EQ(rig.out.bodies_remembered, 0);
+  ASSERT_EQ(rig.cell.obstacles().size(), 2);
+  EXPECT_EQ(rig.cell.obstacles().body(0), 3);  // ascending tags: stable indices for the law's filters
+  EXPECT_EQ(rig.cell.obstacles().body(1), 7);
+  const std::int64_t t_seen = rig.in.t_ns - rig.in.dt_ns;
+  // Body 3 walks out of the sensor's view; body 7 is still seen.
+  rig.person.clear();
+  post(rig.person, rig.tcp, 0.0, 0.6, 7, walk);
+  for (int k = 0; k < 29; ++k) {
+    const std::int64_t t = rig.in.t_ns;
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+    ASSERT_EQ(rig.out.bodies_fresh, 1);
+    ASSERT_EQ(rig.out.bodies_remembered, 1);
+    ASSERT_TRUE(rig.out.person_remembered);
+    ASSERT_EQ(rig.out.person_age_ns, t - t_seen);
+    const auto& o = rig.cell.obstacles();
+    ASSERT_EQ(o.size(), 2);
+    ASSERT_EQ(o.body(0), 3);
+    ASSERT_DOUBLE_EQ(o[0].radius, 0.05 + 1.6 * double(t - t_seen) * 1e-9);  // kept, grown
+    ASSERT_EQ(o.vel_a(0), V::Zero());                                       // where it goes is unknown
+    ASSERT_EQ(o.body(1), 7);
+    ASSERT_EQ(o[1].radius, 0.05);  // fresh: as observed
+    ASSERT_EQ(o.vel_a(1), walk);
+  }
+  // Past the timeout: the cell stops although somebody is still seen.
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::person_lost);
+  ASSERT_EQ(rig.cell.obstacles().size(), 1);
+  EXPECT_EQ(rig.cell.obstacles().body(0), 7);
+  // It stays stopped while only one of the two is accounted for ...
+  for (int k = 0; k < 20; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::person_lost);
+  }
+  // ... and resumes when two are seen again (the tracker's new id for the
+  // person it lost).
+  post(rig.person, rig.tcp, 0.6, 0.1, 11);
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  EXPECT_EQ(rig.out.bodies_fresh, 2);
+}
+
+// One person among several hidden, then everybody: each body ages from its
+// own last sighting.
+TEST(Cell, EachBodyAgesFromItsOwnLastSighting) {
+  Rig rig;
+  ASSERT_TRUE(rig.make());
+  rig.person.clear();
+  post(rig.person, rig.tcp, 0.0, 0.6, 1);
+  post(rig.person, rig.tcp, 0.6, 0.0, 2);
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  const std::int64_t t_both = rig.in.t_ns - rig.in.dt_ns;
+  rig.person.clear();
+  post(rig.person, rig.tcp, 0.0, 0.6, 1);
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  const std::int64_t t_one = rig.in.t_ns - rig.in.dt_ns;
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
+  const std::int64_t t = rig.in.t_ns - rig.in.dt_ns;
+  const auto& o = rig.cell.obstacles();
+  ASSERT_EQ(o.size(), 2);
+  EXPECT_EQ(rig.out.bodies_remembered, 2);
+  EXPECT_DOUBLE_EQ(o[0].radius, 0.05 + 1.6 * double(t - t_one) * 1e-9);
+  EXPECT_DOUBLE_EQ(o[1].radius, 0.05 + 1.6 * double(t - t_both) * 1e-9);
+  EXPECT_EQ(rig.out.person_age_ns, t - t_both);  // the oldest
+}
+
+// More people than the cell holds: it stops, and the law still sees every
+// person it was given this cycle.
+TEST(Cell, MoreBodiesThanItHoldsStopTheCell) {
+  Rig rig;
+  ASSERT_TRUE(rig.make());
+  rig.person.clear();
+  for (int b = 0; b <= sidestep::kMaxCellBodies; ++b) post(rig.person, rig.tcp, 0.6, 0.1 * b, b);
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::too_many_obstacles);
+  EXPECT_EQ(rig.out.mode, sidestep::CellMode::stopped);
+  EXPECT_EQ(rig.cell.obstacles().size(), sidestep::kMaxCellBodies + 1);
+  // Six bodies of five capsules fill 30 of the 32 slots; one of them
+  // hidden and a seventh new one would need 35: that does not fit either.
+  Rig full;
+  ASSERT_TRUE(full.make());
+  full.person.clear();
+  for (int b = 0; b < 6; ++b) {
+    for (int c = 0; c < 5; ++c) post(full.person, full.tcp, 0.6 + 0.05 * c, 0.1 * b, b);
+  }
+  ASSERT_EQ(full.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(full.out.stop_reason, sidestep::StopReason::none);
+  EXPECT_EQ(full.out.bodies_fresh, 6);
+  sidestep::ObstacleSet<double> next;
+  for (int i = 5; i < 30; ++i) post(next, full.tcp, 0.6, 0.0, full.person.body(i));  // body 0 hidden
+  for (int c = 0; c < 5; ++c) post(next, full.tcp, 0.8, 0.05 * c, 6);                // a seventh arrives
+  full.person = next;
+  ASSERT_EQ(full.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(full.out.stop_reason, sidestep::StopReason::too_many_obstacles);
+  EXPECT_GT(full.out.capsules_dropped, 0);
+}

@@ -11,6 +11,7 @@
 #include "emulator.hpp"
 #include "scan_scene.hpp"
 #include "sidestep/core/legs.hpp"
+#include "sidestep/core/people.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 
 using namespace sidestep;
@@ -139,7 +140,7 @@ TEST(Legs, ClutterIsNotAPerson) {
   }
   // A wall behind, a square pillar (four segments) and a thick pole (30 cm).
   s.segments.push_back({4.0, -4.0, 4.0, 4.0});
-  for (const auto& e : std::vector<Segment>{
+  for (const auto& e : std::vector<sidestep::sim::Segment>{
            {-1.0, 1.0, -0.9, 1.0}, {-0.9, 1.0, -0.9, 1.1}, {-0.9, 1.1, -1.0, 1.1}, {-1.0, 1.1, -1.0, 1.0}}) {
     s.segments.push_back(e);
   }
@@ -274,4 +275,48 @@ TEST(Legs, RecordedTim781sSession) {
   EXPECT_EQ(pairs, 0);
   RecordProperty("max_leg_candidates", max_legs);
   EXPECT_EQ(max_confirmed, 0);
+}
+
+// The tracker's people become bodies of the obstacle set: two people's
+// legs in the same scans give two bodies, each tagged with its track's id,
+// standing where the person is; one who leaves the scanner's view drops out
+// of the observation once their track is older than max_age_ns (the cell
+// then keeps them: core/cell.hpp).
+TEST(Legs, TrackedPeopleBecomeTaggedBodies) {
+  Pipeline<double> pipe;
+  const Vec2<double> a(1.2, 0.6), b(1.6, -0.7);
+  Scene both = person_at(a.x(), a.y());
+  add_person_legs(both, b.x(), b.y(), 0.0, 0.0);
+  double t = 0;
+  for (int k = 0; k < 6; ++k, t += 1.0 / 15) pipe.feed_scene(both, t);
+  ASSERT_EQ(pipe.confirmed(), 2);
+  BodyTemplate<double> tmpl;
+  tmpl.floor_z_m = -0.8;
+  ObstacleSet<double> set;
+  int dropped = -1;
+  const std::int64_t now = ns(t - 1.0 / 15);
+  ASSERT_EQ(tracked_bodies(pipe.data->tracker, tmpl, now, set, dropped), 2);
+  EXPECT_EQ(dropped, 0);
+  ASSERT_EQ(set.size(), 2 * kHumanCapsules);
+  EXPECT_NE(set.body(0), set.body(kHumanCapsules));
+  for (int body = 0; body < 2; ++body) {
+    const int first = body * kHumanCapsules;
+    for (int c = 1; c < kHumanCapsules; ++c) EXPECT_EQ(set.body(first + c), set.body(first));
+    const Capsule<double>& torso = set[first + int(HumanPart::torso_head)];
+    const Vec2<double> at(torso.a.x(), torso.a.y());
+    EXPECT_LT(std::min((at - a).norm(), (at - b).norm()), 0.1) << "body " << body << " stands where a person is";
+    EXPECT_NEAR(torso.a.z(), tmpl.floor_z_m + tmpl.body.torso_bottom_height_m, 1e-12);
+    EXPECT_NEAR(torso.b.z(), tmpl.floor_z_m + tmpl.body.head_top_height_m, 1e-12);
+    EXPECT_EQ(torso.radius, tmpl.radii.torso_radius_m);
+  }
+  // Room for one body only: the other is counted, not silently lost.
+  CapsuleSet<double, 8> small;
+  EXPECT_EQ(tracked_bodies(pipe.data->tracker, tmpl, now, small, dropped), 1);
+  EXPECT_EQ(dropped, 1);
+  // Person a leaves the view; 0.2 s later their track is too old to count.
+  const Scene only_b = person_at(b.x(), b.y());
+  for (int k = 0; k < 3; ++k, t += 1.0 / 15) pipe.feed_scene(only_b, t);
+  set.clear();
+  ASSERT_EQ(tracked_bodies(pipe.data->tracker, tmpl, ns(t - 1.0 / 15), set, dropped), 1);
+  EXPECT_LT((Vec2<double>(set[4].a.x(), set[4].a.y()) - b).norm(), 0.1);
 }

@@ -93,26 +93,48 @@ void cell_step_allocates_nothing() {
   cfg.person_timeout_ns = 100'000'000;
   auto cell = std::make_unique<sidestep::CellController<S, 7, 16>>();
   ASSERT_TRUE(cell->make(robot, sidestep::AvoidanceParams<S>{}, cfg, path).ok());
-  sidestep::ObstacleSet<S> person;
+  sidestep::ObstacleSet<S> person, crowd, part;
   ASSERT_TRUE(person.push({{S(0.6), S(0), S(0.4)}, {S(0.6), S(0), S(0.9)}, S(0.1)}));
+  // Several people, five capsules each, tagged 1 to 6: all seen, then only
+  // the even ones (the odd ones remembered), then nine bodies (too many).
+  for (int b = 1; b <= 6; ++b) {
+    for (int c = 0; c < 5; ++c) {
+      const sidestep::Capsule<S> cap{
+          {S(0.8 + 0.1 * c), S(0.2 * b - 0.7), S(0.4)}, {S(0.8 + 0.1 * c), S(0.2 * b - 0.7), S(0.9)}, S(0.05)};
+      ASSERT_TRUE(crowd.push(cap, sidestep::Vec3<S>::Zero(), sidestep::Vec3<S>::Zero(), b));
+      if (b % 2 == 0) {
+        ASSERT_TRUE(part.push(cap, sidestep::Vec3<S>::Zero(), sidestep::Vec3<S>::Zero(), b));
+      }
+    }
+  }
+  sidestep::ObstacleSet<S> too_many = part;
+  for (int b = 10; b < 16; ++b) {
+    ASSERT_TRUE(too_many.push({{S(1.5), S(0), S(0.4)}, {S(1.5), S(0), S(0.9)}, S(0.05)}, sidestep::Vec3<S>::Zero(),
+                              sidestep::Vec3<S>::Zero(), b));
+  }
   sidestep::CellInput<S, 7> in;
   in.q_rad << S(0), S(0.6), S(0), S(-1.2), S(0), S(1.0), S(0);
   in.dt_ns = 1'000'000;
   sidestep::CellOutput<S, 7> out;
   sidestep::hal::alloc_count_start();
   Eigen::internal::set_is_malloc_allowed(false);
-  int remembered = 0, lost = 0;
-  for (int k = 0; k < 300; ++k) {
+  int remembered = 0, lost = 0, several = 0, overflow = 0;
+  for (int k = 0; k < 600; ++k) {
     in.t_ns = k * in.dt_ns;
-    in.report = k < 50 ? sidestep::SensorReport::people : sidestep::SensorReport::empty;
-    (void)cell->step(in, person, out);
+    in.report = k < 50 || k >= 300 ? sidestep::SensorReport::people : sidestep::SensorReport::empty;
+    const sidestep::ObstacleSet<S>& seen = k < 300 ? person : k < 350 ? crowd : k < 550 ? part : too_many;
+    (void)cell->step(in, seen, out);
     remembered += out.person_remembered;
     lost += out.stop_reason == sidestep::StopReason::person_lost;
+    several += out.bodies_fresh == 3 && out.bodies_remembered == 3;
+    overflow += out.person_stop == sidestep::StopReason::too_many_obstacles;
   }
   Eigen::internal::set_is_malloc_allowed(true);
   const auto allocations = sidestep::hal::alloc_count_stop();
   EXPECT_GT(remembered, 0);
   EXPECT_GT(lost, 0);
+  EXPECT_GT(several, 0) << "three seen, three remembered";
+  EXPECT_GT(overflow, 0);
   EXPECT_EQ(allocations, 0);
 }
 

@@ -19,17 +19,26 @@
 //   people   a fresh observation, the obstacle set holds the person(s);
 //   empty    a fresh observation that saw nobody;
 //   no_data  nothing fresh (late scan, link down).
-// A person who was seen and is no longer reported (empty or no_data) is
-// kept, as last seen, with every capsule's radius inflated by
-// person_speed_mps x the time since last seen: wherever they walked since,
-// they are inside. After person_timeout_ns the cell stops (ramped), unless
-// trust_empty_scan is set and the sensor reports `empty` (for example a
-// safety-rated protective field that proves the area empty); then the
-// memory is cleared and work resumes. A stop for a lost person lasts until
-// the sensor reports people again or the operator calls acknowledge_clear().
-// With nobody remembered, `empty` is accepted (the cell starts with its area
-// clear, and a person entering crosses the sensor's field); `no_data` for
-// longer than sensor_timeout_ns stops the cell until data returns.
+// The policy is per body: the obstacle set tags each capsule with the body
+// it belongs to (CapsuleSet::body, a tracker's person id; the capsules
+// tagged kNoBody count as one body of their own). A body that was seen and
+// is no longer reported (missing from `people`, or `empty`, or `no_data`)
+// is kept, as last seen, with every capsule's radius inflated by
+// person_speed_mps x the time since it was last seen: wherever they walked
+// since, they are inside. The others stay fresh. After person_timeout_ns
+// the cell stops (ramped), unless trust_empty_scan is set and the sensor
+// reports `empty` (for example a safety-rated protective field that proves
+// the area empty); then that body is forgotten and work resumes. A stop for
+// a lost person lasts until a fresh observation holds at least as many
+// bodies as were known when the person was lost (everybody is accounted
+// for again; for one person: they are seen again), or the operator calls
+// acknowledge_clear(). With nobody remembered, `empty` is accepted (the
+// cell starts with its area clear, and a person entering crosses the
+// sensor's field); `no_data` for longer than sensor_timeout_ns stops the
+// cell until data returns. The cell keeps at most kMaxCellBodies bodies and
+// kMaxObstacles capsules, fresh and remembered together; more stops the
+// cell (too_many_obstacles) with what fits given to the law, because a
+// person it cannot hold is not a person it may forget.
 #pragma once
 
 #include <cstdint>
@@ -56,11 +65,15 @@ enum class CellMode : unsigned char {
 
 enum class StopReason : unsigned char {
   none,
-  person_lost,      ///< a person was seen and is unknown for longer than person_timeout
-  no_sensor_data,   ///< the sensor delivered nothing fresh for longer than sensor_timeout
-  step_error,       ///< the law refused its input (the command is zero: hold)
-  protective_stop,  ///< the supervisor: d_min below the protective separation distance S_p(0)
+  person_lost,         ///< a person was seen and is unknown for longer than person_timeout
+  no_sensor_data,      ///< the sensor delivered nothing fresh for longer than sensor_timeout
+  step_error,          ///< the law refused its input (the command is zero: hold)
+  protective_stop,     ///< the supervisor: d_min below the protective separation distance S_p(0)
+  too_many_obstacles,  ///< more bodies or capsules, fresh and remembered, than the cell holds
 };
+
+/// The bodies the person policy keeps apart (fresh and remembered).
+inline constexpr int kMaxCellBodies = 8;
 
 enum class SensorReport : unsigned char { people, empty, no_data };
 
@@ -163,11 +176,19 @@ struct CellOutput {
   S supervisor_scale = S(1);                  ///< the scale the supervisor applied (1: it did not act)
   VecN<S, N> qd_target = VecN<S, N>::Zero();  ///< the command before the shaper (law x override x scale)
   bool shaped = false;                        ///< the shaper's bounds acted (qd_cmd != qd_target)
-  /// The person the law was given: fresh (age 0), remembered (age > 0,
-  /// radii inflated by inflation_m) or none.
+  /// The people the law was given: fresh (age 0), remembered (age > 0,
+  /// radii inflated by inflation_m) or none. With several bodies: whether
+  /// any is remembered, and the oldest one's age and inflation.
   bool person_remembered = false;
   std::int64_t person_age_ns = 0;
   S inflation_m = S(0);
+  int bodies_fresh = 0;       ///< bodies in this cycle's observation
+  int bodies_remembered = 0;  ///< bodies kept from earlier observations
+  int capsules_dropped = 0;   ///< capsules that did not fit (too_many_obstacles)
+  /// The stop the person policy called for this cycle (none, person_lost,
+  /// no_sensor_data, too_many_obstacles). stop_reason reports a refused
+  /// step (step_error) before it.
+  StopReason person_stop = StopReason::none;
 };
 
 /// The cell: path, goal point, mode, person policy and law. Build it once
@@ -253,6 +274,7 @@ class CellController {
       started_ = true;
     }
     const StopReason person_stop = resolve_person(in, observed, out);
+    out.person_stop = person_stop;
     const S dt_s = seconds<S>(in.dt_ns);
 
     // The guard of CA-off segments, on the distance of the previous cycle.
@@ -340,8 +362,9 @@ class CellController {
 
   /// The operator confirms that nobody is in the cell: forget a lost person.
   void acknowledge_clear() noexcept {
-    remembered_ = false;
+    n_known_ = 0;
     person_lost_ = false;
+    lost_needs_bodies_ = 0;
   }
 
   [[nodiscard]] const ControllerData<S, N>& data() const noexcept { return data_; }
@@ -374,7 +397,7 @@ class CellController {
     bool first = true;
     const bool shaping = cfg_.shape_command && shaper_.initialized;
     const S lag_s = bounds_.lag_s();
-    auto check = [&](S separation, const Vec3<S>& s, const Mat3N<S, N>& J, S human_speed) noexcept {
+    auto check = [&](S separation, const Vec3<S>& s, const Mat3N<S, N>& J, S human_speed, int obstacle) noexcept {
       const Vec3<S> v_cp = J * (out.law.qd_cmd * override_);
       const S commanded_towards = -v_cp.dot(s);
       S towards = commanded_towards;
@@ -389,7 +412,8 @@ class CellController {
       si.separation_m = separation;
       // A remembered person's capsules grow at person_speed_mps: that is
       // their approach speed.
-      si.human_speed_mps = out.person_remembered ? std::max(human_speed, cfg_.person_speed_mps) : human_speed;
+      const bool remembered = obstacle >= 0 && obstacle < kMaxObstacles && remembered_capsule_[obstacle];
+      si.human_speed_mps = remembered ? std::max(human_speed, cfg_.person_speed_mps) : human_speed;
       si.robot_speed_towards_mps = towards;
       si.stop_fraction = override_;
       si.reaction_time_s = seconds<S>(cfg_.estimate_latency_ns + in.dt_ns);
@@ -427,14 +451,14 @@ class CellController {
       first = false;
       scale = std::min(scale, k);
     };
-    check(out.law.d_min_m, out.law.s, data_.J_cp, out.law.human_speed_towards_mps);
+    check(out.law.d_min_m, out.law.s, data_.J_cp, out.law.human_speed_towards_mps, out.law.obstacle_capsule);
     const ControllerData<S, N>& d = data_;
     Mat3N<S, N> J;
     for (int k = 0; k < d.n_pairs; ++k) {
       const RepulsionPair<S>& e = d.pairs[k];
       if (e.robot_capsule == out.law.robot_capsule && e.obstacle == out.law.obstacle_capsule) continue;
       point_jacobian(d.kin, model_.robot().capsules[e.robot_capsule].link, e.p_robot, J);
-      check(e.d_m, e.s, J, e.human_speed_towards_mps);
+      check(e.d_m, e.s, J, e.human_speed_towards_mps, e.obstacle);
     }
     if (avoid) return scale;
     // The stop baseline: the supervisor alone, latched, ramped.
@@ -443,44 +467,135 @@ class CellController {
     return scale;
   }
 
-  /// The person policy: fills obstacles_ and returns the stop it calls for.
+  /// A body the person policy keeps: its tag, when it was last seen, and
+  /// its capsules in memory_ (first, count).
+  struct KnownBody {
+    int id = kNoBody;
+    std::int64_t t_seen_ns = 0;
+    int first = 0, count = 0;
+  };
+
+  /// The person policy (see the header comment): fills obstacles_ and
+  /// returns the stop it calls for.
   StopReason resolve_person(const CellInput<S, N>& in, const ObstacleSet<S>& observed, CellOutput<S, N>& out) noexcept {
     if (in.report != SensorReport::no_data) t_last_data_ns_ = in.t_ns;
-    if (in.report == SensorReport::people && !observed.empty()) {
-      obstacles_ = observed;
-      last_seen_ = observed;
-      t_seen_ns_ = in.t_ns;
-      remembered_ = true;
-      person_lost_ = false;
-      return StopReason::none;
-    }
+    const bool fresh = in.report == SensorReport::people && !observed.empty();
     const bool empty = in.report == SensorReport::empty || (in.report == SensorReport::people && observed.empty());
-    if (remembered_) {
-      const std::int64_t age = in.t_ns - t_seen_ns_;
-      if (age > cfg_.person_timeout_ns) {
-        if (empty && cfg_.trust_empty_scan) {
-          remembered_ = false;  // the area is proven empty
-        } else {
-          person_lost_ = true;
-          remembered_ = false;
+    // The bodies of this observation, in ascending tag order (stable
+    // obstacle indices, for the law's per-pair filters).
+    std::array<int, kMaxCellBodies> seen_ids{};
+    int n_seen = 0;
+    bool overflow = false;
+    if (fresh) {
+      for (int i = 0; i < observed.size(); ++i) {
+        const int id = observed.body(i);
+        bool known = false;
+        for (int k = 0; k < n_seen; ++k) known = known || seen_ids[k] == id;
+        if (known) continue;
+        if (n_seen == kMaxCellBodies) {
+          overflow = true;
+          continue;
         }
-      } else {
-        const S grow = cfg_.person_speed_mps * seconds<S>(age);
-        obstacles_.clear();
-        for (int i = 0; i < last_seen_.size(); ++i) {
-          Capsule<S> c = last_seen_[i];
-          c.radius += grow;
-          (void)obstacles_.push(c);  // endpoint velocities unknown: zero
-        }
-        out.person_remembered = true;
-        out.person_age_ns = age;
-        out.inflation_m = grow;
-        return StopReason::none;
+        int at = n_seen++;
+        for (; at > 0 && seen_ids[at - 1] > id; --at) seen_ids[at] = seen_ids[at - 1];
+        seen_ids[at] = id;
+      }
+      if (person_lost_ && n_seen >= lost_needs_bodies_) {
+        person_lost_ = false;  // everybody is accounted for again
+        lost_needs_bodies_ = 0;
       }
     }
+    // The bodies kept from before and not in this observation: remembered
+    // until the timeout, then forgotten (proven empty) or lost.
+    std::array<KnownBody, kMaxCellBodies> kept{};
+    int n_kept = 0;
+    const int n_known_before = n_known_;
+    for (int b = 0; b < n_known_; ++b) {
+      const KnownBody& k = known_[b];
+      bool seen = false;
+      for (int j = 0; j < n_seen; ++j) seen = seen || seen_ids[j] == k.id;
+      if (seen) continue;
+      if (in.t_ns - k.t_seen_ns > cfg_.person_timeout_ns) {
+        if (!(empty && cfg_.trust_empty_scan)) {
+          person_lost_ = true;
+          lost_needs_bodies_ = std::max(lost_needs_bodies_, n_known_before);
+        }
+        continue;
+      }
+      if (n_kept + n_seen < kMaxCellBodies) {
+        kept[n_kept++] = k;
+      } else {
+        overflow = true;
+      }
+    }
+    // The new memory and the law's obstacles, body by body in tag order.
+    ObstacleSet<S> memory;
     obstacles_.clear();
+    remembered_capsule_.fill(false);
+    std::array<KnownBody, kMaxCellBodies> next{};
+    int n_next = 0;
+    int dropped = 0;
+    int js = 0, jk = 0;
+    while (js < n_seen || jk < n_kept) {
+      const bool take_seen = jk >= n_kept || (js < n_seen && seen_ids[js] < kept[jk].id);
+      KnownBody nb;
+      nb.id = take_seen ? seen_ids[js] : kept[jk].id;
+      nb.t_seen_ns = take_seen ? in.t_ns : kept[jk].t_seen_ns;
+      nb.first = memory.size();
+      const std::int64_t age =
+          std::max<std::int64_t>(0, in.t_ns - nb.t_seen_ns);  // a clock step back: the law refuses it
+      const S grow = cfg_.person_speed_mps * seconds<S>(age);
+      auto keep = [&](const Capsule<S>& c, const Vec3<S>& va, const Vec3<S>& vb) noexcept {
+        if (!memory.push(c, va, vb, nb.id)) {
+          ++dropped;
+          return;
+        }
+        ++nb.count;
+        if (take_seen) {
+          (void)obstacles_.push(c, va, vb, nb.id);
+        } else {
+          Capsule<S> grown = c;
+          grown.radius += grow;
+          remembered_capsule_[obstacles_.size()] = true;
+          (void)obstacles_.push(grown, Vec3<S>::Zero(), Vec3<S>::Zero(), nb.id);  // velocities unknown: zero
+        }
+      };
+      if (take_seen) {
+        for (int i = 0; i < observed.size(); ++i) {
+          if (observed.body(i) == nb.id) keep(observed[i], observed.vel_a(i), observed.vel_b(i));
+        }
+        ++js;
+        ++out.bodies_fresh;
+      } else {
+        const KnownBody& k = kept[jk];
+        for (int i = k.first; i < k.first + k.count; ++i) keep(memory_[i], memory_.vel_a(i), memory_.vel_b(i));
+        ++jk;
+        ++out.bodies_remembered;
+        out.person_remembered = true;
+        if (age >= out.person_age_ns) {
+          out.person_age_ns = age;
+          out.inflation_m = grow;
+        }
+      }
+      next[n_next++] = nb;
+    }
+    if (overflow) {
+      // Bodies beyond kMaxCellBodies: not kept, but this cycle's law sees
+      // them while the cell stops.
+      for (int i = 0; i < observed.size(); ++i) {
+        bool kept_body = false;
+        for (int k = 0; k < n_seen; ++k) kept_body = kept_body || seen_ids[k] == observed.body(i);
+        if (kept_body) continue;
+        if (!obstacles_.push(observed[i], observed.vel_a(i), observed.vel_b(i), observed.body(i))) ++dropped;
+      }
+    }
+    memory_ = memory;
+    known_ = next;
+    n_known_ = n_next;
+    out.capsules_dropped = dropped;
+    if (overflow || dropped > 0) return StopReason::too_many_obstacles;
     if (person_lost_) return StopReason::person_lost;
-    if (in.t_ns - t_last_data_ns_ > cfg_.sensor_timeout_ns) return StopReason::no_sensor_data;
+    if (n_known_ == 0 && in.t_ns - t_last_data_ns_ > cfg_.sensor_timeout_ns) return StopReason::no_sensor_data;
     return StopReason::none;
   }
 
@@ -493,11 +608,13 @@ class CellController {
   GoalDrive<S> drive_{};  ///< how the goal moved in the last cycle
   Mat3<S> goal_R_ = Mat3<S>::Identity();
   ObstacleSet<S> obstacles_{};
-  ObstacleSet<S> last_seen_{};
-  std::int64_t t_seen_ns_ = 0;
+  std::array<bool, kMaxObstacles> remembered_capsule_{};  ///< obstacles_[i] is a remembered person's
+  ObstacleSet<S> memory_{};                               ///< every known body as last seen, by known_
+  std::array<KnownBody, kMaxCellBodies> known_{};
+  int n_known_ = 0;
   std::int64_t t_last_data_ns_ = 0;
-  bool remembered_ = false;
   bool person_lost_ = false;
+  int lost_needs_bodies_ = 0;  ///< a lost-person stop lifts when a fresh observation holds this many bodies
   bool started_ = false;
   bool guarded_ = false;
   bool supervisor_stop_ = false;

@@ -244,9 +244,14 @@ template <typename S>
   return DistanceStatus::ok;
 }
 
+/// The body tag of a capsule that belongs to no tracked body (a fixture, or
+/// a sensor that does not tell people apart).
+inline constexpr int kNoBody = -1;
+
 /// A fixed-capacity set of capsules, with the velocity of each axis endpoint
-/// (m/s; zero for static obstacles). Capacity is a compile-time bound; size()
-/// is the number in use.
+/// (m/s; zero for static obstacles) and the body each belongs to (a
+/// tracker's person id >= 0, or kNoBody). Capacity is a compile-time bound;
+/// size() is the number in use.
 template <typename S, int Capacity>
 class CapsuleSet {
   static_assert(Capacity > 0, "CapsuleSet needs a positive capacity");
@@ -259,15 +264,17 @@ class CapsuleSet {
   CapsuleSet() noexcept {
     vel_a_.fill(Vec3<S>::Zero());
     vel_b_.fill(Vec3<S>::Zero());
+    body_.fill(kNoBody);
   }
 
   /// Appends a capsule; returns false (and changes nothing) when full.
   [[nodiscard]] bool push(const Capsule<S>& c, const Vec3<S>& vel_a = Vec3<S>::Zero(),
-                          const Vec3<S>& vel_b = Vec3<S>::Zero()) noexcept {
+                          const Vec3<S>& vel_b = Vec3<S>::Zero(), int body = kNoBody) noexcept {
     if (size_ >= Capacity) return false;
     items_[size_] = c;
     vel_a_[size_] = vel_a;
     vel_b_[size_] = vel_b;
+    body_[size_] = body;
     ++size_;
     return true;
   }
@@ -278,6 +285,7 @@ class CapsuleSet {
   [[nodiscard]] Capsule<S>& operator[](int i) noexcept { return items_[i]; }
   [[nodiscard]] const Vec3<S>& vel_a(int i) const noexcept { return vel_a_[i]; }
   [[nodiscard]] const Vec3<S>& vel_b(int i) const noexcept { return vel_b_[i]; }
+  [[nodiscard]] int body(int i) const noexcept { return body_[i]; }
   /// Velocity of the axis point at parameter t (linear interpolation).
   [[nodiscard]] Vec3<S> point_velocity(int i, S t) const noexcept { return (S(1) - t) * vel_a_[i] + t * vel_b_[i]; }
 
@@ -285,11 +293,13 @@ class CapsuleSet {
   std::array<Capsule<S>, Capacity> items_{};
   std::array<Vec3<S>, Capacity> vel_a_{};
   std::array<Vec3<S>, Capacity> vel_b_{};
+  std::array<int, Capacity> body_{};
   int size_ = 0;
 };
 
 /// Obstacle capacity of the shipped configurations: a human is 5 capsules,
-/// so this holds several people plus static fixtures.
+/// so this holds several people plus static fixtures (4 people and 12
+/// fixture capsules, or 6 people and 2).
 inline constexpr int kMaxObstacles = 32;
 template <typename S>
 using ObstacleSet = CapsuleSet<S, kMaxObstacles>;

@@ -38,24 +38,32 @@ struct HumanSkeleton {
   std::array<Vec3<S>, 2> hand{Vec3<S>::Zero(), Vec3<S>::Zero()};  ///< wrist / hand centre
 };
 
-/// Writes the five capsules, in HumanPart order, with their endpoint
-/// velocities, into `out` (cleared first). Returns false if `out` cannot
-/// hold five more capsules.
+/// Appends the five capsules of one body, in HumanPart order, with their
+/// endpoint velocities and the body's tag (a tracker id >= 0, or kNoBody).
+/// Returns false, and appends nothing, if `out` cannot hold five more.
+template <typename S, int Cap>
+[[nodiscard]] bool append_human_capsules(const HumanSkeleton<S>& pose, const HumanSkeleton<S>& velocity,
+                                         const HumanDimensions<S>& dims, int body, CapsuleSet<S, Cap>& out) noexcept {
+  static_assert(Cap >= kHumanCapsules, "a human needs five capsules");
+  if (out.size() + kHumanCapsules > Cap) return false;
+  for (int side = 0; side < 2; ++side) {
+    (void)out.push({pose.shoulder[side], pose.elbow[side], dims.upper_arm_radius_m}, velocity.shoulder[side],
+                   velocity.elbow[side], body);
+    (void)out.push({pose.elbow[side], pose.hand[side], dims.forearm_radius_m}, velocity.elbow[side],
+                   velocity.hand[side], body);
+  }
+  (void)out.push({pose.torso_bottom, pose.head_top, dims.torso_radius_m}, velocity.torso_bottom, velocity.head_top,
+                 body);
+  return true;
+}
+
+/// One body into `out` (cleared first), tagged body 0. Returns false if
+/// `out` cannot hold five capsules.
 template <typename S, int Cap>
 [[nodiscard]] bool human_capsules(const HumanSkeleton<S>& pose, const HumanSkeleton<S>& velocity,
                                   const HumanDimensions<S>& dims, CapsuleSet<S, Cap>& out) noexcept {
-  static_assert(Cap >= kHumanCapsules, "a human needs five capsules");
   out.clear();
-  bool ok = true;
-  for (int side = 0; side < 2; ++side) {
-    ok = ok && out.push({pose.shoulder[side], pose.elbow[side], dims.upper_arm_radius_m}, velocity.shoulder[side],
-                        velocity.elbow[side]);
-    ok = ok && out.push({pose.elbow[side], pose.hand[side], dims.forearm_radius_m}, velocity.elbow[side],
-                        velocity.hand[side]);
-  }
-  ok =
-      ok && out.push({pose.torso_bottom, pose.head_top, dims.torso_radius_m}, velocity.torso_bottom, velocity.head_top);
-  return ok;
+  return append_human_capsules(pose, velocity, dims, 0, out);
 }
 
 /// Segment lengths and heights of the body (m). Defaults: an adult of

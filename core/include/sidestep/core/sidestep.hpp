@@ -9,6 +9,7 @@
 #include "sidestep/core/legs.hpp"
 #include "sidestep/core/params.hpp"
 #include "sidestep/core/path.hpp"
+#include "sidestep/core/people.hpp"
 #include "sidestep/core/robot_model.hpp"
 #include "sidestep/core/shaping.hpp"
 #include "sidestep/core/supervisor.hpp"
