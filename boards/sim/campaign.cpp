@@ -17,11 +17,37 @@ constexpr double kPi = 3.14159265358979323846;
 double move_time(double length, double peak_speed) { return std::max(0.2, 1.5 * length / peak_speed); }
 }  // namespace
 
-Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim) {
-  std::mt19937_64 rng(seed * 1000003ULL + static_cast<std::uint64_t>(run));
+namespace {
+
+/// Appends a keyframe: standing at `at` (floor height floor_z), facing yaw.
+void add_key(HumanScript& h, double t, const V3& at, double floor_z, double yaw, const ArmAngles<double>& left,
+             const ArmAngles<double>& right) {
+  HumanKeyframe k;
+  k.t_s = t;
+  k.pose.x_m = at.x();
+  k.pose.y_m = at.y();
+  k.pose.floor_z_m = floor_z;
+  k.pose.yaw_rad = yaw;
+  k.pose.left = left;
+  k.pose.right = right;
+  h.keyframes.push_back(k);
+}
+
+double nominal_time(const Scenario& s) {
+  double t = 0;
+  for (const auto& sg : s.path) t += sg.length_m() / sg.speed_mps;
+  return t;
+}
+
+/// A co-worker who walks in from a random direction to a point in reach of
+/// a random point near a CA segment, reaches for it (peak hand speed as
+/// drawn), hesitates back and forth 0..2 times, holds, withdraws and walks
+/// out. Returns the time they are gone in `t_end`.
+HumanScript reacher(const Scenario& s, const HumanScript& base, std::mt19937_64& rng, const CampaignLimits& lim,
+                    double& t_end) {
   auto uni = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
-  Scenario s = base;
-  s.name = base.name + "#" + std::to_string(run);
+  HumanScript h;
+  h.dims = base.dims;
   // Target: a point on a CA segment, 5 to 20 cm beside it (the workpiece).
   std::vector<int> ca;
   for (int i = 0; i < static_cast<int>(s.path.size()); ++i) {
@@ -34,17 +60,17 @@ Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const Camp
   // Where the human stands: in front of the robot (x > 0 side), facing the target.
   const double theta = uni(-kPi / 3, kPi / 3);
   const V3 dir(std::cos(theta), std::sin(theta), 0);
-  const double reach = s.dims.upper_arm_m + s.dims.forearm_m;
+  const double reach = h.dims.upper_arm_m + h.dims.forearm_m;
   const double floor_z = base.keyframes.empty() ? 0.0 : base.keyframes.front().pose.floor_z_m;
-  const double drop = floor_z + s.dims.shoulder_height_m - target.z();
+  const double drop = floor_z + h.dims.shoulder_height_m - target.z();
   const double want = reach + uni(0.0, 0.15);  // the hand stops 0 to 15 cm short of the target
   const double horiz = want > std::abs(drop) ? std::sqrt(want * want - drop * drop) : 0.25;
   const V3 stand = target + dir * std::max(0.30, horiz);
   const V3 start = stand + dir * 2.5;
   const double yaw = std::atan2(-dir.y(), -dir.x());
   // The right arm's angles that point it at the target, from the shoulder.
-  const V3 shoulder = stand + V3(-std::sin(yaw), std::cos(yaw), 0) * (-s.dims.shoulder_half_width_m) +
-                      V3(0, 0, floor_z + s.dims.shoulder_height_m);
+  const V3 shoulder = stand + V3(-std::sin(yaw), std::cos(yaw), 0) * (-h.dims.shoulder_half_width_m) +
+                      V3(0, 0, floor_z + h.dims.shoulder_height_m);
   V3 d = (target - shoulder).normalized();
   const double bx = std::cos(yaw) * d.x() + std::sin(yaw) * d.y();  // body frame
   const double by = -std::sin(yaw) * d.x() + std::cos(yaw) * d.y();
@@ -60,51 +86,86 @@ Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const Camp
   const double t_walk = move_time(2.5, v_walk);
   const double t_reach = move_time(reach * reach_arm.elevation, v_hand);
   const double t_hes = move_time(reach * 0.4 * reach_arm.elevation, v_hand);
-  const double arrive = uni(0.5, std::max(
-                                     1.0, 0.8 * [&] {
-                                       double t = 0;
-                                       for (const auto& sg : s.path) t += sg.length_m() / sg.speed_mps;
-                                       return t;
-                                     }()));
-  s.keyframes.clear();
+  const double arrive = uni(0.5, std::max(1.0, 0.8 * nominal_time(s)));
   auto key = [&](double t, const V3& at, const ArmAngles<double>& right) {
-    HumanKeyframe k;
-    k.t_s = t;
-    k.pose.x_m = at.x();
-    k.pose.y_m = at.y();
-    k.pose.floor_z_m = floor_z;
-    k.pose.yaw_rad = yaw;
-    k.pose.left = rest;
-    k.pose.right = right;
-    s.keyframes.push_back(k);
+    add_key(h, t, at, floor_z, yaw, rest, right);
   };
   double t = arrive - t_walk;
   key(t, start, rest);
   key(t += t_walk, stand, rest);
   key(t += t_reach, stand, reach_arm);
-  for (int h = 0; h < hes; ++h) {
+  for (int i = 0; i < hes; ++i) {
     key(t += t_hes, stand, hesitate);
     key(t += t_hes, stand, reach_arm);
   }
   key(t += 1.0, stand, reach_arm);  // places the sticker
   key(t += t_reach, stand, rest);
   key(t += t_walk, start, rest);
-  // Enough time to finish after the human has left.
-  double nominal = 0;
-  for (const auto& sg : s.path) nominal += sg.length_m() / sg.speed_mps;
-  s.duration_s = std::max(base.duration_s, t + nominal + 6.0);
+  t_end = t;
+  return h;
+}
+
+/// A co-worker who walks past the robot at a drawn speed, arms at rest,
+/// along a straight line whose closest approach to the robot base is 0.9
+/// to 1.4 m (in front of it, x > 0), 3 m before and after.
+HumanScript walker(const Scenario& s, const HumanScript& base, std::mt19937_64& rng, const CampaignLimits& lim,
+                   double& t_end) {
+  auto uni = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  HumanScript h;
+  h.dims = base.dims;
+  const double floor_z = base.keyframes.empty() ? 0.0 : base.keyframes.front().pose.floor_z_m;
+  const double theta = uni(-kPi / 3, kPi / 3);  // where the line passes closest to the base
+  const double r = uni(0.9, 1.4);
+  const V3 closest = r * V3(std::cos(theta), std::sin(theta), 0);
+  const V3 along = (uni(0, 1) < 0.5 ? 1.0 : -1.0) * V3(-std::sin(theta), std::cos(theta), 0);
+  const double v_walk = uni(lim.walk_speed_min_mps, lim.walk_speed_max_mps);
+  const double pass = uni(0.5, std::max(1.0, 0.8 * nominal_time(s)));  // at `closest`
+  const double t_half = move_time(3.0, v_walk) / 1.5;                  // constant speed through the middle
+  const double yaw = std::atan2(along.y(), along.x());
+  const ArmAngles<double> rest{0.1, 0.0, 0.3};
+  auto key = [&](double t, const V3& at) { add_key(h, t, at, floor_z, yaw, rest, rest); };
+  key(pass - t_half, closest - 3.0 * along);
+  key(pass, closest);
+  key(pass + t_half, closest + 3.0 * along);
+  t_end = pass + t_half;
+  return h;
+}
+
+}  // namespace
+
+Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim) {
+  Scenario s = base;
+  s.name = base.name + "#" + std::to_string(run);
+  const HumanScript& person = base.humans.front();
+  // The first person: a co-worker reaching in, drawn exactly as when the
+  // campaigns had one person (the same seed gives the same first person).
+  std::mt19937_64 rng(seed * 1000003ULL + static_cast<std::uint64_t>(run));
+  double t_end = 0;
+  s.humans.clear();
+  s.humans.push_back(reacher(s, person, rng, lim, t_end));
+  // The others, each from its own stream: half reach in, half walk past.
+  std::mt19937_64 crowd(seed * 1000003ULL + static_cast<std::uint64_t>(run) + 0x9e3779b97f4a7c15ULL);
+  const int people =
+      std::uniform_int_distribution<int>(lim.people_min, std::max(lim.people_min, lim.people_max))(crowd);
+  for (int i = 1; i < people; ++i) {
+    double t = 0;
+    s.humans.push_back(std::uniform_real_distribution<double>(0, 1)(crowd) < 0.5 ? reacher(s, person, crowd, lim, t)
+                                                                                 : walker(s, person, crowd, lim, t));
+    t_end = std::max(t_end, t);
+  }
+  // Enough time to finish after everybody has left.
+  s.duration_s = std::max(base.duration_s, t_end + nominal_time(s) + 6.0);
   return s;
 }
 
 CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, double rate_hz,
-                            const std::string& out_dir, bool progress) {
+                            const std::string& out_dir, bool progress, const CampaignLimits& lim) {
   CampaignResult res;
   res.runs = runs;
-  const CampaignLimits lim;
   nlohmann::json rows = nlohmann::json::array();
   for (int i = 0; i < runs; ++i) {
     const Scenario s = randomise(base, seed, i, lim);
-    nlohmann::json row = {{"run", i}};
+    nlohmann::json row = {{"run", i}, {"people", s.humans.size()}};
     for (int k = 0; k < 2; ++k) {
       RunOptions opt;
       opt.strategy = k == 0 ? Strategy::avoid : Strategy::stop;
@@ -114,6 +175,7 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
       if (sum.contact) ++res.contacts[k];
       if (sum.steps_below_critical > 0) ++res.runs_below_critical[k];
       res.steps_below_critical[k] += sum.steps_below_critical;
+      if (sum.steps_below_critical_robot_approaching > 0) ++res.runs_below_critical_robot_approaching[k];
       if (sum.steps_supervisor_stop > 0) {
         if (res.runs_supervisor_stop[k]++ == 0) res.first_supervisor_stop_run[k] = i;
       }
@@ -135,17 +197,19 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         ++res.completed[k];
         res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
       }
-      row[k == 0 ? "avoid" : "stop"] = {{"min_distance_m", sum.min_distance_m},
-                                        {"contact", sum.contact},
-                                        {"steps_below_critical", sum.steps_below_critical},
-                                        {"steps_supervisor_stop", sum.steps_supervisor_stop},
-                                        {"steps_supervisor_slow", sum.steps_supervisor_slow},
-                                        {"steps_supervisor_acted", sum.steps_supervisor_acted},
-                                        {"goal_reached", sum.goal_reached},
-                                        {"completion_time_s", sum.completion_time_s},
-                                        {"overshoot_m", sum.overshoot_m},
-                                        {"working_deviation_m", std::max(sum.working_deviation_m, sum.working_entry_m)},
-                                        {"max_joint_accel_rad_s2", sum.max_joint_accel_rad_s2}};
+      row[k == 0 ? "avoid" : "stop"] = {
+          {"min_distance_m", sum.min_distance_m},
+          {"contact", sum.contact},
+          {"steps_below_critical", sum.steps_below_critical},
+          {"steps_below_critical_robot_approaching", sum.steps_below_critical_robot_approaching},
+          {"steps_supervisor_stop", sum.steps_supervisor_stop},
+          {"steps_supervisor_slow", sum.steps_supervisor_slow},
+          {"steps_supervisor_acted", sum.steps_supervisor_acted},
+          {"goal_reached", sum.goal_reached},
+          {"completion_time_s", sum.completion_time_s},
+          {"overshoot_m", sum.overshoot_m},
+          {"working_deviation_m", std::max(sum.working_deviation_m, sum.working_entry_m)},
+          {"max_joint_accel_rad_s2", sum.max_joint_accel_rad_s2}};
     }
     rows.push_back(row);
     if (progress && (runs < 10 || (i + 1) % (runs / 10) == 0)) {
@@ -164,28 +228,31 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                         {"seed", seed},
                         {"rate_hz", rate_hz},
                         {"repulsion", base.params.repulsion == RepulsionMode::all_pairs ? "all_pairs" : "closest_pair"},
-                        {"shape_command", base.cell.shape_command}};
+                        {"shape_command", base.cell.shape_command},
+                        {"people", {lim.people_min, lim.people_max}}};
   for (int k = 0; k < 2; ++k) {
-    agg[k == 0 ? "avoid" : "stop"] = {{"runs_below_critical", res.runs_below_critical[k]},
-                                      {"steps_below_critical", res.steps_below_critical[k]},
-                                      {"contacts", res.contacts[k]},
-                                      {"worst_run", res.worst_run[k]},
-                                      {"runs_supervisor_stop", res.runs_supervisor_stop[k]},
-                                      {"runs_supervisor_slow", res.runs_supervisor_slow[k]},
-                                      {"first_supervisor_stop_run", res.first_supervisor_stop_run[k]},
-                                      {"runs_supervisor_acted", res.runs_supervisor_acted[k]},
-                                      {"first_supervisor_acted_run", res.first_supervisor_acted_run[k]},
-                                      {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
-                                      {"min_margin_over_critical_m", res.min_margin_m[k]},
-                                      {"max_overshoot_m", res.max_overshoot_m[k]},
-                                      {"max_working_deviation_m", res.max_working_deviation_m[k]},
-                                      {"max_joint_accel_rad_s2", res.max_joint_accel_rad_s2[k]},
-                                      {"max_command_accel_ratio", res.max_command_accel_ratio[k]},
-                                      {"max_command_jerk_ratio", res.max_command_jerk_ratio[k]},
-                                      {"time_penalty_s",
-                                       {{"p50", pct(res.penalty_s[k], 0.5)},
-                                        {"p90", pct(res.penalty_s[k], 0.9)},
-                                        {"max", pct(res.penalty_s[k], 1.0)}}}};
+    agg[k == 0 ? "avoid" : "stop"] = {
+        {"runs_below_critical", res.runs_below_critical[k]},
+        {"steps_below_critical", res.steps_below_critical[k]},
+        {"runs_below_critical_robot_approaching", res.runs_below_critical_robot_approaching[k]},
+        {"contacts", res.contacts[k]},
+        {"worst_run", res.worst_run[k]},
+        {"runs_supervisor_stop", res.runs_supervisor_stop[k]},
+        {"runs_supervisor_slow", res.runs_supervisor_slow[k]},
+        {"first_supervisor_stop_run", res.first_supervisor_stop_run[k]},
+        {"runs_supervisor_acted", res.runs_supervisor_acted[k]},
+        {"first_supervisor_acted_run", res.first_supervisor_acted_run[k]},
+        {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
+        {"min_margin_over_critical_m", res.min_margin_m[k]},
+        {"max_overshoot_m", res.max_overshoot_m[k]},
+        {"max_working_deviation_m", res.max_working_deviation_m[k]},
+        {"max_joint_accel_rad_s2", res.max_joint_accel_rad_s2[k]},
+        {"max_command_accel_ratio", res.max_command_accel_ratio[k]},
+        {"max_command_jerk_ratio", res.max_command_jerk_ratio[k]},
+        {"time_penalty_s",
+         {{"p50", pct(res.penalty_s[k], 0.5)},
+          {"p90", pct(res.penalty_s[k], 0.9)},
+          {"max", pct(res.penalty_s[k], 1.0)}}}};
   }
   res.json = agg.dump(2);
   if (!out_dir.empty()) {

@@ -16,12 +16,19 @@ struct CampaignLimits {
   double hand_speed_max_mps = 2.0;
   double hand_speed_min_mps = 0.5;
   int hesitations_max = 2;
+  /// People per run, drawn uniformly (the first always reaches in; each
+  /// other one reaches in or walks past the robot, even odds).
+  int people_min = 1;
+  int people_max = 1;
 };
 
-/// Replaces the base scenario's human with a random approach: walk in from a
-/// random direction to a point in reach of a random point near a CA segment,
-/// reach for it (peak hand speed as drawn), hesitate back and forth 0..2
-/// times, hold, withdraw, walk out. Deterministic for (base, seed, run).
+/// Replaces the base scenario's people with people_min..people_max random
+/// ones. The first walks in from a random direction to a point in reach of
+/// a random point near a CA segment, reaches for it (peak hand speed as
+/// drawn), hesitates back and forth 0..2 times, holds, withdraws, walks
+/// out; each other one does the same at their own target, or walks past
+/// the robot. Deterministic for (base, seed, run, limits); with one person
+/// the same as before there were several.
 [[nodiscard]] Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim);
 
 struct CampaignResult {
@@ -31,6 +38,9 @@ struct CampaignResult {
   /// the promise is 0, a contact is only the worst of them.
   int runs_below_critical[2] = {0, 0};
   long long steps_below_critical[2] = {0, 0};
+  /// Runs with a cycle below d_cr while the robot moved towards the person
+  /// (Summary::steps_below_critical_robot_approaching).
+  int runs_below_critical_robot_approaching[2] = {0, 0};
   int worst_run[2] = {-1, -1};           ///< the run with the smallest d_min - d_cr
   int runs_supervisor_stop[2] = {0, 0};  ///< runs where the supervisor's protective stop acted
   int runs_supervisor_slow[2] = {0, 0};  ///< runs where it slowed the robot
@@ -48,6 +58,7 @@ struct CampaignResult {
 };
 
 [[nodiscard]] CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, double rate_hz,
-                                          const std::string& out_dir, bool progress);
+                                          const std::string& out_dir, bool progress,
+                                          const CampaignLimits& lim = CampaignLimits{});
 
 }  // namespace sidestep::sim

@@ -5,18 +5,23 @@
 # stop baseline does not repel, its rows are the same for both),
 #   25 Hz:   SEEDS_25 seeds x RUNS_25 runs   (default 10 x 1000 = 10 000 runs)
 #   1 kHz:   SEEDS_1K seeds x RUNS_1K runs   (default 4 x 250 = 1000 runs)
+# with PEOPLE people per run (default 1; "1-3": one to three, drawn per
+# run; see sidestep-sim --people). SIDESTEP_SIM=path runs that binary
+# instead of building one (boards/sim/run.sh).
 # Prints one row per campaign and the totals; exits 1 if any avoid run came
 # below d_cr. Columns: overshoot past the path's end, deviation off the
 # working segment, peak joint acceleration (rad/s^2) and the command's peak
 # acceleration as a share of the robot's bound, maxima per campaign.
-# Results: build/results/campaigns/<repulsion>-<rate>-<seed>/campaign.json,
+# Results: build/results/campaigns/<repulsion>-<rate>-<seed>[-people-<PEOPLE>]/campaign.json,
 # and per run campaign_runs.json (replay a run with the printed command).
 #   bash boards/sim/campaigns.sh                      # about 8 min here
 #   SEEDS_25=20 RUNS_1K=1000 bash boards/sim/campaigns.sh
+#   PEOPLE=1-3 SEEDS_25=1 bash boards/sim/campaigns.sh   # several people: 1000 runs per rate
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 # boards/sim/run.sh installs, builds and runs sidestep-sim with the arguments.
-sim=build/host-release/boards/sim/sidestep-sim
+sim=${SIDESTEP_SIM:-build/host-release/boards/sim/sidestep-sim}
+people=${PEOPLE:-1}
 out=build/results/campaigns
 mkdir -p "${out}"
 
@@ -24,8 +29,10 @@ run_set() {  # repulsion rate seeds runs
   local repulsion=$1 rate=$2 seeds=$3 runs=$4
   for seed in $(seq 1 "${seeds}"); do
     local dir="${out}/${repulsion}-${rate}-${seed}"
-    bash boards/sim/run.sh --scenario config3 --rate "${rate}" --runs "${runs}" --seed "${seed}" --repulsion "${repulsion}" \
-      --out "${dir}" --quiet >/dev/null
+    [[ "${people}" == 1 ]] || dir="${dir}-people-${people}"
+    local args=(--scenario config3 --rate "${rate}" --runs "${runs}" --seed "${seed}" --repulsion "${repulsion}"
+      --people "${people}" --out "${dir}" --quiet)
+    if [[ -n "${SIDESTEP_SIM:-}" ]]; then "${sim}" "${args[@]}" >/dev/null; else bash boards/sim/run.sh "${args[@]}" >/dev/null; fi
     echo "${dir}/campaign.json"
   done
 }
@@ -37,7 +44,7 @@ python3 - "${sim}" "${files[@]}" <<'PY'
 import json, sys
 sim, files = sys.argv[1], sys.argv[2:]
 total = {}
-print(f"{'repulsion':12} {'rate':>5} {'seed':>4} {'runs':>5} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15} | {'overshoot':>9} {'working':>7} {'accel':>6} {'cmd/bound':>9} | supervisor: runs with a stop verdict, runs it acted (first)")
+print(f"{'repulsion':12} {'rate':>5} {'seed':>4} {'runs':>5} {'people':>6} | {'strategy':8} {'below d_cr':>10} {'cycles':>7} {'contacts':>8} {'worst margin':>12} {'completion':>10} {'p50 / p90 (s)':>15} | {'overshoot':>9} {'working':>7} {'accel':>6} {'cmd/bound':>9} | supervisor: runs with a stop verdict, runs it acted (first)")
 bad = 0
 for f in files:
     j = json.load(open(f))
@@ -53,13 +60,14 @@ for f in files:
         t["worst"] = min(t["worst"], a["min_margin_over_critical_m"])
         p = a["time_penalty_s"]
         t["p50"].append(p["p50"]); t["p90"].append(p["p90"])
-        print(f"{rep:12} {j['rate_hz']:>5.0f} {j['seed']:>4} {j['runs']:>5} | {k:8} {a['runs_below_critical']:>10} {a['steps_below_critical']:>7} "
+        ppl = "-".join(str(p) for p in j.get("people", [1, 1]))
+        print(f"{rep:12} {j['rate_hz']:>5.0f} {j['seed']:>4} {j['runs']:>5} {ppl:>6} | {k:8} {a['runs_below_critical']:>10} {a['steps_below_critical']:>7} "
               f"{a['contacts']:>8} {a['min_margin_over_critical_m']:>+12.4f} {a['completion_rate']:>10.3f} {p['p50']:>7.2f} / {p['p90']:.2f} | "
               f"{a['max_overshoot_m'] * 1e3:>6.1f} mm {a['max_working_deviation_m'] * 1e3:>4.1f} mm {a['max_joint_accel_rad_s2']:>6.1f} {a.get('max_command_accel_ratio', 0):>9.3f} | "
               f"{a['runs_supervisor_stop']} / {a['runs_supervisor_acted']} ({a['first_supervisor_acted_run']})")
         if k == "avoid" and a["runs_below_critical"] > 0:
             bad += 1
-            print(f"      replay: {sim} --scenario config3 --rate {j['rate_hz']:.0f} --runs {j['runs']} --seed {j['seed']} --repulsion {rep} "
+            print(f"      replay: {sim} --scenario config3 --rate {j['rate_hz']:.0f} --runs {j['runs']} --seed {j['seed']} --repulsion {rep} --people {ppl} "
                   f"--replay {a['worst_run']} --out build/results/replay")
 print("totals:")
 for (rep, rate, k), t in sorted(total.items()):

@@ -20,7 +20,9 @@ constexpr std::int64_t kMs = 1'000'000;
 
 LaserHuman::LaserHuman(const Scenario& s)
     : setup_(s.laser),
-      floor_z_m_(s.keyframes.empty() ? 0.0 : s.keyframes.front().pose.floor_z_m),
+      floor_z_m_(s.humans.empty() || s.humans.front().keyframes.empty()
+                     ? 0.0
+                     : s.humans.front().keyframes.front().pose.floor_z_m),
       clock_(std::make_unique<hal::ManualClock>()),
       link_(std::make_unique<hal::TcpClient>()),
       scan_(std::make_unique<st::Scan>()),

@@ -80,6 +80,11 @@ int main(int argc, char** argv) {
                  "laser path: the person is hidden from the scanner from FROM to TO seconds (an occlusion; "
                  "the cell's person policy keeps them)")
       ->expected(2);
+  std::string people = "1";
+  app.add_option("--people", people,
+                 "campaigns: people per run, N or MIN-MAX (drawn uniformly; the first reaches in, each other one "
+                 "reaches in or walks past the robot)")
+      ->capture_default_str();
   app.add_flag("--no-plots", no_plots, "do not call the plotting script");
   app.add_flag("--quiet", quiet, "print only errors and the result line");
   CLI11_PARSE(app, argc, argv);
@@ -117,6 +122,23 @@ int main(int argc, char** argv) {
     scenario->laser.occluded_from_s = occlude[0];
     scenario->laser.occluded_until_s = occlude[1];
   }
+  sidestep::sim::CampaignLimits limits;
+  {
+    const auto dash = people.find('-');
+    char* end = nullptr;
+    const long lo = std::strtol(people.c_str(), &end, 10);
+    const bool lo_ok =
+        end != people.c_str() && (dash == std::string::npos ? *end == '\0' : end == people.c_str() + dash);
+    const long hi = dash == std::string::npos ? lo : std::strtol(people.c_str() + dash + 1, &end, 10);
+    const bool hi_ok = dash == std::string::npos || (end != people.c_str() + dash + 1 && *end == '\0');
+    if (!lo_ok || !hi_ok || lo < 1 || hi < lo || hi > sidestep::sim::kMaxScenarioHumans) {
+      std::fprintf(stderr, "sidestep-sim: --people %s: expected N or MIN-MAX with 1 <= MIN <= MAX <= %d\n",
+                   people.c_str(), sidestep::sim::kMaxScenarioHumans);
+      return 2;
+    }
+    limits.people_min = static_cast<int>(lo);
+    limits.people_max = static_cast<int>(hi);
+  }
   if (runs > 0 && human_source == "laser") {
     std::fprintf(stderr, "sidestep-sim: --human-source laser runs single scenarios, not campaigns\n");
     return 2;
@@ -133,15 +155,16 @@ int main(int argc, char** argv) {
   }
   if (runs > 0 && replay < 0) {
     const double r = rate > 0 ? rate : scenario->rate_hz;
-    std::printf("sidestep-sim: campaign of %d randomised runs on %s at %.0f Hz, seed %llu, both strategies\n", runs,
-                scenario->name.c_str(), r, static_cast<unsigned long long>(seed));
-    const auto c = sidestep::sim::run_campaign(*scenario, runs, seed, r, out_dir, !quiet);
+    std::printf(
+        "sidestep-sim: campaign of %d randomised runs on %s at %.0f Hz, seed %llu, %d-%d people, both strategies\n",
+        runs, scenario->name.c_str(), r, static_cast<unsigned long long>(seed), limits.people_min, limits.people_max);
+    const auto c = sidestep::sim::run_campaign(*scenario, runs, seed, r, out_dir, !quiet, limits);
     std::printf("%s\n", c.json.c_str());
     std::printf("sidestep-sim: results in %s/campaign.json (per run: campaign_runs.json)\n", out_dir.c_str());
     return 0;
   }
 
-  if (replay >= 0) *scenario = sidestep::sim::randomise(*scenario, seed, replay, sidestep::sim::CampaignLimits{});
+  if (replay >= 0) *scenario = sidestep::sim::randomise(*scenario, seed, replay, limits);
   sidestep::sim::RunOptions opt;
   opt.strategy = strategy == "stop" ? sidestep::sim::Strategy::stop : sidestep::sim::Strategy::avoid;
   opt.rate_hz = rate;

@@ -33,8 +33,46 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> allow
   }
 }
 
+/// One person: `where` is the field's prefix ("human." or "humans[i].").
+HumanScript person(const YAML::Node& h, const std::string& where) {
+  if (!h.IsMap()) throw Error{where.substr(0, where.size() - 1) + ": expected a map (dims, floor_z_m, keyframes)"};
+  check_keys(h, {"dims", "floor_z_m", "keyframes"}, where);
+  HumanScript p;
+  if (const auto d = h["dims"]) {
+    check_keys(d,
+               {"torso_bottom_height_m", "head_top_height_m", "shoulder_height_m", "shoulder_half_width_m",
+                "upper_arm_m", "forearm_m"},
+               where + "dims.");
+    auto get = [&](const char* k, double& f) { f = read_number(d[k], where + "dims." + k, f); };
+    get("torso_bottom_height_m", p.dims.torso_bottom_height_m);
+    get("head_top_height_m", p.dims.head_top_height_m);
+    get("shoulder_height_m", p.dims.shoulder_height_m);
+    get("shoulder_half_width_m", p.dims.shoulder_half_width_m);
+    get("upper_arm_m", p.dims.upper_arm_m);
+    get("forearm_m", p.dims.forearm_m);
+  }
+  const auto kf = h["keyframes"];
+  if (!kf || !kf.IsSequence() || kf.size() == 0) throw Error{where + "keyframes: at least one"};
+  for (std::size_t i = 0; i < kf.size(); ++i) {
+    const auto n = kf[i];
+    const std::string at = where + "keyframes[" + std::to_string(i) + "]";
+    HumanKeyframe k;
+    check_keys(n, {"t", "x", "y", "yaw_deg", "left", "right"}, at + ".");
+    k.t_s = read_number(n["t"], at + ".t");
+    k.pose.x_m = read_number(n["x"], at + ".x");
+    k.pose.y_m = read_number(n["y"], at + ".y");
+    k.pose.floor_z_m = read_number(h["floor_z_m"], where + "floor_z_m", 0.0);
+    k.pose.yaw_rad = read_number(n["yaw_deg"], at + ".yaw_deg", 180) * kDeg;
+    k.pose.left = arm(n["left"], at + ".left");
+    k.pose.right = arm(n["right"], at + ".right");
+    if (!p.keyframes.empty() && !(k.t_s > p.keyframes.back().t_s)) throw Error{at + ".t: times must increase"};
+    p.keyframes.push_back(k);
+  }
+  return p;
+}
+
 Scenario parse(const YAML::Node& root) {
-  check_keys(root, {"name", "description", "duration_s", "board", "rate_hz", "human", "criteria"}, "");
+  check_keys(root, {"name", "description", "duration_s", "board", "rate_hz", "human", "humans", "criteria"}, "");
   Scenario s;
   s.name = read_text(root["name"], "name", "");
   if (s.name.empty()) throw Error{"name: missing"};
@@ -55,37 +93,18 @@ Scenario parse(const YAML::Node& root) {
   }
   s.rate_hz = read_number(root["rate_hz"], "rate_hz", s.rate_hz);  // the test may run the cell at another rate
   if (!(s.rate_hz > 0)) throw Error{"rate_hz: must be > 0"};
-  if (const auto h = root["human"]) {
-    check_keys(h, {"dims", "floor_z_m", "keyframes"}, "human.");
-    if (const auto d = h["dims"]) {
-      check_keys(d,
-                 {"torso_bottom_height_m", "head_top_height_m", "shoulder_height_m", "shoulder_half_width_m",
-                  "upper_arm_m", "forearm_m"},
-                 "human.dims.");
-      auto get = [&](const char* k, double& f) { f = read_number(d[k], std::string("human.dims.") + k, f); };
-      get("torso_bottom_height_m", s.dims.torso_bottom_height_m);
-      get("head_top_height_m", s.dims.head_top_height_m);
-      get("shoulder_height_m", s.dims.shoulder_height_m);
-      get("shoulder_half_width_m", s.dims.shoulder_half_width_m);
-      get("upper_arm_m", s.dims.upper_arm_m);
-      get("forearm_m", s.dims.forearm_m);
+  const auto one = root["human"], many = root["humans"];
+  if (one && many) throw Error{"human, humans: give one of them (human: one person, humans: a list)"};
+  if (one) {
+    s.humans.push_back(person(one, "human."));
+  } else if (many) {
+    if (!many.IsSequence() || many.size() == 0) throw Error{"humans: expected a list of people (at least one)"};
+    if (many.size() > static_cast<std::size_t>(kMaxScenarioHumans)) {
+      throw Error{"humans: " + std::to_string(many.size()) + " people, the cell holds " +
+                  std::to_string(kMaxScenarioHumans) + " (kMaxObstacles capsules)"};
     }
-    const auto kf = h["keyframes"];
-    if (!kf || !kf.IsSequence() || kf.size() == 0) throw Error{"human.keyframes: at least one"};
-    for (std::size_t i = 0; i < kf.size(); ++i) {
-      const auto n = kf[i];
-      const std::string where = "human.keyframes[" + std::to_string(i) + "]";
-      HumanKeyframe k;
-      check_keys(n, {"t", "x", "y", "yaw_deg", "left", "right"}, where + ".");
-      k.t_s = read_number(n["t"], where + ".t");
-      k.pose.x_m = read_number(n["x"], where + ".x");
-      k.pose.y_m = read_number(n["y"], where + ".y");
-      k.pose.floor_z_m = read_number(h["floor_z_m"], "human.floor_z_m", 0.0);
-      k.pose.yaw_rad = read_number(n["yaw_deg"], where + ".yaw_deg", 180) * kDeg;
-      k.pose.left = arm(n["left"], where + ".left");
-      k.pose.right = arm(n["right"], where + ".right");
-      if (!s.keyframes.empty() && !(k.t_s > s.keyframes.back().t_s)) throw Error{where + ".t: times must increase"};
-      s.keyframes.push_back(k);
+    for (std::size_t i = 0; i < many.size(); ++i) {
+      s.humans.push_back(person(many[i], "humans[" + std::to_string(i) + "]."));
     }
   } else {
     throw Error{"human: missing (give one keyframe far away for an empty cell)"};

@@ -33,14 +33,24 @@ struct Criteria {
 
 using boards::LaserSetup;
 
+/// One person's script: their body and where they are when.
+struct HumanScript {
+  HumanBodyDims<double> dims{};
+  std::vector<HumanKeyframe> keyframes;
+};
+
+/// The most people a scenario holds: five capsules each in the cell's
+/// obstacle set (kMaxObstacles).
+inline constexpr int kMaxScenarioHumans = kMaxObstacles / kHumanCapsules;
+
 /// A test of a cell: the board it runs on (the base: robot, path, gains,
-/// the cell's logic, the scanner), and what the test adds: the human's
-/// script, the criteria and the duration.
+/// the cell's logic, the scanner), and what the test adds: the people's
+/// scripts (`human:` for one, `humans:` for a list; person i is body i),
+/// the criteria and the duration.
 struct Scenario : boards::Board {
   std::string name, description, source;
   double duration_s = 10;
-  HumanBodyDims<double> dims{};
-  std::vector<HumanKeyframe> keyframes;
+  std::vector<HumanScript> humans;  ///< at least one
   Criteria criteria{};
 };
 

@@ -15,7 +15,7 @@ namespace sidestep::sim {
 
 namespace {
 
-void human_at(const Scenario& s, double t, HumanSkeleton<double>& pose, HumanSkeleton<double>& vel) {
+void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, HumanSkeleton<double>& vel) {
   pose = skeleton_from_pose(s.dims, human_pose_at(s, t));
   // Central difference over 1 ms: deterministic and exact enough for v_rel.
   const double h = 1e-3;
@@ -78,7 +78,7 @@ const char* verdict_name(SupervisorVerdict v) {
 
 }  // namespace
 
-HumanBodyPose<double> human_pose_at(const Scenario& s, double t) {
+HumanBodyPose<double> human_pose_at(const HumanScript& s, double t) {
   const auto& k = s.keyframes;
   if (t <= k.front().t_s) return k.front().pose;
   if (t >= k.back().t_s) return k.back().pose;
@@ -186,6 +186,11 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   ObstacleSet<double> truth_obstacles;
   if (opt.human_source == HumanSource::laser) {
     sum.human_source = "laser";
+    if (s.humans.size() != 1) {
+      sum.failed.push_back("laser: the emulated scanner renders one person; this scenario has " +
+                           std::to_string(s.humans.size()));
+      return res;
+    }
     laser = std::make_unique<LaserHuman>(s);
     if (const std::string err = laser->start(); !err.empty()) {
       sum.failed.push_back(err);
@@ -205,12 +210,18 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     ci.q_rad = Eigen::Map<const VecN<double, 7>>(rs.q_rad.data());
     ci.qd_radps = Eigen::Map<const VecN<double, 7>>(rs.qd_radps.data());
     ci.report = SensorReport::people;  // ground truth: always a fresh observation
-    human_at(s, t, hp, hv);
-    (void)human_capsules(hp, hv, HumanDimensions<double>{}, observed);
+    // Every person is a body of its own (body i: person i), with its own
+    // velocities.
+    observed.clear();
+    for (std::size_t i = 0; i < s.humans.size(); ++i) {
+      human_at(s.humans[i], t, hp, hv);
+      (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, static_cast<int>(i), observed);
+    }
     truth_obstacles = observed;
     if (laser) {
-      const HumanBodyPose<double> truth = human_pose_at(s, t);
-      const HumanBodyPose<double> a = human_pose_at(s, t - 1e-3), b = human_pose_at(s, t + 1e-3);
+      const HumanScript& h0 = s.humans.front();
+      const HumanBodyPose<double> truth = human_pose_at(h0, t);
+      const HumanBodyPose<double> a = human_pose_at(h0, t - 1e-3), b = human_pose_at(h0, t + 1e-3);
       const Vec2<double> v_truth((b.x_m - a.x_m) / 2e-3, (b.y_m - a.y_m) / 2e-3);
       laser->update(t, truth, v_truth);
       Vec2<double> pe, ve;
@@ -218,7 +229,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
         HumanBodyPose<double> est = truth;
         est.x_m = pe.x();
         est.y_m = pe.y();
-        HumanSkeleton<double> he = skeleton_from_pose(s.dims, est), hve = hv;
+        HumanSkeleton<double> he = skeleton_from_pose(h0.dims, est), hve = hv;
         const Vec3<double> dv(ve.x() - v_truth.x(), ve.y() - v_truth.y(), 0.0);
         hve.torso_bottom += dv;
         hve.head_top += dv;
@@ -295,7 +306,14 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     if (k == 0 && d_true <= 0) sum.failed.push_back("scenario: the start pose is already in contact with the human");
     sum.min_distance_m = std::min(sum.min_distance_m, d_true);
     if (d_true <= 0) sum.contact = true;
-    if (d_true < s.params.d_cr_m) ++sum.steps_below_critical;
+    if (d_true < s.params.d_cr_m) {
+      ++sum.steps_below_critical;
+      // The law's closest pair is the true one unless the controller sees
+      // an estimate; its Jacobian is at the robot's closest point.
+      const bool towards =
+          data.kinematics_valid && out.law.robot_capsule >= 0 && -(data.J_cp * qd_real).dot(out.law.s) > 1e-3;
+      if (towards) ++sum.steps_below_critical_robot_approaching;
+    }
     if (d_true <= min_allowed) below_allowed = true;
     sum.max_pairs = std::max(sum.max_pairs, out.law.n_pairs);
     sum.pairs_dropped += out.law.pairs_dropped;
@@ -454,6 +472,7 @@ std::string summary_json(const Summary& s) {
                       {"min_distance_m", s.min_distance_m},
                       {"critical_distance_m", s.critical_distance_m},
                       {"steps_below_critical", s.steps_below_critical},
+                      {"steps_below_critical_robot_approaching", s.steps_below_critical_robot_approaching},
                       {"contact", s.contact},
                       {"goal_reached", s.goal_reached},
                       {"completion_time_s", opt(s.completion_time_s)},

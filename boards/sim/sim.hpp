@@ -45,6 +45,10 @@ struct Summary {
   double min_distance_m = 1e9, critical_distance_m = 0;
   bool contact = false;
   int steps_below_critical = 0;  ///< cycles with the true d_min below d_cr (the promise: 0)
+  /// Of these, the cycles in which the robot's closest point moved towards
+  /// the person (faster than 1 mm/s): the others are a person walking into a
+  /// robot that was at rest or moving away from them.
+  int steps_below_critical_robot_approaching = 0;
   bool goal_reached = false;
   double completion_time_s = -1, nominal_time_s = 0, final_error_m = 0;
   /// Precision (m): the TCP past the path's end along the direction of
@@ -95,7 +99,7 @@ struct RunResult {
 /// The human's pose at time t: keyframes with smooth (C1, zero velocity at
 /// each keyframe) interpolation; before the first and after the last it
 /// holds still.
-[[nodiscard]] HumanBodyPose<double> human_pose_at(const Scenario& s, double t);
+[[nodiscard]] HumanBodyPose<double> human_pose_at(const HumanScript& s, double t);
 
 [[nodiscard]] RunResult run(const Scenario& s, const RunOptions& opt);
 

@@ -13,8 +13,12 @@ function(scenario_variant out scenario board extra)
   string(REPLACE "board: ${board}" "board: ${CMAKE_CURRENT_BINARY_DIR}/${out}-board.yaml" text "${text}")
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${out}.yaml "${text}")
 endfunction()
-foreach(scenario config1-y config1-z config1-xy config2 config3 two-hands)
-  foreach(rate 25 1000)
+foreach(scenario config1-y config1-z config1-xy config2 config3 two-hands two-coworkers coworkers-line-y)
+  set(rates 25 1000)
+  if(SIDESTEP_SANITIZE AND scenario MATCHES "coworkers")
+    set(rates 25)  # the sanitizer build's time goes to the paper's scenarios
+  endif()
+  foreach(rate ${rates})
     add_test(NAME sim.${scenario}.${rate}Hz
              COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=${rate} -DEXPECT=pass
                      -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-${rate}
@@ -58,23 +62,29 @@ add_test(NAME sim.config3.stop_baseline_is_touched
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
 # The campaigns of the acceptance criteria run in the optimised builds; the
 # sanitizer build runs a short one (the same code, under ASan and UBSan).
-# Each entry: rate, runs, seed. The long campaigns (10 000 runs at 25 Hz,
-# 1000 at 1 kHz, several seeds) are boards/sim/campaigns.sh.
+# Each entry: rate, runs, seed, people per run. The long campaigns (10 000
+# runs at 25 Hz, 1000 at 1 kHz, several seeds; one to three people) are
+# boards/sim/campaigns.sh.
 if(SIDESTEP_SANITIZE)
-  set(campaigns "25 20 1")
+  set(campaigns "25 20 1 1" "25 10 3 1-3")
 else()
-  set(campaigns "25 1000 1" "25 1000 2" "1000 200 1")
+  set(campaigns "25 1000 1 1" "25 1000 2 1" "1000 200 1 1" "25 500 3 1-3" "1000 50 3 1-3")
 endif()
 foreach(c ${campaigns})
   separate_arguments(c)
   list(GET c 0 rate)
   list(GET c 1 runs)
   list(GET c 2 seed)
-  add_test(NAME sim.campaign.${rate}Hz.seed${seed}
+  list(GET c 3 people)
+  set(name sim.campaign.${rate}Hz.seed${seed})
+  if(NOT people STREQUAL "1")
+    set(name ${name}.people${people})
+  endif()
+  add_test(NAME ${name}
            COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=${runs} -DSEED=${seed}
-                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}-${seed}
+                   -DPEOPLE=${people} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}-${seed}-${people}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
-  set_tests_properties(sim.campaign.${rate}Hz.seed${seed} PROPERTIES LABELS sim TIMEOUT 900)
+  set_tests_properties(${name} PROPERTIES LABELS sim TIMEOUT 900)
 endforeach()
 # A campaign's command plus --replay K replays its run K: the replayed run's
 # closest approach is the one the campaign recorded for run K.
@@ -146,6 +156,22 @@ add_test(NAME sim.cell_keys_in_a_scenario_are_refused
          COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/old-style.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/old)
 set_tests_properties(sim.cell_keys_in_a_scenario_are_refused PROPERTIES LABELS sim
                      PASS_REGULAR_EXPRESSION "old-style.yaml: path: unknown key \\(the cell's keys")
+# One person is `human:`, several `humans:`; not both, and no more than
+# the cell's obstacle set holds.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/both-keys.yaml "name: both\nboard: paper-c1-line-y\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\nhumans: [{keyframes: [{t: 0, x: 2, y: 1}]}]\n")
+add_test(NAME sim.human_and_humans_are_refused
+         COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/both-keys.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/both)
+set(seven "")
+foreach(i RANGE 6)
+  string(APPEND seven "  - {keyframes: [{t: 0, x: 2, y: ${i}}]}\n")
+endforeach()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/seven.yaml "name: seven\nboard: paper-c1-line-y\nhumans:\n${seven}")
+add_test(NAME sim.too_many_humans_are_refused
+         COMMAND ${sim} --scenario ${CMAKE_CURRENT_BINARY_DIR}/seven.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/out/seven)
+set_tests_properties(sim.human_and_humans_are_refused PROPERTIES LABELS sim
+                     PASS_REGULAR_EXPRESSION "both-keys.yaml: human, humans: give one of them")
+set_tests_properties(sim.too_many_humans_are_refused PROPERTIES LABELS sim
+                     PASS_REGULAR_EXPRESSION "seven.yaml: humans: 7 people, the cell holds 6")
 add_test(NAME sim.config3.deterministic
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=1000
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/determinism
