@@ -190,11 +190,10 @@ BENCHMARK(BM_Kinematics_kdl);
 
 /// The cycle with the all-pairs repulsion (the default; range(1) = 0) or the
 /// paper's closest pair (range(1) = 1).
-void BM_Cycle_sidestep(benchmark::State& state) {
+template <int Cap>
+void time_cycle(benchmark::State& state, const sidestep::CapsuleSet<double, Cap>& obstacles) {
   const auto cm =
       controller_model(state.range(1) ? sidestep::RepulsionMode::closest_pair : sidestep::RepulsionMode::all_pairs);
-  LargeSet obstacles;
-  scene(Scene::near_human, static_cast<int>(state.range(0)), obstacles);
   const auto in = cycle_input();
   sidestep::StepOutput<double, 7> out;
   sidestep::ControllerData<double, 7> data;
@@ -206,8 +205,72 @@ void BM_Cycle_sidestep(benchmark::State& state) {
     benchmark::DoNotOptimize(out.qd_cmd.data());
   }
   state.counters["d_min_m"] = out.d_min_m;
+  state.counters["pairs"] = out.n_pairs;
+}
+
+void BM_Cycle_sidestep(benchmark::State& state) {
+  LargeSet obstacles;
+  scene(Scene::near_human, static_cast<int>(state.range(0)), obstacles);
+  time_cycle(state, obstacles);
 }
 BENCHMARK(BM_Cycle_sidestep)->ArgsProduct({{5, 50, 500, 1000}, {0, 1}})->ArgNames({"", "closest_pair"});
+
+/// The cycle with 1, 3 or 6 people (5 capsules each) around the robot;
+/// range(1) as above. BM_Cycle_sidestep/5 is the one-person cycle.
+void BM_Cycle_people(benchmark::State& state) {
+  sidestep::ObstacleSet<double> obstacles;
+  people_scene(static_cast<int>(state.range(0)), obstacles);
+  time_cycle(state, obstacles);
+}
+BENCHMARK(BM_Cycle_people)->ArgsProduct({{1, 3, 6}, {0, 1}})->ArgNames({"people", "closest_pair"});
+
+/// The cell's whole cycle (the per-body person policy, the law, the
+/// supervisor on every pair, the shaper) with 1, 3 or 6 people, on a
+/// steady scene: every person seen each cycle but the last, who is
+/// remembered (hidden) when there are several.
+void BM_Cell_people(benchmark::State& state) {
+  const int people = static_cast<int>(state.range(0));
+  const sidestep::RobotModel<double, 7> m = model();
+  auto cell = std::make_unique<sidestep::CellController<double, 7, 16>>();
+  sidestep::Path<double, 16> path;
+  const auto in0 = cycle_input();
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(m.chain, in0.q_rad, kin);
+  sidestep::PathSegment<double> seg;
+  seg.start_m = kin.tcp.p;
+  seg.end_m = kin.tcp.p + V(0, 0.3, 0);
+  seg.speed_mps = 0.1;
+  if (path.push(seg) != sidestep::PathStatus::ok) std::abort();
+  if (!cell->make(m, sidestep::AvoidanceParams<double>{}, sidestep::CellConfig<double>{}, path).ok()) std::abort();
+  sidestep::ObstacleSet<double> all, seen;
+  people_scene(people, all);
+  for (int i = 0; i < all.size(); ++i) {
+    if (people == 1 || all.body(i) != people - 1) (void)seen.push(all[i], all.vel_a(i), all.vel_b(i), all.body(i));
+  }
+  sidestep::CellInput<double, 7> in;
+  in.q_rad = in0.q_rad;
+  in.qd_radps = in0.qd_radps;
+  in.dt_ns = 1'000'000;
+  in.report = sidestep::SensorReport::people;
+  auto out = std::make_unique<sidestep::CellOutput<double, 7>>();
+  (void)cell->step(in, all, *out);  // everybody seen once
+  for (auto _ : state) {
+    in.t_ns += in.dt_ns;
+    if (in.t_ns > 500'000'000) {  // stay inside the person timeout
+      state.PauseTiming();
+      in.t_ns = 0;
+      (void)cell->make(m, sidestep::AvoidanceParams<double>{}, sidestep::CellConfig<double>{}, path);
+      (void)cell->step(in, all, *out);
+      state.ResumeTiming();
+      continue;
+    }
+    benchmark::DoNotOptimize(cell->step(in, seen, *out));
+    benchmark::DoNotOptimize(out->qd_cmd.data());
+  }
+  state.counters["bodies_remembered"] = out->bodies_remembered;
+  state.counters["pairs"] = out->law.n_pairs;
+}
+BENCHMARK(BM_Cell_people)->Arg(1)->Arg(3)->Arg(6)->ArgName("people");
 
 /// The same cycle assembled from the references: KDL for FK and Jacobians,
 /// FCL for every capsule pair, Eigen dynamic matrices for DLS; the paper's

@@ -2,8 +2,10 @@
 // callgrind: only the measured cycle is counted (the set-up and a warm-up
 // cycle run with instrumentation off).
 //   valgrind --tool=callgrind --instr-atstart=no ./cycle_once SCENE [N [REPULSION]]
-// SCENE: all_far | near_human | many_within_d0 | degenerate_parallel;
-// N obstacle capsules (default 32, the shipped capacity); REPULSION
+// SCENE: all_far | near_human | many_within_d0 | degenerate_parallel, or
+// people1 | people3 | people6 (that many co-workers, fixture.hpp's
+// people_scene; N is then ignored); N obstacle capsules (default 32, the
+// shipped capacity); REPULSION
 // all_pairs (the default) or closest_pair.
 #include <valgrind/callgrind.h>
 
@@ -25,7 +27,15 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 4; ++i) {
     if (std::strcmp(argv[1], names[i]) == 0) kind = i;
   }
-  const int n = argc > 2 ? std::atoi(argv[2]) : sidestep::kMaxObstacles;
+  int people = 0;
+  for (const int p : {1, 3, 6}) {
+    if (std::strcmp(argv[1], p == 1 ? "people1" : p == 3 ? "people3" : "people6") == 0) people = p;
+  }
+  int n = argc > 2 ? std::atoi(argv[2]) : sidestep::kMaxObstacles;
+  if (people > 0) {
+    kind = 0;
+    n = 5 * people;
+  }
   if (kind < 0 || n < 5 || n > sidestep::kMaxObstacles) {
     std::fprintf(stderr, "unknown scene or N outside [5, %d]\n", sidestep::kMaxObstacles);
     return 2;
@@ -35,7 +45,11 @@ int main(int argc, char** argv) {
       controller_model(closest ? sidestep::RepulsionMode::closest_pair : sidestep::RepulsionMode::all_pairs);
   sidestep::ControllerData<double, 7> data;
   sidestep::ObstacleSet<double> obstacles;
-  scene(static_cast<Scene>(kind), n, obstacles);
+  if (people > 0) {
+    people_scene(people, obstacles);
+  } else {
+    scene(static_cast<Scene>(kind), n, obstacles);
+  }
   const auto in = cycle_input();
   sidestep::StepOutput<double, 7> out;
   sidestep::ControllerState<double> st;

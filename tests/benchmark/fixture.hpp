@@ -108,6 +108,32 @@ void scene(Scene kind, int total, CapsuleSet<double, Cap>& out) {
   }
 }
 
+/// `people` co-workers around the robot (1 to 6), five capsules each,
+/// tagged body 0, 1, ...: the first is the near_human scene's person
+/// reaching to the TCP; the others stand on an arc 1.0 to 1.4 m from the
+/// base, facing it, right arm raised towards it, each walking at its own
+/// velocity.
+inline void people_scene(int people, ObstacleSet<double>& out) {
+  scene(Scene::near_human, 5, out);
+  for (int i = 1; i < people; ++i) {
+    HumanBodyPose<double> p;
+    const double theta = -1.2 + 0.48 * (i - 1);  // -69 deg to +41 deg about +z
+    const double r = 1.0 + 0.1 * (i - 1);
+    p.x_m = r * std::cos(theta);
+    p.y_m = r * std::sin(theta);
+    p.floor_z_m = -0.2;
+    p.yaw_rad = theta + 3.14159265358979323846;
+    p.right = {1.2, 0.0, 0.3};
+    p.left = {0.1, 0.0, 0.3};
+    const HumanSkeleton<double> at = skeleton_from_pose(HumanBodyDims<double>{}, p);
+    HumanSkeleton<double> v;
+    const V walk(-0.3 * std::cos(theta), 0.2 * i, 0.0);
+    v.torso_bottom = v.head_top = walk;
+    v.shoulder = v.elbow = v.hand = {walk, walk};
+    (void)append_human_capsules(at, v, HumanDimensions<double>{}, i, out);
+  }
+}
+
 /// The benchmark robot with the default gains, validated once.
 inline ControllerModel<double, 7> controller_model(RepulsionMode repulsion = RepulsionMode::all_pairs) {
   ControllerModel<double, 7> cm;

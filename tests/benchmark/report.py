@@ -48,6 +48,14 @@ def main(raw_path, cg_path, json_out, md_out):
                                                                       f"BM_Cycle_sidestep/{n}/closest_pair:1")
         ratios[f"cycle {n}: sidestep all_pairs / closest_pair"] = ratio(f"BM_Cycle_sidestep/{n}/closest_pair:0",
                                                                         f"BM_Cycle_sidestep/{n}/closest_pair:1")
+    for n in (1, 3, 6):
+        for k, law in ((0, "all_pairs"), (1, "closest_pair")):
+            # Against one person in the same obstacle set (the shipped
+            # 32-capsule ObstacleSet; BM_Cycle_sidestep/5 is the same scene in
+            # a 1024-capsule set).
+            ratios[f"cycle {n} people / 1 person, {law}"] = ratio(f"BM_Cycle_people/people:{n}/closest_pair:{k}",
+                                                                   f"BM_Cycle_people/people:1/closest_pair:{k}")
+        ratios[f"cell cycle {n} people / 1 person"] = ratio(f"BM_Cell_people/people:{n}", "BM_Cell_people/people:1")
     callgrind = {}
     for line in open(cg_path):
         parts = line.split()

@@ -24,7 +24,7 @@ build/bench/tests/benchmark/bench_core --benchmark_repetitions="$reps" \
 echo "=== callgrind: one control cycle per scene"
 : >"$out/callgrind.txt"
 for repulsion in all_pairs closest_pair; do
-  for scene in all_far near_human many_within_d0 degenerate_parallel; do
+  for scene in all_far near_human many_within_d0 degenerate_parallel people1 people3 people6; do
     valgrind --tool=callgrind --instr-atstart=no --callgrind-out-file="$out/callgrind.$scene.$repulsion" \
       build/bench/tests/benchmark/cycle_once "$scene" 32 "$repulsion" >/dev/null 2>&1
     ir=$(grep -E '^totals:' "$out/callgrind.$scene.$repulsion" | awk '{print $2}')
