@@ -168,11 +168,14 @@ TEST(AllPairs, OpposedHandsHoldTheRobotBetweenThemInsteadOfPushingItIntoOne) {
   const V v_paper = J * sc.run(hands, RepulsionMode::closest_pair).qd_cmd;
   const V v_all = J * sc.run(hands, RepulsionMode::all_pairs).qd_cmd;
   // The paper's law pushes away from the closer hand at full strength,
-  // towards the other; the blend moves the TCP only a little, towards the
-  // middle, while both push.
+  // towards the other. The blend (the closer hand's weight 1, the other's
+  // (m2/m1)^3) moves the TCP towards the middle too, and the other way
+  // when the other hand is the closer one: the middle is where it settles,
+  // not in either hand.
   EXPECT_LT(v_paper.y(), -0.05);
   EXPECT_LT(v_all.y(), 0.0);
-  EXPECT_GT(v_all.y(), 0.5 * v_paper.y());
+  const auto mirrored = spheres({{sc.tcp + V(0, 0.215, 0), 0.05}, {sc.tcp + V(0, -0.205, 0), 0.05}});
+  EXPECT_GT((J * sc.run(mirrored, RepulsionMode::all_pairs).qd_cmd).y(), 0.0);
   // Symmetric hands: no sideways motion at all.
   const auto even = spheres({{sc.tcp + V(0, 0.21, 0), 0.05}, {sc.tcp + V(0, -0.21, 0), 0.05}});
   EXPECT_NEAR((J * sc.run(even, RepulsionMode::all_pairs).qd_cmd).y(), 0.0, 1e-9);

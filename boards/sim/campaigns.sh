@@ -22,7 +22,7 @@ cd "$(dirname "$0")/../.."
 # boards/sim/run.sh installs, builds and runs sidestep-sim with the arguments.
 sim=${SIDESTEP_SIM:-build/host-release/boards/sim/sidestep-sim}
 people=${PEOPLE:-1}
-out=build/results/campaigns
+out=${CAMPAIGNS_OUT:-build/results/campaigns}
 mkdir -p "${out}"
 
 run_set() {  # repulsion rate seeds runs

@@ -190,7 +190,7 @@ struct RepulsionPair {
   S gamma_threat = S(0);  ///< law::gamma_threat of this pair
   S gamma = S(0);         ///< effective gamma of this pair (its own threat term)
   S v_rep_mps = S(0);     ///< m_k = gamma min(v_rep1 + v_rep2, v_rep_max)
-  S weight = S(0);        ///< m_k / max_l m_l (0 when no pair repels)
+  S weight = S(0);        ///< (m_k / max_l m_l)^3 (0 when no pair repels)
   S beta = S(1);          ///< this pair's attraction factor
 };
 
@@ -528,8 +528,8 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 }
 
 /// The all-pairs repulsion: the joint speeds that best give every pair k
-/// its repulsion m_k s_k at its closest point, each weighted by w_k = m_k /
-/// max m (damped least squares with weights):
+/// its repulsion m_k s_k at its closest point, each weighted by w_k = (m_k /
+/// max m)^3 (damped least squares with weights):
 ///   q_dot_rep = (sum_k w_k J_k^T J_k + lambda^2 I)^-1 sum_k w_k J_k^T m_k s_k.
 /// One pair (w = 1) is the paper's J^T (J J^T + lambda^2 I)^-1 v. Returns
 /// the number of pairs with m_k > 0.
@@ -547,7 +547,10 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, const KinematicsData<S,
   int repelling = 0;
   for (int k = 0; k < data.n_pairs; ++k) {
     RepulsionPair<S>& e = data.pairs[k];
-    e.weight = e.v_rep_mps / m_max;
+    // Cubed: the most urgent pairs dominate the blend, and a pair at a
+    // tenth of the largest repulsion weighs a thousandth (docs/control-law.md).
+    const S u = e.v_rep_mps / m_max;
+    e.weight = u * u * u;
     if (!(e.weight > S(0))) continue;
     ++repelling;
     point_jacobian(kin, model.capsules[e.robot_capsule].link, e.p_robot, J);
