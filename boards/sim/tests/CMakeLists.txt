@@ -86,6 +86,17 @@ foreach(c ${campaigns})
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
   set_tests_properties(${name} PROPERTIES LABELS sim TIMEOUT 900)
 endforeach()
+# The count the several-people campaigns rest on (cycles below d_cr with
+# the robot moving towards the person) can fail: the stop baseline without
+# its supervisor is nothing but the path, and drives into config1-y's
+# forearm.
+scenario_variant(config1-y-unsupervised config1-y paper-c1-line-y "supervisor: {enabled: false}")
+add_test(NAME sim.config1-y.unsupervised_robot_approaches
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config1-y-unsupervised.yaml
+                 -DRATE=25 -DEXPECT=fail "-DARGS=--strategy;stop" -DAPPROACHING_MIN=10
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/unsupervised
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config1-y.unsupervised_robot_approaches PROPERTIES LABELS sim)
 # A campaign's command plus --replay K replays its run K: the replayed run's
 # closest approach is the one the campaign recorded for run K.
 add_test(NAME sim.campaign.replay_is_run_k

@@ -3,7 +3,9 @@
 # safe: no cycle below d_cr, no contact, and the only failed criteria are
 # those named in ALLOWED, |-separated prefixes of the failure messages), ARGS
 # (extra sim arguments, ;-separated), PERSON_POLICY (set: the run must have
-# kept a remembered person and stopped for a lost one).
+# kept a remembered person and stopped for a lost one), APPROACHING_MIN (the
+# run must count at least this many cycles below d_cr with the robot moving
+# towards the person).
 file(REMOVE_RECURSE "${OUT}")
 execute_process(COMMAND ${SIM} --scenario ${SCENARIO} --rate ${RATE} --out ${OUT} --no-plots --quiet ${ARGS}
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -61,6 +63,14 @@ if(DEFINED PERSON_POLICY)
   message(STATUS "person policy: ${remembered} cycles remembered, ${stopped} cycles stopped")
   if(NOT remembered GREATER 0 OR NOT stopped GREATER 0)
     message(FATAL_ERROR "the person policy did not act: ${json}")
+  endif()
+endif()
+if(DEFINED APPROACHING_MIN)
+  string(JSON approaching GET "${json}" steps_below_critical_robot_approaching)
+  string(JSON below GET "${json}" steps_below_critical)
+  message(STATUS "${below} cycles below d_cr, ${approaching} with the robot approaching")
+  if(approaching LESS APPROACHING_MIN)
+    message(FATAL_ERROR "expected at least ${APPROACHING_MIN} cycles below d_cr with the robot approaching: ${json}")
   endif()
 endif()
 # The laser path (--human-source laser): every scan went through the driver
