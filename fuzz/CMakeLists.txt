@@ -2,7 +2,7 @@
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "SIDESTEP_BUILD_FUZZ needs clang (use the fuzz preset)")
 endif()
-foreach(target capsule_distance control_step cell_people)
+foreach(target capsule_distance batch_distance control_step cell_people)
   add_executable(fuzz_${target} ${target}.cpp)
   target_link_libraries(fuzz_${target} PRIVATE sidestep::core)
   target_include_directories(fuzz_${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}

@@ -28,9 +28,10 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # the bench preset is for the long runs (tests/benchmark/run.sh).
     echo "=== benchmarks: build, and one short pass so they keep working"
     cmake --preset host-release -DSIDESTEP_BUILD_BENCHMARKS=ON >/dev/null
-    cmake --build --preset host-release -j "${jobs}" --target bench_core cycle_once
+    cmake --build --preset host-release -j "${jobs}" --target bench_core cycle_once distance_once
     build/host-release/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
     build/host-release/tests/benchmark/cycle_once near_human 32
+    build/host-release/tests/benchmark/distance_once min_batch near_human 1000
     cmake --preset host-release -DSIDESTEP_BUILD_BENCHMARKS=OFF >/dev/null
   fi
 done

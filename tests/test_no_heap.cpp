@@ -141,6 +141,50 @@ void cell_step_allocates_nothing() {
 TEST(NoHeap, CellStepDouble) { cell_step_allocates_nothing<double>(); }
 TEST(NoHeap, CellStepFloat) { cell_step_allocates_nothing<float>(); }
 
+/// The batch distance: pushing, clearing, every distance and the set
+/// minimum over a full 1024-obstacle set, dense enough near the arm that the
+/// packet kernel and the scalar lane path both run.
+template <typename S>
+void batch_allocates_nothing() {
+  const auto model =
+      sidestep::make_iiwa<S>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric);
+  sidestep::KinematicsData<S, 7> kin;
+  sidestep::VecN<S, 7> q;
+  q << S(0), S(0.6), S(0), S(-1.2), S(0), S(1.0), S(0);
+  sidestep::forward_kinematics(model.chain, q, kin);
+  sidestep::RobotCapsuleSet<S> robot;
+  sidestep::place_robot_capsules(model, kin, robot);
+  auto batch = std::make_unique<sidestep::ObstacleBatch<S>>();
+  auto d = std::make_unique<typename sidestep::ObstacleBatch<S>::Distances>();
+  sidestep::SetDistance<S, sidestep::kMaxRobotCapsules> out;
+  int rounds_ok = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  sidestep::hal::alloc_count_start();
+  for (int round = 0; round < 3; ++round) {
+    batch->clear();
+    bool stored = true;
+    for (int j = 0; stored; ++j) {
+      // A spiral of short capsules around the arm, 0.1 to 2 m out.
+      const S ang = S(0.37) * S(j), rad = S(0.1) + S(0.0019) * S(j);
+      const sidestep::Vec3<S> a(rad * std::cos(ang), rad * std::sin(ang), S(0.2) + S(0.001) * S(j));
+      const sidestep::Vec3<S> b = a + sidestep::Vec3<S>(S(0.05), S(0), S(0.02) * S(round));
+      if (batch->push({a, b, S(0.03)}, stored) != sidestep::DistanceStatus::ok) break;
+    }
+    bool ok = batch->size() == sidestep::kMaxBatchObstacles;
+    for (int i = 0; i < robot.size(); ++i)
+      ok = ok && sidestep::batch_distances(robot[i], *batch, *d) == sidestep::DistanceStatus::ok;
+    ok = ok && sidestep::min_distance(robot, *batch, out) == sidestep::DistanceStatus::ok && out.robot_index >= 0;
+    rounds_ok += ok ? 1 : 0;
+  }
+  const auto allocations = sidestep::hal::alloc_count_stop();
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(rounds_ok, 3);
+  EXPECT_EQ(allocations, 0);
+}
+
+TEST(NoHeap, BatchDistanceDouble) { batch_allocates_nothing<double>(); }
+TEST(NoHeap, BatchDistanceFloat) { batch_allocates_nothing<float>(); }
+
 TEST(NoHeap, FullControlStepDouble) { full_step_allocates_nothing<double>(); }
 TEST(NoHeap, FullControlStepFloat) { full_step_allocates_nothing<float>(); }
 

@@ -13,3 +13,9 @@ add_executable(cycle_once cycle_once.cpp)
 target_link_libraries(cycle_once PRIVATE sidestep::core)
 target_include_directories(cycle_once PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 sidestep_warnings(cycle_once)
+
+# One set minimum or every distance, scalar or batch, for callgrind.
+add_executable(distance_once distance_once.cpp)
+target_link_libraries(distance_once PRIVATE sidestep::core)
+target_include_directories(distance_once PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+sidestep_warnings(distance_once)

@@ -272,6 +272,88 @@ void BM_Cell_people(benchmark::State& state) {
 }
 BENCHMARK(BM_Cell_people)->Arg(1)->Arg(3)->Arg(6)->ArgName("people");
 
+// --- 4. Many obstacles: the set minimum, scalar against the batch ---------------
+
+/// The iiwa's three capsules in the work pose and `n` obstacles of a scene,
+/// as the scalar set and as the batch's structure of arrays (same capsules,
+/// same order).
+struct ManyObstacles {
+  sidestep::RobotCapsuleSet<double> robot;
+  std::unique_ptr<LargeSet> scalar = std::make_unique<LargeSet>();
+  std::unique_ptr<LargeBatch> batch = std::make_unique<LargeBatch>();
+  ManyObstacles(Scene kind, int n) {
+    robot_in_work_pose(robot);
+    scene(kind, n, *scalar);
+    to_batch(*scalar, *batch);
+  }
+};
+
+Scene scene_arg(std::int64_t k) { return k == 0 ? Scene::near_human : Scene::many_within_d0; }
+
+void distance_counters(benchmark::State& state, const sidestep::SetDistance<double, sidestep::kMaxRobotCapsules>& r,
+                       int n) {
+  state.counters["d_min_m"] = r.closest.distance;
+  state.counters["pairs"] = 3.0 * n;
+}
+
+/// min_distance over a CapsuleSet (the scalar kernel with its box test).
+/// range(0) obstacles; range(1) 0 = near_human, 1 = many_within_d0 (every
+/// obstacle within 0.15 m of the arm: the box test excludes little).
+void BM_MinDistance_scalar(benchmark::State& state) {
+  const ManyObstacles m(scene_arg(state.range(1)), static_cast<int>(state.range(0)));
+  sidestep::SetDistance<double, sidestep::kMaxRobotCapsules> r;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(sidestep::min_distance(m.robot, *m.scalar, r));
+    benchmark::DoNotOptimize(r.robot_min.data());
+  }
+  distance_counters(state, r, m.scalar->size());
+}
+BENCHMARK(BM_MinDistance_scalar)->ArgsProduct({{50, 500, 1000}, {0, 1}})->ArgNames({"", "dense"});
+
+/// The same minimum over ObstacleArrays (the packet kernel per block).
+void BM_MinDistance_batch(benchmark::State& state) {
+  const ManyObstacles m(scene_arg(state.range(1)), static_cast<int>(state.range(0)));
+  sidestep::SetDistance<double, sidestep::kMaxRobotCapsules> r;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(sidestep::min_distance(m.robot, *m.batch, r));
+    benchmark::DoNotOptimize(r.robot_min.data());
+  }
+  distance_counters(state, r, m.batch->size());
+}
+BENCHMARK(BM_MinDistance_batch)->ArgsProduct({{50, 500, 1000}, {0, 1}})->ArgNames({"", "dense"});
+
+/// Every one of the 3 x 1000 distances, no broad phase: capsule_distance
+/// pair by pair, against batch_distances.
+void BM_AllDistances_scalar(benchmark::State& state) {
+  const ManyObstacles m(Scene::near_human, 1000);
+  auto d = std::make_unique<LargeBatch::Distances>();
+  sidestep::CapsuleDistance<double> r;
+  for (auto _ : state) {
+    for (int i = 0; i < m.robot.size(); ++i) {
+      for (int j = 0; j < m.scalar->size(); ++j) {
+        (void)sidestep::capsule_distance(m.robot[i], (*m.scalar)[j], r);
+        (*d)[j] = r.distance;
+      }
+      benchmark::DoNotOptimize(d->data());
+    }
+  }
+  state.counters["pairs"] = 3000;
+}
+BENCHMARK(BM_AllDistances_scalar);
+
+void BM_AllDistances_batch(benchmark::State& state) {
+  const ManyObstacles m(Scene::near_human, 1000);
+  auto d = std::make_unique<LargeBatch::Distances>();
+  for (auto _ : state) {
+    for (int i = 0; i < m.robot.size(); ++i) {
+      benchmark::DoNotOptimize(sidestep::batch_distances(m.robot[i], *m.batch, *d));
+      benchmark::DoNotOptimize(d->data());
+    }
+  }
+  state.counters["pairs"] = 3000;
+}
+BENCHMARK(BM_AllDistances_batch);
+
 /// The same cycle assembled from the references: KDL for FK and Jacobians,
 /// FCL for every capsule pair, Eigen dynamic matrices for DLS; the paper's
 /// scalar equations are shared (they are a few flops either way).

@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "sidestep/core/batch_distance.hpp"
 #include "sidestep/core/sidestep.hpp"
 #include "support/capsule_cases.hpp"
 
@@ -20,6 +21,7 @@ using V = Eigen::Vector3d;
 inline constexpr std::uint64_t kSeed = 20261213;
 inline constexpr int kLargeCapacity = 1024;
 using LargeSet = CapsuleSet<double, kLargeCapacity>;
+using LargeBatch = ObstacleBatch<double>;  // kMaxBatchObstacles == kLargeCapacity
 
 inline Model model() {
   return make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_electric,
@@ -52,6 +54,25 @@ inline Q work_pose() {
   return q;
 }
 
+/// The robot's capsules in the work pose (and the kinematics, if asked).
+inline void robot_in_work_pose(RobotCapsuleSet<double>& robot, KinematicsData<double, 7>* kin_out = nullptr) {
+  const Model m = model();
+  KinematicsData<double, 7> kin;
+  forward_kinematics(m.chain, work_pose(), kin);
+  place_robot_capsules(m, kin, robot);
+  if (kin_out) *kin_out = kin;
+}
+
+/// The same capsules, in the same order, in the batch layout.
+template <int Cap>
+void to_batch(const CapsuleSet<double, Cap>& in, ObstacleArrays<double, Cap>& out) {
+  out.clear();
+  for (int j = 0; j < in.size(); ++j) {
+    bool stored = false;
+    if (out.push(in[j], stored) != DistanceStatus::ok || !stored) std::abort();
+  }
+}
+
 enum class Scene { near_human, all_far, many_within_d0, degenerate_parallel };
 
 /// A human standing in front of the robot, reaching towards the TCP with the
@@ -62,11 +83,9 @@ enum class Scene { near_human, all_far, many_within_d0, degenerate_parallel };
 template <int Cap>
 void scene(Scene kind, int total, CapsuleSet<double, Cap>& out) {
   out.clear();
-  const Model m = model();
   KinematicsData<double, 7> kin;
-  forward_kinematics(m.chain, work_pose(), kin);
   RobotCapsuleSet<double> robot;
-  place_robot_capsules(m, kin, robot);
+  robot_in_work_pose(robot, &kin);
   HumanSkeleton<double> pose, vel;
   const V base = kind == Scene::all_far ? V(4.0, 0, 0) : V(1.0, 0, 0);
   pose.torso_bottom = base + V(0, 0, 0.9);

@@ -56,17 +56,25 @@ def main(raw_path, cg_path, json_out, md_out):
             ratios[f"cycle {n} people / 1 person, {law}"] = ratio(f"BM_Cycle_people/people:{n}/closest_pair:{k}",
                                                                    f"BM_Cycle_people/people:1/closest_pair:{k}")
         ratios[f"cell cycle {n} people / 1 person"] = ratio(f"BM_Cell_people/people:{n}", "BM_Cell_people/people:1")
-    callgrind = {}
+    for n in (50, 500, 1000):
+        for dense in (0, 1):
+            scene = "many_within_d0" if dense else "near_human"
+            ratios[f"set minimum {n} ({scene}): scalar / batch"] = ratio(f"BM_MinDistance_scalar/{n}/dense:{dense}",
+                                                                          f"BM_MinDistance_batch/{n}/dense:{dense}")
+    ratios["all 3 x 1000 distances: scalar / batch"] = ratio("BM_AllDistances_scalar", "BM_AllDistances_batch")
+    callgrind, callgrind_distance = {}, {}
     for line in open(cg_path):
         parts = line.split()
         if len(parts) == 2:
-            callgrind[parts[0]] = int(parts[1])
+            # distance/ROUTINE/SCENE/N lines come from distance_once.
+            (callgrind_distance if parts[0].startswith("distance/") else callgrind)[parts[0]] = int(parts[1])
     ctx = raw.get("context", {})
     machine = {"host": ctx.get("host_name"), "cpus": ctx.get("num_cpus"),
                "mhz_per_cpu": ctx.get("mhz_per_cpu"), "machine": platform.machine(),
                "date": ctx.get("date"), "library_build_type": ctx.get("library_build_type")}
     result = {"machine": machine, "benchmarks": rows, "ratios": ratios,
-              "callgrind_instructions_per_cycle_32_obstacles": callgrind}
+              "callgrind_instructions_per_cycle_32_obstacles": callgrind,
+              "callgrind_instructions_distance": callgrind_distance}
     json.dump(result, open(json_out, "w"), indent=2)
 
     lines = [f"Machine: {machine['cpus']} CPUs at {machine['mhz_per_cpu']} MHz ({machine['machine']}), {machine['date']}",
@@ -80,6 +88,9 @@ def main(raw_path, cg_path, json_out, md_out):
         lines.append(f"| {k} | {'n/a' if v is None else f'{v:.2f}x'} |")
     lines += ["", "| callgrind: one cycle, 32 obstacles | instructions |", "|---|---|"]
     for k, v in callgrind.items():
+        lines.append(f"| {k} | {v} |")
+    lines += ["", "| callgrind: one set minimum or every distance, 3 robot capsules | instructions |", "|---|---|"]
+    for k, v in callgrind_distance.items():
         lines.append(f"| {k} | {v} |")
     open(md_out, "w").write("\n".join(lines) + "\n")
 

@@ -312,12 +312,20 @@ struct SetDistance {
   CapsuleDistance<S> closest{};  ///< the pair result (capsule 1 = robot)
   /// Per robot capsule: its minimum distance over all obstacles (+inf if no
   /// obstacle) and which obstacle gives it.
-  std::array<S, RobotCapacity> robot_min{};
-  std::array<int, RobotCapacity> robot_min_obstacle{};
+  std::array<S, RobotCapacity> robot_min = filled(std::numeric_limits<S>::infinity());
+  std::array<int, RobotCapacity> robot_min_obstacle = filled(-1);
   /// On error, the capsule that failed validation: exactly one of these is
   /// >= 0 (the other stays -1).
   int bad_robot_capsule = -1;
   int bad_obstacle = -1;
+
+ private:
+  template <typename T>
+  static constexpr std::array<T, RobotCapacity> filled(T v) noexcept {
+    std::array<T, RobotCapacity> a{};
+    for (T& x : a) x = v;
+    return a;
+  }
 };
 
 namespace detail {
@@ -355,15 +363,7 @@ template <typename S>
 template <typename S, int RC, int OC>
 [[nodiscard]] DistanceStatus min_distance(const CapsuleSet<S, RC>& robot, const CapsuleSet<S, OC>& obstacles,
                                           SetDistance<S, RC>& out) noexcept {
-  out.robot_index = -1;
-  out.obstacle_index = -1;
-  out.bad_robot_capsule = -1;
-  out.bad_obstacle = -1;
-  out.closest = CapsuleDistance<S>{};
-  for (int i = 0; i < RC; ++i) {
-    out.robot_min[i] = std::numeric_limits<S>::infinity();
-    out.robot_min_obstacle[i] = -1;
-  }
+  out = SetDistance<S, RC>{};
   std::array<detail::Aabb<S>, RC> robot_box;
   for (int i = 0; i < robot.size(); ++i) {
     const DistanceStatus st = validate(robot[i]);

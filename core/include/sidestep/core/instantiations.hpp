@@ -5,6 +5,7 @@
 // that its allocation traps see every line of the core).
 #pragma once
 
+#include "sidestep/core/batch_distance.hpp"
 #include "sidestep/core/control_law.hpp"
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/kinematics.hpp"
@@ -19,6 +20,12 @@
   EXTERN template DistanceStatus min_distance<S, kMaxRobotCapsules, kMaxObstacles>(                     \
       const CapsuleSet<S, kMaxRobotCapsules>&, const CapsuleSet<S, kMaxObstacles>&,                     \
       SetDistance<S, kMaxRobotCapsules>&) noexcept;                                                     \
+  EXTERN template DistanceStatus min_distance<S, kMaxRobotCapsules, kMaxBatchObstacles>(                \
+      const CapsuleSet<S, kMaxRobotCapsules>&, const ObstacleArrays<S, kMaxBatchObstacles>&,            \
+      SetDistance<S, kMaxRobotCapsules>&) noexcept;                                                     \
+  EXTERN template DistanceStatus batch_distances<S, kMaxBatchObstacles>(                                \
+      const Capsule<S>&, const ObstacleArrays<S, kMaxBatchObstacles>&,                                  \
+      ObstacleArrays<S, kMaxBatchObstacles>::Distances&) noexcept;                                      \
   EXTERN template void forward_kinematics<S, N>(const ChainModel<S, N>&, const VecN<S, N>&,             \
                                                 KinematicsData<S, N>&) noexcept;                        \
   EXTERN template StepStatus control_step<S, N, kMaxObstacles>(                                         \

@@ -1,6 +1,7 @@
 // sidestep core: everything in one include.
 #pragma once
 
+#include "sidestep/core/batch_distance.hpp"
 #include "sidestep/core/cell.hpp"
 #include "sidestep/core/control_law.hpp"
 #include "sidestep/core/geometry.hpp"
