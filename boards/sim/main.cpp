@@ -224,7 +224,7 @@ int main(int argc, char** argv) {
   bool plotted = false;
   if (!no_plots) {
     plotted = make_plots(out_dir) == 0;
-    if (!plotted) std::printf("  warning: plots not made (needs python3-matplotlib)\n");
+    if (!plotted) std::printf("  warning: plots not made (plot.py failed: its error is above)\n");
   }
   std::printf("sidestep-sim: %s %s; results in %s (trace.csv, summary.json%s)\n", s.scenario.c_str(),
               s.passed ? "PASSED" : "FAILED", out_dir.c_str(),

@@ -13,10 +13,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def column(values):
+    """A numeric column as floats; a named one (mode, supervisor) as strings."""
+    try:
+        return np.array([float(v) for v in values])
+    except ValueError:
+        return np.array(values)
+
+
 def read_csv(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) if k != "mode" else 0.0 for r in rows]) for k in rows[0]} if rows else {}
+    return {k: column([r[k] for r in rows]) for k in rows[0]} if rows else {}
 
 
 def capsule_outline(a, b, r, ax, dims, n=24):

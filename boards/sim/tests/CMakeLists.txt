@@ -183,6 +183,13 @@ set_tests_properties(sim.human_and_humans_are_refused PROPERTIES LABELS sim
                      PASS_REGULAR_EXPRESSION "both-keys.yaml: human, humans: give one of them")
 set_tests_properties(sim.too_many_humans_are_refused PROPERTIES LABELS sim
                      PASS_REGULAR_EXPRESSION "seven.yaml: humans: 7 people, the cell holds 6")
+# The main job's plots (plot.py on the trace: it broke once, silently, when
+# the trace gained a named column).
+add_test(NAME sim.config3.plots
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/plots
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_plots.cmake)
+set_tests_properties(sim.config3.plots PROPERTIES LABELS sim)
 add_test(NAME sim.config3.deterministic
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=1000
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/determinism

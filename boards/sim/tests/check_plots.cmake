@@ -1,0 +1,25 @@
+# ctest driver: the main job's plots. Runs sidestep-sim as the README's
+# first command does (plots on) and asserts that it reports the three plots
+# and that each is a PNG of some size. Inputs: SIM, SCENARIO, RATE, OUT.
+file(REMOVE_RECURSE "${OUT}")
+execute_process(COMMAND ${SIM} --scenario ${SCENARIO} --rate ${RATE} --out ${OUT}
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+message(STATUS "${out}${err}")
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "the run failed (exit ${rc})")
+endif()
+if(out MATCHES "plots not made" OR NOT out MATCHES "timeseries.png, path3d.png, path_plane.png")
+  message(FATAL_ERROR "the run did not report its plots")
+endif()
+foreach(png timeseries path3d path_plane)
+  set(f "${OUT}/${png}.png")
+  if(NOT EXISTS "${f}")
+    message(FATAL_ERROR "${png}.png missing")
+  endif()
+  file(SIZE "${f}" size)
+  file(READ "${f}" magic LIMIT 4 HEX)
+  if(NOT magic STREQUAL "89504e47" OR size LESS 10000)
+    message(FATAL_ERROR "${png}.png is not a plot: ${size} bytes, starts ${magic}")
+  endif()
+  message(STATUS "${png}.png: ${size} bytes")
+endforeach()
