@@ -31,7 +31,7 @@ enum class ParamRange : std::uint8_t { nonneg, positive, fraction };
   X(k2, 1.0, "1", nonneg, "relative-velocity damping gain")                                     \
   X(l1_m, 0.10, "m", nonneg, "full damping below this d_min (l1 < l2)")                         \
   X(l2_m, 0.47, "m", positive, "no damping above this d_min")                                   \
-  X(v_rep_max_mps, 0.8, "m/s", positive, "saturation of the repulsion speed (also below d_cr)") \
+  X(v_rep_max_mps, 1.0, "m/s", positive, "saturation of the repulsion speed (also below d_cr)") \
   X(v_rel_filter_tau_s, 0.1, "s", nonneg, "time constant of the low-pass on v_rel (0: none)")   \
   /* Reshaping (algorithm "Modified repulsion vector"): tau = v_max / (5 a_max) */              \
   X(v_max_mps, 0.5, "m/s", positive, "max EEF curvilinear speed during avoidance")              \
