@@ -14,7 +14,10 @@ cmake --preset fuzz >/dev/null
 # Only the fuzz targets (the preset would also build the boards).
 cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
 # One target per core at a time (each fuzzer is single-threaded), so the
-# run takes SECONDS x targets / cores.
+# run takes SECONDS x targets / cores; SIDESTEP_FUZZ_JOBS sets another
+# number of targets at a time (the test command's smoke run takes one more
+# than the cores, so nine targets take three rounds: 45 s at 15 s each,
+# with about a third fewer executions per target than one per core).
 run_one() {
   local target=$1
   local work=build/fuzz-corpus/${target}
@@ -24,7 +27,7 @@ run_one() {
     -artifact_prefix=build/fuzz/${target}- \
     "$work" "fuzz/corpus/${target}" >"$log" 2>&1
 }
-jobs=$(nproc)
+jobs=${SIDESTEP_FUZZ_JOBS:-$(nproc)}
 failed=0
 for ((i = 0; i < ${#targets[@]}; i += jobs)); do
   batch=("${targets[@]:i:jobs}")

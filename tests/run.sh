@@ -37,5 +37,5 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
 done
 
 echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-15} s per target)"
-bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-15}"
+SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 1))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-15}"
 echo "sidestep: all test presets and fuzz smoke runs passed"
