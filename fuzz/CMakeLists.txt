@@ -50,5 +50,17 @@ function(sidestep_fuzz_driver target library)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   sidestep_warnings(fuzz_${target})
 endfunction()
+# CAN: candump log lines, the log reader and the CANopen decoder; their
+# sources are compiled into the target, instrumented.
+add_executable(fuzz_can_frames can_frames.cpp
+  ${PROJECT_SOURCE_DIR}/hal/src/can_bus.cpp
+  ${PROJECT_SOURCE_DIR}/hal/src/can_log.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/canopen/src/canopen.cpp)
+target_include_directories(fuzz_can_frames PRIVATE ${PROJECT_SOURCE_DIR}/hal/include
+                                                   ${PROJECT_SOURCE_DIR}/drivers/canopen/include)
+target_compile_options(fuzz_can_frames PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_can_frames PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_can_frames)
 sidestep_fuzz_driver(fri_monitoring sidestep::kuka_fri)  # the FRI monitoring-message decoder
 sidestep_fuzz_driver(kst_reply sidestep::kuka_kst)       # the KST reply parser and line grammar

@@ -70,6 +70,36 @@ sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::y
 # header-only and architecture-independent: the host copy serves cross builds.
 find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
+sidestep_test(test_can_bus SOURCES test_can_bus.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
+sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
+# The same SocketCAN tests on a real kernel CAN stack, in a qemu VM booted
+# from Debian's kernel (tests/vm/socketcan_vm.sh; the kernel is unpacked by
+# tests/deps.sh's sidestep_vm_kernel). A static binary: the VM's initramfs
+# has no libraries for it. Host builds with SIDESTEP_VM_TESTS=ON only
+# (tests/run.sh turns it on in host-release).
+option(SIDESTEP_VM_TESTS "Run the SocketCAN tests inside a qemu VM with a real kernel CAN stack" OFF)
+if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
+  add_executable(test_socketcan_vm test_socketcan.cpp)
+  # The allocation counter through the linker's --wrap: a static glibc's
+  # malloc cannot be replaced.
+  add_library(sidestep_alloc_counter_wrap STATIC ${PROJECT_SOURCE_DIR}/hal/src/alloc_counter.cpp)
+  target_include_directories(sidestep_alloc_counter_wrap PUBLIC ${PROJECT_SOURCE_DIR}/hal/include)
+  target_compile_definitions(sidestep_alloc_counter_wrap PRIVATE SIDESTEP_ALLOC_WRAP)
+  target_compile_options(sidestep_alloc_counter_wrap PRIVATE -Wno-mismatched-new-delete)
+  target_link_options(sidestep_alloc_counter_wrap INTERFACE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
+  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep_alloc_counter_wrap GTest::gtest_main)
+  target_link_options(test_socketcan_vm PRIVATE -static)
+  target_include_directories(test_socketcan_vm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  sidestep_warnings(test_socketcan_vm)
+  set(SIDESTEP_VM_KERNEL_DIR "${PROJECT_SOURCE_DIR}/build/deps/vm-kernel" CACHE PATH
+      "Debian's linux-image-amd64, unpacked (tests/deps.sh: sidestep_vm_kernel)")
+  add_test(NAME hal.socketcan_vm
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/socketcan_vm.sh $<TARGET_FILE:test_socketcan_vm>
+                   ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-socketcan)
+  set_tests_properties(hal.socketcan_vm PROPERTIES LABELS hal TIMEOUT 300)
+endif()
+sidestep_test(test_canopen SOURCES test_canopen.cpp
+              LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)

@@ -18,6 +18,8 @@ SIDESTEP_DEBS=(
   protobuf-compiler python3-protobuf # FRI: the independent protobuf cross-check (test only)
   rt-tests                           # cyclictest, the timing baseline
   libbenchmark-dev valgrind python3  # benchmarks and instruction counts
+  qemu-system-x86 busybox-static     # the SocketCAN tests in a VM with a real kernel CAN stack
+  can-utils cpio iproute2            # ... cansend / candump as its peer, the initramfs, ip link add type vcan
 )
 
 sidestep_install_deps() {
@@ -75,4 +77,39 @@ sidestep_arm64_overlay() {
   for deb in "${tmp}"/*.deb; do dpkg-deb -x "${deb}" "${root}"; done
   rm -rf "${tmp}"
   echo "${SIDESTEP_ARM64_OVERLAY_DEBS[*]}" > "${root}/.complete"
+}
+
+# Debian's kernel for the SocketCAN VM test (tests/vm/socketcan_vm.sh):
+# linux-image-amd64's current image package, downloaded and unpacked into
+# build/deps/vm-kernel (vmlinuz and its CAN modules). Does nothing when it
+# is there.
+sidestep_vm_kernel() {
+  local root
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/build/deps/vm-kernel"
+  if [ -f "${root}/.complete" ]; then
+    return 0
+  fi
+  local pkg
+  pkg="$(apt-cache depends linux-image-amd64 2>/dev/null | sed -n 's/^ *Depends: \(linux-image-[0-9].*\)$/\1/p' | head -n 1)"
+  if [ -z "${pkg}" ]; then
+    local sudo=""
+    if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+    $sudo apt-get update -qq
+    pkg="$(apt-cache depends linux-image-amd64 | sed -n 's/^ *Depends: \(linux-image-[0-9].*\)$/\1/p' | head -n 1)"
+  fi
+  echo "sidestep: unpacking ${pkg} (the SocketCAN VM test's kernel) into ${root}"
+  local tmp
+  tmp="$(mktemp -d)"
+  chmod 0755 "${tmp}"
+  (cd "${tmp}" && apt-get download -qq -o APT::Sandbox::User=root "${pkg}")
+  rm -rf "${root}"
+  mkdir -p "${root}"
+  dpkg-deb -x "${tmp}"/*.deb "${tmp}/x"
+  cp "${tmp}"/x/boot/vmlinuz-* "${root}/vmlinuz"
+  local m
+  for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko drivers/net/can/vcan.ko; do
+    cp "$(ls "${tmp}"/x/lib/modules/*/kernel/"${m}"* | head -n 1)" "${root}/"
+  done
+  echo "${pkg}" > "${root}/.complete"
+  rm -rf "${tmp}"
 }

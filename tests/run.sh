@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test suite: installs the Debian packages it needs, then configures,
 # builds and runs ctest for the host presets (debug with ASan + UBSan, and
-# release) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
+# release, which also boots a qemu VM to run the SocketCAN tests on a real
+# kernel CAN stack) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
 # qemu-user), checks the format and runs clang-tidy on the C++ files changed
 # since the style was adopted (tests/lint.sh), then runs each fuzz target
 # for 15 s (SIDESTEP_FUZZ_SECONDS; the long runs are `bash fuzz/run.sh 3600`).
@@ -11,13 +12,17 @@ cd "$(dirname "$0")/.."
 source tests/deps.sh
 sidestep_install_deps
 sidestep_arm64_overlay
+sidestep_vm_kernel
 
 jobs=$(nproc)
 # host-debug: ASan + UBSan. host-release: -O3. x86_64-ipc: x86-64-v2 with
 # static libstdc++. aarch64: cross-built, tests under qemu-user.
 for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: configure and build"
-  cmake --preset "${preset}" >/dev/null
+  extra=()
+  # host-release also runs the SocketCAN tests in a qemu VM (tests/vm/).
+  if [ "${preset}" = host-release ]; then extra=(-DSIDESTEP_VM_TESTS=ON); fi
+  cmake --preset "${preset}" "${extra[@]}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}"
   echo "=== ${preset}: ctest"
   ctest --preset "${preset}" -j "${jobs}"

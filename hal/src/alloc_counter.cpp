@@ -60,6 +60,8 @@ void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
+// The C library's and the sanitizer's own names: reserved identifiers by design.
+// NOLINTBEGIN(bugprone-reserved-identifier)
 #ifdef SIDESTEP_ASAN
 // The sanitizer runtime's hook API (<sanitizer/allocator_interface.h>, which
 // gcc does not ship).
@@ -70,6 +72,27 @@ void malloc_hook(const volatile void*, std::size_t) { note(); }
 void free_hook(const volatile void*) {}
 const int g_installed = __sanitizer_install_malloc_and_free_hooks(malloc_hook, free_hook);
 }  // namespace
+#elif defined(SIDESTEP_ALLOC_WRAP)
+// A static binary (the SocketCAN VM test): glibc's malloc.o cannot be
+// replaced there, so the linker redirects every call instead
+// (-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc).
+extern "C" {
+void* __real_malloc(std::size_t);
+void* __real_calloc(std::size_t, std::size_t);
+void* __real_realloc(void*, std::size_t);
+void* __wrap_malloc(std::size_t n) {
+  note();
+  return __real_malloc(n);
+}
+void* __wrap_calloc(std::size_t n, std::size_t m) {
+  note();
+  return __real_calloc(n, m);
+}
+void* __wrap_realloc(void* p, std::size_t n) {
+  note();
+  return __real_realloc(p, n);
+}
+}
 #else
 extern "C" {
 void* __libc_malloc(std::size_t);
@@ -89,3 +112,4 @@ void* realloc(void* p, std::size_t n) {
 }
 }
 #endif
+// NOLINTEND(bugprone-reserved-identifier)
