@@ -62,5 +62,13 @@ target_compile_options(fuzz_can_frames PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 target_link_options(fuzz_can_frames PRIVATE -fsanitize=fuzzer,address,undefined)
 sidestep_warnings(fuzz_can_frames)
+# Xsens Xbus: the deframer and the message parsers (driver sources instrumented).
+add_executable(fuzz_xbus xbus.cpp ${PROJECT_SOURCE_DIR}/drivers/xsens_xbus/src/xbus.cpp)
+target_include_directories(fuzz_xbus PRIVATE ${PROJECT_SOURCE_DIR}/drivers/xsens_xbus/include
+                                             ${PROJECT_SOURCE_DIR}/hal/include)
+target_compile_options(fuzz_xbus PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_xbus PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_xbus)
 sidestep_fuzz_driver(fri_monitoring sidestep::kuka_fri)  # the FRI monitoring-message decoder
 sidestep_fuzz_driver(kst_reply sidestep::kuka_kst)       # the KST reply parser and line grammar

@@ -100,6 +100,10 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
 endif()
 sidestep_test(test_canopen SOURCES test_canopen.cpp
               LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_xsens_recordings SOURCES test_xsens_recordings.cpp
+              LIBS sidestep::xsens_xbus nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_xsens_session SOURCES test_xsens_session.cpp
+              LIBS sidestep::xsens_xbus_emulator sidestep::alloc_counter util LABEL drivers)
 sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
