@@ -30,7 +30,11 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE NO_CMAKE_FIND_ROOT_PATH)
 add_subdirectory(core)
 add_subdirectory(hal)
 add_subdirectory(drivers)
-add_subdirectory(boards/timing)
+# The timing tool measures the optimised builds; its test does not run
+# under the sanitizers, so the sanitizer build leaves it out.
+if(NOT SIDESTEP_SANITIZE)
+  add_subdirectory(boards/timing)
+endif()
 add_subdirectory(boards/tools)
 add_subdirectory(boards/common)
 add_subdirectory(boards/sim)  # on a cross build: only the scan scene renderer

@@ -69,6 +69,13 @@ sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::y
 # hal, the SICK TiM driver and the perception pipeline. nlohmann-json is
 # header-only and architecture-independent: the host copy serves cross builds.
 find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+# The device tests (hal's seams, every driver, the commissioning tools).
+# The x86_64-ipc preset leaves them out: they run natively twice on the
+# same instruction set (host-debug with ASan + UBSan, host-release) and
+# cross-built on aarch64; the shipped build runs the core's and the boards'
+# tests and the timing check.
+option(SIDESTEP_DEVICE_TESTS "Build the hal, driver and tool tests" ON)
+if(SIDESTEP_DEVICE_TESTS)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
 sidestep_test(test_can_bus SOURCES test_can_bus.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
@@ -116,6 +123,11 @@ list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " tool_emulator)
 target_compile_definitions(test_scan_tool PRIVATE
   SIDESTEP_SCAN_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-scan>")
 add_dependencies(test_scan_tool sidestep-scan)
+sidestep_test(test_imu_tool SOURCES test_imu_tool.cpp
+              LIBS sidestep::xsens_xbus_emulator nlohmann_json::nlohmann_json util LABEL drivers)
+target_compile_definitions(test_imu_tool PRIVATE
+  SIDESTEP_IMU_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-imu>")
+add_dependencies(test_imu_tool sidestep-imu)
 sidestep_test(test_fri_codec SOURCES test_fri_codec.cpp LIBS sidestep::kuka_fri nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_fri_link SOURCES test_fri_link.cpp LIBS sidestep::kuka_fri_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 # Real-clock timing at 1 kHz: meaningful natively, not under qemu-user's
@@ -145,6 +157,7 @@ endif()
 sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
 sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
+endif()
 sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the

@@ -262,26 +262,28 @@ TEST(CandumpLine, ParsesCanUtilsLines) {
     std::string_view line;
     CanLogError error;
   };
-  for (const Bad& b : {Bad{"", CanLogError::no_timestamp},
-                       Bad{"1.000000 can0 123#", CanLogError::no_timestamp},
-                       Bad{"(12345678901.000000) can0 123#", CanLogError::bad_timestamp},
-                       Bad{"(1.000000)can0 123#", CanLogError::bad_timestamp},
-                       Bad{"(1.000000) 0123456789abcdefg 123#", CanLogError::no_interface},
-                       Bad{"(1.000000) can0", CanLogError::no_interface},
-                       Bad{std::string_view("(1.000000) ca\0n0 123#", 21), CanLogError::no_interface},
-                       Bad{"(1.000000) can\t0 123#", CanLogError::no_interface},
-                       Bad{"(1.000000) can0 12#00", CanLogError::bad_id},
-                       Bad{"(1.000000) can0 800#00", CanLogError::bad_id},
-                       Bad{"(1.000000) can0 7FFFFFFF#00", CanLogError::bad_id},
-                       Bad{"(1.000000) can0 123:00", CanLogError::bad_separator},
-                       Bad{"(1.000000) can0 123#0", CanLogError::bad_data},
-                       Bad{"(1.000000) can0 123#0g", CanLogError::bad_data},
-                       Bad{"(1.000000) can0 123#00 T", CanLogError::bad_data},
-                       Bad{"(1.000000) can0 123#001122334455667788", CanLogError::too_long},
-                       Bad{"(1.000000) can0 123##0001122334455667788", CanLogError::too_long},  // 9: no FD length
-                       Bad{"(1.000000) can0 123##", CanLogError::bad_flags},
-                       Bad{"(1.000000) can0 123#R9", CanLogError::bad_dlc},
-                       Bad{"(1.000000) can0 20000040#00", CanLogError::bad_data}}) {
+  for (const Bad& b :
+       {Bad{"", CanLogError::no_timestamp},
+        Bad{"1.000000 can0 123#", CanLogError::no_timestamp},
+        Bad{"(12345678901.000000) can0 123#", CanLogError::bad_timestamp},
+        Bad{"(9436509052.249713) can0 123#", CanLogError::bad_timestamp},  // ns overflow (found by the fuzzer)
+        Bad{"(1.000000)can0 123#", CanLogError::bad_timestamp},
+        Bad{"(1.000000) 0123456789abcdefg 123#", CanLogError::no_interface},
+        Bad{"(1.000000) can0", CanLogError::no_interface},
+        Bad{std::string_view("(1.000000) ca\0n0 123#", 21), CanLogError::no_interface},
+        Bad{"(1.000000) can\t0 123#", CanLogError::no_interface},
+        Bad{"(1.000000) can0 12#00", CanLogError::bad_id},
+        Bad{"(1.000000) can0 800#00", CanLogError::bad_id},
+        Bad{"(1.000000) can0 7FFFFFFF#00", CanLogError::bad_id},
+        Bad{"(1.000000) can0 123:00", CanLogError::bad_separator},
+        Bad{"(1.000000) can0 123#0", CanLogError::bad_data},
+        Bad{"(1.000000) can0 123#0g", CanLogError::bad_data},
+        Bad{"(1.000000) can0 123#00 T", CanLogError::bad_data},
+        Bad{"(1.000000) can0 123#001122334455667788", CanLogError::too_long},
+        Bad{"(1.000000) can0 123##0001122334455667788", CanLogError::too_long},  // 9: no FD length
+        Bad{"(1.000000) can0 123##", CanLogError::bad_flags},
+        Bad{"(1.000000) can0 123#R9", CanLogError::bad_dlc},
+        Bad{"(1.000000) can0 20000040#00", CanLogError::bad_data}}) {
     EXPECT_EQ(parse_candump_line(b.line, rec), b.error) << b.line;
   }
 }

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "support/tool_run.hpp"
 #include "emulator.hpp"
 #include "scan_scene.hpp"
 
@@ -23,32 +24,8 @@ using namespace sidestep::sim;
 
 namespace {
 
-struct ToolRun {
-  int status = -1;
-  std::vector<std::string> lines;
-  std::string err;
-};
-
-ToolRun run_tool(const std::string& args) {
-  const std::string errfile = ::testing::TempDir() + "scan-tool-" + std::to_string(::getpid()) + ".err";
-  const std::string cmd = std::string(SIDESTEP_SCAN_TOOL) + " " + args + " 2>" + errfile;
-  ToolRun r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::string out;
-  char buf[65536];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int st = ::pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::istringstream is(out);
-  std::string line;
-  while (std::getline(is, line)) r.lines.push_back(line);
-  std::ifstream e(errfile);
-  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
-  ::unlink(errfile.c_str());
-  return r;
-}
+using sidestep::test::ToolRun;
+ToolRun run_tool(const std::string& args) { return sidestep::test::run_tool(SIDESTEP_SCAN_TOOL, args); }
 
 const std::vector<Scan>& recorded() {
   static const std::vector<Scan> s =

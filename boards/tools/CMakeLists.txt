@@ -20,3 +20,10 @@ target_link_libraries(sidestep-robot PRIVATE sidestep::kuka_kst_emulator sideste
 sidestep_warnings(sidestep-robot)
 sidestep_sanitize(sidestep-robot)
 install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth).
+add_executable(sidestep-imu sidestep_imu.cpp)
+target_link_libraries(sidestep-imu PRIVATE sidestep::xsens_xbus CLI11::CLI11 nlohmann_json::nlohmann_json)
+sidestep_warnings(sidestep-imu)
+sidestep_sanitize(sidestep-imu)
+install(TARGETS sidestep-imu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -61,10 +61,12 @@ CanLogError parse_candump_line(std::string_view line, CanLogRecord& out) noexcep
   std::int64_t seconds = 0;
   std::size_t digits = 0;
   for (; i < line.size() && line[i] >= '0' && line[i] <= '9'; ++i, ++digits) {
-    if (digits == 10) return CanLogError::bad_timestamp;  // past 9'999'999'999 s the ns overflow
+    if (digits == 10) return CanLogError::bad_timestamp;
     seconds = seconds * 10 + (line[i] - '0');
   }
   if (digits == 0 || i >= line.size() || line[i] != '.') return CanLogError::bad_timestamp;
+  // Nanoseconds since the epoch must fit an int64: up to the year 2262.
+  if (seconds > 9'223'372'035) return CanLogError::bad_timestamp;
   ++i;
   std::int64_t micros = 0;
   for (std::size_t k = 0; k < 6; ++k, ++i) {
@@ -148,7 +150,7 @@ CanLogError parse_candump_line(std::string_view line, CanLogRecord& out) noexcep
 
 std::size_t format_candump_line(const CanLogRecord& rec, std::span<char> out) noexcept {
   const CanFrame& f = rec.frame;
-  if (!valid_can_frame(f) || f.t_ns < 0) return 0;
+  if (!valid_can_frame(f) || f.t_ns < 0 || f.t_ns / 1'000'000'000 > 9'223'372'035) return 0;  // what the parser reads
   const std::size_t name_size = ::strnlen(rec.interface_name.data(), rec.interface_name.size());
   if (name_size == 0 || name_size > kCanLogInterfaceMax) return 0;
   std::array<char, kCanLogLineMax> b{};

@@ -25,7 +25,7 @@ namespace sidestep::hal {
 enum class CanLogError : std::uint8_t {
   ok,
   no_timestamp,   ///< no `(seconds.micro)` at the start
-  bad_timestamp,  ///< not digits, or the fraction is not six digits
+  bad_timestamp,  ///< not digits, the fraction not six digits, or past 9223372035 s (ns overflow int64)
   no_interface,   ///< missing, longer than 15 characters, or not printable ASCII
   bad_id,         ///< not 3 or 8 hex digits, or the value does not fit
   bad_separator,  ///< no `#` after the identifier
