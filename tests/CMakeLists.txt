@@ -40,6 +40,12 @@ function(sidestep_test name)
                        PROPERTIES LABELS ${T_LABEL} RUN_SERIAL ${serial})
 endfunction()
 
+# The core's unit tests and oracles. The x86_64-ipc preset (the shipped
+# build) leaves them out: they run in host-debug (ASan + UBSan),
+# host-release and aarch64; it keeps the closed loop, the no-heap check
+# and the board loader.
+option(SIDESTEP_UNIT_TESTS "Build the core's unit tests and oracles" ON)
+if(SIDESTEP_UNIT_TESTS)
 if(fcl_FOUND)
   sidestep_test(test_capsule_distance SOURCES test_capsule_distance.cpp LIBS fcl)
 else()
@@ -57,8 +63,9 @@ sidestep_test(test_control_law SOURCES test_control_law.cpp)
 sidestep_test(test_cell SOURCES test_cell.cpp)
 sidestep_test(test_repulsion_shaping SOURCES test_repulsion_shaping.cpp)
 sidestep_test(test_supervisor SOURCES test_supervisor.cpp)
-sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 sidestep_test(test_path_human SOURCES test_path_human.cpp)
+endif()
+sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 # Not in the sanitizer build: the heap is a property of the code, checked in
 # the three optimised builds; under ASan it was the slowest file to compile.
 if(NOT SIDESTEP_SANITIZE)
@@ -158,7 +165,9 @@ sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_em
 sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
 endif()
-sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
+if(SIDESTEP_UNIT_TESTS)
+  sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
+endif()
 
 # find_package(sidestep) -> sidestep::core, from an install tree. Not in the
 # sanitizer build: its static library needs the sanitizer runtime, which an

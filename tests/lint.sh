@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Format and static checks on the C++ files a change touches: every C++
 # file added or changed since the base, plus untracked ones, must be
-# clang-format clean (.clang-format); those that are in
+# clang-format clean (.clang-format); those outside tests/ that are in
 # build/host-release/compile_commands.json must pass clang-tidy
 # (.clang-tidy, warnings are errors). The base is
 # SIDESTEP_LINT_BASE if set, else the newest commit older than 4 hours
@@ -42,6 +42,10 @@ done
 
 tidy=()
 for f in "${files[@]}"; do
+  # clang-tidy on the product code (core, hal, drivers, boards, fuzz): the
+  # tests are format-checked only (their clang-tidy runs cost a minute of
+  # the CI budget and checked test scaffolding).
+  case "$f" in tests/*) continue ;; esac
   case "$f" in *.cpp) [ -f "$db" ] && grep -q "\"file\": \"$(pwd)/$f\"" "$db" && tidy+=("$f") ;; esac
 done
 echo "lint: clang-tidy on ${#tidy[@]} translation unit(s)"

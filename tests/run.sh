@@ -5,7 +5,7 @@
 # kernel CAN stack) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
 # qemu-user), checks the format and runs clang-tidy on the C++ files changed
 # since the style was adopted (tests/lint.sh), then runs each fuzz target
-# for 12 s, four at a time (SIDESTEP_FUZZ_SECONDS, SIDESTEP_FUZZ_JOBS; the
+# for 10 s, four at a time (SIDESTEP_FUZZ_SECONDS, SIDESTEP_FUZZ_JOBS; the
 # long runs are `bash fuzz/run.sh 3600`).
 # Exit status is non-zero if anything fails.
 set -euo pipefail
@@ -21,16 +21,18 @@ jobs=$(nproc)
 for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: configure and build"
   # What each preset adds or leaves out, to stay within the CI budget:
-  # host-debug leaves out the numbered examples (the three other presets
-  # build and run them; the core under them is tested here with ASan);
   # host-release also runs the SocketCAN tests in a qemu VM (tests/vm/);
-  # x86_64-ipc, the shipped build, leaves out the device tests (hal,
-  # drivers, tools: run natively here twice and cross-built on aarch64).
+  # the numbered examples are built and run in host-release and
+  # x86_64-ipc; x86_64-ipc, the shipped build, runs the closed loop, the
+  # no-heap check, the board loader and the examples, and leaves the core's
+  # unit tests and the device tests (hal, drivers, tools) to host-debug
+  # (ASan + UBSan), host-release and aarch64 (cross-built, under qemu-user).
   extra=()
   case "${preset}" in
     host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
     host-release) extra=(-DSIDESTEP_VM_TESTS=ON) ;;
-    x86_64-ipc) extra=(-DSIDESTEP_DEVICE_TESTS=OFF) ;;
+    x86_64-ipc) extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF) ;;
+    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}"
@@ -51,6 +53,6 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   fi
 done
 
-echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-12} s per target)"
-SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 2))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-12}"
+echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-10} s per target)"
+SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 2))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-10}"
 echo "sidestep: all test presets and fuzz smoke runs passed"
