@@ -64,6 +64,7 @@ sidestep_test(test_cell SOURCES test_cell.cpp)
 sidestep_test(test_repulsion_shaping SOURCES test_repulsion_shaping.cpp)
 sidestep_test(test_supervisor SOURCES test_supervisor.cpp)
 sidestep_test(test_path_human SOURCES test_path_human.cpp)
+sidestep_test(test_body_estimate SOURCES test_body_estimate.cpp)
 endif()
 sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 # Not in the sanitizer build: the heap is a property of the code, checked in

@@ -185,6 +185,41 @@ void batch_allocates_nothing() {
 TEST(NoHeap, BatchDistanceDouble) { batch_allocates_nothing<double>(); }
 TEST(NoHeap, BatchDistanceFloat) { batch_allocates_nothing<float>(); }
 
+/// The body estimate: samples, a calibration, and estimates with every
+/// segment measured, then with stale sensors and a stale base.
+template <typename S>
+void body_estimate_allocates_nothing() {
+  auto est = std::make_unique<sidestep::BodyEstimator<S>>();
+  sidestep::BodyEstimate<S> e;
+  sidestep::CapsuleSet<S, sidestep::kMaxObstacles> set;
+  const std::int64_t ms = 1'000'000;
+  int valid = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  sidestep::hal::alloc_count_start();
+  for (int k = 0; k < 50; ++k) {
+    const std::int64_t t = k * 10 * ms;
+    const sidestep::Quat<S> q(
+        Eigen::AngleAxis<S>(S(0.01) * S(k), sidestep::Vec3<S>(S(0.3), S(0.5), S(0.8)).normalized()));
+    for (int i = 0; i < sidestep::kBodyImus; ++i) {
+      if (k < 30 || i != int(sidestep::ImuSite::right_forearm)) (void)est->imu(sidestep::ImuSite(i), q, t);
+    }
+    if (k < 30) (void)est->base(sidestep::Vec2<S>(S(1), S(0.01) * S(k)), sidestep::Vec2<S>(S(0.5), S(0)), S(0.05), t);
+    if (k == 2) (void)est->calibrate(S(0.3), t);
+    est->estimate(t + 2 * ms, e);
+    set.clear();
+    valid += sidestep::append_body_estimate(e, 1, set) ? 1 : 0;
+  }
+  const auto allocations = sidestep::hal::alloc_count_stop();
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(valid, 50);
+  EXPECT_FALSE(e.base_fresh);
+  EXPECT_EQ(e.state[int(sidestep::HumanPart::right_forearm)], sidestep::SegmentState::conservative);
+  EXPECT_EQ(allocations, 0);
+}
+
+TEST(NoHeap, BodyEstimateDouble) { body_estimate_allocates_nothing<double>(); }
+TEST(NoHeap, BodyEstimateFloat) { body_estimate_allocates_nothing<float>(); }
+
 TEST(NoHeap, FullControlStepDouble) { full_step_allocates_nothing<double>(); }
 TEST(NoHeap, FullControlStepFloat) { full_step_allocates_nothing<float>(); }
 
