@@ -70,5 +70,18 @@ target_compile_options(fuzz_xbus PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 target_link_options(fuzz_xbus PRIVATE -fsanitize=fuzzer,address,undefined)
 sidestep_warnings(fuzz_xbus)
+# Technaid Tech-IMU: the codec and the session on a loopback bus (driver
+# and loopback sources instrumented).
+add_executable(fuzz_technaid technaid.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/technaid_can/src/techimu.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/technaid_can/src/session.cpp
+  ${PROJECT_SOURCE_DIR}/hal/src/can_bus.cpp)
+target_include_directories(fuzz_technaid PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                 ${PROJECT_SOURCE_DIR}/drivers/technaid_can/include
+                                                 ${PROJECT_SOURCE_DIR}/hal/include)
+target_compile_options(fuzz_technaid PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_technaid PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_technaid)
 sidestep_fuzz_driver(fri_monitoring sidestep::kuka_fri)  # the FRI monitoring-message decoder
 sidestep_fuzz_driver(kst_reply sidestep::kuka_kst)       # the KST reply parser and line grammar

@@ -16,6 +16,7 @@ class Input {
   Input(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
 
   std::uint8_t byte() { return pos_ < size_ ? data_[pos_++] : 0; }
+  [[nodiscard]] bool empty() const { return pos_ >= size_; }
 
   double raw_double() {
     std::uint64_t bits = 0;

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 source tests/deps.sh
 sidestep_install_deps
-targets=(capsule_distance batch_distance control_step cell_people cola_a_deframer cola_b_deframer lmdscandata fri_monitoring kst_reply can_frames xbus)
+targets=(capsule_distance batch_distance control_step cell_people cola_a_deframer cola_b_deframer lmdscandata fri_monitoring kst_reply can_frames xbus technaid)
 cmake --preset fuzz >/dev/null
 # Only the fuzz targets (the preset would also build the boards).
 cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"

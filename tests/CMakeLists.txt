@@ -86,7 +86,8 @@ option(SIDESTEP_DEVICE_TESTS "Build the hal, driver and tool tests" ON)
 if(SIDESTEP_DEVICE_TESTS)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
 sidestep_test(test_can_bus SOURCES test_can_bus.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
-sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
+sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sidestep::technaid_can_emulator
+              nlohmann_json::nlohmann_json sidestep::alloc_counter LABEL hal)
 # The same SocketCAN tests on a real kernel CAN stack, in a qemu VM booted
 # from Debian's kernel (tests/vm/socketcan_vm.sh; the kernel is unpacked by
 # tests/deps.sh's sidestep_vm_kernel). A static binary: the VM's initramfs
@@ -102,7 +103,15 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
   target_compile_definitions(sidestep_alloc_counter_wrap PRIVATE SIDESTEP_ALLOC_WRAP)
   target_compile_options(sidestep_alloc_counter_wrap PRIVATE -Wno-mismatched-new-delete)
   target_link_options(sidestep_alloc_counter_wrap INTERFACE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
-  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep_alloc_counter_wrap GTest::gtest_main)
+  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep::technaid_can_emulator sidestep_alloc_counter_wrap
+                                                  nlohmann_json::nlohmann_json GTest::gtest_main)
+  # The commissioning tool, static, for the VM's PATH.
+  find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+  add_executable(sidestep-imu-vm ${PROJECT_SOURCE_DIR}/boards/tools/sidestep_imu.cpp)
+  target_link_libraries(sidestep-imu-vm PRIVATE sidestep::xsens_xbus sidestep::technaid_can CLI11::CLI11
+                                                nlohmann_json::nlohmann_json)
+  target_link_options(sidestep-imu-vm PRIVATE -static)
+  sidestep_warnings(sidestep-imu-vm)
   target_link_options(test_socketcan_vm PRIVATE -static)
   target_include_directories(test_socketcan_vm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   sidestep_warnings(test_socketcan_vm)
@@ -110,7 +119,7 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
       "Debian's linux-image-amd64, unpacked (tests/deps.sh: sidestep_vm_kernel)")
   add_test(NAME hal.socketcan_vm
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/socketcan_vm.sh $<TARGET_FILE:test_socketcan_vm>
-                   ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-socketcan)
+                   ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-socketcan $<TARGET_FILE:sidestep-imu-vm>)
   set_tests_properties(hal.socketcan_vm PROPERTIES LABELS hal TIMEOUT 300)
 endif()
 sidestep_test(test_canopen SOURCES test_canopen.cpp
@@ -119,6 +128,8 @@ sidestep_test(test_xsens_recordings SOURCES test_xsens_recordings.cpp
               LIBS sidestep::xsens_xbus nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_xsens_session SOURCES test_xsens_session.cpp
               LIBS sidestep::xsens_xbus_emulator sidestep::alloc_counter util LABEL drivers)
+sidestep_test(test_technaid_can SOURCES test_technaid_can.cpp
+              LIBS sidestep::technaid_can_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)

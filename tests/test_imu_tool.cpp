@@ -109,8 +109,30 @@ TEST(ImuTool, TextLines) {
 
 TEST(ImuTool, ClearExits) {
   EXPECT_EQ(run_tool("/dev/nonexistent-imu --count 1").status, 2);
-  EXPECT_EQ(run_tool("--count 1").status != 0, true);            // no port: usage
-  EXPECT_EQ(run_tool("/dev/null --device technaid").status, 1);  // not implemented yet, said so
+  EXPECT_EQ(run_tool("--count 1").status != 0, true);  // no port: usage
+  {
+    const ToolRun r = run_tool("/dev/null --device technaid");  // a CAN device on a serial port
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("can:IFACE"), std::string::npos) << r.err;
+  }
+  {
+    const ToolRun r = run_tool("/dev/null --device liberty");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("not implemented yet"), std::string::npos) << r.err;
+  }
+  {
+    const ToolRun r = run_tool("can:vcan0 --device technaid --nid 1,17");  // 1 replies on 17
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("id_collision"), std::string::npos) << r.err;
+  }
+  {
+    // No such interface (or, on this workstation's kernel, no SocketCAN at
+    // all): a clear error and exit 2. The tool's streaming run is in the
+    // SocketCAN VM test (test_socketcan.cpp).
+    const ToolRun r = run_tool("can:sidestep-none0 --device technaid --nid 1");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("cannot open can:sidestep-none0"), std::string::npos) << r.err;
+  }
   {
     EmulatorConfig cfg;
     cfg.reject_output_configuration = true;

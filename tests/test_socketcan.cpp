@@ -10,6 +10,7 @@
 // Outside the VM (no AF_CAN, or no vcan0) these tests skip with the reason;
 // the one that runs everywhere checks that opening is an error value.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <linux/can.h>
 #include <net/if.h>
 #include <signal.h>
@@ -18,13 +19,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <cstring>
+#include <memory>
 #include <cstdlib>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "sidestep/hal/alloc_counter.hpp"
+#include "technaid_can/emulator/emulator.hpp"
 #include "sidestep/hal/can_bus.hpp"
 #include "sidestep/hal/can_log.hpp"
 #include "support/can_frames.hpp"
@@ -120,6 +125,46 @@ bool on_path(const char* tool) {
   }
   return false;
 }
+
+/// candump -L on vcan0 as a witness: started, and listening once a marker
+/// frame `writer` sends shows up in its output; `text` is what it printed
+/// since (late markers included).
+class Candump {
+ public:
+  explicit Candump(CanBus& writer) {
+    pid_ = spawn({"candump", "-L", kIface}, &out_);
+    if (pid_ <= 0) return;
+    pipe_ = std::make_unique<FdStream>(out_);
+    for (int i = 0; i < 100 && text.find("7FF#") == std::string::npos; ++i) {
+      if (!writer.write(frame(0x7FF, {}), 100 * kMs).ok()) return;
+      read(50 * kMs);
+    }
+    listening_ = text.find("7FF#") != std::string::npos;
+    text.clear();
+  }
+  ~Candump() { stop(); }
+  Candump(const Candump&) = delete;
+  Candump& operator=(const Candump&) = delete;
+  [[nodiscard]] bool listening() const { return listening_; }
+  void read(std::int64_t timeout_ns) {
+    std::array<std::uint8_t, 65536> buf{};
+    const IoResult r = pipe_->read_some(buf, timeout_ns);
+    if (r.ok()) text.append(reinterpret_cast<const char*>(buf.data()), r.bytes);
+  }
+  void stop() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGTERM);
+    ::waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+  std::string text;
+
+ private:
+  pid_t pid_ = -1;
+  int out_ = -1;
+  std::unique_ptr<FdStream> pipe_;
+  bool listening_ = false;
+};
 
 }  // namespace
 
@@ -306,30 +351,15 @@ TEST(SocketCanPeer, OurFramesAppearInCandumpByteForByte) {
   if (!on_path("candump")) GTEST_SKIP() << "can-utils' candump is not on PATH";
   SocketCanBus a;
   ASSERT_TRUE(a.open(kIface).ok());
-  int out = -1;
-  const pid_t pid = spawn({"candump", "-L", kIface}, &out);
-  ASSERT_GT(pid, 0);
-  FdStream pipe(out);
-  std::string text;
-  auto read_lines = [&](std::int64_t timeout_ns) {
-    std::array<std::uint8_t, 4096> buf{};
-    const IoResult r = pipe.read_some(buf, timeout_ns);
-    if (r.ok()) text.append(reinterpret_cast<const char*>(buf.data()), r.bytes);
-  };
-  // candump is listening once a marker frame shows up in its output.
-  for (int i = 0; i < 100 && text.find("7FF#") == std::string::npos; ++i) {
-    ASSERT_TRUE(a.write(frame(0x7FF, {}), 100 * kMs).ok());
-    read_lines(50 * kMs);
-  }
-  ASSERT_NE(text.find("7FF#"), std::string::npos) << "candump never started";
-  text.clear();
+  Candump dump(a);
+  ASSERT_TRUE(dump.listening()) << "candump never started";
+  std::string& text = dump.text;
   const std::vector<Sample> s = samples();
   for (const Sample& x : s) ASSERT_TRUE(a.write(x.frame, 100 * kMs).ok());
   for (int i = 0; i < 100 && std::count(text.begin(), text.end(), '\n') < static_cast<long>(s.size()); ++i) {
-    read_lines(50 * kMs);
+    dump.read(50 * kMs);
   }
-  ::kill(pid, SIGTERM);
-  ::waitpid(pid, nullptr, 0);
+  dump.stop();
   std::vector<std::string> lines;
   for (std::size_t b = 0, e; (e = text.find('\n', b)) != std::string::npos; b = e + 1) {
     const std::string line = text.substr(b, e - b);
@@ -352,4 +382,134 @@ TEST(SocketCanPeer, OurFramesAppearInCandumpByteForByte) {
     const std::string mine(buf.data(), n);
     EXPECT_EQ(mine.substr(mine.find(") ") + 2), tail + "\n");
   }
+}
+
+// The Tech-IMU session and its device emulator on two sockets of the real
+// kernel's vcan0 (the emulator in its own thread, both on the monotonic
+// clock), with candump as an independent witness of the session's frames.
+TEST(SocketCanDevices, TechImuSuitOverVcan) {
+  REQUIRE_VCAN();
+  if (!on_path("candump")) GTEST_SKIP() << "can-utils' candump is not on PATH";
+  namespace tc = sidestep::drivers::technaid_can;
+  MonotonicClock clock;
+  SocketCanBus host(clock), device(clock);
+  ASSERT_TRUE(host.open(kIface).ok());
+  ASSERT_TRUE(device.open(kIface).ok());
+  Candump dump(host);
+  ASSERT_TRUE(dump.listening()) << "candump never started";
+  CanFrame drain;
+  while (device.read(drain, 0).ok()) {
+  }
+
+  tc::SessionConfig sc;
+  tc::EmulatorConfig ec;
+  for (int i = 0; i < 5; ++i) {
+    sc.imus[std::size_t(i)] = tc::ImuConfig{std::uint8_t(i + 1), tc::Code::quaternion};
+    ec.imus[std::size_t(i)].nid = std::uint8_t(i + 1);
+  }
+  sc.imu_count = ec.imu_count = 5;
+  sc.calibration_ns = ec.calibration_ns = 300 * kMs;
+  sc.poll_period_ns = 20 * kMs;  // a TCG-emulated VM is slow; the defaults are 10 and 8 ms
+  sc.reply_window_ns = 15 * kMs;
+  tc::Emulator emulator(ec, device, clock);
+  for (std::size_t i = 0; i < 5; ++i) emulator.set_quaternion(i, {0.F, 0.6F, 0.F, 0.8F});
+  std::atomic<bool> stop{false};
+  std::thread imus([&] {
+    while (!stop) emulator.poll(5 * kMs);
+  });
+  tc::Session session(sc, host, clock);
+  std::size_t samples = 0, exact = 0;
+  std::int64_t streaming_at = -1;
+  const std::int64_t start = clock.now_ns();
+  while (clock.now_ns() - start < 4000 * kMs && (streaming_at < 0 || clock.now_ns() - streaming_at < 1000 * kMs)) {
+    const tc::Event e = session.poll(5 * kMs);
+    if (e == tc::Event::streaming) streaming_at = clock.now_ns();
+    if (e == tc::Event::sample) {
+      ++samples;
+      const std::array<float, 4> want{0.F, 0.6F, 0.F, 0.8F};
+      exact += std::memcmp(session.sample().m.quaternion_xyzw.data(), want.data(), 16) == 0;
+    }
+  }
+  stop = true;
+  imus.join();
+  for (int i = 0; i < 20; ++i) dump.read(20 * kMs);
+  dump.stop();
+  const std::string& text = dump.text;
+  ASSERT_GE(streaming_at, 0) << tc::to_string(session.state());
+  // 1 s at 50 Hz, five IMUs: 250 samples, less what a slow VM makes late.
+  EXPECT_GE(samples, 200U);
+  EXPECT_EQ(exact, samples);
+  const tc::SessionStats& st = session.stats();
+  EXPECT_EQ(st.checks_sent, 1U);
+  EXPECT_EQ(st.bad_values + st.overflow_frames + st.other_frames + st.write_failures, 0U);
+  EXPECT_EQ(emulator.stats().bad_frames, 0U);
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_TRUE(session.imu(i).present);
+  // candump saw our frames as protocols.md spells them: the check to the
+  // broadcast id, `s` and `A` to each IMU, the polls with no data; and the
+  // IMUs' answers on NID + 16 as little-endian float32 x, y | z, w
+  // (0.6 = 3F19999A, 0.8 = 3F4CCCCD).
+  for (const char* line :
+       {" vcan0 03F#63\n", " vcan0 001#73\n", " vcan0 005#73\n", " vcan0 001#41\n", " vcan0 005#41\n", " vcan0 03F#\n",
+        " vcan0 011#000000009A99193F\n", " vcan0 015#00000000CDCC4C3F\n"}) {
+    EXPECT_NE(text.find(line), std::string::npos) << line;
+  }
+  std::printf("Tech-IMU over vcan0: %zu samples in 1 s of streaming, %llu polls, %llu late frames, %llu no reply\n",
+              samples, static_cast<unsigned long long>(st.polls_sent), static_cast<unsigned long long>(st.late_frames),
+              static_cast<unsigned long long>(st.no_reply));
+}
+
+// The commissioning tool as a process on vcan0 against the emulator (in
+// the VM the harness puts a static sidestep-imu on PATH): it reports the
+// IMUs that answer, calibrates, polls, prints JSON lines and exits 0.
+TEST(SocketCanDevices, ImuToolReadsTechImusOverVcan) {
+  REQUIRE_VCAN();
+  if (!on_path("sidestep-imu")) GTEST_SKIP() << "sidestep-imu is not on PATH";
+  namespace tc = sidestep::drivers::technaid_can;
+  MonotonicClock clock;
+  SocketCanBus device(clock);
+  ASSERT_TRUE(device.open(kIface).ok());
+  tc::EmulatorConfig ec;
+  for (int i = 0; i < 3; ++i) ec.imus[std::size_t(i)].nid = std::uint8_t(i + 1);
+  ec.imu_count = 3;
+  ec.calibration_ns = 300 * kMs;
+  tc::Emulator emulator(ec, device, clock);
+  for (std::size_t i = 0; i < 3; ++i) emulator.set_quaternion(i, {0.F, 0.6F, 0.F, 0.8F});
+  std::atomic<bool> stop{false};
+  std::thread imus([&] {
+    while (!stop) emulator.poll(5 * kMs);
+  });
+  int out = -1;
+  const pid_t pid = spawn({"sidestep-imu", "can:vcan0", "--device", "technaid", "--nid", "1,2,3,9", "--calibration",
+                           "0.3", "--count", "30", "--json", "--timeout", "3"},
+                          &out);
+  ASSERT_GT(pid, 0);
+  FdStream pipe(out);
+  std::string text;
+  const std::int64_t start = clock.now_ns();
+  while (clock.now_ns() - start < 20'000 * kMs) {
+    std::array<std::uint8_t, 4096> buf{};
+    const IoResult r = pipe.read_some(buf, 100 * kMs);
+    if (r.ok()) text.append(reinterpret_cast<const char*>(buf.data()), r.bytes);
+    if (r.status == IoStatus::closed) break;
+  }
+  int status = -1;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  stop = true;
+  imus.join();
+  ASSERT_TRUE(WIFEXITED(status)) << text;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << text;
+  std::size_t lines = 0;
+  for (std::size_t b = 0, e; (e = text.find('\n', b)) != std::string::npos; b = e + 1) {
+    const nlohmann::json j = nlohmann::json::parse(text.substr(b, e - b));
+    const int nid = j.at("sensor").get<int>();
+    EXPECT_TRUE(nid >= 1 && nid <= 3) << nid;  // 9 never answers
+    const std::vector<double> q = j.at("quaternion").get<std::vector<double>>();
+    ASSERT_EQ(q.size(), 4U);
+    EXPECT_EQ(q[0], double(0.8F));  // [w, x, y, z]
+    EXPECT_EQ(q[1], 0.0);
+    EXPECT_EQ(q[2], double(0.6F));
+    EXPECT_EQ(q[3], 0.0);
+    ++lines;
+  }
+  EXPECT_EQ(lines, 30U);
 }

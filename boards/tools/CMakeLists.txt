@@ -21,9 +21,9 @@ sidestep_warnings(sidestep-robot)
 sidestep_sanitize(sidestep-robot)
 install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth).
+# sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth; Tech-IMUs over SocketCAN).
 add_executable(sidestep-imu sidestep_imu.cpp)
-target_link_libraries(sidestep-imu PRIVATE sidestep::xsens_xbus CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(sidestep-imu PRIVATE sidestep::xsens_xbus sidestep::technaid_can CLI11::CLI11 nlohmann_json::nlohmann_json)
 sidestep_warnings(sidestep-imu)
 sidestep_sanitize(sidestep-imu)
 install(TARGETS sidestep-imu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

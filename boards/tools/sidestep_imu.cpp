@@ -1,10 +1,12 @@
 // sidestep-imu: the commissioning check of an IMU (or IMU hub) link.
 //
 //   sidestep-imu PORT --device xbus [--count N] [--json] [--baud B] [--rate HZ] [--timeout S]
+//   sidestep-imu can:IFACE --device technaid [--nid 1,2,...] [--mode A] [--calibration S]
+//                [--count N] [--json] [--timeout S]
 //
-// PORT is a serial device: /dev/ttyUSBn, /dev/ttyACMn, a Bluetooth
+// xbus: PORT is a serial device: /dev/ttyUSBn, /dev/ttyACMn, a Bluetooth
 // /dev/rfcommN (bound with `rfcomm bind`), or a pty. The tool configures
-// the device (Xbus: GoToConfig, ReqDID, SetOutputConfiguration with packet
+// the device (GoToConfig, ReqDID, SetOutputConfiguration with packet
 // counter, SampleTimeFine, quaternion, acceleration, rate of turn and
 // status, GoToMeasurement) and prints one line per sample: a summary, or
 // with --json an object with sensor (the device id, hex), packet_counter
@@ -12,24 +14,38 @@
 // on the monotonic clock), quaternion ([w, x, y, z]) and status (the status
 // word, or null). Frames with a bad checksum are never printed: they are
 // counted and reported on stderr at the end, with the other counters.
+//
+// technaid: Tech-IMUs on the SocketCAN interface IFACE (can0, vcan0, an
+// slcan or gs_usb adapter). The tool checks which of the network ids
+// answer, starts each in the mode (A quaternion by default; K, L, E, G, H,
+// O), waits out the calibration (the IMUs must not move; 6.5 s by
+// default) and polls at 100 Hz. One line per sample; with --json an object
+// with sensor (the network id), t_s, quaternion ([w, x, y, z], or null)
+// and, where the mode has them, acceleration, rate_of_turn,
+// magnetic_field and dcm. An id that does not answer the check is a
+// warning; dropped, incomplete and implausible samples are counted on
+// stderr at the end.
+//
 // Exit status: 0 after N samples (or on Ctrl-C), 2 cannot open the port,
 // 3 the device rejected a request, 4 no sample arrived in time, 1 usage.
-//
-// The other devices of the IMU issue (technaid and mti-can over
-// can:IFACE, liberty over serial) are not implemented yet: the tool says
-// so and exits 1.
+// mti-can and liberty are not implemented yet: the tool says so and exits 1.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "sidestep/drivers/technaid_can/session.hpp"
 #include "sidestep/drivers/xsens_xbus/session.hpp"
+#include "sidestep/hal/can_bus.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::xsens_xbus;
+namespace technaid = sidestep::drivers::technaid_can;
 
 namespace {
 
@@ -59,10 +75,114 @@ void print_text(std::uint32_t device_id, const Sample& s) {
               d.quaternion.value[3], d.status_word);
 }
 
+struct TechnaidOptions {
+  std::string iface;
+  std::vector<int> nids;
+  char mode = 'A';
+  double calibration_s = 6.5;
+  int count = 10;
+  bool json = false;
+  double timeout_s = 2.0;
+};
+
+nlohmann::json technaid_json(const technaid::Sample& s) {
+  nlohmann::json j;
+  j["sensor"] = s.nid;
+  j["t_s"] = static_cast<double>(s.t_ns) / 1e9;
+  const technaid::Measurement& m = s.m;
+  const auto& q = m.quaternion_xyzw;
+  j["quaternion"] = m.has_quaternion ? nlohmann::json({q[3], q[0], q[1], q[2]}) : nlohmann::json(nullptr);
+  if (m.has_acceleration) j["acceleration"] = m.acceleration;
+  if (m.has_gyro) j["rate_of_turn"] = m.rate_of_turn;
+  if (m.has_magnetic_field) j["magnetic_field"] = m.magnetic_field;
+  if (m.has_dcm) j["dcm"] = m.dcm;
+  return j;
+}
+
+int run_technaid(const TechnaidOptions& o) {
+  technaid::SessionConfig cfg;
+  if (o.nids.size() > technaid::kMaxImus) {
+    std::fprintf(stderr, "sidestep-imu: at most %zu network ids\n", technaid::kMaxImus);
+    return 1;
+  }
+  for (const int nid : o.nids) {
+    if (nid < 0 || nid > technaid::kMaxNid) {
+      std::fprintf(stderr, "sidestep-imu: network id %d is out of range (0..%d)\n", nid, technaid::kMaxNid);
+      return 1;
+    }
+    cfg.imus[cfg.imu_count++] = technaid::ImuConfig{static_cast<std::uint8_t>(nid), technaid::Code(o.mode)};
+  }
+  cfg.calibration_ns = static_cast<std::int64_t>(o.calibration_s * kSecond);
+  if (const technaid::ConfigError e = technaid::validate(cfg); e != technaid::ConfigError::none) {
+    std::fprintf(stderr, "sidestep-imu: invalid IMU set: %s\n", technaid::to_string(e));
+    return 1;
+  }
+  hal::MonotonicClock clock;
+  hal::SocketCanBus bus(clock);
+  if (const hal::IoResult r = bus.open(o.iface.c_str()); !r.ok()) {
+    std::fprintf(stderr, "sidestep-imu: cannot open can:%s: %s (errno %d%s)\n", o.iface.c_str(),
+                 hal::to_string(r.status), r.sys_errno,
+                 r.sys_errno == EAFNOSUPPORT ? ": this kernel has no SocketCAN" : "");
+    return 2;
+  }
+  auto session = std::make_unique<technaid::Session>(cfg, bus, clock);
+  int printed = 0;
+  std::int64_t streaming_at = -1;
+  int code = 0;
+  while (!g_stop && (o.count == 0 || printed < o.count)) {
+    const technaid::Event e = session->poll(50'000'000);
+    if (e == technaid::Event::missing) {
+      for (std::size_t i = 0; i < session->imu_count(); ++i) {
+        if (!session->imu(i).present) {
+          std::fprintf(stderr, "sidestep-imu: warning: network id %d did not answer the check\n", o.nids[i]);
+        }
+      }
+    }
+    if (e == technaid::Event::started && technaid::calibrates(technaid::Code(o.mode))) {
+      std::fprintf(stderr, "sidestep-imu: calibrating for %.1f s: keep the IMUs still\n", o.calibration_s);
+    }
+    if (e == technaid::Event::streaming) streaming_at = clock.now_ns();
+    if (e == technaid::Event::bus_off) std::fprintf(stderr, "sidestep-imu: warning: the bus went off\n");
+    if (e == technaid::Event::stale) {
+      std::fprintf(stderr, "sidestep-imu: warning: network id %d stopped answering\n", o.nids[session->event_index()]);
+    }
+    if (e == technaid::Event::sample) {
+      const technaid::Sample& s = session->sample();
+      if (o.json) {
+        std::printf("%s\n", technaid_json(s).dump().c_str());
+      } else {
+        const auto& q = s.m.quaternion_xyzw;
+        std::printf("nid %2u  t %.6f s  q (%+.6f %+.6f %+.6f %+.6f)\n", s.nid, static_cast<double>(s.t_ns) / 1e9,
+                    double(q[3]), double(q[0]), double(q[1]), double(q[2]));
+      }
+      std::fflush(stdout);
+      ++printed;
+    }
+    if (printed == 0 && streaming_at >= 0 &&
+        clock.now_ns() - streaming_at > static_cast<std::int64_t>(o.timeout_s * kSecond)) {
+      std::fprintf(stderr, "sidestep-imu: no sample on can:%s within %.1f s of polling (state %s)\n", o.iface.c_str(),
+                   o.timeout_s, technaid::to_string(session->state()));
+      code = 4;
+      break;
+    }
+  }
+  const technaid::SessionStats& st = session->stats();
+  std::fprintf(stderr,
+               "sidestep-imu: %d samples; %llu polls, %llu no reply, %llu incomplete, %llu implausible, %llu late "
+               "frames, %llu restarts, %llu bus-off\n",
+               printed, static_cast<unsigned long long>(st.polls_sent), static_cast<unsigned long long>(st.no_reply),
+               static_cast<unsigned long long>(st.incomplete), static_cast<unsigned long long>(st.bad_values),
+               static_cast<unsigned long long>(st.late_frames), static_cast<unsigned long long>(st.restarts),
+               static_cast<unsigned long long>(st.bus_off));
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"sidestep-imu: check an IMU link (Xsens Xbus over serial, USB or Bluetooth) before wiring a cell"};
+  CLI::App app{
+      "sidestep-imu: check an IMU link (Xsens Xbus over serial, USB or Bluetooth; Tech-IMUs over SocketCAN) before "
+      "wiring a cell"};
   std::string port;
   std::string device = "xbus";
   int count = 10;
@@ -71,7 +191,7 @@ int main(int argc, char** argv) {
   int rate = 100;
   double timeout_s = 2.0;
   app.add_option("port", port, "serial device (/dev/ttyUSB0, /dev/rfcomm0, a pty) or can:IFACE")->required();
-  app.add_option("--device", device, "the protocol: xbus (technaid, mti-can, liberty: not implemented yet)")
+  app.add_option("--device", device, "the protocol: xbus, technaid (mti-can, liberty: not implemented yet)")
       ->check(CLI::IsMember({"xbus", "technaid", "mti-can", "liberty"}));
   app.add_option("--count", count, "samples to print, 0 for until Ctrl-C")->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "one JSON object per sample");
@@ -79,9 +199,26 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate, "output rate to configure, Hz")->check(CLI::Range(1, 2000));
   app.add_option("--timeout", timeout_s, "seconds to wait for the configuration and for samples")
       ->check(CLI::PositiveNumber);
+  std::vector<int> nids{1};
+  std::string mode = "A";
+  double calibration_s = 6.5;
+  app.add_option("--nid", nids, "technaid: the network ids on the bus")->delimiter(',');
+  app.add_option("--mode", mode, "technaid: the output mode (A quaternion, K +gyro, L +acc +gyro, E, G, H, O)")
+      ->check(CLI::IsMember({"A", "K", "L", "E", "G", "H", "O"}));
+  app.add_option("--calibration", calibration_s, "technaid: seconds the IMUs calibrate after A, K or L")
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
+  if (device == "technaid") {
+    if (port.rfind("can:", 0) != 0 || port.size() <= 4) {
+      std::fprintf(stderr, "sidestep-imu: technaid runs on a CAN interface: can:IFACE, not %s\n", port.c_str());
+      return 1;
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    return run_technaid(TechnaidOptions{port.substr(4), nids, mode[0], calibration_s, count, json, timeout_s});
+  }
   if (device != "xbus") {
-    std::fprintf(stderr, "sidestep-imu: --device %s is not implemented yet (only xbus is)\n", device.c_str());
+    std::fprintf(stderr, "sidestep-imu: --device %s is not implemented yet (xbus and technaid are)\n", device.c_str());
     return 1;
   }
   if (port.rfind("can:", 0) == 0) {

@@ -9,11 +9,13 @@
 # from the console: the test binary's exit status and GoogleTest's counts,
 # with no test skipped.
 #
-# usage: socketcan_vm.sh TEST_BINARY KERNEL_DIR WORK_DIR
+# usage: socketcan_vm.sh TEST_BINARY KERNEL_DIR WORK_DIR [IMU_TOOL]
+# IMU_TOOL: a static sidestep-imu, put on the VM's PATH for the tool's test.
 set -euo pipefail
 test_binary=$1
 kernel_dir=$2
 work=$3
+imu_tool=${4:-}
 
 for tool in qemu-system-x86_64 busybox cpio cansend candump ip; do
   if ! command -v "${tool}" >/dev/null; then
@@ -32,6 +34,7 @@ mkdir -p "${root}"/{bin,sbin,lib/modules,proc,sys,dev,tmp,run}
 cp "$(command -v busybox)" "${root}/bin/busybox"
 cp "${kernel_dir}"/*.ko "${root}/lib/modules/"
 cp "${test_binary}" "${root}/bin/test_socketcan"
+if [ -n "${imu_tool}" ]; then cp "${imu_tool}" "${root}/bin/sidestep-imu"; fi
 # Dynamically linked peers: the binaries and every library ldd names.
 for tool in ip cansend candump; do
   path="$(command -v "${tool}")"
