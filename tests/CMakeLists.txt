@@ -105,13 +105,10 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
   target_link_options(sidestep_alloc_counter_wrap INTERFACE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
   target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep::technaid_can_emulator sidestep_alloc_counter_wrap
                                                   nlohmann_json::nlohmann_json GTest::gtest_main)
-  # The commissioning tool, static, for the VM's PATH.
-  find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
-  add_executable(sidestep-imu-vm ${PROJECT_SOURCE_DIR}/boards/tools/sidestep_imu.cpp)
-  target_link_libraries(sidestep-imu-vm PRIVATE sidestep::xsens_xbus sidestep::technaid_can CLI11::CLI11
-                                                nlohmann_json::nlohmann_json)
+  # The commissioning tool's object (boards/tools), linked static for the VM's PATH.
+  add_executable(sidestep-imu-vm)
+  target_link_libraries(sidestep-imu-vm PRIVATE sidestep_imu_main)
   target_link_options(sidestep-imu-vm PRIVATE -static)
-  sidestep_warnings(sidestep-imu-vm)
   target_link_options(test_socketcan_vm PRIVATE -static)
   target_include_directories(test_socketcan_vm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   sidestep_warnings(test_socketcan_vm)

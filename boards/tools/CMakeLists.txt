@@ -22,8 +22,14 @@ sidestep_sanitize(sidestep-robot)
 install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth; Tech-IMUs over SocketCAN).
-add_executable(sidestep-imu sidestep_imu.cpp)
-target_link_libraries(sidestep-imu PRIVATE sidestep::xsens_xbus sidestep::technaid_can CLI11::CLI11 nlohmann_json::nlohmann_json)
-sidestep_warnings(sidestep-imu)
+# Compiled once: the SocketCAN VM test links the same object statically
+# (tests/CMakeLists.txt, sidestep-imu-vm).
+add_library(sidestep_imu_main OBJECT sidestep_imu.cpp)
+target_link_libraries(sidestep_imu_main PUBLIC sidestep::xsens_xbus sidestep::technaid_can CLI11::CLI11
+                                               nlohmann_json::nlohmann_json)
+sidestep_warnings(sidestep_imu_main)
+sidestep_sanitize(sidestep_imu_main)
+add_executable(sidestep-imu)
+target_link_libraries(sidestep-imu PRIVATE sidestep_imu_main)
 sidestep_sanitize(sidestep-imu)
 install(TARGETS sidestep-imu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
