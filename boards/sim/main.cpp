@@ -71,9 +71,11 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"direct", "kst", "fri"}))
       ->capture_default_str();
   app.add_option("--human-source", human_source,
-                 "truth (the scenario's human) or laser (legs rendered as TiM781S scans, served by the scanner "
-                 "emulator on loopback, read by the real driver and the leg perception)")
-      ->check(CLI::IsMember({"truth", "laser"}))
+                 "truth (the scenario's human), laser (legs rendered as TiM781S scans, served by the scanner "
+                 "emulator on loopback, read by the real driver and the leg perception) or sensors (the laser's "
+                 "base and five Tech-IMUs on an in-process CAN bus, through the real driver and the core's body "
+                 "estimate)")
+      ->check(CLI::IsMember({"truth", "laser", "sensors"}))
       ->capture_default_str();
   std::vector<double> occlude;
   app.add_option("--occlude", occlude,
@@ -115,8 +117,8 @@ int main(int argc, char** argv) {
   }
 
   if (!occlude.empty()) {
-    if (human_source != "laser" || !(occlude[1] > occlude[0])) {
-      std::fprintf(stderr, "sidestep-sim: --occlude FROM TO needs --human-source laser and TO > FROM\n");
+    if (human_source == "truth" || !(occlude[1] > occlude[0])) {
+      std::fprintf(stderr, "sidestep-sim: --occlude FROM TO needs --human-source laser or sensors and TO > FROM\n");
       return 2;
     }
     scenario->laser.occluded_from_s = occlude[0];
@@ -139,8 +141,9 @@ int main(int argc, char** argv) {
     limits.people_min = static_cast<int>(lo);
     limits.people_max = static_cast<int>(hi);
   }
-  if (runs > 0 && human_source == "laser") {
-    std::fprintf(stderr, "sidestep-sim: --human-source laser runs single scenarios, not campaigns\n");
+  if (runs > 0 && human_source != "truth") {
+    std::fprintf(stderr, "sidestep-sim: --human-source %s runs single scenarios, not campaigns\n",
+                 human_source.c_str());
     return 2;
   }
   if (runs > 0 && replay < 0 && robot_link != "direct") {
@@ -168,7 +171,9 @@ int main(int argc, char** argv) {
   sidestep::sim::RunOptions opt;
   opt.strategy = strategy == "stop" ? sidestep::sim::Strategy::stop : sidestep::sim::Strategy::avoid;
   opt.rate_hz = rate;
-  opt.human_source = human_source == "laser" ? sidestep::sim::HumanSource::laser : sidestep::sim::HumanSource::truth;
+  opt.human_source = human_source == "laser"     ? sidestep::sim::HumanSource::laser
+                     : human_source == "sensors" ? sidestep::sim::HumanSource::sensors
+                                                 : sidestep::sim::HumanSource::truth;
   opt.robot_link = robot_link == "kst"   ? sidestep::sim::RobotLinkKind::kst
                    : robot_link == "fri" ? sidestep::sim::RobotLinkKind::fri
                                          : sidestep::sim::RobotLinkKind::direct;
@@ -204,6 +209,16 @@ int main(int argc, char** argv) {
           "p95 %.3f m, max %.3f m; first estimate at %.2f s; %d steps with the person near and no estimate\n",
           s.laser_scans, s.laser_scans_lost, s.laser_error_p50_m, s.laser_error_p95_m, s.laser_error_max_m,
           s.laser_first_estimate_s, s.laser_steps_without_estimate);
+    }
+    if (s.imu_samples >= 0) {
+      std::printf(
+          "  IMU suit          %lld samples through the Tech-IMU driver (%lld polls, %lld without reply, %lld "
+          "incomplete, %lld implausible); capsule endpoint error p50 %.3f m, p95 %.3f m, max %.3f m; bound p50 "
+          "%.3f m, max %.3f m; %d endpoints beyond the bound (%d beyond its IMU chain part); %d of %d steps "
+          "with a reach sphere\n",
+          s.imu_samples, s.imu_polls, s.imu_no_reply, s.imu_incomplete, s.imu_implausible, s.body_error_p50_m,
+          s.body_error_p95_m, s.body_error_max_m, s.body_bound_p50_m, s.body_bound_max_m, s.body_bound_exceeded,
+          s.body_chain_bound_exceeded, s.body_steps_conservative, s.body_steps);
     }
     if (s.robot_link != "direct") {
       std::printf("  robot link        %s: %llu commands, %llu late or missed, max %s %.3f ms, stop: %s\n",

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <memory>
 
+#include "imu_suit.hpp"
 #include "laser.hpp"
 #include "robot_links.hpp"
 
@@ -144,7 +145,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   // the person policy and the law). The sim only feeds it and plays robot.
   CellConfig<double> cc = s.cell;
   cc.strategy = opt.strategy == Strategy::avoid ? CellStrategy::avoid : CellStrategy::stop;
-  if (opt.human_source == HumanSource::laser) {
+  if (opt.human_source == HumanSource::laser || opt.human_source == HumanSource::sensors) {
     // d_cr_effective on the laser estimate: its error bound and one scan
     // period of age (the board's person_estimate, if larger, wins).
     cc.estimate_error_m = std::max(cc.estimate_error_m, s.laser.error_bound_m);
@@ -183,16 +184,24 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   // The laser path: the controller's human base comes from the driver and
   // the leg perception; the statistics always use the ground truth.
   std::unique_ptr<LaserHuman> laser;
+  std::unique_ptr<ImuHuman> imus;  // the IMU suit: the body from five IMUs and the laser's base
   ObstacleSet<double> truth_obstacles;
-  if (opt.human_source == HumanSource::laser) {
-    sum.human_source = "laser";
+  if (opt.human_source == HumanSource::laser || opt.human_source == HumanSource::sensors) {
+    sum.human_source = opt.human_source == HumanSource::laser ? "laser" : "sensors";
     if (s.humans.size() != 1) {
-      sum.failed.push_back("laser: the emulated scanner renders one person; this scenario has " +
+      sum.failed.push_back(sum.human_source + ": the emulated sensors render one person; this scenario has " +
                            std::to_string(s.humans.size()));
       return res;
     }
     laser = std::make_unique<LaserHuman>(s);
     if (const std::string err = laser->start(); !err.empty()) {
+      sum.failed.push_back(err);
+      return res;
+    }
+  }
+  if (opt.human_source == HumanSource::sensors) {
+    imus = std::make_unique<ImuHuman>(s, cc.estimate_error_m);
+    if (const std::string err = imus->start(); !err.empty()) {
       sum.failed.push_back(err);
       return res;
     }
@@ -225,7 +234,30 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       const Vec2<double> v_truth((b.x_m - a.x_m) / 2e-3, (b.y_m - a.y_m) / 2e-3);
       laser->update(t, truth, v_truth);
       Vec2<double> pe, ve;
-      if (laser->estimate(t, pe, ve)) {
+      const bool have_base = laser->estimate(t, pe, ve);
+      if (imus) {
+        // The body from the IMUs on the laser's base.
+        imus->update(t);
+        if (have_base) imus->base(t, pe, ve);
+        BodyEstimate<double> body;
+        if (have_base) {
+          auto& ls = laser->stats();
+          ls.errors_m.push_back((pe - Vec2<double>(truth.x_m, truth.y_m)).norm());
+          ++ls.steps_estimated;
+          if (ls.first_estimate_t_s < 0) ls.first_estimate_t_s = t;
+        }
+        observed.clear();
+        if (imus->estimate(t, body) && body.base_fresh) {
+          (void)append_body_estimate(body, 0, observed);
+          imus->score(body, truth_obstacles, 0);
+        } else {
+          // No base, or a stale one (older than base_fresh_ns): the
+          // scanner sees nobody, and the cell's person policy keeps the
+          // last capsules, inflated, and stops after its timeout.
+          ci.report = SensorReport::empty;
+          if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) ++laser->stats().steps_without;
+        }
+      } else if (have_base) {
         HumanBodyPose<double> est = truth;
         est.x_m = pe.x();
         est.y_m = pe.y();
@@ -418,6 +450,28 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       sum.laser_error_max_m = e.back();
     }
   }
+  if (imus) {
+    const ImuSuitStats& is = imus->stats();
+    sum.imu_samples = static_cast<long long>(is.samples);
+    sum.imu_polls = static_cast<long long>(is.polls);
+    sum.imu_no_reply = static_cast<long long>(is.no_reply);
+    sum.imu_incomplete = static_cast<long long>(is.incomplete);
+    sum.imu_implausible = static_cast<long long>(is.implausible);
+    sum.body_steps = is.steps_estimated;
+    sum.body_bound_exceeded = is.bound_exceeded;
+    sum.body_chain_bound_exceeded = is.chain_bound_exceeded;
+    sum.body_steps_conservative = is.steps_conservative;
+    if (!is.endpoint_errors_m.empty()) {
+      std::vector<double> e = is.endpoint_errors_m, b = is.bounds_m;
+      std::sort(e.begin(), e.end());
+      std::sort(b.begin(), b.end());
+      sum.body_error_p50_m = e[e.size() / 2];
+      sum.body_error_p95_m = e[std::min(e.size() - 1, e.size() * 95 / 100)];
+      sum.body_error_max_m = e.back();
+      sum.body_bound_p50_m = b[b.size() / 2];
+      sum.body_bound_max_m = b.back();
+    }
+  }
 
   // Criteria.
   auto fail = [&](const std::string& why) { sum.failed.push_back(why); };
@@ -516,6 +570,22 @@ std::string summary_json(const Summary& s) {
                   {"position_error_p50_m", opt(s.laser_error_p50_m)},
                   {"position_error_p95_m", opt(s.laser_error_p95_m)},
                   {"position_error_max_m", opt(s.laser_error_max_m)}};
+  }
+  if (s.imu_samples >= 0) {
+    j["sensors"] = {{"imu_samples", s.imu_samples},
+                    {"imu_polls", s.imu_polls},
+                    {"imu_no_reply", s.imu_no_reply},
+                    {"imu_incomplete", s.imu_incomplete},
+                    {"imu_implausible", s.imu_implausible},
+                    {"steps_estimated", s.body_steps},
+                    {"steps_conservative", s.body_steps_conservative},
+                    {"endpoint_error_p50_m", opt(s.body_error_p50_m)},
+                    {"endpoint_error_p95_m", opt(s.body_error_p95_m)},
+                    {"endpoint_error_max_m", opt(s.body_error_max_m)},
+                    {"bound_p50_m", opt(s.body_bound_p50_m)},
+                    {"bound_max_m", opt(s.body_bound_max_m)},
+                    {"bound_exceeded", s.body_bound_exceeded},
+                    {"chain_bound_exceeded", s.body_chain_bound_exceeded}};
   }
   return j.dump(2);
 }

@@ -13,7 +13,7 @@ enum class Strategy { avoid, stop };
 /// Where the controller's human comes from: the scenario's ground truth,
 /// or the laser path (emulated TiM781S on loopback, the real driver, leg
 /// perception) for the base position, the arms still from ground truth.
-enum class HumanSource { truth, laser };
+enum class HumanSource { truth, laser, sensors };
 
 struct RunOptions {
   Strategy strategy = Strategy::avoid;
@@ -85,6 +85,13 @@ struct Summary {
   /// (within 2.5 m) but no estimate.
   int laser_scans = -1, laser_scans_lost = 0, laser_steps_without_estimate = 0;
   double laser_error_p50_m = -1, laser_error_p95_m = -1, laser_error_max_m = -1, laser_first_estimate_s = -1;
+  /// The IMU suit (--human-source sensors): samples through the Tech-IMU
+  /// driver, the body estimate's capsule endpoint error against the truth
+  /// and its bound (p50 / p95 / max), bound violations, conservative steps.
+  long long imu_samples = -1, imu_polls = 0, imu_no_reply = 0, imu_incomplete = 0, imu_implausible = 0;
+  double body_error_p50_m = -1, body_error_p95_m = -1, body_error_max_m = -1;
+  double body_bound_p50_m = -1, body_bound_max_m = -1;
+  int body_bound_exceeded = 0, body_chain_bound_exceeded = 0, body_steps_conservative = 0, body_steps = 0;
   bool passed = false;
   std::vector<std::string> failed;
 };

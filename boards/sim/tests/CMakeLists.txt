@@ -110,18 +110,36 @@ set_tests_properties(sim.campaign.replay_is_run_k PROPERTIES LABELS sim)
 # path's end then lies inside the inflated forearm's band: the robot keeps
 # the larger margin and stops 1 to 3 cm short of the end (docs/scenarios.md;
 # the precise return is the smoothness issue's). Everything else must pass.
-foreach(scenario config1-y config2 config3)
-  if(scenario STREQUAL "config1-y")
-    set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
-  else()
+# The person from the paper's sensors: the laser's base and five Tech-IMUs
+# (an emulated suit on an in-process CAN bus, the real driver session, the
+# core's body estimate) give all five capsules; check_run.cmake checks the
+# sensors' own bounds. The estimate's bound (0.16 m at the hands with the
+# default error model) inflates the capsules, and the robot keeps the wider
+# berth: config3 meets its criteria; in config1-y the path's end lies in
+# the inflated forearm (the robot stops short, and the person is then never
+# "in the way"), and in config2 the robot reacts earlier than the paper's
+# band (docs/scenarios.md). The margin must hold in all three.
+foreach(source laser sensors)
+  foreach(scenario config1-y config2 config3)
     set(expect "-DEXPECT=pass")
-  endif()
-  add_test(NAME sim.${scenario}.laser
-           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
-                   "-DARGS=--human-source;laser" -DLASER_P95_MAX=0.06
-                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-laser
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-  set_tests_properties(sim.${scenario}.laser PROPERTIES LABELS sim)
+    set(bounds -DLASER_P95_MAX=0.06)
+    if(source STREQUAL "sensors")
+      list(APPEND bounds -DSENSORS_P95_MAX=0.08)
+      if(scenario STREQUAL "config1-y")
+        set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s|min_distance_at_most_m")
+      elseif(scenario STREQUAL "config2")
+        set(expect "-DEXPECT=safe" "-DALLOWED=reaction_distance_m")
+      endif()
+    elseif(scenario STREQUAL "config1-y")
+      set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
+    endif()
+    add_test(NAME sim.${scenario}.${source}
+             COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
+                     "-DARGS=--human-source;${source}" ${bounds}
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-${source}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+    set_tests_properties(sim.${scenario}.${source} PROPERTIES LABELS sim)
+  endforeach()
 endforeach()
 # Unknown is not empty, in the loop: the person is hidden from the scanner
 # from 2 s to 5 s while reaching over the card. The core's person policy
@@ -140,7 +158,13 @@ add_test(NAME sim.config3.laser_occluded_trusting_empty_fails
                  -DEXPECT=fail "-DARGS=--human-source;laser;--occlude;2.0;5.0"
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-trusting
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-set_tests_properties(sim.config3.laser_occluded_person_is_kept sim.config3.laser_occluded_trusting_empty_fails
+add_test(NAME sim.config3.sensors_occluded_person_is_kept
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25 -DEXPECT=pass
+                 "-DARGS=--human-source;sensors;--occlude;2.0;5.0" -DPERSON_POLICY=1
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-sensors-occluded
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config3.sensors_occluded_person_is_kept sim.config3.laser_occluded_person_is_kept
+                     sim.config3.laser_occluded_trusting_empty_fails
                      PROPERTIES LABELS sim)
 # A malformed scenario is refused with the file and the field named.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad.yaml "name: bad\nboard:\n  path:\n    - {type: spline, to: [0, 0, 0], speed_mps: 1}\nhuman: {keyframes: [{t: 0, x: 2, y: 0}]}\n")

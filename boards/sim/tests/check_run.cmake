@@ -81,7 +81,27 @@ if(DEFINED LASER_P95_MAX)
   string(JSON lost GET "${json}" laser scans_lost)
   string(JSON p95 GET "${json}" laser position_error_p95_m)
   message(STATUS "laser: ${scans} scans, ${lost} lost, p95 error ${p95} m")
-  if(NOT source STREQUAL "laser" OR scans LESS 50 OR NOT lost EQUAL 0 OR p95 GREATER LASER_P95_MAX)
+  if(NOT source MATCHES "^(laser|sensors)$" OR scans LESS 50 OR NOT lost EQUAL 0 OR p95 GREATER LASER_P95_MAX)
     message(FATAL_ERROR "laser path out of bounds: ${json}")
+  endif()
+endif()
+# The IMU suit (--human-source sensors): IMU samples through the Tech-IMU
+# driver every 10 ms, none lost or implausible, the capsule endpoint error
+# within SENSORS_P95_MAX (m) at p95, and never beyond the estimate's own
+# bound for its IMU chain (the part of the bound that is not the laser's).
+if(DEFINED SENSORS_P95_MAX)
+  string(JSON source GET "${json}" human_source)
+  string(JSON samples GET "${json}" sensors imu_samples)
+  string(JSON polls GET "${json}" sensors imu_polls)
+  string(JSON no_reply GET "${json}" sensors imu_no_reply)
+  string(JSON implausible GET "${json}" sensors imu_implausible)
+  string(JSON p95 GET "${json}" sensors endpoint_error_p95_m)
+  string(JSON chain GET "${json}" sensors chain_bound_exceeded)
+  message(STATUS "sensors: ${samples} IMU samples from ${polls} polls, endpoint error p95 ${p95} m, "
+                 "${chain} endpoints beyond the IMU chain's bound")
+  math(EXPR expected "5 * ${polls} - 5")
+  if(NOT source STREQUAL "sensors" OR samples LESS expected OR NOT no_reply EQUAL 0 OR NOT implausible EQUAL 0
+     OR p95 GREATER SENSORS_P95_MAX OR NOT chain EQUAL 0)
+    message(FATAL_ERROR "sensors path out of bounds: ${json}")
   endif()
 endif()

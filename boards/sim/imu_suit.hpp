@@ -1,0 +1,91 @@
+// boards/sim: the IMU suit in the loop (--human-source sensors). The laser
+// path gives the person's base (as --human-source laser); the simulated
+// person's five segment orientations are rendered into what five Tech-IMUs
+// report (each through its own mounting rotation, in a navigation frame
+// whose heading is not the robot's), served by the Tech-IMU emulator on an
+// in-process CAN bus, polled at 100 Hz by the real driver session, and
+// turned with the laser track into the five capsules by the core's
+// BodyEstimator. Before t = 0 the suit starts up (check, mode, the
+// IMUs' 6.5 s calibration) with the person standing in the N-pose where
+// their script starts, and the estimator calibrates there. The bus runs on
+// simulated time in 1 ms steps (lockstep): runs stay deterministic.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "scenario.hpp"
+#include "sidestep/core/body_estimate.hpp"
+
+namespace sidestep::drivers::technaid_can {
+class Emulator;
+class Session;
+}  // namespace sidestep::drivers::technaid_can
+namespace sidestep::hal {
+class CanLoopback;
+class ManualClock;
+}  // namespace sidestep::hal
+
+namespace sidestep::sim {
+
+struct ImuSuitStats {
+  std::uint64_t samples = 0;  ///< IMU samples through the driver into the estimator
+  std::uint64_t polls = 0, no_reply = 0, incomplete = 0, implausible = 0;
+  double startup_s = 0;  ///< the suit's start-up before t = 0 (check, mode, calibration)
+  int steps_estimated = 0;
+  /// Per step and measured capsule: the worse endpoint's distance to the
+  /// truth, and the estimate's bound for it.
+  std::vector<double> endpoint_errors_m, bounds_m;
+  /// Endpoint errors above their bound. The bound holds the laser's error
+  /// bound, a p95 (LaserSetup::error_bound_m), so `bound_exceeded` counts
+  /// the laser's tail too; `chain_bound_exceeded` takes the base error out
+  /// (the endpoint relative to the hip against the bound less the base's)
+  /// and must stay 0.
+  int bound_exceeded = 0, chain_bound_exceeded = 0;
+  int steps_conservative = 0;  ///< steps with a segment a reach sphere
+};
+
+class ImuHuman {
+ public:
+  /// `error_budget_m`: what the cell adds to d_cr for the estimate (its
+  /// estimate_error_m); the estimator inflates the capsules beyond it.
+  ImuHuman(const Scenario& s, double error_budget_m);
+  ~ImuHuman();
+  ImuHuman(const ImuHuman&) = delete;
+  ImuHuman& operator=(const ImuHuman&) = delete;
+
+  /// The suit's start-up and the calibration; "" or an error message.
+  [[nodiscard]] std::string start();
+  /// Advances the bus to t: the IMUs report the truth at each ms, the
+  /// session polls them, the estimator takes every sample.
+  void update(double t);
+  /// The laser track's base at t (position, velocity: robot base frame).
+  void base(double t, const Vec2<double>& p, const Vec2<double>& v);
+  /// The body at t; false before the first base sample.
+  [[nodiscard]] bool estimate(double t, BodyEstimate<double>& out) const;
+  /// Compares an estimate with the true capsules (HumanPart order).
+  void score(const BodyEstimate<double>& e, const ObstacleSet<double>& truth, int first);
+  [[nodiscard]] ImuSuitStats& stats() { return stats_; }
+
+ private:
+  void step_bus();
+  void render(double t);
+  void drain();
+
+  const HumanScript& person_;
+  double error_budget_m_;
+  double laser_error_m_;  ///< the base's error bound (LaserSetup::error_bound_m)
+  std::unique_ptr<hal::ManualClock> clock_;
+  std::unique_ptr<hal::CanLoopback> bus_;
+  std::unique_ptr<drivers::technaid_can::Emulator> emu_;
+  std::unique_ptr<drivers::technaid_can::Session> session_;
+  std::unique_ptr<BodyEstimator<double>> estimator_;
+  std::int64_t t0_ns_ = 0;  ///< the bus clock at simulated t = 0
+  bool n_pose_ = true;      ///< render the calibration pose (before t = 0)
+  std::uint64_t noise_state_ = 0x5eed;
+  ImuSuitStats stats_;
+};
+
+}  // namespace sidestep::sim
