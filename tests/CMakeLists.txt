@@ -21,9 +21,18 @@ include(GoogleTest)
 find_package(fcl QUIET)
 find_package(orocos_kdl QUIET)
 
+# GoogleTest's header, precompiled once and reused by every test target
+# (it is most of a small test's compile time: 2.5 of 3.4 s at -O3).
+add_library(sidestep_test_pch STATIC test_pch.cpp)
+target_link_libraries(sidestep_test_pch PRIVATE GTest::gtest)
+target_precompile_headers(sidestep_test_pch PRIVATE <gtest/gtest.h>)
+sidestep_warnings(sidestep_test_pch)
+sidestep_sanitize(sidestep_test_pch)
+
 function(sidestep_test name)
   cmake_parse_arguments(T "SERIAL" "LABEL" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
+  target_precompile_headers(${name} REUSE_FROM sidestep_test_pch)
   target_link_libraries(${name} PRIVATE sidestep::core GTest::gtest_main ${T_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE SIDESTEP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -78,47 +87,16 @@ sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::y
 # header-only and architecture-independent: the host copy serves cross builds.
 find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 # The device tests (hal's seams, every driver, the commissioning tools).
-# The x86_64-ipc preset leaves them out: they run natively twice on the
-# same instruction set (host-debug with ASan + UBSan, host-release) and
-# cross-built on aarch64; the shipped build runs the core's and the boards'
-# tests and the timing check.
+# tests/run.sh runs them in host-debug (ASan + UBSan) and cross-built on
+# aarch64 (under qemu-user); host-release runs only their SocketCAN VM
+# run (below), x86_64-ipc the core's and the boards' tests and the timing
+# check.
 option(SIDESTEP_DEVICE_TESTS "Build the hal, driver and tool tests" ON)
 if(SIDESTEP_DEVICE_TESTS)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
 sidestep_test(test_can_bus SOURCES test_can_bus.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sidestep::technaid_can_emulator
               nlohmann_json::nlohmann_json sidestep::alloc_counter LABEL hal)
-# The same SocketCAN tests on a real kernel CAN stack, in a qemu VM booted
-# from Debian's kernel (tests/vm/socketcan_vm.sh; the kernel is unpacked by
-# tests/deps.sh's sidestep_vm_kernel). A static binary: the VM's initramfs
-# has no libraries for it. Host builds with SIDESTEP_VM_TESTS=ON only
-# (tests/run.sh turns it on in host-release).
-option(SIDESTEP_VM_TESTS "Run the SocketCAN tests inside a qemu VM with a real kernel CAN stack" OFF)
-if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
-  add_executable(test_socketcan_vm test_socketcan.cpp)
-  # The allocation counter through the linker's --wrap: a static glibc's
-  # malloc cannot be replaced.
-  add_library(sidestep_alloc_counter_wrap STATIC ${PROJECT_SOURCE_DIR}/hal/src/alloc_counter.cpp)
-  target_include_directories(sidestep_alloc_counter_wrap PUBLIC ${PROJECT_SOURCE_DIR}/hal/include)
-  target_compile_definitions(sidestep_alloc_counter_wrap PRIVATE SIDESTEP_ALLOC_WRAP)
-  target_compile_options(sidestep_alloc_counter_wrap PRIVATE -Wno-mismatched-new-delete)
-  target_link_options(sidestep_alloc_counter_wrap INTERFACE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
-  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep::technaid_can_emulator sidestep_alloc_counter_wrap
-                                                  nlohmann_json::nlohmann_json GTest::gtest_main)
-  # The commissioning tool's object (boards/tools), linked static for the VM's PATH.
-  add_executable(sidestep-imu-vm)
-  target_link_libraries(sidestep-imu-vm PRIVATE sidestep_imu_main)
-  target_link_options(sidestep-imu-vm PRIVATE -static)
-  target_link_options(test_socketcan_vm PRIVATE -static)
-  target_include_directories(test_socketcan_vm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  sidestep_warnings(test_socketcan_vm)
-  set(SIDESTEP_VM_KERNEL_DIR "${PROJECT_SOURCE_DIR}/build/deps/vm-kernel" CACHE PATH
-      "Debian's linux-image-amd64, unpacked (tests/deps.sh: sidestep_vm_kernel)")
-  add_test(NAME hal.socketcan_vm
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/socketcan_vm.sh $<TARGET_FILE:test_socketcan_vm>
-                   ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-socketcan $<TARGET_FILE:sidestep-imu-vm>)
-  set_tests_properties(hal.socketcan_vm PROPERTIES LABELS hal TIMEOUT 300)
-endif()
 sidestep_test(test_canopen SOURCES test_canopen.cpp
               LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_xsens_recordings SOURCES test_xsens_recordings.cpp
@@ -173,6 +151,38 @@ endif()
 sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
 sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
+endif()
+# The same SocketCAN tests on a real kernel CAN stack, in a qemu VM booted
+# from Debian's kernel (tests/vm/socketcan_vm.sh; the kernel is unpacked by
+# tests/deps.sh's sidestep_vm_kernel). A static binary: the VM's initramfs
+# has no libraries for it. Host builds with SIDESTEP_VM_TESTS=ON only
+# (tests/run.sh turns it on in host-release). Independent of
+# SIDESTEP_DEVICE_TESTS: host-release runs it without the other device tests.
+option(SIDESTEP_VM_TESTS "Run the SocketCAN tests inside a qemu VM with a real kernel CAN stack" OFF)
+if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
+  add_executable(test_socketcan_vm test_socketcan.cpp)
+  # The allocation counter through the linker's --wrap: a static glibc's
+  # malloc cannot be replaced.
+  add_library(sidestep_alloc_counter_wrap STATIC ${PROJECT_SOURCE_DIR}/hal/src/alloc_counter.cpp)
+  target_include_directories(sidestep_alloc_counter_wrap PUBLIC ${PROJECT_SOURCE_DIR}/hal/include)
+  target_compile_definitions(sidestep_alloc_counter_wrap PRIVATE SIDESTEP_ALLOC_WRAP)
+  target_compile_options(sidestep_alloc_counter_wrap PRIVATE -Wno-mismatched-new-delete)
+  target_link_options(sidestep_alloc_counter_wrap INTERFACE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
+  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep::technaid_can_emulator sidestep_alloc_counter_wrap
+                                                  nlohmann_json::nlohmann_json GTest::gtest_main)
+  # The commissioning tool's object (boards/tools), linked static for the VM's PATH.
+  add_executable(sidestep-imu-vm)
+  target_link_libraries(sidestep-imu-vm PRIVATE sidestep_imu_main)
+  target_link_options(sidestep-imu-vm PRIVATE -static)
+  target_link_options(test_socketcan_vm PRIVATE -static)
+  target_include_directories(test_socketcan_vm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  sidestep_warnings(test_socketcan_vm)
+  set(SIDESTEP_VM_KERNEL_DIR "${PROJECT_SOURCE_DIR}/build/deps/vm-kernel" CACHE PATH
+      "Debian's linux-image-amd64, unpacked (tests/deps.sh: sidestep_vm_kernel)")
+  add_test(NAME hal.socketcan_vm
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/socketcan_vm.sh $<TARGET_FILE:test_socketcan_vm>
+                   ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-socketcan $<TARGET_FILE:sidestep-imu-vm>)
+  set_tests_properties(hal.socketcan_vm PROPERTIES LABELS hal TIMEOUT 300)
 endif()
 if(SIDESTEP_UNIT_TESTS)
   sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)

@@ -21,17 +21,21 @@ jobs=$(nproc)
 for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: configure and build"
   # What each preset adds or leaves out, to stay within the CI budget:
-  # host-release also runs the SocketCAN tests in a qemu VM (tests/vm/);
-  # the numbered examples are built and run in host-release and
-  # x86_64-ipc; x86_64-ipc, the shipped build, runs the closed loop, the
-  # no-heap check, the board loader and the examples, and leaves the core's
-  # unit tests and the device tests (hal, drivers, tools) to host-debug
-  # (ASan + UBSan), host-release and aarch64 (cross-built, under qemu-user).
+  # host-debug (ASan + UBSan) runs everything but the examples, with short
+  # simulation campaigns; host-release the core's unit tests, the
+  # simulation with its acceptance campaigns and the SocketCAN tests in a
+  # qemu VM (tests/vm/), not the other device tests (hal, drivers, tools);
+  # x86_64-ipc, the shipped build, the closed loop, the no-heap check, the
+  # board loader and the numbered examples (built only there), not the
+  # simulation; aarch64 (cross-built, under qemu-user) the core's unit
+  # tests and the device tests.
   extra=()
   case "${preset}" in
-    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
-    host-release) extra=(-DSIDESTEP_VM_TESTS=ON) ;;
-    x86_64-ipc) extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF) ;;
+    # host-debug without debug info (a quarter less compile time; the
+    # sanitizers' reports still name the functions, UBSan's the lines).
+    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -O1") ;;
+    host-release) extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF) ;;
+    x86_64-ipc) extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF) ;;
     aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null

@@ -8,7 +8,11 @@ target_link_libraries(sidestep_scan_scene PUBLIC sidestep::core sidestep::sick_t
 sidestep_warnings(sidestep_scan_scene)
 sidestep_sanitize(sidestep_scan_scene)
 
-if(CMAKE_CROSSCOMPILING)
+# The simulation itself is a host program: not cross-built, and left out
+# of a build with SIDESTEP_BUILD_SIM=OFF (tests/run.sh: the x86_64-ipc
+# build, which ships the tools and the controller, not the simulation).
+option(SIDESTEP_BUILD_SIM "Build the host cell simulation (sidestep-sim) and its tests" ON)
+if(CMAKE_CROSSCOMPILING OR NOT SIDESTEP_BUILD_SIM)
   return()
 endif()
 
