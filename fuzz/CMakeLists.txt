@@ -83,5 +83,16 @@ target_compile_options(fuzz_technaid PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 target_link_options(fuzz_technaid PRIVATE -fsanitize=fuzzer,address,undefined)
 sidestep_warnings(fuzz_technaid)
+# Xsens MTi-600 CAN output: the decoder, assembler and session on a loopback bus.
+add_executable(fuzz_mti_can mti_can.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/xsens_mti_can/src/mti_can.cpp
+  ${PROJECT_SOURCE_DIR}/hal/src/can_bus.cpp)
+target_include_directories(fuzz_mti_can PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                ${PROJECT_SOURCE_DIR}/drivers/xsens_mti_can/include
+                                                ${PROJECT_SOURCE_DIR}/hal/include)
+target_compile_options(fuzz_mti_can PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_mti_can PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_mti_can)
 sidestep_fuzz_driver(fri_monitoring sidestep::kuka_fri)  # the FRI monitoring-message decoder
 sidestep_fuzz_driver(kst_reply sidestep::kuka_kst)       # the KST reply parser and line grammar

@@ -49,10 +49,10 @@ function(sidestep_test name)
                        PROPERTIES LABELS ${T_LABEL} RUN_SERIAL ${serial})
 endfunction()
 
-# The core's unit tests and oracles. The x86_64-ipc preset (the shipped
-# build) leaves them out: they run in host-debug (ASan + UBSan),
-# host-release and aarch64; it keeps the closed loop, the no-heap check
-# and the board loader.
+# The core's unit tests and oracles. tests/run.sh runs them in
+# host-release and aarch64 (the sanitizer build and the shipped x86_64-ipc
+# build leave them out; the latter keeps the closed loop, the no-heap check
+# and the board loader).
 option(SIDESTEP_UNIT_TESTS "Build the core's unit tests and oracles" ON)
 if(SIDESTEP_UNIT_TESTS)
 if(fcl_FOUND)
@@ -96,6 +96,7 @@ if(SIDESTEP_DEVICE_TESTS)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
 sidestep_test(test_can_bus SOURCES test_can_bus.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sidestep::technaid_can_emulator
+              sidestep::xsens_mti_can_emulator
               nlohmann_json::nlohmann_json sidestep::alloc_counter LABEL hal)
 sidestep_test(test_canopen SOURCES test_canopen.cpp
               LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
@@ -105,6 +106,8 @@ sidestep_test(test_xsens_session SOURCES test_xsens_session.cpp
               LIBS sidestep::xsens_xbus_emulator sidestep::alloc_counter util LABEL drivers)
 sidestep_test(test_technaid_can SOURCES test_technaid_can.cpp
               LIBS sidestep::technaid_can_emulator sidestep::alloc_counter LABEL drivers)
+sidestep_test(test_xsens_mti_can SOURCES test_xsens_mti_can.cpp
+              LIBS sidestep::xsens_mti_can_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
@@ -168,7 +171,8 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
   target_compile_definitions(sidestep_alloc_counter_wrap PRIVATE SIDESTEP_ALLOC_WRAP)
   target_compile_options(sidestep_alloc_counter_wrap PRIVATE -Wno-mismatched-new-delete)
   target_link_options(sidestep_alloc_counter_wrap INTERFACE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
-  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep::technaid_can_emulator sidestep_alloc_counter_wrap
+  target_link_libraries(test_socketcan_vm PRIVATE sidestep::hal sidestep::technaid_can_emulator
+                                                  sidestep::xsens_mti_can_emulator sidestep_alloc_counter_wrap
                                                   nlohmann_json::nlohmann_json GTest::gtest_main)
   # The commissioning tool's object (boards/tools), linked static for the VM's PATH.
   add_executable(sidestep-imu-vm)

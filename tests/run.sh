@@ -5,7 +5,7 @@
 # kernel CAN stack) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
 # qemu-user), checks the format and runs clang-tidy on the C++ files changed
 # since the style was adopted (tests/lint.sh), then runs each fuzz target
-# for 10 s, four at a time (SIDESTEP_FUZZ_SECONDS, SIDESTEP_FUZZ_JOBS; the
+# for 10 s, five at a time (SIDESTEP_FUZZ_SECONDS, SIDESTEP_FUZZ_JOBS; the
 # long runs are `bash fuzz/run.sh 3600`).
 # Exit status is non-zero if anything fails.
 set -euo pipefail
@@ -21,8 +21,9 @@ jobs=$(nproc)
 for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: configure and build"
   # What each preset adds or leaves out, to stay within the CI budget:
-  # host-debug (ASan + UBSan) runs everything but the examples, with short
-  # simulation campaigns; host-release the core's unit tests, the
+  # host-debug (ASan + UBSan) runs the device tests, the tools and the
+  # simulation (short campaigns; the core under the sanitizers through
+  # it, besides the core's fuzz targets); host-release the core's unit tests, the
   # simulation with its acceptance campaigns and the SocketCAN tests in a
   # qemu VM (tests/vm/), not the other device tests (hal, drivers, tools);
   # x86_64-ipc, the shipped build, the closed loop, the no-heap check, the
@@ -33,7 +34,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   case "${preset}" in
     # host-debug without debug info (a quarter less compile time; the
     # sanitizers' reports still name the functions, UBSan's the lines).
-    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -O1") ;;
+    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -O1") ;;
     host-release) extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF) ;;
     x86_64-ipc) extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF) ;;
     aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
@@ -58,5 +59,5 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
 done
 
 echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-10} s per target)"
-SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 2))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-10}"
+SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 3))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-10}"
 echo "sidestep: all test presets and fuzz smoke runs passed"

@@ -116,6 +116,16 @@ TEST(ImuTool, ClearExits) {
     EXPECT_NE(r.err.find("can:IFACE"), std::string::npos) << r.err;
   }
   {
+    const ToolRun r = run_tool("/dev/null --device mti-can");  // a CAN device on a serial port
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("can:IFACE"), std::string::npos) << r.err;
+  }
+  {
+    const ToolRun r = run_tool("can:sidestep-none0 --device mti-can");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("cannot open can:sidestep-none0"), std::string::npos) << r.err;
+  }
+  {
     const ToolRun r = run_tool("/dev/null --device liberty");
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.err.find("not implemented yet"), std::string::npos) << r.err;

@@ -25,7 +25,7 @@ install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # Compiled once: the SocketCAN VM test links the same object statically
 # (tests/CMakeLists.txt, sidestep-imu-vm).
 add_library(sidestep_imu_main OBJECT sidestep_imu.cpp)
-target_link_libraries(sidestep_imu_main PUBLIC sidestep::xsens_xbus sidestep::technaid_can CLI11::CLI11
+target_link_libraries(sidestep_imu_main PUBLIC sidestep::xsens_xbus sidestep::technaid_can sidestep::xsens_mti_can CLI11::CLI11
                                                nlohmann_json::nlohmann_json)
 sidestep_warnings(sidestep_imu_main)
 sidestep_sanitize(sidestep_imu_main)

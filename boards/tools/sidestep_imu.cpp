@@ -3,6 +3,7 @@
 //   sidestep-imu PORT --device xbus [--count N] [--json] [--baud B] [--rate HZ] [--timeout S]
 //   sidestep-imu can:IFACE --device technaid [--nid 1,2,...] [--mode A] [--calibration S]
 //                [--count N] [--json] [--timeout S]
+//   sidestep-imu can:IFACE --device mti-can [--rate HZ] [--count N] [--json] [--timeout S]
 //
 // xbus: PORT is a serial device: /dev/ttyUSBn, /dev/ttyACMn, a Bluetooth
 // /dev/rfcommN (bound with `rfcomm bind`), or a pty. The tool configures
@@ -26,9 +27,14 @@
 // warning; dropped, incomplete and implausible samples are counted on
 // stderr at the end.
 //
+// mti-can: an MTi-600 sending its CAN output on IFACE (configured with
+// Xsens' tools; on CAN it only sends). The tool listens and prints one line
+// per sample; --rate is the configured rate (for counting gaps). JSON as
+// for xbus, with packet_counter the GroupCounter and sample_time_us.
+//
 // Exit status: 0 after N samples (or on Ctrl-C), 2 cannot open the port,
 // 3 the device rejected a request, 4 no sample arrived in time, 1 usage.
-// mti-can and liberty are not implemented yet: the tool says so and exits 1.
+// liberty is not implemented yet: the tool says so and exits 1.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -40,12 +46,14 @@
 #include <vector>
 
 #include "sidestep/drivers/technaid_can/session.hpp"
+#include "sidestep/drivers/xsens_mti_can/mti_can.hpp"
 #include "sidestep/drivers/xsens_xbus/session.hpp"
 #include "sidestep/hal/can_bus.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::xsens_xbus;
 namespace technaid = sidestep::drivers::technaid_can;
+namespace mtican = sidestep::drivers::xsens_mti_can;
 
 namespace {
 
@@ -88,7 +96,10 @@ struct TechnaidOptions {
 nlohmann::json technaid_json(const technaid::Sample& s) {
   nlohmann::json j;
   j["sensor"] = s.nid;
+  j["packet_counter"] = nullptr;  // the Tech-IMU sends neither a counter nor a sample time
+  j["sample_time_fine"] = nullptr;
   j["t_s"] = static_cast<double>(s.t_ns) / 1e9;
+  j["status"] = nullptr;
   const technaid::Measurement& m = s.m;
   const auto& q = m.quaternion_xyzw;
   j["quaternion"] = m.has_quaternion ? nlohmann::json({q[3], q[0], q[1], q[2]}) : nlohmann::json(nullptr);
@@ -177,6 +188,67 @@ int run_technaid(const TechnaidOptions& o) {
   return code;
 }
 
+nlohmann::json mti_can_json(const std::string& iface, const mtican::Sample& s, std::int64_t t_ns) {
+  nlohmann::json j;
+  j["sensor"] = "can:" + iface;
+  j["packet_counter"] = s.has_group_counter ? nlohmann::json(s.group_counter) : nlohmann::json(nullptr);
+  j["sample_time_fine"] = nullptr;  // the CAN output carries SampleTime in microseconds instead
+  j["sample_time_us"] = s.sample_time_us;
+  j["t_s"] = static_cast<double>(t_ns) / 1e9;
+  j["quaternion"] = s.has_quaternion ? nlohmann::json(s.quaternion_wxyz) : nlohmann::json(nullptr);
+  j["status"] = s.has_status ? nlohmann::json(s.status_word) : nlohmann::json(nullptr);
+  if (s.has_acceleration) j["acceleration"] = s.acceleration_mps2;
+  if (s.has_rate_of_turn) j["rate_of_turn"] = s.rate_of_turn_radps;
+  return j;
+}
+
+/// The MTi-600's CAN output: listen, print, count.
+int run_mti_can(const std::string& iface, int rate_hz, int count, bool json, double timeout_s) {
+  hal::MonotonicClock clock;
+  hal::SocketCanBus bus(clock);
+  if (const hal::IoResult r = bus.open(iface.c_str()); !r.ok()) {
+    std::fprintf(stderr, "sidestep-imu: cannot open can:%s: %s (errno %d%s)\n", iface.c_str(), hal::to_string(r.status),
+                 r.sys_errno, r.sys_errno == EAFNOSUPPORT ? ": this kernel has no SocketCAN" : "");
+    return 2;
+  }
+  mtican::SessionConfig cfg;
+  cfg.period_us = static_cast<std::uint32_t>(1'000'000 / rate_hz);
+  cfg.stale_after_ns = std::max<std::int64_t>(5 * kSecond / rate_hz, 20'000'000);
+  mtican::Session session(cfg, bus, clock);
+  const std::int64_t start = clock.now_ns();
+  int printed = 0, code = 0;
+  while (!g_stop && (count == 0 || printed < count)) {
+    const mtican::Event e = session.poll(50'000'000);
+    if (e == mtican::Event::stale) std::fprintf(stderr, "sidestep-imu: warning: samples stopped\n");
+    if (e == mtican::Event::sample) {
+      const mtican::Sample& s = session.sample();
+      if (json) {
+        std::printf("%s\n", mti_can_json(iface, s, clock.now_ns()).dump().c_str());
+      } else {
+        const auto& q = s.quaternion_wxyz;
+        std::printf("can:%s  time %10u us  q (%+.6f %+.6f %+.6f %+.6f)  status %08X\n", iface.c_str(), s.sample_time_us,
+                    q[0], q[1], q[2], q[3], s.status_word);
+      }
+      std::fflush(stdout);
+      ++printed;
+    }
+    if (printed == 0 && clock.now_ns() - start > static_cast<std::int64_t>(timeout_s * kSecond)) {
+      std::fprintf(stderr, "sidestep-imu: no sample on can:%s within %.1f s (%llu frames)\n", iface.c_str(), timeout_s,
+                   static_cast<unsigned long long>(session.stats().frames));
+      code = 4;
+      break;
+    }
+  }
+  const mtican::SessionStats& st = session.stats();
+  std::fprintf(stderr,
+               "sidestep-imu: %d samples; %llu frames, %llu bad frames, %llu other ids, %llu missed, %llu "
+               "implausible\n",
+               printed, static_cast<unsigned long long>(st.frames), static_cast<unsigned long long>(st.decode_errors),
+               static_cast<unsigned long long>(st.other_ids), static_cast<unsigned long long>(st.missed),
+               static_cast<unsigned long long>(st.implausible));
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -191,7 +263,7 @@ int main(int argc, char** argv) {
   int rate = 100;
   double timeout_s = 2.0;
   app.add_option("port", port, "serial device (/dev/ttyUSB0, /dev/rfcomm0, a pty) or can:IFACE")->required();
-  app.add_option("--device", device, "the protocol: xbus, technaid (mti-can, liberty: not implemented yet)")
+  app.add_option("--device", device, "the protocol: xbus, technaid, mti-can (liberty: not implemented yet)")
       ->check(CLI::IsMember({"xbus", "technaid", "mti-can", "liberty"}));
   app.add_option("--count", count, "samples to print, 0 for until Ctrl-C")->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "one JSON object per sample");
@@ -217,8 +289,18 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, on_signal);
     return run_technaid(TechnaidOptions{port.substr(4), nids, mode[0], calibration_s, count, json, timeout_s});
   }
+  if (device == "mti-can") {
+    if (port.rfind("can:", 0) != 0 || port.size() <= 4) {
+      std::fprintf(stderr, "sidestep-imu: mti-can runs on a CAN interface: can:IFACE, not %s\n", port.c_str());
+      return 1;
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    return run_mti_can(port.substr(4), rate, count, json, timeout_s);
+  }
   if (device != "xbus") {
-    std::fprintf(stderr, "sidestep-imu: --device %s is not implemented yet (xbus and technaid are)\n", device.c_str());
+    std::fprintf(stderr, "sidestep-imu: --device %s is not implemented yet (xbus, technaid and mti-can are)\n",
+                 device.c_str());
     return 1;
   }
   if (port.rfind("can:", 0) == 0) {
