@@ -31,30 +31,30 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   # simulation; aarch64 (cross-built, under qemu-user) the core's unit
   # tests and the device tests.
   extra=()
+  targets=()
   case "${preset}" in
     # host-debug without debug info (a quarter less compile time; the
     # sanitizers' reports still name the functions, UBSan's the lines).
     host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -O1") ;;
     host-release) extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF) ;;
-    x86_64-ipc) extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF) ;;
+    # x86_64-ipc builds what its tests run (the tools are compiled in the
+    # three other builds).
+    x86_64-ipc)
+      extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
+      targets=(--target test_board test_closed_loop test_no_heap 01_point_obstacle 02_closest_pair 03_custom_robot
+        04_cell_1khz)
+      ;;
     aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null
-  cmake --build --preset "${preset}" -j "${jobs}"
+  cmake --build --preset "${preset}" -j "${jobs}" "${targets[@]}"
   echo "=== ${preset}: ctest"
   ctest --preset "${preset}" -j "${jobs}"
   if [ "${preset}" = host-release ]; then
     echo "=== format and static checks of the changed files"
     bash tests/lint.sh
-    # The benchmarks in the same tree (the core's objects are built once);
-    # the bench preset is for the long runs (tests/benchmark/run.sh).
-    echo "=== benchmarks: build, and one short pass so they keep working"
-    cmake --preset host-release -DSIDESTEP_BUILD_BENCHMARKS=ON >/dev/null
-    cmake --build --preset host-release -j "${jobs}" --target bench_core cycle_once distance_once
-    build/host-release/tests/benchmark/bench_core --benchmark_min_time=0.01 >/dev/null
-    build/host-release/tests/benchmark/cycle_once near_human 32
-    build/host-release/tests/benchmark/distance_once min_batch near_human 1000
-    cmake --preset host-release -DSIDESTEP_BUILD_BENCHMARKS=OFF >/dev/null
+    # The benchmarks are not built per commit (73 s of the budget): the
+    # long-run command tests/benchmark/run.sh builds and runs them.
   fi
 done
 

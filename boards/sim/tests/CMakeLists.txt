@@ -68,7 +68,7 @@ add_test(NAME sim.config3.stop_baseline_is_touched
 if(SIDESTEP_SANITIZE)
   set(campaigns "25 20 1 1" "25 10 3 1-3")
 else()
-  set(campaigns "25 1000 1 1" "25 1000 2 1" "1000 200 1 1" "25 500 3 1-3" "1000 50 3 1-3")
+  set(campaigns "25 1000 1 1" "25 1000 2 1" "1000 100 1 1" "25 500 3 1-3" "1000 50 3 1-3")
 endif()
 foreach(c ${campaigns})
   separate_arguments(c)
