@@ -22,9 +22,14 @@ find_package(fcl QUIET)
 find_package(orocos_kdl QUIET)
 
 # GoogleTest's header, precompiled once and reused by every test target
-# (it is most of a small test's compile time: 2.5 of 3.4 s at -O3).
+# (it is most of a small test's compile time: 2.5 of 3.4 s at -O3). It
+# links the core for the core's compile options: gcc takes the options
+# recorded in a precompiled header over the including file's, and without
+# the core's -ffp-contract=off the tests were compiled with fused
+# multiply-adds on aarch64 (their results then differed from the core's
+# in the last bits).
 add_library(sidestep_test_pch STATIC test_pch.cpp)
-target_link_libraries(sidestep_test_pch PRIVATE GTest::gtest)
+target_link_libraries(sidestep_test_pch PRIVATE sidestep::core GTest::gtest)
 target_precompile_headers(sidestep_test_pch PRIVATE <gtest/gtest.h>)
 sidestep_warnings(sidestep_test_pch)
 sidestep_sanitize(sidestep_test_pch)
