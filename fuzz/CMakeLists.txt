@@ -94,5 +94,12 @@ target_compile_options(fuzz_mti_can PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 target_link_options(fuzz_mti_can PRIVATE -fsanitize=fuzzer,address,undefined)
 sidestep_warnings(fuzz_mti_can)
+# Polhemus Liberty: the deframer, record parser and command reader (driver source instrumented).
+add_executable(fuzz_liberty liberty.cpp ${PROJECT_SOURCE_DIR}/drivers/polhemus_liberty/src/liberty.cpp)
+target_include_directories(fuzz_liberty PRIVATE ${PROJECT_SOURCE_DIR}/drivers/polhemus_liberty/include)
+target_compile_options(fuzz_liberty PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_liberty PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_liberty)
 sidestep_fuzz_driver(fri_monitoring sidestep::kuka_fri)  # the FRI monitoring-message decoder
 sidestep_fuzz_driver(kst_reply sidestep::kuka_kst)       # the KST reply parser and line grammar

@@ -113,6 +113,8 @@ sidestep_test(test_technaid_can SOURCES test_technaid_can.cpp
               LIBS sidestep::technaid_can_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_xsens_mti_can SOURCES test_xsens_mti_can.cpp
               LIBS sidestep::xsens_mti_can_emulator sidestep::alloc_counter LABEL drivers)
+sidestep_test(test_polhemus_liberty SOURCES test_polhemus_liberty.cpp
+              LIBS sidestep::polhemus_liberty_emulator sidestep::alloc_counter util LABEL drivers)
 sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
 sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
@@ -126,7 +128,8 @@ target_compile_definitions(test_scan_tool PRIVATE
   SIDESTEP_SCAN_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-scan>")
 add_dependencies(test_scan_tool sidestep-scan)
 sidestep_test(test_imu_tool SOURCES test_imu_tool.cpp
-              LIBS sidestep::xsens_xbus_emulator nlohmann_json::nlohmann_json util LABEL drivers)
+              LIBS sidestep::xsens_xbus_emulator sidestep::polhemus_liberty_emulator nlohmann_json::nlohmann_json
+                   util LABEL drivers)
 target_compile_definitions(test_imu_tool PRIVATE
   SIDESTEP_IMU_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-imu>")
 add_dependencies(test_imu_tool sidestep-imu)

@@ -21,11 +21,13 @@ sidestep_warnings(sidestep-robot)
 sidestep_sanitize(sidestep-robot)
 install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth; Tech-IMUs over SocketCAN).
+# sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth; Tech-IMUs and the
+# MTi-600 over SocketCAN; the Polhemus Liberty over serial).
 # Compiled once: the SocketCAN VM test links the same object statically
 # (tests/CMakeLists.txt, sidestep-imu-vm).
 add_library(sidestep_imu_main OBJECT sidestep_imu.cpp)
-target_link_libraries(sidestep_imu_main PUBLIC sidestep::xsens_xbus sidestep::technaid_can sidestep::xsens_mti_can CLI11::CLI11
+target_link_libraries(sidestep_imu_main PUBLIC sidestep::xsens_xbus sidestep::technaid_can sidestep::xsens_mti_can
+                                               sidestep::polhemus_liberty CLI11::CLI11
                                                nlohmann_json::nlohmann_json)
 sidestep_warnings(sidestep_imu_main)
 sidestep_sanitize(sidestep_imu_main)

@@ -4,6 +4,8 @@
 //   sidestep-imu can:IFACE --device technaid [--nid 1,2,...] [--mode A] [--calibration S]
 //                [--count N] [--json] [--timeout S]
 //   sidestep-imu can:IFACE --device mti-can [--rate HZ] [--count N] [--json] [--timeout S]
+//   sidestep-imu PORT --device liberty [--station 1,2,...] [--polled] [--rate 120|240] [--count N]
+//                [--json] [--baud B] [--timeout S]
 //
 // xbus: PORT is a serial device: /dev/ttyUSBn, /dev/ttyACMn, a Bluetooth
 // /dev/rfcommN (bound with `rfcomm bind`), or a pty. The tool configures
@@ -32,9 +34,20 @@
 // per sample; --rate is the configured rate (for counting gaps). JSON as
 // for xbus, with packet_counter the GroupCounter and sample_time_us.
 //
+// liberty: a Polhemus Liberty on the serial port PORT (its RS-232 port or
+// USB tty; 115200 baud by default). The tool configures binary output in
+// inches with position, quaternion, timestamp and frame count for every
+// station, then streams (C) or, with --polled, polls (P) at 100 Hz. One
+// line per record; with --json: sensor (the station, 1-based),
+// packet_counter (the frame count), sample_time_fine (null), t_s,
+// quaternion ([w, x, y, z]), status (the record's error byte), position_m
+// ([x, y, z] in metres, from the wire's inches) and timestamp_ms. The
+// records carry no checksum: records of the wrong size, of stations not
+// asked for, or implausible (not a unit quaternion, a position out of
+// range) are never printed; they are counted on stderr at the end.
+//
 // Exit status: 0 after N samples (or on Ctrl-C), 2 cannot open the port,
 // 3 the device rejected a request, 4 no sample arrived in time, 1 usage.
-// liberty is not implemented yet: the tool says so and exits 1.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -45,6 +58,7 @@
 #include <string>
 #include <vector>
 
+#include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/drivers/technaid_can/session.hpp"
 #include "sidestep/drivers/xsens_mti_can/mti_can.hpp"
 #include "sidestep/drivers/xsens_xbus/session.hpp"
@@ -54,6 +68,7 @@ using namespace sidestep;
 using namespace sidestep::drivers::xsens_xbus;
 namespace technaid = sidestep::drivers::technaid_can;
 namespace mtican = sidestep::drivers::xsens_mti_can;
+namespace liberty = sidestep::drivers::polhemus_liberty;
 
 namespace {
 
@@ -249,12 +264,126 @@ int run_mti_can(const std::string& iface, int rate_hz, int count, bool json, dou
   return code;
 }
 
+struct LibertyOptions {
+  std::string port;
+  std::vector<int> stations;
+  bool polled = false;
+  int rate_hz = 0;  // 0: the tracker's own
+  int count = 10;
+  bool json = false;
+  int baud = 115200;
+  double timeout_s = 2.0;
+};
+
+nlohmann::json liberty_json(const liberty::Sample& s) {
+  const liberty::Record& r = s.record;
+  nlohmann::json j;
+  j["sensor"] = r.station;
+  j["packet_counter"] = r.has_frame_count ? nlohmann::json(r.frame_count) : nlohmann::json(nullptr);
+  j["sample_time_fine"] = nullptr;  // the Liberty has a millisecond timestamp instead
+  j["timestamp_ms"] = r.has_timestamp ? nlohmann::json(r.timestamp_ms) : nlohmann::json(nullptr);
+  j["t_s"] = static_cast<double>(s.t_ns) / 1e9;
+  j["quaternion"] = r.quaternion_wxyz;
+  j["status"] = r.error;
+  j["position_m"] = r.position_m;
+  return j;
+}
+
+/// The Polhemus Liberty: configure, stream or poll, print, count.
+int run_liberty(const LibertyOptions& o) {
+  liberty::SessionConfig cfg;
+  cfg.stations = 0;
+  for (const int s : o.stations) {
+    if (s < 1 || s > liberty::kMaxStations) {
+      std::fprintf(stderr, "sidestep-imu: station %d is out of range (1..%d)\n", s, liberty::kMaxStations);
+      return 1;
+    }
+    cfg.stations = static_cast<std::uint16_t>(cfg.stations | (1U << (s - 1)));
+  }
+  if (o.rate_hz != 0 && o.rate_hz != 120 && o.rate_hz != 240) {
+    std::fprintf(stderr, "sidestep-imu: the Liberty runs at 120 or 240 Hz, not %d\n", o.rate_hz);
+    return 1;
+  }
+  cfg.rate_hz = o.rate_hz;
+  cfg.mode = o.polled ? liberty::Mode::polled : liberty::Mode::continuous;
+  cfg.reconnect_after_ns = static_cast<std::int64_t>(o.timeout_s * kSecond);
+  hal::MonotonicClock clock;
+  hal::SerialStream link(clock);
+  if (const hal::IoResult r = link.open(o.port.c_str(), o.baud); !r.ok()) {
+    std::fprintf(stderr, "sidestep-imu: cannot open %s: %s (errno %d)\n", o.port.c_str(), hal::to_string(r.status),
+                 r.sys_errno);
+    return 2;
+  }
+  auto session = std::make_unique<liberty::Session>(cfg, link, clock);
+  const std::int64_t start = clock.now_ns();
+  std::int64_t configured_at = -1;
+  int printed = 0, code = 0;
+  while (!g_stop && (o.count == 0 || printed < o.count)) {
+    const liberty::Event e = session->poll(50'000'000);
+    if (e == liberty::Event::rejected) {
+      std::fprintf(stderr, "sidestep-imu: the tracker refused the command '%c' with error 0x%02X\n",
+                   session->last_error_command(), session->last_device_error());
+      code = 3;
+      break;
+    }
+    if (e == liberty::Event::connect_failed) {
+      std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", o.port.c_str(),
+                   hal::to_string(session->last_io().status));
+      code = 2;
+      break;
+    }
+    if (e == liberty::Event::configured) configured_at = clock.now_ns();
+    if (e == liberty::Event::disconnected)
+      std::fprintf(stderr, "sidestep-imu: warning: the link dropped; reconnecting\n");
+    if (e == liberty::Event::stale) {
+      std::fprintf(stderr, "sidestep-imu: warning: station %d stopped\n", session->event_station());
+    }
+    if (e == liberty::Event::sample) {
+      const liberty::Sample& s = session->sample();
+      if (o.json) {
+        std::printf("%s\n", liberty_json(s).dump().c_str());
+      } else {
+        const liberty::Record& r = s.record;
+        std::printf("station %2u  frame %8u  t %.6f s  p (%+.4f %+.4f %+.4f) m  q (%+.6f %+.6f %+.6f %+.6f)\n",
+                    r.station, r.frame_count, static_cast<double>(s.t_ns) / 1e9, r.position_m[0], r.position_m[1],
+                    r.position_m[2], r.quaternion_wxyz[0], r.quaternion_wxyz[1], r.quaternion_wxyz[2],
+                    r.quaternion_wxyz[3]);
+      }
+      std::fflush(stdout);
+      ++printed;
+    }
+    const std::int64_t since = configured_at >= 0 ? configured_at : start;
+    if (printed == 0 && clock.now_ns() - since > static_cast<std::int64_t>(o.timeout_s * kSecond)) {
+      const liberty::DeframerStats& f = session->framing();
+      std::fprintf(
+          stderr, "sidestep-imu: no sample from %s within %.1f s (state %s; %llu records, %llu garbage bytes%s)\n",
+          o.port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, liberty::to_string(session->state()),
+          static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
+          f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this a Liberty?" : "");
+      code = 4;
+      break;
+    }
+  }
+  const liberty::SessionStats& st = session->stats();
+  const liberty::DeframerStats& f = session->framing();
+  std::fprintf(stderr,
+               "sidestep-imu: %d samples; %llu header errors, %llu garbage bytes, %llu wrong size, %llu implausible, "
+               "%llu other stations, %llu device errors, %llu missed, %llu unanswered polls, %llu reconnects\n",
+               printed, static_cast<unsigned long long>(f.header_errors),
+               static_cast<unsigned long long>(f.garbage_bytes), static_cast<unsigned long long>(st.parse_errors),
+               static_cast<unsigned long long>(st.implausible), static_cast<unsigned long long>(st.other_stations),
+               static_cast<unsigned long long>(st.device_errors), static_cast<unsigned long long>(st.missed),
+               static_cast<unsigned long long>(st.no_reply),
+               static_cast<unsigned long long>(st.connects > 0 ? st.connects - 1 : 0));
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "sidestep-imu: check an IMU link (Xsens Xbus over serial, USB or Bluetooth; Tech-IMUs over SocketCAN) before "
-      "wiring a cell"};
+      "sidestep-imu: check an IMU or tracker link (Xsens Xbus over serial, USB or Bluetooth; Tech-IMUs and the "
+      "MTi-600 over SocketCAN; the Polhemus Liberty over serial) before wiring a cell"};
   std::string port;
   std::string device = "xbus";
   int count = 10;
@@ -263,12 +392,13 @@ int main(int argc, char** argv) {
   int rate = 100;
   double timeout_s = 2.0;
   app.add_option("port", port, "serial device (/dev/ttyUSB0, /dev/rfcomm0, a pty) or can:IFACE")->required();
-  app.add_option("--device", device, "the protocol: xbus, technaid, mti-can (liberty: not implemented yet)")
+  app.add_option("--device", device, "the protocol: xbus, technaid, mti-can, liberty")
       ->check(CLI::IsMember({"xbus", "technaid", "mti-can", "liberty"}));
   app.add_option("--count", count, "samples to print, 0 for until Ctrl-C")->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "one JSON object per sample");
   app.add_option("--baud", baud, "serial baud rate (the MTi's default is 115200)")->check(CLI::PositiveNumber);
-  app.add_option("--rate", rate, "output rate to configure, Hz")->check(CLI::Range(1, 2000));
+  auto* rate_option =
+      app.add_option("--rate", rate, "output rate to configure, Hz (liberty: 120 or 240)")->check(CLI::Range(1, 2000));
   app.add_option("--timeout", timeout_s, "seconds to wait for the configuration and for samples")
       ->check(CLI::PositiveNumber);
   std::vector<int> nids{1};
@@ -279,7 +409,21 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"A", "K", "L", "E", "G", "H", "O"}));
   app.add_option("--calibration", calibration_s, "technaid: seconds the IMUs calibrate after A, K or L")
       ->check(CLI::NonNegativeNumber);
+  std::vector<int> stations{1};
+  bool polled = false;
+  app.add_option("--station", stations, "liberty: the stations (sensors, 1-based) to read")->delimiter(',');
+  app.add_flag("--polled", polled, "liberty: poll (P) at 100 Hz instead of continuous output");
   CLI11_PARSE(app, argc, argv);
+  if (device == "liberty") {
+    if (port.rfind("can:", 0) == 0) {
+      std::fprintf(stderr, "sidestep-imu: liberty runs over a serial port, not %s\n", port.c_str());
+      return 1;
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    const int liberty_rate = rate_option->count() > 0 ? rate : 0;
+    return run_liberty(LibertyOptions{port, stations, polled, liberty_rate, count, json, baud, timeout_s});
+  }
   if (device == "technaid") {
     if (port.rfind("can:", 0) != 0 || port.size() <= 4) {
       std::fprintf(stderr, "sidestep-imu: technaid runs on a CAN interface: can:IFACE, not %s\n", port.c_str());
@@ -297,11 +441,6 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     return run_mti_can(port.substr(4), rate, count, json, timeout_s);
-  }
-  if (device != "xbus") {
-    std::fprintf(stderr, "sidestep-imu: --device %s is not implemented yet (xbus, technaid and mti-can are)\n",
-                 device.c_str());
-    return 1;
   }
   if (port.rfind("can:", 0) == 0) {
     std::fprintf(stderr, "sidestep-imu: xbus runs over a serial port, not %s\n", port.c_str());

@@ -2,7 +2,7 @@
 add_library(sidestep_xsens_xbus STATIC src/xbus.cpp src/session.cpp)
 add_library(sidestep::xsens_xbus ALIAS sidestep_xsens_xbus)
 target_include_directories(sidestep_xsens_xbus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sidestep_xsens_xbus PUBLIC sidestep::hal)
+target_link_libraries(sidestep_xsens_xbus PUBLIC sidestep::hal sidestep::drivers_common)
 target_compile_options(sidestep_xsens_xbus PRIVATE -fno-exceptions -fno-rtti)
 sidestep_warnings(sidestep_xsens_xbus)
 sidestep_sanitize(sidestep_xsens_xbus)

@@ -17,18 +17,6 @@ std::size_t default_outputs(std::uint16_t rate_hz, std::array<OutputConfigEntry,
   return n;
 }
 
-const char* to_string(State s) noexcept {
-  switch (s) {
-    case State::disconnected:
-      return "disconnected";
-    case State::configuring:
-      return "configuring";
-    case State::streaming:
-      return "streaming";
-  }
-  return "?";
-}
-
 const char* to_string(Event e) noexcept {
   switch (e) {
     case Event::none:

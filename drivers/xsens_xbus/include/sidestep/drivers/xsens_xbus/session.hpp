@@ -13,6 +13,7 @@
 #include <cstdint>
 
 #include "sidestep/drivers/xsens_xbus/xbus.hpp"
+#include "sidestep/drivers/link_state.hpp"
 #include "sidestep/hal/byte_stream.hpp"
 #include "sidestep/hal/clock.hpp"
 
@@ -34,7 +35,8 @@ struct SessionConfig {
 /// The output list SessionConfig asks for.
 [[nodiscard]] std::size_t default_outputs(std::uint16_t rate_hz, std::array<OutputConfigEntry, 8>& out) noexcept;
 
-enum class State : std::uint8_t { disconnected, configuring, streaming };
+using State = LinkState;
+using drivers::to_string;
 
 enum class Event : std::uint8_t {
   none,
@@ -48,7 +50,6 @@ enum class Event : std::uint8_t {
   connect_failed,
 };
 
-[[nodiscard]] const char* to_string(State s) noexcept;
 [[nodiscard]] const char* to_string(Event e) noexcept;
 
 struct SessionStats {
