@@ -1,17 +1,24 @@
 #include "imu_suit.hpp"
 
+#include <poll.h>
+#include <pty.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 
+#include "sidestep/drivers/xsens_xbus/session.hpp"
 #include "sidestep/hal/can_bus.hpp"
 #include "sim.hpp"
 #include "technaid_can/emulator/emulator.hpp"
+#include "xsens_xbus/emulator/emulator.hpp"
 
 namespace sidestep::sim {
 
 namespace {
 
 namespace tc = drivers::technaid_can;
+namespace xb = drivers::xsens_xbus;
 using Qd = Eigen::Quaterniond;
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -41,13 +48,82 @@ Qd arm_orientation(double psi, const V3& dir) {
   return yaw(psi) * Qd::FromTwoVectors(V3(0, 0, -1), local);
 }
 
+/// A stream that counts the bytes through it: the lockstep barrier
+/// compares what one end of a pty wrote with what the other end read.
+class CountingStream final : public hal::ByteStream {
+ public:
+  explicit CountingStream(hal::FdStream& inner) noexcept : inner_(inner) {}
+  [[nodiscard]] hal::IoResult read_some(std::span<std::uint8_t> buf, std::int64_t timeout_ns) noexcept override {
+    const hal::IoResult r = inner_.read_some(buf, timeout_ns);
+    if (r.ok()) read += r.bytes;
+    return r;
+  }
+  [[nodiscard]] hal::IoResult write_all(std::span<const std::uint8_t> data, std::int64_t timeout_ns) noexcept override {
+    const hal::IoResult r = inner_.write_all(data, timeout_ns);
+    written += r.ok() ? data.size() : r.bytes;
+    return r;
+  }
+  [[nodiscard]] bool is_open() const noexcept override { return inner_.is_open(); }
+  void close() noexcept override { inner_.close(); }
+  [[nodiscard]] hal::IoResult reopen(std::int64_t timeout_ns) noexcept override { return inner_.reopen(timeout_ns); }
+  [[nodiscard]] int fd() const noexcept { return inner_.fd(); }
+  std::uint64_t read = 0, written = 0;
+
+ private:
+  hal::FdStream& inner_;
+};
+
+/// Waits (real time) up to 50 ms for `fd` to have bytes.
+bool wait_readable(int fd) {
+  pollfd p{fd, POLLIN, 0};
+  return ::poll(&p, 1, 50) > 0;
+}
+
 }  // namespace
 
-ImuHuman::ImuHuman(const Scenario& s, double error_budget_m)
+/// One MTi of the Xbus suit: the emulator on a pty's master side, the
+/// driver's session on its slave (opened by path, as /dev/rfcommN).
+struct XbusImu {
+  char path[128]{};
+  std::unique_ptr<hal::FdStream> device_fd;
+  std::unique_ptr<hal::SerialStream> host_fd;
+  std::unique_ptr<CountingStream> device, host;
+  std::unique_ptr<xb::Emulator> emu;
+  std::unique_ptr<xb::Session> session;
+};
+
+ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
     : person_(s.humans.front()),
       error_budget_m_(error_budget_m),
       laser_error_m_(s.laser.error_bound_m),
       clock_(std::make_unique<hal::ManualClock>()) {
+  if (link == ImuLink::xbus_pty) {
+    for (int i = 0; i < kBodyImus; ++i) {
+      auto m = std::make_unique<XbusImu>();
+      int master = -1, slave = -1;
+      if (openpty(&master, &slave, m->path, nullptr, nullptr) != 0) {
+        setup_error_ = "sensors: cannot open a pty for the Xbus suit";
+        break;
+      }
+      m->device_fd = std::make_unique<hal::FdStream>(master, *clock_);
+      m->host_fd = std::make_unique<hal::SerialStream>(*clock_);
+      const bool opened = m->host_fd->open(m->path, 921600).ok();
+      ::close(slave);
+      if (!opened) {
+        setup_error_ = std::string("sensors: cannot open ") + m->path;
+        break;
+      }
+      m->device = std::make_unique<CountingStream>(*m->device_fd);
+      m->host = std::make_unique<CountingStream>(*m->host_fd);
+      xb::EmulatorConfig ec;
+      ec.device_id = 0x037003F8U + std::uint32_t(i);
+      m->emu = std::make_unique<xb::Emulator>(ec, *m->device, *clock_);
+      xb::SessionConfig sc;
+      sc.rate_hz = 100;
+      m->session = std::make_unique<xb::Session>(sc, *m->host, *clock_);
+      xbus_.push_back(std::move(m));
+    }
+  }
   bus_ = std::make_unique<hal::CanLoopback>(false, *clock_);
   tc::SessionConfig sc;
   tc::EmulatorConfig ec;
@@ -90,6 +166,11 @@ void ImuHuman::render(double t) {
     const V3 axis = V3(next() - 0.5, next() - 0.5, next() - 0.5).normalized();
     const Qd err(Eigen::AngleAxisd(kImuErrorRad * next(), axis));
     const Qd q = (err * yaw(-kNavHeadingRad) * world[i] * mounting(i).conjugate()).normalized();
+    if (!xbus_.empty()) {
+      // The MTi's ENU frame is the suit's navigation frame here.
+      xbus_[std::size_t(i)]->emu->set_motion({q.w(), q.x(), q.y(), q.z()}, {0.0, 0.0, 9.81}, {0.0, 0.0, 0.0});
+      continue;
+    }
     emu_->set_quaternion(std::size_t(i), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
   }
 }
@@ -108,7 +189,64 @@ void ImuHuman::drain() {
   }
 }
 
+void ImuHuman::drain_xbus(std::size_t i) {
+  xb::Session& session = *xbus_[i]->session;
+  for (;;) {
+    const xb::Event e = session.poll(0);
+    if (e == xb::Event::none) return;
+    if (e != xb::Event::sample) continue;
+    const auto& q = session.sample().data.quaternion.value;  // w, x, y, z
+    const Quat<double> qd{q[0], q[1], q[2], q[3]};
+    if (estimator_->imu(static_cast<ImuSite>(i), qd, session.sample().t_ns - t0_ns_) == SampleStatus::accepted) {
+      ++stats_.samples;
+    }
+  }
+}
+
+void ImuHuman::step_xbus() {
+  clock_->advance_ns(kMs);
+  render(double(clock_->now_ns() - t0_ns_) / 1e9);
+  // The host's requests, then every byte of them read by the device, the
+  // device's answers and samples, then every byte of those read by the
+  // host: each pty is empty at the end of the step, whatever the kernel's
+  // timing, so the run is deterministic.
+  for (std::size_t i = 0; i < xbus_.size(); ++i) drain_xbus(i);
+  for (auto& m : xbus_) {
+    for (int waits = 0; m->device->read < m->host->written; ++waits) {
+      if (waits == 20) {
+        ++stats_.lockstep_timeouts;
+        break;
+      }
+      if (m->device->read < m->host->written && !wait_readable(m->device->fd())) continue;
+      m->emu->poll(0);
+    }
+    m->emu->poll(0);
+  }
+  for (std::size_t i = 0; i < xbus_.size(); ++i) {
+    XbusImu& m = *xbus_[i];
+    drain_xbus(i);
+    for (int waits = 0; m.host->read < m.device->written; ++waits) {
+      if (waits == 20) {
+        ++stats_.lockstep_timeouts;
+        break;
+      }
+      (void)wait_readable(m.host->fd());
+      drain_xbus(i);
+    }
+  }
+}
+
+bool ImuHuman::streaming() const {
+  if (xbus_.empty()) return session_->state() == tc::State::streaming;
+  return std::all_of(xbus_.begin(), xbus_.end(),
+                     [](const auto& m) { return m->session->state() == xb::State::streaming; });
+}
+
 void ImuHuman::step_bus() {
+  if (!xbus_.empty()) {
+    step_xbus();
+    return;
+  }
   clock_->advance_ns(kMs);
   render(double(clock_->now_ns() - t0_ns_) / 1e9);
   drain();  // the poll goes out
@@ -117,10 +255,12 @@ void ImuHuman::step_bus() {
 }
 
 std::string ImuHuman::start() {
+  if (!setup_error_.empty()) return setup_error_;
   t0_ns_ = kStartupNs;
   n_pose_ = true;
   while (clock_->now_ns() < kStartupNs) step_bus();
-  if (session_->state() != tc::State::streaming) {
+  if (!streaming()) {
+    if (!xbus_.empty()) return "sensors: the Xbus suit did not start within 7 s";
     return std::string("sensors: the IMU suit did not start within 7 s (state ") + tc::to_string(session_->state()) +
            ")";
   }
@@ -134,6 +274,15 @@ std::string ImuHuman::start() {
 void ImuHuman::update(double t) {
   const std::int64_t target = t0_ns_ + std::llround(t * 1e9);
   while (clock_->now_ns() + kMs <= target) step_bus();
+  if (!xbus_.empty()) {
+    stats_.missed = stats_.checksum_errors = stats_.implausible = 0;
+    for (const auto& m : xbus_) {
+      stats_.missed += m->session->stats().missed;
+      stats_.implausible += m->session->stats().parse_errors;
+      stats_.checksum_errors += m->session->framing().checksum_errors;
+    }
+    return;
+  }
   const tc::SessionStats& st = session_->stats();
   stats_.polls = st.polls_sent;
   stats_.no_reply = st.no_reply;

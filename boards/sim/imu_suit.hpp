@@ -5,7 +5,11 @@
 // whose heading is not the robot's), served by the Tech-IMU emulator on an
 // in-process CAN bus, polled at 100 Hz by the real driver session, and
 // turned with the laser track into the five capsules by the core's
-// BodyEstimator. Before t = 0 the suit starts up (check, mode, the
+// BodyEstimator. With ImuLink::xbus_pty the five sensors are Xsens MTis
+// instead, each served by the Xbus emulator on the master side of its own
+// pty and read by the Xbus session on the slave side (as five MTis on
+// /dev/rfcomm0..4); every 1 ms step waits until each pty has delivered
+// what was written to it, so the run stays in lockstep. Before t = 0 the suit starts up (check, mode, the
 // IMUs' 6.5 s calibration) with the person standing in the N-pose where
 // their script starts, and the estimator calibrates there. The bus runs on
 // simulated time in 1 ms steps (lockstep): runs stay deterministic.
@@ -30,10 +34,16 @@ class ManualClock;
 
 namespace sidestep::sim {
 
+enum class ImuLink;
+struct XbusImu;
+
 struct ImuSuitStats {
   std::uint64_t samples = 0;  ///< IMU samples through the driver into the estimator
-  std::uint64_t polls = 0, no_reply = 0, incomplete = 0, implausible = 0;
-  double startup_s = 0;  ///< the suit's start-up before t = 0 (check, mode, calibration)
+  std::uint64_t polls = 0, no_reply = 0, incomplete = 0,
+                implausible = 0;                  ///< Tech-IMU; implausible: also Xbus parse errors
+  std::uint64_t missed = 0, checksum_errors = 0;  ///< Xbus: counter gaps, bad checksums
+  std::uint64_t lockstep_timeouts = 0;  ///< Xbus: a pty did not deliver within 1 s (the run is then not lockstep)
+  double startup_s = 0;                 ///< the suit's start-up before t = 0 (check, mode, calibration)
   int steps_estimated = 0;
   /// Per step and measured capsule: the worse endpoint's distance to the
   /// truth, and the estimate's bound for it.
@@ -51,7 +61,7 @@ class ImuHuman {
  public:
   /// `error_budget_m`: what the cell adds to d_cr for the estimate (its
   /// estimate_error_m); the estimator inflates the capsules beyond it.
-  ImuHuman(const Scenario& s, double error_budget_m);
+  ImuHuman(const Scenario& s, double error_budget_m, ImuLink link);
   ~ImuHuman();
   ImuHuman(const ImuHuman&) = delete;
   ImuHuman& operator=(const ImuHuman&) = delete;
@@ -71,8 +81,11 @@ class ImuHuman {
 
  private:
   void step_bus();
+  void step_xbus();
   void render(double t);
   void drain();
+  void drain_xbus(std::size_t i);
+  [[nodiscard]] bool streaming() const;
 
   const HumanScript& person_;
   double error_budget_m_;
@@ -81,6 +94,8 @@ class ImuHuman {
   std::unique_ptr<hal::CanLoopback> bus_;
   std::unique_ptr<drivers::technaid_can::Emulator> emu_;
   std::unique_ptr<drivers::technaid_can::Session> session_;
+  std::vector<std::unique_ptr<XbusImu>> xbus_;  ///< the Xbus suit: five MTis on five ptys (empty: Tech-IMUs)
+  std::string setup_error_;
   std::unique_ptr<BodyEstimator<double>> estimator_;
   std::int64_t t0_ns_ = 0;  ///< the bus clock at simulated t = 0
   bool n_pose_ = true;      ///< render the calibration pose (before t = 0)

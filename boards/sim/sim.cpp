@@ -200,7 +200,8 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
   }
   if (opt.human_source == HumanSource::sensors) {
-    imus = std::make_unique<ImuHuman>(s, cc.estimate_error_m);
+    imus = std::make_unique<ImuHuman>(s, cc.estimate_error_m, opt.imu_link);
+    sum.imu_link = opt.imu_link == ImuLink::xbus_pty ? "xbus" : "technaid";
     if (const std::string err = imus->start(); !err.empty()) {
       sum.failed.push_back(err);
       return res;
@@ -457,6 +458,9 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     sum.imu_no_reply = static_cast<long long>(is.no_reply);
     sum.imu_incomplete = static_cast<long long>(is.incomplete);
     sum.imu_implausible = static_cast<long long>(is.implausible);
+    sum.imu_missed = static_cast<long long>(is.missed);
+    sum.imu_checksum_errors = static_cast<long long>(is.checksum_errors);
+    sum.imu_lockstep_timeouts = static_cast<long long>(is.lockstep_timeouts);
     sum.body_steps = is.steps_estimated;
     sum.body_bound_exceeded = is.bound_exceeded;
     sum.body_chain_bound_exceeded = is.chain_bound_exceeded;
@@ -572,7 +576,11 @@ std::string summary_json(const Summary& s) {
                   {"position_error_max_m", opt(s.laser_error_max_m)}};
   }
   if (s.imu_samples >= 0) {
-    j["sensors"] = {{"imu_samples", s.imu_samples},
+    j["sensors"] = {{"imu_link", s.imu_link},
+                    {"imu_samples", s.imu_samples},
+                    {"imu_missed", s.imu_missed},
+                    {"imu_checksum_errors", s.imu_checksum_errors},
+                    {"imu_lockstep_timeouts", s.imu_lockstep_timeouts},
                     {"imu_polls", s.imu_polls},
                     {"imu_no_reply", s.imu_no_reply},
                     {"imu_incomplete", s.imu_incomplete},

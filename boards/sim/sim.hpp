@@ -14,6 +14,10 @@ enum class Strategy { avoid, stop };
 /// or the laser path (emulated TiM781S on loopback, the real driver, leg
 /// perception) for the base position, the arms still from ground truth.
 enum class HumanSource { truth, laser, sensors };
+/// How the IMU suit reaches the driver (--human-source sensors): five
+/// Tech-IMUs on an in-process CAN bus, or five Xsens MTis, each on its own
+/// pty (as five Bluetooth /dev/rfcommN) through the Xbus driver.
+enum class ImuLink { technaid_can, xbus_pty };
 
 struct RunOptions {
   Strategy strategy = Strategy::avoid;
@@ -22,6 +26,7 @@ struct RunOptions {
   HumanSource human_source = HumanSource::truth;
   /// The robot: in process, or behind the KST or FRI driver and its emulator.
   RobotLinkKind robot_link = RobotLinkKind::direct;
+  ImuLink imu_link = ImuLink::technaid_can;
 };
 
 struct TraceRow {
@@ -88,7 +93,12 @@ struct Summary {
   /// The IMU suit (--human-source sensors): samples through the Tech-IMU
   /// driver, the body estimate's capsule endpoint error against the truth
   /// and its bound (p50 / p95 / max), bound violations, conservative steps.
+  /// Tech-IMU: polls, polls without reply, incomplete and implausible
+  /// samples; Xbus: packet-counter gaps (imu_missed), checksum errors and
+  /// MTData2 that did not parse (imu_implausible), lockstep waits on the ptys.
+  std::string imu_link = "technaid";
   long long imu_samples = -1, imu_polls = 0, imu_no_reply = 0, imu_incomplete = 0, imu_implausible = 0;
+  long long imu_missed = 0, imu_checksum_errors = 0, imu_lockstep_timeouts = 0;
   double body_error_p50_m = -1, body_error_p95_m = -1, body_error_max_m = -1;
   double body_bound_p50_m = -1, body_bound_max_m = -1;
   int body_bound_exceeded = 0, body_chain_bound_exceeded = 0, body_steps_conservative = 0, body_steps = 0;

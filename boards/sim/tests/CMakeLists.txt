@@ -141,6 +141,23 @@ foreach(source laser sensors)
     set_tests_properties(sim.${scenario}.${source} PROPERTIES LABELS sim)
   endforeach()
 endforeach()
+# The same suit as five Xsens MTis, each on its own pty through the Xbus
+# driver (--imu-link xbus): config3 meets its criteria, config2 keeps the
+# margin and reacts early, as with the Tech-IMUs. (config1-y, where the
+# person stands in the way, also stops short of the goal, pushed 0.10 m
+# along the path's end direction: not a ctest, see docs/body-estimate.md.)
+foreach(scenario config2 config3)
+  set(expect "-DEXPECT=pass")
+  if(scenario STREQUAL "config2")
+    set(expect "-DEXPECT=safe" "-DALLOWED=reaction_distance_m")
+  endif()
+  add_test(NAME sim.${scenario}.sensors_xbus
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
+                   "-DARGS=--human-source;sensors;--imu-link;xbus" -DLASER_P95_MAX=0.06 -DSENSORS_P95_MAX=0.08
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-sensors-xbus
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+  set_tests_properties(sim.${scenario}.sensors_xbus PROPERTIES LABELS sim)
+endforeach()
 # Unknown is not empty, in the loop: the person is hidden from the scanner
 # from 2 s to 5 s while reaching over the card. The core's person policy
 # keeps them (inflated), then stops the cell, and resumes when they are seen

@@ -86,7 +86,7 @@ if(DEFINED LASER_P95_MAX)
   endif()
 endif()
 # The IMU suit (--human-source sensors): IMU samples through the Tech-IMU
-# driver every 10 ms, none lost or implausible, the capsule endpoint error
+# driver every 10 ms (or, --imu-link xbus, the Xbus driver's stream), none lost or implausible, the capsule endpoint error
 # within SENSORS_P95_MAX (m) at p95, and never beyond the estimate's own
 # bound for its IMU chain (the part of the bound that is not the laser's).
 if(DEFINED SENSORS_P95_MAX)
@@ -100,6 +100,21 @@ if(DEFINED SENSORS_P95_MAX)
   message(STATUS "sensors: ${samples} IMU samples from ${polls} polls, endpoint error p95 ${p95} m, "
                  "${chain} endpoints beyond the IMU chain's bound")
   math(EXPR expected "5 * ${polls} - 5")
+  string(JSON link GET "${json}" sensors imu_link)
+  if(link STREQUAL "xbus")
+    # Five MTis streaming at 100 Hz from before t = 0: at least 100 / RATE
+    # samples per IMU and control step, none missed, none with a bad
+    # checksum, every step in lockstep.
+    string(JSON steps GET "${json}" sensors steps_estimated)
+    string(JSON missed GET "${json}" sensors imu_missed)
+    string(JSON checksum GET "${json}" sensors imu_checksum_errors)
+    string(JSON lockstep GET "${json}" sensors imu_lockstep_timeouts)
+    math(EXPR expected "5 * 100 * ${steps} / ${RATE}")
+    message(STATUS "sensors (xbus): ${missed} missed, ${checksum} checksum errors, ${lockstep} lockstep timeouts")
+    if(NOT missed EQUAL 0 OR NOT checksum EQUAL 0 OR NOT lockstep EQUAL 0)
+      message(FATAL_ERROR "xbus suit out of bounds: ${json}")
+    endif()
+  endif()
   if(NOT source STREQUAL "sensors" OR samples LESS expected OR NOT no_reply EQUAL 0 OR NOT implausible EQUAL 0
      OR p95 GREATER SENSORS_P95_MAX OR NOT chain EQUAL 0)
     message(FATAL_ERROR "sensors path out of bounds: ${json}")
