@@ -20,6 +20,9 @@ SIDESTEP_DEBS=(
   libbenchmark-dev valgrind python3  # benchmarks and instruction counts
   qemu-system-x86 busybox-static     # the SocketCAN tests in a VM with a real kernel CAN stack
   can-utils cpio iproute2            # ... cansend / candump as its peer, the initramfs, ip link add type vcan
+  libjs-three                        # the replay page (three.js, inlined into replay.html)
+  chromium chromium-driver           # ... tested in a real browser, headless
+  python3-selenium python3-pil       # ... driven through selenium; screenshots' pixels
 )
 
 sidestep_install_deps() {

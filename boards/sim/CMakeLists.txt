@@ -29,7 +29,16 @@ sidestep_sanitize(sidestep_sim)
 
 add_executable(sidestep-sim main.cpp)
 target_link_libraries(sidestep-sim PRIVATE sidestep_sim CLI11::CLI11)
-target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot.py")
+target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot.py"
+                                               SIDESTEP_SIM_REPLAY_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/replay.py"
+                                               SIDESTEP_SIM_CAMPAIGN_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/campaign_page.py")
+# sidestep-replay DIR: the replay page of any run directory (a simulation, a
+# campaign's --replay K, a cell's log): boards/sim/replay.py, next to
+# sidestep-sim in the build tree (a host tool, as the simulation).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/sidestep-replay
+     "#!/bin/sh\nexec /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/replay.py \"$@\"\n")
+file(CHMOD ${CMAKE_CURRENT_BINARY_DIR}/sidestep-replay PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ
+     GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
 sidestep_warnings(sidestep-sim)
 sidestep_sanitize(sidestep-sim)
 

@@ -197,6 +197,7 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         ++res.completed[k];
         res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
       }
+      if (k == 0) row["nominal_time_s"] = sum.nominal_time_s;
       row[k == 0 ? "avoid" : "stop"] = {
           {"min_distance_m", sum.min_distance_m},
           {"contact", sum.contact},

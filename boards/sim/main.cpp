@@ -15,8 +15,8 @@ extern char** environ;
 
 namespace {
 
-int make_plots(const std::string& dir) {
-  std::string script = SIDESTEP_SIM_PLOT_SCRIPT;
+/// Runs `script DIR` under Debian's python3; its exit status (-1: not run).
+int run_script(const char* script, const std::string& dir) {
   // Debian's interpreter, which has python3-matplotlib (a pyenv or venv
   // python3 earlier on PATH may not).
   const char* python = access("/usr/bin/python3", X_OK) == 0 ? "/usr/bin/python3" : "python3";
@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
                  "campaigns: people per run, N or MIN-MAX (drawn uniformly; the first reaches in, each other one "
                  "reaches in or walks past the robot)")
       ->capture_default_str();
-  app.add_flag("--no-plots", no_plots, "do not call the plotting script");
+  app.add_flag("--no-plots", no_plots, "do not call the plotting script nor write the replay page");
   app.add_flag("--quiet", quiet, "print only errors and the result line");
   CLI11_PARSE(app, argc, argv);
 
@@ -173,7 +173,9 @@ int main(int argc, char** argv) {
         runs, scenario->name.c_str(), r, static_cast<unsigned long long>(seed), limits.people_min, limits.people_max);
     const auto c = sidestep::sim::run_campaign(*scenario, runs, seed, r, out_dir, !quiet, limits);
     std::printf("%s\n", c.json.c_str());
-    std::printf("sidestep-sim: results in %s/campaign.json (per run: campaign_runs.json)\n", out_dir.c_str());
+    const bool paged = !no_plots && !out_dir.empty() && run_script(SIDESTEP_SIM_CAMPAIGN_SCRIPT, out_dir) == 0;
+    std::printf("sidestep-sim: results in %s/campaign.json (per run: campaign_runs.json%s)\n", out_dir.c_str(),
+                paged ? "; the summary page: campaign.html" : "");
     return 0;
   }
 
@@ -256,13 +258,15 @@ int main(int argc, char** argv) {
         s.pairs_dropped);
     for (const auto& f : s.failed) std::printf("  FAILED: %s\n", f.c_str());
   }
-  bool plotted = false;
+  bool plotted = false, replayed = false;
   if (!no_plots) {
-    plotted = make_plots(out_dir) == 0;
+    plotted = run_script(SIDESTEP_SIM_PLOT_SCRIPT, out_dir) == 0;
     if (!plotted) std::printf("  warning: plots not made (plot.py failed: its error is above)\n");
+    replayed = run_script(SIDESTEP_SIM_REPLAY_SCRIPT, out_dir) == 0;
+    if (!replayed) std::printf("  warning: replay.html not made (replay.py failed: its error is above)\n");
   }
-  std::printf("sidestep-sim: %s %s; results in %s (trace.csv, summary.json%s)\n", s.scenario.c_str(),
+  std::printf("sidestep-sim: %s %s; results in %s (trace.csv, summary.json%s%s)\n", s.scenario.c_str(),
               s.passed ? "PASSED" : "FAILED", out_dir.c_str(),
-              plotted ? ", timeseries.png, path3d.png, path_plane.png" : "");
+              plotted ? ", timeseries.png, path3d.png, path_plane.png" : "", replayed ? ", replay.html" : "");
   return s.passed ? 0 : 1;
 }

@@ -136,6 +136,10 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   for (int i = 0; i < path.size(); ++i) {
     for (int k = 0; k <= 20; ++k) res.nominal.push_back(path[i].at(path[i].length_m() * k / 20.0));
   }
+  if (!s.humans.empty() && !s.humans.front().keyframes.empty()) {
+    res.floor_z_m = s.humans.front().keyframes.front().pose.floor_z_m;
+    res.floor_known = true;
+  }
   const V3 end = path[path.size() - 1].end_m;
   // The direction of arrival at the path's end (zero for a path of no length).
   const V3 end_dir = path[path.size() - 1].tangent(path[path.size() - 1].length_m());
@@ -375,6 +379,11 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
     if (opt.keep_trace) {
       const auto& law = out.law;
+      std::vector<Capsule<double>> robot_caps, people_caps;
+      RobotCapsuleSet<double> rc;
+      place_robot_capsules(model, kin, rc);
+      for (int j = 0; j < rc.size(); ++j) robot_caps.push_back(rc[j]);
+      for (int j = 0; j < truth_obstacles.size(); ++j) people_caps.push_back(truth_obstacles[j]);
       res.trace.push_back({t,
                            ci.q_rad,
                            qd_real,
@@ -397,7 +406,9 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            out.guard_m,
                            verdict_name(out.supervisor.verdict),
                            out.supervisor.terms.s_p_m,
-                           out.supervisor_scale});
+                           out.supervisor_scale,
+                           std::move(robot_caps),
+                           std::move(people_caps)});
     }
     // Precision, on the true TCP (a real link measures it a cycle late):
     // past the path's end along the direction of arrival, once the goal is
@@ -631,6 +642,26 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
     caps << c.a.x() << ',' << c.a.y() << ',' << c.a.z() << ',' << c.b.x() << ',' << c.b.y() << ',' << c.b.z() << ','
          << c.radius << '\n';
   }
+  // The scene per trace row, for the replay page (boards/sim/replay.py):
+  // one line per capsule, the robot's first, then each person's five.
+  std::ofstream scene(dir + "/capsules.csv");
+  if (!scene) return "cannot write " + dir + "/capsules.csv";
+  scene << "t_s,body,index,ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";
+  scene.precision(6);
+  const auto line = [&](double t, const std::string& body, std::size_t index, const Capsule<double>& c) {
+    scene << t << ',' << body << ',' << index << ',' << c.a.x() << ',' << c.a.y() << ',' << c.a.z() << ',' << c.b.x()
+          << ',' << c.b.y() << ',' << c.b.z() << ',' << c.radius << '\n';
+  };
+  for (const auto& row : r.trace) {
+    for (std::size_t j = 0; j < row.robot.size(); ++j) line(row.t, "robot", j, row.robot[j]);
+    for (std::size_t j = 0; j < row.people.size(); ++j) {
+      line(row.t, "person" + std::to_string(j / kHumanCapsules + 1), j % kHumanCapsules, row.people[j]);
+    }
+  }
+  nlohmann::json sj;
+  sj["floor_z_m"] = r.floor_known ? nlohmann::json(r.floor_z_m) : nlohmann::json(nullptr);
+  sj["units"] = "m, s; robot base frame (x forward, y left, z up)";
+  std::ofstream(dir + "/scene.json") << sj.dump(2) << '\n';
   std::ofstream nom(dir + "/nominal_path.csv");
   nom << "x_m,y_m,z_m\n";
   for (const auto& p : r.nominal) nom << p.x() << ',' << p.y() << ',' << p.z() << '\n';

@@ -42,6 +42,10 @@ struct TraceRow {
   double d_cr_eff, gamma_threat, guard;
   const char* supervisor = "";  // never null: a null char* would stop the trace's stream
   double s_p, speed_scale;
+  /// The scene of this cycle, for the replay page (capsules.csv): the
+  /// robot's capsules at the measured q and the people's true capsules
+  /// (five per person, HumanPart order), robot base frame.
+  std::vector<Capsule<double>> robot, people;
 };
 
 struct Summary {
@@ -111,6 +115,8 @@ struct RunResult {
   std::vector<TraceRow> trace;
   std::vector<Capsule<double>> human_at_closest;  ///< the five capsules at the closest approach
   std::vector<V3> nominal;                        ///< the nominal path, sampled
+  double floor_z_m = 0;                           ///< the floor in the robot base frame (the first person's)
+  bool floor_known = false;                       ///< false: no person, no floor height
 };
 
 /// The human's pose at time t: keyframes with smooth (C1, zero velocity at

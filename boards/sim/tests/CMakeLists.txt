@@ -252,3 +252,13 @@ add_test(NAME sim.config1-y.blind_laser_fails
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/blind-laser
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
 set_tests_properties(sim.config1-y.blind_laser_fails PROPERTIES LABELS sim)
+
+# The replay page in a real browser (tests/replay_check.py): Debian's
+# chromium, headless, through selenium. Skipped (never passed) without
+# chromium. Once per commit: not in the sanitizer build.
+if(NOT SIDESTEP_SANITIZE)
+  add_test(NAME sim.replay.browser
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/replay_check.py $<TARGET_FILE:sidestep-sim>
+                   ${CMAKE_CURRENT_BINARY_DIR}/../sidestep-replay ${CMAKE_CURRENT_BINARY_DIR}/out/replay)
+  set_tests_properties(sim.replay.browser PROPERTIES LABELS sim SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
