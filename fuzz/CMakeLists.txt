@@ -78,6 +78,7 @@ add_executable(fuzz_technaid technaid.cpp
   ${PROJECT_SOURCE_DIR}/hal/src/can_bus.cpp)
 target_include_directories(fuzz_technaid PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                                  ${PROJECT_SOURCE_DIR}/drivers/technaid_can/include
+                                                 ${PROJECT_SOURCE_DIR}/drivers/common/include
                                                  ${PROJECT_SOURCE_DIR}/hal/include)
 target_compile_options(fuzz_technaid PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
@@ -89,6 +90,7 @@ add_executable(fuzz_mti_can mti_can.cpp
   ${PROJECT_SOURCE_DIR}/hal/src/can_bus.cpp)
 target_include_directories(fuzz_mti_can PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                                 ${PROJECT_SOURCE_DIR}/drivers/xsens_mti_can/include
+                                                ${PROJECT_SOURCE_DIR}/drivers/common/include
                                                 ${PROJECT_SOURCE_DIR}/hal/include)
 target_compile_options(fuzz_mti_can PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)

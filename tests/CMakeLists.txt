@@ -105,6 +105,8 @@ sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sides
               nlohmann_json::nlohmann_json sidestep::alloc_counter LABEL hal)
 sidestep_test(test_canopen SOURCES test_canopen.cpp
               LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_canopen_session SOURCES test_canopen_session.cpp
+              LIBS sidestep::canopen_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_xsens_recordings SOURCES test_xsens_recordings.cpp
               LIBS sidestep::xsens_xbus nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_xsens_session SOURCES test_xsens_session.cpp

@@ -559,7 +559,9 @@ TEST(SocketCanDevices, ImuToolReadsAnMtiOverVcan) {
     for (int k = 0; k < 4; ++k) EXPECT_EQ(got[std::size_t(k)], raw[std::size_t(k)] / 32768.0);
     EXPECT_EQ(j.at("status").get<std::uint32_t>(), 3U);
     const std::uint32_t t = j.at("sample_time_us").get<std::uint32_t>();
-    if (lines > 0) EXPECT_EQ(t - last_time, 10'000U);
+    if (lines > 0) {
+      EXPECT_EQ(t - last_time, 10'000U);
+    }
     last_time = t;
     ++lines;
   }

@@ -2,7 +2,7 @@
 add_library(sidestep_technaid_can STATIC src/techimu.cpp src/session.cpp)
 add_library(sidestep::technaid_can ALIAS sidestep_technaid_can)
 target_include_directories(sidestep_technaid_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sidestep_technaid_can PUBLIC sidestep::hal)
+target_link_libraries(sidestep_technaid_can PUBLIC sidestep::hal sidestep::drivers_common)
 target_compile_options(sidestep_technaid_can PRIVATE -fno-exceptions -fno-rtti)
 sidestep_warnings(sidestep_technaid_can)
 sidestep_sanitize(sidestep_technaid_can)

@@ -380,6 +380,29 @@ hal::CanFrame encode_sdo_abort(std::uint8_t node, bool from_server, std::uint16_
   return f;
 }
 
+hal::CanFrame encode_sdo_upload_response_segmented(std::uint8_t node, std::uint16_t index, std::uint8_t subindex,
+                                                   std::uint32_t size) noexcept {
+  hal::CanFrame f = sdo(0x580, node, (2 << 5) | 0x01, index, subindex);  // scs 2, e = 0, s = 1
+  put_u32(f.data.data() + 4, size);
+  return f;
+}
+
+hal::CanFrame encode_sdo_upload_segment_request(std::uint8_t node, bool toggle) noexcept {
+  hal::CanFrame f = frame(0x600U + node, 8);
+  f.data[0] = static_cast<std::uint8_t>((3 << 5) | (toggle ? 0x10 : 0));
+  return f;
+}
+
+hal::CanFrame encode_sdo_upload_segment(std::uint8_t node, bool toggle, const std::uint8_t* data, std::uint8_t size,
+                                        bool last) noexcept {
+  size = std::min<std::uint8_t>(size, 7);
+  hal::CanFrame f = frame(0x580U + node, 8);
+  // scs 0, the toggle, n = the bytes that hold no data, c = the last segment.
+  f.data[0] = static_cast<std::uint8_t>((toggle ? 0x10 : 0) | ((7 - size) << 1) | (last ? 0x01 : 0));
+  if (data != nullptr) std::copy(data, data + size, f.data.begin() + 1);
+  return f;
+}
+
 hal::CanFrame encode_pdo(std::uint8_t node, std::uint8_t number, bool tpdo, const std::uint8_t* data,
                          std::uint8_t size) noexcept {
   number = std::clamp<std::uint8_t>(number, 1, 4);

@@ -151,7 +151,6 @@ int Session::index_of_reply(std::uint32_t id) const noexcept {
 void Session::start_imu(std::size_t i, std::int64_t now) noexcept {
   ImuStatus& s = imus_[i];
   if (send(encode_command(cfg_.imus[i].nid, cfg_.imus[i].mode))) ++stats_.commands_sent;
-  s.started_ns = now;
   s.trusted_from_ns = now + (calibrates(cfg_.imus[i].mode) ? cfg_.calibration_ns : 0);
   s.last_sample_ns = -1;
   s.stale_reported = false;

@@ -2,6 +2,8 @@
 
 #include <cstring>
 
+#include "sidestep/drivers/can_frame_kind.hpp"
+
 namespace sidestep::drivers::technaid_can {
 
 namespace {
@@ -196,10 +198,7 @@ hal::CanFrame encode_poll() noexcept {
 
 DecodeError decode_command(const hal::CanFrame& f, Command& out) noexcept {
   out = Command{};
-  if (f.error) return DecodeError::not_data_frame;
-  if (f.fd) return DecodeError::fd_frame;
-  if (f.extended) return DecodeError::extended_id;
-  if (f.remote) return DecodeError::remote_frame;
+  if (const DecodeError e = classic_data_frame<DecodeError>(f); e != DecodeError::ok) return e;
   if (f.id > kMaxNid && f.id != kBroadcastId) return DecodeError::bad_id;
   out.nid = static_cast<std::uint8_t>(f.id);
   out.broadcast = f.id == kBroadcastId;

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "sidestep/drivers/can_frame_kind.hpp"
+
 namespace sidestep::drivers::xsens_mti_can {
 
 namespace {
@@ -100,10 +102,7 @@ const char* to_string(Event e) noexcept {
 
 DecodeError decode(const hal::CanFrame& f, Message& out) noexcept {
   out = Message{};
-  if (f.error) return DecodeError::not_data_frame;
-  if (f.fd) return DecodeError::fd_frame;
-  if (f.extended) return DecodeError::extended_id;
-  if (f.remote) return DecodeError::remote_frame;
+  if (const DecodeError e = classic_data_frame<DecodeError>(f); e != DecodeError::ok) return e;
   const std::size_t n = f.id <= hal::kCanSffMask ? size_of(f.id) : 0;
   if (n == 0) return DecodeError::unknown_id;
   if (f.size != n) return DecodeError::bad_length;

@@ -149,6 +149,14 @@ struct Message {
                                                          std::uint8_t subindex) noexcept;
 [[nodiscard]] hal::CanFrame encode_sdo_abort(std::uint8_t node, bool from_server, std::uint16_t index,
                                              std::uint8_t subindex, std::uint32_t abort_code) noexcept;
+/// Segmented upload: the server's initiate response announcing `size`
+/// bytes, the client's segment request (its toggle bit), and the server's
+/// segment of up to 7 bytes (`last`: the transfer's final segment).
+[[nodiscard]] hal::CanFrame encode_sdo_upload_response_segmented(std::uint8_t node, std::uint16_t index,
+                                                                 std::uint8_t subindex, std::uint32_t size) noexcept;
+[[nodiscard]] hal::CanFrame encode_sdo_upload_segment_request(std::uint8_t node, bool toggle) noexcept;
+[[nodiscard]] hal::CanFrame encode_sdo_upload_segment(std::uint8_t node, bool toggle, const std::uint8_t* data,
+                                                      std::uint8_t size, bool last) noexcept;
 /// A PDO (`tpdo`: produced by `node`; else consumed by it), number 1-4, up to 8 bytes.
 [[nodiscard]] hal::CanFrame encode_pdo(std::uint8_t node, std::uint8_t number, bool tpdo, const std::uint8_t* data,
                                        std::uint8_t size) noexcept;

@@ -94,8 +94,7 @@ struct Sample {
 };
 
 struct ImuStatus {
-  bool present = false;  ///< answered the last check
-  std::int64_t started_ns = -1;
+  bool present = false;               ///< answered the last check
   std::int64_t trusted_from_ns = -1;  ///< calibration over
   std::int64_t last_sample_ns = -1;
   bool stale_reported = false;
@@ -150,8 +149,7 @@ class Session {
   State state_ = State::checking;
   int checks_ = 0;
   std::int64_t deadline_ns_ = 0;  ///< the current state's next step
-  bool sent_ = false;
-  std::int64_t poll_t_ns_ = -1;  ///< the current round's poll
+  std::int64_t poll_t_ns_ = -1;   ///< the current round's poll
   bool round_open_ = false;
   std::size_t event_index_ = 0;
   std::array<ImuStatus, kMaxImus> imus_{};

@@ -1,0 +1,65 @@
+// A CANopen node for tests: an SDO server over a small object dictionary
+// (1000h device type, 1008h device name, segmented when longer than 4
+// bytes, 1017h producer heartbeat time, 1018h:01 vendor id), the NMT state
+// machine (boot-up, pre-operational, operational, stopped, the resets) and
+// its heartbeat producer, on any hal::CanBus. Faults: a silent SDO server,
+// a wrong toggle bit in one segment, the heartbeat stopped.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "sidestep/drivers/canopen/canopen.hpp"
+#include "sidestep/hal/can_bus.hpp"
+#include "sidestep/hal/clock.hpp"
+
+namespace sidestep::drivers::canopen {
+
+struct NodeEmulatorConfig {
+  std::uint8_t node = 5;
+  std::uint32_t device_type = 0x00020192;   ///< 1000h
+  std::uint32_t vendor_id = 0x0000019A;     ///< 1018h:01
+  const char* name = "sidestep test node";  ///< 1008h, at most 32 bytes
+  std::uint16_t heartbeat_ms = 100;         ///< 1017h at start (0: none)
+  bool silent_sdo = false;                  ///< hears SDO requests and never answers
+  int wrong_toggle_segment = -1;            ///< answer this segment (0-based) with the wrong toggle bit
+};
+
+struct NodeEmulatorStats {
+  std::uint64_t sdo_requests = 0, sdo_aborts_sent = 0, sdo_aborts_received = 0, heartbeats = 0, boot_ups = 0;
+  std::uint64_t nmt_commands = 0;
+};
+
+class NodeEmulator {
+ public:
+  NodeEmulator(const NodeEmulatorConfig& cfg, hal::CanBus& bus, const hal::Clock& clock) noexcept;
+  /// Reads and answers frames (waiting up to `timeout_ns`), then sends
+  /// the boot-up (first call, and after a reset) and the heartbeat when due.
+  void poll(std::int64_t timeout_ns) noexcept;
+  void set_heartbeat(bool on) noexcept { heartbeat_on_ = on; }
+  [[nodiscard]] NmtState state() const noexcept { return state_; }
+  [[nodiscard]] std::uint16_t heartbeat_ms() const noexcept { return heartbeat_ms_; }
+  [[nodiscard]] const NodeEmulatorStats& stats() const noexcept { return stats_; }
+
+ private:
+  void answer_sdo(const Sdo& s) noexcept;
+  void send(const hal::CanFrame& f) noexcept;
+
+  NodeEmulatorConfig cfg_;
+  hal::CanBus& bus_;
+  const hal::Clock& clock_;
+  NmtState state_ = NmtState::boot_up;
+  bool booted_ = false;
+  bool heartbeat_on_ = true;
+  std::uint16_t heartbeat_ms_ = 0;
+  std::int64_t next_heartbeat_ns_ = 0;
+  // A segmented upload in progress.
+  bool uploading_ = false;
+  bool toggle_ = false;
+  std::size_t sent_ = 0;
+  int segment_ = 0;
+  std::size_t name_size_ = 0;
+  NodeEmulatorStats stats_{};
+};
+
+}  // namespace sidestep::drivers::canopen
