@@ -96,6 +96,18 @@ target_compile_options(fuzz_mti_can PRIVATE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 target_link_options(fuzz_mti_can PRIVATE -fsanitize=fuzzer,address,undefined)
 sidestep_warnings(fuzz_mti_can)
+# CANopen master: the heartbeat consumer and SDO client on a loopback bus.
+add_executable(fuzz_canopen_session canopen_session.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/canopen/src/canopen.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/canopen/src/session.cpp
+  ${PROJECT_SOURCE_DIR}/hal/src/can_bus.cpp)
+target_include_directories(fuzz_canopen_session PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                        ${PROJECT_SOURCE_DIR}/drivers/canopen/include
+                                                        ${PROJECT_SOURCE_DIR}/hal/include)
+target_compile_options(fuzz_canopen_session PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_canopen_session PRIVATE -fsanitize=fuzzer,address,undefined)
+sidestep_warnings(fuzz_canopen_session)
 # Polhemus Liberty: the deframer, record parser and command reader (driver source instrumented).
 add_executable(fuzz_liberty liberty.cpp ${PROJECT_SOURCE_DIR}/drivers/polhemus_liberty/src/liberty.cpp)
 target_include_directories(fuzz_liberty PRIVATE ${PROJECT_SOURCE_DIR}/drivers/polhemus_liberty/include)
