@@ -233,8 +233,7 @@ def main():
         summary_page = os.path.join(camp, "campaign.html")
         if not os.path.exists(summary_page):
             fail(f"the campaign wrote no campaign.html (exit {r.returncode}): {r.stdout}{r.stderr}")
-        load_campaign = lambda: drv.get("file://" + os.path.abspath(summary_page))
-        load_campaign()
+        drv.get("file://" + os.path.abspath(summary_page))
         time.sleep(0.5)
         if drv.execute_script("return window.sidestepCampaign && window.sidestepCampaign.runs") != 3:
             fail("the campaign page did not load its three runs")

@@ -109,7 +109,7 @@ def main():
                 f"Stop: {st['runs_below_critical']} runs below d_cr, {st['contacts']} contacts, completion "
                 f"{100 * st['completion_rate']:.1f} %, time penalty p50 {fmt(st['time_penalty_s']['p50'], 2)} s.")
     page = PAGE.format(title=html.escape(f"{agg['base_scenario']}: campaign of {agg['runs']} runs"),
-                       headline=html.escape(headline), command=html.escape(command.replace("K", "K", 1)),
+                       headline=html.escape(headline), command=html.escape(command),
                        rows="\n".join(rows),
                        data=json.dumps({"runs": runs}, separators=(",", ":")).replace("</", "<\\/"))
     out = os.path.join(d, "campaign.html")

@@ -93,7 +93,7 @@ def load(run_dir, max_frames):
     defaults = {"scenario": os.path.basename(os.path.abspath(run_dir)), "strategy": "?", "rate_hz": 0,
                 "human_source": "?", "passed": False, "min_distance_m": d_min[closest] or 0.0,
                 "critical_distance_m": 0.0, "steps_below_critical": 0}
-    summary = {k: summary.get(k, v) if summary.get(k) is not None else v for k, v in defaults.items()}
+    summary = {k: v if summary.get(k) is None else summary[k] for k, v in defaults.items()}
 
     def rnd(v, nd=4):
         return None if v is None else round(v, nd)
