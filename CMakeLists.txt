@@ -14,6 +14,7 @@ option(SIDESTEP_BUILD_EXAMPLES "Build the numbered examples" ${PROJECT_IS_TOP_LE
 option(SIDESTEP_SANITIZE "Build everything with ASan + UBSan" OFF)
 option(SIDESTEP_BUILD_FUZZ "Build the libFuzzer targets (clang)" OFF)
 option(SIDESTEP_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark, FCL, KDL)" OFF)
+option(SIDESTEP_BUILD_TOOLS "Build the commissioning tools (sidestep-scan, sidestep-robot, sidestep-imu)" ON)
 
 include(cmake/SidestepFlags.cmake)
 include(GNUInstallDirs)

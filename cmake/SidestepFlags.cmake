@@ -15,3 +15,13 @@ function(sidestep_sanitize target)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
 endfunction()
+
+# A command-line front end (CLI11 and nlohmann-json, header-only) compiles
+# at -O0 in the sanitizer build: their instantiations under ASan + UBSan at
+# -O1 cost about 13 s of CPU more per file. Only for files whose hot paths
+# live in libraries (the loops that run in real time stay optimised).
+function(sidestep_cli_source)
+  if(SIDESTEP_SANITIZE)
+    set_source_files_properties(${ARGN} DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} PROPERTIES COMPILE_OPTIONS -O0)
+  endif()
+endfunction()

@@ -4,12 +4,16 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 foreach(target capsule_distance batch_distance control_step cell_people)
   add_executable(fuzz_${target} ${target}.cpp)
-  target_link_libraries(fuzz_${target} PRIVATE sidestep::core)
-  target_include_directories(fuzz_${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
-                                                     ${PROJECT_SOURCE_DIR}/tests)
   # The core is compiled into the target (no extern templates) so the
-  # fuzzer's coverage instrumentation and the sanitizers see all of it.
+  # fuzzer's coverage instrumentation and the sanitizers see all of it; so
+  # the target takes the core's headers and flags, not its library (whose
+  # uninstrumented float and double instantiations it would not use: a
+  # minute and a half of CPU in this build).
+  target_link_libraries(fuzz_${target} PRIVATE Eigen3::Eigen)
+  target_include_directories(fuzz_${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/core/include
+                                                     ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(fuzz_${target} PRIVATE SIDESTEP_NO_EXTERN_TEMPLATES)
+  target_compile_options(fuzz_${target} PRIVATE -ffp-contract=off)  # as the core's (core/CMakeLists.txt)
   target_compile_options(fuzz_${target} PRIVATE
     -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)

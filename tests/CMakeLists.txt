@@ -83,7 +83,10 @@ endif()
 sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 # Not in the sanitizer build: the heap is a property of the code, checked in
 # the three optimised builds; under ASan it was the slowest file to compile.
-if(NOT SIDESTEP_SANITIZE)
+# SIDESTEP_NO_HEAP_TEST=OFF leaves it out of another build (tests/run.sh:
+# host-release, whose code the two shipped builds' runs cover).
+option(SIDESTEP_NO_HEAP_TEST "Build the no-heap check (test_no_heap)" ON)
+if(NOT SIDESTEP_SANITIZE AND SIDESTEP_NO_HEAP_TEST)
   sidestep_test(test_no_heap SOURCES test_no_heap.cpp LIBS sidestep::alloc_counter)
 endif()
 sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::yaml_cpp LABEL boards)
@@ -97,6 +100,9 @@ find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 # run (below), x86_64-ipc the core's and the boards' tests and the timing
 # check.
 option(SIDESTEP_DEVICE_TESTS "Build the hal, driver and tool tests" ON)
+if(SIDESTEP_DEVICE_TESTS AND NOT SIDESTEP_BUILD_TOOLS)
+  message(FATAL_ERROR "SIDESTEP_DEVICE_TESTS needs the tools they run (SIDESTEP_BUILD_TOOLS=ON)")
+endif()
 if(SIDESTEP_DEVICE_TESTS)
 sidestep_test(test_hal_streams SOURCES test_hal_streams.cpp LIBS sidestep::hal sidestep::alloc_counter util LABEL hal)
 sidestep_test(test_can_bus SOURCES test_can_bus.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)

@@ -2,7 +2,8 @@
 # Format and static checks on the C++ files a change touches: every C++
 # file added or changed since the base, plus untracked ones, must be
 # clang-format clean (.clang-format); those outside tests/ that are in
-# build/host-release/compile_commands.json must pass clang-tidy
+# build/host-release's (else build/host-debug's) compile_commands.json
+# must pass clang-tidy
 # (.clang-tidy, warnings are errors). The base is
 # SIDESTEP_LINT_BASE if set, else the newest commit older than 4 hours
 # (what a session submits is younger; older commits were linted when they
@@ -13,7 +14,7 @@
 #   SIDESTEP_LINT_BASE=HEAD~3 bash tests/lint.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-db=build/host-release/compile_commands.json
+dbs=(build/host-release build/host-debug)
 adopted=$(git log --diff-filter=A --format=%H -- .clang-format 2>/dev/null | tail -1)
 recent=$(git rev-list -1 --before='4 hours ago' HEAD 2>/dev/null || true)
 base=${SIDESTEP_LINT_BASE:-$adopted}
@@ -44,13 +45,21 @@ tidy=()
 for f in "${files[@]}"; do
   # clang-tidy on the product code (core, hal, drivers, boards, fuzz): the
   # tests are format-checked only (their clang-tidy runs cost a minute of
-  # the CI budget and checked test scaffolding).
+  # the CI budget and checked test scaffolding). A file the host-release
+  # build leaves out (the tools, in tests/run.sh's) is checked with
+  # host-debug's compile commands.
   case "$f" in tests/*) continue ;; esac
-  case "$f" in *.cpp) [ -f "$db" ] && grep -q "\"file\": \"$(pwd)/$f\"" "$db" && tidy+=("$f") ;; esac
+  case "$f" in *.cpp) ;; *) continue ;; esac
+  for d in "${dbs[@]}"; do
+    if [ -f "$d/compile_commands.json" ] && grep -q "\"file\": \"$(pwd)/$f\"" "$d/compile_commands.json"; then
+      tidy+=("$d $f")
+      break
+    fi
+  done
 done
 echo "lint: clang-tidy on ${#tidy[@]} translation unit(s)"
 if ((${#tidy[@]} > 0)); then
-  if ! printf '%s\n' "${tidy[@]}" | xargs -P "$(nproc)" -n 1 clang-tidy-14 -p build/host-release --quiet; then
+  if ! printf '%s\n' "${tidy[@]}" | xargs -P "$(nproc)" -L 1 sh -c 'clang-tidy-14 --quiet -p "$0" "$1"'; then
     echo "lint: clang-tidy found problems (above)"
     status=1
   fi

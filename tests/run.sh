@@ -21,24 +21,30 @@ jobs=$(nproc)
 for preset in host-debug host-release x86_64-ipc aarch64; do
   echo "=== ${preset}: configure and build"
   # What each preset adds or leaves out, to stay within the CI budget:
-  # host-debug (ASan + UBSan) runs the device tests, the tools and the
-  # simulation (short campaigns; the core under the sanitizers through
-  # it, besides the core's fuzz targets); host-release the core's unit tests, the
-  # simulation with its acceptance campaigns and the SocketCAN tests in a
-  # qemu VM (tests/vm/), not the other device tests (hal, drivers, tools);
-  # x86_64-ipc, the shipped build, the closed loop, the no-heap check, the
-  # board loader and the numbered examples (built only there), not the
-  # simulation; aarch64 (cross-built, under qemu-user) the core's unit
-  # tests and the device tests.
+  # - host-debug (ASan + UBSan): the device tests, the tools and the
+  #   simulation (short campaigns; the core runs under the sanitizers
+  #   through it, besides the core's fuzz targets);
+  # - host-release: the core's unit tests, the simulation with its
+  #   acceptance campaigns and the SocketCAN tests in a qemu VM (tests/vm/);
+  #   not the other device tests, nor the tools (but the IMU tool's object,
+  #   which the VM runs), nor the no-heap check (the shipped builds run it);
+  # - x86_64-ipc, the shipped build: the closed loop, the no-heap check, the
+  #   board loader and the numbered examples (built only there), not the
+  #   simulation;
+  # - aarch64 (cross-built, under qemu-user): the core's unit tests, the
+  #   device tests and the no-heap check.
   extra=()
   targets=()
   case "${preset}" in
     # host-debug without debug info (a quarter less compile time; the
     # sanitizers' reports still name the functions, UBSan's the lines).
     host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -O1") ;;
-    host-release) extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF) ;;
-    # x86_64-ipc builds what its tests run (the tools are compiled in the
-    # three other builds).
+    host-release)
+      extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF
+        -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF)
+      ;;
+    # x86_64-ipc builds what its tests run (the tools are compiled in
+    # host-debug and aarch64).
     x86_64-ipc)
       extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
       targets=(--target test_board test_closed_loop test_no_heap 01_point_obstacle 02_closest_pair 03_custom_robot

@@ -261,6 +261,7 @@ int main(int argc, char** argv) {
                                      "-h",
                                      "20000"};
     std::vector<char*> cargs;
+    cargs.reserve(args.size() + 1);
     for (auto& s : args) cargs.push_back(s.data());
     cargs.push_back(nullptr);
     posix_spawn_file_actions_t fa;
