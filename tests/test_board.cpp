@@ -44,6 +44,7 @@ stop: {ramp_s: 0.3}
 goal: {accel_mps2: 0.8, working_entry_m: 0.004}
 supervisor: {enabled: false, extra_reaction_time_s: 0.04, stopping_time_s: 0.35, intrusion_m: 0.02, robot_uncertainty_m: 0.01, resume_margin_m: 0.1}
 person_policy: {speed_mps: 2.0, timeout_s: 0.75, sensor_timeout_s: 0.25, trust_empty_scan: true}
+imu_suit: {calibration_pose: t_pose, angle_error_deg: 0.5, calibration_pose_error_deg: 3, nav_heading_error_deg: 2, heading_drift_deg_s: 0.05, relative_drift_deg_s: 0.02, timeout_s: 0.2}
 )";
 
 // The board parsed from `text`, or the loader's message in `error`.
@@ -119,6 +120,14 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_EQ(b.cell.person_timeout_ns, 750'000'000);
   EXPECT_EQ(b.cell.sensor_timeout_ns, 250'000'000);
   EXPECT_TRUE(b.cell.trust_empty_scan);
+  const double deg = kPi / 180;
+  EXPECT_EQ(b.imu_suit.calibration_pose, sidestep::CalibrationPose::t_pose);
+  EXPECT_DOUBLE_EQ(b.imu_suit.imu_angle_error_rad, 0.5 * deg);
+  EXPECT_DOUBLE_EQ(b.imu_suit.calibration_pose_error_rad, 3 * deg);
+  EXPECT_DOUBLE_EQ(b.imu_suit.nav_heading_error_rad, 2 * deg);
+  EXPECT_DOUBLE_EQ(b.imu_suit.heading_drift_rate_rad_s, 0.05 * deg);
+  EXPECT_DOUBLE_EQ(b.imu_suit.relative_drift_rate_rad_s, 0.02 * deg);
+  EXPECT_EQ(b.imu_suit.imu_timeout_ns, 200'000'000);
 }
 
 TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
@@ -139,6 +148,16 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_TRUE(b.cell.supervisor_enabled);    // the last line is on unless a board turns it off
   EXPECT_EQ(b.cell.goal_accel_mps2, 1.0);    // the goal brakes to the path's end
   EXPECT_EQ(b.cell.working_entry_m, 0.002);  // and waits for the TCP before a CA-off segment
+  // The body estimate's error model: the core's defaults (1 deg per sample,
+  // the data sheet of the paper's IMUs; 2 deg of posture; 1 deg of heading).
+  const sidestep::BodyEstimateConfig<double> model{};
+  EXPECT_EQ(b.imu_suit.calibration_pose, sidestep::CalibrationPose::n_pose);
+  EXPECT_EQ(b.imu_suit.imu_angle_error_rad, model.imu_angle_error_rad);
+  EXPECT_EQ(b.imu_suit.calibration_pose_error_rad, model.calibration_pose_error_rad);
+  EXPECT_EQ(b.imu_suit.nav_heading_error_rad, model.nav_heading_error_rad);
+  EXPECT_EQ(b.imu_suit.heading_drift_rate_rad_s, model.heading_drift_rate_rad_s);
+  EXPECT_EQ(b.imu_suit.relative_drift_rate_rad_s, model.relative_drift_rate_rad_s);
+  EXPECT_EQ(b.imu_suit.imu_timeout_ns, model.imu_timeout_ns);
 }
 
 TEST(BoardLoader, ErrorsNameTheField) {
@@ -183,6 +202,12 @@ TEST(BoardLoader, ErrorsNameTheField) {
       {"accel_mps2: 0.8", "accel_mps2: -1", "goal.accel_mps2: must be >= 0 (0: the paper's goal point)", false},
       {"working_entry_m: 0.004", "working_entry_m: .nan", "goal.working_entry_m: must be finite", false},
       {"working_entry_m: 0.004", "entry_m: 0.004", "goal.entry_m: unknown key", false},
+      {"pose: t_pose", "pose: x_pose", "imu_suit.calibration_pose: 'x_pose' (n_pose or t_pose)", false},
+      {"angle_error_deg: 0.5", "angle_error_deg: -1", "imu_suit.angle_error_deg: in [0, 30]", false},
+      {"nav_heading_error_deg: 2", "nav_heading_error_deg: 45", "imu_suit.nav_heading_error_deg: in [0, 30]", false},
+      {"heading_drift_deg_s: 0.05", "heading_drift_deg_s: 2", "imu_suit.heading_drift_deg_s: in [0, 1]", false},
+      {"timeout_s: 0.2}", "timeout_s: 0}", "imu_suit.timeout_s: in (0, 1] s", false},
+      {"angle_error_deg: 0.5", "angle_error_rad: 0.5", "imu_suit.angle_error_rad: unknown key", false},
   };
   for (const Case& c : cases) {
     const std::string error = error_of(c.from, c.to);

@@ -25,12 +25,32 @@ constexpr std::int64_t kMs = 1'000'000;
 /// The bus clock at t = 0: the suit's check (100 ms), settle (100 ms) and
 /// calibration (6.5 s) are over by then.
 constexpr std::int64_t kStartupNs = 7'000'000'000;
-/// The suit's navigation frame: its heading in the robot base frame (known
-/// at calibration to within nav_heading_error_rad).
+/// The suit's navigation frame: its heading in the robot base frame (the
+/// estimator is told it to within the board's nav_heading_error_deg).
 constexpr double kNavHeadingRad = 0.4;
-/// Each sample's orientation error, at most (uniform, random axis): the
-/// Tech-IMU's 1 deg of the reference, as the estimator is configured.
-constexpr double kImuErrorRad = 0.0175;
+
+/// Seeded uniform numbers in [0, 1).
+double uniform(std::uint64_t& state) {
+  state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+  return double(state >> 11) / double(1ULL << 53);
+}
+
+/// The slow part of an IMU's orientation error at t: a filtered AHRS errs
+/// at low frequencies (bias, the filter's lag), so the error's axis wanders
+/// and its angle swings between 0 and `max_rad` at rates of 0.2 to 1.5
+/// rad/s, fixed per sensor.
+Qd slow_error(const SensorErrorPath& e, double max_rad, double t) {
+  const double az = e.az0 + e.az_rate * t;
+  const double el = e.el_amp * std::sin(e.el_rate * t);
+  const V3 axis(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+  return Qd(Eigen::AngleAxisd(max_rad * 0.5 * (1.0 + std::sin(e.mag_rate * t + e.mag_phase)), axis));
+}
+
+/// A rotation by at most `max_rad` (uniform) about a random axis.
+Qd random_rotation(std::uint64_t& state, double max_rad) {
+  const double x = uniform(state) - 0.5, y = uniform(state) - 0.5, z = uniform(state) - 0.5;
+  return Qd(Eigen::AngleAxisd(max_rad * uniform(state), V3(x, y, z).normalized()));
+}
 
 Qd yaw(double a) { return Qd(Eigen::AngleAxisd(a, V3::UnitZ())); }
 
@@ -134,37 +154,59 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
   sc.imu_count = ec.imu_count = kBodyImus;
   emu_ = std::make_unique<tc::Emulator>(ec, *bus_->attach(), *clock_);
   session_ = std::make_unique<tc::Session>(sc, *bus_->attach(), *clock_);
-  BodyEstimateConfig<double> bc;
+  // The board's error model (imu_suit keys), and the errors it allows,
+  // rendered: each sample's (render), the person's posture in the
+  // calibration pose, a fixed deviation per segment, and the navigation
+  // heading the estimator is told.
+  BodyEstimateConfig<double> bc = s.imu_suit;
   bc.body = person_.dims;
   bc.floor_z_m = person_.keyframes.empty() ? 0.0 : person_.keyframes.front().pose.floor_z_m;
-  bc.calibration_pose = CalibrationPose::n_pose;
-  bc.nav_heading_rad = kNavHeadingRad;
-  bc.imu_angle_error_rad = kImuErrorRad;
   bc.error_budget_m = error_budget_m_;
+  calibration_pose_ = bc.calibration_pose;
+  sample_error_rad_ = bc.imu_angle_error_rad;
+  std::uint64_t setup_state = 0xca1b;
+  for (Qd& q : posture_error_) q = random_rotation(setup_state, bc.calibration_pose_error_rad);
+  bc.nav_heading_rad = kNavHeadingRad + (2.0 * uniform(setup_state) - 1.0) * bc.nav_heading_error_rad;
+  constexpr double kTwoPi = 6.28318530717958647692;
+  for (SensorErrorPath& e : sensor_error_) {
+    e.az0 = kTwoPi * uniform(setup_state);
+    e.az_rate = 0.2 + 0.8 * uniform(setup_state);
+    e.el_amp = 1.2 * uniform(setup_state);
+    e.el_rate = 0.2 + 0.8 * uniform(setup_state);
+    e.mag_rate = 0.3 + 1.2 * uniform(setup_state);
+    e.mag_phase = kTwoPi * uniform(setup_state);
+  }
   estimator_ = std::make_unique<BodyEstimator<double>>(bc);
 }
 
 ImuHuman::~ImuHuman() = default;
 
 void ImuHuman::render(double t) {
-  HumanBodyPose<double> pose = human_pose_at(person_, n_pose_ ? 0.0 : t);
-  if (n_pose_) pose.left = pose.right = ArmAngles<double>{};  // arms hanging, elbows straight
-  const HumanSkeleton<double> k = skeleton_from_pose(person_.dims, pose);
+  const HumanBodyPose<double> pose = human_pose_at(person_, calibrating_ ? 0.0 : t);
   std::array<Qd, kBodyImus> world;
-  world[int(ImuSite::chest)] = yaw(pose.yaw_rad);  // the model's torso is upright
-  for (int side = 0; side < 2; ++side) {
-    const int upper = side == 0 ? int(ImuSite::left_upper_arm) : int(ImuSite::right_upper_arm);
-    world[upper] = arm_orientation(pose.yaw_rad, (k.elbow[side] - k.shoulder[side]).normalized());
-    world[upper + 1] = arm_orientation(pose.yaw_rad, (k.hand[side] - k.elbow[side]).normalized());
+  if (calibrating_) {
+    // The calibration pose facing the script's first heading, each segment
+    // off by its posture error.
+    for (int i = 0; i < kBodyImus; ++i) {
+      world[i] =
+          posture_error_[i] * yaw(pose.yaw_rad) * body_detail::calibration_orientation<double>(calibration_pose_, i);
+    }
+  } else {
+    const HumanSkeleton<double> k = skeleton_from_pose(person_.dims, pose);
+    world[int(ImuSite::chest)] = yaw(pose.yaw_rad);  // the model's torso is upright
+    for (int side = 0; side < 2; ++side) {
+      const int upper = side == 0 ? int(ImuSite::left_upper_arm) : int(ImuSite::right_upper_arm);
+      world[upper] = arm_orientation(pose.yaw_rad, (k.elbow[side] - k.shoulder[side]).normalized());
+      world[upper + 1] = arm_orientation(pose.yaw_rad, (k.hand[side] - k.elbow[side]).normalized());
+    }
   }
   for (int i = 0; i < kBodyImus; ++i) {
-    // A seeded error of at most kImuErrorRad about a random axis.
-    auto next = [&] {
-      noise_state_ = noise_state_ * 6364136223846793005ULL + 1442695040888963407ULL;
-      return double(noise_state_ >> 11) / double(1ULL << 53);
-    };
-    const V3 axis = V3(next() - 0.5, next() - 0.5, next() - 0.5).normalized();
-    const Qd err(Eigen::AngleAxisd(kImuErrorRad * next(), axis));
+    // The board's angle_error_deg at most: 95 % of it slow (slow_error),
+    // 5 % white (seeded, a random axis per sample). A white error of the
+    // whole degree would differentiate into hand speeds of metres per
+    // second (the estimator's rates come from successive orientations).
+    const Qd err = slow_error(sensor_error_[std::size_t(i)], 0.95 * sample_error_rad_, t) *
+                   random_rotation(noise_state_, 0.05 * sample_error_rad_);
     const Qd q = (err * yaw(-kNavHeadingRad) * world[i] * mounting(i).conjugate()).normalized();
     if (!xbus_.empty()) {
       // The MTi's ENU frame is the suit's navigation frame here.
@@ -257,7 +299,7 @@ void ImuHuman::step_bus() {
 std::string ImuHuman::start() {
   if (!setup_error_.empty()) return setup_error_;
   t0_ns_ = kStartupNs;
-  n_pose_ = true;
+  calibrating_ = true;
   while (clock_->now_ns() < kStartupNs) step_bus();
   if (!streaming()) {
     if (!xbus_.empty()) return "sensors: the Xbus suit did not start within 7 s";
@@ -266,7 +308,7 @@ std::string ImuHuman::start() {
   }
   const HumanBodyPose<double> p0 = human_pose_at(person_, 0.0);
   if (estimator_->calibrate(p0.yaw_rad, 0) != CalibrationStatus::ok) return "sensors: the calibration failed";
-  n_pose_ = false;
+  calibrating_ = false;
   stats_.startup_s = double(kStartupNs) / 1e9;
   return "";
 }

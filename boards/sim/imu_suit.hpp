@@ -15,6 +15,7 @@
 // simulated time in 1 ms steps (lockstep): runs stay deterministic.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -36,6 +37,12 @@ namespace sidestep::sim {
 
 enum class ImuLink;
 struct XbusImu;
+
+/// One IMU's slowly wandering orientation error (imu_suit.cpp,
+/// slow_error): the axis's azimuth and elevation, the angle's swing.
+struct SensorErrorPath {
+  double az0 = 0, az_rate = 0, el_amp = 0, el_rate = 0, mag_rate = 0, mag_phase = 0;
+};
 
 struct ImuSuitStats {
   std::uint64_t samples = 0;  ///< IMU samples through the driver into the estimator
@@ -97,8 +104,12 @@ class ImuHuman {
   std::vector<std::unique_ptr<XbusImu>> xbus_;  ///< the Xbus suit: five MTis on five ptys (empty: Tech-IMUs)
   std::string setup_error_;
   std::unique_ptr<BodyEstimator<double>> estimator_;
-  std::int64_t t0_ns_ = 0;  ///< the bus clock at simulated t = 0
-  bool n_pose_ = true;      ///< render the calibration pose (before t = 0)
+  std::int64_t t0_ns_ = 0;   ///< the bus clock at simulated t = 0
+  bool calibrating_ = true;  ///< render the calibration pose (before t = 0)
+  CalibrationPose calibration_pose_ = CalibrationPose::n_pose;
+  double sample_error_rad_ = 0;                              ///< each sample's error, at most (the board's)
+  std::array<Eigen::Quaterniond, kBodyImus> posture_error_;  ///< each segment's in the calibration pose
+  std::array<SensorErrorPath, kBodyImus> sensor_error_{};
   std::uint64_t noise_state_ = 0x5eed;
   ImuSuitStats stats_;
 };

@@ -41,7 +41,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   check_keys(root,
              {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
               "working_guard_m", "working_guard_growth_s", "goal", "stop", "person_policy", "person_estimate",
-              "supervisor", "motion"},
+              "supervisor", "motion", "imu_suit"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
@@ -150,6 +150,34 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     if (!(s.error_bound_m >= 0 && s.error_bound_m <= 1)) throw Error{w + "laser.error_bound_m: in [0, 1] m"};
     if (!(s.rate_hz > 0 && s.rate_hz <= 50)) throw Error{w + "laser.rate_hz: in (0, 50]"};
     if (!(s.noise_m >= 0 && s.noise_m < 0.1)) throw Error{w + "laser.noise_m: in [0, 0.1)"};
+  }
+  if (const auto u = root["imu_suit"]) {
+    check_keys(u,
+               {"calibration_pose", "angle_error_deg", "calibration_pose_error_deg", "nav_heading_error_deg",
+                "heading_drift_deg_s", "relative_drift_deg_s", "timeout_s"},
+               w + "imu_suit.");
+    BodyEstimateConfig<double>& m = b.imu_suit;
+    const std::string pose = read_text(u["calibration_pose"], w + "imu_suit.calibration_pose", "n_pose");
+    if (pose != "n_pose" && pose != "t_pose") {
+      throw Error{w + "imu_suit.calibration_pose: '" + pose + "' (n_pose or t_pose)"};
+    }
+    m.calibration_pose = pose == "t_pose" ? CalibrationPose::t_pose : CalibrationPose::n_pose;
+    // Angles in degrees, at most 30 (beyond that a capsule is no estimate).
+    auto angle = [&](const char* key, double& rad, double max_deg) {
+      const double deg = read_number(u[key], w + "imu_suit." + key, rad / kDeg);
+      if (!(deg >= 0 && deg <= max_deg)) {
+        throw Error{w + "imu_suit." + key + ": in [0, " + std::to_string(int(max_deg)) + "]"};
+      }
+      rad = deg * kDeg;
+    };
+    angle("angle_error_deg", m.imu_angle_error_rad, 30);
+    angle("calibration_pose_error_deg", m.calibration_pose_error_rad, 30);
+    angle("nav_heading_error_deg", m.nav_heading_error_rad, 30);
+    angle("heading_drift_deg_s", m.heading_drift_rate_rad_s, 1);
+    angle("relative_drift_deg_s", m.relative_drift_rate_rad_s, 1);
+    const double timeout = read_number(u["timeout_s"], w + "imu_suit.timeout_s", double(m.imu_timeout_ns) * 1e-9);
+    if (!(timeout > 0 && timeout <= 1)) throw Error{w + "imu_suit.timeout_s: in (0, 1] s"};
+    m.imu_timeout_ns = std::llround(timeout * 1e9);
   }
   CellConfig<double>& cell = b.cell;
   cell.hold_goal_in_safety_zone =

@@ -112,24 +112,35 @@ set_tests_properties(sim.campaign.replay_is_run_k PROPERTIES LABELS sim)
 # the precise return is the smoothness issue's). Everything else must pass.
 # The person from the paper's sensors: the laser's base and five Tech-IMUs
 # (an emulated suit on an in-process CAN bus, the real driver session, the
-# core's body estimate) give all five capsules; check_run.cmake checks the
-# sensors' own bounds. The estimate's bound (0.16 m at the hands with the
-# default error model) inflates the capsules, and the robot keeps the wider
-# berth: config3 meets its criteria; in config1-y the path's end lies in
-# the inflated forearm (the robot stops short, and the person is then never
-# "in the way"), and in config2 the robot reacts earlier than the paper's
-# band (docs/scenarios.md). The margin must hold in all three.
+# core's body estimate) give all five capsules; the simulation renders each
+# sample's, the calibration posture's and the heading's error within the
+# board's imu_suit error model (the defaults), and check_run.cmake checks
+# the sensors' own bounds. The estimate's bound (0.16 m at the hands)
+# inflates the capsules, and the robot keeps the wider berth: config1-xy,
+# config2 and config3 meet their criteria; where the path's end lies in the
+# inflated forearm's band the robot stops short of it (config1-y, as on the
+# laser path; config1-z, 1.1 cm) (docs/scenarios.md). The margin must hold
+# in all.
+function(sensors_expect scenario link out)
+  set(e "-DEXPECT=pass")
+  if(scenario STREQUAL "config1-y")
+    set(e "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s|min_distance_at_most_m")
+  elseif(scenario STREQUAL "config1-z")
+    set(e "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
+  endif()
+  set(${out} "${e}" PARENT_SCOPE)
+endfunction()
 foreach(source laser sensors)
-  foreach(scenario config1-y config2 config3)
+  set(scenarios config1-y config2 config3)
+  if(source STREQUAL "sensors")
+    list(APPEND scenarios config1-z config1-xy)
+  endif()
+  foreach(scenario ${scenarios})
     set(expect "-DEXPECT=pass")
     set(bounds -DLASER_P95_MAX=0.06)
     if(source STREQUAL "sensors")
       list(APPEND bounds -DSENSORS_P95_MAX=0.08)
-      if(scenario STREQUAL "config1-y")
-        set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s|min_distance_at_most_m")
-      elseif(scenario STREQUAL "config2")
-        set(expect "-DEXPECT=safe" "-DALLOWED=reaction_distance_m")
-      endif()
+      sensors_expect(${scenario} technaid expect)
     elseif(scenario STREQUAL "config1-y")
       set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
     endif()
@@ -142,15 +153,14 @@ foreach(source laser sensors)
   endforeach()
 endforeach()
 # The same suit as five Xsens MTis, each on its own pty through the Xbus
-# driver (--imu-link xbus): config3 meets its criteria, config2 keeps the
-# margin and reacts early, as with the Tech-IMUs. (config1-y, where the
-# person stands in the way, also stops short of the goal, pushed 0.10 m
-# along the path's end direction: not a ctest, see docs/body-estimate.md.)
-foreach(scenario config2 config3)
-  set(expect "-DEXPECT=pass")
-  if(scenario STREQUAL "config2")
-    set(expect "-DEXPECT=safe" "-DALLOWED=reaction_distance_m")
-  endif()
+# driver (--imu-link xbus): the outcome is the Tech-IMU suit's. The
+# sanitizer build runs config2 and config3.
+set(scenarios config2 config3)
+if(NOT SIDESTEP_SANITIZE)
+  list(APPEND scenarios config1-y config1-z config1-xy)
+endif()
+foreach(scenario ${scenarios})
+  sensors_expect(${scenario} xbus expect)
   add_test(NAME sim.${scenario}.sensors_xbus
            COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
                    "-DARGS=--human-source;sensors;--imu-link;xbus" -DLASER_P95_MAX=0.06 -DSENSORS_P95_MAX=0.08

@@ -60,6 +60,11 @@ struct Board {
   /// the person policy. The strategy itself is chosen per run.
   CellConfig<double> cell{};
   LaserSetup laser{};
+  /// The body-worn IMUs (used with --human-source sensors): the board's
+  /// `imu_suit` keys set the calibration pose and the error model of the
+  /// body estimate (docs/body-estimate.md); the body's dimensions, the
+  /// floor and the error budget in it are the scenario's and the cell's.
+  BodyEstimateConfig<double> imu_suit{};
 };
 
 /// Reads the board keys of `node` into `out` (defaults where a key is
