@@ -7,7 +7,6 @@
 // records that must never become samples, a silent tracker, no heap while
 // streaming).
 #include <gtest/gtest.h>
-#include <pty.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -20,6 +19,7 @@
 #include "polhemus_liberty/emulator/emulator.hpp"
 #include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
+#include "support/pty_rig.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::polhemus_liberty;
@@ -200,42 +200,15 @@ TEST(LibertyWire, CommandReader) {
 
 namespace {
 
-struct Rig {
-  hal::ManualClock clock;
-  int master = -1;
-  char name[128]{};
-  std::unique_ptr<hal::FdStream> device_side;
-  hal::SerialStream host_side{clock};
-  std::unique_ptr<Emulator> emulator;
-  std::unique_ptr<Session> session;
-  std::map<Event, int> events;
+struct Rig : test::PtyRig<Emulator, EmulatorConfig, Session, SessionConfig, Event> {
   std::vector<Sample> samples;
 
-  explicit Rig(const EmulatorConfig& ec, const SessionConfig& sc = {}) {
-    clock.set_ns(1'000'000'000);
-    int slave = -1;
-    EXPECT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0);
-    device_side = std::make_unique<hal::FdStream>(master, clock);
-    EXPECT_TRUE(host_side.open(name, 115200).ok());
-    ::close(slave);
-    emulator = std::make_unique<Emulator>(ec, *device_side, clock);
-    session = std::make_unique<Session>(sc, host_side, clock);
-  }
+  explicit Rig(const EmulatorConfig& ec, const SessionConfig& sc = {}) : PtyRig(ec, sc, 115200) {}
   /// `ms` milliseconds of 1 ms steps: the tracker, then the host until it has no event.
   void run(int ms, bool device = true, bool keep = true) {
-    for (int i = 0; i < ms; ++i) {
-      clock.advance_ns(kMs);
-      if (device) emulator->poll(0);
-      for (int k = 0; k < 12; ++k) {
-        const Event e = session->poll(0);
-        if (e == Event::none) {
-          if (k == 0) ::usleep(20);  // the pty hands bytes over asynchronously
-          continue;
-        }
-        ++events[e];
-        if (e == Event::sample && keep) samples.push_back(session->sample());
-      }
-    }
+    PtyRig::run(ms, device, 12, [&](Event e) {
+      if (e == Event::sample && keep) samples.push_back(session->sample());
+    });
   }
 };
 

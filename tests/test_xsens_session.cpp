@@ -6,13 +6,13 @@
 // a silent device (stale, then reconnect), a vanished device, and no heap
 // while streaming.
 #include <gtest/gtest.h>
-#include <pty.h>
 #include <unistd.h>
 
 #include <map>
 
 #include "sidestep/drivers/xsens_xbus/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
+#include "support/pty_rig.hpp"
 #include "xsens_xbus/emulator/emulator.hpp"
 
 using namespace sidestep;
@@ -20,43 +20,11 @@ using namespace sidestep::drivers::xsens_xbus;
 
 namespace {
 
-constexpr std::int64_t kMs = 1'000'000;
-
-struct Rig {
-  hal::ManualClock clock;
-  int master = -1;
-  char name[128]{};
-  std::unique_ptr<hal::FdStream> device_side;
-  hal::SerialStream host_side{clock};
-  std::unique_ptr<Emulator> emulator;
-  std::unique_ptr<Session> session;
-  std::map<Event, int> events;
-
-  explicit Rig(const EmulatorConfig& ec, const SessionConfig& sc = {}) {
-    clock.set_ns(1'000'000'000);
-    int slave = -1;
-    EXPECT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0);
-    device_side = std::make_unique<hal::FdStream>(master, clock);
-    EXPECT_TRUE(host_side.open(name, 921600).ok());
-    ::close(slave);
-    emulator = std::make_unique<Emulator>(ec, *device_side, clock);
-    session = std::make_unique<Session>(sc, host_side, clock);
-  }
+struct Rig : test::PtyRig<Emulator, EmulatorConfig, Session, SessionConfig, Event> {
+  explicit Rig(const EmulatorConfig& ec, const SessionConfig& sc = {}) : PtyRig(ec, sc, 921600) {}
   /// Runs `ms` milliseconds of 1 ms steps: the device, then the host until it has no event.
   void run(int ms, bool device = true) {
-    for (int i = 0; i < ms; ++i) {
-      clock.advance_ns(kMs);
-      if (device) emulator->poll(0);
-      // The pty hands bytes over asynchronously: give it a moment when both sides are quiet.
-      for (int k = 0; k < 8; ++k) {
-        const Event e = session->poll(0);
-        if (e == Event::none) {
-          if (k == 0) ::usleep(20);
-          continue;
-        }
-        ++events[e];
-      }
-    }
+    PtyRig::run(ms, device, 8, [](Event) {});
   }
 };
 

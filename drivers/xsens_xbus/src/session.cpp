@@ -168,13 +168,10 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
 Event Session::poll(std::int64_t timeout_ns) noexcept {
   std::int64_t now = clock_.now_ns();
   if (state_ == State::disconnected) {
-    if (!reconnector_.due(now)) {
-      if (clock_.can_wait()) clock_.sleep_until_ns(std::min(now + timeout_ns, reconnector_.next_attempt_ns()));
-      return Event::none;
-    }
+    const auto r = reconnector_.poll(link_, clock_, now, timeout_ns, cfg_.reply_timeout_ns, last_io_);
+    if (r == hal::Reconnector::Poll::waiting) return Event::none;
     ++stats_.connect_attempts;
-    last_io_ = link_.is_open() ? hal::IoResult{} : reconnector_.attempt(link_, now, cfg_.reply_timeout_ns);
-    if (!last_io_.ok()) return Event::connect_failed;
+    if (r == hal::Reconnector::Poll::failed) return Event::connect_failed;
     ++stats_.connects;
     deframer_.reset();
     state_ = State::configuring;

@@ -9,6 +9,7 @@
 // TcpClient::connect.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -135,6 +136,21 @@ class Reconnector {
   }
   /// The link proved good: the next failure waits the initial delay.
   void succeeded() noexcept { backoff_.reset(); }
+
+  /// What a disconnected session's poll does: no attempt due (it slept
+  /// until one is, at most `poll_timeout_ns`, where the clock can wait), an
+  /// attempt that failed (`result` says why), or the stream open (already,
+  /// or by this attempt).
+  enum class Poll { waiting, failed, opened };
+  [[nodiscard]] Poll poll(ByteStream& stream, const Clock& clock, std::int64_t now_ns, std::int64_t poll_timeout_ns,
+                          std::int64_t open_timeout_ns, IoResult& result) noexcept {
+    if (!due(now_ns)) {
+      if (clock.can_wait()) clock.sleep_until_ns(std::min(now_ns + poll_timeout_ns, next_attempt_ns_));
+      return Poll::waiting;
+    }
+    result = stream.is_open() ? IoResult{} : attempt(stream, now_ns, open_timeout_ns);
+    return result.ok() ? Poll::opened : Poll::failed;
+  }
 
  private:
   Backoff backoff_;
