@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "polhemus_liberty/emulator/emulator.hpp"
+#include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/drivers/xsens_xbus/session.hpp"
 #include "sidestep/hal/can_bus.hpp"
 #include "sim.hpp"
@@ -19,6 +21,7 @@ namespace {
 
 namespace tc = drivers::technaid_can;
 namespace xb = drivers::xsens_xbus;
+namespace lib = drivers::polhemus_liberty;
 using Qd = Eigen::Quaterniond;
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -101,15 +104,37 @@ bool wait_readable(int fd) {
 
 }  // namespace
 
-/// One MTi of the Xbus suit: the emulator on a pty's master side, the
-/// driver's session on its slave (opened by path, as /dev/rfcommN).
-struct XbusImu {
+/// A device of the suit on its own pty: the emulator on the master side,
+/// the driver's session on the slave (opened by path, as /dev/rfcommN or
+/// /dev/ttyUSB0), both ends counted for the lockstep. The Xbus suit has
+/// one per MTi; the Liberty one tracker for all five sensors.
+struct PtyDevice {
   char path[128]{};
   std::unique_ptr<hal::FdStream> device_fd;
   std::unique_ptr<hal::SerialStream> host_fd;
   std::unique_ptr<CountingStream> device, host;
-  std::unique_ptr<xb::Emulator> emu;
-  std::unique_ptr<xb::Session> session;
+  std::unique_ptr<xb::Emulator> xbus_emu;
+  std::unique_ptr<xb::Session> xbus;
+  std::unique_ptr<lib::Emulator> liberty_emu;
+  std::unique_ptr<lib::Session> liberty;
+
+  /// Opens the pty and both ends; "" or what failed.
+  std::string open(const hal::Clock& clock, int baud) {
+    int master = -1, slave = -1;
+    if (openpty(&master, &slave, path, nullptr, nullptr) != 0) return "sensors: cannot open a pty for the IMU suit";
+    device_fd = std::make_unique<hal::FdStream>(master, clock);
+    host_fd = std::make_unique<hal::SerialStream>(clock);
+    const bool opened = host_fd->open(path, baud).ok();
+    ::close(slave);
+    if (!opened) return std::string("sensors: cannot open ") + path;
+    device = std::make_unique<CountingStream>(*device_fd);
+    host = std::make_unique<CountingStream>(*host_fd);
+    return "";
+  }
+  void poll_device() {
+    if (xbus_emu) xbus_emu->poll(0);
+    if (liberty_emu) liberty_emu->poll(0);
+  }
 };
 
 ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
@@ -118,30 +143,31 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
       laser_error_m_(s.laser.error_bound_m),
       clock_(std::make_unique<hal::ManualClock>()) {
   if (link == ImuLink::xbus_pty) {
-    for (int i = 0; i < kBodyImus; ++i) {
-      auto m = std::make_unique<XbusImu>();
-      int master = -1, slave = -1;
-      if (openpty(&master, &slave, m->path, nullptr, nullptr) != 0) {
-        setup_error_ = "sensors: cannot open a pty for the Xbus suit";
-        break;
-      }
-      m->device_fd = std::make_unique<hal::FdStream>(master, *clock_);
-      m->host_fd = std::make_unique<hal::SerialStream>(*clock_);
-      const bool opened = m->host_fd->open(m->path, 921600).ok();
-      ::close(slave);
-      if (!opened) {
-        setup_error_ = std::string("sensors: cannot open ") + m->path;
-        break;
-      }
-      m->device = std::make_unique<CountingStream>(*m->device_fd);
-      m->host = std::make_unique<CountingStream>(*m->host_fd);
+    for (int i = 0; i < kBodyImus && setup_error_.empty(); ++i) {
+      auto m = std::make_unique<PtyDevice>();
+      setup_error_ = m->open(*clock_, 921600);
+      if (!setup_error_.empty()) break;
       xb::EmulatorConfig ec;
       ec.device_id = 0x037003F8U + std::uint32_t(i);
-      m->emu = std::make_unique<xb::Emulator>(ec, *m->device, *clock_);
+      m->xbus_emu = std::make_unique<xb::Emulator>(ec, *m->device, *clock_);
       xb::SessionConfig sc;
       sc.rate_hz = 100;
-      m->session = std::make_unique<xb::Session>(sc, *m->host, *clock_);
-      xbus_.push_back(std::move(m));
+      m->xbus = std::make_unique<xb::Session>(sc, *m->host, *clock_);
+      ptys_.push_back(std::move(m));
+    }
+  } else if (link == ImuLink::liberty_pty) {
+    // One Liberty, its five sensors on stations 1..5 (ImuSite order),
+    // continuous at 240 Hz; the source's frame is the navigation frame.
+    auto m = std::make_unique<PtyDevice>();
+    setup_error_ = m->open(*clock_, 115200);
+    if (setup_error_.empty()) {
+      lib::EmulatorConfig ec;
+      ec.stations = (1U << kBodyImus) - 1U;
+      m->liberty_emu = std::make_unique<lib::Emulator>(ec, *m->device, *clock_);
+      lib::SessionConfig sc;
+      sc.stations = ec.stations;
+      m->liberty = std::make_unique<lib::Session>(sc, *m->host, *clock_);
+      ptys_.push_back(std::move(m));
     }
   }
   bus_ = std::make_unique<hal::CanLoopback>(false, *clock_);
@@ -183,6 +209,15 @@ ImuHuman::~ImuHuman() = default;
 
 void ImuHuman::render(double t) {
   const HumanBodyPose<double> pose = human_pose_at(person_, calibrating_ ? 0.0 : t);
+  const HumanSkeleton<double> k = skeleton_from_pose(person_.dims, pose);
+  // Each sensor's place: the middle of its segment (the Liberty reports it).
+  std::array<V3, kBodyImus> mid;
+  mid[int(ImuSite::chest)] = 0.5 * (k.torso_bottom + k.head_top);
+  for (int side = 0; side < 2; ++side) {
+    const std::size_t upper = side == 0 ? std::size_t(ImuSite::left_upper_arm) : std::size_t(ImuSite::right_upper_arm);
+    mid[upper] = 0.5 * (k.shoulder[side] + k.elbow[side]);
+    mid[upper + 1] = 0.5 * (k.elbow[side] + k.hand[side]);
+  }
   std::array<Qd, kBodyImus> world;
   if (calibrating_) {
     // The calibration pose facing the script's first heading, each segment
@@ -192,7 +227,6 @@ void ImuHuman::render(double t) {
           posture_error_[i] * yaw(pose.yaw_rad) * body_detail::calibration_orientation<double>(calibration_pose_, i);
     }
   } else {
-    const HumanSkeleton<double> k = skeleton_from_pose(person_.dims, pose);
     world[int(ImuSite::chest)] = yaw(pose.yaw_rad);  // the model's torso is upright
     for (int side = 0; side < 2; ++side) {
       const int upper = side == 0 ? int(ImuSite::left_upper_arm) : int(ImuSite::right_upper_arm);
@@ -208,9 +242,17 @@ void ImuHuman::render(double t) {
     const Qd err = slow_error(sensor_error_[std::size_t(i)], 0.95 * sample_error_rad_, t) *
                    random_rotation(noise_state_, 0.05 * sample_error_rad_);
     const Qd q = (err * yaw(-kNavHeadingRad) * world[i] * mounting(i).conjugate()).normalized();
-    if (!xbus_.empty()) {
+    if (!ptys_.empty() && ptys_.front()->liberty_emu) {
+      // The source's frame is the suit's navigation frame here; the
+      // position (the segment's middle, relative to a source at the robot
+      // base) goes on the wire, the estimator takes the orientation only.
+      const V3 p = yaw(-kNavHeadingRad) * mid[std::size_t(i)];
+      ptys_.front()->liberty_emu->set_pose(i + 1, {p.x(), p.y(), p.z()}, {q.w(), q.x(), q.y(), q.z()});
+      continue;
+    }
+    if (!ptys_.empty()) {
       // The MTi's ENU frame is the suit's navigation frame here.
-      xbus_[std::size_t(i)]->emu->set_motion({q.w(), q.x(), q.y(), q.z()}, {0.0, 0.0, 9.81}, {0.0, 0.0, 0.0});
+      ptys_[std::size_t(i)]->xbus_emu->set_motion({q.w(), q.x(), q.y(), q.z()}, {0.0, 0.0, 9.81}, {0.0, 0.0, 0.0});
       continue;
     }
     emu_->set_quaternion(std::size_t(i), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
@@ -231,62 +273,73 @@ void ImuHuman::drain() {
   }
 }
 
-void ImuHuman::drain_xbus(std::size_t i) {
-  xb::Session& session = *xbus_[i]->session;
+void ImuHuman::drain_pty(std::size_t i) {
+  PtyDevice& m = *ptys_[i];
+  auto take = [&](int site, const Quat<double>& q, std::int64_t t_ns) {
+    if (estimator_->imu(static_cast<ImuSite>(site), q, t_ns - t0_ns_) == SampleStatus::accepted) ++stats_.samples;
+  };
+  if (m.liberty) {
+    for (;;) {
+      const lib::Event e = m.liberty->poll(0);
+      if (e == lib::Event::none) return;
+      if (e != lib::Event::sample) continue;
+      const lib::Record& r = m.liberty->sample().record;
+      const auto& q = r.quaternion_wxyz;
+      if (r.has_quaternion) take(int(r.station) - 1, Quat<double>{q[0], q[1], q[2], q[3]}, m.liberty->sample().t_ns);
+    }
+  }
   for (;;) {
-    const xb::Event e = session.poll(0);
+    const xb::Event e = m.xbus->poll(0);
     if (e == xb::Event::none) return;
     if (e != xb::Event::sample) continue;
-    const auto& q = session.sample().data.quaternion.value;  // w, x, y, z
-    const Quat<double> qd{q[0], q[1], q[2], q[3]};
-    if (estimator_->imu(static_cast<ImuSite>(i), qd, session.sample().t_ns - t0_ns_) == SampleStatus::accepted) {
-      ++stats_.samples;
-    }
+    const auto& q = m.xbus->sample().data.quaternion.value;  // w, x, y, z
+    take(int(i), Quat<double>{q[0], q[1], q[2], q[3]}, m.xbus->sample().t_ns);
   }
 }
 
-void ImuHuman::step_xbus() {
+void ImuHuman::step_ptys() {
   clock_->advance_ns(kMs);
   render(double(clock_->now_ns() - t0_ns_) / 1e9);
   // The host's requests, then every byte of them read by the device, the
   // device's answers and samples, then every byte of those read by the
   // host: each pty is empty at the end of the step, whatever the kernel's
   // timing, so the run is deterministic.
-  for (std::size_t i = 0; i < xbus_.size(); ++i) drain_xbus(i);
-  for (auto& m : xbus_) {
+  for (std::size_t i = 0; i < ptys_.size(); ++i) drain_pty(i);
+  for (auto& m : ptys_) {
     for (int waits = 0; m->device->read < m->host->written; ++waits) {
       if (waits == 20) {
         ++stats_.lockstep_timeouts;
         break;
       }
       if (m->device->read < m->host->written && !wait_readable(m->device->fd())) continue;
-      m->emu->poll(0);
+      m->poll_device();
     }
-    m->emu->poll(0);
+    m->poll_device();
   }
-  for (std::size_t i = 0; i < xbus_.size(); ++i) {
-    XbusImu& m = *xbus_[i];
-    drain_xbus(i);
+  for (std::size_t i = 0; i < ptys_.size(); ++i) {
+    PtyDevice& m = *ptys_[i];
+    drain_pty(i);
     for (int waits = 0; m.host->read < m.device->written; ++waits) {
       if (waits == 20) {
         ++stats_.lockstep_timeouts;
         break;
       }
       (void)wait_readable(m.host->fd());
-      drain_xbus(i);
+      drain_pty(i);
     }
   }
 }
 
 bool ImuHuman::streaming() const {
-  if (xbus_.empty()) return session_->state() == tc::State::streaming;
-  return std::all_of(xbus_.begin(), xbus_.end(),
-                     [](const auto& m) { return m->session->state() == xb::State::streaming; });
+  if (ptys_.empty()) return session_->state() == tc::State::streaming;
+  return std::all_of(ptys_.begin(), ptys_.end(), [](const auto& m) {
+    return m->liberty ? m->liberty->state() == lib::State::streaming : m->xbus->state() == xb::State::streaming;
+  });
 }
 
 void ImuHuman::step_bus() {
-  if (!xbus_.empty()) {
-    step_xbus();
+  if (!ptys_.empty()) {
+    step_ptys();
     return;
   }
   clock_->advance_ns(kMs);
@@ -302,7 +355,10 @@ std::string ImuHuman::start() {
   calibrating_ = true;
   while (clock_->now_ns() < kStartupNs) step_bus();
   if (!streaming()) {
-    if (!xbus_.empty()) return "sensors: the Xbus suit did not start within 7 s";
+    if (!ptys_.empty()) {
+      return ptys_.front()->liberty ? "sensors: the Liberty did not start within 7 s"
+                                    : "sensors: the Xbus suit did not start within 7 s";
+    }
     return std::string("sensors: the IMU suit did not start within 7 s (state ") + tc::to_string(session_->state()) +
            ")";
   }
@@ -316,12 +372,20 @@ std::string ImuHuman::start() {
 void ImuHuman::update(double t) {
   const std::int64_t target = t0_ns_ + std::llround(t * 1e9);
   while (clock_->now_ns() + kMs <= target) step_bus();
-  if (!xbus_.empty()) {
+  if (!ptys_.empty()) {
     stats_.missed = stats_.checksum_errors = stats_.implausible = 0;
-    for (const auto& m : xbus_) {
-      stats_.missed += m->session->stats().missed;
-      stats_.implausible += m->session->stats().parse_errors;
-      stats_.checksum_errors += m->session->framing().checksum_errors;
+    for (const auto& m : ptys_) {
+      if (m->liberty) {
+        // The Liberty's records carry no checksum: its framing errors count here.
+        const lib::SessionStats& st = m->liberty->stats();
+        stats_.missed += st.missed;
+        stats_.implausible += st.implausible + st.parse_errors + st.other_stations + st.device_errors;
+        stats_.checksum_errors += m->liberty->framing().header_errors + m->liberty->framing().garbage_bytes;
+        continue;
+      }
+      stats_.missed += m->xbus->stats().missed;
+      stats_.implausible += m->xbus->stats().parse_errors;
+      stats_.checksum_errors += m->xbus->framing().checksum_errors;
     }
     return;
   }

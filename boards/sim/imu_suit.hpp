@@ -2,17 +2,20 @@
 // path gives the person's base (as --human-source laser); the simulated
 // person's five segment orientations are rendered into what five Tech-IMUs
 // report (each through its own mounting rotation, in a navigation frame
-// whose heading is not the robot's), served by the Tech-IMU emulator on an
-// in-process CAN bus, polled at 100 Hz by the real driver session, and
-// turned with the laser track into the five capsules by the core's
-// BodyEstimator. With ImuLink::xbus_pty the five sensors are Xsens MTis
-// instead, each served by the Xbus emulator on the master side of its own
-// pty and read by the Xbus session on the slave side (as five MTis on
-// /dev/rfcomm0..4); every 1 ms step waits until each pty has delivered
-// what was written to it, so the run stays in lockstep. Before t = 0 the suit starts up (check, mode, the
-// IMUs' 6.5 s calibration) with the person standing in the N-pose where
-// their script starts, and the estimator calibrates there. The bus runs on
-// simulated time in 1 ms steps (lockstep): runs stay deterministic.
+// whose heading is not the robot's, with the errors the board's imu_suit
+// model allows), served by the Tech-IMU emulator on an in-process CAN bus,
+// polled at 100 Hz by the real driver session, and turned with the laser
+// track into the five capsules by the core's BodyEstimator. With
+// ImuLink::xbus_pty the five sensors are Xsens MTis instead, each served by
+// the Xbus emulator on the master side of its own pty and read by the Xbus
+// session on the slave side (as five MTis on /dev/rfcomm0..4); with
+// ImuLink::liberty_pty they are a Polhemus Liberty's stations 1 to 5 on one
+// pty. On a pty every 1 ms step waits until each pty has delivered what was
+// written to it, so the run stays in lockstep. Before t = 0 the suit starts
+// up (check, mode, the IMUs' 6.5 s calibration) with the person standing
+// in the board's calibration pose where their script starts, and the
+// estimator calibrates there. The bus runs on simulated time in 1 ms steps
+// (lockstep): runs stay deterministic.
 #pragma once
 
 #include <array>
@@ -36,7 +39,7 @@ class ManualClock;
 namespace sidestep::sim {
 
 enum class ImuLink;
-struct XbusImu;
+struct PtyDevice;
 
 /// One IMU's slowly wandering orientation error (imu_suit.cpp,
 /// slow_error): the axis's azimuth and elevation, the angle's swing.
@@ -88,10 +91,10 @@ class ImuHuman {
 
  private:
   void step_bus();
-  void step_xbus();
+  void step_ptys();
   void render(double t);
   void drain();
-  void drain_xbus(std::size_t i);
+  void drain_pty(std::size_t i);
   [[nodiscard]] bool streaming() const;
 
   const HumanScript& person_;
@@ -101,7 +104,7 @@ class ImuHuman {
   std::unique_ptr<hal::CanLoopback> bus_;
   std::unique_ptr<drivers::technaid_can::Emulator> emu_;
   std::unique_ptr<drivers::technaid_can::Session> session_;
-  std::vector<std::unique_ptr<XbusImu>> xbus_;  ///< the Xbus suit: five MTis on five ptys (empty: Tech-IMUs)
+  std::vector<std::unique_ptr<PtyDevice>> ptys_;  ///< five MTis on five ptys, or one Liberty (empty: Tech-IMUs)
   std::string setup_error_;
   std::unique_ptr<BodyEstimator<double>> estimator_;
   std::int64_t t0_ns_ = 0;   ///< the bus clock at simulated t = 0

@@ -79,9 +79,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   std::string imu_link = "technaid";
   app.add_option("--imu-link", imu_link,
-                 "sensors: the IMU suit's link: technaid (five Tech-IMUs on an in-process CAN bus) or xbus (five "
-                 "Xsens MTis, each on its own pty through the Xbus driver)")
-      ->check(CLI::IsMember({"technaid", "xbus"}))
+                 "sensors: the IMU suit's link: technaid (five Tech-IMUs on an in-process CAN bus), xbus (five "
+                 "Xsens MTis, each on its own pty through the Xbus driver) or liberty (a Polhemus Liberty's five "
+                 "sensors, stations 1 to 5, on one pty through the Liberty driver)")
+      ->check(CLI::IsMember({"technaid", "xbus", "liberty"}))
       ->capture_default_str();
   std::vector<double> occlude;
   app.add_option("--occlude", occlude,
@@ -186,7 +187,9 @@ int main(int argc, char** argv) {
   opt.human_source = human_source == "laser"     ? sidestep::sim::HumanSource::laser
                      : human_source == "sensors" ? sidestep::sim::HumanSource::sensors
                                                  : sidestep::sim::HumanSource::truth;
-  opt.imu_link = imu_link == "xbus" ? sidestep::sim::ImuLink::xbus_pty : sidestep::sim::ImuLink::technaid_can;
+  opt.imu_link = imu_link == "xbus"      ? sidestep::sim::ImuLink::xbus_pty
+                 : imu_link == "liberty" ? sidestep::sim::ImuLink::liberty_pty
+                                         : sidestep::sim::ImuLink::technaid_can;
   opt.robot_link = robot_link == "kst"   ? sidestep::sim::RobotLinkKind::kst
                    : robot_link == "fri" ? sidestep::sim::RobotLinkKind::fri
                                          : sidestep::sim::RobotLinkKind::direct;
@@ -223,15 +226,18 @@ int main(int argc, char** argv) {
           s.laser_scans, s.laser_scans_lost, s.laser_error_p50_m, s.laser_error_p95_m, s.laser_error_max_m,
           s.laser_first_estimate_s, s.laser_steps_without_estimate);
     }
-    if (s.imu_samples >= 0 && s.imu_link == "xbus") {
+    if (s.imu_samples >= 0 && s.imu_link != "technaid") {
+      const bool xbus = s.imu_link == "xbus";
       std::printf(
-          "  IMU suit          %lld samples through the Xbus driver from five MTis on ptys (%lld missed, %lld "
-          "checksum errors, %lld parse errors, %lld lockstep timeouts); capsule endpoint error p50 %.3f m, p95 "
+          "  IMU suit          %lld samples through the %s (%lld missed, %lld %s, %lld parse errors, %lld "
+          "lockstep timeouts); capsule endpoint error p50 %.3f m, p95 "
           "%.3f m, max %.3f m; bound p50 %.3f m, max %.3f m; %d endpoints beyond the bound (%d beyond its IMU "
           "chain part); %d of %d steps with a reach sphere\n",
-          s.imu_samples, s.imu_missed, s.imu_checksum_errors, s.imu_implausible, s.imu_lockstep_timeouts,
-          s.body_error_p50_m, s.body_error_p95_m, s.body_error_max_m, s.body_bound_p50_m, s.body_bound_max_m,
-          s.body_bound_exceeded, s.body_chain_bound_exceeded, s.body_steps_conservative, s.body_steps);
+          s.imu_samples, xbus ? "Xbus driver from five MTis on ptys" : "Liberty driver from one tracker on a pty",
+          s.imu_missed, s.imu_checksum_errors, xbus ? "checksum errors" : "framing errors", s.imu_implausible,
+          s.imu_lockstep_timeouts, s.body_error_p50_m, s.body_error_p95_m, s.body_error_max_m, s.body_bound_p50_m,
+          s.body_bound_max_m, s.body_bound_exceeded, s.body_chain_bound_exceeded, s.body_steps_conservative,
+          s.body_steps);
     } else if (s.imu_samples >= 0) {
       std::printf(
           "  IMU suit          %lld samples through the Tech-IMU driver (%lld polls, %lld without reply, %lld "

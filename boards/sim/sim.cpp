@@ -205,7 +205,9 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   }
   if (opt.human_source == HumanSource::sensors) {
     imus = std::make_unique<ImuHuman>(s, cc.estimate_error_m, opt.imu_link);
-    sum.imu_link = opt.imu_link == ImuLink::xbus_pty ? "xbus" : "technaid";
+    sum.imu_link = opt.imu_link == ImuLink::xbus_pty      ? "xbus"
+                   : opt.imu_link == ImuLink::liberty_pty ? "liberty"
+                                                          : "technaid";
     if (const std::string err = imus->start(); !err.empty()) {
       sum.failed.push_back(err);
       return res;

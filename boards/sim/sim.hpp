@@ -17,7 +17,7 @@ enum class HumanSource { truth, laser, sensors };
 /// How the IMU suit reaches the driver (--human-source sensors): five
 /// Tech-IMUs on an in-process CAN bus, or five Xsens MTis, each on its own
 /// pty (as five Bluetooth /dev/rfcommN) through the Xbus driver.
-enum class ImuLink { technaid_can, xbus_pty };
+enum class ImuLink { technaid_can, xbus_pty, liberty_pty };
 
 struct RunOptions {
   Strategy strategy = Strategy::avoid;

@@ -121,7 +121,7 @@ set_tests_properties(sim.campaign.replay_is_run_k PROPERTIES LABELS sim)
 # inflated forearm's band the robot stops short of it (config1-y, as on the
 # laser path; config1-z, 1.1 cm) (docs/scenarios.md). The margin must hold
 # in all.
-function(sensors_expect scenario link out)
+function(sensors_expect scenario out)
   set(e "-DEXPECT=pass")
   if(scenario STREQUAL "config1-y")
     set(e "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s|min_distance_at_most_m")
@@ -140,7 +140,7 @@ foreach(source laser sensors)
     set(bounds -DLASER_P95_MAX=0.06)
     if(source STREQUAL "sensors")
       list(APPEND bounds -DSENSORS_P95_MAX=0.08)
-      sensors_expect(${scenario} technaid expect)
+      sensors_expect(${scenario} expect)
     elseif(scenario STREQUAL "config1-y")
       set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
     endif()
@@ -153,20 +153,27 @@ foreach(source laser sensors)
   endforeach()
 endforeach()
 # The same suit as five Xsens MTis, each on its own pty through the Xbus
-# driver (--imu-link xbus): the outcome is the Tech-IMU suit's. The
-# sanitizer build runs config2 and config3.
-set(scenarios config2 config3)
-if(NOT SIDESTEP_SANITIZE)
-  list(APPEND scenarios config1-y config1-z config1-xy)
-endif()
-foreach(scenario ${scenarios})
-  sensors_expect(${scenario} xbus expect)
-  add_test(NAME sim.${scenario}.sensors_xbus
-           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
-                   "-DARGS=--human-source;sensors;--imu-link;xbus" -DLASER_P95_MAX=0.06 -DSENSORS_P95_MAX=0.08
-                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-sensors-xbus
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-  set_tests_properties(sim.${scenario}.sensors_xbus PROPERTIES LABELS sim)
+# driver (--imu-link xbus), and as a Polhemus Liberty's five sensors on one
+# pty through the Liberty driver (--imu-link liberty): the outcome is the
+# Tech-IMU suit's. The sanitizer build runs config2 and config3 on Xbus and
+# config3 on the Liberty.
+foreach(link xbus liberty)
+  set(scenarios config3)
+  if(link STREQUAL "xbus" OR NOT SIDESTEP_SANITIZE)
+    list(APPEND scenarios config2)
+  endif()
+  if(NOT SIDESTEP_SANITIZE)
+    list(APPEND scenarios config1-y config1-z config1-xy)
+  endif()
+  foreach(scenario ${scenarios})
+    sensors_expect(${scenario} expect)
+    add_test(NAME sim.${scenario}.sensors_${link}
+             COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
+                     "-DARGS=--human-source;sensors;--imu-link;${link}" -DLASER_P95_MAX=0.06 -DSENSORS_P95_MAX=0.08
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-sensors-${link}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+    set_tests_properties(sim.${scenario}.sensors_${link} PROPERTIES LABELS sim)
+  endforeach()
 endforeach()
 # Unknown is not empty, in the loop: the person is hidden from the scanner
 # from 2 s to 5 s while reaching over the card. The core's person policy

@@ -86,7 +86,8 @@ if(DEFINED LASER_P95_MAX)
   endif()
 endif()
 # The IMU suit (--human-source sensors): IMU samples through the Tech-IMU
-# driver every 10 ms (or, --imu-link xbus, the Xbus driver's stream), none lost or implausible, the capsule endpoint error
+# driver every 10 ms (or, --imu-link xbus and liberty, the Xbus or the Liberty driver's stream), none lost or
+# implausible, the capsule endpoint error
 # within SENSORS_P95_MAX (m) at p95, and never beyond the estimate's own
 # bound for its IMU chain (the part of the bound that is not the laser's).
 if(DEFINED SENSORS_P95_MAX)
@@ -101,18 +102,24 @@ if(DEFINED SENSORS_P95_MAX)
                  "${chain} endpoints beyond the IMU chain's bound")
   math(EXPR expected "5 * ${polls} - 5")
   string(JSON link GET "${json}" sensors imu_link)
-  if(link STREQUAL "xbus")
-    # Five MTis streaming at 100 Hz from before t = 0: at least 100 / RATE
-    # samples per IMU and control step, none missed, none with a bad
-    # checksum, every step in lockstep.
+  if(link STREQUAL "xbus" OR link STREQUAL "liberty")
+    # Five MTis streaming at 100 Hz, or the Liberty's five stations at 240
+    # Hz, from before t = 0: at least that rate / RATE samples per sensor
+    # and control step, none missed, none with a bad checksum (the Liberty:
+    # no framing error), every step in lockstep.
+    set(hz 100)
+    if(link STREQUAL "liberty")
+      set(hz 240)
+    endif()
     string(JSON steps GET "${json}" sensors steps_estimated)
     string(JSON missed GET "${json}" sensors imu_missed)
     string(JSON checksum GET "${json}" sensors imu_checksum_errors)
     string(JSON lockstep GET "${json}" sensors imu_lockstep_timeouts)
-    math(EXPR expected "5 * 100 * ${steps} / ${RATE}")
-    message(STATUS "sensors (xbus): ${missed} missed, ${checksum} checksum errors, ${lockstep} lockstep timeouts")
+    math(EXPR expected "5 * ${hz} * ${steps} / ${RATE}")
+    message(STATUS "sensors (${link}): ${missed} missed, ${checksum} checksum or framing errors, "
+                   "${lockstep} lockstep timeouts")
     if(NOT missed EQUAL 0 OR NOT checksum EQUAL 0 OR NOT lockstep EQUAL 0)
-      message(FATAL_ERROR "xbus suit out of bounds: ${json}")
+      message(FATAL_ERROR "${link} suit out of bounds: ${json}")
     endif()
   endif()
   if(NOT source STREQUAL "sensors" OR samples LESS expected OR NOT no_reply EQUAL 0 OR NOT implausible EQUAL 0
