@@ -16,6 +16,15 @@ function(sidestep_sanitize target)
   endif()
 endfunction()
 
+# The sanitizer build's loops at -O1 whatever its build type's flags (the
+# test command builds the rest at -Og, a third less compile time): the core
+# and the simulation, whose speed is the sanitizer ctest's.
+function(sidestep_sanitize_optimised target)
+  if(SIDESTEP_SANITIZE)
+    target_compile_options(${target} PRIVATE -O1)
+  endif()
+endfunction()
+
 # A command-line front end (CLI11 and nlohmann-json, header-only) compiles
 # at -O0 in the sanitizer build: their instantiations under ASan + UBSan at
 # -O1 cost about 13 s of CPU more per file. Only for files whose hot paths

@@ -15,3 +15,4 @@ target_compile_options(sidestep_core
   PRIVATE -fno-exceptions -fno-rtti)
 sidestep_warnings(sidestep_core)
 sidestep_sanitize(sidestep_core)
+sidestep_sanitize_optimised(sidestep_core)

@@ -26,6 +26,7 @@ target_compile_definitions(sidestep_sim PRIVATE
   SIDESTEP_SIM_SCENARIOS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
 sidestep_warnings(sidestep_sim)
 sidestep_sanitize(sidestep_sim)
+sidestep_sanitize_optimised(sidestep_sim)
 
 add_executable(sidestep-sim main.cpp)
 sidestep_cli_source(main.cpp)
