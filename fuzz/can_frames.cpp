@@ -19,19 +19,12 @@
 #include "sidestep/drivers/canopen/canopen.hpp"
 #include "sidestep/hal/can_bus.hpp"
 #include "sidestep/hal/can_log.hpp"
+#include "require.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::canopen;
 
 namespace {
-
-void require_at(bool c, int line) {
-  if (!c) {
-    std::fprintf(stderr, "can_frames: invariant at line %d broken\n", line);
-    std::abort();
-  }
-}
-#define require(c) require_at((c), __LINE__)
 
 bool same_frame(const hal::CanFrame& a, const hal::CanFrame& b) {
   return a.id == b.id && a.extended == b.extended && a.remote == b.remote && a.error == b.error && a.fd == b.fd &&

@@ -14,19 +14,12 @@
 
 #include "fuzz_input.hpp"
 #include "sidestep/drivers/canopen/session.hpp"
+#include "require.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::canopen;
 
 namespace {
-
-void require_at(bool c, int line) {
-  if (!c) {
-    std::fprintf(stderr, "canopen_session: invariant at line %d broken\n", line);
-    std::abort();
-  }
-}
-#define require(c) require_at((c), __LINE__)
 
 constexpr std::int64_t kMs = 1'000'000;
 

@@ -15,18 +15,11 @@
 #include <cstring>
 
 #include "sidestep/drivers/polhemus_liberty/liberty.hpp"
+#include "require.hpp"
 
 using namespace sidestep::drivers::polhemus_liberty;
 
 namespace {
-
-void require_at(bool c, int line) {
-  if (!c) {
-    std::fprintf(stderr, "liberty: invariant at line %d broken\n", line);
-    std::abort();
-  }
-}
-#define require(c) require_at((c), __LINE__)
 
 bool nan_at(const std::uint8_t* p) {
   float v;

@@ -15,19 +15,12 @@
 
 #include "fuzz_input.hpp"
 #include "sidestep/drivers/xsens_mti_can/mti_can.hpp"
+#include "require.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::xsens_mti_can;
 
 namespace {
-
-void require_at(bool c, int line) {
-  if (!c) {
-    std::fprintf(stderr, "mti_can: invariant at line %d broken\n", line);
-    std::abort();
-  }
-}
-#define require(c) require_at((c), __LINE__)
 
 constexpr std::uint32_t kIds[] = {0x005, 0x006, 0x011, 0x021, 0x022, 0x032, 0x034, 0x041, 0x051};
 

@@ -19,19 +19,12 @@
 #include "fuzz_input.hpp"
 #include "sidestep/drivers/technaid_can/session.hpp"
 #include "sidestep/hal/can_bus.hpp"
+#include "require.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::technaid_can;
 
 namespace {
-
-void require_at(bool c, int line) {
-  if (!c) {
-    std::fprintf(stderr, "technaid: invariant at line %d broken\n", line);
-    std::abort();
-  }
-}
-#define require(c) require_at((c), __LINE__)
 
 constexpr Code kModes[] = {Code::quaternion,
                            Code::quaternion_gyro,

@@ -14,18 +14,11 @@
 #include <cstring>
 
 #include "sidestep/drivers/xsens_xbus/xbus.hpp"
+#include "require.hpp"
 
 using namespace sidestep::drivers::xsens_xbus;
 
 namespace {
-
-void require_at(bool c, int line) {
-  if (!c) {
-    std::fprintf(stderr, "xbus: invariant at line %d broken\n", line);
-    std::abort();
-  }
-}
-#define require(c) require_at((c), __LINE__)
 
 template <std::size_t N>
 bool same_field(const Field<N>& a, const Field<N>& b) {
