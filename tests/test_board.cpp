@@ -44,7 +44,8 @@ stop: {ramp_s: 0.3}
 goal: {accel_mps2: 0.8, working_entry_m: 0.004}
 supervisor: {enabled: false, extra_reaction_time_s: 0.04, stopping_time_s: 0.35, intrusion_m: 0.02, robot_uncertainty_m: 0.01, resume_margin_m: 0.1}
 person_policy: {speed_mps: 2.0, timeout_s: 0.75, sensor_timeout_s: 0.25, trust_empty_scan: true}
-imu_suit: {calibration_pose: t_pose, angle_error_deg: 0.5, calibration_pose_error_deg: 3, nav_heading_error_deg: 2, heading_drift_deg_s: 0.05, relative_drift_deg_s: 0.02, timeout_s: 0.2}
+imu_suit: {calibration_pose: t_pose, angle_error_deg: 0.5, calibration_pose_error_deg: 3, nav_heading_error_deg: 2, heading_drift_deg_s: 0.05, relative_drift_deg_s: 0.02, timeout_s: 0.2, link: xbus}
+tracker: {source_m: [1.0, -0.5, 0.1], source_yaw_deg: 90, position_error_m: 0.004, angle_error_deg: 0.3, mount_error_m: 0.015, calibration_pose_error_deg: 1.5, timeout_s: 0.05, error_budget_m: 0.03}
 )";
 
 // The board parsed from `text`, or the loader's message in `error`.
@@ -128,6 +129,16 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_DOUBLE_EQ(b.imu_suit.heading_drift_rate_rad_s, 0.05 * deg);
   EXPECT_DOUBLE_EQ(b.imu_suit.relative_drift_rate_rad_s, 0.02 * deg);
   EXPECT_EQ(b.imu_suit.imu_timeout_ns, 200'000'000);
+  EXPECT_EQ(b.imu_link, "xbus");
+  EXPECT_EQ(b.tracker.calibration_pose, sidestep::CalibrationPose::t_pose);  // the person's, from imu_suit
+  EXPECT_EQ(b.tracker.source_position_m, sb::V3(1.0, -0.5, 0.1));
+  EXPECT_NEAR((b.tracker.source_orientation * sb::V3::UnitX() - sb::V3::UnitY()).norm(), 0.0, 1e-15);
+  EXPECT_DOUBLE_EQ(b.tracker.position_error_m, 0.004);
+  EXPECT_DOUBLE_EQ(b.tracker.angle_error_rad, 0.3 * deg);
+  EXPECT_DOUBLE_EQ(b.tracker.mount_error_m, 0.015);
+  EXPECT_DOUBLE_EQ(b.tracker.calibration_pose_error_rad, 1.5 * deg);
+  EXPECT_EQ(b.tracker.timeout_ns, 50'000'000);
+  EXPECT_DOUBLE_EQ(b.tracker.error_budget_m, 0.03);
 }
 
 TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
@@ -158,6 +169,19 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.imu_suit.heading_drift_rate_rad_s, model.heading_drift_rate_rad_s);
   EXPECT_EQ(b.imu_suit.relative_drift_rate_rad_s, model.relative_drift_rate_rad_s);
   EXPECT_EQ(b.imu_suit.imu_timeout_ns, model.imu_timeout_ns);
+  // The suit's link and the tracker's model: the Tech-IMUs, and the core's
+  // defaults with the arms' bound as the budget (0.5 deg, 5 mm, 1 cm of
+  // mounting, 2 deg of posture: about 2.4 cm).
+  const sidestep::TrackerBodyConfig<double> tracker{};
+  EXPECT_EQ(b.imu_link, "technaid");
+  EXPECT_EQ(b.tracker.source_position_m, sb::V3::Zero());
+  EXPECT_EQ(b.tracker.angle_error_rad, tracker.angle_error_rad);
+  EXPECT_EQ(b.tracker.position_error_m, tracker.position_error_m);
+  EXPECT_EQ(b.tracker.mount_error_m, tracker.mount_error_m);
+  EXPECT_EQ(b.tracker.calibration_pose_error_rad, tracker.calibration_pose_error_rad);
+  EXPECT_EQ(b.tracker.timeout_ns, tracker.timeout_ns);
+  EXPECT_NEAR(b.tracker.error_budget_m, 0.0239, 0.0005);
+  EXPECT_EQ(b.tracker.error_budget_m, sidestep::tracker_arm_bound(tracker));
 }
 
 TEST(BoardLoader, ErrorsNameTheField) {
@@ -203,10 +227,18 @@ TEST(BoardLoader, ErrorsNameTheField) {
       {"working_entry_m: 0.004", "working_entry_m: .nan", "goal.working_entry_m: must be finite", false},
       {"working_entry_m: 0.004", "entry_m: 0.004", "goal.entry_m: unknown key", false},
       {"pose: t_pose", "pose: x_pose", "imu_suit.calibration_pose: 'x_pose' (n_pose or t_pose)", false},
+      {"link: xbus", "link: zigbee", "imu_suit.link: 'zigbee' (technaid, xbus or liberty)", false},
+      {"source_m: [1.0, -0.5, 0.1]", "source_m: [1.0, -0.5]", "tracker.source_m: expected [x, y, z]", false},
+      {"source_m: [1.0, -0.5, 0.1]", "source_m: [1.0, -0.5, 40]", "tracker.source_m: within 10 m", false},
+      {"position_error_m: 0.004", "position_error_m: 0.4", "tracker.position_error_m: in [0, 0.100000] m", false},
+      {"angle_error_deg: 0.3", "angle_error_deg: 20", "tracker.angle_error_deg: in [0, 10] deg", false},
+      {"error_budget_m: 0.03", "error_budget_m: -1", "tracker.error_budget_m: in [0, 0.200000] m", false},
+      {"timeout_s: 0.05", "timeout_s: 2", "tracker.timeout_s: in (0, 1] s", false},
+      {"mount_error_m: 0.015", "mounting_error_m: 0.015", "tracker.mounting_error_m: unknown key", false},
       {"angle_error_deg: 0.5", "angle_error_deg: -1", "imu_suit.angle_error_deg: in [0, 30]", false},
       {"nav_heading_error_deg: 2", "nav_heading_error_deg: 45", "imu_suit.nav_heading_error_deg: in [0, 30]", false},
       {"heading_drift_deg_s: 0.05", "heading_drift_deg_s: 2", "imu_suit.heading_drift_deg_s: in [0, 1]", false},
-      {"timeout_s: 0.2}", "timeout_s: 0}", "imu_suit.timeout_s: in (0, 1] s", false},
+      {"timeout_s: 0.2,", "timeout_s: 0,", "imu_suit.timeout_s: in (0, 1] s", false},
       {"angle_error_deg: 0.5", "angle_error_rad: 0.5", "imu_suit.angle_error_rad: unknown key", false},
   };
   for (const Case& c : cases) {

@@ -15,6 +15,7 @@
 #include <random>
 
 #include "sidestep/core/body_estimate.hpp"
+#include "sidestep/core/tracker_body.hpp"
 
 namespace {
 
@@ -235,6 +236,18 @@ TEST(BodyEstimate, ExactDataGivesThePoseNPoseDouble) { exact_data_gives_the_pose
 TEST(BodyEstimate, ExactDataGivesThePoseTPoseDouble) { exact_data_gives_the_pose<double>(CalibrationPose::t_pose); }
 TEST(BodyEstimate, ExactDataGivesThePoseFloat) { exact_data_gives_the_pose<float>(CalibrationPose::n_pose); }
 
+/// Any orientation of every segment, the torso leaning up to 60 deg.
+Truth random_truth(Rng& rng) {
+  Truth t;
+  t.chest = yaw(rng.uni(-3.1, 3.1)) * Qd(Eigen::AngleAxisd(rng.uni(0, 1.05), rng.unit()));
+  for (int s = 0; s < 2; ++s) {
+    t.upper[s] = rng.rotation();
+    t.fore[s] = rng.rotation();
+  }
+  t.base = Eigen::Vector2d(rng.uni(-3, 3), rng.uni(-3, 3));
+  return t;
+}
+
 /// Every error the configuration allows, at once, random within its bound.
 TEST(BodyEstimate, TheErrorBoundCoversEveryKeyPointUnderTheConfiguredErrors) {
   Rng rng(5);
@@ -250,14 +263,7 @@ TEST(BodyEstimate, TheErrorBoundCoversEveryKeyPointUnderTheConfiguredErrors) {
     c2.calibration_pose = cp;
     BodyEstimator<double> est(c2);
     calibrate(est, suit, cp, rng.uni(-3, 3), cfg.calibration_pose_error_rad, rng);
-    // Any orientation of every segment, the torso leaning up to 60 deg.
-    Truth t;
-    t.chest = yaw(rng.uni(-3.1, 3.1)) * Qd(Eigen::AngleAxisd(rng.uni(0, 1.05), rng.unit()));
-    for (int s = 0; s < 2; ++s) {
-      t.upper[s] = rng.rotation();
-      t.fore[s] = rng.rotation();
-    }
-    t.base = Eigen::Vector2d(rng.uni(-3, 3), rng.uni(-3, 3));
+    const Truth t = random_truth(rng);
     const double base_err = 0.05;
     // The laser's base is off by up to its error bound.
     Truth seen = t;
@@ -672,13 +678,17 @@ TEST(BodyEstimate, TwoEstimatorsFedTheSameAreBitwiseEqual) {
   EXPECT_EQ(std::memcmp(a.data(), b.data(), sizeof a), 0);
 }
 
+/// validate() of a default configuration after `change`.
+template <typename Config, typename Change>
+auto validate_changed(Change change) {
+  Config c;
+  change(c);
+  return validate(c);
+}
+
 TEST(BodyEstimate, ConfigurationErrorsNameTheirField) {
   using F = BodyConfigField;
-  auto with = [](auto change) {
-    BodyEstimateConfig<double> c;
-    change(c);
-    return validate(c);
-  };
+  auto with = [](auto change) { return validate_changed<BodyEstimateConfig<double>>(change); };
   EXPECT_EQ(validate(BodyEstimateConfig<double>{}), F::none);
   EXPECT_EQ(with([](auto& c) { c.body.upper_arm_m = 0; }), F::body);
   EXPECT_EQ(with([](auto& c) { c.body.shoulder_height_m = 0.5; }), F::body);
@@ -697,6 +707,413 @@ TEST(BodyEstimate, ConfigurationErrorsNameTheirField) {
   const BodyEstimator<double> est(bad);
   EXPECT_FALSE(est.ok());
   EXPECT_EQ(est.config().walking_speed_mps, 1.6);  // the defaults, not the bad value
+}
+
+// ---- A six-degree-of-freedom tracker (core/tracker_body.hpp) --------------
+// The same truths, reported as a Polhemus-style tracker would: each sensor's
+// position and orientation in the source's frame, the sensor strapped on
+// its segment through an unknown rotation and up to mount_error_m from its
+// commissioned place.
+
+/// The key points each segment runs between (BodyPoint), by ImuSite.
+constexpr std::array<int, kBodyImus> kProximal = {2, 3, 5, 6, 0};
+constexpr std::array<int, kBodyImus> kDistal = {3, 4, 6, 7, 1};
+
+struct TrackerRig {
+  Qd src_q = Qd::Identity();
+  V3 src_p = V3::Zero();
+  std::array<Qd, kBodyImus> turn_inv;  ///< segment-to-sensor (M^-1)
+  std::array<V3, kBodyImus> mount;     ///< the sensor's true place in the segment frame
+  double pos_error = 0, angle_error = 0;
+  Rng* rng = nullptr;
+  void report(int site, const Truth& t, const std::array<V3, kBodyPoints>& pts, V3& p, Qd& q) const {
+    const Qd& r = t.at(site);
+    const V3 world = pts[kProximal[site]] + r * mount[site];
+    p = src_q.conjugate() * (world - src_p) + rng->unit() * rng->uni(0, pos_error);
+    q = rng->small(angle_error) * src_q.conjugate() * r * turn_inv[site];
+  }
+};
+
+/// A rig whose errors are `scale` times what cfg allows (its source and
+/// commissioned mounts are copied into cfg).
+TrackerRig random_rig(Rng& rng, TrackerBodyConfig<double>& cfg, double scale) {
+  TrackerRig g;
+  g.src_q = rng.rotation();
+  g.src_p = V3(rng.uni(-2, 2), rng.uni(-2, 2), rng.uni(-1, 1));
+  cfg.source_orientation = g.src_q;
+  cfg.source_position_m = g.src_p;
+  for (int i = 0; i < kBodyImus; ++i) {
+    g.turn_inv[i] = rng.rotation();
+    g.mount[i] = cfg.mount_m[i] + rng.unit() * rng.uni(0, scale * cfg.mount_error_m);
+  }
+  g.pos_error = scale * cfg.position_error_m;
+  g.angle_error = scale * cfg.angle_error_rad;
+  g.rng = &rng;
+  return g;
+}
+
+template <typename S>
+void feed_tracker(TrackerBodyEstimator<S>& est, const TrackerRig& g, const Truth& t, double floor_z, std::int64_t t_ns,
+                  bool flip = false, unsigned skip_mask = 0) {
+  const std::array<V3, kBodyPoints> pts = truth_points(HumanBodyDims<double>{}, floor_z, t);
+  for (int i = 0; i < kBodyImus; ++i) {
+    if ((skip_mask >> i) & 1u) continue;
+    V3 p;
+    Qd q;
+    g.report(i, t, pts, p, q);
+    if (flip) q.coeffs() = -q.coeffs();
+    ASSERT_EQ(est.pose(ImuSite(i), p.cast<S>(), q.cast<S>(), t_ns), SampleStatus::accepted);
+  }
+}
+
+template <typename S>
+void calibrate_tracker(TrackerBodyEstimator<S>& est, const TrackerRig& g, CalibrationPose pose, double heading,
+                       double pose_error, Rng& rng, int skip = -1) {
+  Truth t = calibration_truth(pose, heading, pose_error, rng);
+  t.base = Eigen::Vector2d(rng.uni(-2, 2), rng.uni(-2, 2));
+  feed_tracker(est, g, t, -0.65, 0, false, skip < 0 ? 0u : 1u << skip);
+  ASSERT_EQ(est.calibrate(S(heading), 0), CalibrationStatus::ok);
+}
+
+template <typename S>
+void tracker_exact_data_gives_the_pose(CalibrationPose cal_pose) {
+  Rng rng(23);
+  double worst = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    TrackerBodyConfig<double> cd;
+    cd.calibration_pose = cal_pose;
+    const TrackerRig g = random_rig(rng, cd, 0.0);
+    TrackerBodyConfig<S> cfg;
+    cfg.calibration_pose = cal_pose;
+    cfg.source_orientation = cd.source_orientation.template cast<S>();
+    cfg.source_position_m = cd.source_position_m.template cast<S>();
+    TrackerBodyEstimator<S> est(cfg);
+    ASSERT_TRUE(est.ok());
+    calibrate_tracker(est, g, cal_pose, rng.uni(-3, 3), 0.0, rng);
+    const Truth t = random_truth(rng);
+    feed_tracker(est, g, t, -0.65, 20 * kMs, trial % 2 == 1);
+    BodyEstimate<S> e;
+    est.estimate(20 * kMs, e);
+    ASSERT_TRUE(e.valid);
+    const std::array<V3, kBodyPoints> want = truth_points(HumanBodyDims<double>{}, -0.65, t);
+    for (int i = 0; i < kBodyImus; ++i) {
+      EXPECT_EQ(e.state[i], SegmentState::measured);
+      worst = std::max(worst, (e.capsules[i].a.template cast<double>() - want[kProximal[i]]).norm());
+      worst = std::max(worst, (e.capsules[i].b.template cast<double>() - want[kDistal[i]]).norm());
+    }
+    for (int p = 0; p < kBodyPoints; ++p) {
+      worst = std::max(worst, (e.point[p].template cast<double>() - want[p]).norm());
+    }
+  }
+  EXPECT_LT(worst, 100 * tolerance<S>());
+  std::printf("tracker, exact data, %s, %s: worst endpoint error %.3g m over 300 poses\n",
+              std::is_same_v<S, float> ? "float" : "double", cal_pose == CalibrationPose::n_pose ? "N-pose" : "T-pose",
+              worst);
+}
+
+TEST(TrackerBody, ExactDataGivesThePoseNPoseDouble) {
+  tracker_exact_data_gives_the_pose<double>(CalibrationPose::n_pose);
+}
+TEST(TrackerBody, ExactDataGivesThePoseTPoseDouble) {
+  tracker_exact_data_gives_the_pose<double>(CalibrationPose::t_pose);
+}
+TEST(TrackerBody, ExactDataGivesThePoseFloat) { tracker_exact_data_gives_the_pose<float>(CalibrationPose::n_pose); }
+
+/// Runs 2000 random trials with errors `scale` times the model's; returns
+/// the endpoints beyond their bound and the worst error / bound.
+std::pair<int, double> tracker_trials(double scale, std::uint64_t seed) {
+  Rng rng(seed);
+  int beyond = 0;
+  double worst_ratio = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    TrackerBodyConfig<double> cfg;
+    const TrackerRig g = random_rig(rng, cfg, scale);
+    const CalibrationPose cp = trial % 2 ? CalibrationPose::t_pose : CalibrationPose::n_pose;
+    cfg.calibration_pose = cp;
+    TrackerBodyEstimator<double> est(cfg);
+    EXPECT_TRUE(est.ok());
+    calibrate_tracker(est, g, cp, rng.uni(-3, 3), scale * cfg.calibration_pose_error_rad, rng);
+    const Truth t = random_truth(rng);
+    feed_tracker(est, g, t, -0.65, 30 * kMs);
+    BodyEstimate<double> e;
+    est.estimate(30 * kMs, e);
+    const std::array<V3, kBodyPoints> want = truth_points(cfg.body, -0.65, t);
+    for (int i = 0; i < kBodyImus; ++i) {
+      const double err =
+          std::max((e.capsules[i].a - want[kProximal[i]]).norm(), (e.capsules[i].b - want[kDistal[i]]).norm());
+      if (err > e.capsule_error_m[i] + 1e-12) ++beyond;
+      worst_ratio = std::max(worst_ratio, err / e.capsule_error_m[i]);
+    }
+  }
+  return {beyond, worst_ratio};
+}
+
+TEST(TrackerBody, TheBoundCoversEveryEndpointUnderTheConfiguredErrors) {
+  const auto [beyond, ratio] = tracker_trials(1.0, 5);
+  EXPECT_EQ(beyond, 0);
+  EXPECT_GT(ratio, 0.3);  // the bound is not vacuous
+  // The check can fail: three times the model's errors break the bound.
+  const auto [beyond3, ratio3] = tracker_trials(3.0, 5);
+  EXPECT_GT(beyond3, 0);
+  const TrackerBodyConfig<double> c;
+  std::printf(
+      "tracker bound: worst error / bound %.3f within the model (0 of 10000 endpoints beyond); at 3x the "
+      "errors %d beyond (worst %.2f); largest capsule bound %.4f m\n",
+      ratio, beyond3, ratio3, tracker_capsule_bound_max(c));
+}
+
+TEST(TrackerBody, TheBoundIsTheDocumentedFormulaAndOnlyItsExcessInflates) {
+  Rng rng(8);
+  TrackerBodyConfig<double> cfg;
+  cfg.error_budget_m = 0.02;
+  const TrackerRig g = random_rig(rng, cfg, 0.0);
+  TrackerBodyEstimator<double> est(cfg);
+  calibrate_tracker(est, g, CalibrationPose::n_pose, 0.4, 0.0, rng);
+  feed_tracker(est, g, random_truth(rng), -0.65, 10 * kMs);
+  BodyEstimate<double> e;
+  est.estimate(10 * kMs, e);
+  const double theta = 2 * cfg.angle_error_rad + cfg.calibration_pose_error_rad;
+  const double e0 = cfg.position_error_m + cfg.mount_error_m;
+  const HumanBodyDims<double> d = cfg.body;
+  const std::array<double, kBodyImus> len = {d.upper_arm_m, d.forearm_m, d.upper_arm_m, d.forearm_m,
+                                             d.head_top_height_m - d.torso_bottom_height_m};
+  const HumanDimensions<double> r{};
+  const std::array<double, kBodyImus> radius = {r.upper_arm_radius_m, r.forearm_radius_m, r.upper_arm_radius_m,
+                                                r.forearm_radius_m, r.torso_radius_m};
+  double largest = 0;
+  for (int i = 0; i < kBodyImus; ++i) {
+    const V3 m = cfg.mount_m[i];
+    const V3 end(0, 0, i == int(ImuSite::chest) ? len[i] : -len[i]);
+    const double want = e0 + theta * std::max(m.norm(), (end - m).norm());
+    EXPECT_NEAR(e.capsule_error_m[i], want, 1e-15);
+    EXPECT_NEAR(e.capsules[i].radius, radius[i] + std::max(0.0, want - 0.02), 1e-15);
+    largest = std::max(largest, want);
+  }
+  EXPECT_NEAR(tracker_capsule_bound_max(cfg), largest, 1e-15);
+  EXPECT_NEAR(e.error_bound_m, largest, 1e-15);
+  // The forearm and the upper arm at about 2.3 cm, the torso at 3.5 cm (the header's figures).
+  EXPECT_NEAR(e.capsule_error_m[int(ImuSite::right_forearm)], 0.023, 0.001);
+  EXPECT_NEAR(e.capsule_error_m[int(ImuSite::chest)], 0.035, 0.001);
+}
+
+/// The farthest a capsule reaches from `c`.
+double reach_from(const Capsule<double>& k, const V3& c) {
+  return std::max((k.a - c).norm(), (k.b - c).norm()) + k.radius;
+}
+
+TEST(TrackerBody, AStaleSegmentIsASphereHoldingEveryPlaceItCouldBe) {
+  Rng rng(17);
+  TrackerBodyConfig<double> cfg;
+  const HumanDimensions<double> r{};
+  const std::array<double, kBodyImus> radius = {r.upper_arm_radius_m, r.forearm_radius_m, r.upper_arm_radius_m,
+                                                r.forearm_radius_m, r.torso_radius_m};
+  int checked = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const TrackerRig g = random_rig(rng, cfg, 1.0);
+    TrackerBodyEstimator<double> est(cfg);
+    calibrate_tracker(est, g, CalibrationPose::n_pose, rng.uni(-3, 3), cfg.calibration_pose_error_rad, rng);
+    Truth t = random_truth(rng);
+    feed_tracker(est, g, t, -0.65, 10 * kMs);
+    // Then the person moves and only some sensors report: the others go
+    // stale. The stale segments may be anywhere now; the hip may have
+    // walked up to walking speed x the chest's age.
+    const int stale = trial % 4;  // 0: the right forearm, 1: the right upper arm, 2: both, 3: the chest
+    const unsigned fa = 1u << int(ImuSite::right_forearm), ua = 1u << int(ImuSite::right_upper_arm);
+    const unsigned mask = stale == 0 ? fa : stale == 1 ? ua : stale == 2 ? fa | ua : 1u << int(ImuSite::chest);
+    const std::int64_t t1 = 10 * kMs + 2 * cfg.timeout_ns;
+    Truth moved = t;
+    if (mask & fa) moved.fore[1] = rng.rotation();
+    if (mask & ua) moved.upper[1] = rng.rotation();
+    if (stale == 3) {
+      moved.chest = yaw(rng.uni(-3.1, 3.1)) * Qd(Eigen::AngleAxisd(rng.uni(0, 1.05), rng.unit()));
+      const double walk = rng.uni(0, 0.99) * cfg.walking_speed_mps * 1e-9 * double(t1 - 10 * kMs);
+      const double dir = rng.uni(-3.1, 3.1);
+      moved.base += walk * Eigen::Vector2d(std::cos(dir), std::sin(dir));
+    }
+    feed_tracker(est, g, moved, -0.65, t1, false, mask);
+    BodyEstimate<double> e;
+    est.estimate(t1, e);
+    ASSERT_TRUE(e.valid);
+    const std::array<V3, kBodyPoints> want = truth_points(cfg.body, -0.65, moved);
+    for (int i = 0; i < kBodyImus; ++i) {
+      if (e.state[i] == SegmentState::measured) continue;
+      EXPECT_EQ(e.state[i], SegmentState::conservative);
+      const Capsule<double> truth{want[kProximal[i]], want[kDistal[i]], radius[i]};
+      EXPECT_LE(reach_from(truth, e.capsules[i].a), e.capsules[i].radius + 1e-12) << "trial " << trial << " site " << i;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 500);
+}
+
+TEST(TrackerBody, NotValidBeforeACalibrationWithTheChestAndAbsentSensorsStayUncalibrated) {
+  Rng rng(3);
+  TrackerBodyConfig<double> cfg;
+  const TrackerRig g = random_rig(rng, cfg, 0.0);
+  TrackerBodyEstimator<double> est(cfg);
+  BodyEstimate<double> e;
+  est.estimate(0, e);
+  EXPECT_FALSE(e.valid);
+  Truth t = calibration_truth(CalibrationPose::n_pose, 0.0, 0.0, rng);
+  feed_tracker(est, g, t, -0.65, 0, false, 1u << int(ImuSite::chest));
+  EXPECT_EQ(est.calibrate(0.0, 0), CalibrationStatus::no_chest);
+  EXPECT_EQ(est.calibrate(std::nan(""), 0), CalibrationStatus::bad_heading);
+  est.estimate(0, e);
+  EXPECT_FALSE(e.valid);
+  EXPECT_EQ(est.counters().calibrations, 0u);
+  // A fresh estimator calibrated without the left forearm: that segment is
+  // a sphere until the next calibration, however it reports after.
+  TrackerBodyEstimator<double> est2(cfg);
+  calibrate_tracker(est2, g, CalibrationPose::n_pose, 0.0, 0.0, rng, int(ImuSite::left_forearm));
+  feed_tracker(est2, g, t, -0.65, 10 * kMs);
+  est2.estimate(10 * kMs, e);
+  ASSERT_TRUE(e.valid);
+  EXPECT_EQ(e.state[int(HumanPart::left_forearm)], SegmentState::uncalibrated);
+  EXPECT_EQ(e.state[int(HumanPart::left_upper_arm)], SegmentState::measured);
+  EXPECT_EQ(est2.counters().calibrations, 1u);
+}
+
+TEST(TrackerBody, BadSamplesAreRejectedCountedAndChangeNothing) {
+  Rng rng(4);
+  TrackerBodyConfig<double> cfg;
+  const TrackerRig g = random_rig(rng, cfg, 0.0);
+  TrackerBodyEstimator<double> est(cfg);
+  calibrate_tracker(est, g, CalibrationPose::n_pose, 0.2, 0.0, rng);
+  feed_tracker(est, g, random_truth(rng), -0.65, 10 * kMs);
+  BodyEstimate<double> before, after;
+  est.estimate(15 * kMs, before);
+  const std::uint64_t accepted = est.counters().samples;
+  const V3 ok_p(0.1, 0.2, 0.3);
+  const Qd ok_q = Qd::Identity();
+  EXPECT_EQ(est.pose(ImuSite::chest, V3(std::nan(""), 0, 0), ok_q, 20 * kMs), SampleStatus::bad_value);
+  EXPECT_EQ(est.pose(ImuSite::chest, V3(1e9, 0, 0), ok_q, 20 * kMs), SampleStatus::bad_value);
+  EXPECT_EQ(est.pose(ImuSite::chest, ok_p, Qd(2, 0, 0, 0), 20 * kMs), SampleStatus::bad_value);
+  EXPECT_EQ(est.pose(ImuSite::chest, ok_p, Qd(INFINITY, 0, 0, 0), 20 * kMs), SampleStatus::bad_value);
+  EXPECT_EQ(est.pose(ImuSite::chest, ok_p, ok_q, 5 * kMs), SampleStatus::out_of_order);
+  EXPECT_EQ(est.pose(ImuSite(7), ok_p, ok_q, 20 * kMs), SampleStatus::bad_site);
+  EXPECT_EQ(est.pose(ImuSite(-1), ok_p, ok_q, 20 * kMs), SampleStatus::bad_site);
+  EXPECT_EQ(est.counters().rejected_samples, 7u);
+  EXPECT_EQ(est.counters().samples, accepted);
+  est.estimate(15 * kMs, after);
+  for (int k = 0; k < kHumanCapsules; ++k) {
+    EXPECT_EQ(std::memcmp(&before.capsules[k], &after.capsules[k], sizeof(Capsule<double>)), 0);
+  }
+}
+
+TEST(TrackerBody, EndpointVelocitiesMatchTheMotion) {
+  Rng rng(9);
+  TrackerBodyConfig<double> cfg;
+  const TrackerRig g = random_rig(rng, cfg, 0.0);
+  TrackerBodyEstimator<double> est(cfg);
+  calibrate_tracker(est, g, CalibrationPose::n_pose, 0.0, 0.0, rng);
+  // Every segment turning at its own rate, the body walking.
+  const Truth t0 = random_truth(rng);
+  std::array<V3, kBodyImus> w;
+  for (V3& x : w) x = rng.unit() * rng.uni(0.5, 3.0);
+  const Eigen::Vector2d v(0.8, -0.4);
+  auto at = [&](double s) {
+    Truth t = t0;
+    t.upper[0] = Qd(Eigen::AngleAxisd(w[0].norm() * s, w[0].normalized())) * t0.upper[0];
+    t.fore[0] = Qd(Eigen::AngleAxisd(w[1].norm() * s, w[1].normalized())) * t0.fore[0];
+    t.upper[1] = Qd(Eigen::AngleAxisd(w[2].norm() * s, w[2].normalized())) * t0.upper[1];
+    t.fore[1] = Qd(Eigen::AngleAxisd(w[3].norm() * s, w[3].normalized())) * t0.fore[1];
+    t.chest = Qd(Eigen::AngleAxisd(w[4].norm() * s, w[4].normalized())) * t0.chest;
+    t.base = t0.base + v * s;
+    return t;
+  };
+  const double h = 0.001;
+  feed_tracker(est, g, at(0.0), -0.65, 100 * kMs);
+  feed_tracker(est, g, at(h), -0.65, 101 * kMs);
+  BodyEstimate<double> e;
+  est.estimate(101 * kMs, e);
+  const auto p0 = truth_points(cfg.body, -0.65, at(h - 1e-6));
+  const auto p1 = truth_points(cfg.body, -0.65, at(h + 1e-6));
+  double worst = 0;
+  for (int i = 0; i < kBodyImus; ++i) {
+    const V3 va = (p1[kProximal[i]] - p0[kProximal[i]]) / 2e-6;
+    const V3 vb = (p1[kDistal[i]] - p0[kDistal[i]]) / 2e-6;
+    worst = std::max({worst, (e.vel_a[i] - va).norm() / std::max(1.0, va.norm()),
+                      (e.vel_b[i] - vb).norm() / std::max(1.0, vb.norm())});
+  }
+  // One 1 ms step of a rotation at up to 3 rad/s: the chord's velocity is
+  // the mid-step one, within a few per cent of the end's.
+  EXPECT_LT(worst, 0.01);
+}
+
+TEST(TrackerBody, ArbitraryInputNeverGivesANonFiniteCapsule) {
+  std::mt19937_64 g(41);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 9);
+  TrackerBodyEstimator<float> est;
+  std::int64_t t = 0;
+  int accepted = 0, valid = 0;
+  for (int k = 0; k < 20000; ++k) {
+    t += std::uniform_int_distribution<std::int64_t>(-2 * kMs, 30 * kMs)(g);
+    const int what = pick(g);
+    if (what < 8) {
+      // 0..3 unit quaternions near the origin, 4 not normalised, 5 far from
+      // it, 6 a position at the accepted limit, 7 beyond it.
+      const float scale = what == 5 ? 1e30f : 1.0f;
+      const float reach = what == 6 ? 1000.0f : what == 7 ? 1e7f : 3.0f;
+      Quat<float> q(float(u(g)) * scale, float(u(g)), float(u(g)), float(u(g)));
+      if (what < 4 || what > 5) q.normalize();
+      const Vec3<float> p(float(u(g)) * reach, float(u(g)) * reach, float(u(g)) * reach);
+      accepted += est.pose(ImuSite(k % 5), p, q, t) == SampleStatus::accepted;
+    } else {
+      (void)est.calibrate(float(u(g)) * 4, t);
+    }
+    BodyEstimate<float> e;
+    est.estimate(t, e);
+    if (!e.valid) continue;
+    ++valid;
+    for (const Capsule<float>& c : e.capsules) {
+      ASSERT_TRUE(all_finite(c.a) && all_finite(c.b) && std::isfinite(c.radius)) << k;
+      ASSERT_EQ(validate(c), DistanceStatus::ok);
+    }
+    for (int c = 0; c < kHumanCapsules; ++c) ASSERT_TRUE(all_finite(e.vel_a[c]) && all_finite(e.vel_b[c]));
+  }
+  EXPECT_GT(accepted, 5000);
+  EXPECT_GT(valid, 5000);
+}
+
+TEST(TrackerBody, TwoEstimatorsFedTheSameAreBitwiseEqual) {
+  TrackerBodyConfig<double> cfg;
+  BodyEstimate<double> a, b;
+  for (int run = 0; run < 2; ++run) {
+    Rng rng(31);
+    TrackerBodyConfig<double> c = cfg;
+    const TrackerRig g = random_rig(rng, c, 1.0);
+    TrackerBodyEstimator<double> est(c);
+    calibrate_tracker(est, g, CalibrationPose::t_pose, 1.0, c.calibration_pose_error_rad, rng);
+    for (int k = 1; k < 20; ++k) feed_tracker(est, g, random_truth(rng), -0.65, k * 10 * kMs);
+    est.estimate(200 * kMs, run == 0 ? a : b);
+  }
+  for (int k = 0; k < kHumanCapsules; ++k) {
+    EXPECT_EQ(std::memcmp(&a.capsules[k], &b.capsules[k], sizeof(Capsule<double>)), 0);
+    EXPECT_EQ(std::memcmp(&a.vel_b[k], &b.vel_b[k], sizeof(V3)), 0);
+  }
+}
+
+TEST(TrackerBody, ConfigurationErrorsNameTheirField) {
+  using F = TrackerConfigField;
+  auto with = [](auto change) { return validate_changed<TrackerBodyConfig<double>>(change); };
+  EXPECT_EQ(validate(TrackerBodyConfig<double>{}), F::none);
+  EXPECT_EQ(with([](auto& c) { c.body.forearm_m = 0; }), F::body);
+  EXPECT_EQ(with([](auto& c) { c.radii.torso_radius_m = -1; }), F::radii);
+  EXPECT_EQ(with([](auto& c) { c.source_position_m.x() = std::nan(""); }), F::source);
+  EXPECT_EQ(with([](auto& c) { c.source_orientation = Qd(2, 0, 0, 0); }), F::source);
+  EXPECT_EQ(with([](auto& c) { c.mount_m[1] = V3(0, 0, -0.8); }), F::mount);
+  EXPECT_EQ(with([](auto& c) { c.position_error_m = -0.001; }), F::errors);
+  EXPECT_EQ(with([](auto& c) { c.angle_error_rad = 0.7; }), F::errors);
+  EXPECT_EQ(with([](auto& c) { c.mount_error_m = INFINITY; }), F::errors);
+  EXPECT_EQ(with([](auto& c) { c.timeout_ns = 0; }), F::timeout);
+  EXPECT_EQ(with([](auto& c) { c.walking_speed_mps = 0; }), F::walking_speed);
+  EXPECT_EQ(with([](auto& c) { c.error_budget_m = -1; }), F::error_budget);
+  TrackerBodyConfig<double> bad;
+  bad.timeout_ns = 0;
+  const TrackerBodyEstimator<double> est(bad);
+  EXPECT_FALSE(est.ok());
+  EXPECT_EQ(est.config().timeout_ns, 100'000'000);
 }
 
 }  // namespace

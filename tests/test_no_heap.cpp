@@ -185,11 +185,12 @@ void batch_allocates_nothing() {
 TEST(NoHeap, BatchDistanceDouble) { batch_allocates_nothing<double>(); }
 TEST(NoHeap, BatchDistanceFloat) { batch_allocates_nothing<float>(); }
 
-/// The body estimate: samples, a calibration, and estimates with every
-/// segment measured, then with stale sensors and a stale base.
-template <typename S>
-void body_estimate_allocates_nothing() {
-  auto est = std::make_unique<sidestep::BodyEstimator<S>>();
+/// A body estimator through 50 cycles: `feed` gives it the cycle's
+/// samples (the orientation q at t) and calibrates; every cycle estimates.
+/// The right forearm goes stale at cycle 30, and `feed` may stop more.
+template <typename S, typename Estimator, typename Feed>
+void estimator_allocates_nothing(Feed feed) {
+  auto est = std::make_unique<Estimator>();
   sidestep::BodyEstimate<S> e;
   sidestep::CapsuleSet<S, sidestep::kMaxObstacles> set;
   const std::int64_t ms = 1'000'000;
@@ -200,11 +201,7 @@ void body_estimate_allocates_nothing() {
     const std::int64_t t = k * 10 * ms;
     const sidestep::Quat<S> q(
         Eigen::AngleAxis<S>(S(0.01) * S(k), sidestep::Vec3<S>(S(0.3), S(0.5), S(0.8)).normalized()));
-    for (int i = 0; i < sidestep::kBodyImus; ++i) {
-      if (k < 30 || i != int(sidestep::ImuSite::right_forearm)) (void)est->imu(sidestep::ImuSite(i), q, t);
-    }
-    if (k < 30) (void)est->base(sidestep::Vec2<S>(S(1), S(0.01) * S(k)), sidestep::Vec2<S>(S(0.5), S(0)), S(0.05), t);
-    if (k == 2) (void)est->calibrate(S(0.3), t);
+    feed(*est, k, q, t);
     est->estimate(t + 2 * ms, e);
     set.clear();
     valid += sidestep::append_body_estimate(e, 1, set) ? 1 : 0;
@@ -217,8 +214,41 @@ void body_estimate_allocates_nothing() {
   EXPECT_EQ(allocations, 0);
 }
 
+bool stale_forearm(int k, int i) { return k >= 30 && i == int(sidestep::ImuSite::right_forearm); }
+
+/// The IMU estimate: the laser's base goes stale at cycle 30 too.
+template <typename S>
+void body_estimate_allocates_nothing() {
+  estimator_allocates_nothing<S, sidestep::BodyEstimator<S>>(
+      [](sidestep::BodyEstimator<S>& est, int k, const sidestep::Quat<S>& q, std::int64_t t) {
+        for (int i = 0; i < sidestep::kBodyImus; ++i) {
+          if (!stale_forearm(k, i)) (void)est.imu(sidestep::ImuSite(i), q, t);
+        }
+        if (k < 30)
+          (void)est.base(sidestep::Vec2<S>(S(1), S(0.01) * S(k)), sidestep::Vec2<S>(S(0.5), S(0)), S(0.05), t);
+        if (k == 2) (void)est.calibrate(S(0.3), t);
+      });
+}
+
+/// The tracker's estimate: the chest goes stale at cycle 40.
+template <typename S>
+void tracker_estimate_allocates_nothing() {
+  estimator_allocates_nothing<S, sidestep::TrackerBodyEstimator<S>>(
+      [](sidestep::TrackerBodyEstimator<S>& est, int k, const sidestep::Quat<S>& q, std::int64_t t) {
+        const sidestep::Vec3<S> p(S(1), S(0.01) * S(k), S(0.2));
+        for (int i = 0; i < sidestep::kBodyImus; ++i) {
+          if (!stale_forearm(k, i) && !(k >= 40 && i == int(sidestep::ImuSite::chest))) {
+            (void)est.pose(sidestep::ImuSite(i), p, q, t);
+          }
+        }
+        if (k == 0) (void)est.calibrate(S(0.3), t);
+      });
+}
+
 TEST(NoHeap, BodyEstimateDouble) { body_estimate_allocates_nothing<double>(); }
 TEST(NoHeap, BodyEstimateFloat) { body_estimate_allocates_nothing<float>(); }
+TEST(NoHeap, TrackerEstimateDouble) { tracker_estimate_allocates_nothing<double>(); }
+TEST(NoHeap, TrackerEstimateFloat) { tracker_estimate_allocates_nothing<float>(); }
 
 TEST(NoHeap, FullControlStepDouble) { full_step_allocates_nothing<double>(); }
 TEST(NoHeap, FullControlStepFloat) { full_step_allocates_nothing<float>(); }

@@ -5,3 +5,9 @@ rate_hz: 25
 robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
 path:
   - {type: line, from: [0.50, 0.0, 0.60], to: [0.50, 0.0, 0.60], speed_mps: 0.1, avoidance: true}
+# With --human-source sensors, the person wears a Polhemus Liberty's five
+# sensors, as in the paper's configurations 1 and 2: each body part's
+# position and orientation (docs/body-estimate.md). The source stands on
+# the table's edge; the error model is the tracker block's defaults.
+imu_suit: {link: liberty}
+tracker: {source_m: [1.0, -0.6, 0.0], source_yaw_deg: 90}

@@ -49,6 +49,19 @@ Qd slow_error(const SensorErrorPath& e, double max_rad, double t) {
   return Qd(Eigen::AngleAxisd(max_rad * 0.5 * (1.0 + std::sin(e.mag_rate * t + e.mag_phase)), axis));
 }
 
+/// A sensor's error path: its rates and phases, seeded.
+SensorErrorPath random_error_path(std::uint64_t& state) {
+  constexpr double kTwoPi = 6.28318530717958647692;
+  SensorErrorPath e;
+  e.az0 = kTwoPi * uniform(state);
+  e.az_rate = 0.2 + 0.8 * uniform(state);
+  e.el_amp = 1.2 * uniform(state);
+  e.el_rate = 0.2 + 0.8 * uniform(state);
+  e.mag_rate = 0.3 + 1.2 * uniform(state);
+  e.mag_phase = kTwoPi * uniform(state);
+  return e;
+}
+
 /// A rotation by at most `max_rad` (uniform) about a random axis.
 Qd random_rotation(std::uint64_t& state, double max_rad) {
   const double x = uniform(state) - 0.5, y = uniform(state) - 0.5, z = uniform(state) - 0.5;
@@ -193,16 +206,30 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
   std::uint64_t setup_state = 0xca1b;
   for (Qd& q : posture_error_) q = random_rotation(setup_state, bc.calibration_pose_error_rad);
   bc.nav_heading_rad = kNavHeadingRad + (2.0 * uniform(setup_state) - 1.0) * bc.nav_heading_error_rad;
-  constexpr double kTwoPi = 6.28318530717958647692;
-  for (SensorErrorPath& e : sensor_error_) {
-    e.az0 = kTwoPi * uniform(setup_state);
-    e.az_rate = 0.2 + 0.8 * uniform(setup_state);
-    e.el_amp = 1.2 * uniform(setup_state);
-    e.el_rate = 0.2 + 0.8 * uniform(setup_state);
-    e.mag_rate = 0.3 + 1.2 * uniform(setup_state);
-    e.mag_phase = kTwoPi * uniform(setup_state);
-  }
+  for (SensorErrorPath& e : sensor_error_) e = random_error_path(setup_state);
   estimator_ = std::make_unique<BodyEstimator<double>>(bc);
+  if (link != ImuLink::liberty_pty) return;
+  // The tracker: the board's source pose and error model; rendered, each
+  // sensor off its commissioned place by a fixed offset, each segment off
+  // the calibration pose by a fixed rotation, each record's position and
+  // orientation off by a slowly wandering error (as the IMUs').
+  TrackerBodyConfig<double> tc = s.tracker;
+  tc.body = person_.dims;
+  calibration_pose_ = tc.calibration_pose;
+  sample_error_rad_ = tc.angle_error_rad;
+  position_error_m_ = tc.position_error_m;
+  source_q_ = tc.source_orientation;
+  source_p_ = tc.source_position_m;
+  std::uint64_t tracker_state = 0x7ac4;
+  for (Qd& q : posture_error_) q = random_rotation(tracker_state, tc.calibration_pose_error_rad);
+  for (int i = 0; i < kBodyImus; ++i) {
+    const Qd dir = random_rotation(tracker_state, 3.14159265358979323846);
+    mount_true_[std::size_t(i)] =
+        tc.mount_m[std::size_t(i)] + dir * V3::UnitX() * (tc.mount_error_m * uniform(tracker_state));
+  }
+  for (SensorErrorPath& e : position_error_) e = random_error_path(tracker_state);
+  tracker_ = std::make_unique<TrackerBodyEstimator<double>>(tc);
+  if (!tracker_->ok()) setup_error_ = "sensors: the board's tracker model is invalid";
 }
 
 ImuHuman::~ImuHuman() = default;
@@ -210,13 +237,13 @@ ImuHuman::~ImuHuman() = default;
 void ImuHuman::render(double t) {
   const HumanBodyPose<double> pose = human_pose_at(person_, calibrating_ ? 0.0 : t);
   const HumanSkeleton<double> k = skeleton_from_pose(person_.dims, pose);
-  // Each sensor's place: the middle of its segment (the Liberty reports it).
-  std::array<V3, kBodyImus> mid;
-  mid[int(ImuSite::chest)] = 0.5 * (k.torso_bottom + k.head_top);
+  // Each segment's proximal end: where the tracker's sensors hang from.
+  std::array<V3, kBodyImus> root;
+  root[int(ImuSite::chest)] = k.torso_bottom;
   for (int side = 0; side < 2; ++side) {
     const std::size_t upper = side == 0 ? std::size_t(ImuSite::left_upper_arm) : std::size_t(ImuSite::right_upper_arm);
-    mid[upper] = 0.5 * (k.shoulder[side] + k.elbow[side]);
-    mid[upper + 1] = 0.5 * (k.elbow[side] + k.hand[side]);
+    root[upper] = k.shoulder[side];
+    root[upper + 1] = k.elbow[side];
   }
   std::array<Qd, kBodyImus> world;
   if (calibrating_) {
@@ -241,15 +268,19 @@ void ImuHuman::render(double t) {
     // second (the estimator's rates come from successive orientations).
     const Qd err = slow_error(sensor_error_[std::size_t(i)], 0.95 * sample_error_rad_, t) *
                    random_rotation(noise_state_, 0.05 * sample_error_rad_);
-    const Qd q = (err * yaw(-kNavHeadingRad) * world[i] * mounting(i).conjugate()).normalized();
-    if (!ptys_.empty() && ptys_.front()->liberty_emu) {
-      // The source's frame is the suit's navigation frame here; the
-      // position (the segment's middle, relative to a source at the robot
-      // base) goes on the wire, the estimator takes the orientation only.
-      const V3 p = yaw(-kNavHeadingRad) * mid[std::size_t(i)];
+    if (tracker_) {
+      // The sensor at its true place on the segment, in the source's
+      // frame, its position off by up to position_error_m (slow, as the
+      // orientation's).
+      const V3 w = root[std::size_t(i)] + world[i] * mount_true_[std::size_t(i)];
+      const V3 off = slow_error(position_error_[std::size_t(i)], 3.0, t) * V3::UnitX() * 0.5 *
+                     (1.0 + std::sin(position_error_[std::size_t(i)].mag_rate * 1.3 * t));
+      const V3 p = source_q_.conjugate() * (w - source_p_) + position_error_m_ * off;
+      const Qd q = (err * source_q_.conjugate() * world[i] * mounting(i).conjugate()).normalized();
       ptys_.front()->liberty_emu->set_pose(i + 1, {p.x(), p.y(), p.z()}, {q.w(), q.x(), q.y(), q.z()});
       continue;
     }
+    const Qd q = (err * yaw(-kNavHeadingRad) * world[i] * mounting(i).conjugate()).normalized();
     if (!ptys_.empty()) {
       // The MTi's ENU frame is the suit's navigation frame here.
       ptys_[std::size_t(i)]->xbus_emu->set_motion({q.w(), q.x(), q.y(), q.z()}, {0.0, 0.0, 9.81}, {0.0, 0.0, 0.0});
@@ -285,7 +316,13 @@ void ImuHuman::drain_pty(std::size_t i) {
       if (e != lib::Event::sample) continue;
       const lib::Record& r = m.liberty->sample().record;
       const auto& q = r.quaternion_wxyz;
-      if (r.has_quaternion) take(int(r.station) - 1, Quat<double>{q[0], q[1], q[2], q[3]}, m.liberty->sample().t_ns);
+      const auto& p = r.position_m;
+      if (r.has_quaternion && r.has_position && tracker_ &&
+          tracker_->pose(static_cast<ImuSite>(int(r.station) - 1), V3(p[0], p[1], p[2]),
+                         Quat<double>{q[0], q[1], q[2], q[3]},
+                         m.liberty->sample().t_ns - t0_ns_) == SampleStatus::accepted) {
+        ++stats_.samples;
+      }
     }
   }
   for (;;) {
@@ -353,7 +390,11 @@ std::string ImuHuman::start() {
   if (!setup_error_.empty()) return setup_error_;
   t0_ns_ = kStartupNs;
   calibrating_ = true;
-  while (clock_->now_ns() < kStartupNs) step_bus();
+  // The tracker calibrates 0.2 s before t = 0 and the person then takes
+  // the script's first pose, so that its first estimate is of that pose.
+  // (The IMU suit's estimate waits for the laser's first base anyway.)
+  const std::int64_t cal_ns = tracker_ ? kStartupNs - 200 * kMs : kStartupNs;
+  while (clock_->now_ns() < cal_ns) step_bus();
   if (!streaming()) {
     if (!ptys_.empty()) {
       return ptys_.front()->liberty ? "sensors: the Liberty did not start within 7 s"
@@ -363,8 +404,11 @@ std::string ImuHuman::start() {
            ")";
   }
   const HumanBodyPose<double> p0 = human_pose_at(person_, 0.0);
-  if (estimator_->calibrate(p0.yaw_rad, 0) != CalibrationStatus::ok) return "sensors: the calibration failed";
+  const CalibrationStatus cal =
+      tracker_ ? tracker_->calibrate(p0.yaw_rad, cal_ns - t0_ns_) : estimator_->calibrate(p0.yaw_rad, 0);
+  if (cal != CalibrationStatus::ok) return "sensors: the calibration failed";
   calibrating_ = false;
+  while (clock_->now_ns() < kStartupNs) step_bus();
   stats_.startup_s = double(kStartupNs) / 1e9;
   return "";
 }
@@ -397,11 +441,15 @@ void ImuHuman::update(double t) {
 }
 
 void ImuHuman::base(double t, const Vec2<double>& p, const Vec2<double>& v) {
-  (void)estimator_->base(p, v, laser_error_m_, std::llround(t * 1e9));
+  if (!tracker_) (void)estimator_->base(p, v, laser_error_m_, std::llround(t * 1e9));  // the tracker needs no laser
 }
 
 bool ImuHuman::estimate(double t, BodyEstimate<double>& out) const {
-  estimator_->estimate(std::llround(t * 1e9), out);
+  if (tracker_) {
+    tracker_->estimate(std::llround(t * 1e9), out);
+  } else {
+    estimator_->estimate(std::llround(t * 1e9), out);
+  }
   return out.valid;
 }
 
@@ -409,7 +457,8 @@ void ImuHuman::score(const BodyEstimate<double>& e, const ObstacleSet<double>& t
   ++stats_.steps_estimated;
   const V3 hip_e = e.point[int(BodyPoint::hip)];
   const V3 hip_t = truth[first + int(HumanPart::torso_head)].a;
-  const double base_err = e.point_error_m[int(BodyPoint::hip)];
+  // The tracker has no base: its endpoints count against the whole bound.
+  const double base_err = tracker_ ? 0.0 : e.point_error_m[int(BodyPoint::hip)];
   bool conservative = false;
   for (int k = 0; k < kHumanCapsules; ++k) {
     if (e.state[k] != SegmentState::measured) {
@@ -418,8 +467,9 @@ void ImuHuman::score(const BodyEstimate<double>& e, const ObstacleSet<double>& t
     }
     const Capsule<double>& c = truth[first + k];
     const double err = std::max((e.capsules[k].a - c.a).norm(), (e.capsules[k].b - c.b).norm());
-    const double chain = std::max(((e.capsules[k].a - hip_e) - (c.a - hip_t)).norm(),
-                                  ((e.capsules[k].b - hip_e) - (c.b - hip_t)).norm());
+    const double chain = tracker_ ? err
+                                  : std::max(((e.capsules[k].a - hip_e) - (c.a - hip_t)).norm(),
+                                             ((e.capsules[k].b - hip_e) - (c.b - hip_t)).norm());
     stats_.endpoint_errors_m.push_back(err);
     stats_.bounds_m.push_back(e.capsule_error_m[k]);
     if (err > e.capsule_error_m[k]) ++stats_.bound_exceeded;

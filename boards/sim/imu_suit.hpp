@@ -10,7 +10,10 @@
 // the Xbus emulator on the master side of its own pty and read by the Xbus
 // session on the slave side (as five MTis on /dev/rfcomm0..4); with
 // ImuLink::liberty_pty they are a Polhemus Liberty's stations 1 to 5 on one
-// pty. On a pty every 1 ms step waits until each pty has delivered what was
+// pty, and the core's TrackerBodyEstimator places every segment from its
+// sensor's position and orientation (no laser; the paper's configurations
+// 1 and 2), with the position, mounting and orientation errors the board's
+// tracker model allows rendered into the records. On a pty every 1 ms step waits until each pty has delivered what was
 // written to it, so the run stays in lockstep. Before t = 0 the suit starts
 // up (check, mode, the IMUs' 6.5 s calibration) with the person standing
 // in the board's calibration pose where their script starts, and the
@@ -26,6 +29,7 @@
 
 #include "scenario.hpp"
 #include "sidestep/core/body_estimate.hpp"
+#include "sidestep/core/tracker_body.hpp"
 
 namespace sidestep::drivers::technaid_can {
 class Emulator;
@@ -62,7 +66,8 @@ struct ImuSuitStats {
   /// bound, a p95 (LaserSetup::error_bound_m), so `bound_exceeded` counts
   /// the laser's tail too; `chain_bound_exceeded` takes the base error out
   /// (the endpoint relative to the hip against the bound less the base's)
-  /// and must stay 0.
+  /// and must stay 0. With the tracker (no base) both count the endpoint
+  /// against its whole bound.
   int bound_exceeded = 0, chain_bound_exceeded = 0;
   int steps_conservative = 0;  ///< steps with a segment a reach sphere
 };
@@ -107,6 +112,12 @@ class ImuHuman {
   std::vector<std::unique_ptr<PtyDevice>> ptys_;  ///< five MTis on five ptys, or one Liberty (empty: Tech-IMUs)
   std::string setup_error_;
   std::unique_ptr<BodyEstimator<double>> estimator_;
+  std::unique_ptr<TrackerBodyEstimator<double>> tracker_;         ///< the Liberty's (then estimator_ is unused)
+  Eigen::Quaterniond source_q_ = Eigen::Quaterniond::Identity();  ///< the tracker's source in the world
+  Vec3<double> source_p_ = Vec3<double>::Zero();
+  double position_error_m_ = 0;                       ///< the tracker's per-sample position error, at most
+  std::array<Vec3<double>, kBodyImus> mount_true_{};  ///< where each sensor really sits (segment frame)
+  std::array<SensorErrorPath, kBodyImus> position_error_{};
   std::int64_t t0_ns_ = 0;   ///< the bus clock at simulated t = 0
   bool calibrating_ = true;  ///< render the calibration pose (before t = 0)
   CalibrationPose calibration_pose_ = CalibrationPose::n_pose;

@@ -77,13 +77,13 @@ int main(int argc, char** argv) {
                  "estimate)")
       ->check(CLI::IsMember({"truth", "laser", "sensors"}))
       ->capture_default_str();
-  std::string imu_link = "technaid";
+  std::string imu_link;
   app.add_option("--imu-link", imu_link,
-                 "sensors: the IMU suit's link: technaid (five Tech-IMUs on an in-process CAN bus), xbus (five "
-                 "Xsens MTis, each on its own pty through the Xbus driver) or liberty (a Polhemus Liberty's five "
-                 "sensors, stations 1 to 5, on one pty through the Liberty driver)")
-      ->check(CLI::IsMember({"technaid", "xbus", "liberty"}))
-      ->capture_default_str();
+                 "sensors: the suit's link, by default the board's imu_suit.link: technaid (five Tech-IMUs on an "
+                 "in-process CAN bus), xbus (five Xsens MTis, each on its own pty through the Xbus driver) or "
+                 "liberty (a Polhemus Liberty's five sensors, stations 1 to 5, on one pty through the Liberty "
+                 "driver; their positions and orientations give the body, as the paper's configurations 1 and 2)")
+      ->check(CLI::IsMember({"technaid", "xbus", "liberty"}));
   std::vector<double> occlude;
   app.add_option("--occlude", occlude,
                  "laser path: the person is hidden from the scanner from FROM to TO seconds (an occlusion; "
@@ -123,7 +123,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  if (imu_link != "technaid" && human_source != "sensors") {
+  if (!imu_link.empty() && human_source != "sensors") {
     std::fprintf(stderr, "sidestep-sim: --imu-link needs --human-source sensors\n");
     return 2;
   }
@@ -187,6 +187,7 @@ int main(int argc, char** argv) {
   opt.human_source = human_source == "laser"     ? sidestep::sim::HumanSource::laser
                      : human_source == "sensors" ? sidestep::sim::HumanSource::sensors
                                                  : sidestep::sim::HumanSource::truth;
+  if (imu_link.empty()) imu_link = scenario->imu_link;
   opt.imu_link = imu_link == "xbus"      ? sidestep::sim::ImuLink::xbus_pty
                  : imu_link == "liberty" ? sidestep::sim::ImuLink::liberty_pty
                                          : sidestep::sim::ImuLink::technaid_can;

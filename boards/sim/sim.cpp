@@ -149,7 +149,13 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   // the person policy and the law). The sim only feeds it and plays robot.
   CellConfig<double> cc = s.cell;
   cc.strategy = opt.strategy == Strategy::avoid ? CellStrategy::avoid : CellStrategy::stop;
-  if (opt.human_source == HumanSource::laser || opt.human_source == HumanSource::sensors) {
+  if (opt.human_source == HumanSource::sensors && opt.imu_link == ImuLink::liberty_pty) {
+    // d_cr_effective on the tracker's estimate: its budget (the board's
+    // tracker.error_budget_m) and one record period of age at 240 Hz (the
+    // board's person_estimate, if larger, wins).
+    cc.estimate_error_m = std::max(cc.estimate_error_m, s.tracker.error_budget_m);
+    cc.estimate_latency_ns = std::max<std::int64_t>(cc.estimate_latency_ns, 1'000'000'000 / 240);
+  } else if (opt.human_source == HumanSource::laser || opt.human_source == HumanSource::sensors) {
     // d_cr_effective on the laser estimate: its error bound and one scan
     // period of age (the board's person_estimate, if larger, wins).
     cc.estimate_error_m = std::max(cc.estimate_error_m, s.laser.error_bound_m);

@@ -41,7 +41,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   check_keys(root,
              {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
               "working_guard_m", "working_guard_growth_s", "goal", "stop", "person_policy", "person_estimate",
-              "supervisor", "motion", "imu_suit"},
+              "supervisor", "motion", "imu_suit", "tracker"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
@@ -154,8 +154,12 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   if (const auto u = root["imu_suit"]) {
     check_keys(u,
                {"calibration_pose", "angle_error_deg", "calibration_pose_error_deg", "nav_heading_error_deg",
-                "heading_drift_deg_s", "relative_drift_deg_s", "timeout_s"},
+                "heading_drift_deg_s", "relative_drift_deg_s", "timeout_s", "link"},
                w + "imu_suit.");
+    b.imu_link = read_text(u["link"], w + "imu_suit.link", b.imu_link);
+    if (b.imu_link != "technaid" && b.imu_link != "xbus" && b.imu_link != "liberty") {
+      throw Error{w + "imu_suit.link: '" + b.imu_link + "' (technaid, xbus or liberty)"};
+    }
     BodyEstimateConfig<double>& m = b.imu_suit;
     const std::string pose = read_text(u["calibration_pose"], w + "imu_suit.calibration_pose", "n_pose");
     if (pose != "n_pose" && pose != "t_pose") {
@@ -178,6 +182,39 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     const double timeout = read_number(u["timeout_s"], w + "imu_suit.timeout_s", double(m.imu_timeout_ns) * 1e-9);
     if (!(timeout > 0 && timeout <= 1)) throw Error{w + "imu_suit.timeout_s: in (0, 1] s"};
     m.imu_timeout_ns = std::llround(timeout * 1e9);
+  }
+  {
+    TrackerBodyConfig<double>& m = b.tracker;
+    m.calibration_pose = b.imu_suit.calibration_pose;  // the person's, whatever they wear
+    m.error_budget_m = tracker_arm_bound(m);
+    if (const auto u = root["tracker"]) {
+      check_keys(u,
+                 {"source_m", "source_yaw_deg", "position_error_m", "angle_error_deg", "mount_error_m",
+                  "calibration_pose_error_deg", "timeout_s", "error_budget_m"},
+                 w + "tracker.");
+      if (u["source_m"]) m.source_position_m = vec3(u["source_m"], w + "tracker.source_m");
+      if (m.source_position_m.cwiseAbs().maxCoeff() > 10) throw Error{w + "tracker.source_m: within 10 m"};
+      const double yaw = read_number(u["source_yaw_deg"], w + "tracker.source_yaw_deg", 0) * kDeg;
+      m.source_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, V3::UnitZ()));
+      auto length = [&](const char* key, double& v, double max_m) {
+        v = read_number(u[key], w + "tracker." + key, v);
+        if (!(v >= 0 && v <= max_m)) throw Error{w + "tracker." + key + ": in [0, " + std::to_string(max_m) + "] m"};
+      };
+      auto angle = [&](const char* key, double& rad) {
+        const double deg = read_number(u[key], w + "tracker." + key, rad / kDeg);
+        if (!(deg >= 0 && deg <= 10)) throw Error{w + "tracker." + key + ": in [0, 10] deg"};
+        rad = deg * kDeg;
+      };
+      length("position_error_m", m.position_error_m, 0.1);
+      length("mount_error_m", m.mount_error_m, 0.1);
+      angle("angle_error_deg", m.angle_error_rad);
+      angle("calibration_pose_error_deg", m.calibration_pose_error_rad);
+      const double timeout = read_number(u["timeout_s"], w + "tracker.timeout_s", double(m.timeout_ns) * 1e-9);
+      if (!(timeout > 0 && timeout <= 1)) throw Error{w + "tracker.timeout_s: in (0, 1] s"};
+      m.timeout_ns = std::llround(timeout * 1e9);
+      m.error_budget_m = tracker_arm_bound(m);
+      length("error_budget_m", m.error_budget_m, 0.2);
+    }
   }
   CellConfig<double>& cell = b.cell;
   cell.hold_goal_in_safety_zone =

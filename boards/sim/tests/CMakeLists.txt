@@ -110,66 +110,80 @@ set_tests_properties(sim.campaign.replay_is_run_k PROPERTIES LABELS sim)
 # path's end then lies inside the inflated forearm's band: the robot keeps
 # the larger margin and stops 1 to 3 cm short of the end (docs/scenarios.md;
 # the precise return is the smoothness issue's). Everything else must pass.
-# The person from the paper's sensors: the laser's base and five Tech-IMUs
-# (an emulated suit on an in-process CAN bus, the real driver session, the
-# core's body estimate) give all five capsules; the simulation renders each
-# sample's, the calibration posture's and the heading's error within the
-# board's imu_suit error model (the defaults), and check_run.cmake checks
-# the sensors' own bounds. The estimate's bound (0.16 m at the hands)
-# inflates the capsules, and the robot keeps the wider berth: config1-xy,
-# config2 and config3 meet their criteria; where the path's end lies in the
-# inflated forearm's band the robot stops short of it (config1-y, as on the
-# laser path; config1-z, 1.1 cm) (docs/scenarios.md). The margin must hold
-# in all.
-function(sensors_expect scenario out)
+# The person from the paper's sensors (--human-source sensors; the suit is
+# the board's imu_suit.link). In configurations 1 and 2, as in the paper, a
+# Polhemus Liberty on one pty: its five sensors' positions and orientations
+# place every segment (core/tracker_body.hpp), with the position, mounting
+# and orientation errors of the board's tracker model rendered. In
+# configuration 3 five Tech-IMUs on an in-process CAN bus and the laser's
+# base (core/body_estimate.hpp), with the imu_suit model's errors. All five
+# scenarios must pass, and check_run.cmake checks the sensors' own bounds
+# (p95 within 2 cm for the tracker, 8 cm for the IMU chain, nothing beyond
+# the bound). The same IMU suits on the configuration 1 and 2 cells
+# (--imu-link technaid|xbus): the chain's bound (0.16 m at the hands)
+# inflates the capsules and the robot keeps the wider berth: config1-xy and
+# config2 pass; config1-y and config1-z keep the margin but stop short of
+# the path's end (docs/scenarios.md). The sanitizer build runs the five
+# board suits, Xbus config3 and Tech-IMU config2.
+function(sensors_expect scenario link out)
   set(e "-DEXPECT=pass")
-  if(scenario STREQUAL "config1-y")
+  if(NOT link STREQUAL "liberty" AND scenario STREQUAL "config1-y")
     set(e "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s|min_distance_at_most_m")
-  elseif(scenario STREQUAL "config1-z")
+  elseif(NOT link STREQUAL "liberty" AND scenario STREQUAL "config1-z")
     set(e "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
   endif()
-  set(${out} "${e}" PARENT_SCOPE)
+  set(p95 0.08)
+  if(link STREQUAL "liberty")
+    set(p95 0.02)
+  endif()
+  set(${out} ${e} -DLINK=${link} -DLASER_P95_MAX=0.06 -DSENSORS_P95_MAX=${p95} PARENT_SCOPE)
 endfunction()
-foreach(source laser sensors)
-  set(scenarios config1-y config2 config3)
-  if(source STREQUAL "sensors")
-    list(APPEND scenarios config1-z config1-xy)
+foreach(scenario config1-y config2 config3)
+  set(expect "-DEXPECT=pass")
+  if(scenario STREQUAL "config1-y")
+    set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
   endif()
-  foreach(scenario ${scenarios})
-    set(expect "-DEXPECT=pass")
-    set(bounds -DLASER_P95_MAX=0.06)
-    if(source STREQUAL "sensors")
-      list(APPEND bounds -DSENSORS_P95_MAX=0.08)
-      sensors_expect(${scenario} expect)
-    elseif(scenario STREQUAL "config1-y")
-      set(expect "-DEXPECT=safe" "-DALLOWED=goal_reached|completion_time_at_most_s")
-    endif()
-    add_test(NAME sim.${scenario}.${source}
-             COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
-                     "-DARGS=--human-source;${source}" ${bounds}
-                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-${source}
-                     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-    set_tests_properties(sim.${scenario}.${source} PROPERTIES LABELS sim)
-  endforeach()
+  add_test(NAME sim.${scenario}.laser
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
+                   "-DARGS=--human-source;laser" -DLASER_P95_MAX=0.06
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-laser
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+  set_tests_properties(sim.${scenario}.laser PROPERTIES LABELS sim)
 endforeach()
-# The same suit as five Xsens MTis, each on its own pty through the Xbus
-# driver (--imu-link xbus), and as a Polhemus Liberty's five sensors on one
-# pty through the Liberty driver (--imu-link liberty): the outcome is the
-# Tech-IMU suit's. The sanitizer build runs config2 and config3 on Xbus and
-# config3 on the Liberty.
-foreach(link xbus liberty)
-  set(scenarios config3)
-  if(link STREQUAL "xbus" OR NOT SIDESTEP_SANITIZE)
-    list(APPEND scenarios config2)
+foreach(scenario config1-y config1-z config1-xy config2 config3)
+  set(link liberty)
+  if(scenario STREQUAL "config3")
+    set(link technaid)
   endif()
-  if(NOT SIDESTEP_SANITIZE)
-    list(APPEND scenarios config1-y config1-z config1-xy)
+  sensors_expect(${scenario} ${link} expect)
+  add_test(NAME sim.${scenario}.sensors
+           COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
+                   "-DARGS=--human-source;sensors" -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-sensors
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+  set_tests_properties(sim.${scenario}.sensors PROPERTIES LABELS sim)
+endforeach()
+foreach(link technaid xbus liberty)
+  if(link STREQUAL "technaid")
+    set(scenarios config2)
+    if(NOT SIDESTEP_SANITIZE)
+      list(APPEND scenarios config1-y config1-z config1-xy)
+    endif()
+  elseif(link STREQUAL "xbus")
+    set(scenarios config3)
+    if(NOT SIDESTEP_SANITIZE)
+      list(APPEND scenarios config2 config1-y config1-z config1-xy)
+    endif()
+  else()
+    set(scenarios)
+    if(NOT SIDESTEP_SANITIZE)
+      list(APPEND scenarios config3)
+    endif()
   endif()
   foreach(scenario ${scenarios})
-    sensors_expect(${scenario} expect)
+    sensors_expect(${scenario} ${link} expect)
     add_test(NAME sim.${scenario}.sensors_${link}
              COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${scenario} -DRATE=25 ${expect}
-                     "-DARGS=--human-source;sensors;--imu-link;${link}" -DLASER_P95_MAX=0.06 -DSENSORS_P95_MAX=0.08
+                     "-DARGS=--human-source;sensors;--imu-link;${link}"
                      -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/${scenario}-sensors-${link}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
     set_tests_properties(sim.${scenario}.sensors_${link} PROPERTIES LABELS sim)

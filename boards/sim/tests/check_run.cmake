@@ -89,7 +89,9 @@ endif()
 # driver every 10 ms (or, --imu-link xbus and liberty, the Xbus or the Liberty driver's stream), none lost or
 # implausible, the capsule endpoint error
 # within SENSORS_P95_MAX (m) at p95, and never beyond the estimate's own
-# bound for its IMU chain (the part of the bound that is not the laser's).
+# bound for its IMU chain (the part of the bound that is not the laser's;
+# the Liberty's tracker estimate has no laser: its whole bound). LINK, if
+# set, is the suit the run must have used (the board's imu_suit.link).
 if(DEFINED SENSORS_P95_MAX)
   string(JSON source GET "${json}" human_source)
   string(JSON samples GET "${json}" sensors imu_samples)
@@ -102,6 +104,9 @@ if(DEFINED SENSORS_P95_MAX)
                  "${chain} endpoints beyond the IMU chain's bound")
   math(EXPR expected "5 * ${polls} - 5")
   string(JSON link GET "${json}" sensors imu_link)
+  if(DEFINED LINK AND NOT link STREQUAL LINK)
+    message(FATAL_ERROR "the suit was ${link}, expected ${LINK}")
+  endif()
   if(link STREQUAL "xbus" OR link STREQUAL "liberty")
     # Five MTis streaming at 100 Hz, or the Liberty's five stations at 240
     # Hz, from before t = 0: at least that rate / RATE samples per sensor

@@ -3,6 +3,7 @@
 
 #include "sidestep/core/batch_distance.hpp"
 #include "sidestep/core/body_estimate.hpp"
+#include "sidestep/core/tracker_body.hpp"
 #include "sidestep/core/cell.hpp"
 #include "sidestep/core/control_law.hpp"
 #include "sidestep/core/geometry.hpp"

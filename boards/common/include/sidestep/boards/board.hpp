@@ -65,6 +65,15 @@ struct Board {
   /// body estimate (docs/body-estimate.md); the body's dimensions, the
   /// floor and the error budget in it are the scenario's and the cell's.
   BodyEstimateConfig<double> imu_suit{};
+  /// imu_suit.link: the suit's default device with --human-source sensors
+  /// (technaid, xbus or liberty; --imu-link overrides it).
+  std::string imu_link = "technaid";
+  /// The six-degree-of-freedom tracker (a Polhemus Liberty, imu_suit.link
+  /// liberty): the board's `tracker` keys set its source's pose and its
+  /// error model (docs/body-estimate.md). `error_budget_m` in it is the
+  /// share of the bound the cell adds to d_cr; by default the largest arm
+  /// capsule's bound, so that the arms keep their radii.
+  TrackerBodyConfig<double> tracker{};
 };
 
 /// Reads the board keys of `node` into `out` (defaults where a key is
