@@ -2,7 +2,7 @@
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "SIDESTEP_BUILD_FUZZ needs clang (use the fuzz preset)")
 endif()
-foreach(target capsule_distance batch_distance control_step cell_people)
+foreach(target capsule_distance batch_distance control_step cell_people body_estimate)
   add_executable(fuzz_${target} ${target}.cpp)
   # The core is compiled into the target (no extern templates) so the
   # fuzzer's coverage instrumentation and the sanitizers see all of it; so

@@ -9,14 +9,14 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 source tests/deps.sh
 sidestep_install_deps
-targets=(capsule_distance batch_distance control_step cell_people cola_a_deframer cola_b_deframer lmdscandata fri_monitoring kst_reply can_frames xbus technaid mti_can liberty canopen_session)
+targets=(capsule_distance batch_distance control_step cell_people body_estimate cola_a_deframer cola_b_deframer lmdscandata fri_monitoring kst_reply can_frames xbus technaid mti_can liberty canopen_session)
 cmake --preset fuzz >/dev/null
 # Only the fuzz targets (the preset would also build the boards).
 cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
 # One target per core at a time (each fuzzer is single-threaded), so the
 # run takes SECONDS x targets / cores; SIDESTEP_FUZZ_JOBS sets another
 # number of targets at a time (the test command's smoke run takes three
-# more than the cores, so fifteen targets take three rounds: 30 s at 10 s
+# more than the cores, so sixteen targets take four rounds: 40 s at 10 s
 # each, with fewer executions per target than one per core).
 run_one() {
   local target=$1

@@ -293,10 +293,11 @@ class BodyEstimator {
     return SampleStatus::accepted;
   }
 
-  /// The laser track: floor position (m) and velocity (m/s) in the robot
-  /// base frame, the position's error bound (m), measured at t_ns.
+  /// The laser track: floor position (m, at most 1000 m on each axis) and
+  /// velocity (m/s, at most 100) in the robot base frame, the position's
+  /// error bound (m), measured at t_ns.
   SampleStatus base(const Vec2<S>& p, const Vec2<S>& v, S error_m, std::int64_t t_ns) noexcept {
-    const S lim = kMaxCoordinate_m<S>;
+    const S lim = S(1000);  // a cell is metres wide; far beyond, the capsules' own range would be at stake
     if (!all_finite(p) || !all_finite(v) || !body_detail::finite_nonneg(error_m) || p.cwiseAbs().maxCoeff() > lim ||
         v.cwiseAbs().maxCoeff() > S(100) || error_m > S(10)) {
       ++counters_.rejected_base;
