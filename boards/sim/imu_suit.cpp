@@ -298,6 +298,7 @@ void ImuHuman::drain() {
     const tc::Sample& s = session_->sample();
     const auto& q = s.m.quaternion_xyzw;
     const Quat<double> qd{double(q[3]), double(q[0]), double(q[1]), double(q[2])};
+    if (dropped(s.t_ns)) continue;
     if (estimator_->imu(static_cast<ImuSite>(s.index), qd, s.t_ns - t0_ns_) == SampleStatus::accepted) {
       ++stats_.samples;
     }
@@ -307,6 +308,7 @@ void ImuHuman::drain() {
 void ImuHuman::drain_pty(std::size_t i) {
   PtyDevice& m = *ptys_[i];
   auto take = [&](int site, const Quat<double>& q, std::int64_t t_ns) {
+    if (dropped(t_ns)) return;
     if (estimator_->imu(static_cast<ImuSite>(site), q, t_ns - t0_ns_) == SampleStatus::accepted) ++stats_.samples;
   };
   if (m.liberty) {
@@ -317,6 +319,7 @@ void ImuHuman::drain_pty(std::size_t i) {
       const lib::Record& r = m.liberty->sample().record;
       const auto& q = r.quaternion_wxyz;
       const auto& p = r.position_m;
+      if (dropped(m.liberty->sample().t_ns)) continue;
       if (r.has_quaternion && r.has_position && tracker_ &&
           tracker_->pose(static_cast<ImuSite>(int(r.station) - 1), V3(p[0], p[1], p[2]),
                          Quat<double>{q[0], q[1], q[2], q[3]},

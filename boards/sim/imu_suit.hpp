@@ -22,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -57,6 +58,7 @@ struct ImuSuitStats {
                 implausible = 0;                  ///< Tech-IMU; implausible: also Xbus parse errors
   std::uint64_t missed = 0, checksum_errors = 0;  ///< Xbus: counter gaps, bad checksums
   std::uint64_t lockstep_timeouts = 0;  ///< Xbus: a pty did not deliver within 1 s (the run is then not lockstep)
+  std::uint64_t dropped = 0;            ///< samples lost in the dropout (set_dropout)
   double startup_s = 0;                 ///< the suit's start-up before t = 0 (check, mode, calibration)
   int steps_estimated = 0;
   /// Per step and measured capsule: the worse endpoint's distance to the
@@ -83,6 +85,12 @@ class ImuHuman {
 
   /// The suit's start-up and the calibration; "" or an error message.
   [[nodiscard]] std::string start();
+  /// The suit's samples are lost on their way to the estimator from `from`
+  /// to `until` (simulated s): the link drops out, the sensors go stale.
+  void set_dropout(double from, double until) {
+    dropout_from_ns_ = std::llround(from * 1e9);
+    dropout_until_ns_ = std::llround(until * 1e9);
+  }
   /// Advances the bus to t: the IMUs report the truth at each ms, the
   /// session polls them, the estimator takes every sample.
   void update(double t);
@@ -118,7 +126,15 @@ class ImuHuman {
   double position_error_m_ = 0;                       ///< the tracker's per-sample position error, at most
   std::array<Vec3<double>, kBodyImus> mount_true_{};  ///< where each sensor really sits (segment frame)
   std::array<SensorErrorPath, kBodyImus> position_error_{};
-  std::int64_t t0_ns_ = 0;   ///< the bus clock at simulated t = 0
+  std::int64_t t0_ns_ = 0;                                     ///< the bus clock at simulated t = 0
+  std::int64_t dropout_from_ns_ = -1, dropout_until_ns_ = -1;  ///< simulated time
+  /// True (and counted) if a sample at bus time t_ns is lost in the dropout.
+  [[nodiscard]] bool dropped(std::int64_t t_ns) {
+    const std::int64_t t = t_ns - t0_ns_;
+    const bool lost = dropout_from_ns_ >= 0 && t >= dropout_from_ns_ && t < dropout_until_ns_;
+    if (lost) ++stats_.dropped;
+    return lost;
+  }
   bool calibrating_ = true;  ///< render the calibration pose (before t = 0)
   CalibrationPose calibration_pose_ = CalibrationPose::n_pose;
   double sample_error_rad_ = 0;                              ///< each sample's error, at most (the board's)

@@ -89,6 +89,11 @@ int main(int argc, char** argv) {
                  "laser path: the person is hidden from the scanner from FROM to TO seconds (an occlusion; "
                  "the cell's person policy keeps them)")
       ->expected(2);
+  std::vector<double> dropout;
+  app.add_option("--sensor-dropout", dropout,
+                 "sensors path: the suit's samples are lost on their way to the body estimate from FROM to TO "
+                 "seconds (a link dropout; the estimate's stale rules and the cell's person policy act)")
+      ->expected(2);
   std::string people = "1";
   app.add_option("--people", people,
                  "campaigns: people per run, N or MIN-MAX (drawn uniformly; the first reaches in, each other one "
@@ -125,6 +130,10 @@ int main(int argc, char** argv) {
 
   if (!imu_link.empty() && human_source != "sensors") {
     std::fprintf(stderr, "sidestep-sim: --imu-link needs --human-source sensors\n");
+    return 2;
+  }
+  if (!dropout.empty() && (human_source != "sensors" || !(dropout[1] > dropout[0]) || dropout[0] < 0)) {
+    std::fprintf(stderr, "sidestep-sim: --sensor-dropout FROM TO needs --human-source sensors and 0 <= FROM < TO\n");
     return 2;
   }
   if (!occlude.empty()) {
@@ -194,6 +203,10 @@ int main(int argc, char** argv) {
   opt.robot_link = robot_link == "kst"   ? sidestep::sim::RobotLinkKind::kst
                    : robot_link == "fri" ? sidestep::sim::RobotLinkKind::fri
                                          : sidestep::sim::RobotLinkKind::direct;
+  if (!dropout.empty()) {
+    opt.sensor_dropout_from_s = dropout[0];
+    opt.sensor_dropout_until_s = dropout[1];
+  }
   const auto result = sidestep::sim::run(*scenario, opt);
   if (const auto err = sidestep::sim::write_outputs(result, out_dir); !err.empty()) {
     std::fprintf(stderr, "sidestep-sim: %s\n", err.c_str());

@@ -211,6 +211,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   }
   if (opt.human_source == HumanSource::sensors) {
     imus = std::make_unique<ImuHuman>(s, cc.estimate_error_m, opt.imu_link);
+    if (opt.sensor_dropout_from_s >= 0) imus->set_dropout(opt.sensor_dropout_from_s, opt.sensor_dropout_until_s);
     sum.imu_link = opt.imu_link == ImuLink::xbus_pty      ? "xbus"
                    : opt.imu_link == ImuLink::liberty_pty ? "liberty"
                                                           : "technaid";
@@ -480,6 +481,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     sum.imu_missed = static_cast<long long>(is.missed);
     sum.imu_checksum_errors = static_cast<long long>(is.checksum_errors);
     sum.imu_lockstep_timeouts = static_cast<long long>(is.lockstep_timeouts);
+    sum.imu_dropped = static_cast<long long>(is.dropped);
     sum.body_steps = is.steps_estimated;
     sum.body_bound_exceeded = is.bound_exceeded;
     sum.body_chain_bound_exceeded = is.chain_bound_exceeded;
@@ -600,6 +602,7 @@ std::string summary_json(const Summary& s) {
                     {"imu_missed", s.imu_missed},
                     {"imu_checksum_errors", s.imu_checksum_errors},
                     {"imu_lockstep_timeouts", s.imu_lockstep_timeouts},
+                    {"imu_dropped", s.imu_dropped},
                     {"imu_polls", s.imu_polls},
                     {"imu_no_reply", s.imu_no_reply},
                     {"imu_incomplete", s.imu_incomplete},

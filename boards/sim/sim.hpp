@@ -27,6 +27,9 @@ struct RunOptions {
   /// The robot: in process, or behind the KST or FRI driver and its emulator.
   RobotLinkKind robot_link = RobotLinkKind::direct;
   ImuLink imu_link = ImuLink::technaid_can;
+  /// Sensors path: the suit's samples are lost on their way to the body
+  /// estimate from this time to that (s; a link dropout), none if from < 0.
+  double sensor_dropout_from_s = -1, sensor_dropout_until_s = -1;
 };
 
 struct TraceRow {
@@ -103,6 +106,7 @@ struct Summary {
   std::string imu_link = "technaid";
   long long imu_samples = -1, imu_polls = 0, imu_no_reply = 0, imu_incomplete = 0, imu_implausible = 0;
   long long imu_missed = 0, imu_checksum_errors = 0, imu_lockstep_timeouts = 0;
+  long long imu_dropped = 0;  ///< samples lost in a --sensor-dropout
   double body_error_p50_m = -1, body_error_p95_m = -1, body_error_max_m = -1;
   double body_bound_p50_m = -1, body_bound_max_m = -1;
   int body_bound_exceeded = 0, body_chain_bound_exceeded = 0, body_steps_conservative = 0, body_steps = 0;

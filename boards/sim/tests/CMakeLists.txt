@@ -211,6 +211,32 @@ add_test(NAME sim.config3.sensors_occluded_person_is_kept
                  "-DARGS=--human-source;sensors;--occlude;2.0;5.0" -DPERSON_POLICY=1
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-sensors-occluded
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+# The same with the suit's link dropping out (--sensor-dropout: samples lost
+# on their way to the body estimate). The Liberty (config1-z, 1.0 to 2.5 s,
+# the arm in the way): the tracker's chest goes stale, the cell keeps the
+# person as last seen, inflated, then stops, and resumes when the records
+# return; the run passes. The Tech-IMUs on the laser's base (config3, 3 to
+# 4 s): the stale segments become reach spheres about their joints.
+add_test(NAME sim.config1-z.sensors_dropout_person_is_kept
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config1-z -DRATE=25 -DEXPECT=pass
+                 "-DARGS=--human-source;sensors;--sensor-dropout;1.0;2.5" -DPERSON_POLICY=1
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config1-z-sensors-dropout
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+add_test(NAME sim.config3.sensors_dropout_gives_reach_spheres
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=25 -DEXPECT=pass
+                 "-DARGS=--human-source;sensors;--sensor-dropout;3.0;4.0" -DCONSERVATIVE_MIN=10
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-sensors-dropout
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+# The negative control: a cell that trusts silence after 40 ms forgets the
+# arm during the dropout and the robot goes through it (contact).
+scenario_variant(config1-z-trusting config1-z paper-c1-line-z "person_policy: {timeout_s: 0.04, trust_empty_scan: true}")
+add_test(NAME sim.config1-z.sensors_dropout_trusting_empty_fails
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config1-z-trusting.yaml -DRATE=25
+                 -DEXPECT=fail "-DARGS=--human-source;sensors;--sensor-dropout;1.0;2.5"
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config1-z-sensors-dropout-trusting
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config1-z.sensors_dropout_person_is_kept sim.config3.sensors_dropout_gives_reach_spheres
+                     sim.config1-z.sensors_dropout_trusting_empty_fails PROPERTIES LABELS sim)
 set_tests_properties(sim.config3.sensors_occluded_person_is_kept sim.config3.laser_occluded_person_is_kept
                      sim.config3.laser_occluded_trusting_empty_fails
                      PROPERTIES LABELS sim)

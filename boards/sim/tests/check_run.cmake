@@ -3,7 +3,9 @@
 # safe: no cycle below d_cr, no contact, and the only failed criteria are
 # those named in ALLOWED, |-separated prefixes of the failure messages), ARGS
 # (extra sim arguments, ;-separated), PERSON_POLICY (set: the run must have
-# kept a remembered person and stopped for a lost one), APPROACHING_MIN (the
+# kept a remembered person and stopped for a lost one), CONSERVATIVE_MIN (the
+# run must have lost samples and placed stale segments as reach spheres in at
+# least this many cycles), APPROACHING_MIN (the
 # run must count at least this many cycles below d_cr with the robot moving
 # towards the person).
 file(REMOVE_RECURSE "${OUT}")
@@ -63,6 +65,16 @@ if(DEFINED PERSON_POLICY)
   message(STATUS "person policy: ${remembered} cycles remembered, ${stopped} cycles stopped")
   if(NOT remembered GREATER 0 OR NOT stopped GREATER 0)
     message(FATAL_ERROR "the person policy did not act: ${json}")
+  endif()
+endif()
+if(DEFINED CONSERVATIVE_MIN)
+  # A sensor dropout with the laser's base fresh: the stale segments became
+  # reach spheres in at least this many cycles, and samples were lost.
+  string(JSON conservative GET "${json}" sensors steps_conservative)
+  string(JSON dropped GET "${json}" sensors imu_dropped)
+  message(STATUS "sensor dropout: ${dropped} samples lost, ${conservative} cycles with a reach sphere")
+  if(conservative LESS CONSERVATIVE_MIN OR NOT dropped GREATER 0)
+    message(FATAL_ERROR "expected reach spheres in at least ${CONSERVATIVE_MIN} cycles: ${json}")
   endif()
 endif()
 if(DEFINED APPROACHING_MIN)
