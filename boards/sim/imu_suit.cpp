@@ -170,7 +170,7 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
     }
   } else if (link == ImuLink::liberty_pty) {
     // One Liberty, its five sensors on stations 1..5 (ImuSite order),
-    // continuous at 240 Hz; the source's frame is the navigation frame.
+    // continuous at 240 Hz; the source where the board's tracker says.
     auto m = std::make_unique<PtyDevice>();
     setup_error_ = m->open(*clock_, 115200);
     if (setup_error_.empty()) {
@@ -183,16 +183,19 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
       ptys_.push_back(std::move(m));
     }
   }
-  bus_ = std::make_unique<hal::CanLoopback>(false, *clock_);
-  tc::SessionConfig sc;
-  tc::EmulatorConfig ec;
-  for (int i = 0; i < kBodyImus; ++i) {
-    sc.imus[std::size_t(i)] = tc::ImuConfig{std::uint8_t(i + 1), tc::Code::quaternion};
-    ec.imus[std::size_t(i)].nid = std::uint8_t(i + 1);
+  if (link == ImuLink::technaid_can) {
+    // Five Tech-IMUs, NID 1..5 (ImuSite order), on an in-process bus.
+    bus_ = std::make_unique<hal::CanLoopback>(false, *clock_);
+    tc::SessionConfig sc;
+    tc::EmulatorConfig ec;
+    for (int i = 0; i < kBodyImus; ++i) {
+      sc.imus[std::size_t(i)] = tc::ImuConfig{std::uint8_t(i + 1), tc::Code::quaternion};
+      ec.imus[std::size_t(i)].nid = std::uint8_t(i + 1);
+    }
+    sc.imu_count = ec.imu_count = kBodyImus;
+    emu_ = std::make_unique<tc::Emulator>(ec, *bus_->attach(), *clock_);
+    session_ = std::make_unique<tc::Session>(sc, *bus_->attach(), *clock_);
   }
-  sc.imu_count = ec.imu_count = kBodyImus;
-  emu_ = std::make_unique<tc::Emulator>(ec, *bus_->attach(), *clock_);
-  session_ = std::make_unique<tc::Session>(sc, *bus_->attach(), *clock_);
   // The board's error model (imu_suit keys), and the errors it allows,
   // rendered: each sample's (render), the person's posture in the
   // calibration pose, a fixed deviation per segment, and the navigation
