@@ -17,6 +17,7 @@ option(SIDESTEP_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark, FCL, K
 option(SIDESTEP_BUILD_TOOLS "Build the commissioning tools (sidestep-scan, sidestep-robot, sidestep-imu)" ON)
 
 include(cmake/SidestepFlags.cmake)
+include(cmake/SidestepCcache.cmake)
 include(GNUInstallDirs)
 
 # Before any add_test in a subdirectory (the examples register theirs too).

@@ -6,6 +6,7 @@ set -euo pipefail
 
 SIDESTEP_DEBS=(
   cmake ninja-build g++ pkg-config   # build
+  ccache                             # ... the compiler cache (cmake/SidestepCcache.cmake)
   libeigen3-dev                      # core (header only)
   libgtest-dev libgmock-dev          # tests
   libfcl-dev liborocos-kdl-dev       # test oracles only: capsule distance, kinematics
