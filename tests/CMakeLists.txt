@@ -80,6 +80,32 @@ sidestep_test(test_supervisor SOURCES test_supervisor.cpp)
 sidestep_test(test_path_human SOURCES test_path_human.cpp)
 sidestep_test(test_body_estimate SOURCES test_body_estimate.cpp)
 endif()
+# hal's real-time pieces (the SPSC ring, the latest-value mailbox, the
+# periodic loop): the stress tests hand over SIDESTEP_STRESS_HANDOVERS
+# records between two threads (fewer under qemu-user's translation), and
+# host builds run the same file under ThreadSanitizer (test_hal_rt_tsan:
+# its verdict on the handovers is the memory-order check; the ring and the
+# mailbox are headers, the loop and the UDP seam compiled in with it).
+if(SIDESTEP_UNIT_TESTS)
+  sidestep_test(test_hal_rt SOURCES test_hal_rt.cpp LIBS sidestep::hal LABEL hal)
+  if(CMAKE_CROSSCOMPILING_EMULATOR)
+    target_compile_definitions(test_hal_rt PRIVATE SIDESTEP_STRESS_HANDOVERS=2000000)
+  endif()
+  if(NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
+    set(hal_src ${PROJECT_SOURCE_DIR}/hal/src)
+    add_executable(test_hal_rt_tsan test_hal_rt.cpp ${hal_src}/periodic_loop.cpp ${hal_src}/posix_clock.cpp
+                                    ${hal_src}/posix_udp.cpp ${hal_src}/posix_stream.cpp)
+    target_include_directories(test_hal_rt_tsan PRIVATE ${PROJECT_SOURCE_DIR}/hal/include)
+    target_compile_definitions(test_hal_rt_tsan PRIVATE SIDESTEP_STRESS_HANDOVERS=1000000 SIDESTEP_TSAN)
+    target_compile_options(test_hal_rt_tsan PRIVATE -fsanitize=thread -O1 -g1)
+    target_link_options(test_hal_rt_tsan PRIVATE -fsanitize=thread)
+    target_link_libraries(test_hal_rt_tsan PRIVATE GTest::gtest_main Threads::Threads)
+    sidestep_warnings(test_hal_rt_tsan)
+    add_test(NAME hal.rt_tsan COMMAND test_hal_rt_tsan)
+    # halt_on_error: the first race report fails the test.
+    set_tests_properties(hal.rt_tsan PROPERTIES LABELS hal ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:exitcode=66")
+  endif()
+endif()
 sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 # Not in the sanitizer build: the heap is a property of the code, checked in
 # the three optimised builds; under ASan it was the slowest file to compile.

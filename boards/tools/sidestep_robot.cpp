@@ -44,6 +44,7 @@
 #include "sidestep/drivers/kuka_kst/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 #include "sidestep/hal/rt_thread.hpp"
+#include "sidestep/hal/spsc_ring.hpp"
 #include "sidestep/hal/udp.hpp"
 
 using namespace sidestep;
@@ -115,48 +116,36 @@ void print_line(const Options& o, double t, const char* state, const std::array<
 
 /// The streaming loop never writes to stdout itself (a write to a pipe or a
 /// terminal can block for milliseconds, longer than an FRI period): it puts
-/// each line into this fixed ring (single producer, single consumer; full:
-/// the line is dropped and counted), and a printer thread writes them.
+/// each line into hal's SPSC ring (full: the line is dropped and counted),
+/// and a printer thread writes them.
 class LinePrinter {
  public:
   explicit LinePrinter(const Options& o) : o_(o), thread_([this] { drain(); }) {}
   ~LinePrinter() { finish(); }
-  void push(const Line& l) noexcept {
-    const std::size_t h = head_.load(std::memory_order_relaxed);
-    if (h - tail_.load(std::memory_order_acquire) >= ring_.size()) {
-      ++dropped_;
-      return;
-    }
-    ring_[h % ring_.size()] = l;
-    head_.store(h + 1, std::memory_order_release);
-  }
+  void push(const Line& l) noexcept { (void)ring_.push(l); }
   void finish() {
     if (!thread_.joinable()) return;
     done_ = true;
     thread_.join();
-    if (dropped_ > 0) std::fprintf(stderr, "sidestep-robot: %llu lines not printed (output too slow)\n", dropped_);
+    if (ring_.dropped() > 0) {
+      std::fprintf(stderr, "sidestep-robot: %llu lines not printed (output too slow)\n",
+                   static_cast<unsigned long long>(ring_.dropped()));
+    }
   }
 
  private:
   void drain() {
+    Line l;
     for (;;) {
       const bool last = done_.load(std::memory_order_acquire);
-      std::size_t t = tail_.load(std::memory_order_relaxed);
-      const std::size_t h = head_.load(std::memory_order_acquire);
-      for (; t < h; ++t) {
-        const Line& l = ring_[t % ring_.size()];
-        print_line(o_, l.t, l.state, l.q, l.quality, l.sequence);
-        tail_.store(t + 1, std::memory_order_release);
-      }
+      while (ring_.pop(l)) print_line(o_, l.t, l.state, l.q, l.quality, l.sequence);
       if (last) return;
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   }
   const Options& o_;
-  std::array<Line, 8192> ring_{};
-  std::atomic<std::size_t> head_{0}, tail_{0};
+  hal::SpscRing<Line, 8192> ring_;
   std::atomic<bool> done_{false};
-  unsigned long long dropped_ = 0;
   std::thread thread_;
 };
 
