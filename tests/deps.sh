@@ -1,34 +1,42 @@
 #!/usr/bin/env bash
 # The one list of Debian 12 packages sidestep builds and tests with.
-# Sourced by tests/run.sh and boards/examples/run.sh; installs what is missing
+# Sourced by the run scripts (boards/sim/run.sh asks for the main job's part only); installs what is missing
 # (as root, or through sudo), and does nothing when everything is there.
 set -euo pipefail
 
-SIDESTEP_DEBS=(
+# The main job (boards/sim/run.sh: the simulation built in host-release and
+# run, its plots and its replay page) needs only these.
+SIDESTEP_SIM_DEBS=(
   cmake ninja-build g++ pkg-config   # build
   ccache                             # ... the compiler cache (cmake/SidestepCcache.cmake)
   libeigen3-dev                      # core (header only)
-  libgtest-dev libgmock-dev          # tests
+  libgtest-dev libgmock-dev          # the host-release configure also sets up the tests
+  libcli11-dev nlohmann-json3-dev    # command lines, JSON results
+  libyaml-cpp-dev python3-matplotlib # the cell simulation: scenario and board files, plots
+  nanopb libnanopb-dev zlib1g-dev    # FRI: protobuf schema compiler and runtime, 2.7's CRC-32
+  libjs-three                        # the replay page (three.js, inlined into replay.html)
+)
+# Everything else the test command and the long runs use.
+SIDESTEP_DEBS=(
+  "${SIDESTEP_SIM_DEBS[@]}"
   libfcl-dev liborocos-kdl-dev       # test oracles only: capsule distance, kinematics
   clang-14 libclang-rt-14-dev        # fuzz targets (libFuzzer)
   clang-format-14 clang-tidy-14      # format and static checks of changed files (tests/lint.sh)
   g++-aarch64-linux-gnu qemu-user    # ARM64 cross build, its tests under qemu-user
-  libcli11-dev nlohmann-json3-dev    # tools: command lines, JSON results
-  libyaml-cpp-dev python3-matplotlib # the cell simulation: scenario files, plots
-  nanopb libnanopb-dev zlib1g-dev    # FRI: protobuf schema compiler and runtime, 2.7's CRC-32
   protobuf-compiler python3-protobuf # FRI: the independent protobuf cross-check (test only)
   rt-tests                           # cyclictest, the timing baseline
   libbenchmark-dev valgrind python3  # benchmarks and instruction counts
   qemu-system-x86 busybox-static     # the SocketCAN tests in a VM with a real kernel CAN stack
   can-utils cpio iproute2            # ... cansend / candump as its peer, the initramfs, ip link add type vcan
-  libjs-three                        # the replay page (three.js, inlined into replay.html)
-  chromium chromium-driver           # ... tested in a real browser, headless
+  chromium chromium-driver           # the replay page tested in a real browser, headless
   python3-selenium python3-pil       # ... driven through selenium; screenshots' pixels
 )
 
+# sidestep_install_deps [sim]: the whole list, or with `sim` the main job's.
 sidestep_install_deps() {
-  local missing=()
-  for p in "${SIDESTEP_DEBS[@]}"; do
+  local missing=() wanted=("${SIDESTEP_DEBS[@]}")
+  if [ "${1:-}" = sim ]; then wanted=("${SIDESTEP_SIM_DEBS[@]}"); fi
+  for p in "${wanted[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if ((${#missing[@]} == 0)); then

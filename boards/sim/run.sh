@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tests/deps.sh
-sidestep_install_deps
+sidestep_install_deps sim  # only the main job's packages
 
 cmake --preset host-release >/dev/null
 cmake --build --preset host-release --target sidestep-sim -j "$(nproc)" >/dev/null
