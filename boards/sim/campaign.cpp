@@ -12,6 +12,9 @@ namespace sidestep::sim {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
+// A draw that keeps landing on the robot is a broken limit, not bad luck:
+// after this many the last one stands (and the run shows it).
+constexpr int kMaxRedraws = 100;
 // smoothstep's peak speed is 1.5 times its average: a move of length L at
 // peak speed v takes 1.5 L / v.
 double move_time(double length, double peak_speed) { return std::max(0.2, 1.5 * length / peak_speed); }
@@ -133,26 +136,46 @@ HumanScript walker(const Scenario& s, const HumanScript& base, std::mt19937_64& 
 
 }  // namespace
 
-Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim) {
+Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim,
+                   const RobotCapsuleSet<double>* robot_at_start, int* redraws) {
   Scenario s = base;
   s.name = base.name + "#" + std::to_string(run);
   const HumanScript& person = base.humans.front();
+  RobotCapsuleSet<double> own;
+  if (robot_at_start == nullptr) {
+    own = robot_start_capsules(base);
+    robot_at_start = &own;
+  }
+  // A person drawn within d_cr of the robot's start pose (or inside it) is
+  // drawn again from the same stream: the run would start below d_cr, which
+  // no law can undo. Counted.
+  int again = 0;
+  auto draw = [&](auto&& make) {
+    for (int k = 0;; ++k) {
+      HumanScript h = make();
+      if (k >= kMaxRedraws || start_clearance_m(*robot_at_start, h) > base.params.d_cr_m) return h;
+      ++again;
+    }
+  };
   // The first person: a co-worker reaching in, drawn exactly as when the
   // campaigns had one person (the same seed gives the same first person).
   std::mt19937_64 rng(seed * 1000003ULL + static_cast<std::uint64_t>(run));
   double t_end = 0;
   s.humans.clear();
-  s.humans.push_back(reacher(s, person, rng, lim, t_end));
+  s.humans.push_back(draw([&] { return reacher(s, person, rng, lim, t_end); }));
   // The others, each from its own stream: half reach in, half walk past.
   std::mt19937_64 crowd(seed * 1000003ULL + static_cast<std::uint64_t>(run) + 0x9e3779b97f4a7c15ULL);
   const int people =
       std::uniform_int_distribution<int>(lim.people_min, std::max(lim.people_min, lim.people_max))(crowd);
   for (int i = 1; i < people; ++i) {
     double t = 0;
-    s.humans.push_back(std::uniform_real_distribution<double>(0, 1)(crowd) < 0.5 ? reacher(s, person, crowd, lim, t)
-                                                                                 : walker(s, person, crowd, lim, t));
+    s.humans.push_back(draw([&] {
+      return std::uniform_real_distribution<double>(0, 1)(crowd) < 0.5 ? reacher(s, person, crowd, lim, t)
+                                                                       : walker(s, person, crowd, lim, t);
+    }));
     t_end = std::max(t_end, t);
   }
+  if (redraws != nullptr) *redraws = again;
   // Enough time to finish after everybody has left.
   s.duration_s = std::max(base.duration_s, t_end + nominal_time(s) + 6.0);
   return s;
@@ -163,9 +186,13 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
   CampaignResult res;
   res.runs = runs;
   nlohmann::json rows = nlohmann::json::array();
+  const RobotCapsuleSet<double> robot_at_start = robot_start_capsules(base);
   for (int i = 0; i < runs; ++i) {
-    const Scenario s = randomise(base, seed, i, lim);
-    nlohmann::json row = {{"run", i}, {"people", s.humans.size()}};
+    int redraws = 0;
+    const Scenario s = randomise(base, seed, i, lim, &robot_at_start, &redraws);
+    res.redraws += redraws;
+    if (redraws > 0) ++res.runs_redrawn;
+    nlohmann::json row = {{"run", i}, {"people", s.humans.size()}, {"redraws", redraws}};
     for (int k = 0; k < 2; ++k) {
       RunOptions opt;
       opt.strategy = k == 0 ? Strategy::avoid : Strategy::stop;
@@ -230,7 +257,9 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                         {"rate_hz", rate_hz},
                         {"repulsion", base.params.repulsion == RepulsionMode::all_pairs ? "all_pairs" : "closest_pair"},
                         {"shape_command", base.cell.shape_command},
-                        {"people", {lim.people_min, lim.people_max}}};
+                        {"people", {lim.people_min, lim.people_max}},
+                        {"people_redrawn", res.redraws},
+                        {"runs_with_a_redraw", res.runs_redrawn}};
   for (int k = 0; k < 2; ++k) {
     agg[k == 0 ? "avoid" : "stop"] = {
         {"runs_below_critical", res.runs_below_critical[k]},

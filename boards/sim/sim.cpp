@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <limits>
 #include <memory>
 
 #include "imu_suit.hpp"
@@ -115,6 +116,27 @@ HumanBodyPose<double> human_pose_at(const HumanScript& s, double t) {
   p.left = {v[4], v[5], v[6]};
   p.right = {v[7], v[8], v[9]};
   return p;
+}
+
+RobotCapsuleSet<double> robot_start_capsules(const Scenario& s) {
+  RobotCapsuleSet<double> caps;
+  if (s.path.empty()) return caps;
+  const auto model = make_iiwa<double>(s.variant, s.flange, Frame<double>::translation(s.tool_m));
+  KinematicsData<double, 7> kin;
+  forward_kinematics(model.chain, settle(model, s.q0_rad, s.path.front().start_m), kin);
+  place_robot_capsules(model, kin, caps);
+  return caps;
+}
+
+double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript& person) {
+  if (robot.size() == 0) return std::numeric_limits<double>::infinity();  // no robot: nothing to come close to
+  HumanSkeleton<double> hp, hv;
+  human_at(person, 0.0, hp, hv);
+  ObstacleSet<double> obstacles;
+  (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, 0, obstacles);
+  SetDistance<double, kMaxRobotCapsules> md;
+  return min_distance(robot, obstacles, md) == DistanceStatus::ok ? md.closest.distance
+                                                                 : std::numeric_limits<double>::infinity();
 }
 
 RunResult run(const Scenario& s, const RunOptions& opt) {

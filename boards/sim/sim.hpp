@@ -130,6 +130,16 @@ struct RunResult {
 
 [[nodiscard]] RunResult run(const Scenario& s, const RunOptions& opt);
 
+/// The robot's capsules at its start pose: the scenario's q0 jogged to the
+/// path's start, as run() starts it (an empty set for a scenario without
+/// a path).
+[[nodiscard]] RobotCapsuleSet<double> robot_start_capsules(const Scenario& s);
+/// The smallest distance (m) from `person` at t = 0 to those capsules (0
+/// where they overlap; infinite for an empty set). A campaign redraws a
+/// person drawn within d_cr.
+[[nodiscard]] double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript& person);
+
+
 /// Writes trace.csv, summary.json, human_at_closest.csv and nominal_path.csv.
 /// Returns an empty string or an error message.
 [[nodiscard]] std::string write_outputs(const RunResult& r, const std::string& dir);
