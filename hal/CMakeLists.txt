@@ -1,7 +1,7 @@
 # sidestep::hal: POSIX seams. The clock and RT-thread pieces are one library;
 # the allocation counter is its own, linked only by tests and measurement
 # tools (it replaces the global allocator).
-add_library(sidestep_hal STATIC src/posix_clock.cpp src/posix_rt.cpp src/periodic_loop.cpp src/posix_stream.cpp src/posix_udp.cpp
+add_library(sidestep_hal STATIC src/posix_clock.cpp src/posix_rt.cpp src/periodic_loop.cpp src/robot_link.cpp src/posix_stream.cpp src/posix_udp.cpp
             src/can_bus.cpp src/can_log.cpp src/posix_can.cpp)
 add_library(sidestep::hal ALIAS sidestep_hal)
 target_include_directories(sidestep_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -119,6 +119,9 @@ sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::y
 # The campaigns' draw (boards/sim's library; host builds with the simulation).
 if(TARGET sidestep_sim)
   sidestep_test(test_campaign SOURCES test_campaign.cpp LIBS sidestep_sim LABEL sim)
+  # Every robot link against the same promises, through boards/sim's
+  # lockstep worlds (the driver against its emulator over loopback).
+  sidestep_test(test_robot_link_conformance SOURCES test_robot_link_conformance.cpp LIBS sidestep_sim LABEL drivers)
 endif()
 
 # hal, the SICK TiM driver and the perception pipeline. nlohmann-json is

@@ -79,8 +79,8 @@ TEST(CampaignDraw, WithoutTheRuleTheRedrawnRunsStartTooClose) {
       EXPECT_EQ(none, 0);
       double closest = 1e9;
       for (const auto& h : blind.humans) closest = std::min(closest, start_clearance_m(robot, h));
-      std::printf("config1-y seed 11 run %d (%d people): without the rule a person starts %.3f m from the robot\n",
-                  run, static_cast<int>(blind.humans.size()), closest);
+      std::printf("config1-y seed 11 run %d (%d people): without the rule a person starts %.3f m from the robot\n", run,
+                  static_cast<int>(blind.humans.size()), closest);
       EXPECT_LE(closest, base.params.d_cr_m);
       ++found;
     }

@@ -52,6 +52,7 @@ struct Rig {
     ASSERT_TRUE(robot_udp.open(c).ok());
     ctl = std::make_unique<Controller>(ccfg, robot_udp, hal::monotonic_clock());
     cli = std::make_unique<Client>(kcfg, client_udp, clock);
+    ASSERT_TRUE(cli->start());
   }
   /// One period: the controller sends; the client takes what arrives
   /// (`answer` false: the client is too busy to read it this period).
@@ -88,6 +89,7 @@ struct Rig {
   hal::RobotLinkStatus target(const std::array<double, 7>& q) {
     hal::JointCommand<7> c;
     c.q_rad = q;
+    c.epoch = cli->command_epoch();
     return cli->send(c);
   }
 };

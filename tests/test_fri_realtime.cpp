@@ -41,6 +41,7 @@ TEST(FriRealtime, OneKilohertzOnTheRealClock) {
   kcfg.limits = ccfg.limits;
   Controller ctl(ccfg, robot_udp, hal::monotonic_clock());
   Client cli(kcfg, client_udp, hal::monotonic_clock());
+  ASSERT_TRUE(cli.start());
   std::atomic<bool> stop{false};
   hal::RtConfig rt;
   rt.cpu = -1;
@@ -57,7 +58,7 @@ TEST(FriRealtime, OneKilohertzOnTheRealClock) {
     const Event ev = cli.poll(10 * kMs);
     if (ev == Event::monitoring && cli.state() == hal::RobotLinkState::commanding) {
       q[0] = 0.05 * std::sin(1e-9 * static_cast<double>(hal::monotonic_clock().now_ns()));
-      (void)cli.send({0, q, {}});
+      (void)cli.send({0, q, {}, cli.command_epoch()});
     }
   }
   stop = true;

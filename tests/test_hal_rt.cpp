@@ -304,10 +304,10 @@ TEST(PeriodicLoop, AnOverrunSkipsWholePeriodsAndStaysOnTheGrid) {
   clock.work(3'500'000);  // the cycle's work took 3.5 periods: now 4.5 ms
   Tick t = loop.wait();
   EXPECT_EQ(t.status, TickStatus::overrun);
-  EXPECT_EQ(t.skipped, 2u);             // the deadlines at 2 and 3 ms passed with no cycle
-  EXPECT_EQ(t.deadline_ns, 4 * p);      // this cycle is the one due at 4 ms
+  EXPECT_EQ(t.skipped, 2u);         // the deadlines at 2 and 3 ms passed with no cycle
+  EXPECT_EQ(t.deadline_ns, 4 * p);  // this cycle is the one due at 4 ms
   EXPECT_EQ(t.lateness_ns, 500'000);
-  t = loop.wait();                      // and the next is back on the grid
+  t = loop.wait();  // and the next is back on the grid
   EXPECT_EQ(t.status, TickStatus::on_time);
   EXPECT_EQ(t.deadline_ns, 5 * p);
   clock.work(p + 100'000);  // past the next deadline but not the one after

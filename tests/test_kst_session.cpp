@@ -89,6 +89,7 @@ struct Rig {
     clock.advance_ns(40 * kMs);
     server->poll(clock.now_ns(), 0);  // the servo runs up to now
     hal::JointCommand<7> c;
+    c.epoch = session->command_epoch();
     c.q_rad = q;
     const auto st = session->send(c);
     if (st != hal::RobotLinkStatus::ok) return Event::stopped;
@@ -145,6 +146,7 @@ TEST(KstSession, WithoutTheStartWaitTheFirstTargetIsLost) {
   auto q = kHome;
   q[0] = 0.1;
   hal::JointCommand<7> c;
+  c.epoch = rig.session->command_epoch();
   c.q_rad = q;
   ASSERT_EQ(rig.session->send(c), hal::RobotLinkStatus::ok);
   (void)rig.exchange();
@@ -193,6 +195,7 @@ TEST(KstSession, StallIsLinkLostAndStopsStreaming) {
   const auto targets = rig.session->session_stats().targets_sent;
   // Nothing more is streamed; the stop was sent (and, stalled, never answered: failed after the reply timeout).
   hal::JointCommand<7> c;
+  c.epoch = rig.session->command_epoch();
   c.q_rad = kHome;
   EXPECT_EQ(rig.session->send(c), hal::RobotLinkStatus::not_ready);
   rig.settle();
@@ -222,6 +225,7 @@ TEST(KstSession, DelayedRepliesAreCountedThenLinkLost) {
     rig.clock.advance_ns(40 * kMs);
     rig.server->poll(rig.clock.now_ns(), 0);
     hal::JointCommand<7> c;
+    c.epoch = rig.session->command_epoch();
     c.q_rad = kHome;
     ASSERT_EQ(rig.session->send(c), hal::RobotLinkStatus::ok) << i;
     rig.settle(20);
@@ -275,6 +279,7 @@ TEST(KstSession, NonFiniteCommandHoldsTheLastTargetAndStops) {
   auto bad = q;
   bad[2] = std::nan("");
   hal::JointCommand<7> c;
+  c.epoch = rig.session->command_epoch();
   c.q_rad = bad;
   EXPECT_EQ(rig.session->send(c), hal::RobotLinkStatus::rejected);
   EXPECT_EQ(rig.session->stop_reason(), StopReason::not_finite_command);
@@ -360,6 +365,7 @@ struct HandRig {
   Event target_and_reply(const std::string& reply) {
     clock.advance_ns(40 * kMs);
     hal::JointCommand<7> c;
+    c.epoch = s->command_epoch();
     c.q_rad = kHome;
     if (s->send(c) != hal::RobotLinkStatus::ok) return Event::none;
     (void)hs.line();
@@ -427,6 +433,7 @@ TEST(KstSession, NoAllocationWhileStreaming) {
     rig.clock.advance_ns(40 * kMs);
     rig.server->poll(rig.clock.now_ns(), 0);
     hal::JointCommand<7> c;
+    c.epoch = rig.session->command_epoch();
     c.q_rad = q;
     hal::alloc_count_start();
     const auto st = rig.session->send(c);

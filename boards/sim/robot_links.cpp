@@ -37,18 +37,22 @@ std::array<double, 7> arr(const VecN<double, 7>& v) {
   return a;
 }
 
-class Direct final : public SimRobot {
+class Direct final : public RobotWorld {
  public:
-  Direct(const RobotModel<double, 7>& m, const VecN<double, 7>& q0) : robot_(m, q0) {}
-  std::string start() override { return ""; }
-  hal::RobotLinkStatus read_state(std::int64_t, hal::RobotState<7>& out) override { return robot_.read_state(out); }
-  hal::RobotLinkStatus send(const hal::JointCommand<7>& c) override { return robot_.send(c); }
-  void advance(std::int64_t t_ns, double dt) override { robot_.advance(t_ns, dt); }
-  VecN<double, 7> q_true() const override {
-    hal::RobotState<7> s;
-    (void)const_cast<SimulatedIiwa&>(robot_).read_state(s);
-    return vec(s.q_rad);
+  Direct(const RobotModel<double, 7>& m, const VecN<double, 7>& q0, double dt)
+      : robot_(m, q0, std::llround(dt * 1e9)) {}
+  std::string start() override { return robot_.start() ? "" : "direct: the simulated iiwa did not start"; }
+  std::string restart() override {
+    robot_.stop();
+    return start();
   }
+  bool drop_commanding() override {
+    robot_.stop();
+    return true;
+  }
+  hal::RobotLink<7>& link() override { return robot_; }
+  void advance(std::int64_t t_ns, double dt) override { robot_.advance(t_ns, dt); }
+  VecN<double, 7> q_true() const override { return vec(robot_.q_rad()); }
   VecN<double, 7> qd_true() const override { return robot_.joint_speeds(); }
   LinkReport report() const override {
     LinkReport r;
@@ -56,14 +60,13 @@ class Direct final : public SimRobot {
     r.commands_rejected = robot_.stats().commands_rejected;
     return r;
   }
-  bool integrate_from_target() const override { return false; }
 
  private:
   SimulatedIiwa robot_;
 };
 
 /// KST: the DirectServo session (jpJP_) against the server emulator, TCP.
-class Kst final : public SimRobot {
+class Kst final : public RobotWorld {
  public:
   Kst(const RobotModel<double, 7>& m, const VecN<double, 7>& q0, double dt) : dt_(dt) {
     drivers::kuka_kst::ServerConfig sc;
@@ -79,39 +82,33 @@ class Kst final : public SimRobot {
   std::string start() override {
     if (!server_->listen()) return "kst: the emulator cannot listen on 127.0.0.1";
     tcp_.set_target("127.0.0.1", server_->port());
-    if (!session_->start()) return std::string("kst: ") + to_string(session_->stop_reason());
-    for (int i = 0; i < 400 && session_->session_state() == drivers::kuka_kst::State::configuring; ++i) {
+    return bring_up();
+  }
+  std::string restart() override {
+    session_->stop();
+    for (int i = 0; i < 400 && session_->session_state() == drivers::kuka_kst::State::stopping; ++i) pump();
+    session_->stop();  // stopped: `end` and close; the robot application ends
+    (void)spin([&] { server_->poll(clock_.now_ns(), 0); }, [&] { return !server_->connected(); });
+    server_->restart_application();  // the operator starts it again
+    return bring_up();
+  }
+  bool drop_commanding() override { return false; }
+  hal::RobotLink<7>& link() override { return *session_; }
+  /// The target the simulation sent (if any) reaches the server and its
+  /// reply the session; then the servo loop runs up to t_ns.
+  void advance(std::int64_t t_ns, double) override {
+    if (session_->session_stats().targets_sent != targets_seen_) {
+      targets_seen_ = session_->session_stats().targets_sent;
       drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
-      // During the start wait nothing comes: a short wait, then time passes.
       (void)spin(
           [&] {
             server_->poll(clock_.now_ns(), 0);
             e = session_->poll(0);
           },
-          [&] { return e != drivers::kuka_kst::Event::none; }, std::chrono::milliseconds(20));
-      if (e == drivers::kuka_kst::Event::none) clock_.advance_ns(10 * kMs);
+          [&] { return e != drivers::kuka_kst::Event::none; });
     }
-    if (session_->session_state() != drivers::kuka_kst::State::servoing) {
-      return std::string("kst: start-up failed: ") + to_string(session_->stop_reason());
-    }
-    t0_ = clock_.now_ns();
-    return "";
-  }
-  hal::RobotLinkStatus read_state(std::int64_t, hal::RobotState<7>& out) override { return session_->read_state(out); }
-  hal::RobotLinkStatus send(const hal::JointCommand<7>& c) override {
-    const hal::RobotLinkStatus st = session_->send(c);
-    if (st != hal::RobotLinkStatus::ok) return st;
-    drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
-    (void)spin(
-        [&] {
-          server_->poll(clock_.now_ns(), 0);
-          e = session_->poll(0);
-        },
-        [&] { return e != drivers::kuka_kst::Event::none; });
-    return st;
-  }
-  void advance(std::int64_t t_ns, double) override {
     q_prev_ = vec(server_->q_rad());
+    t_last_ = t_ns;
     clock_.set_ns(t0_ + t_ns);
     server_->poll(clock_.now_ns(), 0);  // the servo loop runs up to now
   }
@@ -127,9 +124,34 @@ class Kst final : public SimRobot {
     r.stop_reason = to_string(session_->stop_reason());
     return r;
   }
-  bool integrate_from_target() const override { return true; }
 
  private:
+  /// One exchange of the lockstep: the server and the session take what
+  /// came; if nothing came within a short wait, 10 ms of robot time pass.
+  void pump() {
+    drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
+    (void)spin(
+        [&] {
+          server_->poll(clock_.now_ns(), 0);
+          e = session_->poll(0);
+        },
+        [&] { return e != drivers::kuka_kst::Event::none; }, std::chrono::milliseconds(20));
+    if (e == drivers::kuka_kst::Event::none) clock_.advance_ns(10 * kMs);
+  }
+  /// start() and its start-up sequence until servoing; the simulation's
+  /// time continues from the robot's.
+  std::string bring_up() {
+    if (!session_->start()) return std::string("kst: ") + to_string(session_->stop_reason());
+    for (int i = 0; i < 400 && session_->session_state() == drivers::kuka_kst::State::configuring; ++i) pump();
+    if (session_->session_state() != drivers::kuka_kst::State::servoing) {
+      return std::string("kst: start-up failed: ") + to_string(session_->stop_reason());
+    }
+    t0_ = clock_.now_ns() - t_last_;
+    return "";
+  }
+
+  std::uint64_t targets_seen_ = 0;
+  std::int64_t t_last_ = 0;
   double dt_;
   hal::ManualClock clock_;
   hal::TcpClient tcp_{clock_};
@@ -140,9 +162,10 @@ class Kst final : public SimRobot {
 };
 
 /// FRI: the client against the controller emulator, UDP; the send period is the cycle.
-class Fri final : public SimRobot {
+class Fri final : public RobotWorld {
  public:
-  Fri(const RobotModel<double, 7>& m, const VecN<double, 7>& q0, double dt) : dt_(dt) {
+  Fri(const RobotModel<double, 7>& m, const VecN<double, 7>& q0, double dt, bool crc32) : dt_(dt) {
+    cc_.framing = kc_.framing = crc32 ? drivers::kuka_fri::Framing::crc32 : drivers::kuka_fri::Framing::bare;
     cc_.send_period_ms = static_cast<std::uint32_t>(std::lround(dt * 1e3));
     cc_.limits = boards::joint_limits_of(m);
     cc_.q0_rad = arr(q0);
@@ -161,29 +184,30 @@ class Fri final : public SimRobot {
     if (!robot_udp_.open(u).ok()) return "fri: cannot open the emulator's UDP socket";
     ctl_ = std::make_unique<drivers::kuka_fri::Controller>(cc_, robot_udp_, hal::monotonic_clock());
     client_ = std::make_unique<drivers::kuka_fri::Client>(kc_, client_udp_, clock_);
-    for (int i = 0; i < 200; ++i) {
-      clock_.advance_ns(static_cast<std::int64_t>(cc_.send_period_ms) * kMs);
-      exchange();
-      if (client_->state() == hal::RobotLinkState::commanding) break;  // this message waits for the first target
-      client_->answer_now();
-      (void)ctl_->await_answer(100 * kMs);
-    }
-    if (client_->state() != hal::RobotLinkState::commanding) return "fri: the session did not reach COMMANDING_ACTIVE";
-    t0_ = clock_.now_ns();
-    return "";
+    if (!client_->start()) return std::string("fri: ") + client_->last_error();
+    return bring_up();
+  }
+  std::string restart() override {
+    if (!client_->start()) return std::string("fri: ") + client_->last_error();
+    ctl_->restart_commanding();
+    return bring_up();
+  }
+  bool drop_commanding() override {
+    ctl_->drop_session();
+    return true;
   }
   /// The monitoring message of this cycle is already with the client
   /// (start() or the last advance()); its answer waits for send().
-  hal::RobotLinkStatus read_state(std::int64_t, hal::RobotState<7>& out) override { return client_->read_state(out); }
-  hal::RobotLinkStatus send(const hal::JointCommand<7>& c) override {
-    const hal::RobotLinkStatus st = client_->send(c);  // answers the pending message
-    if (st == hal::RobotLinkStatus::ok) (void)ctl_->await_answer(100 * kMs);
-    return st;
-  }
-  /// One send period passes: the controller takes the answer, moves the
-  /// robot and sends the next monitoring message, which the client takes.
+  hal::RobotLink<7>& link() override { return *client_; }
+  /// One send period passes: the controller takes the answer (the client
+  /// answered when the simulation sent; a message left unanswered is
+  /// answered late, with the next), moves the robot and sends the next
+  /// monitoring message, which the client takes.
   void advance(std::int64_t t_ns, double) override {
+    if (client_->client_stats().answered != answered_seen_) (void)ctl_->await_answer(100 * kMs);
+    answered_seen_ = client_->client_stats().answered;
     q_prev_ = vec(ctl_->q_rad());
+    t_last_ = t_ns;
     clock_.set_ns(t0_ + t_ns);
     exchange();
   }
@@ -200,9 +224,23 @@ class Fri final : public SimRobot {
     r.robot_refused = ctl_->stats().refused;
     return r;
   }
-  bool integrate_from_target() const override { return true; }
 
  private:
+  /// Send periods of lockstep until the client is commanding (the
+  /// controller's session steps up, the client answers each message).
+  std::string bring_up() {
+    for (int i = 0; i < 200; ++i) {
+      clock_.advance_ns(static_cast<std::int64_t>(cc_.send_period_ms) * kMs);
+      exchange();
+      if (client_->state() == hal::RobotLinkState::commanding) break;  // this message waits for the first target
+      client_->answer_now();
+      (void)ctl_->await_answer(100 * kMs);
+    }
+    if (client_->state() != hal::RobotLinkState::commanding) return "fri: the session did not reach COMMANDING_ACTIVE";
+    answered_seen_ = client_->client_stats().answered;
+    t0_ = clock_.now_ns() - t_last_;
+    return "";
+  }
   /// The controller steps and sends; the client takes the message.
   void exchange() {
     ctl_->step(clock_.now_ns());
@@ -218,7 +256,8 @@ class Fri final : public SimRobot {
   hal::UdpLink robot_udp_;
   std::unique_ptr<drivers::kuka_fri::Controller> ctl_;
   std::unique_ptr<drivers::kuka_fri::Client> client_;
-  std::int64_t t0_ = 0;
+  std::uint64_t answered_seen_ = 0;
+  std::int64_t t0_ = 0, t_last_ = 0;
   VecN<double, 7> q_prev_;
 };
 
@@ -236,17 +275,17 @@ const char* to_string(RobotLinkKind k) noexcept {
   return "?";
 }
 
-std::unique_ptr<SimRobot> make_sim_robot(RobotLinkKind kind, const RobotModel<double, 7>& model,
-                                         const VecN<double, 7>& q0, double dt_s) {
+std::unique_ptr<RobotWorld> make_robot_world(RobotLinkKind kind, const RobotModel<double, 7>& model,
+                                             const VecN<double, 7>& q0, double dt_s, bool fri_crc32) {
   switch (kind) {
     case RobotLinkKind::kst:
       return std::make_unique<Kst>(model, q0, dt_s);
     case RobotLinkKind::fri:
-      return std::make_unique<Fri>(model, q0, dt_s);
+      return std::make_unique<Fri>(model, q0, dt_s, fri_crc32);
     case RobotLinkKind::direct:
       break;
   }
-  return std::make_unique<Direct>(model, q0);
+  return std::make_unique<Direct>(model, q0, dt_s);
 }
 
 }  // namespace sidestep::sim

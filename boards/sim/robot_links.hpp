@@ -30,27 +30,39 @@ struct LinkReport {
   std::uint64_t robot_refused = 0;  ///< targets the emulated robot refused (FRI: step or limit)
 };
 
-class SimRobot {
+/// The robot's side of the simulation: the simulated iiwa (in process, or
+/// inside the KST or FRI emulator) and the real driver in front of it. The
+/// simulation talks to the robot only through link(), the product's seam
+/// (hal::RobotLink); the world only makes the robot's time pass.
+class RobotWorld {
  public:
-  virtual ~SimRobot() = default;
-  /// Brings the link up (connect, start-up); "" or the reason it failed.
+  virtual ~RobotWorld() = default;
+  /// Brings the emulator and the link up to commanding (lockstep on the
+  /// simulation's clock); "" or the reason it failed.
   [[nodiscard]] virtual std::string start() = 0;
-  /// The state as the link delivers it at the start of the cycle at t_ns.
-  virtual hal::RobotLinkStatus read_state(std::int64_t t_ns, hal::RobotState<7>& out) = 0;
-  virtual hal::RobotLinkStatus send(const hal::JointCommand<7>& cmd) = 0;
-  /// The robot's own time passes to t_ns.
+  /// Re-enters commanding after a stop or a drop (the operator's decision,
+  /// the robot's own start-up in lockstep); "" or the reason it failed. The
+  /// robot's time goes on meanwhile: the next advance() continues from it.
+  [[nodiscard]] virtual std::string restart() = 0;
+  /// The robot leaves command mode by itself (FRI: the controller drops the
+  /// session, as on a quality fall; the simulated iiwa: it stops). False
+  /// where the emulator cannot (KST).
+  [[nodiscard]] virtual bool drop_commanding() = 0;
+  /// The seam: the driver the simulation commands.
+  [[nodiscard]] virtual hal::RobotLink<7>& link() = 0;
+  /// The robot's own time passes to t_ns (t = 0 at start()): it takes the
+  /// command, moves, and its next measurement reaches the link.
   virtual void advance(std::int64_t t_ns, double dt_s) = 0;
   /// The robot's true joint positions and speeds over the last advance.
   [[nodiscard]] virtual VecN<double, 7> q_true() const = 0;
   [[nodiscard]] virtual VecN<double, 7> qd_true() const = 0;
   [[nodiscard]] virtual LinkReport report() const = 0;
-  /// True when the link integrates from its last target (a real link:
-  /// the measurement lags); false when the measurement is the state.
-  [[nodiscard]] virtual bool integrate_from_target() const = 0;
 };
 
 /// The robot for `kind` at `q0`, for a cycle of `dt_s`.
-[[nodiscard]] std::unique_ptr<SimRobot> make_sim_robot(RobotLinkKind kind, const RobotModel<double, 7>& model,
-                                                       const VecN<double, 7>& q0, double dt_s);
+/// `fri_crc32`: FRI 2.7's framing (a CRC-32 after each message) instead of 1.x's bare messages.
+[[nodiscard]] std::unique_ptr<RobotWorld> make_robot_world(RobotLinkKind kind, const RobotModel<double, 7>& model,
+                                                           const VecN<double, 7>& q0, double dt_s,
+                                                           bool fri_crc32 = false);
 
 }  // namespace sidestep::sim

@@ -9,6 +9,7 @@
 #include "imu_suit.hpp"
 #include "laser.hpp"
 #include "robot_links.hpp"
+#include "sidestep/hal/joint_target.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -136,7 +137,7 @@ double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript
   (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, 0, obstacles);
   SetDistance<double, kMaxRobotCapsules> md;
   return min_distance(robot, obstacles, md) == DistanceStatus::ok ? md.closest.distance
-                                                                 : std::numeric_limits<double>::infinity();
+                                                                  : std::numeric_limits<double>::infinity();
 }
 
 RunResult run(const Scenario& s, const RunOptions& opt) {
@@ -191,14 +192,16 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     return res;
   }
   sum.robot_link = to_string(opt.robot_link);
-  const std::unique_ptr<SimRobot> robot =
-      make_sim_robot(opt.robot_link, model, settle(model, s.q0_rad, path[0].start_m), dt);
+  const std::unique_ptr<RobotWorld> robot =
+      make_robot_world(opt.robot_link, model, settle(model, s.q0_rad, path[0].start_m), dt);
   if (const std::string err = robot->start(); !err.empty()) {
     sum.failed.push_back(err);
     return res;
   }
+  hal::RobotLink<7>& link = robot->link();  // the product's seam: the simulation commands the robot only through it
+  hal::JointTargetIntegrator<7> integrate;  // joint speeds to position targets, over the link's period
   hal::RobotState<7> rs;
-  (void)robot->read_state(0, rs);
+  (void)link.read_state(rs);
   bool first_read = true;  // the start-up's state is this first cycle's (FRI: one monitoring message per cycle)
 
   CellOutput<double, 7> out;
@@ -246,7 +249,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   for (int k = 0; k <= steps; ++k) {
     const std::int64_t t_ns = k * dt_ns;
     const double t = seconds<double>(t_ns);
-    if (!first_read) (void)robot->read_state(t_ns, rs);
+    if (!first_read) (void)link.read_state(rs);
     first_read = false;
     const VecN<double, 7> q_true = robot->q_true();  // where the robot is (a real link measures it late)
     CellInput<double, 7> ci;
@@ -353,20 +356,17 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       d_true = min_distance(caps, truth_obstacles, md) == DistanceStatus::ok ? md.closest.distance : -1.0;
     }
 
-    // The simulated iiwa: position commands, joint speed limited per model.
-    // Behind a real link the next target grows from the last one the link
-    // sent (its measurement lags a cycle); direct, from the state itself.
-    const VecN<double, 7> q_base = robot->integrate_from_target()
-                                       ? VecN<double, 7>(Eigen::Map<const VecN<double, 7>>(rs.q_cmd_rad.data()))
-                                       : ci.q_rad;
-    const VecN<double, 7> q_cmd = q_base + out.qd_cmd * dt;
+    // The command: the law's joint speeds as the next position target, from
+    // the robot's last commanded position over its own period (the seam's
+    // integrator; a new command epoch starts from the measured position).
+    std::array<double, 7> qd_arr{};
+    for (int i = 0; i < 7; ++i) qd_arr[static_cast<std::size_t>(i)] = out.qd_cmd[i];
     hal::JointCommand<7> cmd;
+    const bool have_cmd =
+        integrate.next(rs, qd_arr, link.period_ns(), cmd) != hal::JointTargetIntegrator<7>::Step::refused;
     cmd.t_ns = t_ns;
-    for (int i = 0; i < 7; ++i) {
-      cmd.q_rad[i] = q_cmd[i];
-      cmd.qd_radps[i] = out.qd_cmd[i];
-    }
-    if (robot->send(cmd) != hal::RobotLinkStatus::ok) ++sum.commands_rejected;
+    const VecN<double, 7> q_cmd = Eigen::Map<const VecN<double, 7>>(cmd.q_rad.data());
+    if (!have_cmd || link.send(cmd) != hal::RobotLinkStatus::ok) ++sum.commands_rejected;
     robot->advance(t_ns + dt_ns, dt);
     const VecN<double, 7> qd_real = robot->qd_true();
 

@@ -139,7 +139,6 @@ struct RunResult {
 /// person drawn within d_cr.
 [[nodiscard]] double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript& person);
 
-
 /// Writes trace.csv, summary.json, human_at_closest.csv and nominal_path.csv.
 /// Returns an empty string or an error message.
 [[nodiscard]] std::string write_outputs(const RunResult& r, const std::string& dir);

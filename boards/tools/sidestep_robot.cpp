@@ -40,6 +40,8 @@
 #include "kuka_kst/emulator/emulator.hpp"
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/core/robot_model.hpp"
+#include "sidestep/hal/joint_target.hpp"
+#include "sidestep/core/shaping.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/drivers/kuka_kst/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
@@ -80,13 +82,57 @@ bool try_realtime() {
   return hal::make_current_thread_rt(rt).ok();
 }
 
-/// The jog: out by `dq` and back at `speed`, as a function of time (0 outside).
-double jog_offset(double t, double dq, double speed) {
-  const double leg = std::fabs(dq) / speed;
-  if (t <= 0 || t >= 2 * leg) return 0;
-  const double s = t < leg ? t / leg : (2 * leg - t) / leg;
-  return dq * s;
-}
+/// The jog as joint speeds, like every other command: out to home + dq and
+/// back, each leg at most `speed` and on its braking curve, shaped by the
+/// core's shaper with the model's acceleration and jerk bounds (a start
+/// and a reversal ramp, never a step), and turned into position targets by
+/// the seam's integrator over the robot's own period (never the host's wall
+/// time: a late wake-up makes no longer step). A new command epoch (an
+/// entry into commanding) restarts it from the measured position and rest.
+class Jog {
+ public:
+  Jog(const RobotModel<double, 7>& m, int joint, double dq_rad, double speed_radps, const std::array<double, 7>& home)
+      : j_(static_cast<std::size_t>(joint - 1)), speed_(speed_radps), home_(home) {
+    bounds_.qd_max_radps = m.qd_max_radps;
+    bounds_.qdd_max_radps2 = m.qdd_max_radps2;
+    bounds_.qddd_max_radps3 = m.qddd_max_radps3;
+    goal_ = home_[j_] + dq_rad;
+    brake_radps2_ = 0.5 * m.qdd_max_radps2[static_cast<int>(j_)];
+  }
+  /// The command for the cycle of `st` over `period_ns`; false: nothing to send.
+  bool next(const hal::RobotState<7>& st, std::int64_t period_ns, hal::JointCommand<7>& out) {
+    if (period_ns <= 0 || st.command_epoch == 0) return false;
+    if (st.command_epoch != integrate_.epoch()) shaper_ = {};  // from rest, at the measured speeds
+    const double at = st.command_epoch != integrate_.epoch() ? st.q_rad[j_] : st.q_cmd_rad[j_];
+    const double e = goal_ - at;
+    const double v = std::min({speed_, std::sqrt(2 * brake_radps2_ * std::fabs(e)), 4.0 * std::fabs(e)});
+    VecN<double, 7> want = VecN<double, 7>::Zero();
+    want[static_cast<int>(j_)] = e >= 0 ? v : -v;
+    const VecN<double, 7> measured = Eigen::Map<const VecN<double, 7>>(st.qd_radps.data());
+    (void)shape_command(bounds_, static_cast<double>(period_ns) * 1e-9, want, measured, shaper_);
+    std::array<double, 7> qd{};
+    for (int i = 0; i < 7; ++i) qd[static_cast<std::size_t>(i)] = shaper_.qd_radps[i];
+    const bool at_rest = std::fabs(qd[j_]) < 1e-4;
+    if (std::fabs(e) < 2e-5 && at_rest) {
+      if (goal_ != home_[j_]) {
+        goal_ = home_[j_];  // out: now back
+      } else {
+        done_ = true;
+      }
+    }
+    return integrate_.next(st, qd, period_ns, out) != hal::JointTargetIntegrator<7>::Step::refused;
+  }
+  [[nodiscard]] bool done() const { return done_; }
+
+ private:
+  std::size_t j_;
+  double speed_, goal_ = 0, brake_radps2_ = 1;
+  std::array<double, 7> home_;
+  MotionBounds<double, 7> bounds_;
+  ShaperState<double, 7> shaper_;
+  hal::JointTargetIntegrator<7> integrate_;
+  bool done_ = false;
+};
 
 struct Timing {
   std::vector<double> samples_ms;
@@ -202,7 +248,7 @@ std::string check_jog(const Options& o, const drivers::JointLimits<7>& lim, cons
   return "";
 }
 
-int run_kst(const Options& o, const drivers::JointLimits<7>& lim) {
+int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers::JointLimits<7>& lim) {
   std::unique_ptr<drivers::kuka_kst::Server> emulator;
   std::atomic<bool> stop_emulator{false};
   std::thread emulator_thread;
@@ -254,39 +300,42 @@ int run_kst(const Options& o, const drivers::JointLimits<7>& lim) {
   Timing rt;
   rt.samples_ms.reserve(static_cast<std::size_t>(o.count) + 1000);
   LinePrinter printer(o);
-  const std::int64_t period = cfg.period_ns;
   const std::int64_t t0 = hal::monotonic_clock().now_ns();
-  std::int64_t next = t0;
   long long allocs = 0;
   int rc = 0;
-  const int count =
-      o.jog.empty()
-          ? o.count
-          : std::max(o.count, static_cast<int>(std::ceil(2 * std::fabs(o.jog[1]) / o.speed_deg_s * o.rate_hz)) + 5);
-  for (int k = 0; k < count && !g_stop; ++k) {
-    next += period;
-    hal::monotonic_clock().sleep_until_ns(next);
-    const double t = static_cast<double>(hal::monotonic_clock().now_ns() - t0) * 1e-9;
-    hal::JointCommand<7> c;
-    c.q_rad = home;
-    if (!o.jog.empty())
-      c.q_rad[static_cast<std::size_t>(o.jog[0]) - 1] += jog_offset(t, o.jog[1] * kDeg, o.speed_deg_s * kDeg);
+  std::unique_ptr<Jog> jog;
+  if (!o.jog.empty())
+    jog = std::make_unique<Jog>(model, static_cast<int>(o.jog[0]), o.jog[1] * kDeg, o.speed_deg_s * kDeg, home);
+  std::uint64_t measurements = s.session_stats().measurements;
+  // The host clocks KST: the seam's wait_cycle sleeps to the next period and
+  // takes the replies meanwhile. With a jog, the run lasts until it is done.
+  for (int k = 0; (k < o.count || (jog && !jog->done())) && !g_stop; ++k) {
     hal::alloc_count_start();
-    const auto sent = s.send(c);
-    drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
-    while (sent == hal::RobotLinkStatus::ok && e == drivers::kuka_kst::Event::none &&
-           hal::monotonic_clock().now_ns() < next + period) {
-      e = s.poll(next + period - hal::monotonic_clock().now_ns());
+    const hal::CycleStatus cs = s.wait_cycle(2 * cfg.period_ns);
+    const double t = static_cast<double>(hal::monotonic_clock().now_ns() - t0) * 1e-9;
+    if (cs == hal::CycleStatus::stopped) {
+      allocs += hal::alloc_count_stop();
+      rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? 3 : 4;
+      break;
     }
+    if (s.session_stats().measurements != measurements) {
+      measurements = s.session_stats().measurements;
+      rt.add(s.session_stats().last_round_trip_ns);
+    }
+    (void)s.read_state(st);
+    hal::JointCommand<7> c;
+    c.q_rad = st.q_cmd_rad;  // --read: hold the last target
+    c.epoch = st.command_epoch;
+    if (jog) (void)jog->next(st, s.period_ns(), c);
+    (void)s.send(c);
     allocs += hal::alloc_count_stop();
-    if (e == drivers::kuka_kst::Event::measured) rt.add(s.session_stats().last_round_trip_ns);
     if (s.stop_reason() != drivers::kuka_kst::StopReason::none) {
       rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? 3 : 4;
       break;
     }
-    (void)s.read_state(st);
     printer.push({t, to_string(s.session_state()), st.q_rad, -1, 0});
   }
+  (void)s.wait_cycle(2 * cfg.period_ns);  // the last reply
   printer.finish();
   const auto& ss = s.session_stats();
   const char* reason = to_string(s.stop_reason());
@@ -296,7 +345,7 @@ int run_kst(const Options& o, const drivers::JointLimits<7>& lim) {
   return finish(rc);
 }
 
-int run_fri(const Options& o, const drivers::JointLimits<7>& lim) {
+int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers::JointLimits<7>& lim) {
   const drivers::kuka_fri::Framing framing =
       o.framing == "crc32" ? drivers::kuka_fri::Framing::crc32 : drivers::kuka_fri::Framing::bare;
   hal::UdpLink udp;
@@ -338,6 +387,10 @@ int run_fri(const Options& o, const drivers::JointLimits<7>& lim) {
   kc.limits = lim;
   kc.framing = framing;
   drivers::kuka_fri::Client c(kc, udp, hal::monotonic_clock());
+  if (!c.start()) {
+    std::fprintf(stderr, "sidestep-robot: %s\n", c.last_error());
+    return 1;
+  }
   // The emulated controller starts sending once the client is there to answer.
   if (emulator) {
     emulator_thread = std::thread([&] {
@@ -374,23 +427,21 @@ int run_fri(const Options& o, const drivers::JointLimits<7>& lim) {
   int rc = 0;
   const std::uint64_t commanded0 = c.client_stats().commanded, gaps0 = c.client_stats().sequence_gaps;
   const std::int64_t t0 = hal::monotonic_clock().now_ns();
-  const int period_ms = std::max(1, static_cast<int>(c.last_monitoring().send_period_ms));
-  const int count =
-      o.jog.empty()
-          ? o.count
-          : std::max(o.count,
-                     static_cast<int>(std::ceil(2 * std::fabs(o.jog[1]) / o.speed_deg_s * 1000.0 / period_ms)) + 5);
+  std::unique_ptr<Jog> jog;
+  if (!o.jog.empty())
+    jog = std::make_unique<Jog>(model, static_cast<int>(o.jog[0]), o.jog[1] * kDeg, o.speed_deg_s * kDeg, home);
   int printed = 0;
-  while (printed < count && !g_stop) {
+  // The robot clocks FRI: each cycle is its monitoring message.
+  while ((printed < o.count || (jog && !jog->done())) && !g_stop) {
     hal::alloc_count_start();
-    const auto ev = c.poll(50 * kMs);
-    if (ev == drivers::kuka_fri::Event::monitoring && c.answer_pending()) {
+    const hal::CycleStatus cs = c.wait_cycle(50 * kMs);
+    if (cs == hal::CycleStatus::cycle && c.answer_pending()) {
       (void)c.read_state(st);
       const double t = static_cast<double>(hal::monotonic_clock().now_ns() - t0) * 1e-9;
       hal::JointCommand<7> cmd;
-      cmd.q_rad = home;
-      if (!o.jog.empty())
-        cmd.q_rad[static_cast<std::size_t>(o.jog[0]) - 1] += jog_offset(t, o.jog[1] * kDeg, o.speed_deg_s * kDeg);
+      cmd.q_rad = st.q_cmd_rad;  // --read: hold the robot's commanded position
+      cmd.epoch = st.command_epoch;
+      if (jog) (void)jog->next(st, c.period_ns(), cmd);
       (void)c.send(cmd);
       allocs += hal::alloc_count_stop();
       rt.add(c.client_stats().last_turnaround_ns);
@@ -481,6 +532,7 @@ int main(int argc, char** argv) {
   if (!try_realtime()) std::fprintf(stderr, "sidestep-robot: no SCHED_FIFO (not permitted): timing is best effort\n");
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const auto lim = boards::joint_limits_of(make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none));
-  return o.link == "kst" ? run_kst(o, lim) : run_fri(o, lim);
+  const auto model = make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none);
+  const auto lim = boards::joint_limits_of(model);
+  return o.link == "kst" ? run_kst(o, model, lim) : run_fri(o, model, lim);
 }

@@ -74,6 +74,9 @@ class Controller {
   /// the client between steps. False on timeout.
   bool await_answer(std::int64_t timeout_ns) noexcept;
   void restart_commanding() noexcept;
+  /// The controller leaves COMMANDING_ACTIVE as on a quality fall (the
+  /// session back to MONITORING_READY, disarmed until restart_commanding()).
+  void drop_session() noexcept;
   /// Adds `dq_rad` to the measured position of joint `joint` once (a fault).
   void inject_jump(int joint, double dq_rad) noexcept;
   /// Stops or resumes sending (a pulled cable: nothing goes out).
@@ -97,7 +100,6 @@ class Controller {
   void update_session() noexcept;
   void send_monitoring(std::int64_t now_ns) noexcept;
   void transmit(std::span<const std::uint8_t> d) noexcept;
-  void drop_session() noexcept;
   void hold(std::span<const std::uint8_t> d, bool after_next) noexcept;
 
   ControllerConfig cfg_;

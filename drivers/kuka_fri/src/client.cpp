@@ -34,6 +34,8 @@ const char* to_string(StopReason r) noexcept {
       return "a command held NaN or infinity";
     case StopReason::bad_config:
       return "invalid joint limits";
+    case StopReason::requested:
+      return "stop requested";
   }
   return "?";
 }
@@ -58,6 +60,59 @@ void Client::reset() noexcept {
   have_target_ = have_commanded_ = false;
   answer_pending_ = false;
   have_last_ = false;
+}
+
+bool Client::start() noexcept {
+  if (stop_ == StopReason::bad_config) return false;
+  if (stop_ != StopReason::none) reset();
+  running_ = true;
+  return true;
+}
+
+void Client::stop() noexcept {
+  (void)latch(StopReason::requested);
+  running_ = false;
+}
+
+hal::CycleStatus Client::wait_cycle(std::int64_t timeout_ns) noexcept {
+  if (!running_ || stop_ != StopReason::none) return hal::CycleStatus::stopped;
+  const std::int64_t deadline = clock_.now_ns() + timeout_ns;
+  for (;;) {
+    const std::int64_t left = deadline - clock_.now_ns();
+    const Event e = poll(left > 0 ? left : 0);
+    if (e == Event::monitoring) return hal::CycleStatus::cycle;
+    if (e == Event::stopped) return hal::CycleStatus::stopped;
+    // A refused datagram is not a cycle: wait on for the next, until the deadline.
+    if (!clock_.can_wait() || clock_.now_ns() >= deadline) {
+      return stop_ != StopReason::none ? hal::CycleStatus::stopped : hal::CycleStatus::timeout;
+    }
+  }
+}
+
+hal::LinkStop Client::link_stop() const noexcept {
+  switch (stop_) {
+    case StopReason::none:
+      return hal::LinkStop::none;
+    case StopReason::link_lost:
+      return hal::LinkStop::link_lost;
+    case StopReason::session_dropped:
+      return hal::LinkStop::session_dropped;
+    case StopReason::measured_jump:
+      return hal::LinkStop::measured_fault;
+    case StopReason::not_finite_command:
+      return hal::LinkStop::command_fault;
+    case StopReason::bad_config:
+      return hal::LinkStop::bad_config;
+    case StopReason::requested:
+      return hal::LinkStop::requested;
+  }
+  return hal::LinkStop::none;
+}
+
+std::int64_t Client::period_ns() const noexcept {
+  if (!have_last_ || last_.send_period_ms == 0) return 0;
+  const std::int64_t multiplier = last_.receive_multiplier != 0 ? last_.receive_multiplier : 1;
+  return static_cast<std::int64_t>(last_.send_period_ms) * multiplier * 1'000'000;
 }
 
 Event Client::poll(std::int64_t timeout_ns) noexcept {
@@ -107,6 +162,11 @@ Event Client::handle(std::span<const std::uint8_t> datagram, std::int64_t t_ns) 
   ++state_sequence_;
   ++stats_.monitoring;
   if (last_.session_state == SessionState::commanding_active) {
+    if (!was_active_) {  // an entry into commanding: a new epoch, and the robot's own position to start from
+      ++epoch_;
+      ++link_stats_.epochs;
+      have_target_ = have_commanded_ = false;
+    }
     was_active_ = true;
   } else if (was_active_) {
     const Event s = latch(StopReason::session_dropped);
@@ -189,6 +249,7 @@ hal::RobotLinkStatus Client::read_state(hal::RobotState<kJoints>& out) noexcept 
   out.q_rad = last_.measured_q_rad.v;
   out.qd_radps = qd_est_;
   out.q_cmd_rad = own != nullptr ? *own : last_.measured_q_rad.v;
+  out.command_epoch = epoch_;
   if (state_sequence_ == read_sequence_) {
     ++link_stats_.stale_reads;
     return hal::RobotLinkStatus::stale;
@@ -205,8 +266,15 @@ hal::RobotLinkStatus Client::send(const hal::JointCommand<kJoints>& cmd) noexcep
       return hal::RobotLinkStatus::rejected;
     }
   }
-  if (stop_ != StopReason::none || !have_last_ || last_.session_state != SessionState::commanding_active) {
+  if (!running_ || stop_ != StopReason::none || !have_last_ || last_.session_state != SessionState::commanding_active) {
     return hal::RobotLinkStatus::not_ready;
+  }
+  if (cmd.epoch != epoch_) {
+    // Computed before this entry into commanding: the robot holds where it
+    // is (the answer carries its own position, or the last target of this epoch).
+    ++link_stats_.stale_targets;
+    if (answer_pending_) answer(pending_rx_ns_);
+    return hal::RobotLinkStatus::stale_target;
   }
   target_ = cmd.q_rad;
   have_target_ = true;

@@ -66,6 +66,9 @@ class Server {
   [[nodiscard]] std::uint16_t port() const noexcept { return listener_.port(); }
   /// Stops listening (later connects are refused).
   void refuse() noexcept { listener_.close(); }
+  /// The operator starts the robot application again after it ended (`end`):
+  /// the server accepts a new connection (the robot stays where it is).
+  void restart_application() noexcept { ended_ = false; }
 
   /// Accepts, reads and answers for up to `timeout_ns` (on the server's
   /// link clock), then runs the servo loop up to `now_ns`.

@@ -240,6 +240,8 @@ Event Session::handle_line(std::string_view line) noexcept {
       last_send_ns_ = now;
       step_ = Step::done;
       state_ = State::servoing;
+      ++epoch_;  // an entry into commanding: targets of before are stale
+      ++link_stats_.epochs;
       return Event::configured;
     }
     case State::servoing: {
@@ -352,6 +354,10 @@ hal::RobotLinkStatus Session::send(const hal::JointCommand<kJoints>& cmd) noexce
     }
   }
   if (state_ != State::servoing) return hal::RobotLinkStatus::not_ready;
+  if (cmd.epoch != epoch_) {
+    ++link_stats_.stale_targets;
+    return hal::RobotLinkStatus::stale_target;
+  }
   const bool replies = cfg_.command != TargetCommand::jf;
   if (replies && outstanding_ > cfg_.max_missing_replies) {
     (void)fail(StopReason::link_lost);
@@ -395,12 +401,64 @@ hal::RobotLinkStatus Session::read_state(hal::RobotState<kJoints>& out) noexcept
   out.q_rad = measured_;
   out.qd_radps = qd_est_;
   out.q_cmd_rad = last_target_;
+  out.command_epoch = epoch_;
   if (state_sequence_ == read_sequence_) {
     ++link_stats_.stale_reads;
     return hal::RobotLinkStatus::stale;
   }
   read_sequence_ = state_sequence_;
   return hal::RobotLinkStatus::ok;
+}
+
+hal::CycleStatus Session::wait_cycle(std::int64_t timeout_ns) noexcept {
+  const auto running = [this] {
+    return state_ == State::configuring || state_ == State::servoing || state_ == State::stopping;
+  };
+  if (!running()) return hal::CycleStatus::stopped;
+  std::int64_t now = clock_.now_ns();
+  if (!clock_.can_wait()) {
+    for (int i = 0; i < 64 && running() && poll(0) != Event::none; ++i) {
+    }
+    return running() ? hal::CycleStatus::cycle : hal::CycleStatus::stopped;
+  }
+  if (next_cycle_ns_ < 0 || now - next_cycle_ns_ > cfg_.period_ns) {
+    next_cycle_ns_ = now + cfg_.period_ns;  // the first cycle, or after an overrun: re-anchored
+  } else {
+    next_cycle_ns_ += cfg_.period_ns;
+  }
+  const std::int64_t until = std::min(next_cycle_ns_, now + std::max<std::int64_t>(0, timeout_ns));
+  while (now < until && running()) {
+    (void)poll(until - now);
+    now = clock_.now_ns();
+  }
+  if (!running()) return hal::CycleStatus::stopped;
+  return now >= next_cycle_ns_ ? hal::CycleStatus::cycle : hal::CycleStatus::timeout;
+}
+
+hal::LinkStop Session::link_stop() const noexcept {
+  switch (stop_) {
+    case StopReason::none:
+      return hal::LinkStop::none;
+    case StopReason::requested:
+      return hal::LinkStop::requested;
+    case StopReason::connect_failed:
+      return hal::LinkStop::connect_failed;
+    case StopReason::link_lost:
+    case StopReason::connection_closed:
+      return hal::LinkStop::link_lost;
+    case StopReason::startup_failed:
+    case StopReason::nak:
+    case StopReason::bad_reply:
+      return hal::LinkStop::robot_refused;
+    case StopReason::measured_jump:
+    case StopReason::measured_not_finite:
+      return hal::LinkStop::measured_fault;
+    case StopReason::not_finite_command:
+      return hal::LinkStop::command_fault;
+    case StopReason::bad_config:
+      return hal::LinkStop::bad_config;
+  }
+  return hal::LinkStop::none;
 }
 
 hal::RobotLinkState Session::state() const noexcept {

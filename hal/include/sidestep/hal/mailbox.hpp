@@ -104,7 +104,7 @@ class Mailbox {
   std::array<Padded, 3> slots_{};
   alignas(kCacheLine) std::atomic<std::uint8_t> state_{1};  // the middle slot is 1, nothing fresh
   std::atomic<std::uint64_t> published_{0};
-  alignas(kCacheLine) std::uint8_t back_ = 0;  // the writer's
+  alignas(kCacheLine) std::uint8_t back_ = 0;   // the writer's
   alignas(kCacheLine) std::uint8_t front_ = 2;  // the reader's
   std::uint64_t taken_ = 0;
 };

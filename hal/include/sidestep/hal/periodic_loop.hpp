@@ -85,12 +85,12 @@ enum class TickStatus : std::uint8_t {
 };
 
 struct Tick {
-  std::uint64_t cycle = 0;        ///< cycles that began so far, this one included (timeouts are not cycles)
-  std::int64_t deadline_ns = 0;   ///< when this cycle was due (source mode: previous arrival + period)
-  std::int64_t woke_ns = 0;       ///< when wait() returned
-  std::int64_t lateness_ns = 0;   ///< woke - deadline (negative: the source was early)
-  std::int64_t interval_ns = 0;   ///< since the previous cycle began
-  std::uint64_t skipped = 0;      ///< whole periods passed without a cycle (overrun, or the source's gap)
+  std::uint64_t cycle = 0;       ///< cycles that began so far, this one included (timeouts are not cycles)
+  std::int64_t deadline_ns = 0;  ///< when this cycle was due (source mode: previous arrival + period)
+  std::int64_t woke_ns = 0;      ///< when wait() returned
+  std::int64_t lateness_ns = 0;  ///< woke - deadline (negative: the source was early)
+  std::int64_t interval_ns = 0;  ///< since the previous cycle began
+  std::uint64_t skipped = 0;     ///< whole periods passed without a cycle (overrun, or the source's gap)
   TickStatus status = TickStatus::error;
 };
 

@@ -45,6 +45,7 @@ enum class StopReason : std::uint8_t {
   measured_jump,       ///< the measured position jumped
   not_finite_command,  ///< send() was given NaN or infinity
   bad_config,          ///< the limits are not valid: nothing is ever commanded
+  requested,           ///< stop() by the board
 };
 
 [[nodiscard]] const char* to_string(StopReason r) noexcept;
@@ -79,10 +80,28 @@ class Client final : public hal::RobotLink<kJoints> {
   /// at once when it is its turn).
   [[nodiscard]] Event poll(std::int64_t timeout_ns) noexcept;
 
+  /// The seam's lifecycle. start(): the client may command (a latched stop
+  /// is cleared, as reset()); the robot clocks every cycle, so
+  /// wait_cycle() waits for the next monitoring message (on a clock that
+  /// cannot wait it takes what is there). stop(): latches `requested`, no
+  /// answer leaves, and the controller's own FRI watchdog ends the session.
+  [[nodiscard]] bool start() noexcept override;
+  [[nodiscard]] hal::CycleStatus wait_cycle(std::int64_t timeout_ns) noexcept override;
+  void stop() noexcept override;
+  [[nodiscard]] hal::LinkStop link_stop() const noexcept override;
+  [[nodiscard]] const char* last_error() const noexcept override { return to_string(stop_); }
+  [[nodiscard]] hal::CycleClock cycle_clock() const noexcept override { return hal::CycleClock::robot; }
+  /// send period x receive multiplier of the last monitoring message.
+  [[nodiscard]] std::int64_t period_ns() const noexcept override;
+  /// The current command epoch (entries into COMMANDING_ACTIVE since start).
+  [[nodiscard]] std::uint64_t command_epoch() const noexcept { return epoch_; }
+
   hal::RobotLinkStatus read_state(hal::RobotState<kJoints>& out) noexcept override;
   /// Sets the target, and answers the pending message with it. A non-finite value latches
-  /// `not_finite_command`. Before COMMANDING_ACTIVE: `not_ready`, and not
-  /// kept (the first commanded answer starts from the robot's own position).
+  /// `not_finite_command`. Before start() or COMMANDING_ACTIVE: `not_ready`,
+  /// and not kept (the first commanded answer starts from the robot's own
+  /// position). A command of an earlier epoch: `stale_target`, and the
+  /// pending message is answered with the robot's own position (it holds).
   hal::RobotLinkStatus send(const hal::JointCommand<kJoints>& cmd) noexcept override;
   hal::RobotLinkState state() const noexcept override;
   const hal::RobotLinkStats& stats() const noexcept override { return link_stats_; }
@@ -116,6 +135,8 @@ class Client final : public hal::RobotLink<kJoints> {
   StopReason stop_ = StopReason::none;
   Monitoring last_{}, work_{};
   bool have_last_ = false, was_active_ = false;
+  bool running_ = false;     ///< start() called, stop() not since
+  std::uint64_t epoch_ = 0;  ///< entries into COMMANDING_ACTIVE
   std::int64_t last_rx_ns_ = 0;
   std::uint32_t answer_count_ = 0;  ///< messages since the last answer
   std::uint32_t own_sequence_ = 0;  ///< the client's command counter (first command: 0)

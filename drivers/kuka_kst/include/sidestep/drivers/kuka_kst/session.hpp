@@ -100,17 +100,31 @@ class Session final : public hal::RobotLink<kJoints> {
 
   /// Connects and begins the start-up sequence (from disconnected, stopped
   /// or failed). False if the configuration is invalid or it is running.
-  [[nodiscard]] bool start() noexcept;
+  [[nodiscard]] bool start() noexcept override;
   /// Waits up to `timeout_ns` for reply bytes and handles them; drives the
   /// start-up and stop sequences. Returns at the first event.
   [[nodiscard]] Event poll(std::int64_t timeout_ns) noexcept;
   /// Ends a servo session cleanly: stopDirectServoJoints, then (on its done
   /// or the reply timeout) `end` and close.
-  void stop() noexcept;
+  void stop() noexcept override;
+  /// The host clocks KST: waits until the next period (period_ns after the
+  /// last cycle, on the session's clock; an overrun re-anchors, never a
+  /// burst), handling the replies and the start-up and stop sequences
+  /// meanwhile. `stopped` once the session is not running. On a clock that
+  /// cannot wait it handles what has arrived and returns at once.
+  [[nodiscard]] hal::CycleStatus wait_cycle(std::int64_t timeout_ns) noexcept override;
+  [[nodiscard]] hal::LinkStop link_stop() const noexcept override;
+  [[nodiscard]] const char* last_error() const noexcept override { return to_string(stop_); }
+  [[nodiscard]] hal::CycleClock cycle_clock() const noexcept override { return hal::CycleClock::host; }
+  [[nodiscard]] std::int64_t period_ns() const noexcept override { return cfg_.period_ns; }
+  /// The current command epoch (entries into servoing since construction).
+  [[nodiscard]] std::uint64_t command_epoch() const noexcept { return epoch_; }
 
   hal::RobotLinkStatus read_state(hal::RobotState<kJoints>& out) noexcept override;
   /// Writes one target line (limited, checked). Non-finite: refused, the
-  /// stop latched, the last target held.
+  /// stop latched, the last target held. A command of an earlier epoch:
+  /// `stale_target`, nothing leaves (the server holds the last target: at
+  /// an entry into servoing, the measured position).
   hal::RobotLinkStatus send(const hal::JointCommand<kJoints>& cmd) noexcept override;
   hal::RobotLinkState state() const noexcept override;
   const hal::RobotLinkStats& stats() const noexcept override { return link_stats_; }
@@ -145,6 +159,8 @@ class Session final : public hal::RobotLink<kJoints> {
   std::int64_t measured_ns_ = 0, last_send_ns_ = 0;
   std::array<double, kJoints> measured_{}, qd_est_{}, last_target_{};
   std::uint64_t state_sequence_ = 0, read_sequence_ = 0;
+  std::uint64_t epoch_ = 0;          ///< entries into servoing
+  std::int64_t next_cycle_ns_ = -1;  ///< wait_cycle's next deadline (-1: none yet)
   WireError last_wire_ = WireError::ok;
   SessionStats stats_{};
   hal::RobotLinkStats link_stats_{};
