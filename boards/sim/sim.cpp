@@ -130,7 +130,7 @@ RobotCapsuleSet<double> robot_start_capsules(const Scenario& s) {
 }
 
 double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript& person) {
-  if (robot.size() == 0) return std::numeric_limits<double>::infinity();  // no robot: nothing to come close to
+  if (robot.empty()) return std::numeric_limits<double>::infinity();  // no robot: nothing to come close to
   HumanSkeleton<double> hp, hv;
   human_at(person, 0.0, hp, hv);
   ObstacleSet<double> obstacles;
