@@ -1,6 +1,7 @@
-// sidestep-rt-timing: worst-case timing of the control step, in the spirit
+// sidestep-rt-timing: worst-case timing of the cell step (CellController::step:
+// the person policy, the law, the supervisor and the shaper), in the spirit
 // of cyclictest. An RT thread (SCHED_FIFO, mlockall, pinned) runs the full
-// control step at a fixed period with absolute clock_nanosleep; a load thread
+// cell step at a fixed period on hal::PeriodicLoop (absolute deadlines); a load thread
 // thrashes memory on another CPU; cyclictest runs at the same time on the RT
 // CPU, one priority lower, as the platform's baseline. Reports histograms of
 // wake-up latency and of compute time (min, p50, p99, p99.9, max).
@@ -13,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <fcntl.h>
 #include <spawn.h>
 #include <string>
@@ -23,6 +25,7 @@
 #include "sidestep/core/sidestep.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 #include "sidestep/hal/clock.hpp"
+#include "sidestep/hal/periodic_loop.hpp"
 #include "sidestep/hal/rt_thread.hpp"
 
 extern char** environ;
@@ -88,31 +91,38 @@ struct RtOutcome {
   bool bookkeeping_ok = false;
 };
 
-/// The cell of the measured step: iiwa 7, the five-capsule human reaching
-/// towards the TCP, the hand moving back and forth so that every branch of
-/// the law runs.
+/// The cell of the measured step: iiwa 7 on a back-and-forth path (16
+/// segments of 0.3 m at 0.15 m/s, avoidance on), the five-capsule human
+/// reaching towards the TCP, the hand moving back and forth so that every
+/// branch of the law runs. The whole cell step is timed: the person policy,
+/// the goal point, the law, the supervisor and the shaper
+/// (CellController::step), as a cell runs it.
 struct Cell {
   sidestep::RobotModel<double, 7> model =
       sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::media_flange_electric,
                                   sidestep::Frame<double>::translation({0, 0, 0.10}));
-  sidestep::ControllerModel<double, 7> cm{};
-  sidestep::ControllerState<double> state{};
-  sidestep::ControllerData<double, 7> data{};
+  std::unique_ptr<sidestep::CellController<double, 7, 16>> cell =
+      std::make_unique<sidestep::CellController<double, 7, 16>>();  // built once, before the loop
   sidestep::ObstacleSet<double> obstacles{};
-  sidestep::StepInput<double, 7> in{};
-  sidestep::StepOutput<double, 7> out{};
+  sidestep::CellInput<double, 7> in{};
+  sidestep::CellOutput<double, 7> out{};
   sidestep::HumanSkeleton<double> pose{}, vel{};
   Eigen::Vector3d tcp0;
+  bool ready = false;
 
   explicit Cell(std::int64_t dt_ns) {
-    (void)sidestep::ControllerModel<double, 7>::make(model, sidestep::AvoidanceParams<double>{}, cm);
     in.q_rad << -0.3, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0;
     in.dt_ns = dt_ns;
     sidestep::KinematicsData<double, 7> kin;
     sidestep::forward_kinematics(model.chain, in.q_rad, kin);
     tcp0 = kin.tcp.p;
-    in.goal_m = tcp0;
     using V = Eigen::Vector3d;
+    sidestep::Path<double, 16> path;
+    for (int i = 0; i < 16; ++i) {
+      const V a = tcp0 + V(0, i % 2 == 0 ? 0.0 : 0.3, 0), b = tcp0 + V(0, i % 2 == 0 ? 0.3 : 0.0, 0);
+      if (path.push({a, b, 0.15, true}) != sidestep::PathStatus::ok) return;
+    }
+    ready = cell->make(model, sidestep::AvoidanceParams<double>{}, sidestep::CellConfig<double>{}, path).ok();
     const V base(1.0, 0, 0);
     pose.torso_bottom = base + V(0, 0, 0.9);
     pose.head_top = base + V(0, 0, 1.65);
@@ -122,6 +132,7 @@ struct Cell {
   }
   /// One cycle at time t_ns: the right hand oscillates 0.25 m at 0.5 Hz.
   sidestep::StepStatus step(std::int64_t t_ns) noexcept {
+    if (!ready) return sidestep::StepStatus::invalid_model;
     const double t = double(t_ns) * 1e-9;
     const double phase = 3.14159265358979 * t;
     sidestep::HumanSkeleton<double> p = pose;
@@ -129,7 +140,8 @@ struct Cell {
     vel.hand[1] = Eigen::Vector3d(0.25 * 3.14159265358979 * std::cos(phase), 0, 0);
     (void)sidestep::human_capsules(p, vel, sidestep::HumanDimensions<double>{}, obstacles);
     in.t_ns = t_ns;
-    const auto st = sidestep::control_step(cm, state, data, in, obstacles, out);
+    in.report = sidestep::SensorReport::people;
+    const auto st = cell->step(in, obstacles, out);
     in.q_rad += out.qd_cmd * sidestep::seconds<double>(in.dt_ns);
     in.qd_radps = out.qd_cmd;
     return st;
@@ -149,28 +161,28 @@ void rt_loop(const sidestep::hal::RtConfig& cfg, std::int64_t period_ns, std::in
   Cell cell(period_ns);
   (void)cell.step(0);  // warm up caches and the state before measuring
   const sidestep::hal::MonotonicClock clock;
+  // hal's loop: absolute deadlines t0 + k period; an overrun skips the
+  // whole periods it passed (counted), never a burst of catch-up cycles.
+  sidestep::hal::PeriodicLoop loop(clock, sidestep::hal::LoopConfig{period_ns, period_ns});
   const std::int64_t t0 = clock.now_ns() + 10 * period_ns;
-  std::int64_t next = t0;
+  if (!loop.start(t0 - period_ns)) return;
+  std::int64_t last_deadline = t0;
   sidestep::hal::alloc_count_start();
   for (std::int64_t k = 0; k < cycles; ++k) {
-    (void)sidestep::hal::sleep_until_ns(next);
-    const std::int64_t wake = clock.now_ns();
-    g_latency.add(wake - next);
-    if (cell.step(next - t0) != sidestep::StepStatus::ok) ++o.step_errors;
+    const sidestep::hal::Tick tick = loop.wait();
+    g_latency.add(tick.lateness_ns);
+    if (cell.step(tick.deadline_ns - t0) != sidestep::StepStatus::ok) ++o.step_errors;
     const std::int64_t done = clock.now_ns();
-    g_compute.add(done - wake);
+    g_compute.add(done - tick.woke_ns);
     ++o.cycles;
-    next += period_ns;
-    if (done >= next) {  // overran: skip the periods already gone
-      const std::int64_t behind = (done - next) / period_ns + 1;
-      o.missed_periods += behind;
-      next += behind * period_ns;
-    }
+    o.missed_periods += static_cast<std::int64_t>(tick.skipped);
+    last_deadline = tick.deadline_ns;
   }
   o.allocations = sidestep::hal::alloc_count_stop();
-  // Every period is either a measured cycle or a missed one, exactly.
-  o.bookkeeping_ok = (next - t0) == (o.cycles + o.missed_periods) * period_ns &&
-                     std::int64_t(g_latency.count()) == o.cycles && std::int64_t(g_compute.count()) == o.cycles;
+  // Every period is either a measured cycle or a skipped one, exactly.
+  o.bookkeeping_ok = (last_deadline - t0) == (o.cycles - 1 + o.missed_periods) * period_ns &&
+                     std::int64_t(g_latency.count()) == o.cycles && std::int64_t(g_compute.count()) == o.cycles &&
+                     std::int64_t(loop.stats().skipped_periods) == o.missed_periods;
 }
 
 void load_loop(int cpu, std::atomic<bool>& stop, std::vector<char>& a, std::vector<char>& b) {
@@ -217,7 +229,7 @@ nlohmann::json parse_cyclictest(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"sidestep-rt-timing: worst-case timing of the sidestep control step"};
+  CLI::App app{"sidestep-rt-timing: worst-case timing of the sidestep cell step"};
   double seconds = 20;
   int period_us = 1000, cpu = 1, load_cpu = 0, priority = 80;
   std::string json_path, cyclictest = "cyclictest";
@@ -309,7 +321,7 @@ int main(int argc, char** argv) {
   };
   row("controller wake-up latency", lat);
   row("cyclictest latency (same CPU)", ct);
-  row("controller compute time", comp);
+  row("cell step compute time", comp);
   std::printf("  cycles %" PRId64 ", missed periods %" PRId64 ", step errors %" PRId64
               ", allocations in the loop %" PRId64 ", bookkeeping %s\n",
               o.cycles, o.missed_periods, o.step_errors, o.allocations, o.bookkeeping_ok ? "exact" : "INCONSISTENT");
