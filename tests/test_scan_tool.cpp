@@ -163,9 +163,11 @@ TEST(ScanTool, SomethingElseOnThePortExitsNonZero) {
 }
 
 TEST(ScanTool, BadArgumentsAreUsageErrors) {
-  EXPECT_NE(run_tool("").status, 0);
-  EXPECT_NE(run_tool("127.0.0.1 --cola c").status, 0);
+  EXPECT_EQ(run_tool("").status, 1);  // the kit's usage code, not CLI11's own (106)
+  EXPECT_EQ(run_tool("127.0.0.1 --cola c").status, 1);
   EXPECT_EQ(run_tool("127.0.0.1:99999").status, 1);
+  EXPECT_EQ(run_tool("127.0.0.1:2112x").status, 1);
+  EXPECT_EQ(run_tool(":2112").status, 1);
   // A bad password is a usage error with a message, never an uncaught exception.
   for (const char* pw : {"XYZ", "-1", "12xyz", "123456789", "''"}) {
     const ToolRun r = run_tool(std::string("127.0.0.1 --count 1 --timeout 0.2 --password ") + pw);

@@ -25,3 +25,16 @@ target_link_libraries(sidestep_board PUBLIC sidestep::core sidestep::drivers_com
 target_compile_definitions(sidestep_board PRIVATE SIDESTEP_CELLS_DIR="${PROJECT_SOURCE_DIR}/boards/cells")
 sidestep_warnings(sidestep_board)
 sidestep_sanitize(sidestep_board)
+
+# The command-line kit of every program (exit codes, parsing, HOST:PORT,
+# signals, JSON lines). CLI11 and nlohmann-json are header-only: the host
+# copies serve every target.
+find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
+add_library(sidestep_cli STATIC src/cli.cpp)
+add_library(sidestep::cli ALIAS sidestep_cli)
+target_include_directories(sidestep_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(sidestep_cli PUBLIC CLI11::CLI11 nlohmann_json::nlohmann_json)
+sidestep_cli_source(src/cli.cpp)
+sidestep_warnings(sidestep_cli)
+sidestep_sanitize(sidestep_cli)

@@ -30,7 +30,7 @@ sidestep_sanitize_optimised(sidestep_sim)
 
 add_executable(sidestep-sim main.cpp)
 sidestep_cli_source(main.cpp)
-target_link_libraries(sidestep-sim PRIVATE sidestep_sim CLI11::CLI11)
+target_link_libraries(sidestep-sim PRIVATE sidestep_sim sidestep::cli)
 target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot.py"
                                                SIDESTEP_SIM_REPLAY_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/replay.py"
                                                SIDESTEP_SIM_CAMPAIGN_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/campaign_page.py")

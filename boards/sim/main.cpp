@@ -8,8 +8,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "sidestep/boards/cli.hpp"
 #include "campaign.hpp"
 #include "sim.hpp"
+
+namespace cli = sidestep::cli;
 
 extern char** environ;
 
@@ -101,13 +104,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--no-plots", no_plots, "do not call the plotting script nor write the replay page");
   app.add_flag("--quiet", quiet, "print only errors and the result line");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = cli::parse(app, argc, argv)) return *rc;
 
   std::string error;
   auto scenario = sidestep::sim::load_scenario(scenario_name, error);
   if (!scenario) {
     std::fprintf(stderr, "sidestep-sim: %s\n", error.c_str());
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
   for (const auto& kv : sets) {
     const auto eq = kv.find('=');
@@ -116,7 +119,7 @@ int main(int argc, char** argv) {
     if (eq == std::string::npos || end == kv.c_str() + eq + 1 ||
         !sidestep::sim::set_param(scenario->params, kv.substr(0, eq), v)) {
       std::fprintf(stderr, "sidestep-sim: --set %s: expected NAME=VALUE with a known parameter\n", kv.c_str());
-      return 2;
+      return cli::code(cli::Exit::usage);
     }
   }
   if (!repulsion.empty()) (void)sidestep::boards::parse_repulsion(repulsion, scenario->params.repulsion);
@@ -125,21 +128,21 @@ int main(int argc, char** argv) {
     const auto& info = sidestep::kParams[static_cast<int>(d.param)];
     std::fprintf(stderr, "sidestep-sim: params.%.*s = %g %.*s is out of its range\n", int(info.name.size()),
                  info.name.data(), d.value, int(info.unit.size()), info.unit.data());
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
 
   if (!imu_link.empty() && human_source != "sensors") {
     std::fprintf(stderr, "sidestep-sim: --imu-link needs --human-source sensors\n");
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
   if (!dropout.empty() && (human_source != "sensors" || !(dropout[1] > dropout[0]) || dropout[0] < 0)) {
     std::fprintf(stderr, "sidestep-sim: --sensor-dropout FROM TO needs --human-source sensors and 0 <= FROM < TO\n");
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
   if (!occlude.empty()) {
     if (human_source == "truth" || !(occlude[1] > occlude[0])) {
       std::fprintf(stderr, "sidestep-sim: --occlude FROM TO needs --human-source laser or sensors and TO > FROM\n");
-      return 2;
+      return cli::code(cli::Exit::usage);
     }
     scenario->laser.occluded_from_s = occlude[0];
     scenario->laser.occluded_until_s = occlude[1];
@@ -156,7 +159,7 @@ int main(int argc, char** argv) {
     if (!lo_ok || !hi_ok || lo < 1 || hi < lo || hi > sidestep::sim::kMaxScenarioHumans) {
       std::fprintf(stderr, "sidestep-sim: --people %s: expected N or MIN-MAX with 1 <= MIN <= MAX <= %d\n",
                    people.c_str(), sidestep::sim::kMaxScenarioHumans);
-      return 2;
+      return cli::code(cli::Exit::usage);
     }
     limits.people_min = static_cast<int>(lo);
     limits.people_max = static_cast<int>(hi);
@@ -164,17 +167,17 @@ int main(int argc, char** argv) {
   if (runs > 0 && human_source != "truth") {
     std::fprintf(stderr, "sidestep-sim: --human-source %s runs single scenarios, not campaigns\n",
                  human_source.c_str());
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
   if (runs > 0 && replay < 0 && robot_link != "direct") {
     std::fprintf(stderr, "sidestep-sim: --robot-link %s runs single scenarios (or --replay K), not campaigns\n",
                  robot_link.c_str());
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
   if (replay >= 0 && runs > 0 && replay >= runs) {
     std::fprintf(stderr, "sidestep-sim: --replay %d is not a run of a %d-run campaign (0..%d)\n", replay, runs,
                  runs - 1);
-    return 2;
+    return cli::code(cli::Exit::usage);
   }
   if (runs > 0 && replay < 0) {
     const double r = rate > 0 ? rate : scenario->rate_hz;
@@ -186,7 +189,7 @@ int main(int argc, char** argv) {
     const bool paged = !no_plots && !out_dir.empty() && run_script(SIDESTEP_SIM_CAMPAIGN_SCRIPT, out_dir) == 0;
     std::printf("sidestep-sim: results in %s/campaign.json (per run: campaign_runs.json%s)\n", out_dir.c_str(),
                 paged ? "; the summary page: campaign.html" : "");
-    return 0;
+    return cli::code(cli::Exit::ok);
   }
 
   if (replay >= 0) *scenario = sidestep::sim::randomise(*scenario, seed, replay, limits);
@@ -210,7 +213,7 @@ int main(int argc, char** argv) {
   const auto result = sidestep::sim::run(*scenario, opt);
   if (const auto err = sidestep::sim::write_outputs(result, out_dir); !err.empty()) {
     std::fprintf(stderr, "sidestep-sim: %s\n", err.c_str());
-    return 2;
+    return cli::code(cli::Exit::cannot_connect);  // the output folder does not open
   }
   const auto& s = result.summary;
   if (!quiet) {
@@ -288,5 +291,5 @@ int main(int argc, char** argv) {
   std::printf("sidestep-sim: %s %s; results in %s (trace.csv, summary.json%s%s)\n", s.scenario.c_str(),
               s.passed ? "PASSED" : "FAILED", out_dir.c_str(),
               plotted ? ", timeseries.png, path3d.png, path_plane.png" : "", replayed ? ", replay.html" : "");
-  return s.passed ? 0 : 1;
+  return cli::code(s.passed ? cli::Exit::ok : cli::Exit::failed);
 }

@@ -3,8 +3,7 @@
 find_package(CLI11 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 find_package(nlohmann_json REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 add_executable(sidestep-rt-timing rt_timing.cpp)
-target_link_libraries(sidestep-rt-timing PRIVATE sidestep::core sidestep::hal sidestep::alloc_counter
-                                                 CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(sidestep-rt-timing PRIVATE sidestep::core sidestep::hal sidestep::alloc_counter sidestep::cli)
 sidestep_warnings(sidestep-rt-timing)
 sidestep_sanitize(sidestep-rt-timing)
 install(TARGETS sidestep-rt-timing RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

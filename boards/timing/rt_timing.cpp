@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "sidestep/boards/cli.hpp"
 #include "sidestep/core/sidestep.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 #include "sidestep/hal/clock.hpp"
@@ -243,10 +244,10 @@ int main(int argc, char** argv) {
   app.add_option("--cyclictest", cyclictest, "cyclictest binary (rt-tests)");
   app.add_flag("--no-load", no_load, "do not run the load thread");
   app.add_flag("--no-cyclictest", no_cyclictest, "do not run cyclictest");
-  app.add_flag(
-      "--check", check,
-      "exit 1 unless: zero allocations (counter verified), exact bookkeeping, no step error, compute p99 < period/10");
-  CLI11_PARSE(app, argc, argv);
+  app.add_flag("--check", check,
+               "exit 5 (failed) unless: zero allocations (counter verified), exact bookkeeping, no step error, compute "
+               "p99 < period/10");
+  if (const auto rc = sidestep::cli::parse(app, argc, argv)) return *rc;
 
   const std::int64_t period_ns = std::int64_t(period_us) * 1000;
   const auto cycles = static_cast<std::int64_t>(seconds * 1e6 / period_us);
@@ -354,7 +355,7 @@ int main(int argc, char** argv) {
   }
   if (check) {
     std::printf("check: %s\n", passed ? "PASS" : "FAIL");
-    return passed ? 0 : 1;
+    return sidestep::cli::code(passed ? sidestep::cli::Exit::ok : sidestep::cli::Exit::failed);
   }
-  return 0;
+  return sidestep::cli::code(sidestep::cli::Exit::ok);
 }

@@ -58,6 +58,7 @@
 #include <string>
 #include <vector>
 
+#include "sidestep/boards/cli.hpp"
 #include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/drivers/technaid_can/session.hpp"
 #include "sidestep/drivers/xsens_mti_can/mti_can.hpp"
@@ -71,9 +72,6 @@ namespace mtican = sidestep::drivers::xsens_mti_can;
 namespace liberty = sidestep::drivers::polhemus_liberty;
 
 namespace {
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
 
 constexpr std::int64_t kSecond = 1'000'000'000;
 
@@ -129,19 +127,19 @@ int run_technaid(const TechnaidOptions& o) {
   technaid::SessionConfig cfg;
   if (o.nids.size() > technaid::kMaxImus) {
     std::fprintf(stderr, "sidestep-imu: at most %zu network ids\n", technaid::kMaxImus);
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
   for (const int nid : o.nids) {
     if (nid < 0 || nid > technaid::kMaxNid) {
       std::fprintf(stderr, "sidestep-imu: network id %d is out of range (0..%d)\n", nid, technaid::kMaxNid);
-      return 1;
+      return cli::code(cli::Exit::usage);
     }
     cfg.imus[cfg.imu_count++] = technaid::ImuConfig{static_cast<std::uint8_t>(nid), technaid::Code(o.mode)};
   }
   cfg.calibration_ns = static_cast<std::int64_t>(o.calibration_s * kSecond);
   if (const technaid::ConfigError e = technaid::validate(cfg); e != technaid::ConfigError::none) {
     std::fprintf(stderr, "sidestep-imu: invalid IMU set: %s\n", technaid::to_string(e));
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
   hal::MonotonicClock clock;
   hal::SocketCanBus bus(clock);
@@ -149,13 +147,13 @@ int run_technaid(const TechnaidOptions& o) {
     std::fprintf(stderr, "sidestep-imu: cannot open can:%s: %s (errno %d%s)\n", o.iface.c_str(),
                  hal::to_string(r.status), r.sys_errno,
                  r.sys_errno == EAFNOSUPPORT ? ": this kernel has no SocketCAN" : "");
-    return 2;
+    return cli::code(cli::Exit::cannot_connect);
   }
   auto session = std::make_unique<technaid::Session>(cfg, bus, clock);
   int printed = 0;
   std::int64_t streaming_at = -1;
   int code = 0;
-  while (!g_stop && (o.count == 0 || printed < o.count)) {
+  while (!cli::stop_requested() && (o.count == 0 || printed < o.count)) {
     const technaid::Event e = session->poll(50'000'000);
     if (e == technaid::Event::missing) {
       for (std::size_t i = 0; i < session->imu_count(); ++i) {
@@ -188,7 +186,7 @@ int run_technaid(const TechnaidOptions& o) {
         clock.now_ns() - streaming_at > static_cast<std::int64_t>(o.timeout_s * kSecond)) {
       std::fprintf(stderr, "sidestep-imu: no sample on can:%s within %.1f s of polling (state %s)\n", o.iface.c_str(),
                    o.timeout_s, technaid::to_string(session->state()));
-      code = 4;
+      code = cli::code(cli::Exit::lost);
       break;
     }
   }
@@ -224,7 +222,7 @@ int run_mti_can(const std::string& iface, int rate_hz, int count, bool json, dou
   if (const hal::IoResult r = bus.open(iface.c_str()); !r.ok()) {
     std::fprintf(stderr, "sidestep-imu: cannot open can:%s: %s (errno %d%s)\n", iface.c_str(), hal::to_string(r.status),
                  r.sys_errno, r.sys_errno == EAFNOSUPPORT ? ": this kernel has no SocketCAN" : "");
-    return 2;
+    return cli::code(cli::Exit::cannot_connect);
   }
   mtican::SessionConfig cfg;
   cfg.period_us = static_cast<std::uint32_t>(1'000'000 / rate_hz);
@@ -232,7 +230,7 @@ int run_mti_can(const std::string& iface, int rate_hz, int count, bool json, dou
   mtican::Session session(cfg, bus, clock);
   const std::int64_t start = clock.now_ns();
   int printed = 0, code = 0;
-  while (!g_stop && (count == 0 || printed < count)) {
+  while (!cli::stop_requested() && (count == 0 || printed < count)) {
     const mtican::Event e = session.poll(50'000'000);
     if (e == mtican::Event::stale) std::fprintf(stderr, "sidestep-imu: warning: samples stopped\n");
     if (e == mtican::Event::sample) {
@@ -250,7 +248,7 @@ int run_mti_can(const std::string& iface, int rate_hz, int count, bool json, dou
     if (printed == 0 && clock.now_ns() - start > static_cast<std::int64_t>(timeout_s * kSecond)) {
       std::fprintf(stderr, "sidestep-imu: no sample on can:%s within %.1f s (%llu frames)\n", iface.c_str(), timeout_s,
                    static_cast<unsigned long long>(session.stats().frames));
-      code = 4;
+      code = cli::code(cli::Exit::lost);
       break;
     }
   }
@@ -296,13 +294,13 @@ int run_liberty(const LibertyOptions& o) {
   for (const int s : o.stations) {
     if (s < 1 || s > liberty::kMaxStations) {
       std::fprintf(stderr, "sidestep-imu: station %d is out of range (1..%d)\n", s, liberty::kMaxStations);
-      return 1;
+      return cli::code(cli::Exit::usage);
     }
     cfg.stations = static_cast<std::uint16_t>(cfg.stations | (1U << (s - 1)));
   }
   if (o.rate_hz != 0 && o.rate_hz != 120 && o.rate_hz != 240) {
     std::fprintf(stderr, "sidestep-imu: the Liberty runs at 120 or 240 Hz, not %d\n", o.rate_hz);
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
   cfg.rate_hz = o.rate_hz;
   cfg.mode = o.polled ? liberty::Mode::polled : liberty::Mode::continuous;
@@ -312,24 +310,24 @@ int run_liberty(const LibertyOptions& o) {
   if (const hal::IoResult r = link.open(o.port.c_str(), o.baud); !r.ok()) {
     std::fprintf(stderr, "sidestep-imu: cannot open %s: %s (errno %d)\n", o.port.c_str(), hal::to_string(r.status),
                  r.sys_errno);
-    return 2;
+    return cli::code(cli::Exit::cannot_connect);
   }
   auto session = std::make_unique<liberty::Session>(cfg, link, clock);
   const std::int64_t start = clock.now_ns();
   std::int64_t configured_at = -1;
   int printed = 0, code = 0;
-  while (!g_stop && (o.count == 0 || printed < o.count)) {
+  while (!cli::stop_requested() && (o.count == 0 || printed < o.count)) {
     const liberty::Event e = session->poll(50'000'000);
     if (e == liberty::Event::rejected) {
       std::fprintf(stderr, "sidestep-imu: the tracker refused the command '%c' with error 0x%02X\n",
                    session->last_error_command(), session->last_device_error());
-      code = 3;
+      code = cli::code(cli::Exit::refused);
       break;
     }
     if (e == liberty::Event::connect_failed) {
       std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", o.port.c_str(),
                    hal::to_string(session->last_io().status));
-      code = 2;
+      code = cli::code(cli::Exit::cannot_connect);
       break;
     }
     if (e == liberty::Event::configured) configured_at = clock.now_ns();
@@ -360,7 +358,7 @@ int run_liberty(const LibertyOptions& o) {
           o.port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, liberty::to_string(session->state()),
           static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
           f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this a Liberty?" : "");
-      code = 4;
+      code = cli::code(cli::Exit::lost);
       break;
     }
   }
@@ -413,38 +411,35 @@ int main(int argc, char** argv) {
   bool polled = false;
   app.add_option("--station", stations, "liberty: the stations (sensors, 1-based) to read")->delimiter(',');
   app.add_flag("--polled", polled, "liberty: poll (P) at 100 Hz instead of continuous output");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = cli::parse(app, argc, argv)) return *rc;
   if (device == "liberty") {
     if (port.rfind("can:", 0) == 0) {
       std::fprintf(stderr, "sidestep-imu: liberty runs over a serial port, not %s\n", port.c_str());
-      return 1;
+      return cli::code(cli::Exit::usage);
     }
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    cli::install_stop_signals();
     const int liberty_rate = rate_option->count() > 0 ? rate : 0;
     return run_liberty(LibertyOptions{port, stations, polled, liberty_rate, count, json, baud, timeout_s});
   }
   if (device == "technaid") {
     if (port.rfind("can:", 0) != 0 || port.size() <= 4) {
       std::fprintf(stderr, "sidestep-imu: technaid runs on a CAN interface: can:IFACE, not %s\n", port.c_str());
-      return 1;
+      return cli::code(cli::Exit::usage);
     }
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    cli::install_stop_signals();
     return run_technaid(TechnaidOptions{port.substr(4), nids, mode[0], calibration_s, count, json, timeout_s});
   }
   if (device == "mti-can") {
     if (port.rfind("can:", 0) != 0 || port.size() <= 4) {
       std::fprintf(stderr, "sidestep-imu: mti-can runs on a CAN interface: can:IFACE, not %s\n", port.c_str());
-      return 1;
+      return cli::code(cli::Exit::usage);
     }
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    cli::install_stop_signals();
     return run_mti_can(port.substr(4), rate, count, json, timeout_s);
   }
   if (port.rfind("can:", 0) == 0) {
     std::fprintf(stderr, "sidestep-imu: xbus runs over a serial port, not %s\n", port.c_str());
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
 
   SessionConfig cfg;
@@ -453,14 +448,13 @@ int main(int argc, char** argv) {
   cfg.reconnect_after_ns = static_cast<std::int64_t>(timeout_s * kSecond);
   cfg.stale_after_ns = std::max<std::int64_t>(5 * kSecond / rate, 20'000'000);
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  cli::install_stop_signals();
   hal::MonotonicClock clock;
   hal::SerialStream link(clock);
   if (const hal::IoResult r = link.open(port.c_str(), baud); !r.ok()) {
     std::fprintf(stderr, "sidestep-imu: cannot open %s: %s (errno %d)\n", port.c_str(), hal::to_string(r.status),
                  r.sys_errno);
-    return 2;
+    return cli::code(cli::Exit::cannot_connect);
   }
   auto session = std::make_unique<Session>(cfg, link, clock);
 
@@ -468,17 +462,17 @@ int main(int argc, char** argv) {
   const std::int64_t start = clock.now_ns();
   std::int64_t configured_at = -1;
   int code = 0;
-  while (!g_stop && (count == 0 || printed < count)) {
+  while (!cli::stop_requested() && (count == 0 || printed < count)) {
     const Event e = session->poll(50'000'000);
     if (e == Event::rejected) {
       std::fprintf(stderr, "sidestep-imu: the device answered with error 0x%02X\n", session->last_device_error());
-      code = 3;
+      code = cli::code(cli::Exit::refused);
       break;
     }
     if (e == Event::connect_failed) {
       std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", port.c_str(),
                    hal::to_string(session->last_io().status));
-      code = 2;
+      code = cli::code(cli::Exit::cannot_connect);
       break;
     }
     if (e == Event::configured) configured_at = clock.now_ns();
@@ -502,7 +496,7 @@ int main(int argc, char** argv) {
                    port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, to_string(session->state()),
                    static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
                    f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this an Xsens MTi?" : "");
-      code = 4;
+      code = cli::code(cli::Exit::lost);
       break;
     }
   }

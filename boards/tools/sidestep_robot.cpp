@@ -36,6 +36,7 @@
 #include <thread>
 #include <vector>
 
+#include "sidestep/boards/cli.hpp"
 #include "kuka_fri/emulator/emulator.hpp"
 #include "kuka_kst/emulator/emulator.hpp"
 #include "sidestep/boards/robot_limits.hpp"
@@ -52,9 +53,6 @@
 using namespace sidestep;
 
 namespace {
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
 
 constexpr std::int64_t kMs = 1'000'000;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
@@ -259,7 +257,7 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
     sc.limits = lim;
     sc.q0_rad = {0.0, 0.35, 0.0, -1.22, 0.0, 1.57, 0.0};
     emulator = std::make_unique<drivers::kuka_kst::Server>(sc, hal::monotonic_clock());
-    if (!emulator->listen()) return 2;
+    if (!emulator->listen()) return cli::code(cli::Exit::cannot_connect);
     host = "127.0.0.1";
     port = emulator->port();
     emulator_thread = std::thread([&] {
@@ -281,12 +279,12 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
   if (!s.start()) {
     std::fprintf(stderr, "sidestep-robot: cannot connect to %s:%u: %s\n", host.c_str(), port,
                  to_string(s.stop_reason()));
-    return finish(2);
+    return finish(cli::code(cli::Exit::cannot_connect));
   }
-  while (s.session_state() == drivers::kuka_kst::State::configuring && !g_stop) (void)s.poll(50 * kMs);
+  while (s.session_state() == drivers::kuka_kst::State::configuring && !cli::stop_requested()) (void)s.poll(50 * kMs);
   if (s.session_state() != drivers::kuka_kst::State::servoing) {
     std::fprintf(stderr, "sidestep-robot: start-up refused: %s\n", to_string(s.stop_reason()));
-    return finish(3);
+    return finish(cli::code(cli::Exit::refused));
   }
   hal::RobotState<7> st;
   (void)s.read_state(st);
@@ -295,7 +293,7 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
     std::fprintf(stderr, "sidestep-robot: %s\n", e.c_str());
     s.stop();
     for (int i = 0; i < 100 && s.session_state() == drivers::kuka_kst::State::stopping; ++i) (void)s.poll(10 * kMs);
-    return finish(1);
+    return finish(cli::code(cli::Exit::usage));
   }
   Timing rt;
   rt.samples_ms.reserve(static_cast<std::size_t>(o.count) + 1000);
@@ -309,13 +307,14 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
   std::uint64_t measurements = s.session_stats().measurements;
   // The host clocks KST: the seam's wait_cycle sleeps to the next period and
   // takes the replies meanwhile. With a jog, the run lasts until it is done.
-  for (int k = 0; (k < o.count || (jog && !jog->done())) && !g_stop; ++k) {
+  for (int k = 0; (k < o.count || (jog && !jog->done())) && !cli::stop_requested(); ++k) {
     hal::alloc_count_start();
     const hal::CycleStatus cs = s.wait_cycle(2 * cfg.period_ns);
     const double t = static_cast<double>(hal::monotonic_clock().now_ns() - t0) * 1e-9;
     if (cs == hal::CycleStatus::stopped) {
       allocs += hal::alloc_count_stop();
-      rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? 3 : 4;
+      rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? cli::code(cli::Exit::refused)
+                                                                 : cli::code(cli::Exit::lost);
       break;
     }
     if (s.session_stats().measurements != measurements) {
@@ -330,7 +329,8 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
     (void)s.send(c);
     allocs += hal::alloc_count_stop();
     if (s.stop_reason() != drivers::kuka_kst::StopReason::none) {
-      rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? 3 : 4;
+      rc = s.stop_reason() == drivers::kuka_kst::StopReason::nak ? cli::code(cli::Exit::refused)
+                                                                 : cli::code(cli::Exit::lost);
       break;
     }
     printer.push({t, to_string(s.session_state()), st.q_rad, -1, 0});
@@ -362,14 +362,14 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
   }
   if (!udp.open(uc).ok()) {
     std::fprintf(stderr, "sidestep-robot: cannot bind UDP %s:%u\n", uc.local_address, uc.local_port);
-    return 2;
+    return cli::code(cli::Exit::cannot_connect);
   }
   if (o.emulate) {
     robot_udp = std::make_unique<hal::UdpLink>();
     hal::UdpConfig rc;
     rc.local_address = rc.peer_address = "127.0.0.1";
     rc.peer_port = udp.local_port();
-    if (!robot_udp->open(rc).ok()) return 2;
+    if (!robot_udp->open(rc).ok()) return cli::code(cli::Exit::cannot_connect);
     drivers::kuka_fri::ControllerConfig cc;
     cc.framing = framing;
     cc.send_period_ms = static_cast<std::uint32_t>(std::lround(1000.0 / o.rate_hz));
@@ -389,7 +389,7 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
   drivers::kuka_fri::Client c(kc, udp, hal::monotonic_clock());
   if (!c.start()) {
     std::fprintf(stderr, "sidestep-robot: %s\n", c.last_error());
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
   // The emulated controller starts sending once the client is there to answer.
   if (emulator) {
@@ -401,13 +401,14 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
   // Wait for COMMANDING_ACTIVE (the robot application starts the overlay).
   const std::int64_t give_up = hal::monotonic_clock().now_ns() + 10'000 * kMs;
   bool any = false;
-  while (!g_stop && c.state() != hal::RobotLinkState::commanding && hal::monotonic_clock().now_ns() < give_up) {
+  while (!cli::stop_requested() && c.state() != hal::RobotLinkState::commanding &&
+         hal::monotonic_clock().now_ns() < give_up) {
     any = c.poll(100 * kMs) == drivers::kuka_fri::Event::monitoring || any;
   }
   if (c.state() != hal::RobotLinkState::commanding) {
     std::fprintf(stderr, "sidestep-robot: %s\n",
                  any ? "no COMMANDING_ACTIVE within 10 s" : "no monitoring message within 10 s");
-    return finish(any ? 3 : 2);
+    return finish(any ? cli::code(cli::Exit::refused) : cli::code(cli::Exit::cannot_connect));
   }
   c.answer_now();  // the first COMMANDING_ACTIVE message: hold where the robot is
   hal::RobotState<7> st;
@@ -415,7 +416,7 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
   const std::array<double, 7> home = st.q_rad;
   if (const std::string e = check_jog(o, lim, home); !e.empty()) {
     std::fprintf(stderr, "sidestep-robot: %s\n", e.c_str());
-    return finish(1);
+    return finish(cli::code(cli::Exit::usage));
   }
   // The emulator's counters before streaming (read across threads: an
   // estimate until the thread is joined; the final figures are read after).
@@ -432,7 +433,7 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
     jog = std::make_unique<Jog>(model, static_cast<int>(o.jog[0]), o.jog[1] * kDeg, o.speed_deg_s * kDeg, home);
   int printed = 0;
   // The robot clocks FRI: each cycle is its monitoring message.
-  while ((printed < o.count || (jog && !jog->done())) && !g_stop) {
+  while ((printed < o.count || (jog && !jog->done())) && !cli::stop_requested()) {
     hal::alloc_count_start();
     const hal::CycleStatus cs = c.wait_cycle(50 * kMs);
     if (cs == hal::CycleStatus::cycle && c.answer_pending()) {
@@ -452,7 +453,7 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
       allocs += hal::alloc_count_stop();
     }
     if (c.stop_reason() != drivers::kuka_fri::StopReason::none) {
-      rc = 4;
+      rc = cli::code(cli::Exit::lost);
       break;
     }
   }
@@ -510,28 +511,25 @@ int main(int argc, char** argv) {
                  "FRI --emulate: answers over which the emulator rates the quality (GOOD: at most 10 % missed)")
       ->capture_default_str()
       ->check(CLI::Range(1, drivers::kuka_fri::kMaxQualityWindow));
-  CLI11_PARSE(app, argc, argv);
-  const auto colon = target.rfind(':');
-  o.host = target.substr(0, colon);
-  if (colon != std::string::npos) {
-    const long p = std::strtol(target.c_str() + colon + 1, nullptr, 10);
-    if (p <= 0 || p > 65535) {
-      std::fprintf(stderr, "sidestep-robot: bad port in %s\n", target.c_str());
-      return 1;
-    }
-    o.port = static_cast<std::uint16_t>(p);
+  if (const auto rc = cli::parse(app, argc, argv)) return *rc;
+  std::string bad;
+  const auto hp = cli::parse_host_port(target, 0, bad);  // 0: the link's default port
+  if (!hp) {
+    std::fprintf(stderr, "sidestep-robot: %s\n", bad.c_str());
+    return cli::code(cli::Exit::usage);
   }
+  o.host = hp->host;
+  o.port = hp->port;
   if (!o.jog.empty() && (std::fabs(o.jog[1]) > 10 || o.jog[0] < 1 || o.jog[0] > 7)) {
     std::fprintf(stderr, "sidestep-robot: --jog JOINT DEG: joint 1-7, at most 10 degrees\n");
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
   if (o.link == "kst" && o.rate_hz > 100) {
     std::fprintf(stderr, "sidestep-robot: KST streams at 1 to 100 Hz\n");
-    return 1;
+    return cli::code(cli::Exit::usage);
   }
   if (!try_realtime()) std::fprintf(stderr, "sidestep-robot: no SCHED_FIFO (not permitted): timing is best effort\n");
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  cli::install_stop_signals();
   const auto model = make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::none);
   const auto lim = boards::joint_limits_of(model);
   return o.link == "kst" ? run_kst(o, model, lim) : run_fri(o, model, lim);

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "sidestep/boards/cli.hpp"
 #include "sidestep/core/legs.hpp"
 #include "sidestep/drivers/hex.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
@@ -27,9 +28,6 @@ using namespace sidestep;
 using namespace sidestep::drivers::sick_tim;
 
 namespace {
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
 
 constexpr std::int64_t kSecond = 1'000'000'000;
 
@@ -110,21 +108,16 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "one JSON object per scan");
   app.add_option("--timeout", timeout_s, "seconds to wait for each reply and for scans")->check(CLI::PositiveNumber);
   app.add_option("--password", password, "SetAccessMode level-3 password hash (hex)");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = cli::parse(app, argc, argv)) return *rc;
 
-  std::string host = target;
-  std::uint16_t port = 2112;
-  if (const auto colon = target.rfind(':'); colon != std::string::npos) {
-    host = target.substr(0, colon);
-    try {
-      const int p = std::stoi(target.substr(colon + 1));
-      if (p <= 0 || p > 65535) throw std::out_of_range("port");
-      port = static_cast<std::uint16_t>(p);
-    } catch (const std::exception&) {
-      std::fprintf(stderr, "sidestep-scan: bad port in '%s'\n", target.c_str());
-      return 1;
-    }
+  std::string bad;
+  const auto hp = cli::parse_host_port(target, 2112, bad);
+  if (!hp) {
+    std::fprintf(stderr, "sidestep-scan: %s\n", bad.c_str());
+    return cli::code(cli::Exit::usage);
   }
+  const std::string& host = hp->host;
+  const std::uint16_t port = hp->port;
   SessionConfig cfg;
   cfg.cola = cola == "a" ? Cola::a : Cola::b;
   {
@@ -133,7 +126,7 @@ int main(int argc, char** argv) {
     std::uint32_t pw = 0;
     if (!sidestep::drivers::parse_hex(password, pw)) {
       std::fprintf(stderr, "sidestep-scan: --password '%s': expected 1 to 8 hex digits\n", password.c_str());
-      return 1;
+      return cli::code(cli::Exit::usage);
     }
     cfg.password = pw;
   }
@@ -141,8 +134,7 @@ int main(int argc, char** argv) {
   cfg.reply_timeout_ns = static_cast<std::int64_t>(timeout_s * kSecond);
   cfg.reconnect_after_ns = static_cast<std::int64_t>(2 * timeout_s * kSecond);
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  cli::install_stop_signals();
   hal::MonotonicClock clock;
   hal::TcpClient link(clock);
   link.set_target(host.c_str(), port);
@@ -155,16 +147,16 @@ int main(int argc, char** argv) {
   int printed = 0;
   const std::int64_t start = clock.now_ns();
   std::int64_t configured_at = -1;
-  while (!g_stop && (count == 0 || printed < count)) {
+  while (!cli::stop_requested() && (count == 0 || printed < count)) {
     const Event e = session->poll(100'000'000);
     switch (e) {
       case Event::connect_failed:
         std::fprintf(stderr, "sidestep-scan: cannot connect to %s:%u: %s\n", host.c_str(), port,
                      hal::to_string(session->last_io().status));
-        return 2;
+        return cli::code(cli::Exit::cannot_connect);
       case Event::rejected:
         std::fprintf(stderr, "sidestep-scan: the scanner rejected a request: %s\n", session->last_error());
-        return 3;
+        return cli::code(cli::Exit::refused);
       case Event::reply_timeout:
         std::fprintf(stderr, "sidestep-scan: warning: %s within %.1f s; continuing\n", session->last_error(),
                      timeout_s);
@@ -208,7 +200,7 @@ int main(int argc, char** argv) {
                    static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
                    static_cast<unsigned long long>(session->stats().parse_errors),
                    f.garbage_bytes > 0 && f.frames == 0 ? "; is this a SICK scanner speaking this CoLa?" : "");
-      return 4;
+      return cli::code(cli::Exit::lost);
     }
   }
   session->stop();

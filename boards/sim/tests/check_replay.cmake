@@ -29,6 +29,6 @@ foreach(strategy avoid stop)
 endforeach()
 # A run the campaign does not have is refused.
 execute_process(COMMAND ${SIM} ${base} --replay 6 --out ${OUT}/bad RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 2 OR NOT err MATCHES "not a run of a 6-run campaign")
+if(NOT rc EQUAL 1 OR NOT err MATCHES "not a run of a 6-run campaign")
   message(FATAL_ERROR "--replay 6 of 6 runs: exit ${rc}: ${err}")
 endif()

@@ -54,8 +54,9 @@ elseif(EXPECT STREQUAL "safe")
     endforeach()
   endif()
 else()
-  if(passed OR nfailed EQUAL 0 OR rc EQUAL 0)
-    message(FATAL_ERROR "expected the criteria to fail: ${json}")
+  # Exit 5: the run ended and missed its criteria (boards/common's cli.hpp).
+  if(passed OR nfailed EQUAL 0 OR NOT rc EQUAL 5)
+    message(FATAL_ERROR "expected the criteria to fail with exit 5 (got ${rc}): ${json}")
   endif()
 endif()
 # The person policy was exercised: cycles on a remembered person, and a stop.
