@@ -28,7 +28,7 @@ constexpr std::int64_t kMs = 1'000'000;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   fuzz::Input in(data, size);
   hal::ManualClock clock;
-  hal::CanLoopback bus(false, clock);
+  hal::CanLoopback bus(clock, false);
   hal::CanBus& host = *bus.attach();
   hal::CanBus& peer = *bus.attach();
   SdoClient sdo(host, clock, 100 * kMs);

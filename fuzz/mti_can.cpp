@@ -29,7 +29,7 @@ constexpr std::uint32_t kIds[] = {0x005, 0x006, 0x011, 0x021, 0x022, 0x032, 0x03
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   fuzz::Input in(data, size);
   hal::ManualClock clock;
-  hal::CanLoopback bus(false, clock);
+  hal::CanLoopback bus(clock, false);
   hal::CanBus& host = *bus.attach();
   hal::CanBus& peer = *bus.attach();
   SessionConfig cfg;

@@ -75,7 +75,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   cfg.calibration_ns = std::int64_t(in.byte()) * 1'000'000;
   hal::ManualClock clock;
-  hal::CanLoopback bus(false, clock);
+  hal::CanLoopback bus(clock, false);
   hal::CanBus& host = *bus.attach();
   hal::CanBus& peer = *bus.attach();
   Session session(cfg, host, clock);

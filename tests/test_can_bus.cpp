@@ -22,6 +22,8 @@
 using namespace sidestep::hal;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 
 constexpr std::int64_t kMs = 1'000'000;
 
@@ -114,7 +116,7 @@ TEST(CanBusState, FromErrorFrames) {
 TEST(CanLoopback, DeliversToOthersNotTheWriter) {
   ManualClock clock;
   clock.set_ns(5 * kMs);
-  CanLoopback bus(true, clock);
+  CanLoopback bus(clock, true);
   CanLoopback::Node* a = bus.attach();
   CanLoopback::Node* b = bus.attach();
   CanLoopback::Node* c = bus.attach();
@@ -137,7 +139,7 @@ TEST(CanLoopback, DeliversToOthersNotTheWriter) {
 
 TEST(CanLoopback, FiltersFullRingFdAndBadFrames) {
   ManualClock clock;
-  CanLoopback classic(false, clock);
+  CanLoopback classic(clock, false);
   CanLoopback::Node* tx = classic.attach();
   CanLoopback::Node* rx = classic.attach();
   const CanFilter only_584[] = {{0x584, 0x7FF, false, false}};
@@ -175,7 +177,7 @@ TEST(CanLoopback, FiltersFullRingFdAndBadFrames) {
   }
   EXPECT_EQ(rx->read(got, 0).status, IoStatus::timeout);
 
-  CanLoopback with_fd(true, clock);
+  CanLoopback with_fd(clock, true);
   CanLoopback::Node* ftx = with_fd.attach();
   CanLoopback::Node* frx = with_fd.attach();
   fd.data[11] = 0xAB;
@@ -188,7 +190,7 @@ TEST(CanLoopback, FiltersFullRingFdAndBadFrames) {
 
 TEST(CanLoopback, ErrorFramesDriveTheBusState) {
   ManualClock clock;
-  CanLoopback bus(true, clock);
+  CanLoopback bus(clock, true);
   CanLoopback::Node* n = bus.attach();
   bus.inject_error(error_frame(can_err::controller, can_err::controller_tx_passive));
   bus.inject_error(error_frame(can_err::bus_off));
@@ -207,7 +209,7 @@ TEST(CanLoopback, ErrorFramesDriveTheBusState) {
 }
 
 TEST(CanLoopback, RealClockTimeoutAndWakeUpFromAnotherThread) {
-  CanLoopback bus;
+  CanLoopback bus{kRealClock};
   CanLoopback::Node* rx = bus.attach();
   CanLoopback::Node* tx = bus.attach();
   CanFrame got;

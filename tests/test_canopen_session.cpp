@@ -23,7 +23,7 @@ constexpr std::int64_t kMs = 1'000'000;
 
 struct Rig {
   hal::ManualClock clock;
-  hal::CanLoopback bus{false, clock};
+  hal::CanLoopback bus{clock, false};
   hal::CanLoopback::Node* host = bus.attach();
   hal::CanLoopback::Node* dev = bus.attach();
   NodeEmulator emu;

@@ -20,6 +20,8 @@ using namespace sidestep;
 using namespace sidestep::drivers::kuka_fri;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 constexpr std::int64_t kMs = 1'000'000;
 
 using test::iiwa_limits;
@@ -27,7 +29,7 @@ using test::iiwa_limits;
 struct Rig {
   hal::ManualClock clock;  // the client's and the controller's time
   hal::UdpLink client_udp{clock};
-  hal::UdpLink robot_udp;  // real clock: the controller waits for answers
+  hal::UdpLink robot_udp{kRealClock};  // real clock: the controller waits for answers
   ControllerConfig ccfg;
   ClientConfig kcfg;
   std::unique_ptr<Controller> ctl;

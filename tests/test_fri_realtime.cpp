@@ -17,6 +17,8 @@ using namespace sidestep;
 using namespace sidestep::drivers::kuka_fri;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 constexpr std::int64_t kMs = 1'000'000;
 
 using test::iiwa_limits;
@@ -27,7 +29,7 @@ TEST(FriRealtime, OneKilohertzOnTheRealClock) {
   // the client wakes on each datagram and answers. Both threads ask for
   // SCHED_FIFO (best effort: a cell's loop runs so); ctest runs this test
   // alone (RUN_SERIAL), since three late answers drop a 1 kHz session.
-  hal::UdpLink client_udp, robot_udp;
+  hal::UdpLink client_udp{kRealClock}, robot_udp{kRealClock};
   hal::UdpConfig c;
   c.local_address = c.peer_address = "127.0.0.1";
   ASSERT_TRUE(client_udp.open(c).ok());

@@ -23,6 +23,8 @@
 using namespace sidestep::hal;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 constexpr std::int64_t kMs = 1'000'000;
 
 std::span<const std::uint8_t> bytes_of(const char* s) {
@@ -31,9 +33,9 @@ std::span<const std::uint8_t> bytes_of(const char* s) {
 
 /// A listener, a client connected to it and the accepted server side.
 struct Loopback {
-  TcpListener listener;
-  TcpClient client;
-  FdStream server;
+  TcpListener listener{kRealClock};
+  TcpClient client{kRealClock};
+  FdStream server{kRealClock};
   bool up() {
     return listener.listen("127.0.0.1", 0).ok() && listener.port() != 0 &&
            client.connect("127.0.0.1", listener.port(), 1000 * kMs).ok() && listener.accept(server, 1000 * kMs).ok();
@@ -95,22 +97,22 @@ TEST(HalTcp, RefusedAndUnresolvable) {
   // A port nobody listens on: bind, read the port, close.
   std::uint16_t port;
   {
-    TcpListener l;
+    TcpListener l{kRealClock};
     ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
     port = l.port();
   }
-  TcpClient c;
+  TcpClient c{kRealClock};
   EXPECT_EQ(c.connect("127.0.0.1", port, 500 * kMs).status, IoStatus::refused);
   EXPECT_FALSE(c.is_open());
   EXPECT_EQ(c.connect("no-such-host.invalid", 2112, 500 * kMs).status, IoStatus::unreachable);
-  TcpListener bad;
+  TcpListener bad{kRealClock};
   EXPECT_FALSE(bad.listen("not-an-address", 0).ok());
 }
 
 TEST(HalTcp, AcceptTimesOut) {
-  TcpListener l;
+  TcpListener l{kRealClock};
   ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
-  FdStream s;
+  FdStream s{kRealClock};
   EXPECT_EQ(l.accept(s, 20 * kMs).status, IoStatus::timeout);
   EXPECT_FALSE(s.is_open());
 }
@@ -120,7 +122,7 @@ TEST(HalSerial, PtyPairGetsTermiosAndCarriesBytes) {
   char name[128];
   ASSERT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0);
   ::close(slave);  // the stream opens it by path, as it would /dev/ttyUSB0
-  SerialStream s;
+  SerialStream s{kRealClock};
   ASSERT_TRUE(s.open(name, 115200).ok());
   EXPECT_TRUE(s.is_tty());
   termios t{};
@@ -128,7 +130,7 @@ TEST(HalSerial, PtyPairGetsTermiosAndCarriesBytes) {
   EXPECT_EQ(cfgetospeed(&t), speed_t(B115200));
   EXPECT_EQ(t.c_lflag & ICANON, 0u);  // raw: no line discipline
   EXPECT_EQ(t.c_lflag & ECHO, 0u);
-  FdStream m(master);
+  FdStream m(master, kRealClock);
   // Binary bytes, including what a cooked tty would eat (CR, ^C, ^D, XON).
   const std::uint8_t frame[] = {0xFA, 0xFF, 0x30, 0x00, 0xD1, 0x0D, 0x03, 0x04, 0x11, 0x00};
   ASSERT_TRUE(m.write_all(frame, 100 * kMs).ok());
@@ -150,22 +152,22 @@ TEST(HalSerial, NonTtyGetsNoTermios) {
   const std::string path = ::testing::TempDir() + "sidestep-fifo-" + std::to_string(::getpid());
   ::unlink(path.c_str());
   ASSERT_EQ(::mkfifo(path.c_str(), 0600), 0);
-  SerialStream s;
+  SerialStream s{kRealClock};
   ASSERT_TRUE(s.open(path.c_str(), 115200).ok());
   EXPECT_FALSE(s.is_tty());
   const int w = ::open(path.c_str(), O_WRONLY | O_NONBLOCK);
   ASSERT_GE(w, 0);
-  FdStream writer(w);
+  FdStream writer(w, kRealClock);
   ASSERT_TRUE(writer.write_all(bytes_of("abc"), 100 * kMs).ok());
   EXPECT_EQ(read_exactly(s, 3, 1000 * kMs), "abc");
   ::unlink(path.c_str());
-  SerialStream missing;
+  SerialStream missing{kRealClock};
   EXPECT_FALSE(missing.open("/dev/does-not-exist-sidestep", 115200).ok());
   // An unsupported baud rate on a real tty is an error value.
   int master = -1, slave = -1;
   char name[128];
   ASSERT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0);
-  SerialStream odd;
+  SerialStream odd{kRealClock};
   EXPECT_EQ(odd.open(name, 12345).status, IoStatus::error);
   ::close(master);
   ::close(slave);
@@ -174,7 +176,7 @@ TEST(HalSerial, NonTtyGetsNoTermios) {
 TEST(HalStream, SocketpairAsAdoptedStream) {
   int sv[2];
   ASSERT_EQ(::socketpair(AF_UNIX, SOCK_STREAM, 0, sv), 0);
-  FdStream a(sv[0]), b(sv[1]);
+  FdStream a(sv[0], kRealClock), b(sv[1], kRealClock);
   ASSERT_TRUE(a.write_all(bytes_of("rfcomm"), 100 * kMs).ok());
   EXPECT_EQ(read_exactly(b, 6, 1000 * kMs), "rfcomm");
 }
@@ -214,7 +216,7 @@ TEST(HalBackoff, DoublesToTheBoundAndResets) {
 TEST(HalTcp, ReconnectWithBoundedBackoffOnTheCallersClock) {
   std::uint16_t port;
   {
-    TcpListener l;
+    TcpListener l{kRealClock};
     ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
     port = l.port();
   }
@@ -238,7 +240,7 @@ TEST(HalTcp, ReconnectWithBoundedBackoffOnTheCallersClock) {
   }
   EXPECT_EQ(gaps, (std::vector<std::int64_t>{100 * kMs, 200 * kMs, 400 * kMs, 400 * kMs}));
   // The device comes up on that port: the next due attempt connects.
-  TcpListener l;
+  TcpListener l{kRealClock};
   ASSERT_TRUE(l.listen("127.0.0.1", port).ok());
   EXPECT_TRUE(r.attempt(c, clock.now_ns(), 1000 * kMs).ok());
   EXPECT_TRUE(c.is_open());
@@ -283,8 +285,8 @@ TEST(HalStreams, DeadlinesReadTheInjectedClock) {
 TEST(HalStreams, CloseGracefullyOnANonSocketJustCloses) {
   int p[2];
   ASSERT_EQ(::pipe(p), 0);
-  FdStream w(p[1]);
-  FdStream rd(p[0]);
+  FdStream w(p[1], kRealClock);
+  FdStream rd(p[0], kRealClock);
   w.close_gracefully(1000 * kMs);
   EXPECT_FALSE(w.is_open());
   std::uint8_t b;

@@ -13,6 +13,8 @@
 using namespace sidestep::hal;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 constexpr std::int64_t kMs = 1'000'000;
 
 std::span<const std::uint8_t> bytes_of(const char* s) {
@@ -31,7 +33,7 @@ void open_on_loopback(UdpLink& a, std::uint16_t peer_port) {
 }  // namespace
 
 TEST(HalUdp, RoundTripAndLearntPeerPort) {
-  UdpLink robot, client;
+  UdpLink robot{kRealClock}, client{kRealClock};
   open_on_loopback(client, 0);                   // FRI client: learns the controller's port
   open_on_loopback(robot, client.local_port());  // controller: sends to the client's port
   EXPECT_EQ(client.peer_port(), 0);
@@ -58,7 +60,7 @@ TEST(HalUdp, RoundTripAndLearntPeerPort) {
 }
 
 TEST(HalUdp, WrongSourceIsDroppedAndCounted) {
-  UdpLink robot, client, stranger;
+  UdpLink robot{kRealClock}, client{kRealClock}, stranger{kRealClock};
   open_on_loopback(client, 0);
   open_on_loopback(robot, client.local_port());
   open_on_loopback(stranger, client.local_port());
@@ -75,10 +77,10 @@ TEST(HalUdp, WrongSourceIsDroppedAndCounted) {
   EXPECT_EQ(client.stats().received, 2u);
 
   // A configured peer port: another port on the same host is a wrong source too.
-  UdpLink fixed;
+  UdpLink fixed{kRealClock};
   open_on_loopback(fixed, robot.local_port());
   ASSERT_TRUE(stranger.send(bytes_of("x")).ok());  // stranger talks to client, not fixed
-  UdpLink stranger2;
+  UdpLink stranger2{kRealClock};
   open_on_loopback(stranger2, fixed.local_port());
   ASSERT_TRUE(stranger2.send(bytes_of("from elsewhere")).ok());
   EXPECT_EQ(fixed.receive(buf, 50 * kMs, t).status, IoStatus::timeout);
@@ -87,7 +89,7 @@ TEST(HalUdp, WrongSourceIsDroppedAndCounted) {
 }
 
 TEST(HalUdp, OversizeDatagramIsCountedAndNeverHandedOut) {
-  UdpLink robot, client;
+  UdpLink robot{kRealClock}, client{kRealClock};
   open_on_loopback(client, 0);
   open_on_loopback(robot, client.local_port());
   std::array<std::uint8_t, 1600> big{};
@@ -110,7 +112,7 @@ TEST(HalUdp, OversizeDatagramIsCountedAndNeverHandedOut) {
 }
 
 TEST(HalUdp, ClosedPeerIsReportedAsRefused) {
-  UdpLink robot, client;
+  UdpLink robot{kRealClock}, client{kRealClock};
   open_on_loopback(client, 0);
   open_on_loopback(robot, client.local_port());
   std::array<std::uint8_t, 64> buf{};
@@ -128,7 +130,7 @@ TEST(HalUdp, ClosedPeerIsReportedAsRefused) {
 }
 
 TEST(HalUdp, TimeoutsOnRealAndManualClocks) {
-  UdpLink client;
+  UdpLink client{kRealClock};
   open_on_loopback(client, 0);
   std::array<std::uint8_t, 64> buf{};
   std::int64_t t = 0;
@@ -142,7 +144,7 @@ TEST(HalUdp, TimeoutsOnRealAndManualClocks) {
   // On a clock nobody moves, a receive never blocks, and the time stamp is that clock's.
   ManualClock manual;
   manual.set_ns(42'000);
-  UdpLink a(manual), b;
+  UdpLink a(manual), b(kRealClock);
   open_on_loopback(a, 0);
   open_on_loopback(b, a.local_port());
   const auto m0 = monotonic_clock().now_ns();
@@ -157,7 +159,7 @@ TEST(HalUdp, TimeoutsOnRealAndManualClocks) {
 }
 
 TEST(HalUdp, BadAddressesAndClosedLink) {
-  UdpLink a;
+  UdpLink a{kRealClock};
   UdpConfig c;
   c.local_address = "localhost";  // names are not resolved: numeric IPv4 only
   EXPECT_EQ(a.open(c).status, IoStatus::unreachable);
@@ -168,7 +170,7 @@ TEST(HalUdp, BadAddressesAndClosedLink) {
   std::int64_t t = 0;
   EXPECT_EQ(a.receive(buf, 0, t).status, IoStatus::not_open);
   EXPECT_EQ(a.send(buf).status, IoStatus::not_open);
-  UdpLink b;
+  UdpLink b{kRealClock};
   open_on_loopback(b, 0);
   c.peer_address = "127.0.0.1";
   c.local_port = b.local_port();  // taken
@@ -176,7 +178,7 @@ TEST(HalUdp, BadAddressesAndClosedLink) {
 }
 
 TEST(HalUdp, NoHeapPerDatagram) {
-  UdpLink robot, client;
+  UdpLink robot{kRealClock}, client{kRealClock};
   open_on_loopback(client, 0);
   open_on_loopback(robot, client.local_port());
   std::array<std::uint8_t, 256> buf{};

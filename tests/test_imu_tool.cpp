@@ -39,7 +39,7 @@ class PtyDevice {
     EXPECT_EQ(openpty(&master_, &slave, name_, nullptr, nullptr), 0);
     // Keep the slave open so the master never reads a hang-up between tool runs.
     slave_ = slave;
-    stream_ = std::make_unique<hal::FdStream>(master_);
+    stream_ = std::make_unique<hal::FdStream>(master_, hal::monotonic_clock());
     emulator_ = std::make_unique<Emu>(cfg, *stream_, hal::monotonic_clock());
     thread_ = std::thread([this, answer] {
       std::array<std::uint8_t, 256> sink{};

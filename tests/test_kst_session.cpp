@@ -21,6 +21,8 @@ using namespace sidestep;
 using namespace sidestep::drivers::kuka_kst;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 constexpr std::int64_t kMs = 1'000'000;
 const std::array<double, 7> kHome = {0.0, 0.35, 0.0, -1.22, 0.0, 1.57, 0.0};
 
@@ -310,8 +312,8 @@ namespace {
 /// A server written by hand: accepts, answers the start-up, then replies
 /// with whatever the test gives for each target line; records every line.
 struct HandServer {
-  hal::TcpListener listener;
-  hal::FdStream conn;
+  hal::TcpListener listener{kRealClock};
+  hal::FdStream conn{kRealClock};
   std::string got;
   bool up() { return listener.listen("127.0.0.1", 0).ok(); }
   void write(const std::string& s) {

@@ -23,6 +23,8 @@ using namespace sidestep::drivers::sick_tim;
 using namespace sidestep::sim;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 
 using sidestep::test::ToolRun;
 ToolRun run_tool(const std::string& args) { return sidestep::test::run_tool(SIDESTEP_SCAN_TOOL, args); }
@@ -118,7 +120,7 @@ TEST(ScanTool, UnansweredRequestWarnsAndStreamingStillWorks) {
 TEST(ScanTool, UnreachableExitsNonZero) {
   std::uint16_t port;
   {
-    sidestep::hal::TcpListener l;
+    sidestep::hal::TcpListener l{kRealClock};
     ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
     port = l.port();
   }
@@ -142,10 +144,10 @@ TEST(ScanTool, RejectedLoginExitsNonZero) {
 
 TEST(ScanTool, SomethingElseOnThePortExitsNonZero) {
   // A server that answers every request with text that is not SOPAS.
-  sidestep::hal::TcpListener l;
+  sidestep::hal::TcpListener l{kRealClock};
   ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
   std::thread server([&] {
-    sidestep::hal::FdStream c;
+    sidestep::hal::FdStream c{kRealClock};
     if (!l.accept(c, 5'000'000'000).ok()) return;
     const char junk[] = "HTTP/1.1 400 Bad Request\r\n\r\n";
     std::uint8_t buf[256];

@@ -21,6 +21,8 @@ using namespace sidestep::drivers::sick_tim;
 namespace hal = sidestep::hal;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 
 constexpr std::int64_t kMs = 1'000'000;
 const std::string kRecording = SIDESTEP_TEST_DATA_DIR "/sick/tim781s-2021-01-25/scanner-to-host.bin";
@@ -34,7 +36,7 @@ const std::vector<Scan>& recorded() {
 /// tests use (short timeouts, so faults show quickly).
 struct Driver {
   hal::MonotonicClock clock;
-  hal::TcpClient link;
+  hal::TcpClient link{kRealClock};
   std::unique_ptr<Session> session;
   Driver(std::uint16_t port, Cola c, bool stream = true) {
     SessionConfig cfg;
@@ -166,7 +168,7 @@ TEST(SickSession, LongStallReconnects) {
   cfg.faults.stall_s = 60;  // longer than the test; the driver must give up on this connection
   Emulator emu(cfg);
   hal::MonotonicClock clock;
-  hal::TcpClient link;
+  hal::TcpClient link{kRealClock};
   SessionConfig sc;
   link.set_target("127.0.0.1", emu.start());
   sc.stale_after_ns = 100 * kMs;
@@ -263,7 +265,7 @@ TEST(SickSession, RejectedLoginIsReportedAndRetried) {
 TEST(SickSession, NobodyListeningBacksOff) {
   std::uint16_t port;
   {
-    hal::TcpListener l;
+    hal::TcpListener l{kRealClock};
     ASSERT_TRUE(l.listen("127.0.0.1", 0).ok());
     port = l.port();
   }
@@ -339,7 +341,7 @@ TEST(SickSession, EmulatorRepliesMatchTheRealScanner) {
   };
   EmulatorConfig cfg = fast_recorded();
   Emulator emu(cfg);
-  hal::TcpClient c;
+  hal::TcpClient c{kRealClock};
   ASSERT_TRUE(c.connect("127.0.0.1", emu.start(), 1000 * kMs).ok());
   struct Case {
     const char* request;
@@ -415,7 +417,7 @@ TEST(SickSession, EveryDeadlineIsOnTheInjectedClock) {
   Emulator emu(ec);
   hal::ManualClock clock;
   clock.set_ns(1'000'000'000);
-  hal::TcpClient link;
+  hal::TcpClient link{kRealClock};
   link.set_target("127.0.0.1", emu.start());
   SessionConfig sc;  // defaults: stale after 250 ms, reconnect after 2 s, reply timeout 1 s
   Session s(sc, link, clock);

@@ -40,6 +40,8 @@ extern char** environ;
 using namespace sidestep::hal;
 
 namespace {
+// The real clock, named: every hal object takes its clock explicitly.
+const sidestep::hal::Clock& kRealClock = sidestep::hal::monotonic_clock();
 
 constexpr std::int64_t kMs = 1'000'000;
 const char* const kIface = "vcan0";
@@ -54,7 +56,7 @@ bool kernel_has_can() {
 #define REQUIRE_VCAN()                                                                       \
   do {                                                                                       \
     if (!kernel_has_can()) GTEST_SKIP() << "this kernel has no AF_CAN: runs in the VM test"; \
-    SocketCanBus probe;                                                                      \
+    SocketCanBus probe{kRealClock};                                                          \
     if (!probe.open(kIface).ok()) GTEST_SKIP() << "no " << kIface << " here";                \
   } while (0)
 
@@ -135,7 +137,7 @@ class Candump {
   explicit Candump(CanBus& writer) {
     pid_ = spawn({"candump", "-L", kIface}, &out_);
     if (pid_ <= 0) return;
-    pipe_ = std::make_unique<FdStream>(out_);
+    pipe_ = std::make_unique<FdStream>(out_, kRealClock);
     for (int i = 0; i < 100 && text.find("7FF#") == std::string::npos; ++i) {
       if (!writer.write(frame(0x7FF, {}), 100 * kMs).ok()) return;
       read(50 * kMs);
@@ -175,7 +177,7 @@ int run_imu_tool(const std::vector<std::string>& args, std::string& text) {
   int out = -1;
   const pid_t pid = spawn(argv, &out);
   if (pid <= 0) return -1;
-  FdStream pipe(out);
+  FdStream pipe(out, kRealClock);
   MonotonicClock clock;
   const std::int64_t start = clock.now_ns();
   while (clock.now_ns() - start < 20'000 * kMs) {
@@ -192,7 +194,7 @@ int run_imu_tool(const std::vector<std::string>& args, std::string& text) {
 }  // namespace
 
 TEST(SocketCan, OpeningIsAnErrorValueWithoutCanOrInterface) {
-  SocketCanBus bus;
+  SocketCanBus bus{kRealClock};
   CanFrame f;
   EXPECT_EQ(bus.read(f, 0).status, IoStatus::not_open);
   EXPECT_EQ(bus.write(frame(0x1, {}), 0).status, IoStatus::not_open);
@@ -211,7 +213,7 @@ TEST(SocketCan, OpeningIsAnErrorValueWithoutCanOrInterface) {
 
 TEST(SocketCan, EveryFrameKindBetweenTwoSockets) {
   REQUIRE_VCAN();
-  SocketCanBus a, b;
+  SocketCanBus a{kRealClock}, b{kRealClock};
   ASSERT_TRUE(a.open(kIface).ok());
   ASSERT_TRUE(b.open(kIface).ok());
   EXPECT_TRUE(a.fd_enabled()) << "the VM sets vcan0's MTU to 72 (CAN FD)";
@@ -237,7 +239,7 @@ TEST(SocketCan, EveryFrameKindBetweenTwoSockets) {
 
 TEST(SocketCan, KernelFiltersAndDeadlines) {
   REQUIRE_VCAN();
-  SocketCanBus a, b;
+  SocketCanBus a{kRealClock}, b{kRealClock};
   ASSERT_TRUE(a.open(kIface).ok());
   ASSERT_TRUE(b.open(kIface).ok());
   const CanFilter filters[] = {{0x580, 0x780, false, false}, {0x1ABCDEF0, 0x1FFFFFFF, true, false}};
@@ -278,7 +280,7 @@ TEST(SocketCan, KernelFiltersAndDeadlines) {
 
 TEST(SocketCan, ErrorFramesSetTheBusState) {
   REQUIRE_VCAN();
-  SocketCanBus b;
+  SocketCanBus b{kRealClock};
   ASSERT_TRUE(b.open(kIface).ok());
   // vcan has no controller to report errors: a raw socket sends the error
   // frames a controller would (our own write refuses them), and the kernel
@@ -319,7 +321,7 @@ TEST(SocketCan, ErrorFramesSetTheBusState) {
 
 TEST(SocketCan, KernelDropsAreCountedAndNothingAllocates) {
   REQUIRE_VCAN();
-  SocketCanBus a, b;
+  SocketCanBus a{kRealClock}, b{kRealClock};
   ASSERT_TRUE(a.open(kIface).ok());
   ASSERT_TRUE(b.open(kIface).ok());
   constexpr int kFrames = 3000;  // far more than a socket's receive queue holds
@@ -355,7 +357,7 @@ TEST(SocketCan, KernelDropsAreCountedAndNothingAllocates) {
 TEST(SocketCanPeer, CansendFramesReachOurReader) {
   REQUIRE_VCAN();
   if (!on_path("cansend")) GTEST_SKIP() << "can-utils' cansend is not on PATH";
-  SocketCanBus b;
+  SocketCanBus b{kRealClock};
   ASSERT_TRUE(b.open(kIface).ok());
   for (const Sample& s : samples()) {
     const pid_t pid = spawn({"cansend", kIface, s.text}, nullptr);
@@ -372,7 +374,7 @@ TEST(SocketCanPeer, CansendFramesReachOurReader) {
 TEST(SocketCanPeer, OurFramesAppearInCandumpByteForByte) {
   REQUIRE_VCAN();
   if (!on_path("candump")) GTEST_SKIP() << "can-utils' candump is not on PATH";
-  SocketCanBus a;
+  SocketCanBus a{kRealClock};
   ASSERT_TRUE(a.open(kIface).ok());
   Candump dump(a);
   ASSERT_TRUE(dump.listening()) << "candump never started";

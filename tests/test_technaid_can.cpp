@@ -208,7 +208,7 @@ TEST(TechImuSession, ConfigurationErrorsAreNamed) {
   EXPECT_EQ(validate(c), ConfigError::bad_timing);
   // A session with a bad configuration sends nothing.
   hal::ManualClock clock;
-  hal::CanLoopback bus(false, clock);
+  hal::CanLoopback bus(clock, false);
   hal::CanBus& host = *bus.attach();
   hal::CanBus& sniffer = *bus.attach();
   Session s(c, host, clock);
@@ -223,7 +223,7 @@ TEST(TechImuSession, ConfigurationErrorsAreNamed) {
 /// manual clock moved in 1 ms steps.
 struct Rig {
   hal::ManualClock clock;
-  hal::CanLoopback bus{false, clock};
+  hal::CanLoopback bus{clock, false};
   hal::CanBus& host = *bus.attach();
   hal::CanBus& device = *bus.attach();
   hal::CanBus& sniffer = *bus.attach();

@@ -139,7 +139,7 @@ TEST(MtiCan, AssemblerCountsOrphansAndDuplicates) {
 
 struct Rig {
   hal::ManualClock clock;
-  hal::CanLoopback bus{false, clock};
+  hal::CanLoopback bus{clock, false};
   hal::CanBus& host = *bus.attach();
   hal::CanBus& device = *bus.attach();
   Emulator emulator;

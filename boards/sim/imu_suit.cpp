@@ -185,7 +185,7 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
   }
   if (link == ImuLink::technaid_can) {
     // Five Tech-IMUs, NID 1..5 (ImuSite order), on an in-process bus.
-    bus_ = std::make_unique<hal::CanLoopback>(false, *clock_);
+    bus_ = std::make_unique<hal::CanLoopback>(*clock_, false);
     tc::SessionConfig sc;
     tc::EmulatorConfig ec;
     for (int i = 0; i < kBodyImus; ++i) {

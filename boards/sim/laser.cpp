@@ -24,7 +24,9 @@ LaserHuman::LaserHuman(const Scenario& s)
                      ? 0.0
                      : s.humans.front().keyframes.front().pose.floor_z_m),
       clock_(std::make_unique<hal::ManualClock>()),
-      link_(std::make_unique<hal::TcpClient>()),
+      // The stream on the real clock, explicitly: its connect waits in real
+      // time for the emulator thread; the session reads the simulation's clock.
+      link_(std::make_unique<hal::TcpClient>(hal::monotonic_clock())),
       scan_(std::make_unique<st::Scan>()),
       people_(std::make_unique<LegData<double>>()),
       ranges_(st::kMaxPoints) {

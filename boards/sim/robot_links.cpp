@@ -253,7 +253,7 @@ class Fri final : public RobotWorld {
   drivers::kuka_fri::ClientConfig kc_;
   hal::ManualClock clock_;
   hal::UdpLink client_udp_{clock_};
-  hal::UdpLink robot_udp_;
+  hal::UdpLink robot_udp_{hal::monotonic_clock()};  // the controller emulator waits for answers in real time
   std::unique_ptr<drivers::kuka_fri::Controller> ctl_;
   std::unique_ptr<drivers::kuka_fri::Client> client_;
   std::uint64_t answered_seen_ = 0;

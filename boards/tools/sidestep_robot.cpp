@@ -270,7 +270,7 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
     if (emulator_thread.joinable()) emulator_thread.join();
     return rc;
   };
-  hal::TcpClient tcp;
+  hal::TcpClient tcp(hal::monotonic_clock());
   tcp.set_target(host.c_str(), port);
   drivers::kuka_kst::SessionConfig cfg;
   cfg.limits = lim;
@@ -348,7 +348,7 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
 int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers::JointLimits<7>& lim) {
   const drivers::kuka_fri::Framing framing =
       o.framing == "crc32" ? drivers::kuka_fri::Framing::crc32 : drivers::kuka_fri::Framing::bare;
-  hal::UdpLink udp;
+  hal::UdpLink udp(hal::monotonic_clock());
   hal::UdpConfig uc;
   uc.local_port = o.port ? o.port : drivers::kuka_fri::kDefaultPort;
   uc.peer_address = o.host.c_str();
@@ -365,7 +365,7 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
     return cli::code(cli::Exit::cannot_connect);
   }
   if (o.emulate) {
-    robot_udp = std::make_unique<hal::UdpLink>();
+    robot_udp = std::make_unique<hal::UdpLink>(hal::monotonic_clock());
     hal::UdpConfig rc;
     rc.local_address = rc.peer_address = "127.0.0.1";
     rc.peer_port = udp.local_port();

@@ -51,7 +51,7 @@ std::uint16_t Emulator::start(std::uint16_t port) {
   stop_ = false;
   thread_ = std::thread([this] {
     while (!stop_) {
-      hal::FdStream client;
+      hal::FdStream client(hal::monotonic_clock());
       const auto r = listener_.accept(client, 50'000'000);
       if (!r.ok()) continue;
       ++connections;

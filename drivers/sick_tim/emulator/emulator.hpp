@@ -79,7 +79,9 @@ class Emulator {
   bool send_scan(hal::FdStream& out, Cola c, Scan s);
 
   EmulatorConfig cfg_;
-  hal::TcpListener listener_;
+  // Its own thread on the real clock (its scan pacing reads steady_clock);
+  // not yet polled on an injected clock like the other emulators.
+  hal::TcpListener listener_{hal::monotonic_clock()};
   std::uint16_t port_ = 0;
   std::thread thread_;
   std::atomic<bool> stop_{false};

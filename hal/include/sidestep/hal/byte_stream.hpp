@@ -66,8 +66,8 @@ class ByteStream {
 /// A stream over a file descriptor it owns (set O_NONBLOCK on adoption).
 class FdStream : public ByteStream {
  public:
-  explicit FdStream(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
-  explicit FdStream(int fd, const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) { adopt(fd); }
+  explicit FdStream(const Clock& clock) noexcept : clock_(&clock) {}
+  FdStream(int fd, const Clock& clock) noexcept : clock_(&clock) { adopt(fd); }
   ~FdStream() override { close(); }
   FdStream(const FdStream&) = delete;
   FdStream& operator=(const FdStream&) = delete;
@@ -162,7 +162,7 @@ class Reconnector {
 /// set_target() once; reopen() (through a Reconnector) connects there.
 class TcpClient final : public FdStream {
  public:
-  explicit TcpClient(const Clock& clock = monotonic_clock()) noexcept : FdStream(clock) {}
+  explicit TcpClient(const Clock& clock) noexcept : FdStream(clock) {}
   [[nodiscard]] IoResult connect(const char* host, std::uint16_t port, std::int64_t timeout_ns) noexcept;
 
   /// Where reopen() connects (the host string must outlive the client).
@@ -184,7 +184,7 @@ class TcpClient final : public FdStream {
 /// A listening TCP socket (the device side of emulators and tests).
 class TcpListener {
  public:
-  explicit TcpListener(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
+  explicit TcpListener(const Clock& clock) noexcept : clock_(&clock) {}
   ~TcpListener() { close(); }
   TcpListener(const TcpListener&) = delete;
   TcpListener& operator=(const TcpListener&) = delete;
@@ -206,7 +206,7 @@ class TcpListener {
 /// /dev/rfcommN, a pty and a plain pipe all fit.
 class SerialStream final : public FdStream {
  public:
-  explicit SerialStream(const Clock& clock = monotonic_clock()) noexcept : FdStream(clock) {}
+  explicit SerialStream(const Clock& clock) noexcept : FdStream(clock) {}
   /// Opens `path` (which must outlive the stream) at `baud`; reopen() opens
   /// the same again.
   [[nodiscard]] IoResult open(const char* path, int baud) noexcept;

@@ -170,7 +170,7 @@ class CanLoopback {
   };
 
   /// `fd`: whether the bus carries CAN FD frames (like an interface whose MTU is CANFD_MTU).
-  explicit CanLoopback(bool fd = true, const Clock& clock = monotonic_clock()) noexcept : fd_(fd), clock_(&clock) {}
+  explicit CanLoopback(const Clock& clock, bool fd = true) noexcept : fd_(fd), clock_(&clock) {}
   CanLoopback(const CanLoopback&) = delete;
   CanLoopback& operator=(const CanLoopback&) = delete;
 
@@ -195,7 +195,7 @@ class CanLoopback {
 /// bus's clock when the frame is taken off the socket.
 class SocketCanBus final : public CanBus {
  public:
-  explicit SocketCanBus(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
+  explicit SocketCanBus(const Clock& clock) noexcept : clock_(&clock) {}
   ~SocketCanBus() override { close(); }
   SocketCanBus(const SocketCanBus&) = delete;
   SocketCanBus& operator=(const SocketCanBus&) = delete;

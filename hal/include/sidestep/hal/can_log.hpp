@@ -110,7 +110,7 @@ class CanLogWriter final : public CanBus {
  public:
   /// `clock`: the time stamps of frames without one (the process's
   /// CLOCK_REALTIME in candump; here any Clock the caller gives).
-  explicit CanLogWriter(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
+  explicit CanLogWriter(const Clock& clock) noexcept : clock_(&clock) {}
   ~CanLogWriter() override { close(); }
   CanLogWriter(const CanLogWriter&) = delete;
   CanLogWriter& operator=(const CanLogWriter&) = delete;

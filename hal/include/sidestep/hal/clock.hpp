@@ -30,7 +30,9 @@ class MonotonicClock final : public Clock {
   void sleep_until_ns(std::int64_t deadline_ns) const noexcept override;
 };
 
-/// The process's CLOCK_MONOTONIC, for streams built without a clock.
+/// The process's CLOCK_MONOTONIC. Every hal and driver object takes its
+/// clock as an argument (none defaults to this one): a session on one clock
+/// over a stream on another does not compile by accident.
 [[nodiscard]] const Clock& monotonic_clock() noexcept;
 
 /// A clock a test (or the simulation) sets by hand. Nothing waits on it:

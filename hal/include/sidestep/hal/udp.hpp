@@ -29,7 +29,7 @@ struct UdpConfig {
 
 class UdpLink final : public Datagram {
  public:
-  explicit UdpLink(const Clock& clock = monotonic_clock()) noexcept : clock_(&clock) {}
+  explicit UdpLink(const Clock& clock) noexcept : clock_(&clock) {}
   ~UdpLink() override { close(); }
   UdpLink(const UdpLink&) = delete;
   UdpLink& operator=(const UdpLink&) = delete;
