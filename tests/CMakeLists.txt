@@ -204,6 +204,7 @@ endif()
 sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
 sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
+sidestep_test(test_drivers_common SOURCES test_drivers_common.cpp LIBS sidestep::drivers_common LABEL drivers)
 endif()
 # The same SocketCAN tests on a real kernel CAN stack, in a qemu VM booted
 # from Debian's kernel (tests/vm/socketcan_vm.sh; the kernel is unpacked by

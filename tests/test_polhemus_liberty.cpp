@@ -253,9 +253,9 @@ TEST(LibertySession, ConfiguresAndStreamsTwoStationsWithoutHeap) {
   EXPECT_LE(std::abs(per[1] - per[2]), 1);
   EXPECT_EQ(rig.session->stats().missed, 0U);
   EXPECT_EQ(rig.session->stats().implausible, 0U);
-  EXPECT_FALSE(rig.session->stale(1));
-  EXPECT_FALSE(rig.session->stale(2));
-  EXPECT_TRUE(rig.session->stale(3));
+  EXPECT_FALSE(rig.session->stale(1, rig.clock.now_ns()));
+  EXPECT_FALSE(rig.session->stale(2, rig.clock.now_ns()));
+  EXPECT_TRUE(rig.session->stale(3, rig.clock.now_ns()));
 
   const std::uint64_t before = rig.session->stats().samples;
   hal::alloc_count_start();
@@ -308,7 +308,7 @@ TEST(LibertySession, PolledMode) {
   Rig rig3(ec, three);
   rig3.run(500);
   EXPECT_GT(rig3.session->stats().no_reply, 15U);
-  EXPECT_TRUE(rig3.session->stale(3));
+  EXPECT_TRUE(rig3.session->stale(3, rig3.clock.now_ns()));
 }
 
 TEST(LibertySession, RefusedOutputListIsARejection) {
@@ -366,9 +366,9 @@ TEST(LibertySession, SilentTrackerGoesStaleThenReconnects) {
   ASSERT_EQ(rig.session->state(), State::streaming);
   rig.run(1200, false);  // the tracker stops
   EXPECT_GE(rig.events[Event::stale], 1);
-  EXPECT_TRUE(rig.session->stale(1));
+  EXPECT_TRUE(rig.session->stale(1, rig.clock.now_ns()));
   EXPECT_GE(rig.events[Event::disconnected], 1);
   rig.run(600);  // it comes back: configured again
   EXPECT_GE(rig.events[Event::configured], 2);
-  EXPECT_FALSE(rig.session->stale(1));
+  EXPECT_FALSE(rig.session->stale(1, rig.clock.now_ns()));
 }

@@ -149,7 +149,7 @@ TEST(SickSession, StallGivesStaleWithinABoundedTime) {
     ASSERT_NE(e, Event::scan) << "a scan during the stall";
   }
   ASSERT_GT(stale_at, 0) << "no stale event during a 1 s stall";
-  EXPECT_TRUE(d.session->stale());
+  EXPECT_TRUE(d.session->stale(d.clock.now_ns()));
   const double after_ms = double(stale_at - last) / 1e6;
   RecordProperty("stale_after_ms", std::to_string(after_ms));
   EXPECT_GE(after_ms, 200.0);  // not before stale_after
@@ -157,7 +157,7 @@ TEST(SickSession, StallGivesStaleWithinABoundedTime) {
   // The stream resumes; the flag clears with the next scan.
   (void)d.run_until_scans(8, 5000);
   EXPECT_EQ(d.session->stats().scans, 8u);
-  EXPECT_FALSE(d.session->stale());
+  EXPECT_FALSE(d.session->stale(d.clock.now_ns()));
   EXPECT_EQ(d.session->stats().stale_events, 1u);
   EXPECT_EQ(d.session->stats().connects, 1u);  // a stall under reconnect_after keeps the link
 }
@@ -259,7 +259,7 @@ TEST(SickSession, RejectedLoginIsReportedAndRetried) {
   EXPECT_EQ(count(ev, Event::rejected), 2);
   EXPECT_EQ(d.session->stats().scans, 0u);
   EXPECT_NE(std::string(d.session->last_error()).find("SetAccessMode"), std::string::npos);
-  EXPECT_TRUE(d.session->stale());
+  EXPECT_TRUE(d.session->stale(d.clock.now_ns()));
 }
 
 TEST(SickSession, NobodyListeningBacksOff) {
@@ -429,14 +429,14 @@ TEST(SickSession, EveryDeadlineIsOnTheInjectedClock) {
   (void)pump(s, [&] { return s.stats().scans == 1; });
   ASSERT_EQ(s.stats().scans, 1u);
   EXPECT_EQ(s.last_scan_ns(), 1'000'000'000);
-  EXPECT_FALSE(s.stale());
+  EXPECT_FALSE(s.stale(clock.now_ns()));
   // 250 ms later to the nanosecond: not yet stale; one more nanosecond: stale.
   clock.set_ns(1'250'000'000);
   EXPECT_EQ(s.poll(100 * kMs), Event::none);
-  EXPECT_FALSE(s.stale());
+  EXPECT_FALSE(s.stale(clock.now_ns()));
   clock.advance_ns(1);
   EXPECT_EQ(s.poll(100 * kMs), Event::stale);
-  EXPECT_TRUE(s.stale());
+  EXPECT_TRUE(s.stale(clock.now_ns()));
   // 2 s after the scan: still on this connection; one nanosecond more: it
   // gives up on the stalled link, and reconnects when the back-off allows.
   clock.set_ns(3'000'000'000);

@@ -287,7 +287,7 @@ TEST(TechImuSession, TheSuitStartsCalibratesAndStreams) {
   EXPECT_EQ(rig.session.state(), State::calibrating);
   for (std::size_t i = 0; i < 5; ++i) {
     EXPECT_EQ(rig.emulator.mode(i), Code::quaternion);
-    EXPECT_TRUE(rig.session.stale(i));
+    EXPECT_TRUE(rig.session.stale(i, rig.clock.now_ns()));
   }
   // The mode commands, then nothing while the IMUs calibrate.
   for (int i = 0; i < 5; ++i) EXPECT_EQ(bytes_of(rig.wire[std::size_t(11 + i)]), std::vector<std::uint8_t>{'A'});
@@ -310,7 +310,7 @@ TEST(TechImuSession, TheSuitStartsCalibratesAndStreams) {
     EXPECT_LE(s.t_ns - s.poll_t_ns, 8'000'000);
   }
   for (const int n : per) EXPECT_NEAR(n, 100, 1);
-  for (std::size_t i = 0; i < 5; ++i) EXPECT_FALSE(rig.session.stale(i));
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_FALSE(rig.session.stale(i, rig.clock.now_ns()));
   const SessionStats& st = rig.session.stats();
   EXPECT_EQ(st.checks_sent, 1U);
   EXPECT_EQ(st.bad_values + st.incomplete + st.overflow_frames + st.late_frames + st.other_frames + st.write_failures,
@@ -339,8 +339,8 @@ TEST(TechImuSession, AnAbsentImuIsReportedRetriedAndStaysStale) {
   EXPECT_EQ(rig.count(Event::present), 0U);
   EXPECT_FALSE(rig.session.imu(3).present);
   EXPECT_TRUE(rig.session.imu(2).present);
-  EXPECT_TRUE(rig.session.stale(3));
-  EXPECT_FALSE(rig.session.stale(2));
+  EXPECT_TRUE(rig.session.stale(3, rig.clock.now_ns()));
+  EXPECT_FALSE(rig.session.stale(2, rig.clock.now_ns()));
   EXPECT_EQ(rig.session.imu(3).samples, 0U);
   EXPECT_GT(rig.session.imu(0).samples, 200U);
   // Restarted once per restart_after_ns of silence (after its calibration).
@@ -391,7 +391,7 @@ TEST(TechImuSession, AnImuThatFallsSilentGoesStaleAndIsRestarted) {
   ec.imus[1].silent_after_polls = 50;
   Rig rig(sc, ec);
   rig.step_ms(780);
-  EXPECT_FALSE(rig.session.stale(1));
+  EXPECT_FALSE(rig.session.stale(1, rig.clock.now_ns()));
   rig.step_ms(1520);
   // 50 samples, then silence: stale after 50 ms, restarted after 1 s (its
   // mode command again, then calibration), and streaming again: the
@@ -421,14 +421,14 @@ TEST(TechImuSession, BusOffStopsWritingUntilTheBusIsBack) {
   const std::size_t polls_before = rig.session.stats().polls_sent;
   rig.step_ms(200);
   EXPECT_EQ(rig.session.stats().polls_sent, polls_before);
-  for (std::size_t i = 0; i < 5; ++i) EXPECT_TRUE(rig.session.stale(i));
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_TRUE(rig.session.stale(i, rig.clock.now_ns()));
   err.id = hal::can_err::restarted;
   rig.bus.inject_error(err);
   rig.step_ms(100);
   EXPECT_EQ(rig.count(Event::bus_recovered), 1U);
   EXPECT_EQ(rig.session.state(), State::streaming);
   EXPECT_GE(rig.session.stats().polls_sent, polls_before + 9);
-  for (std::size_t i = 0; i < 5; ++i) EXPECT_FALSE(rig.session.stale(i));
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_FALSE(rig.session.stale(i, rig.clock.now_ns()));
   EXPECT_EQ(rig.session.stats().bus_off, 1U);
 }
 

@@ -180,11 +180,11 @@ TEST(MtiCanSession, SamplesAtTheDevicesRateWithItsQuaternion) {
   }
   const SessionStats& st = rig.session.stats();
   EXPECT_EQ(st.missed + st.decode_errors + st.orphans + st.duplicates + st.implausible + st.other_ids, 0U);
-  EXPECT_FALSE(rig.session.stale());
+  EXPECT_FALSE(rig.session.stale(rig.clock.now_ns()));
   // The device stops: stale once, after 50 ms.
   rig.run_ms(200, false);
   EXPECT_EQ(rig.stale, 1);
-  EXPECT_TRUE(rig.session.stale());
+  EXPECT_TRUE(rig.session.stale(rig.clock.now_ns()));
 }
 
 TEST(MtiCanSession, FaultsAreCountedNeverHandedOut) {

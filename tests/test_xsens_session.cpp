@@ -44,7 +44,7 @@ TEST(XsensSession, ConfiguresAndStreamsWithoutHeap) {
   const Sample& s = rig.session->sample();
   for (int i = 0; i < 4; ++i) EXPECT_EQ(s.data.quaternion.value[i], static_cast<double>(static_cast<float>(q[i])));
   EXPECT_EQ(s.data.status_word, 3U);
-  EXPECT_FALSE(rig.session->stale());
+  EXPECT_FALSE(rig.session->stale(rig.clock.now_ns()));
   const std::uint64_t before = rig.session->stats().samples;
   hal::alloc_count_start();
   rig.run(1000);
@@ -101,7 +101,7 @@ TEST(XsensSession, RejectedConfigurationReconnectsWithBackoff) {
   EXPECT_EQ(rig.session->last_device_error(), 0x04);
   EXPECT_GE(rig.events[Event::connected], 2);
   EXPECT_LE(rig.events[Event::connected], 6);  // the back-off spaces the attempts (100 ms doubling)
-  EXPECT_TRUE(rig.session->stale());
+  EXPECT_TRUE(rig.session->stale(rig.clock.now_ns()));
 }
 
 TEST(XsensSession, SilentDeviceGoesStaleThenReconnects) {
@@ -110,7 +110,7 @@ TEST(XsensSession, SilentDeviceGoesStaleThenReconnects) {
   ASSERT_EQ(rig.session->state(), State::streaming);
   rig.run(100, false);  // the device stops talking
   EXPECT_EQ(rig.events[Event::stale], 1);
-  EXPECT_TRUE(rig.session->stale());
+  EXPECT_TRUE(rig.session->stale(rig.clock.now_ns()));
   rig.run(1000, false);
   EXPECT_GE(rig.events[Event::disconnected], 1);
   rig.run(500);  // back: configured again
@@ -127,5 +127,5 @@ TEST(XsensSession, VanishedDeviceIsAConnectFailure) {
   EXPECT_NE(rig.session->state(), State::streaming);
   EXPECT_GE(rig.events[Event::disconnected], 1);
   EXPECT_GE(rig.events[Event::connect_failed], 1);
-  EXPECT_TRUE(rig.session->stale());
+  EXPECT_TRUE(rig.session->stale(rig.clock.now_ns()));
 }

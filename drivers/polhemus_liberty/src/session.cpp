@@ -32,12 +32,13 @@ Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clo
       link_(link),
       clock_(clock),
       reconnector_(hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns)),
-      list_(default_output_list()) {}
+      list_(default_output_list()) {
+  for (Station& st : stations_) st.fresh = FreshnessWatch(cfg_.stale_after_ns);
+}
 
-bool Session::stale(int s) const noexcept {
+bool Session::stale(int s, std::int64_t now_ns) const noexcept {
   if (state_ != State::streaming || s < 1 || s > kMaxStations) return true;
-  const Station& st = stations_[static_cast<std::size_t>(s - 1)];
-  return st.last_ns < 0 || clock_.now_ns() - st.last_ns > cfg_.stale_after_ns;
+  return stations_[static_cast<std::size_t>(s - 1)].fresh.stale(now_ns);
 }
 
 Event Session::drop(std::int64_t now) noexcept {
@@ -74,7 +75,10 @@ Event Session::start_output(std::int64_t now) noexcept {
   last_record_ns_ = now;
   next_poll_ns_ = now;
   poll_outstanding_ = false;
-  for (Station& s : stations_) s = Station{};
+  for (Station& s : stations_) {
+    s = Station{};
+    s.fresh = FreshnessWatch(cfg_.stale_after_ns);
+  }
   return Event::configured;
 }
 
@@ -147,8 +151,7 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
   }
   st.have_count = true;
   st.last_count = record_.frame_count;
-  st.last_ns = now;
-  st.stale_reported = false;
+  st.fresh.sample(now);
   st.answered = true;
   sample_.record = record_;
   sample_.t_ns = now;
@@ -163,8 +166,7 @@ Event Session::timers(std::int64_t now) noexcept {
   if (now - last_record_ns_ > cfg_.reconnect_after_ns) return drop(now);
   for (int s = 1; s <= kMaxStations; ++s) {
     Station& st = stations_[static_cast<std::size_t>(s - 1)];
-    if (expected(s) && st.last_ns >= 0 && !st.stale_reported && now - st.last_ns > cfg_.stale_after_ns) {
-      st.stale_reported = true;
+    if (expected(s) && st.fresh.became_stale(now)) {
       ++stats_.stale_events;
       event_station_ = s;
       return Event::stale;

@@ -66,6 +66,7 @@ Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clo
       link_(link),
       clock_(clock),
       reconnector_(hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns)),
+      fresh_(cfg.stale_after_ns),
       deframer_(cfg.cola) {
   const std::uint32_t cola_b = cfg.cola == Cola::b ? 1u : 0u;
   steps_[nsteps_++] = {
@@ -78,10 +79,6 @@ Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clo
 
 void Session::set_error(const char* a, const char* b) noexcept {
   std::snprintf(last_error_.data(), last_error_.size(), "%s%s", a, b);
-}
-
-bool Session::stale() const noexcept {
-  return last_scan_ns_ < 0 || clock_.now_ns() - last_scan_ns_ > cfg_.stale_after_ns;
 }
 
 bool Session::send(const Step& s) noexcept {
@@ -162,8 +159,7 @@ Event Session::handle_frame(std::span<const std::uint8_t> payload, std::int64_t 
     }
     have_counter_ = true;
     last_counter_ = scan_.scan_counter;
-    last_scan_ns_ = now;
-    stale_reported_ = false;
+    fresh_.sample(now);
     ++stats_.scans;
     return Event::scan;
   }
@@ -233,13 +229,12 @@ Event Session::poll(std::int64_t timeout_ns) noexcept {
       const Event e = next_step(now);
       if (e != Event::none) return e;
     }
-    if (stale() && !stale_reported_) {
-      stale_reported_ = true;
+    if (fresh_.became_stale(now)) {
       ++stats_.stale_events;
       return Event::stale;
     }
     if (state_ == State::streaming && cfg_.stream) {
-      const std::int64_t since = last_scan_ns_ > stream_start_ns_ ? last_scan_ns_ : stream_start_ns_;
+      const std::int64_t since = fresh_.last_ns() > stream_start_ns_ ? fresh_.last_ns() : stream_start_ns_;
       if (now - since > cfg_.reconnect_after_ns) {
         ++stats_.stall_reconnects;
         return drop("no scan within reconnect_after_ns: reconnecting", now);
@@ -250,10 +245,7 @@ Event Session::poll(std::int64_t timeout_ns) noexcept {
     if (now >= deadline && did_read) return Event::none;
     std::int64_t wait = deadline - now;
     if (state_ == State::configuring && step_sent_ && step_deadline_ns_ - now < wait) wait = step_deadline_ns_ - now;
-    if (!stale_reported_ && last_scan_ns_ >= 0) {
-      const std::int64_t to_stale = last_scan_ns_ + cfg_.stale_after_ns + 1 - now;
-      if (to_stale > 0 && to_stale < wait) wait = to_stale;
-    }
+    if (const std::int64_t to_stale = fresh_.until_stale_ns(now); to_stale > 0 && to_stale < wait) wait = to_stale;
     if (wait < 0) wait = 0;
     const hal::IoResult r = link_.read_some(rx_, wait);
     did_read = true;

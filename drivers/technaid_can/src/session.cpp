@@ -125,11 +125,9 @@ Session::Session(const SessionConfig& cfg, hal::CanBus& bus, const hal::Clock& c
   }
 }
 
-bool Session::stale(std::size_t i) const noexcept {
+bool Session::stale(std::size_t i, std::int64_t now_ns) const noexcept {
   if (i >= cfg_.imu_count || state_ != State::streaming) return true;
-  const ImuStatus& s = imus_[i];
-  const std::int64_t now = clock_.now_ns();
-  return s.last_sample_ns < 0 || now < s.trusted_from_ns || now - s.last_sample_ns > cfg_.stale_after_ns;
+  return imus_[i].fresh.stale(now_ns);
 }
 
 bool Session::send(const hal::CanFrame& f) noexcept {
@@ -152,8 +150,8 @@ void Session::start_imu(std::size_t i, std::int64_t now) noexcept {
   ImuStatus& s = imus_[i];
   if (send(encode_command(cfg_.imus[i].nid, cfg_.imus[i].mode))) ++stats_.commands_sent;
   s.trusted_from_ns = now + (calibrates(cfg_.imus[i].mode) ? cfg_.calibration_ns : 0);
-  s.last_sample_ns = -1;
-  s.stale_reported = false;
+  s.fresh = FreshnessWatch(cfg_.stale_after_ns);
+  s.fresh.expect_from(s.trusted_from_ns);  // stale until its first sample; a gap from its calibration's end
 }
 
 std::int64_t Session::next_deadline(std::int64_t now) const noexcept {
@@ -211,9 +209,8 @@ Event Session::step(std::int64_t now) noexcept {
       // Stale and restart, before the next poll.
       for (std::size_t i = 0; i < cfg_.imu_count; ++i) {
         ImuStatus& s = imus_[i];
-        const std::int64_t since = s.last_sample_ns >= 0 ? s.last_sample_ns : s.trusted_from_ns;
-        if (!s.stale_reported && now >= s.trusted_from_ns && now - since > cfg_.stale_after_ns) {
-          s.stale_reported = true;
+        const std::int64_t since = s.fresh.since_ns();
+        if (s.fresh.became_stale(now)) {
           ++stats_.stale_events;
           event_index_ = i;
           return Event::stale;
@@ -308,8 +305,7 @@ Event Session::handle(const hal::CanFrame& f, std::int64_t now) noexcept {
     return Event::none;
   }
   ImuStatus& s = imus_[k];
-  s.last_sample_ns = now;
-  s.stale_reported = false;
+  s.fresh.sample(now);
   ++s.samples;
   ++stats_.samples;
   sample_.index = k;

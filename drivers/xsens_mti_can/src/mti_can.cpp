@@ -200,11 +200,7 @@ bool Assembler::flush() noexcept {
 }
 
 Session::Session(const SessionConfig& cfg, hal::CanBus& bus, const hal::Clock& clock) noexcept
-    : cfg_(cfg), bus_(bus), clock_(clock) {}
-
-bool Session::stale() const noexcept {
-  return last_sample_ns_ < 0 || clock_.now_ns() - last_sample_ns_ > cfg_.stale_after_ns;
-}
+    : cfg_(cfg), bus_(bus), clock_(clock), fresh_(cfg.stale_after_ns) {}
 
 Event Session::take(const Sample& s) noexcept {
   if (s.has_quaternion) {
@@ -222,8 +218,7 @@ Event Session::take(const Sample& s) noexcept {
   have_time_ = true;
   last_time_us_ = s.sample_time_us;
   sample_ = s;
-  last_sample_ns_ = clock_.now_ns();
-  stale_reported_ = false;
+  fresh_.sample(clock_.now_ns());
   ++stats_.samples;
   return Event::sample;
 }
@@ -231,8 +226,7 @@ Event Session::take(const Sample& s) noexcept {
 Event Session::poll(std::int64_t timeout_ns) noexcept {
   std::int64_t wait = timeout_ns;
   for (;;) {
-    if (!stale_reported_ && last_sample_ns_ >= 0 && stale()) {
-      stale_reported_ = true;
+    if (fresh_.became_stale(clock_.now_ns())) {
       ++stats_.stale_events;
       return Event::stale;
     }

@@ -42,13 +42,12 @@ const char* to_string(Event e) noexcept {
 }
 
 Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept
-    : cfg_(cfg), link_(link), clock_(clock), reconnector_(hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns)) {
+    : cfg_(cfg),
+      link_(link),
+      clock_(clock),
+      reconnector_(hal::Backoff(cfg.backoff_initial_ns, cfg.backoff_max_ns)),
+      fresh_(cfg.stale_after_ns) {
   output_count_ = default_outputs(cfg.rate_hz, outputs_);
-}
-
-bool Session::stale() const noexcept {
-  if (state_ != State::streaming || last_sample_ns_ < 0) return true;
-  return clock_.now_ns() - last_sample_ns_ > cfg_.stale_after_ns;
 }
 
 Event Session::drop(std::int64_t now) noexcept {
@@ -114,8 +113,7 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
       have_counter_ = true;
       last_counter_ = sample_.data.packet_counter;
     }
-    last_sample_ns_ = now;
-    stale_reported_ = false;
+    fresh_.sample(now);
     ++stats_.samples;
     reconnector_.succeeded();
     return Event::sample;
@@ -154,8 +152,7 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
       advance(Step::done);
       state_ = State::streaming;
       stream_start_ns_ = now;
-      last_sample_ns_ = -1;
-      stale_reported_ = true;
+      fresh_.reset();
       have_counter_ = false;
       return Event::configured;
     case Step::done:
@@ -219,10 +216,9 @@ Event Session::poll(std::int64_t timeout_ns) noexcept {
     break;
   }
   if (state_ == State::streaming) {
-    const std::int64_t since = now - (last_sample_ns_ >= 0 ? last_sample_ns_ : stream_start_ns_);
+    const std::int64_t since = now - (fresh_.last_ns() >= 0 ? fresh_.last_ns() : stream_start_ns_);
     if (since > cfg_.reconnect_after_ns) return drop(now);
-    if (last_sample_ns_ >= 0 && !stale_reported_ && since > cfg_.stale_after_ns) {
-      stale_reported_ = true;
+    if (fresh_.became_stale(now)) {
       ++stats_.stale_events;
       return Event::stale;
     }

@@ -21,6 +21,7 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/freshness.hpp"
 #include "sidestep/drivers/polhemus_liberty/liberty.hpp"
 #include "sidestep/drivers/link_state.hpp"
 #include "sidestep/hal/byte_stream.hpp"
@@ -93,8 +94,10 @@ class Session {
 
   [[nodiscard]] State state() const noexcept { return state_; }
   [[nodiscard]] const Sample& sample() const noexcept { return sample_; }
-  /// Whether station `s` (1-based) is stale: not streaming, or no sample for stale_after_ns.
-  [[nodiscard]] bool stale(int s) const noexcept;
+  /// Whether station `s` (1-based) is stale at `now_ns` (the session's
+  /// clock): not streaming, or no sample for stale_after_ns (drivers/common's
+  /// FreshnessWatch).
+  [[nodiscard]] bool stale(int s, std::int64_t now_ns) const noexcept;
   [[nodiscard]] int event_station() const noexcept { return event_station_; }
   [[nodiscard]] const SessionStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const DeframerStats& framing() const noexcept { return deframer_.stats(); }
@@ -104,10 +107,9 @@ class Session {
 
  private:
   struct Station {
-    std::int64_t last_ns = -1;
+    FreshnessWatch fresh;  ///< its samples (the limit set at construction)
     bool have_count = false;
     std::uint32_t last_count = 0;
-    bool stale_reported = true;
     bool answered = false;  ///< polled: answered the last poll
   };
   [[nodiscard]] bool expected(int s) const noexcept {

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/freshness.hpp"
 #include "sidestep/drivers/sick_tim/cola.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "sidestep/hal/byte_stream.hpp"
@@ -84,9 +85,10 @@ class Session {
 
   [[nodiscard]] State state() const noexcept { return state_; }
   [[nodiscard]] const Scan& scan() const noexcept { return scan_; }
-  [[nodiscard]] std::int64_t last_scan_ns() const noexcept { return last_scan_ns_; }
-  /// True while streaming and no scan arrived for stale_after_ns (or none yet).
-  [[nodiscard]] bool stale() const noexcept;
+  [[nodiscard]] std::int64_t last_scan_ns() const noexcept { return fresh_.last_ns(); }
+  /// True at `now_ns` (the session's clock) when no scan arrived for
+  /// stale_after_ns, or none yet (drivers/common's FreshnessWatch).
+  [[nodiscard]] bool stale(std::int64_t now_ns) const noexcept { return fresh_.stale(now_ns); }
   [[nodiscard]] const SessionStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const DeframerStats& framing() const noexcept { return deframer_.stats(); }
   /// What the last `rejected`, `reply_timeout` or `disconnected` was about.
@@ -120,8 +122,8 @@ class Session {
   int nsteps_ = 0, step_ = 0;
   bool step_sent_ = false;
   std::int64_t step_deadline_ns_ = 0;
-  std::int64_t last_scan_ns_ = -1, stream_start_ns_ = 0;
-  bool stale_reported_ = true;  ///< a stale event marks fresh -> stale; there is no fresh before the first scan
+  std::int64_t stream_start_ns_ = 0;
+  FreshnessWatch fresh_;  ///< the scans' freshness: stale before the first, the event once per gap
   bool have_counter_ = false;
   std::uint16_t last_counter_ = 0;
   SessionStats stats_{};

@@ -26,6 +26,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "sidestep/drivers/freshness.hpp"
 #include "sidestep/drivers/technaid_can/techimu.hpp"
 #include "sidestep/hal/can_bus.hpp"
 #include "sidestep/hal/clock.hpp"
@@ -96,8 +97,7 @@ struct Sample {
 struct ImuStatus {
   bool present = false;               ///< answered the last check
   std::int64_t trusted_from_ns = -1;  ///< calibration over
-  std::int64_t last_sample_ns = -1;
-  bool stale_reported = false;
+  FreshnessWatch fresh;               ///< its samples, expected from trusted_from_ns
   std::uint64_t samples = 0, no_reply = 0, incomplete = 0, bad_values = 0, restarts = 0;
 };
 
@@ -128,9 +128,10 @@ class Session {
   [[nodiscard]] std::size_t event_index() const noexcept { return event_index_; }
   [[nodiscard]] std::size_t imu_count() const noexcept { return cfg_.imu_count; }
   [[nodiscard]] const ImuStatus& imu(std::size_t i) const noexcept { return imus_[i < kMaxImus ? i : 0]; }
-  /// True unless IMU i is streaming, calibrated and had a sample within
-  /// stale_after_ns.
-  [[nodiscard]] bool stale(std::size_t i) const noexcept;
+  /// True at `now_ns` (the session's clock) unless IMU i is streaming,
+  /// calibrated and had a sample within stale_after_ns (drivers/common's
+  /// FreshnessWatch).
+  [[nodiscard]] bool stale(std::size_t i, std::int64_t now_ns) const noexcept;
   [[nodiscard]] const SessionStats& stats() const noexcept { return stats_; }
 
  private:

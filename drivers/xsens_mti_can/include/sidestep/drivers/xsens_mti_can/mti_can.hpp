@@ -25,6 +25,7 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/freshness.hpp"
 #include "sidestep/hal/can_bus.hpp"
 #include "sidestep/hal/clock.hpp"
 
@@ -134,7 +135,9 @@ class Session {
   Session(const SessionConfig& cfg, hal::CanBus& bus, const hal::Clock& clock) noexcept;
   [[nodiscard]] Event poll(std::int64_t timeout_ns) noexcept;
   [[nodiscard]] const Sample& sample() const noexcept { return sample_; }
-  [[nodiscard]] bool stale() const noexcept;
+  /// True at `now_ns` (the session's clock) when no sample came for
+  /// stale_after_ns, or none yet (drivers/common's FreshnessWatch).
+  [[nodiscard]] bool stale(std::int64_t now_ns) const noexcept { return fresh_.stale(now_ns); }
   [[nodiscard]] const SessionStats& stats() const noexcept { return stats_; }
 
  private:
@@ -144,8 +147,7 @@ class Session {
   const hal::Clock& clock_;
   Assembler assembler_;
   Sample sample_{};
-  std::int64_t last_sample_ns_ = -1;
-  bool stale_reported_ = false;
+  FreshnessWatch fresh_;  ///< the samples' freshness: stale before the first, the event once per gap
   bool have_time_ = false;
   std::uint32_t last_time_us_ = 0;
   SessionStats stats_{};

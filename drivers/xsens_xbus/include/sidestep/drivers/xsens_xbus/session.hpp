@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/freshness.hpp"
 #include "sidestep/drivers/xsens_xbus/xbus.hpp"
 #include "sidestep/drivers/link_state.hpp"
 #include "sidestep/hal/byte_stream.hpp"
@@ -81,8 +82,11 @@ class Session {
   [[nodiscard]] State state() const noexcept { return state_; }
   [[nodiscard]] const Sample& sample() const noexcept { return sample_; }
   [[nodiscard]] std::uint32_t device_id() const noexcept { return device_id_; }
-  /// True while not streaming, or no sample for stale_after_ns.
-  [[nodiscard]] bool stale() const noexcept;
+  /// True at `now_ns` (the session's clock) while not streaming, or no
+  /// sample for stale_after_ns (drivers/common's FreshnessWatch).
+  [[nodiscard]] bool stale(std::int64_t now_ns) const noexcept {
+    return state_ != State::streaming || fresh_.stale(now_ns);
+  }
   [[nodiscard]] const SessionStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const DeframerStats& framing() const noexcept { return deframer_.stats(); }
   [[nodiscard]] std::uint8_t last_device_error() const noexcept { return device_error_; }
@@ -103,9 +107,8 @@ class Session {
   bool sent_ = false;
   int sends_ = 0;
   std::int64_t deadline_ns_ = 0;
-  std::int64_t last_sample_ns_ = -1;
+  FreshnessWatch fresh_;  ///< the samples' freshness: stale before the first, the event once per gap
   std::int64_t stream_start_ns_ = 0;
-  bool stale_reported_ = true;
   bool have_counter_ = false;
   std::uint16_t last_counter_ = 0;
   std::uint32_t device_id_ = 0;
