@@ -49,7 +49,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # host-debug and aarch64).
     x86_64-ipc)
       extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
-      targets=(--target test_board test_closed_loop test_no_heap 01_point_obstacle 02_closest_pair 03_custom_robot
+      targets=(--target test_board test_cli test_closed_loop test_no_heap 01_point_obstacle 02_closest_pair 03_custom_robot
         04_cell_1khz)
       ;;
     aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;

@@ -173,7 +173,7 @@ int run_technaid(const TechnaidOptions& o) {
     if (e == technaid::Event::sample) {
       const technaid::Sample& s = session->sample();
       if (o.json) {
-        std::printf("%s\n", technaid_json(s).dump().c_str());
+        cli::write_json_line(stdout, technaid_json(s));
       } else {
         const auto& q = s.m.quaternion_xyzw;
         std::printf("nid %2u  t %.6f s  q (%+.6f %+.6f %+.6f %+.6f)\n", s.nid, static_cast<double>(s.t_ns) / 1e9,
@@ -236,7 +236,7 @@ int run_mti_can(const std::string& iface, int rate_hz, int count, bool json, dou
     if (e == mtican::Event::sample) {
       const mtican::Sample& s = session.sample();
       if (json) {
-        std::printf("%s\n", mti_can_json(iface, s, clock.now_ns()).dump().c_str());
+        cli::write_json_line(stdout, mti_can_json(iface, s, clock.now_ns()));
       } else {
         const auto& q = s.quaternion_wxyz;
         std::printf("can:%s  time %10u us  q (%+.6f %+.6f %+.6f %+.6f)  status %08X\n", iface.c_str(), s.sample_time_us,
@@ -339,7 +339,7 @@ int run_liberty(const LibertyOptions& o) {
     if (e == liberty::Event::sample) {
       const liberty::Sample& s = session->sample();
       if (o.json) {
-        std::printf("%s\n", liberty_json(s).dump().c_str());
+        cli::write_json_line(stdout, liberty_json(s));
       } else {
         const liberty::Record& r = s.record;
         std::printf("station %2u  frame %8u  t %.6f s  p (%+.4f %+.4f %+.4f) m  q (%+.6f %+.6f %+.6f %+.6f)\n",
@@ -481,7 +481,7 @@ int main(int argc, char** argv) {
     if (e == Event::stale) std::fprintf(stderr, "sidestep-imu: warning: samples stopped\n");
     if (e == Event::sample) {
       if (json) {
-        std::printf("%s\n", sample_json(session->device_id(), session->sample()).dump().c_str());
+        cli::write_json_line(stdout, sample_json(session->device_id(), session->sample()));
       } else {
         print_text(session->device_id(), session->sample());
       }

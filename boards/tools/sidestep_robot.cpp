@@ -201,7 +201,7 @@ void print_line(const Options& o, double t, const char* state, const std::array<
       j["quality"] = quality;
       j["sequence"] = sequence;
     }
-    std::printf("%s\n", j.dump().c_str());
+    cli::write_json_line(stdout, j);
   } else {
     std::printf("%8.3f s  %-12s q [rad]", t, state);
     for (const double v : q) std::printf(" %+.5f", v);
@@ -223,7 +223,7 @@ void print_summary(const Options& o, unsigned long long sent, unsigned long long
                                 {"round_trip_max_ms", rt.max()},
                                 {"allocations_while_streaming", allocs},
                                 {"stop_reason", stop}}}};
-    std::printf("%s\n", j.dump().c_str());
+    cli::write_json_line(stdout, j);
   } else {
     std::fprintf(stderr,
                  "sidestep-robot: %s: %llu commands sent, %llu acknowledged, %llu lost; %s p50 %.3f ms, p99 %.3f ms, "
@@ -480,7 +480,7 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
           {"monitoring_sent", emulator->stats().sent},
           {"woke_late", emulator->stats().overruns},
           {"session_drops", emulator->stats().drops}}}};
-    std::fprintf(o.json ? stdout : stderr, "%s\n", j.dump().c_str());
+    cli::write_json_line(o.json ? stdout : stderr, j);
   }
   return finish(rc);
 }

@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
                    d->step_1e4deg / 1e4, session->last_scan_ns());
         }
         if (json)
-          std::printf("%s\n", scan_json(s, *people).dump().c_str());
+          cli::write_json_line(stdout, scan_json(s, *people));
         else
           print_text(s, *people);
         std::fflush(stdout);
