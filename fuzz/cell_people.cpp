@@ -59,10 +59,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   sidestep::AvoidanceParams<S> p;
   p.repulsion = (flags & 4) ? sidestep::RepulsionMode::closest_pair : sidestep::RepulsionMode::all_pairs;
   sidestep::CellConfig<S> cfg;
-  cfg.trust_empty_scan = flags & 1;
+  cfg.person.trust_empty_scan = flags & 1;
   cfg.strategy = (flags & 2) ? sidestep::CellStrategy::stop : sidestep::CellStrategy::avoid;
   cfg.shape_command = !(flags & 8);
-  cfg.person_timeout_ns = (1 + in.byte()) * 5'000'000LL;
+  cfg.person.timeout_ns = (1 + in.byte()) * 5'000'000LL;
   sidestep::VecN<S, 7> q;
   q << 0.0, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0;
   sidestep::KinematicsData<S, 7> kin;
@@ -76,7 +76,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static auto cell = std::make_unique<sidestep::CellController<S, 7, 16>>();
   static auto out = std::make_unique<sidestep::CellOutput<S, 7>>();
   if (!cell->make(model, p, cfg, path).ok()) return 0;
-  const S speed = cell->config().person_speed_mps;
+  const S speed = cell->config().person.speed_mps;
 
   // Ten candidate bodies: their tags, and where each stands.
   std::array<int, 10> tags{};
@@ -125,11 +125,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       check(std::abs(o.qd_cmd[j]) <= model.qd_max_radps[j] * (1 + 1e-9), "command above the speed limit", o.qd_cmd[j]);
     }
     if (o.status != sidestep::StepStatus::ok) check(o.law.qd_cmd.isZero(0), "a refused step commands motion");
-    if (o.capsules_dropped > 0) {
-      check(o.person_stop == sidestep::StopReason::too_many_obstacles, "capsules dropped without a stop");
+    if (o.people.capsules_dropped > 0) {
+      check(o.people.stop == sidestep::StopReason::too_many_obstacles, "capsules dropped without a stop");
     }
-    if (o.person_stop != sidestep::StopReason::none) check(o.stop_reason != sidestep::StopReason::none, "no stop");
-    if (o.person_stop == sidestep::StopReason::too_many_obstacles) overflowed = true;
+    if (o.people.stop != sidestep::StopReason::none) check(o.stop_reason != sidestep::StopReason::none, "no stop");
+    if (o.people.stop == sidestep::StopReason::too_many_obstacles) overflowed = true;
     if (overflowed) continue;
 
     // The reference policy, from the specification.
@@ -142,8 +142,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       bool seen = false;
       for (int i = 0; fresh && i < observed.size(); ++i) seen = seen || observed.body(i) == b.id;
       if (seen) continue;
-      if (ci.t_ns - b.t_seen_ns > cfg.person_timeout_ns) {
-        lost_now = lost_now || !(empty && cfg.trust_empty_scan);
+      if (ci.t_ns - b.t_seen_ns > cfg.person.timeout_ns) {
+        lost_now = lost_now || !(empty && cfg.person.trust_empty_scan);
         continue;
       }
       next.push_back(b);
@@ -159,7 +159,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     ref = next;
     if (lost_now) {
-      check(o.person_stop == sidestep::StopReason::person_lost, "a person timed out and the cell did not stop");
+      check(o.people.stop == sidestep::StopReason::person_lost, "a person timed out and the cell did not stop");
     }
     const auto& got = cell->obstacles();
     std::size_t total = 0;

@@ -41,6 +41,13 @@ for f in "${files[@]}"; do
   fi
 done
 
+# The core's functions stay short enough to read as the paper's equations
+# (every file, not only the changed ones: it takes milliseconds).
+if ! python3 tests/function_length.py 120 core; then
+  echo "lint: a function in core/ is longer than 120 lines (above)"
+  status=1
+fi
+
 tidy=()
 for f in "${files[@]}"; do
   # clang-tidy on the product code (core, hal, drivers, boards, fuzz): the

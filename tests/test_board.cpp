@@ -103,24 +103,24 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_FALSE(b.laser.table_legs);
   EXPECT_EQ(b.laser.noise_m, 0.02);
   EXPECT_EQ(b.laser.error_bound_m, 0.08);
-  EXPECT_TRUE(b.cell.hold_goal_in_safety_zone);
-  EXPECT_EQ(b.cell.working_guard_m, 0.3);
-  EXPECT_EQ(b.cell.working_guard_growth_s, 0.4);
-  EXPECT_EQ(b.cell.estimate_error_m, 0.06);
-  EXPECT_EQ(b.cell.estimate_latency_ns, 120'000'000);
+  EXPECT_TRUE(b.cell.goal.hold_in_safety_zone);
+  EXPECT_EQ(b.cell.guard.distance_m, 0.3);
+  EXPECT_EQ(b.cell.guard.growth_s, 0.4);
+  EXPECT_EQ(b.cell.estimate.error_m, 0.06);
+  EXPECT_EQ(b.cell.estimate.latency_ns, 120'000'000);
   EXPECT_FALSE(b.cell.supervisor_enabled);
   EXPECT_EQ(b.cell.supervisor.extra_reaction_time_s, 0.04);
   EXPECT_EQ(b.cell.supervisor.stopping_time_s, 0.35);
   EXPECT_EQ(b.cell.supervisor.intrusion_m, 0.02);
   EXPECT_EQ(b.cell.supervisor.robot_uncertainty_m, 0.01);
   EXPECT_EQ(b.cell.supervisor.resume_margin_m, 0.1);
-  EXPECT_EQ(b.cell.stop_ramp_s, 0.3);
-  EXPECT_EQ(b.cell.goal_accel_mps2, 0.8);
-  EXPECT_EQ(b.cell.working_entry_m, 0.004);
-  EXPECT_EQ(b.cell.person_speed_mps, 2.0);
-  EXPECT_EQ(b.cell.person_timeout_ns, 750'000'000);
-  EXPECT_EQ(b.cell.sensor_timeout_ns, 250'000'000);
-  EXPECT_TRUE(b.cell.trust_empty_scan);
+  EXPECT_EQ(b.cell.stop.ramp_s, 0.3);
+  EXPECT_EQ(b.cell.goal.accel_mps2, 0.8);
+  EXPECT_EQ(b.cell.goal.working_entry_m, 0.004);
+  EXPECT_EQ(b.cell.person.speed_mps, 2.0);
+  EXPECT_EQ(b.cell.person.timeout_ns, 750'000'000);
+  EXPECT_EQ(b.cell.person.sensor_timeout_ns, 250'000'000);
+  EXPECT_TRUE(b.cell.person.trust_empty_scan);
   const double deg = kPi / 180;
   EXPECT_EQ(b.imu_suit.calibration_pose, sidestep::CalibrationPose::t_pose);
   EXPECT_DOUBLE_EQ(b.imu_suit.imu_angle_error_rad, 0.5 * deg);
@@ -150,15 +150,15 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.variant, IiwaVariant::lbr_iiwa_7_r800);
   EXPECT_EQ(b.tool_m, sb::V3(0, 0, 0.10));
   EXPECT_EQ(b.params.d_cr_m, 0.03);  // params.hpp's default
-  EXPECT_EQ(b.cell.person_timeout_ns, cell.person_timeout_ns);
-  EXPECT_EQ(b.cell.sensor_timeout_ns, cell.sensor_timeout_ns);
-  EXPECT_EQ(b.cell.trust_empty_scan, false);  // silence never proves the cell empty
-  EXPECT_EQ(b.cell.working_guard_m, cell.working_guard_m);
-  EXPECT_EQ(b.cell.estimate_error_m, 0.0);  // ground truth unless the board says otherwise
-  EXPECT_EQ(b.cell.estimate_latency_ns, 0);
-  EXPECT_TRUE(b.cell.supervisor_enabled);    // the last line is on unless a board turns it off
-  EXPECT_EQ(b.cell.goal_accel_mps2, 1.0);    // the goal brakes to the path's end
-  EXPECT_EQ(b.cell.working_entry_m, 0.002);  // and waits for the TCP before a CA-off segment
+  EXPECT_EQ(b.cell.person.timeout_ns, cell.person.timeout_ns);
+  EXPECT_EQ(b.cell.person.sensor_timeout_ns, cell.person.sensor_timeout_ns);
+  EXPECT_EQ(b.cell.person.trust_empty_scan, false);  // silence never proves the cell empty
+  EXPECT_EQ(b.cell.guard.distance_m, cell.guard.distance_m);
+  EXPECT_EQ(b.cell.estimate.error_m, 0.0);  // ground truth unless the board says otherwise
+  EXPECT_EQ(b.cell.estimate.latency_ns, 0);
+  EXPECT_TRUE(b.cell.supervisor_enabled);         // the last line is on unless a board turns it off
+  EXPECT_EQ(b.cell.goal.accel_mps2, 1.0);         // the goal brakes to the path's end
+  EXPECT_EQ(b.cell.goal.working_entry_m, 0.002);  // and waits for the TCP before a CA-off segment
   // The body estimate's error model: the core's defaults (1 deg per sample,
   // the data sheet of the paper's IMUs; 2 deg of posture; 1 deg of heading).
   const sidestep::BodyEstimateConfig<double> model{};
@@ -213,6 +213,12 @@ TEST(BoardLoader, ErrorsNameTheField) {
       {"rate_hz: 25", "rate_hz: 80", "laser.rate_hz: in (0, 50]", false},
       {"stop: {ramp_s: 0.3}", "stop: {ramp_s: 0.3, separation_m: 0.5}", "stop.separation_m: unknown key", false},
       {"intrusion_m: 0.02", "intrusion_m: -0.02", "supervisor.intrusion_m: must be >= 0", false},
+      // The core's validate() decides (core/config_check.hpp); the loader names the key.
+      {"resume_margin_m: 0.1", "resume_margin_m: -0.1", "supervisor.resume_margin_m: must be >= 0", false},
+      {"speed_mps: 2.0", "speed_mps: 12", "person_policy.speed_mps: must be in (0, 10] m/s", false},
+      {"sensor_timeout_s: 0.25", "sensor_timeout_s: -1e9", "person_policy.sensor_timeout_s: must be in (0, 60] s",
+       false},
+      {"ramp_s: 0.3}", "ramp_s: 0}", "stop.ramp_s: must be > 0", false},
       {"enabled: false", "enabled: no way", "supervisor.enabled: expected true or false", false},
       {"timeout_s: 0.75", "timeout_s: 0", "person_policy.timeout_s: must be in (0, 60] s", false},
       {"timeout_s: 0.75", "timeout_s: 1e300", "person_policy.timeout_s: must be in (0, 60] s", false},

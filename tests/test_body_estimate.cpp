@@ -683,13 +683,13 @@ template <typename Config, typename Change>
 auto validate_changed(Change change) {
   Config c;
   change(c);
-  return validate(c);
+  return validate(c).field;
 }
 
 TEST(BodyEstimate, ConfigurationErrorsNameTheirField) {
   using F = BodyConfigField;
   auto with = [](auto change) { return validate_changed<BodyEstimateConfig<double>>(change); };
-  EXPECT_EQ(validate(BodyEstimateConfig<double>{}), F::none);
+  EXPECT_TRUE(validate(BodyEstimateConfig<double>{}).ok());
   EXPECT_EQ(with([](auto& c) { c.body.upper_arm_m = 0; }), F::body);
   EXPECT_EQ(with([](auto& c) { c.body.shoulder_height_m = 0.5; }), F::body);
   EXPECT_EQ(with([](auto& c) { c.body.head_top_height_m = std::nan(""); }), F::body);
@@ -1097,7 +1097,7 @@ TEST(TrackerBody, TwoEstimatorsFedTheSameAreBitwiseEqual) {
 TEST(TrackerBody, ConfigurationErrorsNameTheirField) {
   using F = TrackerConfigField;
   auto with = [](auto change) { return validate_changed<TrackerBodyConfig<double>>(change); };
-  EXPECT_EQ(validate(TrackerBodyConfig<double>{}), F::none);
+  EXPECT_TRUE(validate(TrackerBodyConfig<double>{}).ok());
   EXPECT_EQ(with([](auto& c) { c.body.forearm_m = 0; }), F::body);
   EXPECT_EQ(with([](auto& c) { c.radii.torso_radius_m = -1; }), F::radii);
   EXPECT_EQ(with([](auto& c) { c.source_position_m.x() = std::nan(""); }), F::source);

@@ -61,7 +61,7 @@ TEST(Cell, WithNothingElseToDoItCommandsWhatTheLawCommands) {
   // The goal as the cell drives it with nothing to hold it: full rate, its
   // acceleration bound, its velocity over the coming cycle fed forward.
   sidestep::GoalDrive<double> drive;
-  drive.accel_mps2 = rig.cfg.goal_accel_mps2;
+  drive.accel_mps2 = rig.cfg.goal.accel_mps2;
   for (int k = 0; k < 50; ++k) {
     sidestep::StepInput<double, 7> si;
     si.t_ns = rig.in.t_ns;
@@ -125,12 +125,12 @@ TEST(Cell, TheGoalBrakesToThePathsEndAndTheTcpStopsThere) {
   EXPECT_TRUE(rig.cell.goal().finished);
   EXPECT_LT(past, 0.0005);
   EXPECT_GE(past, 0.0);
-  EXPECT_LE(worst_change, rig.cfg.goal_accel_mps2 * 0.01 * (1 + 1e-9));  // the goal's speed is rate limited
+  EXPECT_LE(worst_change, rig.cfg.goal.accel_mps2 * 0.01 * (1 + 1e-9));  // the goal's speed is rate limited
 
   Rig paper;
   paper.params.k_ff = 0;
   paper.params.i_band_m = 1e9;
-  paper.cfg.goal_accel_mps2 = 0;
+  paper.cfg.goal.accel_mps2 = 0;
   ASSERT_TRUE(paper.make());
   const double paper_past = run_to_the_end(paper, 6.0, [](const V&) {});
   EXPECT_GT(paper_past, 0.010);
@@ -147,7 +147,7 @@ TEST(Cell, TheGoalWaitsBeforeAWorkingSegmentUntilTheTcpIsThere) {
     EXPECT_EQ(rig.path.push({rig.tcp, rig.tcp + V(0, 0.02, 0), 0.1, true}), sidestep::PathStatus::ok);
     EXPECT_EQ(rig.path.push({rig.tcp + V(0, 0.02, 0), rig.tcp + V(0, 0.2, 0), 0.05, false}), sidestep::PathStatus::ok);
     rig.in.q_rad[0] += 0.03;  // about 2 cm off, sideways
-    rig.cfg.working_entry_m = working_entry_m;
+    rig.cfg.goal.working_entry_m = working_entry_m;
     EXPECT_TRUE(rig.make());
     double at_entry = -1;
     (void)run_to_the_end(rig, 1.5, [&](const V& tcp) {
@@ -167,17 +167,17 @@ TEST(Cell, AStalePersonIsKeptAndGrowsAtWalkingSpeed) {
   ASSERT_TRUE(rig.make());
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   const double d_seen = rig.out.law.d_min_m;
-  EXPECT_FALSE(rig.out.person_remembered);
+  EXPECT_FALSE(rig.out.people.person_remembered);
   const std::int64_t t_seen = rig.in.t_ns - rig.in.dt_ns;
   // The sensor loses the person: occlusion. They are kept, inflated.
   for (int k = 0; k < 30; ++k) {
     for (auto r : {sidestep::SensorReport::empty, sidestep::SensorReport::no_data}) {
       const std::int64_t t = rig.in.t_ns;
       ASSERT_EQ(rig.step(r), sidestep::StepStatus::ok);
-      ASSERT_TRUE(rig.out.person_remembered);
-      ASSERT_EQ(rig.out.person_age_ns, t - t_seen);
+      ASSERT_TRUE(rig.out.people.person_remembered);
+      ASSERT_EQ(rig.out.people.person_age_ns, t - t_seen);
       const double grow = 1.6 * double(t - t_seen) * 1e-9;
-      ASSERT_DOUBLE_EQ(rig.out.inflation_m, grow);
+      ASSERT_DOUBLE_EQ(rig.out.people.inflation_m, grow);
       ASSERT_EQ(rig.cell.obstacles().size(), 1);
       ASSERT_DOUBLE_EQ(rig.cell.obstacles()[0].radius, 0.05 + grow);
       ASSERT_LT(rig.out.law.d_min_m, d_seen) << "the unseen person is closer than when last seen";
@@ -188,7 +188,7 @@ TEST(Cell, AStalePersonIsKeptAndGrowsAtWalkingSpeed) {
 
 TEST(Cell, AfterTheTimeoutALostPersonStopsTheCellUntilSeenAgain) {
   Rig rig;
-  rig.cfg.person_timeout_ns = 300 * kMs;
+  rig.cfg.person.timeout_ns = 300 * kMs;
   ASSERT_TRUE(rig.make());
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   const std::int64_t t_seen = rig.in.t_ns - rig.in.dt_ns;
@@ -197,13 +197,13 @@ TEST(Cell, AfterTheTimeoutALostPersonStopsTheCellUntilSeenAgain) {
   for (int k = 0; k < 100; ++k) {
     ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
     const std::int64_t age = rig.in.t_ns - rig.in.dt_ns - t_seen;
-    if (age <= rig.cfg.person_timeout_ns) {
+    if (age <= rig.cfg.person.timeout_ns) {
       ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none) << "age " << age;
       continue;
     }
     ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::person_lost);
     ASSERT_EQ(rig.out.mode, sidestep::CellMode::stopped);
-    ASSERT_FALSE(rig.out.person_remembered);
+    ASSERT_FALSE(rig.out.people.person_remembered);
     ++stopped_cycles;
     // The override ramps down over stop_ramp_s (0.2 s = 20 cycles), then holds 0.
     if (stopped_cycles >= 20) {
@@ -224,7 +224,7 @@ TEST(Cell, AfterTheTimeoutALostPersonStopsTheCellUntilSeenAgain) {
 
 TEST(Cell, TheOperatorCanClearALostPerson) {
   Rig rig;
-  rig.cfg.person_timeout_ns = 100 * kMs;
+  rig.cfg.person.timeout_ns = 100 * kMs;
   ASSERT_TRUE(rig.make());
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   for (int k = 0; k < 20; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
@@ -237,20 +237,20 @@ TEST(Cell, TheOperatorCanClearALostPerson) {
 
 TEST(Cell, ATrustedEmptyScanClearsTheAreaAfterTheTimeout) {
   Rig rig;
-  rig.cfg.person_timeout_ns = 300 * kMs;
-  rig.cfg.trust_empty_scan = true;
+  rig.cfg.person.timeout_ns = 300 * kMs;
+  rig.cfg.person.trust_empty_scan = true;
   ASSERT_TRUE(rig.make());
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   for (int k = 0; k < 60; ++k) {
     ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
     ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
   }
-  EXPECT_FALSE(rig.out.person_remembered);
+  EXPECT_FALSE(rig.out.people.person_remembered);
   EXPECT_TRUE(rig.cell.obstacles().empty());
   // But silence is not a proof, even when empty scans are trusted.
   Rig quiet;
-  quiet.cfg.person_timeout_ns = 300 * kMs;
-  quiet.cfg.trust_empty_scan = true;
+  quiet.cfg.person.timeout_ns = 300 * kMs;
+  quiet.cfg.person.trust_empty_scan = true;
   ASSERT_TRUE(quiet.make());
   ASSERT_EQ(quiet.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   for (int k = 0; k < 60; ++k) ASSERT_EQ(quiet.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
@@ -259,7 +259,7 @@ TEST(Cell, ATrustedEmptyScanClearsTheAreaAfterTheTimeout) {
 
 TEST(Cell, NoSensorDataStopsAfterTheSensorTimeoutAndResumesWithData) {
   Rig rig;
-  rig.cfg.sensor_timeout_ns = 200 * kMs;
+  rig.cfg.person.sensor_timeout_ns = 200 * kMs;
   ASSERT_TRUE(rig.make());
   // At the start nobody is remembered: an empty scan is accepted.
   for (int k = 0; k < 10; ++k) {
@@ -269,7 +269,7 @@ TEST(Cell, NoSensorDataStopsAfterTheSensorTimeoutAndResumesWithData) {
   const std::int64_t t_data = rig.in.t_ns - rig.in.dt_ns;
   for (int k = 0; k < 40; ++k) {
     ASSERT_EQ(rig.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
-    const bool late = rig.in.t_ns - rig.in.dt_ns - t_data > rig.cfg.sensor_timeout_ns;
+    const bool late = rig.in.t_ns - rig.in.dt_ns - t_data > rig.cfg.person.sensor_timeout_ns;
     ASSERT_EQ(rig.out.stop_reason, late ? sidestep::StopReason::no_sensor_data : sidestep::StopReason::none);
   }
   ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
@@ -290,8 +290,8 @@ TEST(Cell, TheStopStrategyIsTheSupervisorAloneWithIsoSpeeds) {
   // acceleration turns round in 2 x kIiwaJerkTime_s.
   const double t_r = 0.01 + 2 * sidestep::kIiwaJerkTime_s;
   EXPECT_DOUBLE_EQ(t.t_r_s, t_r);
-  EXPECT_DOUBLE_EQ(t.t_s_s, rig.cfg.stop_ramp_s);  // longer than the iiwa's braking from full speed (0.1 s)
-  EXPECT_DOUBLE_EQ(t.s_p_rest_m, 2.0 * (t_r + rig.cfg.stop_ramp_s) + rig.cfg.supervisor.robot_uncertainty_m);
+  EXPECT_DOUBLE_EQ(t.t_s_s, rig.cfg.stop.ramp_s);  // longer than the iiwa's braking from full speed (0.1 s)
+  EXPECT_DOUBLE_EQ(t.s_p_rest_m, 2.0 * (t_r + rig.cfg.stop.ramp_s) + rig.cfg.supervisor.robot_uncertainty_m);
   EXPECT_EQ(rig.out.supervisor.verdict, sidestep::SupervisorVerdict::protective_stop);
   EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::protective_stop);
   EXPECT_EQ(rig.out.mode, sidestep::CellMode::stopped);
@@ -310,7 +310,7 @@ TEST(Cell, TheStopStrategyIsTheSupervisorAloneWithIsoSpeeds) {
 TEST(Cell, TheSupervisorHoldsMotionTowardsAPersonInsideSp) {
   for (const bool enabled : {true, false}) {
     Rig rig(/*ca_segment=*/false);
-    rig.cfg.working_guard_m = 0;  // only attraction: the goal leads the TCP towards the person
+    rig.cfg.guard.distance_m = 0;  // only attraction: the goal leads the TCP towards the person
     rig.cfg.supervisor_enabled = enabled;
     rig.person.clear();
     const V towards(0, -1.0, 0);
@@ -346,7 +346,7 @@ TEST(Cell, TheSupervisorHoldsMotionTowardsAPersonInsideSp) {
 
 TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
   Rig rig(/*ca_segment=*/false);
-  rig.cfg.working_guard_m = 0.25;
+  rig.cfg.guard.distance_m = 0.25;
   ASSERT_TRUE(rig.make());
   // First cycle: the guard reads the previous cycle's distance (none yet).
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
@@ -359,7 +359,7 @@ TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
   EXPECT_EQ(rig.cell.goal().arc_m, arc);
   // Guard off: a working segment ignores the person.
   Rig off(false);
-  off.cfg.working_guard_m = 0;
+  off.cfg.guard.distance_m = 0;
   ASSERT_TRUE(off.make());
   for (int k = 0; k < 3; ++k) ASSERT_EQ(off.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   EXPECT_EQ(off.out.mode, sidestep::CellMode::working);
@@ -371,8 +371,8 @@ TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
 TEST(Cell, TheGuardDistanceGrowsWithTheClosingSpeed) {
   for (const double speed : {1.5, 0.0}) {
     Rig rig(/*ca_segment=*/false);
-    rig.cfg.working_guard_m = 0.25;
-    rig.cfg.working_guard_growth_s = 0.3;
+    rig.cfg.guard.distance_m = 0.25;
+    rig.cfg.guard.growth_s = 0.3;
     rig.person.clear();
     const V towards(0, -speed, 0);
     ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.6, 0.0), rig.tcp + V(0.3, 0.6, 0.0), 0.05}, towards, towards));
@@ -413,17 +413,17 @@ TEST(Cell, EveryConfigurationFaultIsNamed) {
     F field;
   };
   const Case cases[] = {
-      {[](Rig& r) { r.cfg.working_guard_m = NAN; }, F::working_guard},
-      {[](Rig& r) { r.cfg.guard_hysteresis_m = -0.1; }, F::guard_hysteresis},
-      {[](Rig& r) { r.cfg.working_guard_growth_s = -0.3; }, F::working_guard_growth},
-      {[](Rig& r) { r.cfg.estimate_error_m = INFINITY; }, F::estimate_error},
-      {[](Rig& r) { r.cfg.estimate_latency_ns = -1; }, F::estimate_latency},
+      {[](Rig& r) { r.cfg.guard.distance_m = NAN; }, F::working_guard},
+      {[](Rig& r) { r.cfg.guard.hysteresis_m = -0.1; }, F::guard_hysteresis},
+      {[](Rig& r) { r.cfg.guard.growth_s = -0.3; }, F::working_guard_growth},
+      {[](Rig& r) { r.cfg.estimate.error_m = INFINITY; }, F::estimate_error},
+      {[](Rig& r) { r.cfg.estimate.latency_ns = -1; }, F::estimate_latency},
       {[](Rig& r) { r.cfg.supervisor.robot_uncertainty_m = -0.01; }, F::supervisor},
       {[](Rig& r) { r.cfg.supervisor.extra_reaction_time_s = NAN; }, F::supervisor},
-      {[](Rig& r) { r.cfg.stop_ramp_s = 0; }, F::stop_ramp},
-      {[](Rig& r) { r.cfg.person_speed_mps = 0; }, F::person_speed},
-      {[](Rig& r) { r.cfg.person_timeout_ns = 0; }, F::person_timeout},
-      {[](Rig& r) { r.cfg.sensor_timeout_ns = -5; }, F::sensor_timeout},
+      {[](Rig& r) { r.cfg.stop.ramp_s = 0; }, F::stop_ramp},
+      {[](Rig& r) { r.cfg.person.speed_mps = 0; }, F::person_speed},
+      {[](Rig& r) { r.cfg.person.timeout_ns = 0; }, F::person_timeout},
+      {[](Rig& r) { r.cfg.person.sensor_timeout_ns = -5; }, F::sensor_timeout},
       {[](Rig& r) { r.path = {}; }, F::path},
   };
   for (const Case& c : cases) {
@@ -457,15 +457,15 @@ void post(sidestep::ObstacleSet<double>& set, const V& tcp, double x, double y, 
 // (their own radii and velocities), each body's capsules in tag order.
 TEST(Cell, SeveralPeopleOneMissingIsKeptAndGrowsTheOthersStayFresh) {
   Rig rig;
-  rig.cfg.person_timeout_ns = 300 * kMs;
+  rig.cfg.person.timeout_ns = 300 * kMs;
   ASSERT_TRUE(rig.make());
   const V walk(0.5, 0, 0);
   rig.person.clear();
   post(rig.person, rig.tcp, 0.0, 0.6, 7, walk);  // the tags need not be in order, nor small
   post(rig.person, rig.tcp, 0.6, 0.0, 3);
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
-  EXPECT_EQ(rig.out.bodies_fresh, 2);
-  EXPECT_EQ(rig.out.bodies_remembered, 0);
+  EXPECT_EQ(rig.out.people.bodies_fresh, 2);
+  EXPECT_EQ(rig.out.people.bodies_remembered, 0);
   ASSERT_EQ(rig.cell.obstacles().size(), 2);
   EXPECT_EQ(rig.cell.obstacles().body(0), 3);  // ascending tags: stable indices for the law's filters
   EXPECT_EQ(rig.cell.obstacles().body(1), 7);
@@ -477,10 +477,10 @@ TEST(Cell, SeveralPeopleOneMissingIsKeptAndGrowsTheOthersStayFresh) {
     const std::int64_t t = rig.in.t_ns;
     ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
     ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
-    ASSERT_EQ(rig.out.bodies_fresh, 1);
-    ASSERT_EQ(rig.out.bodies_remembered, 1);
-    ASSERT_TRUE(rig.out.person_remembered);
-    ASSERT_EQ(rig.out.person_age_ns, t - t_seen);
+    ASSERT_EQ(rig.out.people.bodies_fresh, 1);
+    ASSERT_EQ(rig.out.people.bodies_remembered, 1);
+    ASSERT_TRUE(rig.out.people.person_remembered);
+    ASSERT_EQ(rig.out.people.person_age_ns, t - t_seen);
     const auto& o = rig.cell.obstacles();
     ASSERT_EQ(o.size(), 2);
     ASSERT_EQ(o.body(0), 3);
@@ -505,7 +505,7 @@ TEST(Cell, SeveralPeopleOneMissingIsKeptAndGrowsTheOthersStayFresh) {
   post(rig.person, rig.tcp, 0.6, 0.1, 11);
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
-  EXPECT_EQ(rig.out.bodies_fresh, 2);
+  EXPECT_EQ(rig.out.people.bodies_fresh, 2);
 }
 
 // One person among several hidden, then everybody: each body ages from its
@@ -526,10 +526,10 @@ TEST(Cell, EachBodyAgesFromItsOwnLastSighting) {
   const std::int64_t t = rig.in.t_ns - rig.in.dt_ns;
   const auto& o = rig.cell.obstacles();
   ASSERT_EQ(o.size(), 2);
-  EXPECT_EQ(rig.out.bodies_remembered, 2);
+  EXPECT_EQ(rig.out.people.bodies_remembered, 2);
   EXPECT_DOUBLE_EQ(o[0].radius, 0.05 + 1.6 * double(t - t_one) * 1e-9);
   EXPECT_DOUBLE_EQ(o[1].radius, 0.05 + 1.6 * double(t - t_both) * 1e-9);
-  EXPECT_EQ(rig.out.person_age_ns, t - t_both);  // the oldest
+  EXPECT_EQ(rig.out.people.person_age_ns, t - t_both);  // the oldest
 }
 
 // More people than the cell holds: it stops, and the law still sees every
@@ -553,12 +553,142 @@ TEST(Cell, MoreBodiesThanItHoldsStopTheCell) {
   }
   ASSERT_EQ(full.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   EXPECT_EQ(full.out.stop_reason, sidestep::StopReason::none);
-  EXPECT_EQ(full.out.bodies_fresh, 6);
+  EXPECT_EQ(full.out.people.bodies_fresh, 6);
   sidestep::ObstacleSet<double> next;
   for (int i = 5; i < 30; ++i) post(next, full.tcp, 0.6, 0.0, full.person.body(i));  // body 0 hidden
   for (int c = 0; c < 5; ++c) post(next, full.tcp, 0.8, 0.05 * c, 6);                // a seventh arrives
   full.person = next;
   ASSERT_EQ(full.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   EXPECT_EQ(full.out.stop_reason, sidestep::StopReason::too_many_obstacles);
-  EXPECT_GT(full.out.capsules_dropped, 0);
+  EXPECT_GT(full.out.people.capsules_dropped, 0);
 }
+
+// ---- The cell's parts, each on its own (core/person_policy.hpp,
+// working_guard.hpp, stop_ramp.hpp, goal_drive.hpp, supervisor_gate.hpp) --
+
+namespace {
+
+using sidestep::CellField;
+
+TEST(CellParts, EachValidateNamesItsFieldValueAndRule) {
+  sidestep::PersonPolicyConfig<double> person;
+  person.timeout_ns = 61'000'000'000;  // longer than a person may be remembered
+  auto c = validate(person);
+  EXPECT_EQ(c.field, CellField::person_timeout);
+  EXPECT_EQ(c.value, 61e9);
+  EXPECT_STREQ(c.rule, "must be in (0, 60] s");
+  person = {};
+  person.speed_mps = NAN;
+  EXPECT_EQ(validate(person).field, CellField::person_speed);
+
+  sidestep::WorkingGuardConfig<double> guard;
+  guard.hysteresis_m = -0.01;
+  c = validate(guard);
+  EXPECT_EQ(c.field, CellField::guard_hysteresis);
+  EXPECT_EQ(c.value, -0.01);
+
+  sidestep::StopRampConfig<double> ramp;
+  ramp.ramp_s = INFINITY;
+  EXPECT_EQ(validate(ramp).field, CellField::stop_ramp);
+
+  sidestep::GoalDriveConfig<double> goal;
+  goal.working_entry_m = -1;
+  EXPECT_EQ(validate(goal).field, CellField::goal_entry);
+
+  sidestep::SupervisorConfig<double> sv;
+  sv.resume_margin_m = -0.05;
+  c = validate(sv);
+  EXPECT_EQ(c.field, CellField::supervisor);
+  EXPECT_STREQ(sidestep::kSupervisorTerms[c.element], "resume_margin_m");
+
+  sidestep::EstimateBounds<double> est;
+  est.latency_ns = 2'000'000'000;
+  EXPECT_EQ(validate(est).field, CellField::estimate_latency);
+
+  // The defaults of every part are valid, and the cell's check is theirs.
+  EXPECT_TRUE(validate(sidestep::CellConfig<double>{}).ok());
+  sidestep::CellConfig<double> cell;
+  cell.supervisor = sv;
+  EXPECT_EQ(validate(cell).element, c.element);
+}
+
+TEST(CellParts, TheGuardEngagesWithTheClosingSpeedAndReleasesAboveItsHysteresis) {
+  sidestep::WorkingGuard<double> guard({0.25, 0.3, 0.1});
+  EXPECT_DOUBLE_EQ(guard.update(0.5, 0.0), 0.25);
+  EXPECT_FALSE(guard.engaged());
+  EXPECT_DOUBLE_EQ(guard.update(0.5, 1.0), 0.55);  // a hand closing at 1 m/s: engaged at 0.5 m
+  EXPECT_TRUE(guard.engaged());
+  guard.update(0.30, 0.0);  // within guard + hysteresis (0.35 m): stays on
+  EXPECT_TRUE(guard.engaged());
+  guard.update(0.36, 0.0);
+  EXPECT_FALSE(guard.engaged());
+  sidestep::WorkingGuard<double> off({0.0, 0.3, 0.1});
+  EXPECT_EQ(off.update(0.0, 5.0), 0.0);
+  EXPECT_FALSE(off.engaged());
+}
+
+TEST(CellParts, TheRampTakesItsTimeBothWays) {
+  sidestep::StopRamp<double> ramp({0.2});
+  int down = 0;
+  while (ramp.update(true, 0.01) > 0) ++down;
+  EXPECT_EQ(down + 1, 20);  // 0.2 s at 10 ms
+  int up = 0;
+  while (ramp.update(false, 0.01) < 1) ++up;
+  EXPECT_EQ(up + 1, 20);
+  EXPECT_DOUBLE_EQ(ramp.limit_rise(0.0, 1.0, 0.01), 0.05);  // a scale rises at the ramp's rate
+  EXPECT_DOUBLE_EQ(ramp.limit_rise(1.0, 0.2, 0.01), 0.2);   // and falls at once
+}
+
+TEST(CellParts, TheGoalWaitsForTheRulesOfItsStrategy) {
+  sidestep::GoalDriveConfig<double> cfg;
+  cfg.hold_in_safety_zone = true;
+  sidestep::GoalSituation<double> x;
+  bool held = false;
+  x.in_safety_zone = true;
+  auto d = drive_goal(cfg, x, held);
+  EXPECT_TRUE(held);  // the automotive algorithm
+  EXPECT_EQ(d.rate, 0.0);
+  x.in_safety_zone = false;
+  x.override_ratio = 0.5;
+  x.supervisor_scale = 0.5;
+  d = drive_goal(cfg, x, held);
+  EXPECT_FALSE(held);
+  EXPECT_EQ(d.scale, 0.25);  // it moves no faster than the robot may
+  x.ca_segment = false;
+  x.ca = false;
+  x.lag_m = 0.01;  // a working segment, the TCP 1 cm off it
+  d = drive_goal(cfg, x, held);
+  EXPECT_TRUE(held);
+  EXPECT_TRUE(d.stop_before_working);
+  x = {};
+  x.avoid = false;  // the stop baseline waits while the override is ramping
+  x.override_ratio = 0.99;
+  (void)drive_goal(cfg, x, held);
+  EXPECT_TRUE(held);
+}
+
+TEST(CellParts, ThePolicyKeepsAnUnseenPersonGrowingThenStops) {
+  sidestep::PersonPolicyConfig<double> cfg;
+  cfg.timeout_ns = 100 * kMs;
+  sidestep::PersonPolicy<double> policy(cfg);
+  sidestep::ObstacleSet<double> seen, law;
+  ASSERT_TRUE(seen.push({V(1, 0, 0), V(1, 0, 1), 0.1}, V::Zero(), V::Zero(), 4));
+  sidestep::PersonPolicyOutput<double> out;
+  policy.start(0);
+  policy.resolve(0, sidestep::SensorReport::people, seen, law, out);
+  EXPECT_EQ(out.bodies_fresh, 1);
+  EXPECT_FALSE(policy.remembered(0));
+  // Silence is not empty: the person is kept, inflated at 1.6 m/s.
+  policy.resolve(50 * kMs, sidestep::SensorReport::empty, seen, law, out);
+  ASSERT_EQ(law.size(), 1);
+  EXPECT_TRUE(policy.remembered(0));
+  EXPECT_DOUBLE_EQ(law[0].radius, 0.1 + 1.6 * 0.05);
+  EXPECT_EQ(out.stop, sidestep::StopReason::none);
+  policy.resolve(101 * kMs, sidestep::SensorReport::no_data, seen, law, out);
+  EXPECT_EQ(out.stop, sidestep::StopReason::person_lost);
+  // Seen again: the stop lifts.
+  policy.resolve(120 * kMs, sidestep::SensorReport::people, seen, law, out);
+  EXPECT_EQ(out.stop, sidestep::StopReason::none);
+}
+
+}  // namespace

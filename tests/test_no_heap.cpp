@@ -90,7 +90,7 @@ void cell_step_allocates_nothing() {
   sidestep::Path<S, 16> path;
   ASSERT_EQ(path.push({{S(0.5), S(-0.2), S(0.5)}, {S(0.5), S(0.2), S(0.5)}, S(0.2), true}), sidestep::PathStatus::ok);
   sidestep::CellConfig<S> cfg;
-  cfg.person_timeout_ns = 100'000'000;
+  cfg.person.timeout_ns = 100'000'000;
   auto cell = std::make_unique<sidestep::CellController<S, 7, 16>>();
   ASSERT_TRUE(cell->make(robot, sidestep::AvoidanceParams<S>{}, cfg, path).ok());
   sidestep::ObstacleSet<S> person, crowd, part;
@@ -124,10 +124,10 @@ void cell_step_allocates_nothing() {
     in.report = k < 50 || k >= 300 ? sidestep::SensorReport::people : sidestep::SensorReport::empty;
     const sidestep::ObstacleSet<S>& seen = k < 300 ? person : k < 350 ? crowd : k < 550 ? part : too_many;
     (void)cell->step(in, seen, out);
-    remembered += out.person_remembered;
+    remembered += out.people.person_remembered;
     lost += out.stop_reason == sidestep::StopReason::person_lost;
-    several += out.bodies_fresh == 3 && out.bodies_remembered == 3;
-    overflow += out.person_stop == sidestep::StopReason::too_many_obstacles;
+    several += out.people.bodies_fresh == 3 && out.people.bodies_remembered == 3;
+    overflow += out.people.stop == sidestep::StopReason::too_many_obstacles;
   }
   Eigen::internal::set_is_malloc_allowed(true);
   const auto allocations = sidestep::hal::alloc_count_stop();

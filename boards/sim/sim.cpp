@@ -176,14 +176,14 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     // d_cr_effective on the tracker's estimate: its budget (the board's
     // tracker.error_budget_m) and one record period of age at 240 Hz (the
     // board's person_estimate, if larger, wins).
-    cc.estimate_error_m = std::max(cc.estimate_error_m, s.tracker.error_budget_m);
-    cc.estimate_latency_ns = std::max<std::int64_t>(cc.estimate_latency_ns, 1'000'000'000 / 240);
+    cc.estimate.error_m = std::max(cc.estimate.error_m, s.tracker.error_budget_m);
+    cc.estimate.latency_ns = std::max<std::int64_t>(cc.estimate.latency_ns, 1'000'000'000 / 240);
   } else if (opt.human_source == HumanSource::laser || opt.human_source == HumanSource::sensors) {
     // d_cr_effective on the laser estimate: its error bound and one scan
     // period of age (the board's person_estimate, if larger, wins).
-    cc.estimate_error_m = std::max(cc.estimate_error_m, s.laser.error_bound_m);
-    cc.estimate_latency_ns =
-        std::max(cc.estimate_latency_ns, static_cast<std::int64_t>(std::llround(1e9 / s.laser.rate_hz)));
+    cc.estimate.error_m = std::max(cc.estimate.error_m, s.laser.error_bound_m);
+    cc.estimate.latency_ns =
+        std::max(cc.estimate.latency_ns, static_cast<std::int64_t>(std::llround(1e9 / s.laser.rate_hz)));
   }
   auto cell = std::make_unique<CellController<double, 7, 16>>();
   if (const CellDiagnostic<double> d = cell->make(model, s.params, cc, path); !d.ok()) {
@@ -235,7 +235,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
   }
   if (opt.human_source == HumanSource::sensors) {
-    imus = std::make_unique<ImuHuman>(s, cc.estimate_error_m, opt.imu_link);
+    imus = std::make_unique<ImuHuman>(s, cc.estimate.error_m, opt.imu_link);
     if (opt.sensor_dropout_from_s >= 0) imus->set_dropout(opt.sensor_dropout_from_s, opt.sensor_dropout_until_s);
     sum.imu_link = opt.imu_link == ImuLink::xbus_pty      ? "xbus"
                    : opt.imu_link == ImuLink::liberty_pty ? "liberty"
@@ -324,7 +324,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
     const StepStatus st = cell->step(ci, observed, out);
     if (st != StepStatus::ok) ++sum.step_errors;  // the command is zero: hold
-    if (out.person_remembered) ++sum.steps_person_remembered;
+    if (out.people.person_remembered) ++sum.steps_person_remembered;
     if (out.stop_reason == StopReason::person_lost || out.stop_reason == StopReason::no_sensor_data) {
       ++sum.steps_person_stop;
     }
@@ -347,7 +347,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     // The distance that counts: to the real human (the same as the
     // controller's unless the laser path estimates the human).
     double d_true = out.law.d_min_m;
-    if (laser || out.person_remembered || opt.robot_link != RobotLinkKind::direct) {
+    if (laser || out.people.person_remembered || opt.robot_link != RobotLinkKind::direct) {
       SetDistance<double, kMaxRobotCapsules> md;
       RobotCapsuleSet<double> caps;
       KinematicsData<double, 7> kin_true;

@@ -3,6 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <filesystem>
 #include <map>
 
@@ -35,6 +37,49 @@ const char* range_read_text(ParamRange r) {
 
 void check_keys(const YAML::Node& node, std::initializer_list<const char*> allowed, const std::string& where) {
   if (const std::string k = unknown_key(node, allowed); !k.empty()) throw Error{where + k + ": unknown key"};
+}
+
+/// Seconds to ns; a value beyond +-1e6 s becomes the int64 limit of its
+/// sign, which every core check refuses (no overflow in the conversion).
+std::int64_t to_ns(double sec) {
+  if (!(sec < 1e6)) return std::numeric_limits<std::int64_t>::max();
+  if (!(sec > -1e6)) return std::numeric_limits<std::int64_t>::min();
+  return static_cast<std::int64_t>(std::llround(sec * 1e9));
+}
+
+/// The board key of a cell configuration field.
+std::string cell_key(const CellCheck<double>& c) {
+  switch (c.field) {
+    case CellField::working_guard:
+      return "working_guard_m";
+    case CellField::working_guard_growth:
+      return "working_guard_growth_s";
+    case CellField::guard_hysteresis:
+      return "working_guard_hysteresis_m";
+    case CellField::stop_ramp:
+      return "stop.ramp_s";
+    case CellField::person_speed:
+      return "person_policy.speed_mps";
+    case CellField::person_timeout:
+      return "person_policy.timeout_s";
+    case CellField::sensor_timeout:
+      return "person_policy.sensor_timeout_s";
+    case CellField::estimate_error:
+      return "person_estimate.error_m";
+    case CellField::estimate_latency:
+      return "person_estimate.latency_s";
+    case CellField::supervisor:
+      return std::string("supervisor.") + (c.element >= 0 && c.element < 6 ? kSupervisorTerms[c.element] : "?");
+    case CellField::goal:
+      return "goal.accel_mps2";
+    case CellField::goal_entry:
+      return "goal.working_entry_m";
+    case CellField::path:
+      return "path";
+    case CellField::none:
+      break;
+  }
+  return "?";
 }
 
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
@@ -217,28 +262,20 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     }
   }
   CellConfig<double>& cell = b.cell;
-  cell.hold_goal_in_safety_zone =
-      read_flag(root["hold_goal_in_safety_zone"], w + "hold_goal_in_safety_zone", cell.hold_goal_in_safety_zone);
-  cell.working_guard_m = read_number(root["working_guard_m"], w + "working_guard_m", cell.working_guard_m);
-  cell.working_guard_growth_s =
-      read_number(root["working_guard_growth_s"], w + "working_guard_growth_s", cell.working_guard_growth_s);
-  if (!(cell.working_guard_growth_s >= 0)) throw Error{w + "working_guard_growth_s: must be >= 0"};
+  cell.goal.hold_in_safety_zone =
+      read_flag(root["hold_goal_in_safety_zone"], w + "hold_goal_in_safety_zone", cell.goal.hold_in_safety_zone);
+  cell.guard.distance_m = read_number(root["working_guard_m"], w + "working_guard_m", cell.guard.distance_m);
+  cell.guard.growth_s = read_number(root["working_guard_growth_s"], w + "working_guard_growth_s", cell.guard.growth_s);
   if (const auto pe = root["person_estimate"]) {
     check_keys(pe, {"error_m", "latency_s"}, w + "person_estimate.");
-    cell.estimate_error_m = read_number(pe["error_m"], w + "person_estimate.error_m", cell.estimate_error_m);
-    const double latency = read_number(pe["latency_s"], w + "person_estimate.latency_s", 0);
-    if (!(cell.estimate_error_m >= 0 && cell.estimate_error_m <= 1)) {
-      throw Error{w + "person_estimate.error_m: must be in [0, 1] m"};
-    }
-    if (!(latency >= 0 && latency <= 1)) throw Error{w + "person_estimate.latency_s: must be in [0, 1] s"};
-    cell.estimate_latency_ns = static_cast<std::int64_t>(std::llround(latency * 1e9));
+    cell.estimate.error_m = read_number(pe["error_m"], w + "person_estimate.error_m", cell.estimate.error_m);
+    cell.estimate.latency_ns = to_ns(read_number(pe["latency_s"], w + "person_estimate.latency_s", 0));
   }
   if (const auto g = root["goal"]) {
     check_keys(g, {"accel_mps2", "working_entry_m"}, w + "goal.");
-    cell.goal_accel_mps2 = read_number(g["accel_mps2"], w + "goal.accel_mps2", cell.goal_accel_mps2);
-    cell.working_entry_m = read_number(g["working_entry_m"], w + "goal.working_entry_m", cell.working_entry_m);
-    if (!(cell.goal_accel_mps2 >= 0)) throw Error{w + "goal.accel_mps2: must be >= 0 (0: the paper's goal point)"};
-    if (!(cell.working_entry_m >= 0)) throw Error{w + "goal.working_entry_m: must be >= 0 (0: no wait)"};
+    cell.goal.accel_mps2 = read_number(g["accel_mps2"], w + "goal.accel_mps2", cell.goal.accel_mps2);
+    cell.goal.working_entry_m =
+        read_number(g["working_entry_m"], w + "goal.working_entry_m", cell.goal.working_entry_m);
   }
   if (const auto m = root["motion"]) {
     check_keys(m, {"shape"}, w + "motion.");
@@ -246,23 +283,18 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   }
   if (const auto st = root["stop"]) {
     check_keys(st, {"ramp_s"}, w + "stop.");
-    cell.stop_ramp_s = read_number(st["ramp_s"], w + "stop.ramp_s", cell.stop_ramp_s);
+    cell.stop.ramp_s = read_number(st["ramp_s"], w + "stop.ramp_s", cell.stop.ramp_s);
   }
   if (const auto pp = root["person_policy"]) {
     check_keys(pp, {"speed_mps", "timeout_s", "sensor_timeout_s", "trust_empty_scan"}, w + "person_policy.");
-    // Timeouts in (0, 60] s: a person is never remembered for a shift, and
-    // the conversion to ns stays far from overflow.
+    PersonPolicyConfig<double>& c = cell.person;
     auto ns = [&](const char* key, std::int64_t fallback_ns) {
-      const std::string field = w + "person_policy." + key;
-      const double sec = read_number(pp[key], field, seconds<double>(fallback_ns));
-      if (!(sec > 0 && sec <= 60)) throw Error{field + ": must be in (0, 60] s"};
-      return static_cast<std::int64_t>(std::llround(sec * 1e9));
+      return to_ns(read_number(pp[key], w + "person_policy." + key, seconds<double>(fallback_ns)));
     };
-    cell.person_speed_mps = read_number(pp["speed_mps"], w + "person_policy.speed_mps", cell.person_speed_mps);
-    cell.person_timeout_ns = ns("timeout_s", cell.person_timeout_ns);
-    cell.sensor_timeout_ns = ns("sensor_timeout_s", cell.sensor_timeout_ns);
-    cell.trust_empty_scan =
-        read_flag(pp["trust_empty_scan"], w + "person_policy.trust_empty_scan", cell.trust_empty_scan);
+    c.speed_mps = read_number(pp["speed_mps"], w + "person_policy.speed_mps", c.speed_mps);
+    c.timeout_ns = ns("timeout_s", c.timeout_ns);
+    c.sensor_timeout_ns = ns("sensor_timeout_s", c.sensor_timeout_ns);
+    c.trust_empty_scan = read_flag(pp["trust_empty_scan"], w + "person_policy.trust_empty_scan", c.trust_empty_scan);
   }
   if (const auto sv = root["supervisor"]) {
     SupervisorConfig<double>& c = cell.supervisor;
@@ -271,24 +303,17 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
                 "human_speed_floor_mps", "resume_margin_m"},
                w + "supervisor.");
     cell.supervisor_enabled = read_flag(sv["enabled"], w + "supervisor.enabled", cell.supervisor_enabled);
-    auto nonneg = [&](const char* key, double& field) {
-      field = read_number(sv[key], w + "supervisor." + key, field);
-      if (!(field >= 0)) throw Error{w + "supervisor." + key + ": must be >= 0"};
-    };
-    nonneg("extra_reaction_time_s", c.extra_reaction_time_s);
-    nonneg("stopping_time_s", c.stopping_time_s);
-    nonneg("intrusion_m", c.intrusion_m);
-    nonneg("robot_uncertainty_m", c.robot_uncertainty_m);
-    nonneg("human_speed_floor_mps", c.human_speed_floor_mps);
-    nonneg("resume_margin_m", c.resume_margin_m);
+    double* terms[] = {&c.extra_reaction_time_s, &c.stopping_time_s,       &c.intrusion_m,
+                       &c.robot_uncertainty_m,   &c.human_speed_floor_mps, &c.resume_margin_m};
+    for (int i = 0; i < 6; ++i) {
+      *terms[i] = read_number(sv[kSupervisorTerms[i]], w + "supervisor." + kSupervisorTerms[i], *terms[i]);
+    }
   }
-  if (!(cell.working_guard_m >= 0)) throw Error{w + "working_guard_m: must be >= 0"};
-  if (!(cell.stop_ramp_s > 0)) throw Error{w + "stop.ramp_s: must be > 0"};
-  if (!(cell.person_speed_mps > 0)) throw Error{w + "person_policy.speed_mps: must be > 0"};
-  if (cell.person_timeout_ns <= 0) throw Error{w + "person_policy.timeout_s: must be > 0"};
-  if (cell.sensor_timeout_ns <= 0) throw Error{w + "person_policy.sensor_timeout_s: must be > 0"};
+  // The core's own checks (core/config_check.hpp), named by the board's keys.
+  if (const CellCheck<double> c = validate(cell); !c.ok()) throw Error{w + cell_key(c) + ": " + c.rule};
+  if (const auto c = validate(b.imu_suit); !c.ok()) throw Error{w + "imu_suit: " + c.rule};
+  if (const auto c = validate(b.tracker); !c.ok()) throw Error{w + "tracker: " + c.rule};
 }
-
 }  // namespace
 
 bool parse_board(const YAML::Node& node, const std::string& where, Board& out, std::string& error) {

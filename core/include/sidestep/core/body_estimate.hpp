@@ -62,6 +62,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "sidestep/core/config_check.hpp"
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/human.hpp"
 
@@ -220,34 +221,42 @@ template <typename S>
 }  // namespace body_detail
 
 template <typename S>
-[[nodiscard]] BodyConfigField validate(const BodyEstimateConfig<S>& c) noexcept {
+using BodyConfigCheck = ConfigCheck<BodyConfigField, S>;
+
+template <typename S>
+[[nodiscard]] BodyConfigCheck<S> validate(const BodyEstimateConfig<S>& c) noexcept {
   using body_detail::finite_nonneg;
   using body_detail::finite_pos;
+  using F = BodyConfigField;
   const HumanBodyDims<S>& b = c.body;
-  if (!finite_pos(b.torso_bottom_height_m) || !finite_pos(b.upper_arm_m) || !finite_pos(b.forearm_m) ||
-      !finite_pos(b.shoulder_half_width_m) || !(b.shoulder_height_m > b.torso_bottom_height_m) ||
-      !(b.head_top_height_m > b.torso_bottom_height_m) || !std::isfinite(b.shoulder_height_m) ||
-      !std::isfinite(b.head_top_height_m) || b.head_top_height_m > S(3)) {
-    return BodyConfigField::body;
+  for (const S v : {b.torso_bottom_height_m, b.upper_arm_m, b.forearm_m, b.shoulder_half_width_m}) {
+    if (!finite_pos(v)) return {F::body, v, "lengths must be > 0"};
   }
-  if (!finite_pos(c.radii.upper_arm_radius_m) || !finite_pos(c.radii.forearm_radius_m) ||
-      !finite_pos(c.radii.torso_radius_m) || c.radii.torso_radius_m > S(1)) {
-    return BodyConfigField::radii;
+  for (const S v : {b.shoulder_height_m, b.head_top_height_m}) {
+    if (!std::isfinite(v) || !(v > b.torso_bottom_height_m)) return {F::body, v, "must be above the torso's bottom"};
   }
-  if (!std::isfinite(c.floor_z_m) || std::abs(c.floor_z_m) > S(10)) return BodyConfigField::floor_z;
-  if (!std::isfinite(c.nav_heading_rad)) return BodyConfigField::nav_heading;
-  if (!finite_nonneg(c.nav_heading_error_rad) || !finite_nonneg(c.imu_angle_error_rad) ||
-      !finite_nonneg(c.calibration_pose_error_rad) || !finite_nonneg(c.heading_drift_rate_rad_s) ||
-      !finite_nonneg(c.relative_drift_rate_rad_s) || !finite_nonneg(c.walk_heading_error_rad)) {
-    return BodyConfigField::angle_errors;
+  if (b.head_top_height_m > S(3)) return {F::body, b.head_top_height_m, "the head's top must be <= 3 m"};
+  for (const S v : {c.radii.upper_arm_radius_m, c.radii.forearm_radius_m, c.radii.torso_radius_m}) {
+    if (!finite_pos(v)) return {F::radii, v, "must be > 0"};
   }
-  if (!finite_pos(c.walk_min_speed_mps) || !finite_pos(c.walk_tolerance_rad) || c.walk_window_ns <= 0) {
-    return BodyConfigField::walk;
+  if (c.radii.torso_radius_m > S(1)) return {F::radii, c.radii.torso_radius_m, "the torso's radius must be <= 1 m"};
+  if (!std::isfinite(c.floor_z_m) || std::abs(c.floor_z_m) > S(10))
+    return {F::floor_z, c.floor_z_m, "must be in [-10, 10] m"};
+  if (!std::isfinite(c.nav_heading_rad)) return {F::nav_heading, c.nav_heading_rad, "must be finite"};
+  for (const S v : {c.nav_heading_error_rad, c.imu_angle_error_rad, c.calibration_pose_error_rad,
+                    c.heading_drift_rate_rad_s, c.relative_drift_rate_rad_s, c.walk_heading_error_rad}) {
+    if (!finite_nonneg(v)) return {F::angle_errors, v, "must be >= 0"};
   }
-  if (c.imu_timeout_ns <= 0 || c.base_fresh_ns <= 0) return BodyConfigField::timeouts;
-  if (!finite_pos(c.walking_speed_mps)) return BodyConfigField::walking_speed;
-  if (!finite_nonneg(c.error_budget_m)) return BodyConfigField::error_budget;
-  return BodyConfigField::none;
+  for (const S v : {c.walk_min_speed_mps, c.walk_tolerance_rad}) {
+    if (!finite_pos(v)) return {F::walk, v, "must be > 0"};
+  }
+  if (c.walk_window_ns <= 0) return {F::walk, S(c.walk_window_ns), "must be > 0"};
+  for (const std::int64_t t : {c.imu_timeout_ns, c.base_fresh_ns}) {
+    if (t <= 0) return {F::timeouts, S(t), "must be > 0"};
+  }
+  if (!finite_pos(c.walking_speed_mps)) return {F::walking_speed, c.walking_speed_mps, "must be > 0"};
+  if (!finite_nonneg(c.error_budget_m)) return {F::error_budget, c.error_budget_m, "must be >= 0"};
+  return {};
 }
 
 /// One person's body from the suit and the laser track. Feed it samples as
@@ -258,7 +267,7 @@ class BodyEstimator {
  public:
   /// Starts from `cfg` if it validates (see validate()), else from the
   /// defaults; ok() says which.
-  explicit BodyEstimator(const BodyEstimateConfig<S>& cfg = {}) noexcept : ok_(validate(cfg) == BodyConfigField::none) {
+  explicit BodyEstimator(const BodyEstimateConfig<S>& cfg = {}) noexcept : ok_(validate(cfg).ok()) {
     if (ok_) cfg_ = cfg;
   }
   [[nodiscard]] bool ok() const noexcept { return ok_; }
@@ -419,62 +428,97 @@ class BodyEstimator {
     out.state[torso] = SegmentState::measured;
     out.capsule_error_m[torso] = pe[int(BodyPoint::head_top)];
 
-    for (int side = 0; side < 2; ++side) {
-      const S out_y = side == 0 ? S(1) : S(-1);
-      const int upper = side == 0 ? int(ImuSite::left_upper_arm) : int(ImuSite::right_upper_arm);
-      const int fore = upper + 1;  // the forearm follows its upper arm in both orders
-      const int i_sh = side == 0 ? int(BodyPoint::l_shoulder) : int(BodyPoint::r_shoulder);
-      const Vec3<S> shoulder = hip + rc * Vec3<S>(S(0), out_y * d.shoulder_half_width_m, shoulder_z);
-      const Vec3<S> v_sh = v_hip + w_c.cross(Vec3<S>(shoulder - hip));
-      const S e_sh = e_base + body_detail::chord(theta_chest, shoulder_lever);
-      pt[i_sh] = shoulder;
-      pe[i_sh] = e_sh;
-      if (!usable(upper, t_ns)) {
-        const SegmentState st = sensors_[upper].calibrated ? SegmentState::conservative : SegmentState::uncalibrated;
-        for (int k : {upper, fore}) {
-          out.capsules[k] = Capsule<S>{shoulder, shoulder, arm_reach + r_arm};
-          out.vel_a[k] = out.vel_b[k] = v_sh;
-          out.state[k] = st;
-          out.capsule_error_m[k] = e_sh;
-        }
-        pt[i_sh + 1] = pt[i_sh + 2] = shoulder;
-        pe[i_sh + 1] = pe[i_sh + 2] = e_sh;
-        continue;
-      }
-      const Quat<S> ru = world(upper);
-      const Vec3<S> elbow = shoulder + ru * Vec3<S>(S(0), S(0), -d.upper_arm_m);
-      const Vec3<S> v_el = v_sh + world_rate(upper).cross(Vec3<S>(elbow - shoulder));
-      const S e_el = e_sh + body_detail::chord(theta_arm, d.upper_arm_m);
-      pt[i_sh + 1] = elbow;
-      pe[i_sh + 1] = e_el;
-      out.capsules[upper] = Capsule<S>{shoulder, elbow, r.upper_arm_radius_m};
-      out.vel_a[upper] = v_sh;
-      out.vel_b[upper] = v_el;
-      out.state[upper] = SegmentState::measured;
-      out.capsule_error_m[upper] = e_el;
-      if (!usable(fore, t_ns)) {
-        out.capsules[fore] = Capsule<S>{elbow, elbow, d.forearm_m + r.forearm_radius_m};
-        out.vel_a[fore] = out.vel_b[fore] = v_el;
-        out.state[fore] = sensors_[fore].calibrated ? SegmentState::conservative : SegmentState::uncalibrated;
-        out.capsule_error_m[fore] = e_el;
-        pt[i_sh + 2] = elbow;
-        pe[i_sh + 2] = e_el;
-        continue;
-      }
-      const Vec3<S> hand = elbow + world(fore) * Vec3<S>(S(0), S(0), -d.forearm_m);
-      const S e_hand = e_el + body_detail::chord(theta_arm, d.forearm_m);
-      pt[i_sh + 2] = hand;
-      pe[i_sh + 2] = e_hand;
-      out.capsules[fore] = Capsule<S>{elbow, hand, r.forearm_radius_m};
-      out.vel_a[fore] = v_el;
-      out.vel_b[fore] = v_el + world_rate(fore).cross(Vec3<S>(hand - elbow));
-      out.state[fore] = SegmentState::measured;
-      out.capsule_error_m[fore] = e_hand;
-    }
+    ArmFrame f;
+    f.hip = hip;
+    f.v_hip = v_hip;
+    f.rc = rc;
+    f.w_c = w_c;
+    f.e_base = e_base;
+    f.theta_chest = theta_chest;
+    f.theta_arm = theta_arm;
+    f.shoulder_z = shoulder_z;
+    f.shoulder_lever = shoulder_lever;
+    f.arm_reach = arm_reach;
+    f.r_arm = r_arm;
+    for (int side = 0; side < 2; ++side) estimate_arm(side, t_ns, f, out);
     finish(out);
   }
 
  private:
+  /// What the arms hang from: the hip, the chest's rotation and rate, the
+  /// base's error and the angle bounds (see estimate()).
+  struct ArmFrame {
+    Vec3<S> hip = Vec3<S>::Zero(), v_hip = Vec3<S>::Zero(), w_c = Vec3<S>::Zero();
+    Quat<S> rc = Quat<S>::Identity();
+    S e_base = S(0), theta_chest = S(0), theta_arm = S(0);
+    S shoulder_z = S(0), shoulder_lever = S(0), arm_reach = S(0), r_arm = S(0);
+  };
+
+  /// One arm (side 0: left): measured segment by segment from the shoulder,
+  /// and from the first unusable sensor on, everything it could reach.
+  void estimate_arm(int side, std::int64_t t_ns, const ArmFrame& f, BodyEstimate<S>& out) const noexcept {
+    const HumanBodyDims<S>& d = cfg_.body;
+    const HumanDimensions<S>& r = cfg_.radii;
+    auto& pt = out.point;
+    auto& pe = out.point_error_m;
+    const Vec3<S>& hip = f.hip;
+    const Vec3<S>& v_hip = f.v_hip;
+    const Quat<S>& rc = f.rc;
+    const Vec3<S>& w_c = f.w_c;
+    const S e_base = f.e_base, theta_chest = f.theta_chest, theta_arm = f.theta_arm;
+    const S shoulder_z = f.shoulder_z, shoulder_lever = f.shoulder_lever, arm_reach = f.arm_reach, r_arm = f.r_arm;
+    const S out_y = side == 0 ? S(1) : S(-1);
+    const int upper = side == 0 ? int(ImuSite::left_upper_arm) : int(ImuSite::right_upper_arm);
+    const int fore = upper + 1;  // the forearm follows its upper arm in both orders
+    const int i_sh = side == 0 ? int(BodyPoint::l_shoulder) : int(BodyPoint::r_shoulder);
+    const Vec3<S> shoulder = hip + rc * Vec3<S>(S(0), out_y * d.shoulder_half_width_m, shoulder_z);
+    const Vec3<S> v_sh = v_hip + w_c.cross(Vec3<S>(shoulder - hip));
+    const S e_sh = e_base + body_detail::chord(theta_chest, shoulder_lever);
+    pt[i_sh] = shoulder;
+    pe[i_sh] = e_sh;
+    if (!usable(upper, t_ns)) {
+      const SegmentState st = sensors_[upper].calibrated ? SegmentState::conservative : SegmentState::uncalibrated;
+      for (int k : {upper, fore}) {
+        out.capsules[k] = Capsule<S>{shoulder, shoulder, arm_reach + r_arm};
+        out.vel_a[k] = out.vel_b[k] = v_sh;
+        out.state[k] = st;
+        out.capsule_error_m[k] = e_sh;
+      }
+      pt[i_sh + 1] = pt[i_sh + 2] = shoulder;
+      pe[i_sh + 1] = pe[i_sh + 2] = e_sh;
+      return;
+    }
+    const Quat<S> ru = world(upper);
+    const Vec3<S> elbow = shoulder + ru * Vec3<S>(S(0), S(0), -d.upper_arm_m);
+    const Vec3<S> v_el = v_sh + world_rate(upper).cross(Vec3<S>(elbow - shoulder));
+    const S e_el = e_sh + body_detail::chord(theta_arm, d.upper_arm_m);
+    pt[i_sh + 1] = elbow;
+    pe[i_sh + 1] = e_el;
+    out.capsules[upper] = Capsule<S>{shoulder, elbow, r.upper_arm_radius_m};
+    out.vel_a[upper] = v_sh;
+    out.vel_b[upper] = v_el;
+    out.state[upper] = SegmentState::measured;
+    out.capsule_error_m[upper] = e_el;
+    if (!usable(fore, t_ns)) {
+      out.capsules[fore] = Capsule<S>{elbow, elbow, d.forearm_m + r.forearm_radius_m};
+      out.vel_a[fore] = out.vel_b[fore] = v_el;
+      out.state[fore] = sensors_[fore].calibrated ? SegmentState::conservative : SegmentState::uncalibrated;
+      out.capsule_error_m[fore] = e_el;
+      pt[i_sh + 2] = elbow;
+      pe[i_sh + 2] = e_el;
+      return;
+    }
+    const Vec3<S> hand = elbow + world(fore) * Vec3<S>(S(0), S(0), -d.forearm_m);
+    const S e_hand = e_el + body_detail::chord(theta_arm, d.forearm_m);
+    pt[i_sh + 2] = hand;
+    pe[i_sh + 2] = e_hand;
+    out.capsules[fore] = Capsule<S>{elbow, hand, r.forearm_radius_m};
+    out.vel_a[fore] = v_el;
+    out.vel_b[fore] = v_el + world_rate(fore).cross(Vec3<S>(hand - elbow));
+    out.state[fore] = SegmentState::measured;
+    out.capsule_error_m[fore] = e_hand;
+  }
+
   struct Sensor {
     Quat<S> q = Quat<S>::Identity();      ///< latest sample, unit
     Quat<S> mount = Quat<S>::Identity();  ///< M_i

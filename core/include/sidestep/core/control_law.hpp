@@ -213,13 +213,6 @@ struct ControllerData {
   int n_pairs = 0;
 };
 
-/// Nanoseconds to seconds in S. Durations only (differences of times):
-/// a shift's absolute time does not fit a float's 24-bit mantissa.
-template <typename S>
-[[nodiscard]] constexpr S seconds(std::int64_t ns) noexcept {
-  return S(ns) / S(1e9);
-}
-
 // --- The paper's equations, one function each ----------------------------------
 namespace law {
 
@@ -563,6 +556,192 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, const KinematicsData<S,
 
 }  // namespace detail
 
+namespace detail {
+
+/// A step's input faults, before anything is computed: the model made by
+/// ControllerModel::make, finite joint values and goal, a positive period,
+/// a time that never goes back, valid estimate bounds.
+template <typename S, int N>
+[[nodiscard]] Diagnostic<S> check_step_input(const ControllerModel<S, N>& cm, const ControllerState<S>& state,
+                                             const StepInput<S, N>& in) noexcept {
+  auto input_fault = [](StepStatus st, InputField f, int element, S value) noexcept {
+    Diagnostic<S> d;
+    d.status = st;
+    d.input = f;
+    d.element = element;
+    d.value = value;
+    return d;
+  };
+  auto time_fault = [](InputField f, std::int64_t ns) noexcept {
+    Diagnostic<S> d;
+    d.status = StepStatus::bad_time;
+    d.input = f;
+    d.time_ns = ns;
+    return d;
+  };
+  if (!cm.valid()) {
+    Diagnostic<S> d;
+    d.status = StepStatus::model_not_validated;
+    return d;
+  }
+  for (int i = 0; i < N; ++i) {
+    if (!std::isfinite(in.q_rad[i])) return input_fault(StepStatus::non_finite_input, InputField::q, i, in.q_rad[i]);
+    if (!std::isfinite(in.qd_radps[i])) {
+      return input_fault(StepStatus::non_finite_input, InputField::qd, i, in.qd_radps[i]);
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(in.goal_m[i])) {
+      return input_fault(StepStatus::non_finite_input, InputField::goal_position, i, in.goal_m[i]);
+    }
+    if (!std::isfinite(in.goal_velocity_mps[i])) {
+      return input_fault(StepStatus::non_finite_input, InputField::goal_velocity, i, in.goal_velocity_mps[i]);
+    }
+  }
+  for (int i = 0; i < 9; ++i) {
+    if (!std::isfinite(in.goal_R.data()[i])) {
+      return input_fault(StepStatus::non_finite_input, InputField::goal_orientation, i, in.goal_R.data()[i]);
+    }
+  }
+  if (in.dt_ns <= 0) {
+    return time_fault(InputField::period, in.dt_ns);
+  }
+  // A negative time is refused too: with 0 <= t_switch <= t, the duration
+  // t - t_switch can never overflow.
+  if (in.t_ns < 0 || (state.initialized && in.t_ns < state.t_last_ns)) {
+    return time_fault(InputField::time, in.t_ns);
+  }
+  if (!std::isfinite(in.estimate_error_m) || in.estimate_error_m < S(0)) {
+    return input_fault(StepStatus::non_finite_input, InputField::estimate_error, -1, in.estimate_error_m);
+  }
+  if (in.latency_ns < 0) {
+    return time_fault(InputField::latency, in.latency_ns);
+  }
+  return {};
+}
+
+/// The state after the controller switch (algorithm "Modified repulsion
+/// vector"): toggling avoidance restarts gamma's time.
+template <typename S, int N>
+[[nodiscard]] ControllerState<S> switched(const ControllerState<S>& state, const StepInput<S, N>& in) noexcept {
+  ControllerState<S> next = state;
+  if (!next.initialized || next.avoidance_enabled != in.avoidance_enabled) {
+    next.t_switch_ns = in.t_ns;
+    next.avoidance_enabled = in.avoidance_enabled;
+    next.initialized = true;
+  }
+  next.t_last_ns = in.t_ns;
+  return next;
+}
+
+/// Copies the closest pair's terms into the step's output (no pair: the
+/// critical distance and d0 at rest), and whether any pair is in its
+/// safety zone.
+template <typename S, int N, int RC>
+void report_closest(const RepulsionPair<S>& closest, const SetDistance<S, RC>& md, bool have_pair,
+                    const AvoidanceParams<S>& p, S estimate_error_m, const ControllerData<S, N>& data,
+                    StepOutput<S, N>& out) noexcept {
+  if (have_pair) {
+    out.d_min_m = closest.d_m;
+    out.robot_capsule = md.robot_index;
+    out.obstacle_capsule = md.obstacle_index;
+    out.s = closest.s;
+    out.p_robot = closest.p_robot;
+    out.p_obstacle = closest.p_obstacle;
+    out.v_rel_raw_mps = closest.v_rel_raw_mps;
+    out.v_rel_mps = closest.v_rel_mps;
+    out.human_speed_towards_mps = closest.human_speed_towards_mps;
+    out.closing_mps = closest.closing_mps;
+    out.d_cr_eff_m = closest.d_cr_eff_m;
+    out.d0_m = closest.d0_m;
+  } else {
+    out.d_cr_eff_m = p.d_cr_m + estimate_error_m;
+    out.d0_m = law::d0(p.d1_m, p.c_v_s, S(0));
+  }
+  out.in_safety_zone = have_pair && (out.d_min_m - out.d_cr_eff_m < out.d0_m);
+  for (int k = 0; k < data.n_pairs; ++k) {  // all_pairs: the safety zone of any pair
+    const RepulsionPair<S>& e = data.pairs[k];
+    out.in_safety_zone = out.in_safety_zone || e.d_m - e.d_cr_eff_m < e.d0_m;
+  }
+}
+
+}  // namespace detail
+
+namespace law {
+
+/// The attraction (algorithm "Integral term of the attraction vector"):
+/// v = beta (k_ff v_g - K_p e + psi_i), capped at v_att_max. The goal's own
+/// velocity is fed forward (k_ff = 0: the paper's law). The integral psi_i
+/// is frozen in the safety zone (the paper, `freeze`), grows only while the
+/// error is within i_band, and not while the attraction is capped
+/// (anti-windup: an error the robot was held back from, or a step, is not
+/// stored to be released past the goal later). Returns v; `held` says the
+/// integral did not change.
+template <typename S>
+[[nodiscard]] Vec3<S> attraction(const AvoidanceParams<S>& p, const Vec3<S>& error_m, const Vec3<S>& goal_velocity_mps,
+                                 S beta, bool freeze, S dt_s, Vec3<S>& psi_i, bool& held) noexcept {
+  held = true;
+  const Vec3<S> v_ff = p.k_ff * goal_velocity_mps;
+  if (!freeze && error_m.norm() < p.i_band_m) {
+    const Vec3<S> psi_try = psi_i - p.k_i_per_s2 * dt_s * error_m;
+    const bool capped = (beta * (v_ff - p.k_p_per_s * error_m + psi_try)).norm() > p.v_att_max_mps;
+    if (!capped || psi_try.norm() < psi_i.norm()) {
+      // Bounded so that it can never hold the TCP outside its own band: an
+      // integral frozen at |psi| = K_p e would keep the error at e for good.
+      const S psi_max = S(0.5) * p.k_p_per_s * p.i_band_m;
+      const S n = psi_try.norm();
+      psi_i = n > psi_max ? Vec3<S>(psi_try * (psi_max / n)) : psi_try;
+      held = false;
+    }
+  }
+  Vec3<S> v_lin = beta * (v_ff - p.k_p_per_s * error_m + psi_i);
+  const S v_lin_norm = v_lin.norm();
+  if (v_lin_norm > p.v_att_max_mps) v_lin *= p.v_att_max_mps / v_lin_norm;
+  return v_lin;
+}
+
+/// The joint limits on q_dot = q_dot_att + q_dot_rep. Returns the ratio of
+/// the fastest joint to its limit (to check that it is finite);
+/// speed_scale and position_limited report what acted.
+template <typename S, int N>
+S joint_limits(const RobotModel<S, N>& model, const AvoidanceParams<S>& p, const VecN<S, N>& q_rad, S dt_s,
+               VecN<S, N>& qd, S& speed_scale, int& position_limited) noexcept {
+  // 1. Uniform scaling: the joint furthest over its speed limit sets one
+  //    factor for all joints, so the direction of q_dot is kept.
+  S ratio = S(0);
+  for (int i = 0; i < N; ++i) {
+    ratio = std::max(ratio, std::abs(qd[i]) / (p.joint_speed_fraction * model.qd_max_radps[i]));
+  }
+  if (ratio > S(1)) {
+    speed_scale = S(1) / ratio;
+    qd *= speed_scale;
+    // The division can leave the limiting joint one rounding step above its
+    // limit; clip that last ulp so the bound holds exactly.
+    for (int i = 0; i < N; ++i) {
+      const S v_lim = p.joint_speed_fraction * model.qd_max_radps[i];
+      qd[i] = std::max(-v_lim, std::min(v_lim, qd[i]));
+    }
+  }
+  // 2. Position limits, per joint: the speed towards a limit fades to zero
+  //    over q_limit_band before the soft limit (limit - margin) and never
+  //    crosses it within one period. Motion away from a limit is free. Only
+  //    here can the direction change: a joint at its limit cannot follow.
+  for (int i = 0; i < N; ++i) {
+    const S v_lim = p.joint_speed_fraction * model.qd_max_radps[i];
+    const S room = qd[i] > S(0) ? model.q_max_rad[i] - p.q_limit_margin_rad - q_rad[i]
+                                : q_rad[i] - (model.q_min_rad[i] + p.q_limit_margin_rad);
+    const S room_pos = room > S(0) ? room : S(0);
+    const S allowed = std::min(v_lim * clamp01(room_pos / p.q_limit_band_rad), room_pos / dt_s);
+    if (std::abs(qd[i]) > allowed) {
+      qd[i] = qd[i] > S(0) ? allowed : -allowed;
+      ++position_limited;
+    }
+  }
+  return ratio;
+}
+
+}  // namespace law
+
 /// One controller cycle. Returns the status (also in out.diag). On any error
 /// the command is zero (hold) and the state is left unchanged. The model
 /// was checked when it was made; only the inputs are checked here.
@@ -580,68 +759,10 @@ template <typename S, int N, int Cap>
     out.diag = d;
     return d.status;
   };
-  auto bad_input = [&](StepStatus st, InputField f, int element, S value) noexcept {
-    Diagnostic<S> d;
-    d.status = st;
-    d.input = f;
-    d.element = element;
-    d.value = value;
-    return fail(d);
-  };
 
-  // --- Inputs ---------------------------------------------------------------
-  if (!cm.valid()) {
-    Diagnostic<S> d;
-    d.status = StepStatus::model_not_validated;
-    return fail(d);
-  }
+  if (const Diagnostic<S> d = detail::check_step_input(cm, state, in); !d.ok()) return fail(d);
   const RobotModel<S, N>& model = cm.robot();
   const AvoidanceParams<S>& p = cm.params();
-  for (int i = 0; i < N; ++i) {
-    if (!std::isfinite(in.q_rad[i])) return bad_input(StepStatus::non_finite_input, InputField::q, i, in.q_rad[i]);
-    if (!std::isfinite(in.qd_radps[i])) {
-      return bad_input(StepStatus::non_finite_input, InputField::qd, i, in.qd_radps[i]);
-    }
-  }
-  for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(in.goal_m[i])) {
-      return bad_input(StepStatus::non_finite_input, InputField::goal_position, i, in.goal_m[i]);
-    }
-    if (!std::isfinite(in.goal_velocity_mps[i])) {
-      return bad_input(StepStatus::non_finite_input, InputField::goal_velocity, i, in.goal_velocity_mps[i]);
-    }
-  }
-  for (int i = 0; i < 9; ++i) {
-    if (!std::isfinite(in.goal_R.data()[i])) {
-      return bad_input(StepStatus::non_finite_input, InputField::goal_orientation, i, in.goal_R.data()[i]);
-    }
-  }
-  if (in.dt_ns <= 0) {
-    Diagnostic<S> d;
-    d.status = StepStatus::bad_time;
-    d.input = InputField::period;
-    d.time_ns = in.dt_ns;
-    return fail(d);
-  }
-  // A negative time is refused too: with 0 <= t_switch <= t, the duration
-  // t - t_switch can never overflow.
-  if (in.t_ns < 0 || (state.initialized && in.t_ns < state.t_last_ns)) {
-    Diagnostic<S> d;
-    d.status = StepStatus::bad_time;
-    d.input = InputField::time;
-    d.time_ns = in.t_ns;
-    return fail(d);
-  }
-  if (!std::isfinite(in.estimate_error_m) || in.estimate_error_m < S(0)) {
-    return bad_input(StepStatus::non_finite_input, InputField::estimate_error, -1, in.estimate_error_m);
-  }
-  if (in.latency_ns < 0) {
-    Diagnostic<S> d;
-    d.status = StepStatus::bad_time;
-    d.input = InputField::latency;
-    d.time_ns = in.latency_ns;
-    return fail(d);
-  }
   const S dt_s = seconds<S>(in.dt_ns);
 
   // --- Kinematics and distance --------------------------------------------------
@@ -662,13 +783,7 @@ template <typename S, int N, int Cap>
   data.distance_valid = true;
 
   // --- Controller switch (algorithm "Modified repulsion vector") ---------------
-  ControllerState<S> next = state;
-  if (!next.initialized || next.avoidance_enabled != in.avoidance_enabled) {
-    next.t_switch_ns = in.t_ns;
-    next.avoidance_enabled = in.avoidance_enabled;
-    next.initialized = true;
-  }
-  next.t_last_ns = in.t_ns;
+  ControllerState<S> next = detail::switched(state, in);
 
   // --- Repulsion ---------------------------------------------------------------
   Mat3N<S, N>& J_cp = data.J_cp;
@@ -702,28 +817,7 @@ template <typename S, int N, int Cap>
       if (e.robot_capsule == md.robot_index && e.obstacle == md.obstacle_index) closest = e;
     }
   }
-  if (have_pair) {
-    out.d_min_m = closest.d_m;
-    out.robot_capsule = md.robot_index;
-    out.obstacle_capsule = md.obstacle_index;
-    out.s = closest.s;
-    out.p_robot = closest.p_robot;
-    out.p_obstacle = closest.p_obstacle;
-    out.v_rel_raw_mps = closest.v_rel_raw_mps;
-    out.v_rel_mps = closest.v_rel_mps;
-    out.human_speed_towards_mps = closest.human_speed_towards_mps;
-    out.closing_mps = closest.closing_mps;
-    out.d_cr_eff_m = closest.d_cr_eff_m;
-    out.d0_m = closest.d0_m;
-  } else {
-    out.d_cr_eff_m = p.d_cr_m + in.estimate_error_m;
-    out.d0_m = law::d0(p.d1_m, p.c_v_s, S(0));
-  }
-  out.in_safety_zone = have_pair && (out.d_min_m - out.d_cr_eff_m < out.d0_m);
-  for (int k = 0; k < data.n_pairs; ++k) {  // all_pairs: the safety zone of any pair
-    const RepulsionPair<S>& e = data.pairs[k];
-    out.in_safety_zone = out.in_safety_zone || e.d_m - e.d_cr_eff_m < e.d0_m;
-  }
+  detail::report_closest(closest, md, have_pair, p, in.estimate_error_m, data, out);
   if (in.avoidance_enabled && have_pair) {
     out.c = closest.c;
     out.v_rep1_mps = closest.v_rep1_mps;
@@ -747,32 +841,9 @@ template <typename S, int N, int Cap>
   // --- Attraction (algorithm "Integral term of the attraction vector") --------
   out.ee_m = kin.tcp.p;
   out.error_m = out.ee_m - in.goal_m;
-  // The goal's own velocity is fed forward (k_ff = 0: the paper's law). The
-  // integral is frozen in the safety zone (the paper), grows only while the
-  // error is within i_band, and not while the attraction is capped
-  // (anti-windup: an error the robot was held back from, or a step, is not
-  // stored to be released past the goal later).
-  const bool freeze =
-      (in.avoidance_enabled && out.in_safety_zone) || in.freeze_integral || !(out.error_m.norm() < p.i_band_m);
-  const Vec3<S> v_ff = p.k_ff * in.goal_velocity_mps;
-  if (!freeze) {
-    const Vec3<S> psi_try = next.psi_i - p.k_i_per_s2 * dt_s * out.error_m;
-    const bool capped = (out.beta * (v_ff - p.k_p_per_s * out.error_m + psi_try)).norm() > p.v_att_max_mps;
-    if (!capped || psi_try.norm() < next.psi_i.norm()) {
-      // Bounded so that it can never hold the TCP outside its own band: an
-      // integral frozen at |psi| = K_p e would keep the error at e for good.
-      const S psi_max = S(0.5) * p.k_p_per_s * p.i_band_m;
-      const S n = psi_try.norm();
-      next.psi_i = n > psi_max ? Vec3<S>(psi_try * (psi_max / n)) : psi_try;
-    } else {
-      out.integral_held = true;
-    }
-  } else {
-    out.integral_held = true;
-  }
-  Vec3<S> v_lin = out.beta * (v_ff - p.k_p_per_s * out.error_m + next.psi_i);
-  const S v_lin_norm = v_lin.norm();
-  if (v_lin_norm > p.v_att_max_mps) v_lin *= p.v_att_max_mps / v_lin_norm;
+  const bool freeze = (in.avoidance_enabled && out.in_safety_zone) || in.freeze_integral;
+  const Vec3<S> v_lin =
+      law::attraction(p, out.error_m, in.goal_velocity_mps, out.beta, freeze, dt_s, next.psi_i, out.integral_held);
   out.v_att.template head<3>() = v_lin;
   VecN<S, N> qd_att;
   if (p.keep_orientation) {
@@ -786,38 +857,8 @@ template <typename S, int N, int Cap>
   }
 
   // --- q_dot = q_dot_att + q_dot_rep, then the joint limits --------------------
-  // 1. Uniform scaling: the joint furthest over its speed limit sets one
-  //    factor for all joints, so the direction of q_dot is kept.
   VecN<S, N> qd = qd_att + qd_rep;
-  S ratio = S(0);
-  for (int i = 0; i < N; ++i) {
-    ratio = std::max(ratio, std::abs(qd[i]) / (p.joint_speed_fraction * model.qd_max_radps[i]));
-  }
-  if (ratio > S(1)) {
-    out.speed_scale = S(1) / ratio;
-    qd *= out.speed_scale;
-    // The division can leave the limiting joint one rounding step above its
-    // limit; clip that last ulp so the bound holds exactly.
-    for (int i = 0; i < N; ++i) {
-      const S v_lim = p.joint_speed_fraction * model.qd_max_radps[i];
-      qd[i] = std::max(-v_lim, std::min(v_lim, qd[i]));
-    }
-  }
-  // 2. Position limits, per joint: the speed towards a limit fades to zero
-  //    over q_limit_band before the soft limit (limit - margin) and never
-  //    crosses it within one period. Motion away from a limit is free. Only
-  //    here can the direction change: a joint at its limit cannot follow.
-  for (int i = 0; i < N; ++i) {
-    const S v_lim = p.joint_speed_fraction * model.qd_max_radps[i];
-    const S room = qd[i] > S(0) ? model.q_max_rad[i] - p.q_limit_margin_rad - in.q_rad[i]
-                                : in.q_rad[i] - (model.q_min_rad[i] + p.q_limit_margin_rad);
-    const S room_pos = room > S(0) ? room : S(0);
-    const S allowed = std::min(v_lim * clamp01(room_pos / p.q_limit_band_rad), room_pos / dt_s);
-    if (std::abs(qd[i]) > allowed) {
-      qd[i] = qd[i] > S(0) ? allowed : -allowed;
-      ++out.position_limited;
-    }
-  }
+  const S ratio = law::joint_limits(model, p, in.q_rad, dt_s, qd, out.speed_scale, out.position_limited);
   if (!all_finite(qd) || !std::isfinite(ratio)) {
     Diagnostic<S> d;
     d.status = StepStatus::non_finite_result;

@@ -93,31 +93,37 @@ enum class TrackerConfigField : unsigned char {
 };
 
 template <typename S>
-[[nodiscard]] TrackerConfigField validate(const TrackerBodyConfig<S>& c) noexcept {
+using TrackerConfigCheck = ConfigCheck<TrackerConfigField, S>;
+
+template <typename S>
+[[nodiscard]] TrackerConfigCheck<S> validate(const TrackerBodyConfig<S>& c) noexcept {
   using body_detail::finite_nonneg;
-  using body_detail::finite_pos;
+  using F = TrackerConfigField;
   BodyEstimateConfig<S> chain{};
   chain.body = c.body;
   chain.radii = c.radii;
-  const BodyConfigField b = validate(chain);
-  if (b == BodyConfigField::body) return TrackerConfigField::body;
-  if (b == BodyConfigField::radii) return TrackerConfigField::radii;
-  if (!all_finite(c.source_position_m) || c.source_position_m.cwiseAbs().maxCoeff() > S(10) ||
-      !all_finite(c.source_orientation.coeffs()) || std::abs(c.source_orientation.norm() - S(1)) > S(1e-3)) {
-    return TrackerConfigField::source;
+  const BodyConfigCheck<S> b = validate(chain);
+  if (b.field == BodyConfigField::body) return {F::body, b.value, b.rule};
+  if (b.field == BodyConfigField::radii) return {F::radii, b.value, b.rule};
+  if (!all_finite(c.source_position_m) || c.source_position_m.cwiseAbs().maxCoeff() > S(10)) {
+    return {F::source, c.source_position_m.cwiseAbs().maxCoeff(), "the source's position must be within 10 m"};
+  }
+  if (!all_finite(c.source_orientation.coeffs()) || std::abs(c.source_orientation.norm() - S(1)) > S(1e-3)) {
+    return {F::source, c.source_orientation.norm(), "the source's orientation must be a unit quaternion"};
   }
   for (const Vec3<S>& m : c.mount_m) {
-    if (!all_finite(m) || m.norm() > S(0.5)) return TrackerConfigField::mount;
+    if (!all_finite(m) || m.norm() > S(0.5)) return {F::mount, m.norm(), "must be within 0.5 m of the segment's end"};
   }
-  if (!finite_nonneg(c.position_error_m) || !finite_nonneg(c.mount_error_m) || c.position_error_m > S(1) ||
-      c.mount_error_m > S(1) || !finite_nonneg(c.angle_error_rad) || !finite_nonneg(c.calibration_pose_error_rad) ||
-      c.angle_error_rad > S(0.5) || c.calibration_pose_error_rad > S(0.5)) {
-    return TrackerConfigField::errors;
+  for (const S v : {c.position_error_m, c.mount_error_m}) {
+    if (!finite_nonneg(v) || v > S(1)) return {F::errors, v, "must be in [0, 1] m"};
   }
-  if (c.timeout_ns <= 0) return TrackerConfigField::timeout;
-  if (!finite_pos(c.walking_speed_mps)) return TrackerConfigField::walking_speed;
-  if (!finite_nonneg(c.error_budget_m)) return TrackerConfigField::error_budget;
-  return TrackerConfigField::none;
+  for (const S v : {c.angle_error_rad, c.calibration_pose_error_rad}) {
+    if (!finite_nonneg(v) || v > S(0.5)) return {F::errors, v, "must be in [0, 0.5] rad"};
+  }
+  if (c.timeout_ns <= 0) return {F::timeout, S(c.timeout_ns), "must be > 0"};
+  if (!body_detail::finite_pos(c.walking_speed_mps)) return {F::walking_speed, c.walking_speed_mps, "must be > 0"};
+  if (!finite_nonneg(c.error_budget_m)) return {F::error_budget, c.error_budget_m, "must be >= 0"};
+  return {};
 }
 
 /// A fresh, calibrated capsule's bound under `c`: the worse of its ends.
@@ -160,8 +166,7 @@ class TrackerBodyEstimator {
  public:
   /// Starts from `cfg` if it validates (see validate()), else from the
   /// defaults; ok() says which.
-  explicit TrackerBodyEstimator(const TrackerBodyConfig<S>& cfg = {}) noexcept
-      : ok_(validate(cfg) == TrackerConfigField::none) {
+  explicit TrackerBodyEstimator(const TrackerBodyConfig<S>& cfg = {}) noexcept : ok_(validate(cfg).ok()) {
     if (ok_) cfg_ = cfg;
     cfg_.source_orientation.normalize();
   }

@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <type_traits>
 
@@ -87,6 +88,13 @@ template <typename S>
     if (!std::isfinite(v[i]) || std::abs(v[i]) > bound) return false;
   }
   return true;
+}
+
+/// Nanoseconds to seconds in S. Durations only (differences of times):
+/// a shift's absolute time does not fit a float's 24-bit mantissa.
+template <typename S>
+[[nodiscard]] constexpr S seconds(std::int64_t ns) noexcept {
+  return S(ns) / S(1e9);
 }
 
 }  // namespace sidestep
