@@ -124,10 +124,10 @@ int main(int argc, char** argv) {
   }
   if (!repulsion.empty()) (void)sidestep::boards::parse_repulsion(repulsion, scenario->params.repulsion);
   if (!shape.empty()) scenario->cell.shape_command = shape == "on";
-  if (const auto d = sidestep::validate(scenario->params); d.status != sidestep::StepStatus::ok) {
-    const auto& info = sidestep::kParams[static_cast<int>(d.param)];
-    std::fprintf(stderr, "sidestep-sim: params.%.*s = %g %.*s is out of its range\n", int(info.name.size()),
-                 info.name.data(), d.value, int(info.unit.size()), info.unit.data());
+  if (const auto c = sidestep::validate(scenario->params); !c.ok()) {
+    const auto& info = sidestep::kParams[static_cast<int>(c.field)];
+    std::fprintf(stderr, "sidestep-sim: params.%.*s = %g %.*s: %s\n", int(info.name.size()), info.name.data(), c.value,
+                 int(info.unit.size()), info.unit.data(), c.rule);
     return cli::code(cli::Exit::usage);
   }
 

@@ -23,18 +23,6 @@ V3 vec3(const YAML::Node& n, const std::string& field) {
   return v;
 }
 
-const char* range_read_text(ParamRange r) {
-  switch (r) {
-    case ParamRange::nonneg:
-      return ">= 0";
-    case ParamRange::positive:
-      return "> 0";
-    case ParamRange::fraction:
-      return "in (0, 1]";
-  }
-  return "?";
-}
-
 void check_keys(const YAML::Node& node, std::initializer_list<const char*> allowed, const std::string& where) {
   if (const std::string k = unknown_key(node, allowed); !k.empty()) throw Error{where + k + ": unknown key"};
 }
@@ -134,12 +122,10 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
       b.params[id] = read_number(kv.second, w + "params." + key, 0);
     }
   }
-  if (const ParamId bad = first_invalid_param(b.params); bad != ParamId::none) {
-    const ParamInfo& info = kParams[static_cast<int>(bad)];
-    const std::string why =
-        bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : std::string("must be ") + range_read_text(info.range);
-    throw Error{w + "params." + std::string(info.name) + ": " + std::to_string(b.params[bad]) + " " +
-                std::string(info.unit) + " " + why};
+  if (const ConfigCheck<ParamId, double> c = validate(b.params); !c.ok()) {
+    const ParamInfo& info = kParams[static_cast<int>(c.field)];
+    throw Error{w + "params." + std::string(info.name) + ": " + std::to_string(c.value) + " " + std::string(info.unit) +
+                " " + c.rule};
   }
   const auto path = root["path"];
   if (!path || !path.IsSequence() || path.size() == 0) throw Error{w + "path: at least one segment"};

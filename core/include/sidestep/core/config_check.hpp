@@ -9,8 +9,11 @@
 // loader prints after the board key ("must be > 0"). The part that uses the
 // configuration calls validate() when it is made and never checks again;
 // the board loader calls the same validate() instead of repeating the
-// checks. (The control law's model and parameters keep their richer
-// Diagnostic, control_law.hpp, which has the same ok().)
+// checks. The shapes that use it: the law's parameters (ConfigCheck<ParamId>)
+// and robot model (ConfigCheck<ModelField>, control_law.hpp), every part of
+// the cell (ConfigCheck<CellField>, cell_common.hpp), the body estimators
+// (BodyConfigCheck, TrackerConfigCheck). ControllerModel::make and
+// CellController::make report them in their Diagnostic, the step's status.
 #pragma once
 
 #include <cmath>

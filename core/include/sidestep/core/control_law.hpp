@@ -17,6 +17,7 @@
 #include <cstdint>
 
 #include "sidestep/core/geometry.hpp"
+#include "sidestep/core/config_check.hpp"
 #include "sidestep/core/kinematics.hpp"
 #include "sidestep/core/params.hpp"
 #include "sidestep/core/robot_model.hpp"
@@ -77,53 +78,45 @@ struct Diagnostic {
   [[nodiscard]] bool ok() const noexcept { return status == StepStatus::ok; }
 };
 
-/// The parameters' check, as a Diagnostic (invalid_parameters + the first
-/// parameter out of its range, see params.hpp).
+/// The parameters' check (core/config_check.hpp): the first parameter out
+/// of its range (params.hpp), its value and the range as a rule.
 template <typename S>
-[[nodiscard]] Diagnostic<S> validate(const AvoidanceParams<S>& p) noexcept {
-  Diagnostic<S> d;
+[[nodiscard]] ConfigCheck<ParamId, S> validate(const AvoidanceParams<S>& p) noexcept {
   const ParamId bad = first_invalid_param(p);
-  if (bad == ParamId::none) return d;
-  d.status = StepStatus::invalid_parameters;
-  d.param = bad;
-  d.value = p[bad];
-  return d;
+  if (bad == ParamId::none) return {};
+  const char* rule =
+      bad == ParamId::l1_m ? "must be >= 0 and below l2_m" : range_rule(kParams[static_cast<int>(bad)].range);
+  return {bad, p[bad], rule};
 }
 
-/// The robot model's check: capsules, limits.
+/// The robot model's check: capsules, limits (element: the joint or the
+/// capsule).
 template <typename S, int N>
-[[nodiscard]] Diagnostic<S> validate(const RobotModel<S, N>& m) noexcept {
-  Diagnostic<S> d;
-  auto bad = [&d](ModelField f, int element, S value) noexcept {
-    d.status = StepStatus::invalid_model;
-    d.model = f;
-    d.element = element;
-    d.value = value;
-    return d;
-  };
+[[nodiscard]] ConfigCheck<ModelField, S> validate(const RobotModel<S, N>& m) noexcept {
+  using F = ModelField;
   if (m.n_capsules < 1 || m.n_capsules > kMaxRobotCapsules) {
-    return bad(ModelField::n_capsules, -1, S(m.n_capsules));
+    return {F::n_capsules, S(m.n_capsules), "must be in [1, kMaxRobotCapsules]"};
   }
   for (int i = 0; i < N; ++i) {
     if (!std::isfinite(m.q_min_rad[i]) || !std::isfinite(m.q_max_rad[i]) || !(m.q_max_rad[i] > m.q_min_rad[i])) {
-      return bad(ModelField::q_limits, i, m.q_max_rad[i]);
+      return {F::q_limits, m.q_max_rad[i], "q_max must be above q_min, both finite", i};
     }
     if (!(m.qd_max_radps[i] > S(0)) || !std::isfinite(m.qd_max_radps[i])) {
-      return bad(ModelField::qd_max, i, m.qd_max_radps[i]);
+      return {F::qd_max, m.qd_max_radps[i], "must be > 0", i};
     }
     for (const S v : {m.qdd_max_radps2[i], m.qddd_max_radps3[i]}) {
-      if (!(v >= S(0)) || !std::isfinite(v)) return bad(ModelField::qdd_max, i, v);
+      if (!(v >= S(0)) || !std::isfinite(v)) return {F::qdd_max, v, "must be >= 0", i};
     }
   }
   for (int k = 0; k < m.n_capsules; ++k) {
     const LinkCapsule<S>& c = m.capsules[k];
-    if (c.link < 0 || c.link > N) return bad(ModelField::capsule_link, k, S(c.link));
+    if (c.link < 0 || c.link > N) return {F::capsule_link, S(c.link), "must be a link in [0, N]", k};
     if (!finite_and_within(c.a_local, kMaxCoordinate_m<S>) || !finite_and_within(c.b_local, kMaxCoordinate_m<S>) ||
         !std::isfinite(c.radius_m) || !(c.radius_m >= S(0)) || c.radius_m > kMaxCoordinate_m<S>) {
-      return bad(ModelField::capsule_geometry, k, c.radius_m);
+      return {F::capsule_geometry, c.radius_m, "must be finite and within kMaxCoordinate_m", k};
     }
   }
-  return d;
+  return {};
 }
 
 /// The constant description of a controller: the robot and the gains,
@@ -141,8 +134,21 @@ class ControllerModel {
   [[nodiscard]] static Diagnostic<S> make(const RobotModel<S, N>& robot, const AvoidanceParams<S>& params,
                                           ControllerModel& out) noexcept {
     out = ControllerModel{};
-    if (const Diagnostic<S> d = validate(params); !d.ok()) return d;
-    if (const Diagnostic<S> d = validate(robot); !d.ok()) return d;
+    if (const ConfigCheck<ParamId, S> c = validate(params); !c.ok()) {
+      Diagnostic<S> d;
+      d.status = StepStatus::invalid_parameters;
+      d.param = c.field;
+      d.value = c.value;
+      return d;
+    }
+    if (const ConfigCheck<ModelField, S> c = validate(robot); !c.ok()) {
+      Diagnostic<S> d;
+      d.status = StepStatus::invalid_model;
+      d.model = c.field;
+      d.element = c.element;
+      d.value = c.value;
+      return d;
+    }
     out.robot_ = robot;
     out.params_ = params;
     out.tau_s_ = params.tau_s();

@@ -134,6 +134,19 @@ template <typename S>
   return false;
 }
 
+/// A range as the rule of a ConfigCheck (core/config_check.hpp).
+[[nodiscard]] constexpr const char* range_rule(ParamRange r) noexcept {
+  switch (r) {
+    case ParamRange::nonneg:
+      return "must be >= 0";
+    case ParamRange::positive:
+      return "must be > 0";
+    case ParamRange::fraction:
+      return "must be in (0, 1]";
+  }
+  return "?";
+}
+
 /// The first parameter out of its range, or ParamId::none if all are
 /// admissible. Also rejects l1 >= l2 (reported as l1_m).
 template <typename S>
