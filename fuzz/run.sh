@@ -9,8 +9,9 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 source tests/deps.sh
 sidestep_install_deps
-targets=(capsule_distance batch_distance control_step cell_people body_estimate cola_a_deframer cola_b_deframer lmdscandata fri_monitoring kst_reply can_frames xbus technaid mti_can liberty canopen_session)
 cmake --preset fuzz >/dev/null
+# Every target fuzz/CMakeLists.txt declares (sidestep_fuzz writes the list).
+mapfile -t targets < build/fuzz/fuzz_targets.txt
 # Only the fuzz targets (the preset would also build the boards).
 cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
 # One target per core at a time (each fuzzer is single-threaded), so the

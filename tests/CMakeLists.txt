@@ -147,9 +147,9 @@ sidestep_test(test_canopen SOURCES test_canopen.cpp
               LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_canopen_session SOURCES test_canopen_session.cpp
               LIBS sidestep::canopen_emulator sidestep::alloc_counter LABEL drivers)
-sidestep_test(test_xsens_recordings SOURCES test_xsens_recordings.cpp
+sidestep_test(test_xsens_xbus_recordings SOURCES test_xsens_xbus_recordings.cpp
               LIBS sidestep::xsens_xbus nlohmann_json::nlohmann_json LABEL drivers)
-sidestep_test(test_xsens_session SOURCES test_xsens_session.cpp
+sidestep_test(test_xsens_xbus_session SOURCES test_xsens_xbus_session.cpp
               LIBS sidestep::xsens_xbus_emulator sidestep::alloc_counter util LABEL drivers)
 sidestep_test(test_technaid_can SOURCES test_technaid_can.cpp
               LIBS sidestep::technaid_can_emulator sidestep::alloc_counter LABEL drivers)
@@ -158,10 +158,10 @@ sidestep_test(test_xsens_mti_can SOURCES test_xsens_mti_can.cpp
 sidestep_test(test_polhemus_liberty SOURCES test_polhemus_liberty.cpp
               LIBS sidestep::polhemus_liberty_emulator sidestep::alloc_counter util LABEL drivers)
 sidestep_test(test_hal_udp SOURCES test_hal_udp.cpp LIBS sidestep::hal sidestep::alloc_counter LABEL hal)
-sidestep_test(test_sick_recordings SOURCES test_sick_recordings.cpp
+sidestep_test(test_sick_tim_recordings SOURCES test_sick_tim_recordings.cpp
               LIBS sidestep::sick_tim nlohmann_json::nlohmann_json LABEL drivers)
-sidestep_test(test_sick_framing SOURCES test_sick_framing.cpp LIBS sidestep::sick_tim LABEL drivers)
-sidestep_test(test_sick_session SOURCES test_sick_session.cpp LIBS sidestep::sick_tim_emulator sidestep::alloc_counter LABEL drivers)
+sidestep_test(test_sick_tim_framing SOURCES test_sick_tim_framing.cpp LIBS sidestep::sick_tim LABEL drivers)
+sidestep_test(test_sick_tim_session SOURCES test_sick_tim_session.cpp LIBS sidestep::sick_tim_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_scan_tool SOURCES test_scan_tool.cpp
               LIBS sidestep::sick_tim_emulator sidestep::scan_scene nlohmann_json::nlohmann_json LABEL drivers)
 # In a cross build the tool runs under the same emulator as the tests.
@@ -175,12 +175,12 @@ sidestep_test(test_imu_tool SOURCES test_imu_tool.cpp
 target_compile_definitions(test_imu_tool PRIVATE
   SIDESTEP_IMU_TOOL="${tool_emulator} $<TARGET_FILE:sidestep-imu>")
 add_dependencies(test_imu_tool sidestep-imu)
-sidestep_test(test_fri_codec SOURCES test_fri_codec.cpp LIBS sidestep::kuka_fri nlohmann_json::nlohmann_json LABEL drivers)
-sidestep_test(test_fri_link SOURCES test_fri_link.cpp LIBS sidestep::kuka_fri_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
+sidestep_test(test_kuka_fri_codec SOURCES test_kuka_fri_codec.cpp LIBS sidestep::kuka_fri nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_kuka_fri_link SOURCES test_kuka_fri_link.cpp LIBS sidestep::kuka_fri_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 # Real-clock timing at 1 kHz: meaningful natively, not under qemu-user's
 # instruction translation (the aarch64 preset), where it is not built.
 if(NOT CMAKE_CROSSCOMPILING_EMULATOR)
-  sidestep_test(test_fri_realtime SERIAL SOURCES test_fri_realtime.cpp LIBS sidestep::kuka_fri_emulator sidestep::board LABEL drivers)
+  sidestep_test(test_kuka_fri_realtime SERIAL SOURCES test_kuka_fri_realtime.cpp LIBS sidestep::kuka_fri_emulator sidestep::board LABEL drivers)
 endif()
 # The FRI codec against python3-protobuf (the same schema compiled by
 # protoc): host builds only, the script runs the host's python.
@@ -201,10 +201,10 @@ if(NOT CMAKE_CROSSCOMPILING)
                    $<TARGET_FILE:sidestep-robot>)
   set_tests_properties(tools.sidestep_robot PROPERTIES LABELS drivers RUN_SERIAL TRUE)
 endif()
-sidestep_test(test_kst_wire SOURCES test_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
-sidestep_test(test_kst_session SOURCES test_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
+sidestep_test(test_kuka_kst_wire SOURCES test_kuka_kst_wire.cpp LIBS sidestep::kuka_kst_emulator LABEL drivers)
+sidestep_test(test_kuka_kst_session SOURCES test_kuka_kst_session.cpp LIBS sidestep::kuka_kst_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_hex SOURCES test_hex.cpp LIBS sidestep::drivers_common LABEL drivers)
-sidestep_test(test_drivers_common SOURCES test_drivers_common.cpp LIBS sidestep::drivers_common LABEL drivers)
+sidestep_test(test_drivers_common SOURCES test_drivers_common.cpp LIBS sidestep::drivers_common sidestep::hal LABEL drivers)
 endif()
 # The same SocketCAN tests on a real kernel CAN stack, in a qemu VM booted
 # from Debian's kernel (tests/vm/socketcan_vm.sh; the kernel is unpacked by

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "emulator.hpp"
+#include "sick_tim/emulator/emulator.hpp"
 #include "scan_scene.hpp"
 #include "sidestep/core/legs.hpp"
 #include "sidestep/core/people.hpp"

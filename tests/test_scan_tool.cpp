@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "support/tool_run.hpp"
-#include "emulator.hpp"
+#include "sick_tim/emulator/emulator.hpp"
 #include "scan_scene.hpp"
 
 using namespace sidestep::drivers::sick_tim;
@@ -41,7 +41,7 @@ TEST(ScanTool, JsonLinesCarryTheScan) {
   EmulatorConfig cfg;
   cfg.scans = recorded();
   cfg.renumber = false;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   const auto port = emu.start();
   const ToolRun r = run_tool("127.0.0.1:" + std::to_string(port) + " --json --count 5");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -82,7 +82,7 @@ TEST(ScanTool, PersonInTheScannerFrame) {
   cfg.scans.resize(1);
   render_scan(scene, sidestep::ScannerMount<double>{}, ScanGeometry{}, cfg.scans[0]);
   cfg.rate_hz = 60;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   const ToolRun r = run_tool("127.0.0.1:" + std::to_string(emu.start()) + " --json --count 8 --cola a");
   ASSERT_EQ(r.status, 0) << r.err;
   ASSERT_EQ(r.lines.size(), 8u);
@@ -97,7 +97,7 @@ TEST(ScanTool, PersonInTheScannerFrame) {
 TEST(ScanTool, TextLines) {
   EmulatorConfig cfg;
   cfg.scans = recorded();
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   const ToolRun r = run_tool("127.0.0.1:" + std::to_string(emu.start()) + " --count 3 --cola a");
   ASSERT_EQ(r.status, 0) << r.err;
   ASSERT_EQ(r.lines.size(), 3u);
@@ -110,7 +110,7 @@ TEST(ScanTool, UnansweredRequestWarnsAndStreamingStillWorks) {
   cfg.scans = recorded();
   cfg.faults.ignore = {"Run"};
   cfg.faults.stream_on_connect = true;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   const ToolRun r = run_tool("127.0.0.1:" + std::to_string(emu.start()) + " --count 15 --timeout 0.4");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.lines.size(), 15u);  // 1 s at 15 Hz: the 0.4 s reply timeout passes meanwhile
@@ -136,7 +136,7 @@ TEST(ScanTool, RejectedLoginExitsNonZero) {
   EmulatorConfig cfg;
   cfg.scans = recorded();
   cfg.faults.reject_login = true;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   const ToolRun r = run_tool("127.0.0.1:" + std::to_string(emu.start()) + " --count 1");
   EXPECT_EQ(r.status, 3);
   EXPECT_NE(r.err.find("sMN SetAccessMode: the scanner answered 0, expected 1"), std::string::npos) << r.err;

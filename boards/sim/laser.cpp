@@ -5,7 +5,7 @@
 #include <cmath>
 #include <thread>
 
-#include "emulator.hpp"
+#include "sick_tim/emulator/emulator.hpp"
 #include "scan_scene.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
 #include "sidestep/hal/byte_stream.hpp"
@@ -41,7 +41,7 @@ LaserHuman::~LaserHuman() {
 std::string LaserHuman::start() {
   st::EmulatorConfig ec;
   ec.manual = true;
-  emu_ = std::make_unique<st::Emulator>(ec);
+  emu_ = std::make_unique<st::Emulator>(ec, wall_);  // its own thread, on the wall clock (lockstep below)
   const std::uint16_t port = emu_->start();
   if (port == 0) return "laser: cannot start the scanner emulator on 127.0.0.1";
   st::SessionConfig sc;

@@ -59,6 +59,7 @@
 #include <vector>
 
 #include "sidestep/boards/cli.hpp"
+#include "sidestep/drivers/stream_session.hpp"
 #include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/drivers/technaid_can/session.hpp"
 #include "sidestep/drivers/xsens_mti_can/mti_can.hpp"
@@ -314,53 +315,47 @@ int run_liberty(const LibertyOptions& o) {
   }
   auto session = std::make_unique<liberty::Session>(cfg, link, clock);
   const std::int64_t start = clock.now_ns();
-  std::int64_t configured_at = -1;
-  int printed = 0, code = 0;
-  while (!cli::stop_requested() && (o.count == 0 || printed < o.count)) {
-    const liberty::Event e = session->poll(50'000'000);
-    if (e == liberty::Event::rejected) {
-      std::fprintf(stderr, "sidestep-imu: the tracker refused the command '%c' with error 0x%02X\n",
-                   session->last_error_command(), session->last_device_error());
-      code = cli::code(cli::Exit::refused);
-      break;
+  drivers::PumpLimits lim;
+  lim.count = o.count;
+  lim.no_sample_configured_ns = lim.no_sample_configuring_ns = static_cast<std::int64_t>(o.timeout_s * kSecond);
+  auto on_sample = [&] {
+    const liberty::Sample& s = session->sample();
+    if (o.json) {
+      cli::write_json_line(stdout, liberty_json(s));
+    } else {
+      const liberty::Record& r = s.record;
+      std::printf("station %2u  frame %8u  t %.6f s  p (%+.4f %+.4f %+.4f) m  q (%+.6f %+.6f %+.6f %+.6f)\n", r.station,
+                  r.frame_count, static_cast<double>(s.t_ns) / 1e9, r.position_m[0], r.position_m[1], r.position_m[2],
+                  r.quaternion_wxyz[0], r.quaternion_wxyz[1], r.quaternion_wxyz[2], r.quaternion_wxyz[3]);
     }
-    if (e == liberty::Event::connect_failed) {
-      std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", o.port.c_str(),
-                   hal::to_string(session->last_io().status));
-      code = cli::code(cli::Exit::cannot_connect);
-      break;
-    }
-    if (e == liberty::Event::configured) configured_at = clock.now_ns();
+    std::fflush(stdout);
+  };
+  auto on_warning = [&](liberty::Event e) {
     if (e == liberty::Event::disconnected)
       std::fprintf(stderr, "sidestep-imu: warning: the link dropped; reconnecting\n");
     if (e == liberty::Event::stale) {
       std::fprintf(stderr, "sidestep-imu: warning: station %d stopped\n", session->event_station());
     }
-    if (e == liberty::Event::sample) {
-      const liberty::Sample& s = session->sample();
-      if (o.json) {
-        cli::write_json_line(stdout, liberty_json(s));
-      } else {
-        const liberty::Record& r = s.record;
-        std::printf("station %2u  frame %8u  t %.6f s  p (%+.4f %+.4f %+.4f) m  q (%+.6f %+.6f %+.6f %+.6f)\n",
-                    r.station, r.frame_count, static_cast<double>(s.t_ns) / 1e9, r.position_m[0], r.position_m[1],
-                    r.position_m[2], r.quaternion_wxyz[0], r.quaternion_wxyz[1], r.quaternion_wxyz[2],
-                    r.quaternion_wxyz[3]);
-      }
-      std::fflush(stdout);
-      ++printed;
-    }
-    const std::int64_t since = configured_at >= 0 ? configured_at : start;
-    if (printed == 0 && clock.now_ns() - since > static_cast<std::int64_t>(o.timeout_s * kSecond)) {
-      const liberty::DeframerStats& f = session->framing();
-      std::fprintf(
-          stderr, "sidestep-imu: no sample from %s within %.1f s (state %s; %llu records, %llu garbage bytes%s)\n",
-          o.port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, liberty::to_string(session->state()),
-          static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
-          f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this a Liberty?" : "");
-      code = cli::code(cli::Exit::lost);
-      break;
-    }
+  };
+  const drivers::PumpResult pr = drivers::pump_stream(*session, clock, lim, on_sample, on_warning, cli::stop_requested);
+  const int printed = pr.samples;
+  int code = 0;
+  if (pr.end == drivers::PumpEnd::refused) {
+    std::fprintf(stderr, "sidestep-imu: the tracker refused the command '%c' with error 0x%02X\n",
+                 session->last_error_command(), session->last_device_error());
+    code = cli::code(cli::Exit::refused);
+  } else if (pr.end == drivers::PumpEnd::cannot_connect) {
+    std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", o.port.c_str(),
+                 hal::to_string(session->last_io().status));
+    code = cli::code(cli::Exit::cannot_connect);
+  } else if (pr.end == drivers::PumpEnd::no_sample) {
+    const liberty::DeframerStats& f = session->framing();
+    std::fprintf(
+        stderr, "sidestep-imu: no sample from %s within %.1f s (state %s; %llu records, %llu garbage bytes%s)\n",
+        o.port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, liberty::to_string(session->state()),
+        static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
+        f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this a Liberty?" : "");
+    code = cli::code(cli::Exit::lost);
   }
   const liberty::SessionStats& st = session->stats();
   const liberty::DeframerStats& f = session->framing();
@@ -457,48 +452,41 @@ int main(int argc, char** argv) {
     return cli::code(cli::Exit::cannot_connect);
   }
   auto session = std::make_unique<Session>(cfg, link, clock);
-
-  int printed = 0;
   const std::int64_t start = clock.now_ns();
-  std::int64_t configured_at = -1;
-  int code = 0;
-  while (!cli::stop_requested() && (count == 0 || printed < count)) {
-    const Event e = session->poll(50'000'000);
-    if (e == Event::rejected) {
-      std::fprintf(stderr, "sidestep-imu: the device answered with error 0x%02X\n", session->last_device_error());
-      code = cli::code(cli::Exit::refused);
-      break;
+  drivers::PumpLimits lim;
+  lim.count = count;
+  lim.no_sample_configured_ns = lim.no_sample_configuring_ns = static_cast<std::int64_t>(timeout_s * kSecond);
+  auto on_sample = [&] {
+    if (json) {
+      cli::write_json_line(stdout, sample_json(session->device_id(), session->sample()));
+    } else {
+      print_text(session->device_id(), session->sample());
     }
-    if (e == Event::connect_failed) {
-      std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", port.c_str(),
-                   hal::to_string(session->last_io().status));
-      code = cli::code(cli::Exit::cannot_connect);
-      break;
-    }
-    if (e == Event::configured) configured_at = clock.now_ns();
+    std::fflush(stdout);
+  };
+  auto on_warning = [](Event e) {
     if (e == Event::disconnected) std::fprintf(stderr, "sidestep-imu: warning: the link dropped; reconnecting\n");
     if (e == Event::reply_timeout) std::fprintf(stderr, "sidestep-imu: warning: a request went unanswered\n");
     if (e == Event::stale) std::fprintf(stderr, "sidestep-imu: warning: samples stopped\n");
-    if (e == Event::sample) {
-      if (json) {
-        cli::write_json_line(stdout, sample_json(session->device_id(), session->sample()));
-      } else {
-        print_text(session->device_id(), session->sample());
-      }
-      std::fflush(stdout);
-      ++printed;
-    }
-    const std::int64_t since = configured_at >= 0 ? configured_at : start;
-    if (printed == 0 && clock.now_ns() - since > static_cast<std::int64_t>(timeout_s * kSecond)) {
-      const DeframerStats& f = session->framing();
-      std::fprintf(stderr,
-                   "sidestep-imu: no sample from %s within %.1f s (state %s; %llu frames, %llu garbage bytes%s)\n",
-                   port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, to_string(session->state()),
-                   static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
-                   f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this an Xsens MTi?" : "");
-      code = cli::code(cli::Exit::lost);
-      break;
-    }
+  };
+  const drivers::PumpResult pr = drivers::pump_stream(*session, clock, lim, on_sample, on_warning, cli::stop_requested);
+  const int printed = pr.samples;
+  int code = 0;
+  if (pr.end == drivers::PumpEnd::refused) {
+    std::fprintf(stderr, "sidestep-imu: the device answered with error 0x%02X\n", session->last_device_error());
+    code = cli::code(cli::Exit::refused);
+  } else if (pr.end == drivers::PumpEnd::cannot_connect) {
+    std::fprintf(stderr, "sidestep-imu: cannot reopen %s: %s\n", port.c_str(),
+                 hal::to_string(session->last_io().status));
+    code = cli::code(cli::Exit::cannot_connect);
+  } else if (pr.end == drivers::PumpEnd::no_sample) {
+    const DeframerStats& f = session->framing();
+    std::fprintf(stderr,
+                 "sidestep-imu: no sample from %s within %.1f s (state %s; %llu frames, %llu garbage bytes%s)\n",
+                 port.c_str(), static_cast<double>(clock.now_ns() - start) / 1e9, to_string(session->state()),
+                 static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.garbage_bytes),
+                 f.frames == 0 && f.garbage_bytes > 0 ? "; is the baud rate right, is this an Xsens MTi?" : "");
+    code = cli::code(cli::Exit::lost);
   }
   const SessionStats& st = session->stats();
   const DeframerStats& f = session->framing();

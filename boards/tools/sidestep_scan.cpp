@@ -23,6 +23,7 @@
 #include "sidestep/core/legs.hpp"
 #include "sidestep/drivers/hex.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
+#include "sidestep/drivers/stream_session.hpp"
 
 using namespace sidestep;
 using namespace sidestep::drivers::sick_tim;
@@ -144,54 +145,46 @@ int main(int argc, char** argv) {
   auto people = std::make_unique<LegData<double>>();
   std::vector<double> ranges(kMaxPoints);
 
-  int printed = 0;
+  drivers::PumpLimits lim;
+  lim.count = count;
+  lim.poll_timeout_ns = 100'000'000;
+  // Configured (or still configuring) and nothing came: give up clearly.
+  lim.no_sample_configured_ns = cfg.reply_timeout_ns;
+  lim.no_sample_configuring_ns = 6 * cfg.reply_timeout_ns;
   const std::int64_t start = clock.now_ns();
-  std::int64_t configured_at = -1;
-  while (!cli::stop_requested() && (count == 0 || printed < count)) {
-    const Event e = session->poll(100'000'000);
-    switch (e) {
-      case Event::connect_failed:
-        std::fprintf(stderr, "sidestep-scan: cannot connect to %s:%u: %s\n", host.c_str(), port,
-                     hal::to_string(session->last_io().status));
-        return cli::code(cli::Exit::cannot_connect);
-      case Event::rejected:
-        std::fprintf(stderr, "sidestep-scan: the scanner rejected a request: %s\n", session->last_error());
-        return cli::code(cli::Exit::refused);
-      case Event::reply_timeout:
-        std::fprintf(stderr, "sidestep-scan: warning: %s within %.1f s; continuing\n", session->last_error(),
-                     timeout_s);
-        break;
-      case Event::disconnected:
-        std::fprintf(stderr, "sidestep-scan: warning: %s; reconnecting\n", session->last_error());
-        break;
-      case Event::configured:
-        configured_at = clock.now_ns();
-        break;
-      case Event::stale:
-        std::fprintf(stderr, "sidestep-scan: warning: no scan for %.2f s\n", cfg.stale_after_ns / 1e9);
-        break;
-      case Event::scan: {
-        const Scan& s = session->scan();
-        if (const Channel* d = s.distance()) {
-          const std::size_t n = ranges_m(*d, std::span<double>(ranges));
-          perceive(perception, *people, std::span<const double>(ranges.data(), n), d->start_angle_1e4deg / 1e4,
-                   d->step_1e4deg / 1e4, session->last_scan_ns());
-        }
-        if (json)
-          cli::write_json_line(stdout, scan_json(s, *people));
-        else
-          print_text(s, *people);
-        std::fflush(stdout);
-        ++printed;
-        break;
-      }
-      default:
-        break;
+  auto on_scan = [&] {
+    const Scan& s = session->scan();
+    if (const Channel* d = s.distance()) {
+      const std::size_t n = ranges_m(*d, std::span<double>(ranges));
+      perceive(perception, *people, std::span<const double>(ranges.data(), n), d->start_angle_1e4deg / 1e4,
+               d->step_1e4deg / 1e4, session->last_scan_ns());
     }
-    // Configured (or still configuring) and nothing came: give up clearly.
-    const std::int64_t since = configured_at >= 0 ? configured_at : start;
-    const std::int64_t limit = configured_at >= 0 ? cfg.reply_timeout_ns : 6 * cfg.reply_timeout_ns;
-    if (printed == 0 && clock.now_ns() - since > limit) {
+    if (json)
+      cli::write_json_line(stdout, scan_json(s, *people));
+    else
+      print_text(s, *people);
+    std::fflush(stdout);
+  };
+  auto on_warning = [&](Event e) {
+    if (e == Event::reply_timeout) {
+      std::fprintf(stderr, "sidestep-scan: warning: %s within %.1f s; continuing\n", session->last_error(), timeout_s);
+    } else if (e == Event::disconnected) {
+      std::fprintf(stderr, "sidestep-scan: warning: %s; reconnecting\n", session->last_error());
+    } else if (e == Event::stale) {
+      std::fprintf(stderr, "sidestep-scan: warning: no scan for %.2f s\n", cfg.stale_after_ns / 1e9);
+    }
+  };
+  const drivers::PumpResult r = drivers::pump_stream(*session, clock, lim, on_scan, on_warning, cli::stop_requested);
+  const int printed = r.samples;
+  switch (r.end) {
+    case drivers::PumpEnd::cannot_connect:
+      std::fprintf(stderr, "sidestep-scan: cannot connect to %s:%u: %s\n", host.c_str(), port,
+                   hal::to_string(session->last_io().status));
+      return cli::code(cli::Exit::cannot_connect);
+    case drivers::PumpEnd::refused:
+      std::fprintf(stderr, "sidestep-scan: the scanner rejected a request: %s\n", session->last_error());
+      return cli::code(cli::Exit::refused);
+    case drivers::PumpEnd::no_sample: {
       const auto& f = session->framing();
       std::fprintf(stderr,
                    "sidestep-scan: no scan from %s:%u within %.1f s (state %s; %llu frames, %llu garbage bytes, "
@@ -202,6 +195,9 @@ int main(int argc, char** argv) {
                    f.garbage_bytes > 0 && f.frames == 0 ? "; is this a SICK scanner speaking this CoLa?" : "");
       return cli::code(cli::Exit::lost);
     }
+    case drivers::PumpEnd::stopped:
+    case drivers::PumpEnd::count_reached:
+      break;
   }
   session->stop();
   const auto& st = session->stats();

@@ -22,31 +22,13 @@ add_custom_command(
   COMMENT "nanopb: fri.proto"
   VERBATIM)
 
-add_library(sidestep_kuka_fri STATIC src/codec.cpp src/client.cpp ${_fri_gen}/fri.pb.c)
-add_library(sidestep::kuka_fri ALIAS sidestep_kuka_fri)
-target_include_directories(sidestep_kuka_fri PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                           PRIVATE ${_fri_gen} ${SIDESTEP_NANOPB_INCLUDE_DIR} ${SIDESTEP_ZLIB_INCLUDE_DIR})
-target_link_libraries(sidestep_kuka_fri PUBLIC sidestep::hal sidestep::drivers_common PRIVATE ${SIDESTEP_NANOPB_LIBRARY} ${SIDESTEP_ZLIB_LIBRARY})
-# No exceptions. RTTI stays, as in hal: the client implements the polymorphic
-# robot seam, which RTTI-enabled boards and tests use.
-target_compile_options(sidestep_kuka_fri PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions>)
-sidestep_warnings(sidestep_kuka_fri)
-sidestep_sanitize(sidestep_kuka_fri)
-if(SIDESTEP_BUILD_FUZZ)
-  # The fuzz targets link this library: instrument it for their coverage.
-  target_compile_options(sidestep_kuka_fri PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
-endif()
+# RTTI: the client implements the robot seam.
+sidestep_driver(kuka_fri SOURCES src/codec.cpp src/client.cpp ${_fri_gen}/fri.pb.c RTTI
+  PRIVATE_INCLUDES ${_fri_gen} ${SIDESTEP_NANOPB_INCLUDE_DIR} ${SIDESTEP_ZLIB_INCLUDE_DIR}
+  PRIVATE_LIBS ${SIDESTEP_NANOPB_LIBRARY} ${SIDESTEP_ZLIB_LIBRARY}
+  EMULATOR emulator/emulator.cpp)
 # The generated tables are nanopb's C, not ours: no project warnings on them.
 set_source_files_properties(${_fri_gen}/fri.pb.c PROPERTIES COMPILE_OPTIONS "-w")
-
-# The robot side on loopback (tests, the simulation, the tool's tests).
-add_library(sidestep_kuka_fri_emulator STATIC emulator/emulator.cpp)
-add_library(sidestep::kuka_fri_emulator ALIAS sidestep_kuka_fri_emulator)
-# Included as "kuka_fri/emulator/emulator.hpp" (every driver has an emulator.hpp).
-target_include_directories(sidestep_kuka_fri_emulator PUBLIC ${PROJECT_SOURCE_DIR}/drivers)
-target_link_libraries(sidestep_kuka_fri_emulator PUBLIC sidestep::kuka_fri)
-sidestep_warnings(sidestep_kuka_fri_emulator)
-sidestep_sanitize(sidestep_kuka_fri_emulator)
 
 # The schema for other tools (the python3-protobuf cross-check compiles it with protoc).
 set(SIDESTEP_FRI_PROTO ${CMAKE_CURRENT_SOURCE_DIR}/proto/fri.proto CACHE INTERNAL "")

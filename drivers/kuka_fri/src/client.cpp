@@ -2,14 +2,11 @@
 
 #include <cmath>
 
+#include "sidestep/drivers/counter_gap.hpp"
+
 namespace sidestep::drivers::kuka_fri {
 
 namespace {
-
-/// Newer-than by wrapping 32-bit difference.
-std::int64_t sequence_delta(std::uint32_t now, std::uint32_t before) noexcept {
-  return static_cast<std::int32_t>(now - before);
-}
 
 /// The robot's own position: the interpolator's, else the measured one.
 const std::array<double, kJoints>* own_position(const Monitoring& m) noexcept {
@@ -137,7 +134,7 @@ Event Client::handle(std::span<const std::uint8_t> datagram, std::int64_t t_ns) 
   }
   Event ev = Event::monitoring;
   if (have_last_) {
-    const std::int64_t d = sequence_delta(work_.sequence, last_.sequence);
+    const std::int64_t d = sequence_step(work_.sequence, last_.sequence);
     if (d <= 0) {
       ++stats_.out_of_order;
       return Event::dropped;

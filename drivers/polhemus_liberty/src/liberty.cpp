@@ -113,46 +113,32 @@ const char* to_string(ParseError e) noexcept {
   return "?";
 }
 
-std::size_t Deframer::push(std::span<const std::uint8_t> bytes) noexcept {
-  if (begin_ > 0 && end_ + bytes.size() > buf_.size()) {
-    std::memmove(buf_.data(), buf_.data() + begin_, end_ - begin_);
-    end_ -= begin_;
-    begin_ = 0;
-  }
-  const std::size_t n = std::min(bytes.size(), buf_.size() - end_);
-  if (n > 0) std::memcpy(buf_.data() + end_, bytes.data(), n);
-  end_ += n;
-  stats_.overflow_bytes += bytes.size() - n;
-  return n;
-}
-
 bool Deframer::next(Frame& out) noexcept {
   for (;;) {
     // Skip to an 'L' followed by 'Y' (or an 'L' at the end: it may be one).
-    while (begin_ < end_ && !(buf_[begin_] == 'L' && (begin_ + 1 == end_ || buf_[begin_ + 1] == 'Y'))) {
-      ++begin_;
+    while (!win_.empty() && !(win_[0] == 'L' && (win_.size() == 1 || win_[1] == 'Y'))) {
+      win_.consume(1);
       ++stats_.garbage_bytes;
     }
-    if (end_ - begin_ < kHeaderSize) return false;
-    const std::uint8_t* p = buf_.data() + begin_;
+    if (win_.size() < kHeaderSize) return false;
+    const std::uint8_t* p = win_.data();
     if (!valid_header(p)) {
       ++stats_.header_errors;
-      ++begin_;
+      win_.consume(1);
       ++stats_.garbage_bytes;
       continue;
     }
     const auto size = static_cast<std::size_t>(p[6] | (p[7] << 8));
-    if (end_ - begin_ < kHeaderSize + size) return false;
+    if (win_.size() < kHeaderSize + size) return false;
     out.header.station = p[2];
     out.header.command = static_cast<char>(p[3]);
     out.header.error = p[4];
     out.header.reserved = p[5];
     out.header.size = static_cast<std::int16_t>(size);
     std::memcpy(out.payload.data(), p + kHeaderSize, size);
-    begin_ += kHeaderSize + size;
+    win_.consume(kHeaderSize + size);
     ++stats_.frames;
     stats_.frame_bytes += kHeaderSize + size;
-    if (begin_ == end_) begin_ = end_ = 0;
     return true;
   }
 }

@@ -3,29 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-namespace sidestep::drivers::polhemus_liberty {
+#include "sidestep/drivers/stream_session.hpp"
 
-const char* to_string(Event e) noexcept {
-  switch (e) {
-    case Event::none:
-      return "none";
-    case Event::connected:
-      return "connected";
-    case Event::configured:
-      return "configured";
-    case Event::sample:
-      return "sample";
-    case Event::stale:
-      return "stale";
-    case Event::rejected:
-      return "rejected";
-    case Event::disconnected:
-      return "disconnected";
-    case Event::connect_failed:
-      return "connect failed";
-  }
-  return "?";
-}
+namespace sidestep::drivers::polhemus_liberty {
 
 Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept
     : cfg_(cfg),
@@ -143,14 +123,10 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
     return Event::none;
   }
   Station& st = stations_[static_cast<std::size_t>(record_.station - 1)];
-  if (cfg_.mode == Mode::continuous && st.have_count) {
-    // The frame count runs at the tracker's rate; a jump back or of more
-    // than 2^31 is a restart, not a gap.
-    const std::uint32_t step = record_.frame_count - st.last_count;
-    if (step >= 2 && step < 0x80000000U) stats_.missed += step - 1;
-  }
-  st.have_count = true;
-  st.last_count = record_.frame_count;
+  // The frame count runs at the tracker's rate (continuous mode; polled
+  // records are not consecutive).
+  const std::uint64_t missed = st.count.next(record_.frame_count);
+  if (cfg_.mode == Mode::continuous) stats_.missed += missed;
   st.fresh.sample(now);
   st.answered = true;
   sample_.record = record_;
@@ -179,11 +155,8 @@ Event Session::timers(std::int64_t now) noexcept {
 Event Session::poll(std::int64_t timeout_ns) noexcept {
   std::int64_t now = clock_.now_ns();
   if (state_ == State::disconnected) {
-    const auto r = reconnector_.poll(link_, clock_, now, timeout_ns, cfg_.write_timeout_ns, last_io_);
-    if (r == hal::Reconnector::Poll::waiting) return Event::none;
-    ++stats_.connect_attempts;
-    if (r == hal::Reconnector::Poll::failed) return Event::connect_failed;
-    ++stats_.connects;
+    const Event c = connect_step(reconnector_, link_, clock_, now, timeout_ns, cfg_.write_timeout_ns, last_io_, stats_);
+    if (c != Event::connected) return c;
     deframer_.reset();
     state_ = State::configuring;
     if (send_configuration(now) != Event::none) return Event::disconnected;

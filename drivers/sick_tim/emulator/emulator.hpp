@@ -4,14 +4,22 @@
 // tim5xx-startup-log.txt) shows, replies in the encoding of each request,
 // streams scans at a fixed rate (or when published, in manual mode) and
 // injects faults. Requests are read with the driver's own Deframer, in the
-// encoding the client opened the connection with. It is a test tool: it allocates and uses threads freely.
+// encoding the client opened the connection with.
+//
+// Like the other emulators it is a state machine stepped by poll() on an
+// injected clock: the scan rate, the stall and the scans' time fields are
+// that clock's. A test that drives the session in the same thread calls
+// listen() and then poll() between the session's polls; a test whose
+// client is another process or thread calls start(), which polls from a
+// thread of its own (on a clock that can wait). It is a test tool: it
+// allocates freely.
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -20,6 +28,7 @@
 #include "sidestep/drivers/sick_tim/cola.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "sidestep/hal/byte_stream.hpp"
+#include "sidestep/hal/clock.hpp"
 
 namespace sidestep::drivers::sick_tim {
 
@@ -48,20 +57,27 @@ struct EmulatorConfig {
 
 class Emulator {
  public:
-  explicit Emulator(EmulatorConfig cfg);
+  Emulator(EmulatorConfig cfg, const hal::Clock& clock);
   ~Emulator();
   Emulator(const Emulator&) = delete;
   Emulator& operator=(const Emulator&) = delete;
 
   /// Listens on 127.0.0.1 (port 0: any); returns the port, or 0 on failure.
+  std::uint16_t listen(std::uint16_t port = 0);
+  /// One step, waiting at most `timeout_ns` on the clock: accepts a client,
+  /// answers its requests, sends the scan that is due (or the published
+  /// ones, in manual mode), and plays the faults.
+  void poll(std::int64_t timeout_ns);
+  /// listen() and a thread that polls until stop().
   std::uint16_t start(std::uint16_t port = 0);
   void stop();
   [[nodiscard]] std::uint16_t port() const { return port_; }
 
-  /// Manual mode: sends this scan to the connected client if it streams.
-  /// Returns false when nobody streams.
+  /// Manual mode: sends this scan to the connected client if it streams
+  /// (at the next poll). Returns false when nobody streams.
   bool publish(const Scan& s);
-  /// Waits until a client has asked for streaming (or the timeout, s).
+  /// Waits until a client has asked for streaming (or the timeout, s, on
+  /// the clock; a clock that cannot wait: that many polls of 1 ms).
   bool wait_streaming(double timeout_s);
 
   // What happened (read after stop(), or racy while running).
@@ -71,27 +87,38 @@ class Emulator {
   [[nodiscard]] std::vector<std::string> requests() const;  ///< every request, as "sMN SetAccessMode" ...
 
  private:
-  void run();
-  void serve(hal::FdStream& s);
-  bool send_framed(hal::FdStream& s, const std::uint8_t* frame, std::size_t size);
-  bool send_frame(hal::FdStream& s, Cola c, const std::vector<std::uint8_t>& payload, bool corrupt);
-  void answer(hal::FdStream& s, Cola c, std::span<const std::uint8_t> payload, bool& streaming, Cola& stream_cola);
-  bool send_scan(hal::FdStream& out, Cola c, Scan s);
+  void begin_connection();
+  void end_connection();
+  void read_requests(std::int64_t wait_ns);
+  void stream_due();
+  bool send_framed(const std::uint8_t* frame, std::size_t size);
+  bool send_frame(Cola c, const std::vector<std::uint8_t>& payload, bool corrupt);
+  void answer(Cola c, std::span<const std::uint8_t> payload);
+  bool send_scan(Cola c, Scan s);
 
   EmulatorConfig cfg_;
-  // Its own thread on the real clock (its scan pacing reads steady_clock);
-  // not yet polled on an injected clock like the other emulators.
-  hal::TcpListener listener_{hal::monotonic_clock()};
+  const hal::Clock& clock_;
+  hal::TcpListener listener_;
   std::uint16_t port_ = 0;
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> streaming_{false};
   mutable std::mutex m_;
-  std::condition_variable cv_;
   std::deque<Scan> queue_;
   std::vector<std::string> requests_;
   int total_scans_ = 0;
   std::uint16_t counter_ = 1000;
+  // The connection.
+  std::unique_ptr<hal::FdStream> client_;
+  std::unique_ptr<Deframer> deframer_;
+  bool cola_known_ = false;
+  std::vector<std::uint8_t> before_;  ///< bytes up to the first complete frame start
+  Cola stream_cola_ = Cola::b;
+  std::int64_t next_scan_ns_ = 0;
+  std::int64_t stall_until_ns_ = -1;  ///< stalling (sending nothing) until then
+  int sent_here_ = 0;
+  bool first_ = false;  ///< the first connection: the faults apply
+  bool stalled_ = false;
 };
 
 /// Every scan of a CoLa B recording (a stream of frames), parsed.

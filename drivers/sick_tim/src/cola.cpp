@@ -20,28 +20,14 @@ std::uint8_t xor_checksum(std::span<const std::uint8_t> bytes) noexcept {
   return x;
 }
 
-void Deframer::compact() noexcept {
-  if (head_ == 0) return;
-  const std::size_t n = tail_ - head_;
-  if (n > 0) std::memmove(buf_.data(), buf_.data() + head_, n);
-  head_ = 0;
-  tail_ = n;
-}
-
 std::size_t Deframer::push(std::span<const std::uint8_t> in) noexcept {
-  if (tail_ + in.size() > buf_.size()) compact();
-  std::size_t room = buf_.size() - tail_;
-  if (room == 0) {
+  if (win_.full()) {
     // Full and no frame can complete (every frame fits the buffer by
     // construction): the buffered bytes are garbage. Drop them.
-    stats_.garbage_bytes += tail_ - head_;
-    head_ = tail_ = 0;
-    room = buf_.size();
+    stats_.garbage_bytes += win_.size();
+    win_.clear();
   }
-  const std::size_t n = in.size() < room ? in.size() : room;
-  if (n > 0) std::memcpy(buf_.data() + tail_, in.data(), n);
-  tail_ += n;
-  return n;
+  return win_.push(in);
 }
 
 bool Deframer::next(std::span<const std::uint8_t>& payload) noexcept {
@@ -51,38 +37,39 @@ bool Deframer::next(std::span<const std::uint8_t>& payload) noexcept {
 bool Deframer::next_b(std::span<const std::uint8_t>& payload) noexcept {
   for (;;) {
     // Find 02 02 02 02.
-    std::size_t i = head_;
-    while (i + 4 <= tail_ && !(buf_[i] == kStx && buf_[i + 1] == kStx && buf_[i + 2] == kStx && buf_[i + 3] == kStx)) {
+    const std::size_t n = win_.size();
+    std::size_t i = 0;
+    while (i + 4 <= n && !(win_[i] == kStx && win_[i + 1] == kStx && win_[i + 2] == kStx && win_[i + 3] == kStx)) {
       ++i;
     }
-    if (i + 4 > tail_) {
+    if (i + 4 > n) {
       // Keep a possible partial marker (up to three 02s) at the end.
       std::size_t keep = 0;
-      while (keep < 3 && tail_ - keep > head_ && buf_[tail_ - keep - 1] == kStx) ++keep;
-      stats_.garbage_bytes += (tail_ - keep) - head_;
-      head_ = tail_ - keep;
+      while (keep < 3 && n - keep > 0 && win_[n - keep - 1] == kStx) ++keep;
+      stats_.garbage_bytes += n - keep;
+      win_.consume(n - keep);
       return false;
     }
-    stats_.garbage_bytes += i - head_;
-    head_ = i;
-    if (tail_ - head_ < 8) return false;
-    const std::uint32_t len = be32(&buf_[head_ + 4]);
+    stats_.garbage_bytes += i;
+    win_.consume(i);
+    if (win_.size() < 8) return false;
+    const std::uint32_t len = be32(win_.data() + 4);
     if (len == 0 || len > max_payload_) {
       ++stats_.bad_length;
-      head_ += 1;  // resynchronise just past this marker's first byte
+      win_.consume(1);  // resynchronise just past this marker's first byte
       stats_.garbage_bytes += 1;
       continue;
     }
-    if (tail_ - head_ < 8 + std::size_t(len) + 1) return false;
-    const std::span<const std::uint8_t> body(&buf_[head_ + 8], len);
-    if (xor_checksum(body) != buf_[head_ + 8 + len]) {
+    if (win_.size() < 8 + std::size_t(len) + 1) return false;
+    const std::span<const std::uint8_t> body = win_.view(8, len);
+    if (xor_checksum(body) != win_[8 + len]) {
       ++stats_.checksum_errors;
-      head_ += 1;
+      win_.consume(1);
       stats_.garbage_bytes += 1;
       continue;
     }
     payload = body;
-    head_ += 8 + std::size_t(len) + 1;
+    win_.consume(8 + std::size_t(len) + 1);  // the bytes stay in place until the next push
     ++stats_.frames;
     return true;
   }
@@ -90,50 +77,50 @@ bool Deframer::next_b(std::span<const std::uint8_t>& payload) noexcept {
 
 bool Deframer::next_a(std::span<const std::uint8_t>& payload) noexcept {
   for (;;) {
-    std::size_t i = head_;
-    while (i < tail_ && buf_[i] != kStx) ++i;
-    stats_.garbage_bytes += i - head_;
-    head_ = i;
-    if (head_ >= tail_) return false;
+    std::size_t i = 0;
+    while (i < win_.size() && win_[i] != kStx) ++i;
+    stats_.garbage_bytes += i;
+    win_.consume(i);
+    if (win_.empty()) return false;
     // Scan the body for ETX; a control byte or a new STX ends it early.
-    std::size_t j = head_ + 1;
+    std::size_t j = 1;
     bool restart = false;
-    while (j < tail_) {
-      const std::uint8_t b = buf_[j];
+    while (j < win_.size()) {
+      const std::uint8_t b = win_[j];
       if (b == kEtx) break;
       if (b == kStx) {
         ++stats_.truncated;
-        stats_.garbage_bytes += j - head_;
-        head_ = j;
+        stats_.garbage_bytes += j;
+        win_.consume(j);
         restart = true;
         break;
       }
       if (b < 0x20 || b > 0x7e) {
         ++stats_.bad_bytes;
-        stats_.garbage_bytes += j + 1 - head_;
-        head_ = j + 1;
+        stats_.garbage_bytes += j + 1;
+        win_.consume(j + 1);
         restart = true;
         break;
       }
-      if (j - head_ > max_payload_) {
+      if (j > max_payload_) {
         ++stats_.oversize;
-        stats_.garbage_bytes += j - head_;
-        head_ = j;
+        stats_.garbage_bytes += j;
+        win_.consume(j);
         restart = true;
         break;
       }
       ++j;
     }
     if (restart) continue;
-    if (j >= tail_) return false;  // incomplete; wait for more
-    if (j == head_ + 1) {          // STX ETX: an empty frame
+    if (j >= win_.size()) return false;  // incomplete; wait for more
+    if (j == 1) {                        // STX ETX: an empty frame
       ++stats_.bad_bytes;
       stats_.garbage_bytes += 2;
-      head_ = j + 1;
+      win_.consume(2);
       continue;
     }
-    payload = std::span<const std::uint8_t>(&buf_[head_ + 1], j - head_ - 1);
-    head_ = j + 1;
+    payload = win_.view(1, j - 1);
+    win_.consume(j + 1);
     ++stats_.frames;
     return true;
   }

@@ -37,30 +37,6 @@ const char* to_string(State s) noexcept {
   return "?";
 }
 
-const char* to_string(Event e) noexcept {
-  switch (e) {
-    case Event::none:
-      return "none";
-    case Event::connected:
-      return "connected";
-    case Event::configured:
-      return "configured";
-    case Event::scan:
-      return "scan";
-    case Event::stale:
-      return "stale";
-    case Event::reply_timeout:
-      return "reply timeout";
-    case Event::rejected:
-      return "rejected";
-    case Event::disconnected:
-      return "disconnected";
-    case Event::connect_failed:
-      return "connect failed";
-  }
-  return "?";
-}
-
 Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept
     : cfg_(cfg),
       link_(link),
@@ -111,7 +87,7 @@ Event Session::try_connect(std::int64_t now) noexcept {
   state_ = State::configuring;
   step_ = 0;
   step_sent_ = false;
-  have_counter_ = false;
+  counter_.reset();
   stream_start_ns_ = now;
   return Event::connected;
 }
@@ -153,15 +129,10 @@ Event Session::handle_frame(std::span<const std::uint8_t> payload, std::int64_t 
       return Event::none;
     }
     std::memcpy(static_cast<void*>(&scan_), &work_, sizeof(Scan));
-    if (have_counter_) {
-      const auto gap = static_cast<std::uint16_t>(scan_.scan_counter - last_counter_ - 1);
-      if (gap < 1000) stats_.scans_missed += gap;
-    }
-    have_counter_ = true;
-    last_counter_ = scan_.scan_counter;
+    stats_.scans_missed += counter_.next(scan_.scan_counter);
     fresh_.sample(now);
     ++stats_.scans;
-    return Event::scan;
+    return Event::sample;
   }
   if (state_ == State::configuring && step_sent_ && step_ < nsteps_) {
     const Step& s = steps_[step_];

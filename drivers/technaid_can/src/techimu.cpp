@@ -158,17 +158,8 @@ const char* to_string(Code c) noexcept {
 }
 
 const char* to_string(DecodeError e) noexcept {
+  if (const char* kind = frame_kind_string(e)) return kind;
   switch (e) {
-    case DecodeError::ok:
-      return "ok";
-    case DecodeError::not_data_frame:
-      return "not_data_frame";
-    case DecodeError::fd_frame:
-      return "fd_frame";
-    case DecodeError::extended_id:
-      return "extended_id";
-    case DecodeError::remote_frame:
-      return "remote_frame";
     case DecodeError::bad_id:
       return "bad_id";
     case DecodeError::bad_length:
@@ -177,6 +168,8 @@ const char* to_string(DecodeError e) noexcept {
       return "unknown_code";
     case DecodeError::not_output_mode:
       return "not_output_mode";
+    default:  // the frame kinds, above
+      break;
   }
   return "unknown";
 }

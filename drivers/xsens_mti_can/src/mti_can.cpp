@@ -69,21 +69,14 @@ bool* has(Sample& s, Id id) noexcept {
 }  // namespace
 
 const char* to_string(DecodeError e) noexcept {
+  if (const char* kind = frame_kind_string(e)) return kind;
   switch (e) {
-    case DecodeError::ok:
-      return "ok";
-    case DecodeError::not_data_frame:
-      return "not_data_frame";
-    case DecodeError::fd_frame:
-      return "fd_frame";
-    case DecodeError::extended_id:
-      return "extended_id";
-    case DecodeError::remote_frame:
-      return "remote_frame";
     case DecodeError::unknown_id:
       return "unknown_id";
     case DecodeError::bad_length:
       return "bad_length";
+    default:  // the frame kinds, above
+      break;
   }
   return "unknown";
 }

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "sidestep/drivers/stream_session.hpp"
+
 namespace sidestep::drivers::xsens_xbus {
 
 std::size_t default_outputs(std::uint16_t rate_hz, std::array<OutputConfigEntry, 8>& out) noexcept {
@@ -15,30 +17,6 @@ std::size_t default_outputs(std::uint16_t rate_hz, std::array<OutputConfigEntry,
   out[n++] = {xdi::rate_of_turn, rate_hz};
   out[n++] = {xdi::status_word, every};
   return n;
-}
-
-const char* to_string(Event e) noexcept {
-  switch (e) {
-    case Event::none:
-      return "none";
-    case Event::connected:
-      return "connected";
-    case Event::configured:
-      return "configured";
-    case Event::sample:
-      return "sample";
-    case Event::stale:
-      return "stale";
-    case Event::reply_timeout:
-      return "reply timeout";
-    case Event::rejected:
-      return "rejected";
-    case Event::disconnected:
-      return "disconnected";
-    case Event::connect_failed:
-      return "connect failed";
-  }
-  return "?";
 }
 
 Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept
@@ -109,9 +87,7 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
     }
     sample_.t_ns = now;
     if (sample_.data.has_packet_counter) {
-      if (have_counter_) stats_.missed += static_cast<std::uint16_t>(sample_.data.packet_counter - last_counter_ - 1);
-      have_counter_ = true;
-      last_counter_ = sample_.data.packet_counter;
+      stats_.missed += counter_.next(sample_.data.packet_counter);
     }
     fresh_.sample(now);
     ++stats_.samples;
@@ -153,7 +129,7 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
       state_ = State::streaming;
       stream_start_ns_ = now;
       fresh_.reset();
-      have_counter_ = false;
+      counter_.reset();
       return Event::configured;
     case Step::done:
       break;
@@ -165,11 +141,8 @@ Event Session::handle(const Frame& f, std::int64_t now) noexcept {
 Event Session::poll(std::int64_t timeout_ns) noexcept {
   std::int64_t now = clock_.now_ns();
   if (state_ == State::disconnected) {
-    const auto r = reconnector_.poll(link_, clock_, now, timeout_ns, cfg_.reply_timeout_ns, last_io_);
-    if (r == hal::Reconnector::Poll::waiting) return Event::none;
-    ++stats_.connect_attempts;
-    if (r == hal::Reconnector::Poll::failed) return Event::connect_failed;
-    ++stats_.connects;
+    const Event c = connect_step(reconnector_, link_, clock_, now, timeout_ns, cfg_.reply_timeout_ns, last_io_, stats_);
+    if (c != Event::connected) return c;
     deframer_.reset();
     state_ = State::configuring;
     step_ = Step::goto_config;

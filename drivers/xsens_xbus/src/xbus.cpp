@@ -138,29 +138,16 @@ std::size_t encode_frame(std::uint8_t m, std::span<const std::uint8_t> payload, 
 
 // ---- Deframer ----
 
-std::size_t Deframer::push(std::span<const std::uint8_t> bytes) noexcept {
-  if (begin_ > 0 && end_ + bytes.size() > buf_.size()) {
-    std::memmove(buf_.data(), buf_.data() + begin_, end_ - begin_);
-    end_ -= begin_;
-    begin_ = 0;
-  }
-  const std::size_t take = std::min(bytes.size(), buf_.size() - end_);
-  if (take > 0) std::memcpy(buf_.data() + end_, bytes.data(), take);
-  end_ += take;
-  stats_.overflow_bytes += bytes.size() - take;
-  return take;
-}
-
 bool Deframer::next(Frame& out) noexcept {
   for (;;) {
     // Skip to a preamble followed by the master's BID.
-    while (begin_ < end_ && buf_[begin_] != kPreamble) {
-      ++begin_;
+    while (!win_.empty() && win_[0] != kPreamble) {
+      win_.consume(1);
       ++stats_.garbage_bytes;
     }
-    const std::size_t have = end_ - begin_;
+    const std::size_t have = win_.size();
     if (have < 4) return false;
-    const std::uint8_t* p = buf_.data() + begin_;
+    const std::uint8_t* p = win_.data();
     std::size_t header = 4;
     std::size_t size = p[3];
     if (p[3] == 0xFF) {
@@ -170,7 +157,7 @@ bool Deframer::next(Frame& out) noexcept {
       if (size > kMaxPayload) {
         ++stats_.length_errors;
         ++stats_.garbage_bytes;
-        ++begin_;
+        win_.consume(1);
         continue;
       }
     }
@@ -181,15 +168,14 @@ bool Deframer::next(Frame& out) noexcept {
     if ((sum & 0xFF) != 0) {
       ++stats_.checksum_errors;
       ++stats_.garbage_bytes;  // the preamble; the rest is rescanned
-      ++begin_;
+      win_.consume(1);
       continue;
     }
     out.bid = p[1];
     out.mid = p[2];
     out.size = static_cast<std::uint16_t>(size);
     std::memcpy(out.payload.data(), p + header, size);
-    begin_ += total;
-    if (begin_ == end_) begin_ = end_ = 0;
+    win_.consume(total);
     ++stats_.frames;
     stats_.frame_bytes += total;
     return true;

@@ -19,4 +19,17 @@ template <class E, class Frame>
   return E::ok;
 }
 
+/// The names of the frame-kind errors classic_data_frame() returns (and of
+/// E::ok), or nullptr for the driver's own errors, which its to_string
+/// names.
+template <class E>
+[[nodiscard]] constexpr const char* frame_kind_string(E e) noexcept {
+  if (e == E::ok) return "ok";
+  if (e == E::not_data_frame) return "not_data_frame";
+  if (e == E::fd_frame) return "fd_frame";
+  if (e == E::extended_id) return "extended_id";
+  if (e == E::remote_frame) return "remote_frame";
+  return nullptr;
+}
+
 }  // namespace sidestep::drivers

@@ -25,6 +25,8 @@
 #include <cstdint>
 #include <span>
 
+#include "sidestep/drivers/byte_window.hpp"
+
 namespace sidestep::drivers::polhemus_liberty {
 
 inline constexpr std::size_t kHeaderSize = 8;
@@ -101,19 +103,10 @@ struct DeframerStats {
 /// header error it drops one byte and rescans, so a record that starts
 /// inside a broken one is still found; a record cut at the start (a
 /// tracker already streaming when we connect) is garbage.
-class Deframer {
+class Deframer : public WindowDeframer<2 * kMaxRecord, DeframerStats> {
  public:
-  std::size_t push(std::span<const std::uint8_t> bytes) noexcept;
+  /// The next whole, valid frame, if one is buffered.
   [[nodiscard]] bool next(Frame& out) noexcept;
-  [[nodiscard]] std::size_t buffered() const noexcept { return end_ - begin_; }
-  [[nodiscard]] const DeframerStats& stats() const noexcept { return stats_; }
-  void reset() noexcept { begin_ = end_ = 0; }
-
- private:
-  std::array<std::uint8_t, 2 * kMaxRecord> buf_{};
-  std::size_t begin_ = 0;
-  std::size_t end_ = 0;
-  DeframerStats stats_{};
 };
 
 enum class ParseError : std::uint8_t {

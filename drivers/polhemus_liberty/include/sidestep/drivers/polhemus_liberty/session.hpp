@@ -21,6 +21,7 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/counter_gap.hpp"
 #include "sidestep/drivers/freshness.hpp"
 #include "sidestep/drivers/polhemus_liberty/liberty.hpp"
 #include "sidestep/drivers/link_state.hpp"
@@ -51,18 +52,8 @@ struct SessionConfig {
 using State = LinkState;
 using drivers::to_string;
 
-enum class Event : std::uint8_t {
-  none,
-  connected,
-  configured,  ///< output started: samples follow
-  sample,      ///< a new record is in sample()
-  stale,       ///< a station has had no sample for stale_after_ns (once per gap; event_station())
-  rejected,    ///< the tracker answered the configuration with an error record (last_device_error())
-  disconnected,
-  connect_failed,
-};
-
-[[nodiscard]] const char* to_string(Event e) noexcept;
+/// The session's events: the stream sessions' one set (drivers/common/link_state.hpp).
+using Event = LinkEvent;
 
 struct SessionStats {
   std::uint64_t connect_attempts = 0, connects = 0, disconnects = 0;
@@ -107,10 +98,9 @@ class Session {
 
  private:
   struct Station {
-    FreshnessWatch fresh;  ///< its samples (the limit set at construction)
-    bool have_count = false;
-    std::uint32_t last_count = 0;
-    bool answered = false;  ///< polled: answered the last poll
+    FreshnessWatch fresh;               ///< its samples (the limit set at construction)
+    CounterGap<std::uint32_t> count{};  ///< the frame count
+    bool answered = false;              ///< polled: answered the last poll
   };
   [[nodiscard]] bool expected(int s) const noexcept {
     return s >= 1 && s <= kMaxStations && ((cfg_.stations >> (s - 1)) & 1U) != 0;

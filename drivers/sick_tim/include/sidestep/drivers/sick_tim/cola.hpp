@@ -7,6 +7,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+
+#include "sidestep/drivers/byte_window.hpp"
 #include <string_view>
 
 namespace sidestep::drivers::sick_tim {
@@ -47,25 +49,23 @@ class Deframer {
   /// The next complete frame's payload (without STX/ETX, length or checksum).
   [[nodiscard]] bool next(std::span<const std::uint8_t>& payload) noexcept;
   /// Forgets buffered bytes (after a reconnect); keeps the counters.
-  void reset() noexcept { head_ = tail_ = 0; }
+  void reset() noexcept { win_.clear(); }
   void set_cola(Cola c) noexcept {
     cola_ = c;
     reset();
   }
   [[nodiscard]] Cola cola() const noexcept { return cola_; }
   [[nodiscard]] const DeframerStats& stats() const noexcept { return stats_; }
-  [[nodiscard]] std::size_t buffered() const noexcept { return tail_ - head_; }
+  [[nodiscard]] std::size_t buffered() const noexcept { return win_.size(); }
 
  private:
   bool next_a(std::span<const std::uint8_t>& payload) noexcept;
   bool next_b(std::span<const std::uint8_t>& payload) noexcept;
-  void compact() noexcept;
 
   Cola cola_;
   std::size_t max_payload_;
-  std::size_t head_ = 0, tail_ = 0;
   DeframerStats stats_{};
-  std::array<std::uint8_t, kBufferBytes> buf_{};
+  ByteWindow<kBufferBytes> win_{};
 };
 
 /// XOR of the bytes (the CoLa B checksum).

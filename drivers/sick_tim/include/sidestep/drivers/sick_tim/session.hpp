@@ -11,7 +11,9 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/counter_gap.hpp"
 #include "sidestep/drivers/freshness.hpp"
+#include "sidestep/drivers/link_state.hpp"
 #include "sidestep/drivers/sick_tim/cola.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "sidestep/hal/byte_stream.hpp"
@@ -42,19 +44,8 @@ enum class State : std::uint8_t {
 
 [[nodiscard]] const char* to_string(State s) noexcept;
 
-enum class Event : std::uint8_t {
-  none,
-  connected,
-  configured,  ///< the start-up sequence finished (some requests may have timed out)
-  scan,        ///< a new scan is in scan()
-  stale,  ///< no scan for stale_after_ns since the last one (once per gap; stale() is also true before the first scan)
-  reply_timeout,   ///< a start-up request went unanswered; moving on (a warning)
-  rejected,        ///< the scanner answered a start-up request with an error: see last_error()
-  disconnected,    ///< the connection dropped or was dropped (stall, error); reconnecting
-  connect_failed,  ///< an attempt failed; see last_io()
-};
-
-[[nodiscard]] const char* to_string(Event e) noexcept;
+/// The session's events: the stream sessions' one set (drivers/common/link_state.hpp).
+using Event = LinkEvent;
 
 struct SessionStats {
   std::uint64_t connect_attempts = 0, connects = 0, disconnects = 0;
@@ -124,8 +115,8 @@ class Session {
   std::int64_t step_deadline_ns_ = 0;
   std::int64_t stream_start_ns_ = 0;
   FreshnessWatch fresh_;  ///< the scans' freshness: stale before the first, the event once per gap
-  bool have_counter_ = false;
-  std::uint16_t last_counter_ = 0;
+  /// The scan counter; a jump of more than 1000 scans is a restart.
+  CounterGap<std::uint16_t> counter_{1000};
   SessionStats stats_{};
   hal::IoResult last_io_{};
   ParseError last_parse_ = ParseError::ok;

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 
+#include "sidestep/drivers/counter_gap.hpp"
 #include "sidestep/drivers/freshness.hpp"
 #include "sidestep/drivers/xsens_xbus/xbus.hpp"
 #include "sidestep/drivers/link_state.hpp"
@@ -39,19 +40,8 @@ struct SessionConfig {
 using State = LinkState;
 using drivers::to_string;
 
-enum class Event : std::uint8_t {
-  none,
-  connected,
-  configured,     ///< in measurement mode with our outputs: samples follow
-  sample,         ///< a new MTData2 sample is in sample()
-  stale,          ///< no sample for stale_after_ns (once per gap)
-  reply_timeout,  ///< a configuration request went unanswered attempts times: reconnecting
-  rejected,       ///< the device answered with an Error message (last_device_error())
-  disconnected,   ///< the link dropped or stalled: reconnecting
-  connect_failed,
-};
-
-[[nodiscard]] const char* to_string(Event e) noexcept;
+/// The session's events: the stream sessions' one set (drivers/common/link_state.hpp).
+using Event = LinkEvent;
 
 struct SessionStats {
   std::uint64_t connect_attempts = 0, connects = 0, disconnects = 0;
@@ -109,8 +99,7 @@ class Session {
   std::int64_t deadline_ns_ = 0;
   FreshnessWatch fresh_;  ///< the samples' freshness: stale before the first, the event once per gap
   std::int64_t stream_start_ns_ = 0;
-  bool have_counter_ = false;
-  std::uint16_t last_counter_ = 0;
+  CounterGap<std::uint16_t> counter_{};  ///< the packet counter
   std::uint32_t device_id_ = 0;
   std::uint8_t device_error_ = 0;
   std::array<OutputConfigEntry, 8> outputs_{};

@@ -15,6 +15,8 @@
 #include <cstdint>
 #include <span>
 
+#include "sidestep/drivers/byte_window.hpp"
+
 namespace sidestep::drivers::xsens_xbus {
 
 inline constexpr std::uint8_t kPreamble = 0xFA;
@@ -80,22 +82,10 @@ struct DeframerStats {
 /// checksum or length error it drops only the preamble and rescans, so a
 /// frame that starts inside a broken one is still found; a device already
 /// streaming when we connect (a frame cut at the start) costs that frame.
-class Deframer {
+class Deframer : public WindowDeframer<2 * kMaxFrame, DeframerStats> {
  public:
-  /// Takes up to `bytes.size()` bytes; returns how many it took (fewer
-  /// only when its buffer is full: call next() first).
-  std::size_t push(std::span<const std::uint8_t> bytes) noexcept;
   /// The next whole, valid frame, if one is buffered.
   [[nodiscard]] bool next(Frame& out) noexcept;
-  [[nodiscard]] std::size_t buffered() const noexcept { return end_ - begin_; }
-  [[nodiscard]] const DeframerStats& stats() const noexcept { return stats_; }
-  void reset() noexcept { begin_ = end_ = 0; }
-
- private:
-  std::array<std::uint8_t, 2 * kMaxFrame> buf_{};
-  std::size_t begin_ = 0;
-  std::size_t end_ = 0;
-  DeframerStats stats_{};
 };
 
 enum class ParseError : std::uint8_t {

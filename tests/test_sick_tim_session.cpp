@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "emulator.hpp"
+#include "sick_tim/emulator/emulator.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 
@@ -57,7 +57,7 @@ struct Driver {
     while (session->stats().scans < n && clock.now_ns() < end) {
       const Event e = session->poll(20 * kMs);
       if (e != Event::none) events.push_back(e);
-      if (e == Event::scan && counters) counters->push_back(session->scan().scan_counter);
+      if (e == Event::sample && counters) counters->push_back(session->scan().scan_counter);
     }
     return events;
   }
@@ -80,7 +80,7 @@ TEST(SickSession, RecordingHasAllScans) { ASSERT_EQ(recorded().size(), 140u); }
 class SickSessionCola : public ::testing::TestWithParam<Cola> {};
 
 TEST_P(SickSessionCola, EveryRecordedScanArrivesInOrder) {
-  Emulator emu(fast_recorded());
+  Emulator emu(fast_recorded(), kRealClock);
   const auto port = emu.start();
   ASSERT_NE(port, 0);
   Driver d(port, GetParam());
@@ -117,7 +117,7 @@ INSTANTIATE_TEST_SUITE_P(BothEncodings, SickSessionCola, ::testing::Values(Cola:
 TEST(SickSession, ReconnectsAfterADrop) {
   auto cfg = fast_recorded();
   cfg.faults.drop_after_scans = 20;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   const auto ev = d.run_until_scans(60, 20000);
   EXPECT_EQ(d.session->stats().scans, 60u);
@@ -133,7 +133,7 @@ TEST(SickSession, StallGivesStaleWithinABoundedTime) {
   auto cfg = fast_recorded(15);  // the real rate
   cfg.faults.stall_after_scans = 5;
   cfg.faults.stall_s = 1.0;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   (void)d.run_until_scans(5, 5000);
   ASSERT_EQ(d.session->stats().scans, 5u);
@@ -146,7 +146,7 @@ TEST(SickSession, StallGivesStaleWithinABoundedTime) {
       stale_at = d.clock.now_ns();
       break;
     }
-    ASSERT_NE(e, Event::scan) << "a scan during the stall";
+    ASSERT_NE(e, Event::sample) << "a scan during the stall";
   }
   ASSERT_GT(stale_at, 0) << "no stale event during a 1 s stall";
   EXPECT_TRUE(d.session->stale(d.clock.now_ns()));
@@ -166,7 +166,7 @@ TEST(SickSession, LongStallReconnects) {
   auto cfg = fast_recorded(50);
   cfg.faults.stall_after_scans = 3;
   cfg.faults.stall_s = 60;  // longer than the test; the driver must give up on this connection
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   hal::MonotonicClock clock;
   hal::TcpClient link{kRealClock};
   SessionConfig sc;
@@ -189,7 +189,7 @@ TEST(SickSession, LongStallReconnects) {
 TEST(SickSession, CorruptionIsCountedAndSurvivedB) {
   auto cfg = fast_recorded();
   cfg.faults.corrupt_every = 5;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   (void)d.run_until_scans(80, 20000);
   EXPECT_EQ(d.session->stats().scans, 80u);
@@ -204,7 +204,7 @@ TEST(SickSession, CorruptionIsCountedAndSurvivedB) {
 TEST(SickSession, CorruptionIsCountedAndSurvivedA) {
   auto cfg = fast_recorded();
   cfg.faults.corrupt_every = 4;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::a);
   (void)d.run_until_scans(60, 20000);
   EXPECT_EQ(d.session->stats().scans, 60u);
@@ -218,7 +218,7 @@ TEST(SickSession, SplitFramesAndGarbage) {
   auto cfg = fast_recorded(100);
   cfg.faults.split_chunk = 97;
   cfg.faults.garbage_every = 3;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   (void)d.run_until_scans(30, 20000);
   EXPECT_EQ(d.session->stats().scans, 30u);
@@ -230,7 +230,7 @@ TEST(SickSession, UnansweredRequestTimesOutAndStreamingStillWorks) {
   auto cfg = fast_recorded();
   cfg.faults.ignore = {"LMCstartmeas", "LMDscandata"};
   cfg.faults.stream_on_connect = true;  // the scanner streams anyway
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   // Scans flow while the start-up requests time out one after the other.
   auto ev = d.run_until_scans(20, 20000);
@@ -248,7 +248,7 @@ TEST(SickSession, UnansweredRequestTimesOutAndStreamingStillWorks) {
 TEST(SickSession, RejectedLoginIsReportedAndRetried) {
   auto cfg = fast_recorded();
   cfg.faults.reject_login = true;
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   std::vector<Event> ev;
   const auto end = d.clock.now_ns() + 2000 * kMs;
@@ -287,7 +287,7 @@ TEST(SickSession, NobodyListeningBacksOff) {
 
 TEST(SickSession, PolledScans) {
   auto cfg = fast_recorded();
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::a, /*stream=*/false);
   const auto end = d.clock.now_ns() + 3000 * kMs;
   while (d.session->state() != State::streaming && d.clock.now_ns() < end) (void)d.session->poll(20 * kMs);
@@ -295,8 +295,8 @@ TEST(SickSession, PolledScans) {
   for (int i = 0; i < 3; ++i) {
     ASSERT_TRUE(d.session->request_scan());
     Event e = Event::none;
-    while (e != Event::scan && d.clock.now_ns() < end) e = d.session->poll(20 * kMs);
-    ASSERT_EQ(e, Event::scan);
+    while (e != Event::sample && d.clock.now_ns() < end) e = d.session->poll(20 * kMs);
+    ASSERT_EQ(e, Event::sample);
     EXPECT_TRUE(d.session->scan().polled);
   }
   EXPECT_EQ(d.session->stats().scans, 3u);
@@ -308,7 +308,7 @@ TEST(SickSession, PolledScans) {
 
 TEST(SickSession, StreamingAllocatesNothing) {
   auto cfg = fast_recorded(200);
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   Driver d(emu.start(), Cola::b);
   (void)d.run_until_scans(5, 5000);
   ASSERT_EQ(d.session->state(), State::streaming);
@@ -340,7 +340,7 @@ TEST(SickSession, EmulatorRepliesMatchTheRealScanner) {
     return {};
   };
   EmulatorConfig cfg = fast_recorded();
-  Emulator emu(cfg);
+  Emulator emu(cfg, kRealClock);
   hal::TcpClient c{kRealClock};
   ASSERT_TRUE(c.connect("127.0.0.1", emu.start(), 1000 * kMs).ok());
   struct Case {
@@ -414,7 +414,7 @@ TEST(SickSession, EveryDeadlineIsOnTheInjectedClock) {
   // whatever the wall clock does. The link's own I/O waits are real.
   EmulatorConfig ec = fast_recorded();
   ec.manual = true;
-  Emulator emu(ec);
+  Emulator emu(ec, kRealClock);
   hal::ManualClock clock;
   clock.set_ns(1'000'000'000);
   hal::TcpClient link{kRealClock};
@@ -452,4 +452,58 @@ TEST(SickSession, EveryDeadlineIsOnTheInjectedClock) {
   EXPECT_EQ(count(events, Event::connected), 1);
   EXPECT_EQ(s.stats().connects, 2u);
   emu.stop();
+}
+
+// The emulator on an injected clock, stepped by poll() in the test's own
+// thread: the driver and the scanner share one manual clock, so the scan
+// rate, the stall and the stale limit are exact in that clock's time (no
+// thread, no sleep decides the outcome).
+TEST(SickSession, LockstepOnOneManualClockScanRateAndStallAreExact) {
+  hal::ManualClock clock;
+  EmulatorConfig ec = fast_recorded(15);  // the real rate: one scan every 66.67 ms
+  ec.faults.stall_after_scans = 10;
+  ec.faults.stall_s = 1.0;
+  Emulator emu(ec, clock);
+  const std::uint16_t port = emu.listen();
+  ASSERT_NE(port, 0);
+  hal::TcpClient link{clock};
+  link.set_target("127.0.0.1", port);
+  SessionConfig sc;
+  sc.stale_after_ns = 200 * kMs;
+  Session session(sc, link, clock);
+  std::vector<Event> events;
+  std::vector<std::int64_t> scan_times;
+  std::int64_t stale_at = -1;
+  // 1 ms steps: the emulator, then the driver, each without waiting (a
+  // manual clock never blocks); a few spins per step let the loopback
+  // socket carry the bytes.
+  for (int ms = 0; ms < 2500; ++ms) {
+    for (int spin = 0; spin < 4; ++spin) {
+      emu.poll(0);
+      for (Event e = session.poll(0); e != Event::none; e = session.poll(0)) {
+        events.push_back(e);
+        if (e == Event::sample) scan_times.push_back(clock.now_ns());
+        if (e == Event::stale) stale_at = clock.now_ns();
+      }
+    }
+    clock.advance_ns(kMs);
+  }
+  session.stop();
+  ASSERT_EQ(count(events, Event::configured), 1);
+  // Ten scans at 15 Hz, the stall of 1 s, then the stream again.
+  ASSERT_GT(scan_times.size(), 20u);
+  for (std::size_t i = 1; i < 10; ++i) {
+    const std::int64_t gap = scan_times[i] - scan_times[i - 1];
+    EXPECT_GE(gap, 66 * kMs) << i;  // the emulator's period, in the manual clock's time
+    EXPECT_LE(gap, 68 * kMs) << i;
+  }
+  const std::int64_t stall_gap = scan_times[10] - scan_times[9];
+  EXPECT_GE(stall_gap, 1000 * kMs);
+  EXPECT_LE(stall_gap, 1070 * kMs);
+  // The stale event came once, 200 ms (+ one step) after the tenth scan.
+  EXPECT_EQ(count(events, Event::stale), 1);
+  EXPECT_GT(stale_at - scan_times[9], 200 * kMs);
+  EXPECT_LE(stale_at - scan_times[9], 202 * kMs);
+  EXPECT_EQ(count(events, Event::disconnected), 0);  // a stall below reconnect_after is not a drop
+  EXPECT_EQ(session.stats().scans_missed, 0u);
 }

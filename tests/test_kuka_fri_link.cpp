@@ -5,7 +5,7 @@
 // the next period; so the session, the quality and every fault are
 // deterministic. A test sets the cycle's target before the cycle; the
 // client answers the cycle's message with it (as a board's send() would).
-// test_fri_realtime.cpp runs both sides on the real clock.
+// test_kuka_fri_realtime.cpp runs both sides on the real clock.
 #include <gtest/gtest.h>
 
 #include <cmath>
