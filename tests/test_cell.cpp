@@ -667,6 +667,20 @@ TEST(CellParts, TheGoalWaitsForTheRulesOfItsStrategy) {
   EXPECT_TRUE(held);
 }
 
+// The one rule every person source reports by (the laser person, the IMU
+// suit, the tracker; the simulation and the cell).
+TEST(CellParts, NothingFreshOrSomeoneUnplacedIsNeverEmpty) {
+  using sidestep::classify;
+  using sidestep::SensorReport;
+  using sidestep::SourceObservation;
+  EXPECT_EQ(classify(SourceObservation{false, 0, false}), SensorReport::no_data);  // a late scan, a lost link
+  EXPECT_EQ(classify(SourceObservation{false, 2, false}), SensorReport::no_data);  // old bodies are not fresh ones
+  EXPECT_EQ(classify(SourceObservation{true, 0, true}), SensorReport::no_data);    // a suit without its base
+  EXPECT_EQ(classify(SourceObservation{true, 1, true}), SensorReport::no_data);
+  EXPECT_EQ(classify(SourceObservation{true, 0, false}), SensorReport::empty);  // a fresh scan of nobody
+  EXPECT_EQ(classify(SourceObservation{true, 3, false}), SensorReport::people);
+}
+
 TEST(CellParts, ThePolicyKeepsAnUnseenPersonGrowingThenStops) {
   sidestep::PersonPolicyConfig<double> cfg;
   cfg.timeout_ns = 100 * kMs;

@@ -115,6 +115,8 @@ void LaserHuman::update(double t, const HumanBodyPose<double>& truth, const Vec2
   ++stats_.scans;
 }
 
+bool LaserHuman::fresh() const { return session_ && !session_->stale(clock_->now_ns()); }
+
 bool LaserHuman::estimate(double t, Vec2<double>& p, Vec2<double>& v) const {
   const Track<double>* k = nearest_person(people_->tracker, Vec2<double>(Vec2<double>::Zero()));
   if (!k) return false;

@@ -52,6 +52,9 @@ class LaserHuman {
   /// stale track to the robot base, predicted to t). False if none.
   [[nodiscard]] bool estimate(double t, Vec2<double>& p, Vec2<double>& v) const;
   [[nodiscard]] LaserStats& stats() { return stats_; }
+  /// The scanner's data is fresh at the simulated time (the driver's stale
+  /// rule: a scan within its stale_after_ns).
+  [[nodiscard]] bool fresh() const;
 
  private:
   LaserSetup setup_;

@@ -286,16 +286,22 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
           if (ls.first_estimate_t_s < 0) ls.first_estimate_t_s = t;
         }
         observed.clear();
-        if (imus->estimate(t, body) && body.base_fresh) {
+        SourceObservation so;
+        const bool placed = imus->estimate(t, body) && body.base_fresh;
+        if (placed) {
           (void)append_body_estimate(body, 0, observed);
           imus->score(body, truth_obstacles, 0);
-        } else {
-          // No base, or a stale one (older than base_fresh_ns): the
-          // scanner sees nobody, and the cell's person policy keeps the
-          // last capsules, inflated, and stops after its timeout.
-          ci.report = SensorReport::empty;
-          if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) ++laser->stats().steps_without;
+          so.bodies = 1;
+        } else if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) {
+          ++laser->stats().steps_without;
         }
+        // Someone wears the suit; without a fresh base nobody can say
+        // where: unknown, not empty (the core's rule, classify). The
+        // person policy keeps the last capsules, inflated, and stops after
+        // its timeout.
+        so.fresh = placed || laser->fresh();
+        so.unplaced = !placed;
+        ci.report = classify(so);
       } else if (have_base) {
         HumanBodyPose<double> est = truth;
         est.x_m = pe.x();
@@ -310,15 +316,17 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
           hve.hand[i] += dv;
         }
         (void)human_capsules(he, hve, HumanDimensions<double>{}, observed);
+        ci.report = classify(SourceObservation{laser->fresh(), 1, false});
         auto& ls = laser->stats();
         ls.errors_m.push_back((pe - Vec2<double>(truth.x_m, truth.y_m)).norm());
         ++ls.steps_estimated;
         if (ls.first_estimate_t_s < 0) ls.first_estimate_t_s = t;
       } else {
-        // The scanner is alive (lockstep) and sees nobody. The cell decides
-        // what that means (core/cell.hpp: unknown is not empty).
+        // No track: a fresh scan of nobody is `empty`, a stale scanner
+        // `no_data` (the core's rule, classify); the cell's person policy
+        // decides what each means.
         observed.clear();
-        ci.report = SensorReport::empty;
+        ci.report = classify(SourceObservation{laser->fresh(), 0, false});
         if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) ++laser->stats().steps_without;
       }
     }

@@ -227,16 +227,20 @@ add_test(NAME sim.config3.sensors_dropout_gives_reach_spheres
                  "-DARGS=--human-source;sensors;--sensor-dropout;3.0;4.0" -DCONSERVATIVE_MIN=10
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-sensors-dropout
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
-# The negative control: a cell that trusts silence after 40 ms forgets the
-# arm during the dropout and the robot goes through it (contact).
+# Even a board that trusts an empty scan after 40 ms keeps the arm: a
+# dropout of the worn sensors is no_data, never empty (core/person_policy.hpp,
+# classify: someone wears the suit and cannot be placed), so the person is
+# kept and the cell stops. (Until 2026-12-21 the simulation reported the
+# dropout as empty, and this board went through the arm. The negative
+# control of trust_empty_scan is the laser occlusion below.)
 scenario_variant(config1-z-trusting config1-z paper-c1-line-z "person_policy: {timeout_s: 0.04, trust_empty_scan: true}")
-add_test(NAME sim.config1-z.sensors_dropout_trusting_empty_fails
+add_test(NAME sim.config1-z.sensors_dropout_is_never_empty_even_when_trusted
          COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config1-z-trusting.yaml -DRATE=25
-                 -DEXPECT=fail "-DARGS=--human-source;sensors;--sensor-dropout;1.0;2.5"
+                 -DEXPECT=pass "-DARGS=--human-source;sensors;--sensor-dropout;1.0;2.5" -DPERSON_POLICY=1
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config1-z-sensors-dropout-trusting
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
 set_tests_properties(sim.config1-z.sensors_dropout_person_is_kept sim.config3.sensors_dropout_gives_reach_spheres
-                     sim.config1-z.sensors_dropout_trusting_empty_fails PROPERTIES LABELS sim)
+                     sim.config1-z.sensors_dropout_is_never_empty_even_when_trusted PROPERTIES LABELS sim)
 set_tests_properties(sim.config3.sensors_occluded_person_is_kept sim.config3.laser_occluded_person_is_kept
                      sim.config3.laser_occluded_trusting_empty_fails
                      PROPERTIES LABELS sim)

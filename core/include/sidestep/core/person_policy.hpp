@@ -43,6 +43,25 @@ inline constexpr int kMaxCellBodies = 8;
 /// What a person source says this cycle (see the header comment).
 enum class SensorReport : unsigned char { people, empty, no_data };
 
+/// What a person source saw this cycle, for classify(): the one rule by
+/// which every source (the laser person, the IMU suit, the tracker; the
+/// simulation and the cell alike) turns its state into a SensorReport.
+struct SourceObservation {
+  bool fresh = false;     ///< the sensor delivered within its age limit (a scan, the suit's or tracker's samples)
+  int bodies = 0;         ///< bodies it placed in the obstacle set
+  bool unplaced = false;  ///< it knows someone is there and cannot place them (a suit whose base track is lost)
+};
+
+/// Unknown is not empty: nothing fresh, or someone the source cannot
+/// place, is no_data, never empty. A fresh observation with bodies is
+/// people; a fresh observation of nobody is empty (the person policy then
+/// keeps a remembered person unless the board says the sensor proves
+/// emptiness: PersonPolicyConfig::trust_empty_scan).
+[[nodiscard]] constexpr SensorReport classify(const SourceObservation& o) noexcept {
+  if (!o.fresh || o.unplaced) return SensorReport::no_data;
+  return o.bodies > 0 ? SensorReport::people : SensorReport::empty;
+}
+
 /// Units in the names; times in ns.
 template <typename S>
 struct PersonPolicyConfig {
