@@ -295,3 +295,30 @@ TEST(BoardLoader, FilesAndNames) {
   EXPECT_EQ(error.rfind(file.string() + ": yaml-cpp: error at line", 0), 0u) << error;
   std::filesystem::remove(file);
 }
+
+namespace {
+// The d_cr budget and the latency follow from the board's sensors (the
+// loader's rule; sidestep-sim and the cell program both take it).
+TEST(BoardLoader, TheEstimateBoundsFollowTheSensors) {
+  sb::Board b;
+  b.laser.error_bound_m = 0.06;
+  b.laser.rate_hz = 15;
+  b.tracker.error_budget_m = 0.03;
+  auto e = sb::estimate_bounds(b, sb::PersonSensor::truth);
+  EXPECT_EQ(e.error_m, 0.0);
+  EXPECT_EQ(e.latency_ns, 0);
+  e = sb::estimate_bounds(b, sb::PersonSensor::laser);
+  EXPECT_EQ(e.error_m, 0.06);
+  EXPECT_EQ(e.latency_ns, 66'666'667);                                          // one scan at 15 Hz
+  EXPECT_EQ(sb::estimate_bounds(b, sb::PersonSensor::imu_suit).error_m, 0.06);  // the suit rides on the laser's base
+  e = sb::estimate_bounds(b, sb::PersonSensor::tracker);
+  EXPECT_EQ(e.error_m, 0.03);
+  EXPECT_EQ(e.latency_ns, 4'166'666);  // one record at 240 Hz
+  // The board's own person_estimate wins where it is larger.
+  b.cell.estimate.error_m = 0.1;
+  b.cell.estimate.latency_ns = 200'000'000;
+  e = sb::estimate_bounds(b, sb::PersonSensor::laser);
+  EXPECT_EQ(e.error_m, 0.1);
+  EXPECT_EQ(e.latency_ns, 200'000'000);
+}
+}  // namespace

@@ -172,19 +172,13 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
   // the person policy and the law). The sim only feeds it and plays robot.
   CellConfig<double> cc = s.cell;
   cc.strategy = opt.strategy == Strategy::avoid ? CellStrategy::avoid : CellStrategy::stop;
-  if (opt.human_source == HumanSource::sensors && opt.imu_link == ImuLink::liberty_pty) {
-    // d_cr_effective on the tracker's estimate: its budget (the board's
-    // tracker.error_budget_m) and one record period of age at 240 Hz (the
-    // board's person_estimate, if larger, wins).
-    cc.estimate.error_m = std::max(cc.estimate.error_m, s.tracker.error_budget_m);
-    cc.estimate.latency_ns = std::max<std::int64_t>(cc.estimate.latency_ns, 1'000'000'000 / 240);
-  } else if (opt.human_source == HumanSource::laser || opt.human_source == HumanSource::sensors) {
-    // d_cr_effective on the laser estimate: its error bound and one scan
-    // period of age (the board's person_estimate, if larger, wins).
-    cc.estimate.error_m = std::max(cc.estimate.error_m, s.laser.error_bound_m);
-    cc.estimate.latency_ns =
-        std::max(cc.estimate.latency_ns, static_cast<std::int64_t>(std::llround(1e9 / s.laser.rate_hz)));
-  }
+  // d_cr_effective on the person estimate: the bounds of the board's sensor
+  // that makes it (the board loader's rule, boards::estimate_bounds).
+  const boards::PersonSensor sensor = opt.human_source == HumanSource::truth   ? boards::PersonSensor::truth
+                                      : opt.human_source == HumanSource::laser ? boards::PersonSensor::laser
+                                      : opt.imu_link == ImuLink::liberty_pty   ? boards::PersonSensor::tracker
+                                                                               : boards::PersonSensor::imu_suit;
+  cc.estimate = boards::estimate_bounds(s, sensor);
   auto cell = std::make_unique<CellController<double, 7, 16>>();
   if (const CellDiagnostic<double> d = cell->make(model, s.params, cc, path); !d.ok()) {
     sum.failed.push_back("cell: invalid configuration (field " + std::to_string(int(d.field)) + ", status " +

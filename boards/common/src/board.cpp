@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -318,6 +319,24 @@ bool parse_board(const YAML::Node& node, const std::string& where, Board& out, s
 }
 
 std::string cells_dir() { return SIDESTEP_CELLS_DIR; }
+
+EstimateBounds<double> estimate_bounds(const Board& b, PersonSensor sensor) {
+  EstimateBounds<double> e = b.cell.estimate;
+  switch (sensor) {
+    case PersonSensor::truth:
+      break;
+    case PersonSensor::tracker:
+      e.error_m = std::max(e.error_m, b.tracker.error_budget_m);
+      e.latency_ns = std::max<std::int64_t>(e.latency_ns, 1'000'000'000 / 240);  // one record at 240 Hz
+      break;
+    case PersonSensor::laser:
+    case PersonSensor::imu_suit:
+      e.error_m = std::max(e.error_m, b.laser.error_bound_m);
+      e.latency_ns = std::max(e.latency_ns, static_cast<std::int64_t>(std::llround(1e9 / b.laser.rate_hz)));
+      break;
+  }
+  return e;
+}
 
 std::optional<Board> load_board(const std::string& name_or_path, std::string& error) {
   std::filesystem::path file = name_or_path;

@@ -76,6 +76,22 @@ struct Board {
   TrackerBodyConfig<double> tracker{};
 };
 
+/// Which of the board's sensors estimates the person (sidestep-sim's
+/// --human-source; the cell program's person sensors).
+enum class PersonSensor : unsigned char {
+  truth,     ///< the simulation's ground truth: no error, no latency
+  laser,     ///< the laser scanner's leg track (LaserSetup)
+  imu_suit,  ///< the IMU suit on the laser's base (the body from the IMUs, the base from the scanner)
+  tracker,   ///< the six-degree-of-freedom tracker (TrackerBodyConfig)
+};
+
+/// The human estimate's bounds the cell adds to d_cr (EstimateBounds), as
+/// the board's sensors make them: the laser's base error bound and one scan
+/// period of age (the IMU suit rides on the laser's base); the tracker's
+/// error budget and one record period at 240 Hz. The board's own
+/// person_estimate keys, where larger, win.
+[[nodiscard]] EstimateBounds<double> estimate_bounds(const Board& b, PersonSensor sensor);
+
 /// Reads the board keys of `node` into `out` (defaults where a key is
 /// absent). `where` prefixes every field name in errors ("" for a board
 /// file, "board." for one embedded in a scenario). False and a message
