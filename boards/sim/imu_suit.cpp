@@ -205,6 +205,7 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
   bc.floor_z_m = person_.keyframes.empty() ? 0.0 : person_.keyframes.front().pose.floor_z_m;
   bc.error_budget_m = error_budget_m_;
   calibration_pose_ = bc.calibration_pose;
+  calibration_heading_rad_ = s.calibration_heading_rad.value_or(human_pose_at(person_, 0.0).yaw_rad);
   sample_error_rad_ = bc.imu_angle_error_rad;
   std::uint64_t setup_state = 0xca1b;
   for (Qd& q : posture_error_) q = random_rotation(setup_state, bc.calibration_pose_error_rad);
@@ -250,11 +251,11 @@ void ImuHuman::render(double t) {
   }
   std::array<Qd, kBodyImus> world;
   if (calibrating_) {
-    // The calibration pose facing the script's first heading, each segment
+    // The calibration pose facing the commissioned heading, each segment
     // off by its posture error.
     for (int i = 0; i < kBodyImus; ++i) {
-      world[i] =
-          posture_error_[i] * yaw(pose.yaw_rad) * body_detail::calibration_orientation<double>(calibration_pose_, i);
+      world[i] = posture_error_[i] * yaw(calibration_heading_rad_) *
+                 body_detail::calibration_orientation<double>(calibration_pose_, i);
     }
   } else {
     world[int(ImuSite::chest)] = yaw(pose.yaw_rad);  // the model's torso is upright
@@ -409,9 +410,9 @@ std::string ImuHuman::start() {
     return std::string("sensors: the IMU suit did not start within 7 s (state ") + tc::to_string(session_->state()) +
            ")";
   }
-  const HumanBodyPose<double> p0 = human_pose_at(person_, 0.0);
-  const CalibrationStatus cal =
-      tracker_ ? tracker_->calibrate(p0.yaw_rad, cal_ns - t0_ns_) : estimator_->calibrate(p0.yaw_rad, 0);
+  // The calibration step: the commissioned pose and heading, not a measured yaw.
+  const CalibrationStatus cal = tracker_ ? tracker_->calibrate(calibration_heading_rad_, cal_ns - t0_ns_)
+                                         : estimator_->calibrate(calibration_heading_rad_, 0);
   if (cal != CalibrationStatus::ok) return "sensors: the calibration failed";
   calibrating_ = false;
   while (clock_->now_ns() < kStartupNs) step_bus();
@@ -448,6 +449,10 @@ void ImuHuman::update(double t) {
 
 void ImuHuman::base(double t, const Vec2<double>& p, const Vec2<double>& v) {
   if (!tracker_) (void)estimator_->base(p, v, laser_error_m_, std::llround(t * 1e9));  // the tracker needs no laser
+}
+
+const CalibrationResult<double>& ImuHuman::calibration() const {
+  return tracker_ ? tracker_->calibration() : estimator_->calibration();
 }
 
 bool ImuHuman::estimate(double t, BodyEstimate<double>& out) const {

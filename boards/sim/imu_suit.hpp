@@ -101,6 +101,8 @@ class ImuHuman {
   /// Compares an estimate with the true capsules (HumanPart order).
   void score(const BodyEstimate<double>& e, const ObstacleSet<double>& truth, int first);
   [[nodiscard]] ImuSuitStats& stats() { return stats_; }
+  /// The calibration step's result (start()).
+  [[nodiscard]] const CalibrationResult<double>& calibration() const;
 
  private:
   void step_bus();
@@ -137,6 +139,9 @@ class ImuHuman {
   }
   bool calibrating_ = true;  ///< render the calibration pose (before t = 0)
   CalibrationPose calibration_pose_ = CalibrationPose::n_pose;
+  /// The commissioned heading the person faces while calibrating (the
+  /// board's imu_suit.calibration_heading_deg, else the script's first).
+  double calibration_heading_rad_ = 0;
   double sample_error_rad_ = 0;                              ///< each sample's error, at most (the board's)
   std::array<Eigen::Quaterniond, kBodyImus> posture_error_;  ///< each segment's in the calibration pose
   std::array<SensorErrorPath, kBodyImus> sensor_error_{};

@@ -510,6 +510,11 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     sum.body_bound_exceeded = is.bound_exceeded;
     sum.body_chain_bound_exceeded = is.chain_bound_exceeded;
     sum.body_steps_conservative = is.steps_conservative;
+    const CalibrationResult<double>& cal = imus->calibration();
+    sum.calibration_pose = cal.pose == CalibrationPose::t_pose ? "t_pose" : "n_pose";
+    sum.calibration_heading_deg = cal.heading_rad * 180.0 / 3.14159265358979323846;
+    sum.calibration_t_s = seconds<double>(cal.t_ns);
+    sum.calibration_sensors = cal.sensors_calibrated;
     if (!is.endpoint_errors_m.empty()) {
       std::vector<double> e = is.endpoint_errors_m, b = is.bounds_m;
       std::sort(e.begin(), e.end());
@@ -633,6 +638,11 @@ std::string summary_json(const Summary& s) {
                     {"imu_implausible", s.imu_implausible},
                     {"steps_estimated", s.body_steps},
                     {"steps_conservative", s.body_steps_conservative},
+                    {"calibration",
+                     {{"pose", s.calibration_pose},
+                      {"heading_deg", s.calibration_heading_deg},
+                      {"t_s", s.calibration_t_s},
+                      {"sensors_calibrated", s.calibration_sensors}}},
                     {"endpoint_error_p50_m", opt(s.body_error_p50_m)},
                     {"endpoint_error_p95_m", opt(s.body_error_p95_m)},
                     {"endpoint_error_max_m", opt(s.body_error_max_m)},

@@ -110,6 +110,11 @@ struct Summary {
   double body_error_p50_m = -1, body_error_p95_m = -1, body_error_max_m = -1;
   double body_bound_p50_m = -1, body_bound_max_m = -1;
   int body_bound_exceeded = 0, body_chain_bound_exceeded = 0, body_steps_conservative = 0, body_steps = 0;
+  /// The calibration step (sensors path): the commissioned pose and heading,
+  /// when (simulated s, before the run's t = 0), the sensors it calibrated.
+  std::string calibration_pose;
+  double calibration_heading_deg = 0, calibration_t_s = 0;
+  int calibration_sensors = -1;
   bool passed = false;
   std::vector<std::string> failed;
 };

@@ -227,6 +227,17 @@ add_test(NAME sim.config3.sensors_dropout_gives_reach_spheres
                  "-DARGS=--human-source;sensors;--sensor-dropout;3.0;4.0" -DCONSERVATIVE_MIN=10
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-sensors-dropout
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+# The calibration is a step of its own: the board's commissioned heading
+# (here the person calibrates facing +y, then turns to the script's start
+# at t = 0), never the simulation's true yaw. The estimate stays within its
+# bounds and the run passes; summary.json reports the calibration.
+scenario_variant(config3-calibrated-at-90 config3 paper-c3-door-card "imu_suit: {calibration_heading_deg: 90}")
+add_test(NAME sim.config3.sensors_calibrate_at_the_commissioned_heading
+         COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=${CMAKE_CURRENT_BINARY_DIR}/config3-calibrated-at-90.yaml
+                 -DRATE=25 -DEXPECT=pass "-DARGS=--human-source;sensors" -DCALIBRATION_HEADING_DEG=90
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/config3-calibrated-at-90
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_run.cmake)
+set_tests_properties(sim.config3.sensors_calibrate_at_the_commissioned_heading PROPERTIES LABELS sim)
 # Even a board that trusts an empty scan after 40 ms keeps the arm: a
 # dropout of the worn sensors is no_data, never empty (core/person_policy.hpp,
 # classify: someone wears the suit and cannot be placed), so the person is

@@ -7,7 +7,9 @@
 # run must have lost samples and placed stale segments as reach spheres in at
 # least this many cycles), APPROACHING_MIN (the
 # run must count at least this many cycles below d_cr with the robot moving
-# towards the person).
+# towards the person), CALIBRATION_HEADING_DEG (the calibration step used
+# this heading, calibrated all five sensors, and no endpoint left its chain
+# bound).
 file(REMOVE_RECURSE "${OUT}")
 execute_process(COMMAND ${SIM} --scenario ${SCENARIO} --rate ${RATE} --out ${OUT} --no-plots --quiet ${ARGS}
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -66,6 +68,17 @@ if(DEFINED PERSON_POLICY)
   message(STATUS "person policy: ${remembered} cycles remembered, ${stopped} cycles stopped")
   if(NOT remembered GREATER 0 OR NOT stopped GREATER 0)
     message(FATAL_ERROR "the person policy did not act: ${json}")
+  endif()
+endif()
+# The calibration step used the commissioned heading and calibrated every sensor.
+if(DEFINED CALIBRATION_HEADING_DEG)
+  string(JSON heading GET "${json}" sensors calibration heading_deg)
+  string(JSON calibrated GET "${json}" sensors calibration sensors_calibrated)
+  string(JSON bound_exceeded GET "${json}" sensors chain_bound_exceeded)
+  message(STATUS "calibration: heading ${heading} deg, ${calibrated} sensors; ${bound_exceeded} endpoints beyond the chain bound")
+  math(EXPR want "${CALIBRATION_HEADING_DEG}")
+  if(NOT heading EQUAL want OR NOT calibrated EQUAL 5 OR NOT bound_exceeded EQUAL 0)
+    message(FATAL_ERROR "the calibration step: ${json}")
   endif()
 endif()
 if(DEFINED CONSERVATIVE_MIN)

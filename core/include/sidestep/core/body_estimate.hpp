@@ -149,6 +149,21 @@ enum class CalibrationStatus : unsigned char {
   bad_heading,  ///< not finite
 };
 
+/// The calibration as a step of its own, with its result: the pose the
+/// person stood in, the heading they faced (the commissioned one, in the
+/// robot base frame: the board's imu_suit.calibration_heading_deg; never a
+/// measurement), when, and which sensors it calibrated (a sensor without a
+/// fresh sample stays uncalibrated: its segment is a reach sphere).
+template <typename S>
+struct CalibrationResult {
+  CalibrationStatus status = CalibrationStatus::no_chest;
+  bool done = false;  ///< a calibration was attempted
+  CalibrationPose pose = CalibrationPose::n_pose;
+  S heading_rad = S(0);
+  std::int64_t t_ns = 0;
+  int sensors_calibrated = 0;  ///< of kBodyImus
+};
+
 /// What a segment is this cycle.
 enum class SegmentState : unsigned char {
   measured,      ///< from its IMU (and its chain's)
@@ -332,6 +347,20 @@ class BodyEstimator {
   /// (its segment conservative) until the next calibration. Resets the
   /// heading correction.
   CalibrationStatus calibrate(S heading_rad, std::int64_t t_ns) noexcept {
+    last_cal_ = CalibrationResult<S>{};
+    last_cal_.done = true;
+    last_cal_.pose = cfg_.calibration_pose;
+    last_cal_.heading_rad = heading_rad;
+    last_cal_.t_ns = t_ns;
+    last_cal_.status = calibrate_sensors(heading_rad, t_ns);
+    for (const Sensor& s : sensors_) last_cal_.sensors_calibrated += s.calibrated ? 1 : 0;
+    return last_cal_.status;
+  }
+  /// The last calibration's result.
+  [[nodiscard]] const CalibrationResult<S>& calibration() const noexcept { return last_cal_; }
+
+ private:
+  CalibrationStatus calibrate_sensors(S heading_rad, std::int64_t t_ns) noexcept {
     if (!std::isfinite(heading_rad)) return CalibrationStatus::bad_heading;
     if (!fresh(int(ImuSite::chest), t_ns)) return CalibrationStatus::no_chest;
     const Quat<S> g_inv = body_detail::yaw<S>(-cfg_.nav_heading_rad);
@@ -353,6 +382,7 @@ class BodyEstimator {
     return CalibrationStatus::ok;
   }
 
+ public:
   /// The body at t_ns (>= the samples' times for meaningful ages).
   void estimate(std::int64_t t_ns, BodyEstimate<S>& out) const noexcept {
     out = BodyEstimate<S>{};
@@ -598,6 +628,7 @@ class BodyEstimator {
   bool ok_ = false;
   BodyEstimateCounters counters_{};
   std::array<Sensor, kBodyImus> sensors_{};
+  CalibrationResult<S> last_cal_{};
   Vec2<S> base_p_ = Vec2<S>::Zero(), base_v_ = Vec2<S>::Zero();
   S base_err_ = S(0);
   std::int64_t base_t_ns_ = 0;

@@ -205,6 +205,20 @@ class TrackerBodyEstimator {
   /// timeout_ns of t_ns stays uncalibrated (its segment a sphere) until the
   /// next calibration.
   CalibrationStatus calibrate(S heading_rad, std::int64_t t_ns) noexcept {
+    last_cal_ = CalibrationResult<S>{};
+    last_cal_.done = true;
+    last_cal_.pose = cfg_.calibration_pose;
+    last_cal_.heading_rad = heading_rad;
+    last_cal_.t_ns = t_ns;
+    last_cal_.status = calibrate_sensors(heading_rad, t_ns);
+    for (const Sensor& s : sensors_) last_cal_.sensors_calibrated += s.calibrated ? 1 : 0;
+    return last_cal_.status;
+  }
+  /// The last calibration's result.
+  [[nodiscard]] const CalibrationResult<S>& calibration() const noexcept { return last_cal_; }
+
+ private:
+  CalibrationStatus calibrate_sensors(S heading_rad, std::int64_t t_ns) noexcept {
     if (!std::isfinite(heading_rad)) return CalibrationStatus::bad_heading;
     if (!fresh(int(ImuSite::chest), t_ns)) return CalibrationStatus::no_chest;
     const Quat<S> psi = body_detail::yaw<S>(heading_rad);
@@ -222,6 +236,7 @@ class TrackerBodyEstimator {
     return CalibrationStatus::ok;
   }
 
+ public:
   /// The body at t_ns. Not valid before a calibration with a chest sample.
   void estimate(std::int64_t t_ns, BodyEstimate<S>& out) const noexcept {
     out = BodyEstimate<S>{};
@@ -407,6 +422,7 @@ class TrackerBodyEstimator {
   bool ok_ = false;
   BodyEstimateCounters counters_{};
   std::array<Sensor, kBodyImus> sensors_{};
+  CalibrationResult<S> last_cal_{};
   bool calibrated_ = false;
   Vec3<S> last_hip_ = Vec3<S>::Zero();
   S last_hip_error_m_ = S(0);

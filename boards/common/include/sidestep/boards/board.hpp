@@ -68,6 +68,13 @@ struct Board {
   /// imu_suit.link: the suit's default device with --human-source sensors
   /// (technaid, xbus or liberty; --imu-link overrides it).
   std::string imu_link = "technaid";
+  /// imu_suit.calibration_heading_deg: the heading (robot base frame, about
+  /// +z from +x) the commissioning has the person face in the calibration
+  /// pose (N or T, imu_suit.calibration_pose); the estimators are
+  /// calibrated with it, never with a measured yaw. Unset: a simulation
+  /// has the person face where their script starts (a real cell must set
+  /// it).
+  std::optional<double> calibration_heading_rad;
   /// The six-degree-of-freedom tracker (a Polhemus Liberty, imu_suit.link
   /// liberty): the board's `tracker` keys set its source's pose and its
   /// error model (docs/body-estimate.md). `error_budget_m` in it is the
