@@ -117,6 +117,7 @@ if(NOT SIDESTEP_SANITIZE AND SIDESTEP_NO_HEAP_TEST)
 endif()
 sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::yaml_cpp LABEL boards)
 sidestep_test(test_cli SOURCES test_cli.cpp LIBS sidestep::cli LABEL boards)
+sidestep_test(test_person_sources SOURCES test_person_sources.cpp LIBS sidestep::person_sources sidestep::technaid_can sidestep::polhemus_liberty LABEL boards)
 # The campaigns' draw (boards/sim's library; host builds with the simulation).
 if(TARGET sidestep_sim)
   sidestep_test(test_campaign SOURCES test_campaign.cpp LIBS sidestep_sim LABEL sim)

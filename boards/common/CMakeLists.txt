@@ -38,3 +38,14 @@ target_link_libraries(sidestep_cli PUBLIC CLI11::CLI11 nlohmann_json::nlohmann_j
 sidestep_cli_source(src/cli.cpp)
 sidestep_warnings(sidestep_cli)
 sidestep_sanitize(sidestep_cli)
+
+# The person sources every cell wires (the laser people, the IMU suit, the
+# six-degree-of-freedom tracker): the drivers' samples into the core's
+# estimators, and one report rule.
+add_library(sidestep_person_sources STATIC src/person_sources.cpp)
+add_library(sidestep::person_sources ALIAS sidestep_person_sources)
+target_include_directories(sidestep_person_sources PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(sidestep_person_sources PUBLIC sidestep::core
+                      PRIVATE sidestep::technaid_can sidestep::xsens_xbus sidestep::polhemus_liberty)
+sidestep_warnings(sidestep_person_sources)
+sidestep_sanitize(sidestep_person_sources)

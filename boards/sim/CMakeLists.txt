@@ -21,7 +21,7 @@ find_package(nlohmann_json REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 
 add_library(sidestep_sim STATIC scenario.cpp sim.cpp campaign.cpp laser.cpp imu_suit.cpp robot_links.cpp)
 target_include_directories(sidestep_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sidestep_sim PUBLIC sidestep::core sidestep::hal sidestep::board PRIVATE sidestep::sick_tim_emulator sidestep::technaid_can_emulator sidestep::xsens_xbus_emulator sidestep::polhemus_liberty_emulator sidestep::kuka_kst_emulator util sidestep::kuka_fri_emulator sidestep::scan_scene sidestep::yaml_cpp nlohmann_json::nlohmann_json)
+target_link_libraries(sidestep_sim PUBLIC sidestep::core sidestep::hal sidestep::board sidestep::person_sources PRIVATE sidestep::sick_tim_emulator sidestep::technaid_can_emulator sidestep::xsens_xbus_emulator sidestep::polhemus_liberty_emulator sidestep::kuka_kst_emulator util sidestep::kuka_fri_emulator sidestep::scan_scene sidestep::yaml_cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(sidestep_sim PRIVATE
   SIDESTEP_SIM_SCENARIOS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
 sidestep_warnings(sidestep_sim)

@@ -211,7 +211,7 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
   for (Qd& q : posture_error_) q = random_rotation(setup_state, bc.calibration_pose_error_rad);
   bc.nav_heading_rad = kNavHeadingRad + (2.0 * uniform(setup_state) - 1.0) * bc.nav_heading_error_rad;
   for (SensorErrorPath& e : sensor_error_) e = random_error_path(setup_state);
-  estimator_ = std::make_unique<BodyEstimator<double>>(bc);
+  suit_ = std::make_unique<boards::ImuSuitSource>(bc);
   if (link != ImuLink::liberty_pty) return;
   // The tracker: the board's source pose and error model; rendered, each
   // sensor off its commissioned place by a fixed offset, each segment off
@@ -232,7 +232,7 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
         tc.mount_m[std::size_t(i)] + dir * V3::UnitX() * (tc.mount_error_m * uniform(tracker_state));
   }
   for (SensorErrorPath& e : position_error_) e = random_error_path(tracker_state);
-  tracker_ = std::make_unique<TrackerBodyEstimator<double>>(tc);
+  tracker_ = std::make_unique<boards::TrackerSource>(tc);
   if (!tracker_->ok()) setup_error_ = "sensors: the board's tracker model is invalid";
 }
 
@@ -300,44 +300,28 @@ void ImuHuman::drain() {
     if (e == tc::Event::none) return;
     if (e != tc::Event::sample) continue;
     const tc::Sample& s = session_->sample();
-    const auto& q = s.m.quaternion_xyzw;
-    const Quat<double> qd{double(q[3]), double(q[0]), double(q[1]), double(q[2])};
     if (dropped(s.t_ns)) continue;
-    if (estimator_->imu(static_cast<ImuSite>(s.index), qd, s.t_ns - t0_ns_) == SampleStatus::accepted) {
-      ++stats_.samples;
-    }
+    if (suit_->take(s, t0_ns_) == SampleStatus::accepted) ++stats_.samples;
   }
 }
 
 void ImuHuman::drain_pty(std::size_t i) {
   PtyDevice& m = *ptys_[i];
-  auto take = [&](int site, const Quat<double>& q, std::int64_t t_ns) {
-    if (dropped(t_ns)) return;
-    if (estimator_->imu(static_cast<ImuSite>(site), q, t_ns - t0_ns_) == SampleStatus::accepted) ++stats_.samples;
-  };
   if (m.liberty) {
     for (;;) {
       const lib::Event e = m.liberty->poll(0);
       if (e == lib::Event::none) return;
       if (e != lib::Event::sample) continue;
-      const lib::Record& r = m.liberty->sample().record;
-      const auto& q = r.quaternion_wxyz;
-      const auto& p = r.position_m;
       if (dropped(m.liberty->sample().t_ns)) continue;
-      if (r.has_quaternion && r.has_position && tracker_ &&
-          tracker_->pose(static_cast<ImuSite>(int(r.station) - 1), V3(p[0], p[1], p[2]),
-                         Quat<double>{q[0], q[1], q[2], q[3]},
-                         m.liberty->sample().t_ns - t0_ns_) == SampleStatus::accepted) {
-        ++stats_.samples;
-      }
+      if (tracker_ && tracker_->take(m.liberty->sample(), t0_ns_) == SampleStatus::accepted) ++stats_.samples;
     }
   }
   for (;;) {
     const xb::Event e = m.xbus->poll(0);
     if (e == xb::Event::none) return;
     if (e != xb::Event::sample) continue;
-    const auto& q = m.xbus->sample().data.quaternion.value;  // w, x, y, z
-    take(int(i), Quat<double>{q[0], q[1], q[2], q[3]}, m.xbus->sample().t_ns);
+    if (dropped(m.xbus->sample().t_ns)) continue;
+    if (suit_->take(static_cast<ImuSite>(i), m.xbus->sample(), t0_ns_) == SampleStatus::accepted) ++stats_.samples;
   }
 }
 
@@ -412,7 +396,7 @@ std::string ImuHuman::start() {
   }
   // The calibration step: the commissioned pose and heading, not a measured yaw.
   const CalibrationStatus cal = tracker_ ? tracker_->calibrate(calibration_heading_rad_, cal_ns - t0_ns_)
-                                         : estimator_->calibrate(calibration_heading_rad_, 0);
+                                         : suit_->calibrate(calibration_heading_rad_, 0);
   if (cal != CalibrationStatus::ok) return "sensors: the calibration failed";
   calibrating_ = false;
   while (clock_->now_ns() < kStartupNs) step_bus();
@@ -448,20 +432,16 @@ void ImuHuman::update(double t) {
 }
 
 void ImuHuman::base(double t, const Vec2<double>& p, const Vec2<double>& v) {
-  if (!tracker_) (void)estimator_->base(p, v, laser_error_m_, std::llround(t * 1e9));  // the tracker needs no laser
+  if (!tracker_) (void)suit_->base(p, v, laser_error_m_, std::llround(t * 1e9));  // the tracker needs no laser
 }
 
 const CalibrationResult<double>& ImuHuman::calibration() const {
-  return tracker_ ? tracker_->calibration() : estimator_->calibration();
+  return tracker_ ? tracker_->calibration() : suit_->calibration();
 }
 
-bool ImuHuman::estimate(double t, BodyEstimate<double>& out) const {
-  if (tracker_) {
-    tracker_->estimate(std::llround(t * 1e9), out);
-  } else {
-    estimator_->estimate(std::llround(t * 1e9), out);
-  }
-  return out.valid;
+SensorReport ImuHuman::observe(double t, int body, ObstacleSet<double>& out, BodyEstimate<double>& e) const {
+  const std::int64_t t_ns = std::llround(t * 1e9);
+  return tracker_ ? tracker_->observe(t_ns, body, out, e) : suit_->observe(t_ns, body, out, e);
 }
 
 void ImuHuman::score(const BodyEstimate<double>& e, const ObstacleSet<double>& truth, int first) {

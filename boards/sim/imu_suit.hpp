@@ -30,6 +30,7 @@
 
 #include "scenario.hpp"
 #include "sidestep/core/body_estimate.hpp"
+#include "sidestep/boards/person_sources.hpp"
 #include "sidestep/core/tracker_body.hpp"
 
 namespace sidestep::drivers::technaid_can {
@@ -96,8 +97,9 @@ class ImuHuman {
   void update(double t);
   /// The laser track's base at t (position, velocity: robot base frame).
   void base(double t, const Vec2<double>& p, const Vec2<double>& v);
-  /// The body at t; false before the first base sample.
-  [[nodiscard]] bool estimate(double t, BodyEstimate<double>& out) const;
+  /// The body at t into `out` (tagged `body`) and its estimate, and the
+  /// source's report (people, or no_data: never empty).
+  [[nodiscard]] SensorReport observe(double t, int body, ObstacleSet<double>& out, BodyEstimate<double>& e) const;
   /// Compares an estimate with the true capsules (HumanPart order).
   void score(const BodyEstimate<double>& e, const ObstacleSet<double>& truth, int first);
   [[nodiscard]] ImuSuitStats& stats() { return stats_; }
@@ -121,8 +123,10 @@ class ImuHuman {
   std::unique_ptr<drivers::technaid_can::Session> session_;
   std::vector<std::unique_ptr<PtyDevice>> ptys_;  ///< five MTis on five ptys, or one Liberty (empty: Tech-IMUs)
   std::string setup_error_;
-  std::unique_ptr<BodyEstimator<double>> estimator_;
-  std::unique_ptr<TrackerBodyEstimator<double>> tracker_;         ///< the Liberty's (then estimator_ is unused)
+  /// The person sources (boards/common/person_sources.hpp): the suit's, or
+  /// the Liberty's (then suit_ is unused).
+  std::unique_ptr<boards::ImuSuitSource> suit_;
+  std::unique_ptr<boards::TrackerSource> tracker_;
   Eigen::Quaterniond source_q_ = Eigen::Quaterniond::Identity();  ///< the tracker's source in the world
   Vec3<double> source_p_ = Vec3<double>::Zero();
   double position_error_m_ = 0;                       ///< the tracker's per-sample position error, at most

@@ -279,23 +279,16 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
           ++ls.steps_estimated;
           if (ls.first_estimate_t_s < 0) ls.first_estimate_t_s = t;
         }
-        observed.clear();
-        SourceObservation so;
-        const bool placed = imus->estimate(t, body) && body.base_fresh;
-        if (placed) {
-          (void)append_body_estimate(body, 0, observed);
+        // The source reports by the core's rule (boards/common's
+        // person_sources: people, or no_data when someone wears the suit
+        // and cannot be placed; never empty). The person policy keeps the
+        // last capsules, inflated, and stops after its timeout.
+        ci.report = imus->observe(t, 0, observed, body);
+        if (ci.report == SensorReport::people) {
           imus->score(body, truth_obstacles, 0);
-          so.bodies = 1;
         } else if (Vec2<double>(truth.x_m, truth.y_m).norm() < 2.5) {
           ++laser->stats().steps_without;
         }
-        // Someone wears the suit; without a fresh base nobody can say
-        // where: unknown, not empty (the core's rule, classify). The
-        // person policy keeps the last capsules, inflated, and stops after
-        // its timeout.
-        so.fresh = placed || laser->fresh();
-        so.unplaced = !placed;
-        ci.report = classify(so);
       } else if (have_base) {
         HumanBodyPose<double> est = truth;
         est.x_m = pe.x();
