@@ -72,7 +72,7 @@ TEST(PersonSources, ATrackerRecordWithoutAPoseIsRefused) {
   ASSERT_TRUE(tracker.ok());
   sidestep::drivers::polhemus_liberty::Sample s;
   s.record.station = static_cast<std::uint8_t>(int(sidestep::ImuSite::chest) + 1);  // station k is site k - 1
-  s.record.has_quaternion = true;  // no position
+  s.record.has_quaternion = true;                                                   // no position
   s.record.quaternion_wxyz = {1.0, 0.0, 0.0, 0.0};
   EXPECT_EQ(tracker.take(s, 0), sidestep::SampleStatus::bad_value);
   sidestep::ObstacleSet<double> out;
