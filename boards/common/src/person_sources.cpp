@@ -7,9 +7,12 @@
 namespace sidestep::boards {
 
 namespace {
-/// A placed body is people; none, with someone wearing the sensors, is
-/// unknown (classify).
-SensorReport worn_report(const BodyEstimate<double>& e, int body, ObstacleSet<double>& out) noexcept {
+/// The estimate at t_ns into `out`: a placed body is people; none, with
+/// someone wearing the sensors, is unknown (classify).
+template <typename Estimator>
+SensorReport worn_report(const Estimator& est, std::int64_t t_ns, int body, ObstacleSet<double>& out,
+                         BodyEstimate<double>& e) noexcept {
+  est.estimate(t_ns, e);
   out.clear();
   const bool placed = e.valid && e.base_fresh && append_body_estimate(e, body, out);
   return classify(SourceObservation{true, placed ? 1 : 0, !placed});
@@ -42,8 +45,7 @@ CalibrationStatus ImuSuitSource::calibrate(double heading_rad, std::int64_t t_ns
 
 SensorReport ImuSuitSource::observe(std::int64_t t_ns, int body, ObstacleSet<double>& out,
                                     BodyEstimate<double>& estimate) const noexcept {
-  estimator_->estimate(t_ns, estimate);
-  return worn_report(estimate, body, out);
+  return worn_report(*estimator_, t_ns, body, out, estimate);
 }
 
 TrackerSource::TrackerSource(const TrackerBodyConfig<double>& cfg)
@@ -65,8 +67,7 @@ CalibrationStatus TrackerSource::calibrate(double heading_rad, std::int64_t t_ns
 
 SensorReport TrackerSource::observe(std::int64_t t_ns, int body, ObstacleSet<double>& out,
                                     BodyEstimate<double>& estimate) const noexcept {
-  estimator_->estimate(t_ns, estimate);
-  return worn_report(estimate, body, out);
+  return worn_report(*estimator_, t_ns, body, out, estimate);
 }
 
 }  // namespace sidestep::boards

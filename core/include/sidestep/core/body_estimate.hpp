@@ -227,6 +227,21 @@ template <typename S>
   return std::isfinite(x) && x >= S(0);
 }
 
+/// A calibration step's result around `run` (the sensors' calibration,
+/// returning its status) over `sensors` (each with its `calibrated` flag).
+template <typename S, typename Sensors, typename Run>
+[[nodiscard]] CalibrationResult<S> calibration_step(CalibrationPose pose, S heading_rad, std::int64_t t_ns,
+                                                    const Sensors& sensors, Run&& run) noexcept {
+  CalibrationResult<S> r;
+  r.done = true;
+  r.pose = pose;
+  r.heading_rad = heading_rad;
+  r.t_ns = t_ns;
+  r.status = run();
+  for (const auto& sensor : sensors) r.sensors_calibrated += sensor.calibrated ? 1 : 0;
+  return r;
+}
+
 /// The chord of a rotation by theta of a lever of length l: at most 2 l.
 template <typename S>
 [[nodiscard]] S chord(S theta, S l) noexcept {
@@ -347,13 +362,8 @@ class BodyEstimator {
   /// (its segment conservative) until the next calibration. Resets the
   /// heading correction.
   CalibrationStatus calibrate(S heading_rad, std::int64_t t_ns) noexcept {
-    last_cal_ = CalibrationResult<S>{};
-    last_cal_.done = true;
-    last_cal_.pose = cfg_.calibration_pose;
-    last_cal_.heading_rad = heading_rad;
-    last_cal_.t_ns = t_ns;
-    last_cal_.status = calibrate_sensors(heading_rad, t_ns);
-    for (const Sensor& s : sensors_) last_cal_.sensors_calibrated += s.calibrated ? 1 : 0;
+    last_cal_ = body_detail::calibration_step<S>(cfg_.calibration_pose, heading_rad, t_ns, sensors_,
+                                                 [&]() noexcept { return calibrate_sensors(heading_rad, t_ns); });
     return last_cal_.status;
   }
   /// The last calibration's result.

@@ -205,13 +205,8 @@ class TrackerBodyEstimator {
   /// timeout_ns of t_ns stays uncalibrated (its segment a sphere) until the
   /// next calibration.
   CalibrationStatus calibrate(S heading_rad, std::int64_t t_ns) noexcept {
-    last_cal_ = CalibrationResult<S>{};
-    last_cal_.done = true;
-    last_cal_.pose = cfg_.calibration_pose;
-    last_cal_.heading_rad = heading_rad;
-    last_cal_.t_ns = t_ns;
-    last_cal_.status = calibrate_sensors(heading_rad, t_ns);
-    for (const Sensor& s : sensors_) last_cal_.sensors_calibrated += s.calibrated ? 1 : 0;
+    last_cal_ = body_detail::calibration_step<S>(cfg_.calibration_pose, heading_rad, t_ns, sensors_,
+                                                 [&]() noexcept { return calibrate_sensors(heading_rad, t_ns); });
     return last_cal_.status;
   }
   /// The last calibration's result.
