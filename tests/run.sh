@@ -28,9 +28,9 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   #   acceptance campaigns and the SocketCAN tests in a qemu VM (tests/vm/);
   #   not the other device tests, nor the tools (but the IMU tool's object,
   #   which the VM runs), nor the no-heap check (the shipped builds run it);
-  # - x86_64-ipc, the shipped build: the closed loop, the no-heap check, the
-  #   board loader and the numbered examples (built only there), not the
-  #   simulation;
+  # - x86_64-ipc, the shipped build: the core's unit tests and oracles, the
+  #   closed loop, the no-heap check, the board loader, the person sources
+  #   and the numbered examples (built only there), not the simulation;
   # - aarch64 (cross-built, under qemu-user): the core's unit tests, the
   #   device tests and the no-heap check.
   extra=()
@@ -48,9 +48,11 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # x86_64-ipc builds what its tests run (the tools are compiled in
     # host-debug and aarch64).
     x86_64-ipc)
-      extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
-      targets=(--target test_board test_cli test_closed_loop test_no_heap 01_point_obstacle 02_closest_pair 03_custom_robot
-        04_cell_1khz)
+      extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
+      targets=(--target test_board test_cli test_person_sources test_closed_loop test_no_heap 01_point_obstacle
+        02_closest_pair 03_custom_robot 04_cell_1khz test_capsule_distance test_kinematics test_geometry_cases
+        test_batch_distance test_control_law test_cell test_repulsion_shaping test_supervisor test_path_human
+        test_body_estimate test_hal_rt test_legs)
       ;;
     aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
   esac
