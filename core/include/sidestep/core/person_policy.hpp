@@ -154,7 +154,6 @@ class PersonPolicy {
   [[nodiscard]] bool remembered(int i) const noexcept {
     return i >= 0 && i < kMaxObstacles && remembered_capsule_[static_cast<std::size_t>(i)];
   }
-  [[nodiscard]] const PersonPolicyConfig<S>& config() const noexcept { return cfg_; }
 
  private:
   /// A body the policy keeps: its tag, when it was last seen, and its

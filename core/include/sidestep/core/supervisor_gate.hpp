@@ -102,7 +102,6 @@ class SupervisorGate {
 
   /// The stop baseline's latched protective stop.
   [[nodiscard]] bool stopped() const noexcept { return stopped_; }
-  [[nodiscard]] const SupervisorGateSetup<S>& setup() const noexcept { return setup_; }
 
  private:
   struct Verdicts {

@@ -69,7 +69,6 @@ class ImuSuitSource {
   /// cannot be placed: never empty).
   [[nodiscard]] SensorReport observe(std::int64_t t_ns, int body, ObstacleSet<double>& out,
                                      BodyEstimate<double>& estimate) const noexcept;
-  [[nodiscard]] const BodyEstimator<double>& estimator() const noexcept { return *estimator_; }
 
  private:
   std::unique_ptr<BodyEstimator<double>> estimator_;
@@ -87,7 +86,6 @@ class TrackerSource {
   /// As ImuSuitSource::observe: people with a fresh chest, else no_data.
   [[nodiscard]] SensorReport observe(std::int64_t t_ns, int body, ObstacleSet<double>& out,
                                      BodyEstimate<double>& estimate) const noexcept;
-  [[nodiscard]] const TrackerBodyEstimator<double>& estimator() const noexcept { return *estimator_; }
 
  private:
   std::unique_ptr<TrackerBodyEstimator<double>> estimator_;
