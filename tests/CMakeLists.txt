@@ -178,6 +178,8 @@ target_compile_definitions(test_imu_tool PRIVATE
 add_dependencies(test_imu_tool sidestep-imu)
 sidestep_test(test_kuka_fri_codec SOURCES test_kuka_fri_codec.cpp LIBS sidestep::kuka_fri nlohmann_json::nlohmann_json LABEL drivers)
 sidestep_test(test_kuka_fri_link SOURCES test_kuka_fri_link.cpp LIBS sidestep::kuka_fri_emulator sidestep::board sidestep::alloc_counter LABEL drivers)
+# hal::start_link, the one start-up of every robot link, against KST and FRI over loopback.
+sidestep_test(test_link_start SOURCES test_link_start.cpp LIBS sidestep::kuka_fri_emulator sidestep::kuka_kst_emulator sidestep::board LABEL drivers)
 # Real-clock timing at 1 kHz: meaningful natively, not under qemu-user's
 # instruction translation (the aarch64 preset), where it is not built.
 if(NOT CMAKE_CROSSCOMPILING_EMULATOR)

@@ -8,6 +8,7 @@
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/drivers/kuka_kst/session.hpp"
+#include "sidestep/hal/link_start.hpp"
 #include "sidestep/hal/udp.hpp"
 #include "sim_robot.hpp"
 
@@ -41,7 +42,11 @@ class Direct final : public RobotWorld {
  public:
   Direct(const RobotModel<double, 7>& m, const VecN<double, 7>& q0, double dt)
       : robot_(m, q0, std::llround(dt * 1e9)) {}
-  std::string start() override { return robot_.start() ? "" : "direct: the simulated iiwa did not start"; }
+  std::string start() override {
+    hal::ManualClock clock;  // it commands at once: its first wait is a commanding cycle
+    const hal::LinkStart s = hal::start_link(robot_, clock, {}, [](const hal::LinkStart&) { return true; });
+    return s.result == hal::LinkStartResult::commanding ? "" : std::string("direct: ") + hal::to_string(s.result);
+  }
   std::string restart() override {
     robot_.stop();
     return start();
@@ -86,7 +91,10 @@ class Kst final : public RobotWorld {
   }
   std::string restart() override {
     session_->stop();
-    for (int i = 0; i < 400 && session_->session_state() == drivers::kuka_kst::State::stopping; ++i) pump();
+    for (int i = 0; i < 4000 && session_->session_state() == drivers::kuka_kst::State::stopping; ++i) {
+      lockstep();
+      (void)session_->wait_cycle(0);
+    }
     session_->stop();  // stopped: `end` and close; the robot application ends
     (void)spin([&] { server_->poll(clock_.now_ns(), 0); }, [&] { return !server_->connected(); });
     server_->restart_application();  // the operator starts it again
@@ -126,31 +134,41 @@ class Kst final : public RobotWorld {
   }
 
  private:
-  /// One exchange of the lockstep: the server and the session take what
-  /// came; if nothing came within a short wait, 10 ms of robot time pass.
-  void pump() {
-    drivers::kuka_kst::Event e = drivers::kuka_kst::Event::none;
-    (void)spin(
-        [&] {
-          server_->poll(clock_.now_ns(), 0);
-          e = session_->poll(0);
-        },
-        [&] { return e != drivers::kuka_kst::Event::none; }, std::chrono::milliseconds(20));
-    if (e == drivers::kuka_kst::Event::none) clock_.advance_ns(10 * kMs);
+  /// The lockstep of a start-up or a stop: the server takes what came and
+  /// answers; the session takes the answer in its wait_cycle(). While
+  /// bytes flow the robot's time stands; after 20 ms of real time with no
+  /// line either way (the server's start wait, a reply that is not
+  /// coming), 10 ms of robot time pass.
+  void lockstep() {
+    server_->poll(clock_.now_ns(), 0);
+    const auto& s = session_->session_stats();
+    const std::uint64_t progress = s.lines_sent + s.replies;
+    const auto now = std::chrono::steady_clock::now();
+    if (progress != progress_) {
+      progress_ = progress;
+      quiet_since_ = now;
+    } else if (now - quiet_since_ > std::chrono::milliseconds(20)) {
+      clock_.advance_ns(10 * kMs);
+      quiet_since_ = now;
+    }
   }
-  /// start() and its start-up sequence until servoing; the simulation's
-  /// time continues from the robot's.
+  /// The seam's start-up (hal::start_link) in lockstep until servoing;
+  /// the simulation's time continues from the robot's.
   std::string bring_up() {
-    if (!session_->start()) return std::string("kst: ") + to_string(session_->stop_reason());
-    for (int i = 0; i < 400 && session_->session_state() == drivers::kuka_kst::State::configuring; ++i) pump();
-    if (session_->session_state() != drivers::kuka_kst::State::servoing) {
-      return std::string("kst: start-up failed: ") + to_string(session_->stop_reason());
+    quiet_since_ = std::chrono::steady_clock::now();
+    const hal::LinkStart s = hal::start_link(*session_, clock_, {}, [this](const hal::LinkStart&) {
+      lockstep();
+      return true;
+    });
+    if (s.result != hal::LinkStartResult::commanding) {
+      return std::string("kst: start-up failed: ") + hal::to_string(s.result) + ": " + session_->last_error();
     }
     t0_ = clock_.now_ns() - t_last_;
     return "";
   }
 
-  std::uint64_t targets_seen_ = 0;
+  std::uint64_t targets_seen_ = 0, progress_ = 0;
+  std::chrono::steady_clock::time_point quiet_since_;
   std::int64_t t_last_ = 0;
   double dt_;
   hal::ManualClock clock_;
@@ -184,11 +202,9 @@ class Fri final : public RobotWorld {
     if (!robot_udp_.open(u).ok()) return "fri: cannot open the emulator's UDP socket";
     ctl_ = std::make_unique<drivers::kuka_fri::Controller>(cc_, robot_udp_, hal::monotonic_clock());
     client_ = std::make_unique<drivers::kuka_fri::Client>(kc_, client_udp_, clock_);
-    if (!client_->start()) return std::string("fri: ") + client_->last_error();
     return bring_up();
   }
   std::string restart() override {
-    if (!client_->start()) return std::string("fri: ") + client_->last_error();
     ctl_->restart_commanding();
     return bring_up();
   }
@@ -226,17 +242,28 @@ class Fri final : public RobotWorld {
   }
 
  private:
-  /// Send periods of lockstep until the client is commanding (the
-  /// controller's session steps up, the client answers each message).
+  /// The seam's start-up (hal::start_link) in lockstep: each wait that
+  /// found the controller's message (the client answered it by itself, in
+  /// the monitoring states) lets one send period pass, and the controller
+  /// takes the answer, steps and sends the next; a wait that found nothing
+  /// yet waits on for it in real time (loopback: microseconds; 1 s ends
+  /// it). The first commanding message waits for the simulation's target.
   std::string bring_up() {
-    for (int i = 0; i < 200; ++i) {
+    auto sent_at = std::chrono::steady_clock::now();
+    const hal::LinkStart s = hal::start_link(*client_, clock_, {}, [&](const hal::LinkStart& so_far) {
+      if (so_far.waits > 0 && so_far.last != hal::CycleStatus::cycle) {
+        return std::chrono::steady_clock::now() - sent_at < std::chrono::seconds(1);
+      }
+      if (so_far.waits > 0) (void)ctl_->await_answer(100 * kMs);
       clock_.advance_ns(static_cast<std::int64_t>(cc_.send_period_ms) * kMs);
-      exchange();
-      if (client_->state() == hal::RobotLinkState::commanding) break;  // this message waits for the first target
-      client_->answer_now();
-      (void)ctl_->await_answer(100 * kMs);
+      ctl_->step(clock_.now_ns());
+      sent_at = std::chrono::steady_clock::now();
+      return true;
+    });
+    if (s.result != hal::LinkStartResult::commanding) {
+      return std::string("fri: the session did not reach COMMANDING_ACTIVE: ") + hal::to_string(s.result) + ": " +
+             client_->last_error();
     }
-    if (client_->state() != hal::RobotLinkState::commanding) return "fri: the session did not reach COMMANDING_ACTIVE";
     answered_seen_ = client_->client_stats().answered;
     t0_ = clock_.now_ns() - t_last_;
     return "";

@@ -42,6 +42,7 @@
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/core/robot_model.hpp"
 #include "sidestep/hal/joint_target.hpp"
+#include "sidestep/hal/link_start.hpp"
 #include "sidestep/core/shaping.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/drivers/kuka_kst/session.hpp"
@@ -246,6 +247,45 @@ std::string check_jog(const Options& o, const drivers::JointLimits<7>& lim, cons
   return "";
 }
 
+/// The seam's start-up (hal::start_link) on the real clock, up to 10 s; a
+/// SIGINT or SIGTERM ends it. On the first commanding cycle the robot is
+/// answered with a hold (its own commanded position) and `st` holds the
+/// measured state the motion starts from. -1 when commanding, otherwise the
+/// exit code, after saying why.
+int bring_up(hal::RobotLink<7>& link, const char* peer, std::int64_t cycle_timeout_ns, hal::RobotState<7>& st) {
+  hal::LinkStartLimits lim;
+  lim.cycle_timeout_ns = cycle_timeout_ns;
+  const hal::LinkStart s =
+      hal::start_link(link, hal::monotonic_clock(), lim, [](const hal::LinkStart&) { return !cli::stop_requested(); });
+  switch (s.result) {
+    case hal::LinkStartResult::commanding: {
+      (void)link.read_state(st);
+      hal::JointCommand<7> hold;
+      hold.q_rad = st.q_cmd_rad;
+      hold.epoch = st.command_epoch;
+      (void)link.send(hold);
+      return -1;
+    }
+    case hal::LinkStartResult::cannot_start:
+      std::fprintf(stderr, "sidestep-robot: cannot start the link to %s: %s\n", peer, link.last_error());
+      return cli::code(link.link_stop() == hal::LinkStop::bad_config ? cli::Exit::usage : cli::Exit::cannot_connect);
+    case hal::LinkStartResult::no_cycle:
+      std::fprintf(stderr, "sidestep-robot: %s: no cycle within 10 s (FRI: no monitoring message)\n", peer);
+      return cli::code(cli::Exit::cannot_connect);
+    case hal::LinkStartResult::not_commanding:
+      std::fprintf(stderr, "sidestep-robot: %s: not commanding within 10 s (FRI: no COMMANDING_ACTIVE)\n", peer);
+      return cli::code(cli::Exit::refused);
+    case hal::LinkStartResult::stopped:
+      std::fprintf(stderr, "sidestep-robot: %s: start-up refused: %s\n", peer, link.last_error());
+      return cli::code(link.link_stop() == hal::LinkStop::connect_failed ? cli::Exit::cannot_connect
+                                                                         : cli::Exit::refused);
+    case hal::LinkStartResult::interrupted:
+      std::fprintf(stderr, "sidestep-robot: %s: start-up interrupted\n", peer);
+      return cli::code(cli::Exit::ok);
+  }
+  return cli::code(cli::Exit::refused);
+}
+
 int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers::JointLimits<7>& lim) {
   std::unique_ptr<drivers::kuka_kst::Server> emulator;
   std::atomic<bool> stop_emulator{false};
@@ -276,18 +316,10 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
   cfg.limits = lim;
   cfg.period_ns = std::llround(1e9 / o.rate_hz);
   drivers::kuka_kst::Session s(cfg, tcp, hal::monotonic_clock());
-  if (!s.start()) {
-    std::fprintf(stderr, "sidestep-robot: cannot connect to %s:%u: %s\n", host.c_str(), port,
-                 to_string(s.stop_reason()));
-    return finish(cli::code(cli::Exit::cannot_connect));
-  }
-  while (s.session_state() == drivers::kuka_kst::State::configuring && !cli::stop_requested()) (void)s.poll(50 * kMs);
-  if (s.session_state() != drivers::kuka_kst::State::servoing) {
-    std::fprintf(stderr, "sidestep-robot: start-up refused: %s\n", to_string(s.stop_reason()));
-    return finish(cli::code(cli::Exit::refused));
-  }
+  const std::string peer = host + ":" + std::to_string(port);
   hal::RobotState<7> st;
-  (void)s.read_state(st);
+  if (const int rc = bring_up(s, peer.c_str(), 2 * cfg.period_ns, st); rc >= 0) return finish(rc);
+  const std::uint64_t targets0 = s.session_stats().targets_sent;
   const std::array<double, 7> home = st.q_rad;
   if (const std::string e = check_jog(o, lim, home); !e.empty()) {
     std::fprintf(stderr, "sidestep-robot: %s\n", e.c_str());
@@ -341,7 +373,11 @@ int run_kst(const Options& o, const RobotModel<double, 7>& model, const drivers:
   const char* reason = to_string(s.stop_reason());
   if (rc == 0) s.stop();
   for (int i = 0; i < 200 && s.session_state() == drivers::kuka_kst::State::stopping; ++i) (void)s.poll(10 * kMs);
-  print_summary(o, ss.targets_sent, ss.measurements - 1, ss.targets_sent - (ss.measurements - 1), rt, allocs, reason);
+  // Sent: the targets while streaming (not the start-up's hold). Lost: every
+  // target without its reply (the first measurement is the start-up's).
+  const unsigned long long sent = ss.targets_sent - targets0;
+  const unsigned long long lost = ss.targets_sent - (ss.measurements - 1);
+  print_summary(o, sent, sent >= lost ? sent - lost : 0, lost, rt, allocs, reason);
   return finish(rc);
 }
 
@@ -387,32 +423,18 @@ int run_fri(const Options& o, const RobotModel<double, 7>& model, const drivers:
   kc.limits = lim;
   kc.framing = framing;
   drivers::kuka_fri::Client c(kc, udp, hal::monotonic_clock());
-  if (!c.start()) {
-    std::fprintf(stderr, "sidestep-robot: %s\n", c.last_error());
-    return cli::code(cli::Exit::usage);
-  }
-  // The emulated controller starts sending once the client is there to answer.
+  // The emulated controller sends from now on; the client takes its
+  // messages once the start-up waits for them.
   if (emulator) {
     emulator_thread = std::thread([&] {
       (void)try_realtime();
       emulator->run(24LL * 3600 * 1'000'000'000, stop_emulator);
     });
   }
-  // Wait for COMMANDING_ACTIVE (the robot application starts the overlay).
-  const std::int64_t give_up = hal::monotonic_clock().now_ns() + 10'000 * kMs;
-  bool any = false;
-  while (!cli::stop_requested() && c.state() != hal::RobotLinkState::commanding &&
-         hal::monotonic_clock().now_ns() < give_up) {
-    any = c.poll(100 * kMs) == drivers::kuka_fri::Event::monitoring || any;
-  }
-  if (c.state() != hal::RobotLinkState::commanding) {
-    std::fprintf(stderr, "sidestep-robot: %s\n",
-                 any ? "no COMMANDING_ACTIVE within 10 s" : "no monitoring message within 10 s");
-    return finish(any ? cli::code(cli::Exit::refused) : cli::code(cli::Exit::cannot_connect));
-  }
-  c.answer_now();  // the first COMMANDING_ACTIVE message: hold where the robot is
+  // Until COMMANDING_ACTIVE (the robot application starts the overlay); its
+  // first message is answered with a hold where the robot is.
   hal::RobotState<7> st;
-  (void)c.read_state(st);
+  if (const int rc = bring_up(c, o.host.c_str(), 100 * kMs, st); rc >= 0) return finish(rc);
   const std::array<double, 7> home = st.q_rad;
   if (const std::string e = check_jog(o, lim, home); !e.empty()) {
     std::fprintf(stderr, "sidestep-robot: %s\n", e.c_str());

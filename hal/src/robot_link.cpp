@@ -1,5 +1,7 @@
 #include "sidestep/hal/robot_link.hpp"
 
+#include "sidestep/hal/link_start.hpp"
+
 namespace sidestep::hal {
 
 const char* to_string(RobotLinkStatus s) noexcept {
@@ -54,6 +56,24 @@ const char* to_string(LinkStop s) noexcept {
       return "command_fault";
     case LinkStop::bad_config:
       return "bad_config";
+  }
+  return "?";
+}
+
+const char* to_string(LinkStartResult r) noexcept {
+  switch (r) {
+    case LinkStartResult::commanding:
+      return "commanding";
+    case LinkStartResult::cannot_start:
+      return "cannot_start";
+    case LinkStartResult::stopped:
+      return "stopped";
+    case LinkStartResult::no_cycle:
+      return "no_cycle";
+    case LinkStartResult::not_commanding:
+      return "not_commanding";
+    case LinkStartResult::interrupted:
+      return "interrupted";
   }
   return "?";
 }
