@@ -116,6 +116,7 @@ if(NOT SIDESTEP_SANITIZE AND SIDESTEP_NO_HEAP_TEST)
   sidestep_test(test_no_heap SOURCES test_no_heap.cpp LIBS sidestep::alloc_counter)
 endif()
 sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::yaml_cpp LABEL boards)
+sidestep_test(test_devices SOURCES test_devices.cpp LIBS sidestep::board sidestep::yaml_cpp sidestep::kuka_fri sidestep::kuka_kst LABEL boards)
 sidestep_test(test_cli SOURCES test_cli.cpp LIBS sidestep::cli LABEL boards)
 sidestep_test(test_person_sources SOURCES test_person_sources.cpp LIBS sidestep::person_sources sidestep::technaid_can sidestep::polhemus_liberty LABEL boards)
 # The campaigns' draw (boards/sim's library; host builds with the simulation).

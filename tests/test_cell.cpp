@@ -706,3 +706,80 @@ TEST(CellParts, ThePolicyKeepsAnUnseenPersonGrowingThenStops) {
 }
 
 }  // namespace
+
+// The cell program's restart rule (core/restart_latch.hpp, latch_stops).
+TEST(CellLatch, ItStartsHeldAndMovesOnlyOnceTheInputsAreFresh) {
+  Rig rig;
+  rig.cfg.latch_stops = true;
+  ASSERT_TRUE(rig.make());
+  EXPECT_EQ(rig.cell.latched(), sidestep::StopReason::awaiting_inputs);
+  for (int k = 0; k < 100; ++k) {  // a second of no data: it never moves
+    ASSERT_EQ(rig.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.qd_cmd.norm(), 0.0) << "cycle " << k;
+    ASSERT_EQ(rig.out.override_ratio, 0.0);
+  }
+  EXPECT_NE(rig.out.stop_reason, sidestep::StopReason::none);
+  // Fresh data: it starts without an acknowledgement, and ramps up.
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.cell.latched(), sidestep::StopReason::none);
+  EXPECT_GT(rig.out.override_ratio, 0.0);
+  EXPECT_LT(rig.out.override_ratio, 0.1);  // one 10 ms step of the 0.2 s ramp
+  EXPECT_EQ(rig.cell.acknowledge(), sidestep::RestartAck::nothing_latched);
+}
+
+TEST(CellLatch, EveryStopHoldsUntilTheOperatorsWordAndOnlyWhenItsCauseIsGone) {
+  Rig rig;
+  rig.cfg.latch_stops = true;
+  ASSERT_TRUE(rig.make());
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  ASSERT_EQ(rig.out.override_ratio, 1.0);
+  ASSERT_GT(rig.out.qd_cmd.norm(), 0.0);
+  // The outside asks for a stop (a lost robot link): the ramp starts in this cycle.
+  rig.in.stop_request = sidestep::StopReason::robot_link;
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::robot_link);
+  EXPECT_LT(rig.out.override_ratio, 1.0);
+  EXPECT_EQ(rig.cell.acknowledge(), sidestep::RestartAck::cause_present);
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.override_ratio, 0.0);
+  // The cause clears: it holds all the same.
+  rig.in.stop_request = sidestep::StopReason::none;
+  for (int k = 0; k < 50; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.override_ratio, 0.0);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::robot_link);
+  }
+  // Stale inputs refuse the word; fresh ones take it, and the speed ramps back.
+  ASSERT_EQ(rig.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.cell.acknowledge(), sidestep::RestartAck::inputs_stale);
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.cell.acknowledge(), sidestep::RestartAck::restarted);
+  double prev = 0;
+  for (int k = 0; k < 30; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    ASSERT_LE(rig.out.override_ratio - prev, 0.05 + 1e-12);  // 10 ms of a 0.2 s ramp
+    prev = rig.out.override_ratio;
+  }
+  EXPECT_EQ(prev, 1.0);
+}
+
+TEST(CellLatch, ThePersonPoliciesStopLatchesTooAndWithoutTheRuleItLifts) {
+  for (const bool latch : {true, false}) {
+    Rig rig;
+    rig.cfg.latch_stops = latch;
+    ASSERT_TRUE(rig.make());
+    for (int k = 0; k < 10; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+    // No data past the sensor timeout (0.5 s): the policy stops.
+    for (int k = 0; k < 80; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::no_data), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.stop_reason, sidestep::StopReason::no_sensor_data);
+    for (int k = 0; k < 40; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::empty), sidestep::StepStatus::ok);
+    if (latch) {
+      EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::no_sensor_data) << "latched";
+      EXPECT_EQ(rig.out.override_ratio, 0.0);
+      EXPECT_EQ(rig.cell.acknowledge(), sidestep::RestartAck::restarted);
+    } else {
+      EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none) << "lifted with its cause";
+      EXPECT_EQ(rig.out.override_ratio, 1.0);
+    }
+  }
+}

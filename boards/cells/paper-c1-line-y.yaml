@@ -11,3 +11,10 @@ path:
 # the table's edge; the error model is the tracker block's defaults.
 imu_suit: {link: liberty}
 tracker: {source_m: [1.0, -0.6, 0.0], source_yaw_deg: 90}
+# What sidestep-cell opens (docs/cell.md; boards/common/devices.hpp): the
+# robot over DirectServo at the board's 25 Hz, and the Liberty's serial
+# port. The addresses are examples: set them, or --at NAME=ADDRESS.
+devices:
+  robot: {type: kst, address: 192.168.1.10}
+  imu: {type: liberty, address: /dev/ttyUSB0}
+layout: {rt_cpu: 1, rt_priority: 80, io_cpu: 0}

@@ -11,3 +11,12 @@ path:
   # 3: back up and away (collision avoidance on)
   - {type: line, to: [0.45, 0.35, 0.70], speed_mps: 0.20, avoidance: true}
 hold_goal_in_safety_zone: true   # the paper's automotive algorithm
+# What sidestep-cell opens (docs/cell.md; boards/common/devices.hpp): the
+# robot over DirectServo at the board's 25 Hz, the laser scanner, and the
+# five Tech-IMUs on a CAN bus. The addresses are examples: set them, or
+# --at NAME=ADDRESS.
+devices:
+  robot: {type: kst, address: 192.168.1.10}
+  laser: {type: sick_tim, address: 192.168.1.20}
+  imu: {type: technaid, address: "can:can0"}
+layout: {rt_cpu: 1, rt_priority: 80, io_cpu: 0}

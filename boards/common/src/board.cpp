@@ -75,7 +75,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   check_keys(root,
              {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
               "working_guard_m", "working_guard_growth_s", "goal", "stop", "person_policy", "person_estimate",
-              "supervisor", "motion", "imu_suit", "tracker"},
+              "supervisor", "motion", "imu_suit", "tracker", "devices", "layout"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
@@ -301,6 +301,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
       *terms[i] = read_number(sv[kSupervisorTerms[i]], w + "supervisor." + kSupervisorTerms[i], *terms[i]);
     }
   }
+  parse_devices(root["devices"], root["layout"], w, b.devices);
   // The core's own checks (core/config_check.hpp), named by the board's keys.
   if (const CellCheck<double> c = validate(cell); !c.ok()) throw Error{w + cell_key(c) + ": " + c.rule};
   if (const auto c = validate(b.imu_suit); !c.ok()) throw Error{w + "imu_suit: " + c.rule};

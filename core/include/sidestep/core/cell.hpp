@@ -26,6 +26,7 @@
 #include "sidestep/core/goal_drive.hpp"
 #include "sidestep/core/path.hpp"
 #include "sidestep/core/person_policy.hpp"
+#include "sidestep/core/restart_latch.hpp"
 #include "sidestep/core/shaping.hpp"
 #include "sidestep/core/stop_ramp.hpp"
 #include "sidestep/core/supervisor.hpp"
@@ -69,6 +70,10 @@ struct CellConfig {
   /// its braking time to the stopping time, so that the supervisor's S_p
   /// holds for the shaped command.
   bool shape_command = true;
+  /// The cell program's restart rule (core/restart_latch.hpp): start held
+  /// until the inputs are fresh, latch every stop until acknowledge().
+  /// Off: a stop lifts with its cause (the simulation's paper figures).
+  bool latch_stops = false;
 };
 
 /// Every part's validate(), in one place: the cell and the board loader
@@ -100,6 +105,10 @@ struct CellInput {
   VecN<S, N> q_rad = VecN<S, N>::Zero();     ///< measured joint positions
   VecN<S, N> qd_radps = VecN<S, N>::Zero();  ///< measured (or last commanded) joint speeds
   SensorReport report = SensorReport::no_data;
+  /// A stop from outside the core's own rules: a lost robot link
+  /// (robot_link), a signal or the end of a timed run (requested). The
+  /// ramp starts in this cycle.
+  StopReason stop_request = StopReason::none;
 };
 
 template <typename S, int N>
@@ -175,8 +184,10 @@ class CellController {
     gs.estimate = cfg.estimate;
     gate_ = SupervisorGate<S, N>(gs);
     people_ = PersonPolicy<S>(cfg.person);
+    latch_ = RestartLatch(cfg.latch_stops);
     guard_ = WorkingGuard<S>(cfg.guard);
     ramp_ = StopRamp<S>(cfg.stop);
+    if (cfg.latch_stops) ramp_.hold();
     path_ = path;
     drive_.accel_mps2 = cfg.goal.accel_mps2;
     return d;
@@ -248,6 +259,8 @@ class CellController {
     const S scale = supervisor_scale_;
     if (reason == StopReason::none && gate_.stopped()) reason = StopReason::protective_stop;
     if (out.status != StepStatus::ok) reason = StopReason::step_error;
+    if (reason == StopReason::none) reason = in.stop_request;
+    reason = latch_.update(reason, in.report != SensorReport::no_data);
     const S override_ratio = ramp_.update(reason != StopReason::none, dt_s);
     out.override_ratio = override_ratio;
     out.stop_reason = reason;
@@ -280,6 +293,11 @@ class CellController {
 
   /// The operator confirms that nobody is in the cell: forget a lost person.
   void acknowledge_clear() noexcept { people_.acknowledge_clear(); }
+  /// The operator's word to restart after a latched stop (latch_stops):
+  /// accepted only when the last cycle called for no stop and had fresh inputs.
+  [[nodiscard]] RestartAck acknowledge() noexcept { return latch_.acknowledge(); }
+  /// The stop that holds the cell until acknowledge() (none: running).
+  [[nodiscard]] StopReason latched() const noexcept { return latch_.latched(); }
 
   [[nodiscard]] const ControllerData<S, N>& data() const noexcept { return data_; }
   [[nodiscard]] const ControllerModel<S, N>& model() const noexcept { return model_; }
@@ -305,6 +323,7 @@ class CellController {
   WorkingGuard<S> guard_{};
   SupervisorGate<S, N> gate_{};
   StopRamp<S> ramp_{};
+  RestartLatch latch_{};
   bool started_ = false;
   S supervisor_scale_ = S(1);
   MotionBounds<S, N> bounds_{};

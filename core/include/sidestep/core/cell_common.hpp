@@ -37,7 +37,35 @@ enum class StopReason : unsigned char {
   step_error,          ///< the law refused its input (the command is zero: hold)
   protective_stop,     ///< the supervisor: d_min below the protective separation distance S_p(0)
   too_many_obstacles,  ///< more bodies or capsules, fresh and remembered, than the cell holds
+  // The cell program's (CellInput::stop_request, RestartLatch):
+  awaiting_inputs,  ///< latched start: no fresh person data and robot state yet
+  requested,        ///< the outside asked: a signal, the end of a timed run, the operator
+  robot_link,       ///< the robot link was lost or refused the command
 };
+
+[[nodiscard]] constexpr const char* to_string(StopReason r) noexcept {
+  switch (r) {
+    case StopReason::none:
+      return "none";
+    case StopReason::person_lost:
+      return "person_lost";
+    case StopReason::no_sensor_data:
+      return "no_sensor_data";
+    case StopReason::step_error:
+      return "step_error";
+    case StopReason::protective_stop:
+      return "protective_stop";
+    case StopReason::too_many_obstacles:
+      return "too_many_obstacles";
+    case StopReason::awaiting_inputs:
+      return "awaiting_inputs";
+    case StopReason::requested:
+      return "requested";
+    case StopReason::robot_link:
+      return "robot_link";
+  }
+  return "?";
+}
 
 /// The human estimate's bounds, for d_cr_effective (StepInput) and the
 /// supervisor's Z_d and T_r: its position error bound (0: ground truth; the

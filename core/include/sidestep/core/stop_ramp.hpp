@@ -38,6 +38,8 @@ class StopRamp {
     return std::min(wanted, previous + dt_s / cfg_.ramp_s);
   }
   [[nodiscard]] S override_ratio() const noexcept { return override_; }
+  /// At rest: the override is 0 (a cell that starts latched).
+  void hold() noexcept { override_ = S(0); }
 
  private:
   StopRampConfig<S> cfg_{};

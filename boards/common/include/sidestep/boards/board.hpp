@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "sidestep/boards/devices.hpp"
 #include "sidestep/core/sidestep.hpp"
 
 namespace YAML {
@@ -81,6 +82,9 @@ struct Board {
   /// share of the bound the cell adds to d_cr; by default the largest arm
   /// capsule's bound, so that the arms keep their radii.
   TrackerBodyConfig<double> tracker{};
+  /// The board's `devices:` and `layout:` (devices.hpp): what sidestep-cell
+  /// opens, and where its threads run.
+  CellDevices devices{};
 };
 
 /// Which of the board's sensors estimates the person (sidestep-sim's

@@ -1,0 +1,147 @@
+// A board's devices and layout (boards/common/devices.hpp): what the cell
+// program opens, the defaults it reports, the errors that name the field,
+// and --at NAME=ADDRESS. The shipped boards all carry their devices.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <string>
+
+#include "sidestep/boards/board.hpp"
+#include "sidestep/drivers/kuka_fri/codec.hpp"
+#include "sidestep/drivers/kuka_kst/wire.hpp"
+
+namespace sb = sidestep::boards;
+
+namespace {
+
+const char* const kDevices = R"(
+devices:
+  robot: {type: fri, address: 192.168.1.10, port: 30201, framing: crc32}
+  laser: {type: sick_tim, address: 192.168.1.20, stale_after_s: 0.3}
+  imu: {type: technaid, address: "can:can1"}
+layout: {rt_cpu: 1, rt_priority: 90}
+)";
+
+sb::CellDevices parse(const std::string& text, std::string& error) {
+  sb::CellDevices d;
+  try {
+    const YAML::Node n = YAML::Load(text);
+    sb::parse_devices(n["devices"], n["layout"], "", d);
+  } catch (const sb::FieldError& e) {
+    error = e.what;
+  }
+  return d;
+}
+
+std::string error_of(const std::string& from, const std::string& to) {
+  std::string text = kDevices;
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  text.replace(at, from.size(), to);
+  std::string error;
+  (void)parse(text, error);
+  return error;
+}
+
+TEST(Devices, EveryKeyIsReadAndEveryDefaultIsReported) {
+  std::string error;
+  const sb::CellDevices d = parse(kDevices, error);
+  ASSERT_EQ(error, "");
+  ASSERT_EQ(d.list.size(), 3u);
+  const sb::Device* r = d.find("robot");
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(r->type, sb::DeviceType::fri);
+  EXPECT_EQ(r->address, "192.168.1.10");
+  EXPECT_EQ(r->port, 30201);
+  EXPECT_TRUE(r->crc32);
+  const sb::Device* l = d.find("laser");
+  ASSERT_NE(l, nullptr);
+  EXPECT_EQ(l->port, 2112);  // the TiM's CoLa port
+  EXPECT_DOUBLE_EQ(l->stale_after_s, 0.3);
+  const sb::Device* i = d.find("imu");
+  ASSERT_NE(i, nullptr);
+  EXPECT_EQ(i->address, "can1");
+  EXPECT_EQ(d.layout.rt_cpu, 1);
+  EXPECT_EQ(d.layout.rt_priority, 90);
+  EXPECT_EQ(d.layout.io_cpu, -1);
+  // Each key that was absent, once, with the value it took.
+  const std::vector<std::string> expected = {"devices.laser.port = 2112", "devices.imu.stale_after_s = 0.05",
+                                             "layout.io_cpu = -1"};
+  EXPECT_EQ(d.defaults, expected);
+}
+
+TEST(Devices, TheRobotPortsDefaultToTheDrivers) {
+  std::string error;
+  sb::CellDevices d = parse("devices: {robot: {type: fri, address: 10.0.0.2}}", error);
+  ASSERT_EQ(error, "");
+  EXPECT_EQ(d.find("robot")->port, sidestep::drivers::kuka_fri::kDefaultPort);
+  EXPECT_FALSE(d.find("robot")->crc32);
+  d = parse("devices: {robot: {type: kst, address: 10.0.0.2}}", error);
+  ASSERT_EQ(error, "");
+  EXPECT_EQ(d.find("robot")->port, sidestep::drivers::kuka_kst::kDefaultPort);
+}
+
+TEST(Devices, EveryFaultIsNamed) {
+  EXPECT_EQ(error_of("type: fri", "type: frii"),
+            "devices.robot.type: 'frii' (fri, kst, sick_tim, technaid, xbus or liberty)");
+  EXPECT_EQ(error_of("type: fri", "type: sick_tim"), "devices.robot.type: the robot is fri or kst");
+  EXPECT_EQ(error_of("type: sick_tim", "type: kst"),
+            "devices.laser.type: the device that drives the robot is named robot");
+  EXPECT_EQ(error_of("port: 30201", "port: 70000"), "devices.robot.port: 1 to 65535");
+  EXPECT_EQ(error_of("port: 30201", "port: 302.5"), "devices.robot.port: 1 to 65535");
+  EXPECT_EQ(error_of("framing: crc32", "framing: crc16"), "devices.robot.framing: 'crc16' (bare or crc32)");
+  EXPECT_EQ(error_of("address: 192.168.1.10", "address: 192.168.1.10:30200"),
+            "devices.robot.address: '192.168.1.10:30200': a host (the port is its own key)");
+  EXPECT_EQ(error_of("address: \"can:can1\"", "address: can1"), "devices.imu.address: 'can1': can:IFACE (can:can0)");
+  EXPECT_EQ(error_of("stale_after_s: 0.3", "stale_after_s: 0"), "devices.laser.stale_after_s: in (0, 5] s");
+  EXPECT_EQ(error_of("stale_after_s: 0.3", "stale_after: 0.3"), "devices.laser.stale_after: unknown key");
+  EXPECT_EQ(
+      error_of("imu: {type: technaid, address: \"can:can1\"}", "imu: {type: technaid, address: \"can:can1\", port: 3}"),
+      "devices.imu.port: only for network devices");
+  EXPECT_EQ(error_of("rt_priority: 90", "rt_priority: 99"), "layout.rt_priority: an integer from 1 to 98");
+  EXPECT_EQ(error_of("rt_cpu: 1", "rt_cores: 1"), "layout.rt_cores: unknown key");
+}
+
+TEST(Devices, AtOverridesOneAddressAndRefusesWhatDoesNotFit) {
+  std::string error;
+  sb::CellDevices d = parse(kDevices, error);
+  ASSERT_EQ(error, "");
+  ASSERT_TRUE(sb::override_address(d, "robot=127.0.0.1:30299", error)) << error;
+  EXPECT_EQ(d.find("robot")->address, "127.0.0.1");
+  EXPECT_EQ(d.find("robot")->port, 30299);
+  ASSERT_TRUE(sb::override_address(d, "laser=127.0.0.2", error)) << error;
+  EXPECT_EQ(d.find("laser")->address, "127.0.0.2");
+  EXPECT_EQ(d.find("laser")->port, 2112);  // no port given: the board's stays
+  ASSERT_TRUE(sb::override_address(d, "imu=can:vcan0", error)) << error;
+  EXPECT_EQ(d.find("imu")->address, "vcan0");
+  EXPECT_FALSE(sb::override_address(d, "imu=/dev/ttyUSB0", error));
+  EXPECT_EQ(error, "--at imu: '/dev/ttyUSB0': can:IFACE (can:can0)");
+  EXPECT_FALSE(sb::override_address(d, "robot=127.0.0.1:30200x", error));
+  EXPECT_EQ(error.rfind("--at robot: bad port", 0), 0u) << error;
+  EXPECT_FALSE(sb::override_address(d, "camera=1.2.3.4", error));
+  EXPECT_EQ(error, "--at camera: no device named camera in the board (robot, laser, imu)");
+  EXPECT_FALSE(sb::override_address(d, "robot", error));
+  EXPECT_EQ(error, "--at 'robot': NAME=ADDRESS");
+  // A refused override changed nothing.
+  EXPECT_EQ(d.find("robot")->port, 30299);
+  EXPECT_EQ(d.find("imu")->address, "vcan0");
+}
+
+TEST(Devices, EveryShippedBoardNamesItsRobotAndAPersonSensor) {
+  int boards = 0;
+  for (const auto& f : std::filesystem::directory_iterator(sb::cells_dir())) {
+    if (f.path().extension() != ".yaml") continue;
+    std::string error;
+    const auto b = sb::load_board(f.path().string(), error);
+    ASSERT_TRUE(b) << error;
+    const sb::Device* r = b->devices.find("robot");
+    ASSERT_NE(r, nullptr) << f.path();
+    EXPECT_TRUE(r->type == sb::DeviceType::kst || r->type == sb::DeviceType::fri) << f.path();
+    EXPECT_GE(b->devices.list.size(), 2u) << f.path() << ": a robot and at least one person sensor";
+    ++boards;
+  }
+  EXPECT_GE(boards, 5);
+}
+
+}  // namespace
