@@ -39,6 +39,7 @@ if(NOT SIDESTEP_SANITIZE)
 endif()
 add_subdirectory(boards/tools)
 add_subdirectory(boards/common)
+add_subdirectory(boards/cell)
 add_subdirectory(boards/sim)  # on a cross build: only the scan scene renderer
 
 if(SIDESTEP_BUILD_EXAMPLES)

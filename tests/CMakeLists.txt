@@ -259,3 +259,17 @@ if(NOT SIDESTEP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/package/check.cmake)
   set_tests_properties(package.find_package PROPERTIES LABELS package)
 endif()
+
+# sidestep-cell end to end: the cell and sidestep-world (the robot and the
+# person emulated on real time) as two processes over loopback
+# (tests/cell_e2e.py). Serial: real-time runs, and their FRI ports.
+option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
+if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
+  find_program(SIDESTEP_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+  foreach(case fri_laser kst_laser no_sensor sigterm foreign)
+    add_test(NAME cell.e2e.${case}
+             COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
+                     $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})
+    set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 120)
+  endforeach()
+endif()

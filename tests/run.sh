@@ -40,7 +40,9 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # sanitizers' reports still name the functions, UBSan's the lines) and
     # at -Og (a third less), but the core and the simulation at -O1
     # (sidestep_sanitize_optimised: their speed is the ctest's).
-    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
+    # The end-to-end runs of sidestep-cell (cell.e2e.*, real time, a minute)
+    # run once, in host-release.
+    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_CELL_E2E=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
     host-release)
       extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF
         -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF)

@@ -145,3 +145,27 @@ TEST(Devices, EveryShippedBoardNamesItsRobotAndAPersonSensor) {
 }
 
 }  // namespace
+
+namespace {
+
+// The board keys the cell adds beside its devices: the floor and the laser person's arms.
+TEST(Devices, TheFloorAndTheLaserPersonsArmsAreBoardKeys) {
+  const std::string base = "path:\n  - {type: line, from: [0.5, 0, 0.5], to: [0.6, 0, 0.5], speed_mps: 0.1}\n";
+  sb::Board b;
+  std::string error;
+  ASSERT_TRUE(sb::parse_board(YAML::Load(base), "", b, error)) << error;
+  EXPECT_FALSE(b.floor_z_m.has_value());
+  EXPECT_DOUBLE_EQ(b.laser.person_arms.elevation, 3.14159265358979323846 / 2);  // reaching horizontally
+  ASSERT_TRUE(
+      sb::parse_board(YAML::Load(base + "floor_z_m: -0.8\nlaser: {person_arms_deg: [45, 10, 20]}\n"), "", b, error))
+      << error;
+  EXPECT_DOUBLE_EQ(*b.floor_z_m, -0.8);
+  EXPECT_NEAR(b.laser.person_arms.elevation, 45 * 3.14159265358979323846 / 180, 1e-12);
+  EXPECT_NEAR(b.laser.person_arms.elbow, 20 * 3.14159265358979323846 / 180, 1e-12);
+  EXPECT_FALSE(sb::parse_board(YAML::Load(base + "floor_z_m: 0.2\n"), "", b, error));
+  EXPECT_EQ(error, "floor_z_m: in (-3, 0] m (below the robot base)");
+  EXPECT_FALSE(sb::parse_board(YAML::Load(base + "laser: {person_arms_deg: [45, 10]}\n"), "", b, error));
+  EXPECT_EQ(error, "laser.person_arms_deg: [elevation, azimuth, elbow]");
+}
+
+}  // namespace

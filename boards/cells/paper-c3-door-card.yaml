@@ -15,6 +15,7 @@ hold_goal_in_safety_zone: true   # the paper's automotive algorithm
 # robot over DirectServo at the board's 25 Hz, the laser scanner, and the
 # five Tech-IMUs on a CAN bus. The addresses are examples: set them, or
 # --at NAME=ADDRESS.
+floor_z_m: -0.85  # the robot stands on a table (the scenario's floor)
 devices:
   robot: {type: kst, address: 192.168.1.10}
   laser: {type: sick_tim, address: 192.168.1.20}

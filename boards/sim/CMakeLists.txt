@@ -34,6 +34,14 @@ target_link_libraries(sidestep-sim PRIVATE sidestep_sim sidestep::cli)
 target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot.py"
                                                SIDESTEP_SIM_REPLAY_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/replay.py"
                                                SIDESTEP_SIM_CAMPAIGN_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/campaign_page.py")
+# sidestep-world: the robot and the person, emulated on real time in a
+# process of their own, for sidestep-cell's end-to-end tests (world.cpp).
+add_executable(sidestep-world world.cpp)
+sidestep_cli_source(world.cpp)
+target_link_libraries(sidestep-world PRIVATE sidestep_sim sidestep::cli sidestep::kuka_fri_emulator
+                                             sidestep::kuka_kst_emulator sidestep::sick_tim_emulator sidestep::scan_scene)
+sidestep_warnings(sidestep-world)
+sidestep_sanitize(sidestep-world)
 # sidestep-replay DIR: the replay page of any run directory (a simulation, a
 # campaign's --replay K, a cell's log): boards/sim/replay.py, next to
 # sidestep-sim in the build tree (a host tool, as the simulation).

@@ -16,8 +16,6 @@
 
 namespace sidestep::sim {
 
-namespace {
-
 void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, HumanSkeleton<double>& vel) {
   pose = skeleton_from_pose(s.dims, human_pose_at(s, t));
   // Central difference over 1 ms: deterministic and exact enough for v_rel.
@@ -33,7 +31,6 @@ void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, Human
   }
 }
 
-/// Jogs the TCP to `target` with the law itself (no human), at 1 kHz.
 VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const V3& target) {
   ControllerModel<double, 7> cm;
   if (!ControllerModel<double, 7>::make(m, AvoidanceParams<double>{}, cm).ok()) return q;
@@ -53,19 +50,7 @@ VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const 
   return in.q_rad;
 }
 
-const char* mode_name(CellMode m) {
-  switch (m) {
-    case CellMode::avoid:
-      return "avoid";
-    case CellMode::guard:
-      return "guard";
-    case CellMode::working:
-      return "working";
-    case CellMode::stopped:
-      return "stopped";
-  }
-  return "?";
-}
+namespace {
 
 const char* verdict_name(SupervisorVerdict v) {
   switch (v) {
@@ -423,7 +408,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            law.robot_capsule,
                            law.obstacle_capsule,
                            out.segment,
-                           mode_name(out.mode),
+                           to_string(out.mode),
                            law.gamma,
                            law.beta,
                            out.goal_held,

@@ -132,6 +132,12 @@ struct RunResult {
 /// each keyframe) interpolation; before the first and after the last it
 /// holds still.
 [[nodiscard]] HumanBodyPose<double> human_pose_at(const HumanScript& s, double t);
+/// The person's skeleton at t and its endpoint velocities (central
+/// differences over 1 ms).
+void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, HumanSkeleton<double>& vel);
+/// Jogs the TCP from `q` to `target` with the law itself (no human), at
+/// 1 kHz: the pose a run starts from (the robot at the path's start).
+[[nodiscard]] VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const Vec3<double>& target);
 
 [[nodiscard]] RunResult run(const Scenario& s, const RunOptions& opt);
 

@@ -73,9 +73,27 @@ std::string cell_key(const CellCheck<double>& c) {
 
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
   check_keys(root,
-             {"name", "description", "rate_hz", "robot", "params", "path", "laser", "hold_goal_in_safety_zone",
-              "working_guard_m", "working_guard_growth_s", "goal", "stop", "person_policy", "person_estimate",
-              "supervisor", "motion", "imu_suit", "tracker", "devices", "layout"},
+             {"name",
+              "description",
+              "rate_hz",
+              "robot",
+              "params",
+              "path",
+              "laser",
+              "hold_goal_in_safety_zone",
+              "working_guard_m",
+              "working_guard_growth_s",
+              "goal",
+              "stop",
+              "person_policy",
+              "person_estimate",
+              "supervisor",
+              "motion",
+              "imu_suit",
+              "tracker",
+              "devices",
+              "layout",
+              "floor_z_m"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
   b.rate_hz = read_number(root["rate_hz"], w + "rate_hz", b.rate_hz);
@@ -163,9 +181,10 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   }
   if (b.path.size() > 16) throw Error{w + "path: at most 16 segments"};
   if (const auto l = root["laser"]) {
-    check_keys(
-        l, {"x", "y", "height_above_floor_m", "yaw_deg", "rate_hz", "cola", "table_legs", "noise_m", "error_bound_m"},
-        w + "laser.");
+    check_keys(l,
+               {"x", "y", "height_above_floor_m", "yaw_deg", "rate_hz", "cola", "table_legs", "noise_m",
+                "error_bound_m", "person_arms_deg"},
+               w + "laser.");
     LaserSetup& s = b.laser;
     s.x_m = read_number(l["x"], w + "laser.x", s.x_m);
     s.y_m = read_number(l["y"], w + "laser.y", s.y_m);
@@ -179,6 +198,13 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     s.table_legs = read_flag(l["table_legs"], w + "laser.table_legs", s.table_legs);
     s.noise_m = read_number(l["noise_m"], w + "laser.noise_m", s.noise_m);
     s.error_bound_m = read_number(l["error_bound_m"], w + "laser.error_bound_m", s.error_bound_m);
+    if (const auto a = l["person_arms_deg"]) {
+      if (!a.IsSequence() || a.size() != 3) throw Error{w + "laser.person_arms_deg: [elevation, azimuth, elbow]"};
+      const std::string f = w + "laser.person_arms_deg";
+      s.person_arms = {read_number(a[0], f + "[0]") * kDeg, read_number(a[1], f + "[1]") * kDeg,
+                       read_number(a[2], f + "[2]") * kDeg};
+      if (!(s.person_arms.elevation >= 0 && s.person_arms.elevation <= 3.1416)) throw Error{f + "[0]: 0 to 180"};
+    }
     if (!(s.error_bound_m >= 0 && s.error_bound_m <= 1)) throw Error{w + "laser.error_bound_m: in [0, 1] m"};
     if (!(s.rate_hz > 0 && s.rate_hz <= 50)) throw Error{w + "laser.rate_hz: in (0, 50]"};
     if (!(s.noise_m >= 0 && s.noise_m < 0.1)) throw Error{w + "laser.noise_m: in [0, 0.1)"};
@@ -302,6 +328,10 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     }
   }
   parse_devices(root["devices"], root["layout"], w, b.devices);
+  if (root["floor_z_m"]) {
+    b.floor_z_m = read_number(root["floor_z_m"], w + "floor_z_m");
+    if (!(*b.floor_z_m > -3 && *b.floor_z_m <= 0)) throw Error{w + "floor_z_m: in (-3, 0] m (below the robot base)"};
+  }
   // The core's own checks (core/config_check.hpp), named by the board's keys.
   if (const CellCheck<double> c = validate(cell); !c.ok()) throw Error{w + cell_key(c) + ": " + c.rule};
   if (const auto c = validate(b.imu_suit); !c.ok()) throw Error{w + "imu_suit: " + c.rule};

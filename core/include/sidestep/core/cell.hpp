@@ -48,6 +48,20 @@ enum class CellMode : unsigned char {
   stopped,  ///< a stop (see StopReason) is ramping the speed down or holds it at 0
 };
 
+[[nodiscard]] constexpr const char* to_string(CellMode m) noexcept {
+  switch (m) {
+    case CellMode::avoid:
+      return "avoid";
+    case CellMode::guard:
+      return "guard";
+    case CellMode::working:
+      return "working";
+    case CellMode::stopped:
+      return "stopped";
+  }
+  return "?";
+}
+
 /// The cell's configuration: one part per concept. Units in the names;
 /// times in ns.
 template <typename S>
@@ -296,6 +310,15 @@ class CellController {
   /// The operator's word to restart after a latched stop (latch_stops):
   /// accepted only when the last cycle called for no stop and had fresh inputs.
   [[nodiscard]] RestartAck acknowledge() noexcept { return latch_.acknowledge(); }
+  /// The robot was stopped outside the cell's command (its link dropped
+  /// and the controller braked it): the override is 0 at once, the shaper
+  /// restarts from the measured speeds, and `why` latches until
+  /// acknowledge(), so that a restarted link finds the cell at rest.
+  void hold(StopReason why) noexcept {
+    ramp_.hold();
+    shaper_ = {};
+    latch_.force(why);
+  }
   /// The stop that holds the cell until acknowledge() (none: running).
   [[nodiscard]] StopReason latched() const noexcept { return latch_.latched(); }
 

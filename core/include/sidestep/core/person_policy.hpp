@@ -43,6 +43,10 @@ inline constexpr int kMaxCellBodies = 8;
 /// What a person source says this cycle (see the header comment).
 enum class SensorReport : unsigned char { people, empty, no_data };
 
+[[nodiscard]] constexpr const char* to_string(SensorReport r) noexcept {
+  return r == SensorReport::people ? "people" : r == SensorReport::empty ? "empty" : "no_data";
+}
+
 /// What a person source saw this cycle, for classify(): the one rule by
 /// which every source (the laser person, the IMU suit, the tracker; the
 /// simulation and the cell alike) turns its state into a SensorReport.

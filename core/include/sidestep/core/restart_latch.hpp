@@ -70,6 +70,13 @@ class RestartLatch {
     return RestartAck::restarted;
   }
 
+  /// A stop that happened outside the cell's command (the robot's own
+  /// controller stopped it: a dropped link). It latches, enabled or not.
+  void force(StopReason why) noexcept {
+    if (latched_ == StopReason::none || latched_ == StopReason::awaiting_inputs) latched_ = why;
+    enabled_ = true;
+  }
+
   [[nodiscard]] bool enabled() const noexcept { return enabled_; }
   /// The stop that latched first (none: running).
   [[nodiscard]] StopReason latched() const noexcept { return latched_; }

@@ -38,6 +38,11 @@ struct LaserSetup {
   /// 4 cm in config3 at 25 Hz; ctest requires <= 6 cm). Not a worst case:
   /// where a walking person turns, single scans err by up to 0.23 m.
   double error_bound_m = 0.06;
+  /// The laser person's arms (laser.person_arms_deg: elevation, azimuth,
+  /// elbow; core/human.hpp's ArmAngles): a scanner at shin height cannot
+  /// see them, so the cell assumes both reach horizontally towards the
+  /// robot, the worst case at the working height.
+  ArmAngles<double> person_arms{1.5707963267948966, 0.0, 0.0};
   bool cola_a = false;     ///< CoLa A instead of B on the link
   bool table_legs = true;  ///< simulation: the robot table's four legs (5 cm) are in the scene
   double table_half_x_m = 0.30, table_half_y_m = 0.40;
@@ -61,6 +66,11 @@ struct Board {
   /// the person policy. The strategy itself is chosen per run.
   CellConfig<double> cell{};
   LaserSetup laser{};
+  /// floor_z_m: the floor in the robot base frame (m). The laser's scan
+  /// height is measured from it and the laser person stands on it. Unset: a
+  /// simulation takes its scenario's floor (sidestep-cell refuses a laser
+  /// without it).
+  std::optional<double> floor_z_m;
   /// The body-worn IMUs (used with --human-source sensors): the board's
   /// `imu_suit` keys set the calibration pose and the error model of the
   /// body estimate (docs/body-estimate.md); the body's dimensions, the

@@ -1,0 +1,692 @@
+#include "cell_runtime.hpp"
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include "sidestep/boards/cli.hpp"
+#include "sidestep/boards/person_sources.hpp"
+#include "sidestep/boards/robot_limits.hpp"
+#include "sidestep/core/legs.hpp"
+#include "sidestep/core/sidestep.hpp"
+#include "sidestep/drivers/kuka_fri/client.hpp"
+#include "sidestep/drivers/kuka_kst/session.hpp"
+#include "sidestep/drivers/sick_tim/lmdscandata.hpp"
+#include "sidestep/drivers/sick_tim/session.hpp"
+#include "sidestep/hal/alloc_counter.hpp"
+#include "sidestep/hal/byte_stream.hpp"
+#include "sidestep/hal/joint_target.hpp"
+#include "sidestep/hal/link_start.hpp"
+#include "sidestep/hal/mailbox.hpp"
+#include "sidestep/hal/rt_thread.hpp"
+#include "sidestep/hal/spsc_ring.hpp"
+#include "sidestep/hal/udp.hpp"
+
+namespace sidestep::cell {
+
+namespace {
+
+using boards::Device;
+using boards::DeviceType;
+constexpr std::int64_t kMs = 1'000'000;
+
+// --- what the threads hand over -------------------------------------------
+
+/// The laser thread's newest person observation.
+struct PersonSnapshot {
+  std::int64_t t_ns = 0;                        ///< when its scan was perceived (0: never)
+  SensorReport report = SensorReport::no_data;  ///< the source's own report (the core's rule, classify)
+  int dropped = 0;                              ///< tracks that did not fit
+  ObstacleSet<double> obstacles{};
+  PersonSnapshot() = default;
+  PersonSnapshot(const PersonSnapshot&) = default;
+  // Fixed-size members only: copying cannot throw (the mailbox's requirement).
+  PersonSnapshot& operator=(const PersonSnapshot&) noexcept = default;
+};
+
+/// One line of events.jsonl. `source` and `what` are static strings.
+struct EventRecord {
+  std::int64_t t_ns = 0;
+  const char* source = "";
+  const char* what = "";
+  std::array<char, 120> detail{};
+};
+
+/// One row of trace.csv.
+struct TraceRecord {
+  std::int64_t t_ns = 0;
+  std::array<double, 7> q{}, qd_cmd{};
+  std::array<double, 3> ee{}, goal{};
+  double d_min = 0, d_cr_eff = 0, override_ratio = 0, scale = 0, gamma = 0;
+  int segment = 0;
+  bool goal_held = false;
+  const char* mode = "";
+  const char* report = "";
+  const char* stop = "";
+  std::int64_t step_ns = 0, turnaround_ns = 0;
+};
+
+template <typename T, std::size_t N>
+using Ring = hal::SpscRing<T, N>;
+using EventRing = Ring<EventRecord, 1024>;
+
+void put_event(EventRing& ring, std::int64_t t_ns, const char* source, const char* what, const char* detail = "") {
+  EventRecord e;
+  e.t_ns = t_ns;
+  e.source = source;
+  e.what = what;
+  std::snprintf(e.detail.data(), e.detail.size(), "%s", detail);
+  (void)ring.push(e);
+}
+
+/// A latency histogram without allocation: 5 us bins up to 20 ms.
+struct Histogram {
+  static constexpr std::int64_t kBinNs = 5'000;
+  std::array<std::uint32_t, 4000> bins{};
+  std::uint64_t n = 0, over = 0;
+  std::int64_t max_ns = 0;
+  void add(std::int64_t ns) noexcept {
+    ++n;
+    max_ns = std::max(max_ns, ns);
+    const std::int64_t b = std::max<std::int64_t>(0, ns) / kBinNs;
+    if (b >= static_cast<std::int64_t>(bins.size())) {
+      ++over;
+    } else {
+      ++bins[static_cast<std::size_t>(b)];
+    }
+  }
+  /// The upper edge of the bin holding percentile p (0..1), ms.
+  [[nodiscard]] double percentile_ms(double p) const {
+    if (n == 0) return 0;
+    const auto want = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(n)));
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i < bins.size(); ++i) {
+      seen += bins[i];
+      if (seen >= std::max<std::uint64_t>(want, 1)) return static_cast<double>((i + 1) * kBinNs) * 1e-6;
+    }
+    return static_cast<double>(max_ns) * 1e-6;
+  }
+  [[nodiscard]] nlohmann::json json() const {
+    return {{"samples", n},
+            {"p50_ms", percentile_ms(0.5)},
+            {"p99_ms", percentile_ms(0.99)},
+            {"max_ms", static_cast<double>(max_ns) * 1e-6},
+            {"over_20ms", over}};
+  }
+};
+
+// --- the laser person ------------------------------------------------------
+
+/// The laser's I/O thread: the SICK session on the board's address, the
+/// core's leg perception and the laser person source into the mailbox.
+class LaserThread {
+ public:
+  LaserThread(const boards::Board& b, const Device& dev, const hal::Clock& clock)
+      : clock_(clock), tcp_(clock), legs_(std::make_unique<LegData<double>>()), ranges_(drivers::sick_tim::kMaxPoints) {
+    tcp_.set_target(dev.address.c_str(), dev.port);
+    drivers::sick_tim::SessionConfig sc;
+    sc.cola = b.laser.cola_a ? drivers::sick_tim::Cola::a : drivers::sick_tim::Cola::b;
+    sc.stale_after_ns = std::llround(dev.stale_after_s * 1e9);
+    session_ = std::make_unique<drivers::sick_tim::Session>(sc, tcp_, clock_);
+    const double floor = b.floor_z_m.value_or(0.0);
+    perception_.mount = {b.laser.x_m, b.laser.y_m, floor + b.laser.height_above_floor_m, b.laser.yaw_rad, false};
+    people_.tmpl.floor_z_m = floor;
+    people_.tmpl.left = people_.tmpl.right = b.laser.person_arms;
+  }
+  void start(int cpu, const std::atomic<bool>& stop) {
+    thread_ = std::thread([this, cpu, &stop] { loop(cpu, stop); });
+  }
+  void join() {
+    if (thread_.joinable()) thread_.join();
+    session_->stop();
+  }
+  hal::Mailbox<PersonSnapshot>& mailbox() { return box_; }
+  EventRing& events() { return events_; }
+  [[nodiscard]] const drivers::sick_tim::SessionStats& stats() const { return session_->stats(); }
+
+ private:
+  void loop(int cpu, const std::atomic<bool>& stop) {
+    if (cpu >= 0) (void)hal::pin_current_thread(cpu);
+    while (!stop.load(std::memory_order_relaxed)) {
+      const drivers::sick_tim::Event e = session_->poll(20 * kMs);
+      const std::int64_t now = clock_.now_ns();
+      if (e != drivers::sick_tim::Event::none && e != drivers::sick_tim::Event::sample) {
+        put_event(events_, now, "laser", to_string(e), session_->last_error());
+      }
+      if (e != drivers::sick_tim::Event::sample) continue;
+      const drivers::sick_tim::Channel* d = session_->scan().distance();
+      if (d == nullptr) continue;
+      const std::size_t n = drivers::sick_tim::ranges_m(*d, std::span<double>(ranges_));
+      perceive(perception_, *legs_, std::span<const double>(ranges_.data(), n), d->start_angle_1e4deg / 1e4,
+               d->step_1e4deg / 1e4, now);
+      PersonSnapshot& s = box_.back();
+      s.t_ns = now;
+      s.report = people_.observe(legs_->tracker, !session_->stale(now), now, s.obstacles, s.dropped);
+      box_.publish();
+    }
+  }
+
+  const hal::Clock& clock_;
+  hal::TcpClient tcp_;
+  std::unique_ptr<drivers::sick_tim::Session> session_;
+  LegModel<double> perception_;
+  std::unique_ptr<LegData<double>> legs_;
+  std::vector<double> ranges_;
+  boards::LaserPeople people_;
+  hal::Mailbox<PersonSnapshot> box_;
+  EventRing events_;
+  std::thread thread_;
+};
+
+// --- the robot -------------------------------------------------------------
+
+/// The robot link of the board's `robot` device, with its transport.
+struct RobotSide {
+  std::unique_ptr<hal::UdpLink> udp;
+  std::unique_ptr<hal::TcpClient> tcp;
+  std::unique_ptr<drivers::kuka_fri::Client> fri;
+  std::unique_ptr<drivers::kuka_kst::Session> kst;
+  hal::RobotLink<7>* link = nullptr;
+  std::string error;
+};
+
+RobotSide make_robot(const boards::Board& b, const Device& dev, const RobotModel<double, 7>& model,
+                     const hal::Clock& clock) {
+  RobotSide r;
+  const auto lim = boards::joint_limits_of(model);
+  if (dev.type == DeviceType::fri) {
+    r.udp = std::make_unique<hal::UdpLink>(clock);
+    hal::UdpConfig u;
+    u.local_port = dev.port;
+    u.peer_address = dev.address.c_str();  // datagrams from anyone else are dropped and counted
+    if (const hal::IoResult io = r.udp->open(u); !io.ok()) {
+      r.error = "devices.robot: cannot bind UDP port " + std::to_string(dev.port) + " for " + dev.address;
+      return r;
+    }
+    drivers::kuka_fri::ClientConfig kc;
+    kc.limits = lim;
+    kc.framing = dev.crc32 ? drivers::kuka_fri::Framing::crc32 : drivers::kuka_fri::Framing::bare;
+    r.fri = std::make_unique<drivers::kuka_fri::Client>(kc, *r.udp, clock);
+    r.link = r.fri.get();
+  } else {
+    r.tcp = std::make_unique<hal::TcpClient>(clock);
+    r.tcp->set_target(dev.address.c_str(), dev.port);
+    drivers::kuka_kst::SessionConfig kc;
+    kc.limits = lim;
+    kc.period_ns = std::llround(1e9 / b.rate_hz);
+    r.kst = std::make_unique<drivers::kuka_kst::Session>(kc, *r.tcp, clock);
+    r.link = r.kst.get();
+  }
+  return r;
+}
+
+// --- the log ---------------------------------------------------------------
+
+class Log {
+ public:
+  bool open(const std::string& dir, std::string& error) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) {
+      error = "cannot create " + dir + ": " + ec.message();
+      return false;
+    }
+    trace_ = std::fopen((dir + "/trace.csv").c_str(), "w");
+    events_ = std::fopen((dir + "/events.jsonl").c_str(), "w");
+    if (trace_ == nullptr || events_ == nullptr) {
+      error = "cannot write in " + dir;
+      return false;
+    }
+    std::fprintf(trace_, "t_s");
+    for (int i = 1; i <= 7; ++i) std::fprintf(trace_, ",q%d_rad", i);
+    for (int i = 1; i <= 7; ++i) std::fprintf(trace_, ",qd%d_cmd_radps", i);
+    std::fprintf(trace_,
+                 ",ee_x_m,ee_y_m,ee_z_m,goal_x_m,goal_y_m,goal_z_m,d_min_m,segment,mode,gamma,goal_held,d_cr_eff_m,"
+                 "supervisor_scale,override,report,stop_reason,step_us,turnaround_us\n");
+    return true;
+  }
+  ~Log() {
+    if (trace_ != nullptr) std::fclose(trace_);
+    if (events_ != nullptr) std::fclose(events_);
+  }
+  void write(const TraceRecord& r, std::int64_t t0) {
+    ++rows_;
+    std::fprintf(trace_, "%.6f", static_cast<double>(r.t_ns - t0) * 1e-9);
+    for (const double v : r.q) std::fprintf(trace_, ",%.9g", v);
+    for (const double v : r.qd_cmd) std::fprintf(trace_, ",%.9g", v);
+    for (const double v : r.ee) std::fprintf(trace_, ",%.9g", v);
+    for (const double v : r.goal) std::fprintf(trace_, ",%.9g", v);
+    std::fprintf(trace_, ",%.9g,%d,%s,%.6g,%d,%.6g,%.6g,%.6g,%s,%s,%.3f,%.3f\n", r.d_min, r.segment, r.mode, r.gamma,
+                 r.goal_held ? 1 : 0, r.d_cr_eff, r.scale, r.override_ratio, r.report, r.stop,
+                 static_cast<double>(r.step_ns) * 1e-3, static_cast<double>(r.turnaround_ns) * 1e-3);
+  }
+  void write(const EventRecord& e, std::int64_t t0) {
+    ++events_written_;
+    const nlohmann::json j = {{"t_s", static_cast<double>(e.t_ns - t0) * 1e-9},
+                              {"source", e.source},
+                              {"event", e.what},
+                              {"detail", std::string(e.detail.data())}};
+    std::fprintf(events_, "%s\n", j.dump().c_str());
+    std::fflush(events_);
+  }
+  void flush() { std::fflush(trace_); }
+  [[nodiscard]] std::uint64_t rows() const { return rows_; }
+  [[nodiscard]] std::uint64_t events() const { return events_written_; }
+
+ private:
+  std::FILE* trace_ = nullptr;
+  std::FILE* events_ = nullptr;
+  std::uint64_t rows_ = 0, events_written_ = 0;
+};
+
+// --- the real-time loop ----------------------------------------------------
+
+/// What the RT thread counts (read by the main thread after it is joined).
+struct RtFigures {
+  std::uint64_t cycles = 0, timeouts = 0, overruns = 0, rt_allocations = 0, sends_refused = 0, link_losses = 0;
+  std::uint64_t acks_restarted = 0, acks_refused = 0, restarts = 0;
+  std::array<std::uint64_t, 10> stop_cycles{};  ///< cycles per StopReason
+  Histogram step, turnaround, interval;
+  std::string end = "running";
+  int exit_code = 0;
+  std::uint64_t foreign_datagrams = 0;
+};
+
+class RtLoop {
+ public:
+  RtLoop(const RunOptions& o, RobotSide& robot, LaserThread* laser, const hal::Clock& clock, std::atomic<bool>& ack,
+         std::atomic<bool>& end)
+      : o_(o), robot_(robot), laser_(laser), clock_(clock), ack_(ack), end_(end) {}
+
+  std::string make() {
+    model_ = make_iiwa<double>(o_.board.variant, o_.board.flange, Frame<double>::translation(o_.board.tool_m));
+    for (const auto& seg : o_.board.path) (void)path_.push(seg);
+    CellConfig<double> cc = o_.board.cell;
+    cc.latch_stops = true;
+    cc.estimate = boards::estimate_bounds(o_.board, boards::PersonSensor::laser);
+    ctl_ = std::make_unique<CellController<double, 7, 16>>();
+    if (!ctl_->make(model_, o_.board.params, cc, path_).ok()) return "the cell's configuration is refused by the core";
+    if (const Device* l = o_.board.devices.find("laser")) stale_ns_ = std::llround(l->stale_after_s * 1e9);
+    return "";
+  }
+  void run(std::int64_t t0) {
+    t0_ = t0;
+    rt_thread_setup();
+    if (!bring_up("start")) return;
+    bool open_cycle = true;  // start_link left the first commanding cycle to us
+    std::int64_t last_cycle = -1;
+    for (;;) {
+      const bool ending = end_.load(std::memory_order_relaxed);
+      hal::alloc_count_start();
+      const hal::CycleStatus cs = open_cycle ? hal::CycleStatus::cycle : robot_.link->wait_cycle(cycle_timeout());
+      open_cycle = false;
+      const std::int64_t now = clock_.now_ns();
+      if (cs == hal::CycleStatus::stopped) {
+        fig_.rt_allocations += static_cast<std::uint64_t>(hal::alloc_count_stop());
+        // The robot's controller stopped it: the cell holds at rest, latched.
+        ctl_->hold(StopReason::robot_link);
+        if (!link_down()) return;
+        open_cycle = true;
+        last_cycle = -1;
+        continue;
+      }
+      if (cs == hal::CycleStatus::timeout) {
+        ++fig_.timeouts;
+        fig_.rt_allocations += static_cast<std::uint64_t>(hal::alloc_count_stop());
+        continue;
+      }
+      if (last_cycle >= 0) {
+        const std::int64_t dt = now - last_cycle;
+        fig_.interval.add(dt);
+        if (dt > robot_.link->period_ns() * 3 / 2) ++fig_.overruns;
+      }
+      last_cycle = now;
+      const bool done = cycle(now, ending);
+      fig_.rt_allocations += static_cast<std::uint64_t>(hal::alloc_count_stop());
+      if (done) break;
+    }
+    finish("ended as asked", 0);
+  }
+  RtFigures& figures() { return fig_; }
+  EventRing& events() { return events_; }
+  Ring<TraceRecord, 4096>& trace() { return trace_; }
+
+ private:
+  void rt_thread_setup() {
+    hal::RtConfig rt;
+    rt.cpu = o_.board.devices.layout.rt_cpu;
+    rt.priority = o_.board.devices.layout.rt_priority;
+    const hal::RtResult r = make_current_thread_rt(rt);
+    if (!r.ok()) {
+      char d[96];
+      std::snprintf(d, sizeof d, "step %d failed (errno %d): timing is best effort", static_cast<int>(r.failed),
+                    r.error);
+      put_event(events_, clock_.now_ns(), "rt", "no_realtime", d);
+    }
+  }
+  [[nodiscard]] std::int64_t cycle_timeout() const {
+    const std::int64_t p = robot_.link->period_ns();
+    return p > 0 ? 2 * p : 100 * kMs;
+  }
+  /// The seam's start-up; false (and the exit code set) if it failed.
+  bool bring_up(const char* why) {
+    const hal::LinkStartResult r = start_robot(why);
+    if (r == hal::LinkStartResult::commanding) return true;
+    const bool unreachable = r == hal::LinkStartResult::no_cycle || r == hal::LinkStartResult::cannot_start ||
+                             robot_.link->link_stop() == hal::LinkStop::connect_failed;
+    finish(std::string("robot start-up: ") + hal::to_string(r), r == hal::LinkStartResult::interrupted
+                                                                    ? cli::code(cli::Exit::ok)
+                                                                : unreachable ? cli::code(cli::Exit::cannot_connect)
+                                                                              : cli::code(cli::Exit::refused));
+    return false;
+  }
+  hal::LinkStartResult start_robot(const char* why) {
+    put_event(events_, clock_.now_ns(), "robot", "connecting", why);
+    hal::LinkStartLimits lim;
+    lim.cycle_timeout_ns = robot_.kst ? std::llround(2e9 / o_.board.rate_hz) : 100 * kMs;
+    const hal::LinkStart s =
+        hal::start_link(*robot_.link, clock_, lim, [this](const hal::LinkStart&) { return !end_.load(); });
+    put_event(events_, clock_.now_ns(), "robot", hal::to_string(s.result),
+              s.result == hal::LinkStartResult::commanding ? hal::to_string(robot_.link->cycle_clock())
+                                                           : robot_.link->last_error());
+    return s.result;
+  }
+  /// The link stopped: the robot's controller holds it. The cell holds too,
+  /// until the operator's word brings the link up again; false to end.
+  bool link_down() {
+    ++fig_.link_losses;
+    put_event(events_, clock_.now_ns(), "robot", "link_stopped", robot_.link->last_error());
+    for (;;) {
+      if (end_.load()) {
+        finish("the robot link was lost", cli::code(cli::Exit::lost));
+        return false;
+      }
+      if (ack_.exchange(false)) {
+        put_event(events_, clock_.now_ns(), "operator", "ack", "restarting the robot link");
+        robot_.link->stop();
+        if (start_robot("restart") == hal::LinkStartResult::commanding) {
+          ++fig_.restarts;
+          ack_.store(true);  // the same word restarts the cell once its inputs are fresh (from rest, ramped)
+          return true;
+        }
+      }
+      clock_.sleep_until_ns(clock_.now_ns() + 10 * kMs);
+    }
+  }
+  /// One control cycle; true when a requested end has brought the robot to rest.
+  bool cycle(std::int64_t now, bool ending) {
+    ++fig_.cycles;
+    (void)robot_.link->read_state(rs_);
+    CellInput<double, 7> ci;
+    ci.t_ns = now - t0_;
+    ci.dt_ns = robot_.link->period_ns();
+    ci.q_rad = Eigen::Map<const VecN<double, 7>>(rs_.q_rad.data());
+    ci.qd_radps = Eigen::Map<const VecN<double, 7>>(rs_.qd_radps.data());
+    const ObstacleSet<double>* observed = &none_;
+    ci.report = SensorReport::no_data;
+    if (laser_ != nullptr) {
+      (void)laser_->mailbox().take();
+      const PersonSnapshot& p = laser_->mailbox().front();
+      // The source's report while it is younger than the board's age limit;
+      // older, it is no data (never empty): the person policy keeps whoever
+      // it knew, inflated, and stops after its timeout.
+      if (p.t_ns > 0 && now - p.t_ns <= stale_ns_) ci.report = p.report;
+      observed = &p.obstacles;
+    }
+    ci.stop_request = ending ? StopReason::requested : StopReason::none;
+    if (ack_.exchange(false)) {
+      const RestartAck a = ctl_->acknowledge();
+      a == RestartAck::restarted ? ++fig_.acks_restarted : ++fig_.acks_refused;
+      put_event(events_, now, "operator", "ack", to_string(a));
+    }
+    const std::int64_t t_step = clock_.now_ns();
+    (void)ctl_->step(ci, *observed, out_);
+    std::array<double, 7> qd{};
+    for (int i = 0; i < 7; ++i) qd[static_cast<std::size_t>(i)] = out_.qd_cmd[i];
+    hal::JointCommand<7> cmd;
+    const bool have = integrate_.next(rs_, qd, ci.dt_ns, cmd) != hal::JointTargetIntegrator<7>::Step::refused;
+    cmd.t_ns = now;
+    if (!have || robot_.link->send(cmd) != hal::RobotLinkStatus::ok) ++fig_.sends_refused;
+    const std::int64_t t_sent = clock_.now_ns();
+    fig_.step.add(t_sent - t_step);
+    const std::int64_t turnaround = robot_.fri ? robot_.fri->client_stats().last_turnaround_ns : t_sent - now;
+    fig_.turnaround.add(turnaround);
+    const auto reason = static_cast<std::size_t>(out_.stop_reason);
+    if (reason < fig_.stop_cycles.size()) ++fig_.stop_cycles[reason];
+    report_changes(now, ci.report);
+    record(now, ci.report, t_sent - t_step, turnaround);
+    // A requested end: done once the ramp and the shaper have the robot at rest.
+    return ending && out_.override_ratio == 0.0 && out_.qd_cmd.norm() == 0.0;
+  }
+  void report_changes(std::int64_t now, SensorReport report) {
+    if (out_.stop_reason != last_stop_) {
+      put_event(events_, now, "cell", out_.stop_reason == StopReason::none ? "running" : "stop",
+                to_string(out_.stop_reason));
+      last_stop_ = out_.stop_reason;
+    }
+    if (report != last_report_) {
+      put_event(events_, now, "person", to_string(report));
+      last_report_ = report;
+    }
+  }
+  void record(std::int64_t now, SensorReport report, std::int64_t step_ns, std::int64_t turnaround_ns) {
+    TraceRecord r;
+    r.t_ns = now;
+    r.q = rs_.q_rad;
+    for (int i = 0; i < 7; ++i) r.qd_cmd[static_cast<std::size_t>(i)] = out_.qd_cmd[i];
+    const ControllerData<double, 7>& data = ctl_->data();
+    for (int i = 0; i < 3; ++i) {
+      r.ee[static_cast<std::size_t>(i)] = data.kinematics_valid ? data.kin.tcp.p[i] : 0.0;
+      r.goal[static_cast<std::size_t>(i)] = out_.goal_m[i];
+    }
+    r.d_min = out_.law.d_min_m;
+    r.d_cr_eff = out_.law.d_cr_eff_m;
+    r.gamma = out_.law.gamma;
+    r.segment = out_.segment;
+    r.goal_held = out_.goal_held;
+    r.mode = to_string(out_.mode);
+    r.override_ratio = out_.override_ratio;
+    r.scale = out_.supervisor_scale;
+    r.report = to_string(report);
+    r.stop = to_string(out_.stop_reason);
+    r.step_ns = step_ns;
+    r.turnaround_ns = turnaround_ns;
+    (void)trace_.push(r);
+  }
+  void finish(const std::string& end, int code) {
+    fig_.end = end;
+    fig_.exit_code = code;
+    robot_.link->stop();
+    // KST: its stop sequence (stopDirectServoJoints and its done).
+    for (int i = 0; i < 200 && robot_.link->wait_cycle(10 * kMs) != hal::CycleStatus::stopped; ++i) {
+    }
+    if (robot_.udp) fig_.foreign_datagrams = robot_.udp->stats().wrong_source;
+    put_event(events_, clock_.now_ns(), "cell", "end", end.c_str());
+  }
+
+  const RunOptions& o_;
+  RobotSide& robot_;
+  LaserThread* laser_;
+  const hal::Clock& clock_;
+  std::atomic<bool>& ack_;
+  std::atomic<bool>& end_;
+  RobotModel<double, 7> model_;
+  Path<double, 16> path_;
+  std::unique_ptr<CellController<double, 7, 16>> ctl_;
+  CellOutput<double, 7> out_;
+  hal::RobotState<7> rs_;
+  hal::JointTargetIntegrator<7> integrate_;
+  ObstacleSet<double> none_;
+  std::int64_t t0_ = 0, stale_ns_ = 250 * kMs;
+  StopReason last_stop_ = StopReason::none;
+  SensorReport last_report_ = SensorReport::no_data;
+  RtFigures fig_;
+  EventRing events_;
+  Ring<TraceRecord, 4096> trace_;
+};
+
+/// One `ack` line on stdin (without waiting longer than `timeout_ms`).
+bool stdin_ack(int timeout_ms, std::string& pending) {
+  pollfd p{STDIN_FILENO, POLLIN, 0};
+  if (::poll(&p, 1, timeout_ms) <= 0 || (p.revents & (POLLIN | POLLHUP)) == 0) return false;
+  char buf[256];
+  const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);
+  if (n <= 0) return false;
+  pending.append(buf, static_cast<std::size_t>(n));
+  bool ack = false;
+  for (auto nl = pending.find('\n'); nl != std::string::npos; nl = pending.find('\n')) {
+    ack = ack || pending.substr(0, nl) == "ack";
+    pending.erase(0, nl + 1);
+  }
+  return ack;
+}
+
+nlohmann::json stop_reasons(const RtFigures& f) {
+  nlohmann::json j = nlohmann::json::object();
+  for (std::size_t i = 0; i < f.stop_cycles.size(); ++i) {
+    if (f.stop_cycles[i] > 0) j[to_string(static_cast<StopReason>(i))] = f.stop_cycles[i];
+  }
+  return j;
+}
+
+}  // namespace
+
+std::string check_board(const boards::Board& b) {
+  const Device* r = b.devices.find("robot");
+  if (r == nullptr) return "devices.robot: required (the device that drives the robot: fri or kst)";
+  if (r->type == DeviceType::fri) {
+    const double ms = 1000.0 / b.rate_hz;
+    if (std::fabs(ms - std::round(ms)) > 1e-9 || ms < 1 || ms > 10) {
+      return "rate_hz: FRI runs at 1000 / N Hz, N = 1 to 10 ms (the controller's send period)";
+    }
+  } else if (b.rate_hz > 100) {
+    return "rate_hz: KST DirectServo streams at 1 to 100 Hz";
+  }
+  int sensors = 0;
+  for (const Device& d : b.devices.list) {
+    if (d.name == "robot") continue;
+    if (d.type != DeviceType::sick_tim) {
+      return "devices." + d.name + ": a " + to_string(d.type) +
+             " person sensor is not wired in sidestep-cell yet (the laser person is); remove it to run on the laser";
+    }
+    if (d.name != "laser") return "devices." + d.name + ": the laser scanner is named laser";
+    if (!b.floor_z_m) return "floor_z_m: required with a laser (the floor in the robot base frame)";
+    ++sensors;
+  }
+  if (sensors == 0) return "devices: no person sensor (a cell that sees nobody has not proven that nobody is there)";
+  return "";
+}
+
+int run(const RunOptions& o) {
+  const hal::Clock& clock = hal::monotonic_clock();
+  Log log;
+  std::string error;
+  if (!log.open(o.log_dir, error)) {
+    std::fprintf(stderr, "sidestep-cell: %s\n", error.c_str());
+    return cli::code(cli::Exit::failed);
+  }
+  const RobotModel<double, 7> model =
+      make_iiwa<double>(o.board.variant, o.board.flange, Frame<double>::translation(o.board.tool_m));
+  RobotSide robot = make_robot(o.board, *o.board.devices.find("robot"), model, clock);
+  if (robot.link == nullptr) {
+    std::fprintf(stderr, "sidestep-cell: %s\n", robot.error.c_str());
+    return cli::code(cli::Exit::cannot_connect);
+  }
+  std::unique_ptr<LaserThread> laser;
+  if (const Device* d = o.board.devices.find("laser")) laser = std::make_unique<LaserThread>(o.board, *d, clock);
+  std::atomic<bool> ack{false}, end{false}, io_stop{false}, rt_done{false};
+  auto rt = std::make_unique<RtLoop>(o, robot, laser.get(), clock, ack, end);
+  if (const std::string e = rt->make(); !e.empty()) {
+    std::fprintf(stderr, "sidestep-cell: %s\n", e.c_str());
+    return cli::code(cli::Exit::usage);
+  }
+  const std::int64_t t0 = clock.now_ns();
+  if (laser) laser->start(o.board.devices.layout.io_cpu, io_stop);
+  std::thread rt_thread([&] {
+    rt->run(t0);
+    rt_done = true;
+  });
+  // The main thread: the end conditions, the operator's word, the log.
+  std::string pending;
+  TraceRecord tr;
+  EventRecord ev;
+  std::vector<EventRecord> batch;  // the main thread's: events of all threads, in time order
+  batch.reserve(2048);
+  const auto drain = [&] {
+    while (rt->events().pop(ev)) batch.push_back(ev);
+    if (laser) {
+      while (laser->events().pop(ev)) batch.push_back(ev);
+    }
+    std::stable_sort(batch.begin(), batch.end(),
+                     [](const EventRecord& a, const EventRecord& b) { return a.t_ns < b.t_ns; });
+    for (const EventRecord& e : batch) log.write(e, t0);
+    batch.clear();
+    while (rt->trace().pop(tr)) log.write(tr, t0);
+    log.flush();
+  };
+  while (!rt_done.load()) {
+    if (cli::stop_requested() || (o.duration_s > 0 && clock.now_ns() - t0 > std::llround(o.duration_s * 1e9))) {
+      end = true;
+    }
+    if (o.read_stdin) {
+      if (stdin_ack(20, pending)) ack = true;
+    } else {
+      clock.sleep_until_ns(clock.now_ns() + 20 * kMs);
+    }
+    drain();
+  }
+  rt_thread.join();
+  io_stop = true;
+  if (laser) laser->join();
+  drain();
+  const RtFigures& f = rt->figures();
+  nlohmann::json s = {
+      {"board", o.board.board_name},
+      {"end", f.end},
+      {"exit_code", f.exit_code},
+      {"robot",
+       {{"link", to_string(o.board.devices.find("robot")->type)},
+        {"commands_sent", robot.link->stats().commands_sent},
+        {"commands_rejected", robot.link->stats().commands_rejected},
+        {"stale_targets", robot.link->stats().stale_targets},
+        {"epochs", robot.link->stats().epochs},
+        {"link_losses", f.link_losses},
+        {"restarts", f.restarts}}},
+      {"cycles", f.cycles},
+      {"cycle_timeouts", f.timeouts},
+      {"overruns", f.overruns},
+      {"rt_allocations", f.rt_allocations},
+      {"sends_refused", f.sends_refused},
+      {"acks", {{"restarted", f.acks_restarted}, {"refused", f.acks_refused}}},
+      {"stop_reasons", stop_reasons(f)},
+      {"latency",
+       {{"step", f.step.json()}, {"turnaround", f.turnaround.json()}, {"cycle_interval", f.interval.json()}}},
+      {"records",
+       {{"trace_rows", log.rows()},
+        {"events", log.events()},
+        {"trace_dropped", rt->trace().dropped()},
+        {"events_dropped", rt->events().dropped() + (laser ? laser->events().dropped() : 0)}}},
+      {"foreign_datagrams", f.foreign_datagrams},
+  };
+  if (laser) {
+    s["laser"] = {{"scans", laser->stats().scans}, {"stale_events", laser->stats().stale_events}};
+  }
+  std::ofstream(o.log_dir + "/summary.json") << s.dump(2) << "\n";
+  std::fprintf(stderr, "sidestep-cell: %s after %llu cycles; log in %s (trace.csv, events.jsonl, summary.json)\n",
+               f.end.c_str(), static_cast<unsigned long long>(f.cycles), o.log_dir.c_str());
+  return f.exit_code;
+}
+
+}  // namespace sidestep::cell

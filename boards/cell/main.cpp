@@ -1,0 +1,116 @@
+// sidestep-cell: the program an integrator runs on the industrial PC next
+// to the robot (docs/cell.md).
+//
+//   sidestep-cell --board FILE [--dry-run] [--log DIR] [--duration S] [--at NAME=ADDRESS]...
+//
+// It reads the board (boards/cells: the same files and loader as
+// sidestep-sim), applies the --at overrides, refuses a bad board or
+// override with the field's name and exit 1 before any device is opened,
+// and runs the cell (cell_runtime.hpp) until SIGINT, SIGTERM or --duration,
+// each ending with the stop ramp. `ack` on stdin restarts after a stop.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <ctime>
+#include <string>
+#include <vector>
+
+#include "cell_runtime.hpp"
+#include "sidestep/boards/board.hpp"
+#include "sidestep/boards/cli.hpp"
+
+using namespace sidestep;
+
+namespace {
+
+std::string default_log_dir() {
+  char buf[64];
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  (void)localtime_r(&now, &tm);
+  (void)std::strftime(buf, sizeof buf, "cell-%Y%m%d-%H%M%S", &tm);
+  return buf;
+}
+
+/// The resolved configuration, as --dry-run prints it.
+nlohmann::json resolved(const boards::Board& b, const std::string& log_dir, double duration_s) {
+  nlohmann::json devices = nlohmann::json::object();
+  for (const boards::Device& d : b.devices.list) {
+    nlohmann::json j = {{"type", to_string(d.type)}};
+    switch (boards::reach_of(d.type)) {
+      case boards::Reach::network:
+        j["address"] = d.address;
+        j["port"] = d.port;
+        break;
+      case boards::Reach::tty:
+        j["tty"] = d.address;
+        break;
+      case boards::Reach::can:
+        j["can"] = d.address;
+        break;
+    }
+    if (d.type == boards::DeviceType::fri) j["framing"] = d.crc32 ? "crc32" : "bare";
+    if (d.type != boards::DeviceType::fri && d.type != boards::DeviceType::kst) j["stale_after_s"] = d.stale_after_s;
+    devices[d.name] = j;
+  }
+  return {{"board", b.board_name},
+          {"file", b.board_source},
+          {"rate_hz", b.rate_hz},
+          {"floor_z_m", b.floor_z_m ? nlohmann::json(*b.floor_z_m) : nlohmann::json(nullptr)},
+          {"path_segments", b.path.size()},
+          {"devices", devices},
+          {"layout",
+           {{"rt_cpu", b.devices.layout.rt_cpu},
+            {"rt_priority", b.devices.layout.rt_priority},
+            {"io_cpu", b.devices.layout.io_cpu}}},
+          {"log", log_dir},
+          {"duration_s", duration_s > 0 ? nlohmann::json(duration_s) : nlohmann::json("until SIGINT or SIGTERM")},
+          {"defaults", b.devices.defaults}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sidestep-cell: run a cell: the robot beside people, from a board file"};
+  std::string board_name, log_dir;
+  bool dry_run = false, no_stdin = false;
+  double duration_s = -1;
+  std::vector<std::string> at;
+  app.add_option("--board", board_name, "a board file, or a shipped board's name (boards/cells)")->required();
+  app.add_flag("--dry-run", dry_run, "print the resolved configuration and every default that applied, and exit");
+  app.add_option("--log", log_dir, "the log folder (default: cell-YYYYMMDD-HHMMSS)");
+  app.add_option("--duration", duration_s, "end after S seconds with the stop ramp (default: at SIGINT or SIGTERM)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--at", at, "NAME=ADDRESS: one device's address (HOST[:PORT], a tty path, can:IFACE)");
+  app.add_flag("--no-stdin", no_stdin, "do not read `ack` lines from stdin");
+  if (const auto rc = cli::parse(app, argc, argv)) return *rc;
+  std::string error;
+  auto board = boards::load_board(board_name, error);
+  if (!board) {
+    std::fprintf(stderr, "sidestep-cell: %s\n", error.c_str());
+    return cli::code(cli::Exit::usage);
+  }
+  for (const std::string& a : at) {
+    if (!boards::override_address(board->devices, a, error)) {
+      std::fprintf(stderr, "sidestep-cell: %s\n", error.c_str());
+      return cli::code(cli::Exit::usage);
+    }
+  }
+  if (const std::string e = cell::check_board(*board); !e.empty()) {
+    std::fprintf(stderr, "sidestep-cell: %s: %s\n", board->board_source.c_str(), e.c_str());
+    return cli::code(cli::Exit::usage);
+  }
+  if (log_dir.empty()) log_dir = default_log_dir();
+  if (dry_run) {
+    std::printf("%s\n", resolved(*board, log_dir, duration_s).dump(2).c_str());
+    return cli::code(cli::Exit::ok);
+  }
+  cli::install_stop_signals();
+  cell::RunOptions o;
+  o.board = *board;
+  o.log_dir = log_dir;
+  o.duration_s = duration_s;
+  o.read_stdin = !no_stdin;
+  return cell::run(o);
+}

@@ -1,0 +1,283 @@
+// sidestep-world: the device side of a cell, on real time, for sidestep-cell's
+// end-to-end runs (a second process, real sockets).
+//
+//   sidestep-world --scenario NAME --robot fri|kst [--framing bare|crc32]
+//                  [--rate HZ] [--robot-port P] [--laser-port P] [--ports-file F]
+//                  [--duration S] [--out DIR] [--foreign-every-ms N]
+//                  [--laser-silent-after S] [--robot-silent-after S] [--quality-window N]
+//
+// The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
+// cell's FRI port, at the scenario's rate) or the KST server emulator
+// (listening on P; 0: any). The person: the scenario's first person, whose
+// legs are rendered as SICK TiM scans and served by the scanner emulator
+// (listening on --laser-port; 0: any) at the board's laser rate. The
+// person's script starts when the robot first commands. --ports-file gets
+// {"robot": P, "laser": P} once both listen.
+//
+// The world's own measure, in --out/summary.json: every control period,
+// the distance from the emulated robot (its own joint positions) to the
+// true person; cycles below d_cr, the closest approach, contact, the TCP's
+// final distance from the path's end, and what the robot refused.
+// --foreign-every-ms sends a junk datagram from 127.0.0.2 to the cell's FRI
+// port every N ms (the cell must drop and count them). The -silent-after
+// options make a device go quiet at that time (a pulled cable).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include "kuka_fri/emulator/emulator.hpp"
+#include "kuka_kst/emulator/emulator.hpp"
+#include "scan_scene.hpp"
+#include "scenario.hpp"
+#include "sick_tim/emulator/emulator.hpp"
+#include "sidestep/boards/cli.hpp"
+#include "sidestep/boards/robot_limits.hpp"
+#include "sidestep/hal/udp.hpp"
+#include "sim.hpp"
+
+using namespace sidestep;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+
+struct Options {
+  std::string scenario = "config3", robot = "fri", framing = "bare", ports_file, out = "world-out";
+  int robot_port = 30200, laser_port = 0, foreign_every_ms = 0, quality_window = 32;
+  double duration_s = 30, laser_silent_after_s = -1, robot_silent_after_s = -1, rate_hz = 0;
+};
+
+/// The world's measure of the promise.
+struct Measure {
+  std::uint64_t periods = 0, below_d_cr = 0;
+  double min_distance_m = 1e9;
+  bool contact = false;
+  double final_tcp_error_m = -1;
+  double max_excursion_rad = 0;  ///< the largest |q - q0| of any joint
+  double final_speed_radps = 0;  ///< the fastest joint over the last control period
+  std::int64_t first_command_ns = -1;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sidestep-world: the robot and the person, emulated on real time, for sidestep-cell"};
+  Options o;
+  app.add_option("--scenario", o.scenario, "a shipped scenario name or a YAML file")->capture_default_str();
+  app.add_option("--robot", o.robot, "fri or kst")->check(CLI::IsMember({"fri", "kst"}))->capture_default_str();
+  app.add_option("--framing", o.framing, "FRI: bare or crc32")->check(CLI::IsMember({"bare", "crc32"}));
+  app.add_option("--robot-port", o.robot_port, "FRI: the cell's port; KST: the port to listen on (0: any)")
+      ->capture_default_str();
+  app.add_option("--laser-port", o.laser_port, "the scanner emulator's port (0: any)")->capture_default_str();
+  app.add_option("--ports-file", o.ports_file, "write the listening ports here as JSON");
+  app.add_option("--rate", o.rate_hz, "the robot's rate, Hz (default: the scenario's; FRI: 1000 / N)");
+  app.add_option("--duration", o.duration_s, "seconds")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--out", o.out, "the folder of summary.json")->capture_default_str();
+  app.add_option("--quality-window", o.quality_window,
+                 "FRI: answers over which the controller rates the quality (GOOD: at most 10 % missed)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, drivers::kuka_fri::kMaxQualityWindow));
+  app.add_option("--foreign-every-ms", o.foreign_every_ms, "junk datagrams from 127.0.0.2 to the FRI port");
+  app.add_option("--laser-silent-after", o.laser_silent_after_s, "the scanner stops sending at S seconds");
+  app.add_option("--robot-silent-after", o.robot_silent_after_s, "the FRI controller stops sending at S seconds");
+  if (const auto rc = cli::parse(app, argc, argv)) return *rc;
+  std::string error;
+  const auto sc = sim::load_scenario(o.scenario, error);
+  if (!sc) {
+    std::fprintf(stderr, "sidestep-world: %s\n", error.c_str());
+    return cli::code(cli::Exit::usage);
+  }
+  cli::install_stop_signals();
+  const hal::Clock& clock = hal::monotonic_clock();
+  const auto model = make_iiwa<double>(sc->variant, sc->flange, Frame<double>::translation(sc->tool_m));
+  const VecN<double, 7> q0 = sim::settle(model, sc->q0_rad, sc->path.front().start_m);
+  std::array<double, 7> q0a{};
+  for (int i = 0; i < 7; ++i) q0a[static_cast<std::size_t>(i)] = q0[i];
+  const auto lim = boards::joint_limits_of(model);
+  const double rate_hz = o.rate_hz > 0 ? o.rate_hz : sc->rate_hz;
+  const std::int64_t period_ns = std::llround(1e9 / rate_hz);
+
+  // The robot.
+  hal::UdpLink robot_udp(clock), foreign_udp(clock);
+  std::unique_ptr<drivers::kuka_fri::Controller> fri;
+  std::unique_ptr<drivers::kuka_kst::Server> kst;
+  int robot_port = o.robot_port;
+  if (o.robot == "fri") {
+    hal::UdpConfig u;
+    u.local_address = u.peer_address = "127.0.0.1";
+    u.peer_port = static_cast<std::uint16_t>(o.robot_port);
+    if (!robot_udp.open(u).ok()) return cli::code(cli::Exit::cannot_connect);
+    drivers::kuka_fri::ControllerConfig cc;
+    cc.framing = o.framing == "crc32" ? drivers::kuka_fri::Framing::crc32 : drivers::kuka_fri::Framing::bare;
+    cc.send_period_ms = static_cast<std::uint32_t>(std::lround(1000.0 / rate_hz));
+    cc.limits = lim;
+    cc.q0_rad = q0a;
+    cc.quality_window = o.quality_window;
+    fri = std::make_unique<drivers::kuka_fri::Controller>(cc, robot_udp, clock);
+    if (o.foreign_every_ms > 0) {
+      hal::UdpConfig f;
+      f.local_address = "127.0.0.2";
+      f.peer_address = "127.0.0.1";
+      f.peer_port = static_cast<std::uint16_t>(o.robot_port);
+      if (!foreign_udp.open(f).ok()) {
+        std::fprintf(stderr, "sidestep-world: cannot bind 127.0.0.2 for the foreign datagrams\n");
+        return cli::code(cli::Exit::cannot_connect);
+      }
+    }
+  } else {
+    drivers::kuka_kst::ServerConfig kc;
+    kc.limits = lim;
+    kc.q0_rad = q0a;
+    kst = std::make_unique<drivers::kuka_kst::Server>(kc, clock);
+    if (!kst->listen(static_cast<std::uint16_t>(o.robot_port))) return cli::code(cli::Exit::cannot_connect);
+    robot_port = kst->port();
+  }
+  // The scanner.
+  drivers::sick_tim::EmulatorConfig ec;
+  ec.manual = true;
+  drivers::sick_tim::Emulator laser(ec, clock);
+  const std::uint16_t laser_port = laser.start(static_cast<std::uint16_t>(o.laser_port));
+  if (laser_port == 0) return cli::code(cli::Exit::cannot_connect);
+  if (!o.ports_file.empty()) {
+    const nlohmann::json j = {{"robot", robot_port}, {"laser", laser_port}};
+    std::ofstream(o.ports_file + ".tmp") << j.dump() << "\n";
+    std::rename((o.ports_file + ".tmp").c_str(), o.ports_file.c_str());
+  }
+  std::fprintf(stderr, "sidestep-world: robot (%s) port %d, laser port %u\n", o.robot.c_str(), robot_port, laser_port);
+
+  const sim::HumanScript& person = sc->humans.front();
+  const double floor = person.keyframes.front().pose.floor_z_m;
+  const ScannerMount<double> mount{sc->laser.x_m, sc->laser.y_m, floor + sc->laser.height_above_floor_m,
+                                   sc->laser.yaw_rad, false};
+  drivers::sick_tim::Scan scan;
+  const std::int64_t t0 = clock.now_ns(), end = t0 + std::llround(o.duration_s * 1e9);
+  const std::int64_t scan_period = std::llround(1e9 / sc->laser.rate_hz);
+  std::int64_t next_scan = t0, next_period = t0, next_foreign = t0, next_measure = t0;
+  std::uint32_t scan_index = 0;
+  Measure m;
+  VecN<double, 7> q_prev = q0;
+  std::uint64_t foreign_sent = 0;
+  const auto person_t = [&](std::int64_t now) {
+    return m.first_command_ns < 0 ? 0.0 : static_cast<double>(now - m.first_command_ns) * 1e-9;
+  };
+  while (!cli::stop_requested() && clock.now_ns() < end) {
+    const std::int64_t now = clock.now_ns();
+    const double t_world = static_cast<double>(now - t0) * 1e-9;
+    // The robot's period.
+    if (fri) {
+      if (now >= next_period) {
+        fri->set_silent(o.robot_silent_after_s >= 0 && t_world >= o.robot_silent_after_s);
+        fri->step(now);
+        next_period = std::max(next_period + period_ns, now + period_ns / 2);
+      }
+      for (std::int64_t left = next_period - clock.now_ns(); left > 0; left = next_period - clock.now_ns()) {
+        if (!fri->await_answer(std::min<std::int64_t>(left, kMs))) break;
+      }
+      if (m.first_command_ns < 0 && fri->stats().commanded_steps > 0) m.first_command_ns = now;
+    } else {
+      kst->poll(now, kMs);
+      if (m.first_command_ns < 0 && kst->stats().targets > 0) m.first_command_ns = now;
+    }
+    // The person, as the scanner sees them.
+    const std::int64_t after = clock.now_ns();
+    const double tp = person_t(after);
+    if (after >= next_scan) {
+      next_scan += scan_period;
+      if (o.laser_silent_after_s < 0 || t_world < o.laser_silent_after_s) {
+        const HumanBodyPose<double> p = sim::human_pose_at(person, tp);
+        const HumanBodyPose<double> a = sim::human_pose_at(person, tp - 0.05);
+        const double vx = (p.x_m - a.x_m) / 0.05, vy = (p.y_m - a.y_m) / 0.05;
+        const double speed = std::hypot(vx, vy);
+        sim::Scene scene;
+        const double swing = std::min(0.25, 0.35 * speed) * std::sin(2 * 3.14159265358979323846 * tp / 1.2);
+        sim::add_person_legs(scene, p.x_m, p.y_m, speed > 0.05 ? std::atan2(vy, vx) : p.yaw_rad, swing);
+        if (sc->laser.table_legs) {
+          for (const double sx : {-1.0, 1.0}) {
+            for (const double sy : {-1.0, 1.0}) {
+              scene.circles.push_back({sx * sc->laser.table_half_x_m, sy * sc->laser.table_half_y_m, 0.025});
+            }
+          }
+        }
+        sim::render_scan(scene, mount, sim::ScanGeometry{}, scan, sc->laser.noise_m, ++scan_index);
+        (void)laser.publish(scan);
+      }
+    }
+    // The measure, once per control period: the emulated robot against the true person.
+    if (after >= next_measure) {
+      next_measure += period_ns;
+      const std::array<double, 7>& qa = fri ? fri->q_rad() : kst->q_rad();
+      const VecN<double, 7> q = Eigen::Map<const VecN<double, 7>>(qa.data());
+      KinematicsData<double, 7> kin;
+      forward_kinematics(model.chain, q, kin);
+      RobotCapsuleSet<double> caps;
+      place_robot_capsules(model, kin, caps);
+      HumanSkeleton<double> hp, hv;
+      sim::human_at(person, tp, hp, hv);
+      ObstacleSet<double> human;
+      (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, 0, human);
+      SetDistance<double, kMaxRobotCapsules> md;
+      if (min_distance(caps, human, md) == DistanceStatus::ok) {
+        ++m.periods;
+        m.min_distance_m = std::min(m.min_distance_m, md.closest.distance);
+        if (md.closest.distance < sc->params.d_cr_m) ++m.below_d_cr;
+        if (md.closest.distance <= 0) m.contact = true;
+      }
+      m.final_tcp_error_m = (kin.tcp.p - sc->path.back().end_m).norm();
+      m.final_speed_radps = 0;
+      for (int i = 0; i < 7; ++i) {
+        m.max_excursion_rad = std::max(m.max_excursion_rad, std::abs(q[i] - q0[i]));
+        if (m.periods > 1) {
+          m.final_speed_radps = std::max(m.final_speed_radps, std::abs(q[i] - q_prev[i]) * 1e9 / period_ns);
+        }
+      }
+      q_prev = q;
+    }
+    if (o.foreign_every_ms > 0 && foreign_udp.is_open() && after >= next_foreign) {
+      next_foreign += o.foreign_every_ms * kMs;
+      const std::uint8_t junk[16] = {0xde, 0xad, 0xbe, 0xef};
+      if (foreign_udp.send(std::span<const std::uint8_t>(junk, sizeof junk)).ok()) ++foreign_sent;
+    }
+    if (kst == nullptr && fri == nullptr) break;
+  }
+  laser.stop();
+  nlohmann::json s = {{"scenario", sc->name},
+                      {"robot", o.robot},
+                      {"periods", m.periods},
+                      {"periods_below_d_cr", m.below_d_cr},
+                      {"d_cr_m", sc->params.d_cr_m},
+                      {"min_distance_m", m.min_distance_m},
+                      {"contact", m.contact},
+                      {"final_tcp_error_m", m.final_tcp_error_m},
+                      {"max_joint_excursion_rad", m.max_excursion_rad},
+                      {"final_joint_speed_radps", m.final_speed_radps},
+                      {"commanded", m.first_command_ns >= 0},
+                      {"scans_published", scan_index},
+                      {"foreign_sent", foreign_sent}};
+  if (fri) {
+    s["fri"] = {{"sent", fri->stats().sent},
+                {"answers_on_time", fri->stats().answers_on_time},
+                {"missed", fri->stats().missed},
+                {"late", fri->stats().late_answers},
+                {"refused", fri->stats().refused},
+                {"drops", fri->stats().drops},
+                {"max_step_ratio", fri->max_step_ratio()}};
+  } else {
+    s["kst"] = {{"targets", kst->stats().targets},
+                {"max_target_step_rad", kst->stats().max_target_step_rad},
+                {"malformed", kst->stats().malformed}};
+  }
+  std::error_code ec2;
+  std::filesystem::create_directories(o.out, ec2);
+  std::ofstream(o.out + "/summary.json") << s.dump(2) << "\n";
+  std::fprintf(stderr, "sidestep-world: %llu periods, %llu below d_cr, closest %.3f m; %s/summary.json\n",
+               static_cast<unsigned long long>(m.periods), static_cast<unsigned long long>(m.below_d_cr),
+               m.min_distance_m, o.out.c_str());
+  return 0;
+}

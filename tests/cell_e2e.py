@@ -1,0 +1,167 @@
+#!/usr/bin/env python3
+"""sidestep-cell end to end: the cell and the world (sidestep-world: the robot
+and the person, emulated on real time) as two processes talking real bytes
+over loopback. The world measures the promise itself: the distance from the
+emulated robot's own joint positions to the true person, every control
+period.
+
+  cell_e2e.py CELL WORLD BOARDS_DIR CASE
+
+Cases (ctest cell.e2e.CASE):
+  fri_laser    config3's door card over FRI 2.7 at 1 kHz with the laser person:
+               the task completes, 0 periods below d_cr, 0 allocations on the
+               RT thread, every record logged, no command refused
+  kst_laser    the same over KST DirectServo at 25 Hz
+  no_sensor    the laser's address has nobody behind it: the robot never
+               leaves its measured position, the cell answers every cycle,
+               and the log says why
+  sigterm      SIGTERM mid-motion: the ramp, the robot at rest, exit 0, the log
+               complete
+  foreign      datagrams from 127.0.0.2 to the FRI port: dropped, counted, no
+               effect
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+CELL, WORLD, BOARDS, CASE = sys.argv[1:5]
+failures = []
+
+
+def check(ok, what):
+    print(("ok    " if ok else "FAIL  ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None):
+    """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
+    os.makedirs(case_dir, exist_ok=True)
+    ports = os.path.join(case_dir, "ports.json")
+    # A port of this test's own for FRI (each case its own: ctest may run them side by side).
+    fri_port = {"fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254}.get(CASE, 30255)
+    # The quality window: 500 answers (a real controller rates fewer). This
+    # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
+    # 32-answer window then falls below GOOD and drops commanding; the drop
+    # itself is the fault case's (issue "Safety inputs and faults").
+    wa = ["--robot", "fri", "--framing", "crc32", "--rate", "1000", "--robot-port", str(fri_port),
+          "--quality-window", "500"] if link == "fri" \
+        else ["--robot", "kst", "--robot-port", "0"]
+    world = subprocess.Popen([WORLD, "--scenario", "config3", *wa, "--ports-file", ports, "--duration", str(world_s),
+                              "--out", os.path.join(case_dir, "world"), *world_args],
+                             stderr=subprocess.PIPE, text=True)
+    for _ in range(100):
+        if os.path.exists(ports):
+            break
+        time.sleep(0.05)
+    p = load(ports)
+    laser = at_laser or "127.0.0.1:%d" % p["laser"]
+    log = os.path.join(case_dir, "cell")
+    cmd = [CELL, "--board", os.path.join(BOARDS, "e2e-c3-laser-%s.yaml" % link), "--at",
+           "robot=127.0.0.1:%d" % p["robot"], "--at", "laser=" + laser, "--log", log, "--no-stdin", *cell_args]
+    if cell_s is not None:
+        cmd += ["--duration", str(cell_s)]
+    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    if signal_after is not None:
+        time.sleep(signal_after)
+        cell.send_signal(signal.SIGTERM)
+    try:
+        _, err = cell.communicate(timeout=cell_s + 20 if cell_s else 60)
+    except subprocess.TimeoutExpired:
+        cell.kill()
+        _, err = cell.communicate()
+    sys.stderr.write(err)
+    world.send_signal(signal.SIGTERM)
+    _, werr = world.communicate(timeout=30)
+    sys.stderr.write(werr)
+    return cell.returncode, load(os.path.join(log, "summary.json")), load(os.path.join(case_dir, "world", "summary.json")), log
+
+
+def events(log):
+    with open(os.path.join(log, "events.jsonl")) as f:
+        return [json.loads(line) for line in f]
+
+
+def trace(log):
+    with open(os.path.join(log, "trace.csv")) as f:
+        rows = f.read().splitlines()
+    head = rows[0].split(",")
+    return [dict(zip(head, r.split(","))) for r in rows[1:]]
+
+
+def common(rc, c, w, log, rc_expected=0):
+    check(rc == rc_expected, "cell exit %d (expected %d)" % (rc, rc_expected))
+    check(c["rt_allocations"] == 0, "0 allocations on the RT thread (%d)" % c["rt_allocations"])
+    r = c["records"]
+    check(r["trace_dropped"] == 0 and r["events_dropped"] == 0, "no record dropped: %s" % r)
+    check(r["trace_rows"] == c["cycles"], "a trace row per cycle (%d rows, %d cycles)" % (r["trace_rows"], c["cycles"]))
+    check(len(trace(log)) == c["cycles"], "trace.csv holds them all")
+    check(w["periods_below_d_cr"] == 0 and not w["contact"],
+          "the world: 0 periods below d_cr, no contact (%d, closest %.3f m)" % (w["periods_below_d_cr"], w["min_distance_m"]))
+    if "fri" in w:
+        check(w["fri"]["refused"] == 0, "the controller refused no command (%d)" % w["fri"]["refused"])
+    check(c["robot"]["commands_rejected"] == 0, "the link refused no command")
+
+
+with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
+    tmp = os.environ.get("CELL_E2E_KEEP", tmp)
+    d = os.path.join(tmp, CASE)
+    if CASE in ("fri_laser", "kst_laser"):
+        link = CASE.split("_")[0]
+        rc, c, w, log = run(d, link, 19, 16)  # the door card completes in about 14.2 s
+        common(rc, c, w, log)
+        check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
+        check(c["end"] == "ended as asked", "ended as asked (%s)" % c["end"])
+        ev = events(log)
+        check(any(e["event"] == "people" for e in ev), "the laser person was seen")
+        check(c["robot"]["link_losses"] == 0, "the robot link held")
+        lat = c["latency"]["turnaround"]
+        print("figure %s: turnaround p50 %.3f ms, p99 %.3f ms, max %.3f ms; cycle interval p99 %.3f ms, max %.3f ms; "
+              "%d cycles, %d overruns; closest %.3f m" % (
+                  CASE, lat["p50_ms"], lat["p99_ms"], lat["max_ms"], c["latency"]["cycle_interval"]["p99_ms"],
+                  c["latency"]["cycle_interval"]["max_ms"], c["cycles"], c["overruns"], w["min_distance_m"]))
+    elif CASE == "no_sensor":
+        rc, c, w, log = run(d, "fri", 8, 5, at_laser="127.0.0.1:9")  # the discard port: nobody listens
+        common(rc, c, w, log)
+        check(w["max_joint_excursion_rad"] < 1e-6,
+              "the robot never left its measured position (%.2e rad)" % w["max_joint_excursion_rad"])
+        check(c["cycles"] > 4500, "the cell answered the controller every cycle (%d cycles in 5 s)" % c["cycles"])
+        ev = events(log)
+        check(any(e["source"] == "laser" and e["event"] == "connect failed" for e in ev), "the log: the laser's connect failed")
+        check(any(e["event"] == "stop" and e["detail"] == "awaiting_inputs" for e in ev), "the log: the cell awaits its inputs")
+        check(set(c["stop_reasons"]) <= {"awaiting_inputs", "no_sensor_data", "requested"},
+              "it never ran (%s)" % c["stop_reasons"])
+    elif CASE == "sigterm":
+        rc, c, w, log = run(d, "fri", 10, None, signal_after=3.0)
+        common(rc, c, w, log)
+        rows = trace(log)
+        last = rows[-1]
+        check(float(last["override"]) == 0.0 and all(float(last["qd%d_cmd_radps" % i]) == 0.0 for i in range(1, 8)),
+              "the last cycle commands rest (override %s)" % last["override"])
+        moving = [r for r in rows if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-3 for i in range(1, 8))]
+        check(len(moving) > 1000, "it was moving when the signal came (%d moving cycles)" % len(moving))
+        check(w["final_joint_speed_radps"] < 1e-3, "the robot at rest at the end (%.2e rad/s)" % w["final_joint_speed_radps"])
+        ev = events(log)
+        check(any(e["event"] == "stop" and e["detail"] == "requested" for e in ev), "the log: the requested stop")
+        check(ev[-1]["event"] == "end" and c["end"] == "ended as asked", "the log ends with the end (%s)" % c["end"])
+        check(c["stop_reasons"].get("requested", 0) >= 200, "the ramp took its 0.2 s (%s)" % c["stop_reasons"])
+    elif CASE == "foreign":
+        rc, c, w, log = run(d, "fri", 7, 4, world_args=["--foreign-every-ms", "10"])
+        common(rc, c, w, log)
+        check(w["foreign_sent"] > 200, "the world sent foreign datagrams (%d)" % w["foreign_sent"])
+        check(c["foreign_datagrams"] >= 300, "the cell dropped and counted them (%d)" % c["foreign_datagrams"])
+        check(c["robot"]["link_losses"] == 0 and c["end"] == "ended as asked", "no effect on the link (%s)" % c["end"])
+    else:
+        check(False, "unknown case " + CASE)
+
+print("cell e2e %s: %s" % (CASE, "passed" if not failures else "%d failures" % len(failures)))
+sys.exit(1 if failures else 0)
