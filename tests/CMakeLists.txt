@@ -260,13 +260,27 @@ if(NOT SIDESTEP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   set_tests_properties(package.find_package PROPERTIES LABELS package)
 endif()
 
+# sidestep-cell's command line, on every preset (cross builds: under
+# qemu-user): --dry-run resolves a board and an override; on the host, the
+# exact exit codes and the refusals (tests/cell_cli_check.py).
+if(TARGET sidestep-cell)
+  add_test(NAME cell.dry_run COMMAND sidestep-cell --board ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-laser-fri.yaml
+                                     --dry-run --at robot=10.0.0.2:30222)
+  set_tests_properties(cell.dry_run PROPERTIES LABELS cell PASS_REGULAR_EXPRESSION "\"port\": 30222")
+  if(NOT CMAKE_CROSSCOMPILING)
+    find_program(SIDESTEP_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+    add_test(NAME cell.cli COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_cli_check.py
+                                   $<TARGET_FILE:sidestep-cell> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells)
+    set_tests_properties(cell.cli PROPERTIES LABELS cell)
+  endif()
+endif()
+
 # sidestep-cell end to end: the cell and sidestep-world (the robot and the
 # person emulated on real time) as two processes over loopback
 # (tests/cell_e2e.py). Serial: real-time runs, and their FRI ports.
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
-  find_program(SIDESTEP_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
-  foreach(case fri_laser kst_laser no_sensor sigterm foreign)
+  foreach(case fri_laser kst_laser no_sensor sigterm foreign ack)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})

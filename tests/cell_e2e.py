@@ -19,6 +19,9 @@ Cases (ctest cell.e2e.CASE):
                complete
   foreign      datagrams from 127.0.0.2 to the FRI port: dropped, counted, no
                effect
+  ack          the scanner stalls mid-motion: the cell stops and holds; the
+               scans come back and it still holds; an `ack` on stdin while the
+               data is stale is refused, one after it restarts the robot
 """
 import json
 import os
@@ -43,12 +46,14 @@ def load(path):
         return json.load(f)
 
 
-def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None):
+def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=()):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
+    if os.path.exists(ports):
+        os.remove(ports)  # a kept folder's last run (CELL_E2E_KEEP)
     # A port of this test's own for FRI (each case its own: ctest may run them side by side).
-    fri_port = {"fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254}.get(CASE, 30255)
+    fri_port = {"fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256}.get(CASE, 30255)
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
     # 32-answer window then falls below GOOD and drops commanding; the drop
@@ -67,10 +72,17 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     laser = at_laser or "127.0.0.1:%d" % p["laser"]
     log = os.path.join(case_dir, "cell")
     cmd = [CELL, "--board", os.path.join(BOARDS, "e2e-c3-laser-%s.yaml" % link), "--at",
-           "robot=127.0.0.1:%d" % p["robot"], "--at", "laser=" + laser, "--log", log, "--no-stdin", *cell_args]
+           "robot=127.0.0.1:%d" % p["robot"], "--at", "laser=" + laser, "--log", log, *cell_args]
+    if not acks:
+        cmd.append("--no-stdin")
     if cell_s is not None:
         cmd += ["--duration", str(cell_s)]
-    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdin=subprocess.PIPE if acks else None, text=True)
+    started = time.monotonic()
+    for at in acks:  # the operator's word, at these times after the start
+        time.sleep(max(0.0, started + at - time.monotonic()))
+        cell.stdin.write("ack\n")
+        cell.stdin.flush()
     if signal_after is not None:
         time.sleep(signal_after)
         cell.send_signal(signal.SIGTERM)
@@ -160,6 +172,25 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(w["foreign_sent"] > 200, "the world sent foreign datagrams (%d)" % w["foreign_sent"])
         check(c["foreign_datagrams"] >= 300, "the cell dropped and counted them (%d)" % c["foreign_datagrams"])
         check(c["robot"]["link_losses"] == 0 and c["end"] == "ended as asked", "no effect on the link (%s)" % c["end"])
+    elif CASE == "ack":
+        rc, c, w, log = run(d, "fri", 12, 9, world_args=["--laser-silent", "2.0", "4.5"], acks=(3.9, 6.5))
+        common(rc, c, w, log)
+        ev = events(log)
+        acks = [e for e in ev if e["source"] == "operator" and e["event"] == "ack"]
+        check(len(acks) == 2 and acks[0]["detail"] in ("inputs_stale", "cause_present") and acks[1]["detail"] == "restarted",
+              "the first ack (stale data) refused, the second restarted (%s)" % [a["detail"] for a in acks])
+        stops = [e for e in ev if e["event"] == "stop" and e["detail"] in ("person_lost", "no_sensor_data")]
+        check(len(stops) >= 1, "the stale scanner stopped the cell (%s)" % [e["detail"] for e in ev if e["event"] == "stop"])
+        rows = trace(log)
+        t_ack = acks[1]["t_s"] if len(acks) == 2 else 1e9
+        moving = lambda r: any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4 for i in range(1, 8))
+        held = [r for r in rows if stops and stops[0]["t_s"] + 0.5 <= float(r["t_s"]) < t_ack]
+        check(len(held) > 1000 and not any(moving(r) for r in held),
+              "at rest from the stop to the ack, the scans back meanwhile (%d cycles, %d moving)" % (
+                  len(held), sum(moving(r) for r in held)))
+        check(any(moving(r) for r in rows if float(r["t_s"]) > t_ack + 0.1), "moving again after the ack")
+        after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_ack]
+        check(all(b - a <= 0.006 for a, b in zip(after, after[1:])), "the speed comes back on the ramp, never a step")
     else:
         check(False, "unknown case " + CASE)
 

@@ -4,7 +4,7 @@
 //   sidestep-world --scenario NAME --robot fri|kst [--framing bare|crc32]
 //                  [--rate HZ] [--robot-port P] [--laser-port P] [--ports-file F]
 //                  [--duration S] [--out DIR] [--foreign-every-ms N]
-//                  [--laser-silent-after S] [--robot-silent-after S] [--quality-window N]
+//                  [--laser-silent FROM UNTIL] [--robot-silent-after S] [--quality-window N]
 //
 // The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
 // cell's FRI port, at the scenario's rate) or the KST server emulator
@@ -19,8 +19,9 @@
 // true person; cycles below d_cr, the closest approach, contact, the TCP's
 // final distance from the path's end, and what the robot refused.
 // --foreign-every-ms sends a junk datagram from 127.0.0.2 to the cell's FRI
-// port every N ms (the cell must drop and count them). The -silent-after
-// options make a device go quiet at that time (a pulled cable).
+// port every N ms (the cell must drop and count them). --laser-silent and
+// --robot-silent-after make a device go quiet (a stalled scanner, a pulled
+// cable). World times count from its start.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -31,6 +32,7 @@
 #include <fstream>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include "kuka_fri/emulator/emulator.hpp"
 #include "kuka_kst/emulator/emulator.hpp"
@@ -51,7 +53,8 @@ constexpr std::int64_t kMs = 1'000'000;
 struct Options {
   std::string scenario = "config3", robot = "fri", framing = "bare", ports_file, out = "world-out";
   int robot_port = 30200, laser_port = 0, foreign_every_ms = 0, quality_window = 32;
-  double duration_s = 30, laser_silent_after_s = -1, robot_silent_after_s = -1, rate_hz = 0;
+  double duration_s = 30, robot_silent_after_s = -1, rate_hz = 0;
+  std::vector<double> laser_silent;  ///< from, until (s)
 };
 
 /// The world's measure of the promise.
@@ -85,7 +88,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, drivers::kuka_fri::kMaxQualityWindow));
   app.add_option("--foreign-every-ms", o.foreign_every_ms, "junk datagrams from 127.0.0.2 to the FRI port");
-  app.add_option("--laser-silent-after", o.laser_silent_after_s, "the scanner stops sending at S seconds");
+  app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")
+      ->expected(2);
   app.add_option("--robot-silent-after", o.robot_silent_after_s, "the FRI controller stops sending at S seconds");
   if (const auto rc = cli::parse(app, argc, argv)) return *rc;
   std::string error;
@@ -190,7 +194,8 @@ int main(int argc, char** argv) {
     const double tp = person_t(after);
     if (after >= next_scan) {
       next_scan += scan_period;
-      if (o.laser_silent_after_s < 0 || t_world < o.laser_silent_after_s) {
+      const bool silent = o.laser_silent.size() == 2 && t_world >= o.laser_silent[0] && t_world < o.laser_silent[1];
+      if (!silent) {
         const HumanBodyPose<double> p = sim::human_pose_at(person, tp);
         const HumanBodyPose<double> a = sim::human_pose_at(person, tp - 0.05);
         const double vx = (p.x_m - a.x_m) / 0.05, vy = (p.y_m - a.y_m) / 0.05;
