@@ -19,6 +19,9 @@ Cases (ctest cell.e2e.CASE):
                complete
   foreign      datagrams from 127.0.0.2 to the FRI port: dropped, counted, no
                effect
+  kst_liberty  config1-xy's cell over KST, the person wearing a Liberty on a pty,
+               calibrated on the operator's `calibrate`: no motion before it,
+               the task completes, 0 periods below d_cr
   ack          the scanner stalls mid-motion: the cell stops and holds; the
                scans come back and it still holds; an `ack` on stdin while the
                data is stale is refused, one after it restarts the robot
@@ -46,7 +49,8 @@ def load(path):
         return json.load(f)
 
 
-def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=()):
+def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
+        tracker=False, calibrate_at=None):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
@@ -61,7 +65,10 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     wa = ["--robot", "fri", "--framing", "crc32", "--rate", "1000", "--robot-port", str(fri_port),
           "--quality-window", "500"] if link == "fri" \
         else ["--robot", "kst", "--robot-port", "0"]
-    world = subprocess.Popen([WORLD, "--scenario", "config3", *wa, "--ports-file", ports, "--duration", str(world_s),
+    scenario = "config1-xy" if tracker else "config3"
+    if tracker:
+        wa.append("--tracker")
+    world = subprocess.Popen([WORLD, "--scenario", scenario, *wa, "--ports-file", ports, "--duration", str(world_s),
                               "--out", os.path.join(case_dir, "world"), *world_args],
                              stderr=subprocess.PIPE, text=True)
     for _ in range(100):
@@ -71,17 +78,20 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     p = load(ports)
     laser = at_laser or "127.0.0.1:%d" % p["laser"]
     log = os.path.join(case_dir, "cell")
-    cmd = [CELL, "--board", os.path.join(BOARDS, "e2e-c3-laser-%s.yaml" % link), "--at",
-           "robot=127.0.0.1:%d" % p["robot"], "--at", "laser=" + laser, "--log", log, *cell_args]
-    if not acks:
+    board = "e2e-c1-liberty-%s.yaml" % link if tracker else "e2e-c3-laser-%s.yaml" % link
+    sensor = ["--at", "imu=" + p["imu"]] if tracker else ["--at", "laser=" + laser]
+    cmd = [CELL, "--board", os.path.join(BOARDS, board), "--at", "robot=127.0.0.1:%d" % p["robot"], *sensor, "--log",
+           log, *cell_args]
+    lines = sorted([(t, "ack") for t in acks] + ([(calibrate_at, "calibrate")] if calibrate_at is not None else []))
+    if not lines:
         cmd.append("--no-stdin")
     if cell_s is not None:
         cmd += ["--duration", str(cell_s)]
-    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdin=subprocess.PIPE if acks else None, text=True)
+    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdin=subprocess.PIPE if lines else None, text=True)
     started = time.monotonic()
-    for at in acks:  # the operator's word, at these times after the start
+    for at, line in lines:  # the operator's words, at these times after the start
         time.sleep(max(0.0, started + at - time.monotonic()))
-        cell.stdin.write("ack\n")
+        cell.stdin.write(line + "\n")
         cell.stdin.flush()
     if signal_after is not None:
         time.sleep(signal_after)
@@ -141,6 +151,20 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
               "%d cycles, %d overruns; closest %.3f m" % (
                   CASE, lat["p50_ms"], lat["p99_ms"], lat["max_ms"], c["latency"]["cycle_interval"]["p99_ms"],
                   c["latency"]["cycle_interval"]["max_ms"], c["cycles"], c["overruns"], w["min_distance_m"]))
+    elif CASE == "kst_liberty":
+        # config1-xy's cell, the person wearing the Liberty on a pty: calibrated on the operator's word.
+        rc, c, w, log = run(d, "kst", 13, 10, tracker=True, calibrate_at=1.0)
+        common(rc, c, w, log)
+        check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
+        ev = events(log)
+        cal = [e for e in ev if e["source"] == "imu" and e["event"] == "calibrated"]
+        check(len(cal) == 1 and "ok" in cal[0]["detail"], "calibrated once, on the word (%s)" % cal)
+        first_move = next((float(r["t_s"]) for r in trace(log) if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4
+                                                                       for i in range(1, 8))), 1e9)
+        check(cal and first_move >= cal[0]["t_s"], "no motion before the calibration (first at %.3f s)" % first_move)
+        check(c["person_source"]["missed"] == 0, "no Liberty record missed (%d)" % c["person_source"]["missed"])
+        print("figure kst_liberty: %d cycles, closest %.3f m (the world's), %d tracker samples" % (
+            c["cycles"], w["min_distance_m"], c["person_source"]["samples"]))
     elif CASE == "no_sensor":
         rc, c, w, log = run(d, "fri", 8, 5, at_laser="127.0.0.1:9")  # the discard port: nobody listens
         common(rc, c, w, log)
@@ -184,7 +208,8 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         rows = trace(log)
         t_ack = acks[1]["t_s"] if len(acks) == 2 else 1e9
         moving = lambda r: any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4 for i in range(1, 8))
-        held = [r for r in rows if stops and stops[0]["t_s"] + 0.5 <= float(r["t_s"]) < t_ack]
+        # (the trace has microseconds: the ack's own cycle, already moving, is left out by the margin)
+        held = [r for r in rows if stops and stops[0]["t_s"] + 0.5 <= float(r["t_s"]) < t_ack - 0.01]
         check(len(held) > 1000 and not any(moving(r) for r in held),
               "at rest from the stop to the ack, the scans back meanwhile (%d cycles, %d moving)" % (
                   len(held), sum(moving(r) for r in held)))

@@ -7,7 +7,7 @@ find_package(nlohmann_json 3 REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 add_executable(sidestep-cell main.cpp cell_runtime.cpp)
 sidestep_cli_source(main.cpp)
 target_link_libraries(sidestep-cell PRIVATE sidestep::core sidestep::hal sidestep::board sidestep::person_sources
-                                            sidestep::cli sidestep::sick_tim sidestep::kuka_fri sidestep::kuka_kst
+                                            sidestep::cli sidestep::sick_tim sidestep::kuka_fri sidestep::kuka_kst sidestep::polhemus_liberty
                                             sidestep::alloc_counter nlohmann_json::nlohmann_json)
 sidestep_warnings(sidestep-cell)
 sidestep_sanitize(sidestep-cell)

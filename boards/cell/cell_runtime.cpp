@@ -23,6 +23,7 @@
 #include "sidestep/core/sidestep.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
 #include "sidestep/drivers/kuka_kst/session.hpp"
+#include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
@@ -127,43 +128,85 @@ struct Histogram {
   }
 };
 
-// --- the laser person ------------------------------------------------------
+// --- the person sources ----------------------------------------------------
 
-/// The laser's I/O thread: the SICK session on the board's address, the
-/// core's leg perception and the laser person source into the mailbox.
-class LaserThread {
+/// A person source's I/O thread: its driver's session, the board's person
+/// source (boards/common/person_sources.hpp) and the newest observation in
+/// a mailbox for the RT thread; its link events in a ring for the log.
+class SourceThread {
+ public:
+  explicit SourceThread(const Device& dev) : name_(dev.name), stale_ns_(std::llround(dev.stale_after_s * 1e9)) {}
+  virtual ~SourceThread() = default;
+  SourceThread(const SourceThread&) = delete;
+  SourceThread& operator=(const SourceThread&) = delete;
+  void start(int cpu, const std::atomic<bool>& stop) {
+    thread_ = std::thread([this, cpu, &stop] {
+      if (cpu >= 0) (void)hal::pin_current_thread(cpu);
+      loop(stop);
+    });
+  }
+  void join() {
+    if (thread_.joinable()) thread_.join();
+    stop_device();
+  }
+  hal::Mailbox<PersonSnapshot>& mailbox() { return box_; }
+  EventRing& events() { return events_; }
+  /// The operator's word that the wearer stands in the calibration pose.
+  void request_calibration() { calibrate_.store(true); }
+  /// The board's age limit: an observation older than this is no data.
+  [[nodiscard]] std::int64_t stale_ns() const { return stale_ns_; }
+  [[nodiscard]] virtual nlohmann::json stats() const = 0;
+  [[nodiscard]] virtual boards::PersonSensor sensor() const = 0;
+
+ protected:
+  virtual void loop(const std::atomic<bool>& stop) = 0;
+  virtual void stop_device() = 0;
+  void event(std::int64_t t, const char* what, const char* detail) {
+    put_event(events_, t, name_.c_str(), what, detail);
+  }
+  hal::Mailbox<PersonSnapshot> box_;
+  std::atomic<bool> calibrate_{false};
+
+ private:
+  std::string name_;
+  std::int64_t stale_ns_;
+  EventRing events_;
+  std::thread thread_;
+};
+
+/// The laser person: the SICK session on the board's address, the core's
+/// leg perception, LaserPeople (several people, template arms).
+class LaserThread final : public SourceThread {
  public:
   LaserThread(const boards::Board& b, const Device& dev, const hal::Clock& clock)
-      : clock_(clock), tcp_(clock), legs_(std::make_unique<LegData<double>>()), ranges_(drivers::sick_tim::kMaxPoints) {
+      : SourceThread(dev),
+        clock_(clock),
+        tcp_(clock),
+        legs_(std::make_unique<LegData<double>>()),
+        ranges_(drivers::sick_tim::kMaxPoints) {
     tcp_.set_target(dev.address.c_str(), dev.port);
     drivers::sick_tim::SessionConfig sc;
     sc.cola = b.laser.cola_a ? drivers::sick_tim::Cola::a : drivers::sick_tim::Cola::b;
-    sc.stale_after_ns = std::llround(dev.stale_after_s * 1e9);
+    sc.stale_after_ns = stale_ns();
     session_ = std::make_unique<drivers::sick_tim::Session>(sc, tcp_, clock_);
     const double floor = b.floor_z_m.value_or(0.0);
     perception_.mount = {b.laser.x_m, b.laser.y_m, floor + b.laser.height_above_floor_m, b.laser.yaw_rad, false};
     people_.tmpl.floor_z_m = floor;
     people_.tmpl.left = people_.tmpl.right = b.laser.person_arms;
   }
-  void start(int cpu, const std::atomic<bool>& stop) {
-    thread_ = std::thread([this, cpu, &stop] { loop(cpu, stop); });
+  [[nodiscard]] nlohmann::json stats() const override {
+    return {{"scans", session_->stats().scans}, {"stale_events", session_->stats().stale_events}};
   }
-  void join() {
-    if (thread_.joinable()) thread_.join();
-    session_->stop();
-  }
-  hal::Mailbox<PersonSnapshot>& mailbox() { return box_; }
-  EventRing& events() { return events_; }
-  [[nodiscard]] const drivers::sick_tim::SessionStats& stats() const { return session_->stats(); }
+  [[nodiscard]] boards::PersonSensor sensor() const override { return boards::PersonSensor::laser; }
 
  private:
-  void loop(int cpu, const std::atomic<bool>& stop) {
-    if (cpu >= 0) (void)hal::pin_current_thread(cpu);
+  void stop_device() override { session_->stop(); }
+  void loop(const std::atomic<bool>& stop) override {
     while (!stop.load(std::memory_order_relaxed)) {
       const drivers::sick_tim::Event e = session_->poll(20 * kMs);
       const std::int64_t now = clock_.now_ns();
       if (e != drivers::sick_tim::Event::none && e != drivers::sick_tim::Event::sample) {
-        put_event(events_, now, "laser", to_string(e), session_->last_error());
+        event(now, to_string(e), session_->last_error());
       }
       if (e != drivers::sick_tim::Event::sample) continue;
       const drivers::sick_tim::Channel* d = session_->scan().distance();
@@ -185,9 +228,87 @@ class LaserThread {
   std::unique_ptr<LegData<double>> legs_;
   std::vector<double> ranges_;
   boards::LaserPeople people_;
-  hal::Mailbox<PersonSnapshot> box_;
-  EventRing events_;
-  std::thread thread_;
+};
+
+/// The six-degree-of-freedom tracker (a Polhemus Liberty, stations 1 to 5,
+/// continuous at 240 Hz) on the board's tty: the TrackerSource, after its
+/// calibration step. The calibration is the operator's word: a line
+/// `calibrate` on stdin once the wearer stands in the board's calibration
+/// pose (imu_suit.calibration_pose) facing imu_suit.calibration_heading_deg
+/// (the source cannot tell a wrong pose, and a wrong one misplaces the
+/// arms). It is refused until every station has reported for kSettleNs;
+/// the result is logged. Until then the source reports nothing: the cell
+/// has no data and holds.
+class TrackerThread final : public SourceThread {
+ public:
+  static constexpr std::int64_t kSettleNs = 500 * kMs;
+  static constexpr std::uint16_t kStations = 0x1f;
+  TrackerThread(const boards::Board& b, const Device& dev, const hal::Clock& clock)
+      : SourceThread(dev), clock_(clock), tty_(clock), source_(b.tracker), heading_rad_(*b.calibration_heading_rad) {
+    (void)tty_.open(dev.address.c_str(), 115200);  // a failure is the session's: it reopens on its back-off
+    drivers::polhemus_liberty::SessionConfig sc;
+    sc.stations = kStations;
+    sc.stale_after_ns = stale_ns();
+    session_ = std::make_unique<drivers::polhemus_liberty::Session>(sc, tty_, clock_);
+  }
+  [[nodiscard]] nlohmann::json stats() const override {
+    const CalibrationResult<double>& c = source_.calibration();
+    return {{"samples", samples_},
+            {"calibrated", calibrated_},
+            {"calibration_heading_deg", c.heading_rad * 180.0 / 3.14159265358979323846},
+            {"missed", session_->stats().missed}};
+  }
+  [[nodiscard]] boards::PersonSensor sensor() const override { return boards::PersonSensor::tracker; }
+
+ private:
+  void stop_device() override { tty_.close(); }
+  void loop(const std::atomic<bool>& stop) override {
+    std::int64_t first_ns = -1, last_attempt_ns = -1000 * kMs, last_observe_ns = -1;
+    while (!stop.load(std::memory_order_relaxed)) {
+      const drivers::polhemus_liberty::Event e = session_->poll(10 * kMs);
+      const std::int64_t now = clock_.now_ns();
+      if (e != drivers::polhemus_liberty::Event::none && e != drivers::polhemus_liberty::Event::sample) {
+        char d[64];
+        std::snprintf(d, sizeof d, "station %d", session_->event_station());
+        event(now, to_string(e), d);
+      }
+      if (e != drivers::polhemus_liberty::Event::sample) continue;
+      if (source_.take(session_->sample(), 0) == SampleStatus::accepted) ++samples_;
+      if (first_ns < 0) first_ns = now;
+      if (!calibrated_) {
+        if (!calibrate_.load()) continue;
+        if (now - first_ns < kSettleNs) {
+          if (now - last_attempt_ns > 200 * kMs) event(now, "calibration_waits", "the stations are settling");
+          last_attempt_ns = now;
+          continue;
+        }
+        calibrate_.store(false);
+        const CalibrationStatus c = source_.calibrate(heading_rad_, now);
+        calibrated_ = c == CalibrationStatus::ok;
+        char d[96];
+        std::snprintf(d, sizeof d, "heading %.1f deg: %s", heading_rad_ * 180.0 / 3.14159265358979323846,
+                      calibrated_ ? "ok" : "refused (not every station fresh and steady)");
+        event(now, calibrated_ ? "calibrated" : "calibration_refused", d);
+        continue;
+      }
+      if (now - last_observe_ns < kMs) continue;  // one observation per ms, not per record
+      last_observe_ns = now;
+      PersonSnapshot& s = box_.back();
+      s.t_ns = now;
+      s.report = source_.observe(now, 0, s.obstacles, estimate_);
+      s.dropped = 0;
+      box_.publish();
+    }
+  }
+
+  const hal::Clock& clock_;
+  hal::SerialStream tty_;
+  std::unique_ptr<drivers::polhemus_liberty::Session> session_;
+  boards::TrackerSource source_;
+  BodyEstimate<double> estimate_;
+  double heading_rad_;
+  bool calibrated_ = false;
+  std::uint64_t samples_ = 0;
 };
 
 // --- the robot -------------------------------------------------------------
@@ -306,7 +427,7 @@ struct RtFigures {
 
 class RtLoop {
  public:
-  RtLoop(const RunOptions& o, RobotSide& robot, LaserThread* laser, const hal::Clock& clock, std::atomic<bool>& ack,
+  RtLoop(const RunOptions& o, RobotSide& robot, SourceThread* laser, const hal::Clock& clock, std::atomic<bool>& ack,
          std::atomic<bool>& end)
       : o_(o), robot_(robot), laser_(laser), clock_(clock), ack_(ack), end_(end) {}
 
@@ -315,10 +436,9 @@ class RtLoop {
     for (const auto& seg : o_.board.path) (void)path_.push(seg);
     CellConfig<double> cc = o_.board.cell;
     cc.latch_stops = true;
-    cc.estimate = boards::estimate_bounds(o_.board, boards::PersonSensor::laser);
+    cc.estimate = boards::estimate_bounds(o_.board, laser_->sensor());
     ctl_ = std::make_unique<CellController<double, 7, 16>>();
     if (!ctl_->make(model_, o_.board.params, cc, path_).ok()) return "the cell's configuration is refused by the core";
-    if (const Device* l = o_.board.devices.find("laser")) stale_ns_ = std::llround(l->stale_after_s * 1e9);
     return "";
   }
   void run(std::int64_t t0) {
@@ -442,7 +562,7 @@ class RtLoop {
       // The source's report while it is younger than the board's age limit;
       // older, it is no data (never empty): the person policy keeps whoever
       // it knew, inflated, and stops after its timeout.
-      if (p.t_ns > 0 && now - p.t_ns <= stale_ns_) ci.report = p.report;
+      if (p.t_ns > 0 && now - p.t_ns <= laser_->stale_ns()) ci.report = p.report;
       observed = &p.obstacles;
     }
     ci.stop_request = ending ? StopReason::requested : StopReason::none;
@@ -518,7 +638,7 @@ class RtLoop {
 
   const RunOptions& o_;
   RobotSide& robot_;
-  LaserThread* laser_;
+  SourceThread* laser_;  ///< the person source
   const hal::Clock& clock_;
   std::atomic<bool>& ack_;
   std::atomic<bool>& end_;
@@ -529,7 +649,7 @@ class RtLoop {
   hal::RobotState<7> rs_;
   hal::JointTargetIntegrator<7> integrate_;
   ObstacleSet<double> none_;
-  std::int64_t t0_ = 0, stale_ns_ = 250 * kMs;
+  std::int64_t t0_ = 0;
   StopReason last_stop_ = StopReason::none;
   SensorReport last_report_ = SensorReport::no_data;
   RtFigures fig_;
@@ -537,20 +657,33 @@ class RtLoop {
   Ring<TraceRecord, 4096> trace_;
 };
 
-/// One `ack` line on stdin (without waiting longer than `timeout_ms`).
-bool stdin_ack(int timeout_ms, std::string& pending) {
+/// The operator's lines on stdin, without waiting longer than `timeout_ms`:
+/// `ack` (restart after a stop), `calibrate` (the wearer stands in the
+/// calibration pose). Anything else is ignored (and logged by the caller).
+struct Commands {
+  bool ack = false, calibrate = false;
+  int unknown = 0;
+};
+Commands stdin_commands(int timeout_ms, std::string& pending) {
+  Commands c;
   pollfd p{STDIN_FILENO, POLLIN, 0};
-  if (::poll(&p, 1, timeout_ms) <= 0 || (p.revents & (POLLIN | POLLHUP)) == 0) return false;
+  if (::poll(&p, 1, timeout_ms) <= 0 || (p.revents & (POLLIN | POLLHUP)) == 0) return c;
   char buf[256];
   const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);
-  if (n <= 0) return false;
+  if (n <= 0) return c;
   pending.append(buf, static_cast<std::size_t>(n));
-  bool ack = false;
   for (auto nl = pending.find('\n'); nl != std::string::npos; nl = pending.find('\n')) {
-    ack = ack || pending.substr(0, nl) == "ack";
+    const std::string line = pending.substr(0, nl);
     pending.erase(0, nl + 1);
+    if (line == "ack") {
+      c.ack = true;
+    } else if (line == "calibrate") {
+      c.calibrate = true;
+    } else if (!line.empty()) {
+      ++c.unknown;
+    }
   }
-  return ack;
+  return c;
 }
 
 nlohmann::json stop_reasons(const RtFigures& f) {
@@ -577,14 +710,23 @@ std::string check_board(const boards::Board& b) {
   int sensors = 0;
   for (const Device& d : b.devices.list) {
     if (d.name == "robot") continue;
-    if (d.type != DeviceType::sick_tim) {
-      return "devices." + d.name + ": a " + to_string(d.type) +
-             " person sensor is not wired in sidestep-cell yet (the laser person is); remove it to run on the laser";
+    if (d.type == DeviceType::sick_tim) {
+      if (d.name != "laser") return "devices." + d.name + ": the laser scanner is named laser";
+      if (!b.floor_z_m) return "floor_z_m: required with a laser (the floor in the robot base frame)";
+    } else if (d.type == DeviceType::liberty) {
+      if (d.name != "imu") return "devices." + d.name + ": the worn sensor is named imu";
+      if (b.imu_link != "liberty") return "devices.imu: a liberty, but imu_suit.link is " + b.imu_link;
+      if (!b.calibration_heading_rad) {
+        return "imu_suit.calibration_heading_deg: required by the cell (the heading the person faces in the "
+               "calibration pose)";
+      }
+    } else {
+      return "devices." + d.name + ": a " + std::string(to_string(d.type)) +
+             " suit is not wired in sidestep-cell yet (the laser person and the Liberty tracker are)";
     }
-    if (d.name != "laser") return "devices." + d.name + ": the laser scanner is named laser";
-    if (!b.floor_z_m) return "floor_z_m: required with a laser (the floor in the robot base frame)";
     ++sensors;
   }
+  if (sensors > 1) return "devices: one person sensor (the laser or the Liberty) in this version";
   if (sensors == 0) return "devices: no person sensor (a cell that sees nobody has not proven that nobody is there)";
   return "";
 }
@@ -604,8 +746,9 @@ int run(const RunOptions& o) {
     std::fprintf(stderr, "sidestep-cell: %s\n", robot.error.c_str());
     return cli::code(cli::Exit::cannot_connect);
   }
-  std::unique_ptr<LaserThread> laser;
+  std::unique_ptr<SourceThread> laser;  // the one person source (check_board)
   if (const Device* d = o.board.devices.find("laser")) laser = std::make_unique<LaserThread>(o.board, *d, clock);
+  if (const Device* d = o.board.devices.find("imu")) laser = std::make_unique<TrackerThread>(o.board, *d, clock);
   std::atomic<bool> ack{false}, end{false}, io_stop{false}, rt_done{false};
   auto rt = std::make_unique<RtLoop>(o, robot, laser.get(), clock, ack, end);
   if (const std::string e = rt->make(); !e.empty()) {
@@ -620,12 +763,14 @@ int run(const RunOptions& o) {
   });
   // The main thread: the end conditions, the operator's word, the log.
   std::string pending;
+  EventRing main_events;  // the operator's lines
   TraceRecord tr;
   EventRecord ev;
   std::vector<EventRecord> batch;  // the main thread's: events of all threads, in time order
   batch.reserve(2048);
   const auto drain = [&] {
     while (rt->events().pop(ev)) batch.push_back(ev);
+    while (main_events.pop(ev)) batch.push_back(ev);
     if (laser) {
       while (laser->events().pop(ev)) batch.push_back(ev);
     }
@@ -641,7 +786,14 @@ int run(const RunOptions& o) {
       end = true;
     }
     if (o.read_stdin) {
-      if (stdin_ack(20, pending)) ack = true;
+      const Commands c = stdin_commands(20, pending);
+      if (c.ack) ack = true;
+      if (c.calibrate && laser) {
+        put_event(main_events, clock.now_ns(), "operator", "calibrate", "");
+        laser->request_calibration();
+      }
+      if (c.unknown > 0)
+        put_event(main_events, clock.now_ns(), "operator", "unknown_line", "neither ack nor calibrate");
     } else {
       clock.sleep_until_ns(clock.now_ns() + 20 * kMs);
     }
@@ -680,9 +832,7 @@ int run(const RunOptions& o) {
         {"events_dropped", rt->events().dropped() + (laser ? laser->events().dropped() : 0)}}},
       {"foreign_datagrams", f.foreign_datagrams},
   };
-  if (laser) {
-    s["laser"] = {{"scans", laser->stats().scans}, {"stale_events", laser->stats().stale_events}};
-  }
+  if (laser) s["person_source"] = laser->stats();
   std::ofstream(o.log_dir + "/summary.json") << s.dump(2) << "\n";
   std::fprintf(stderr, "sidestep-cell: %s after %llu cycles; log in %s (trace.csv, events.jsonl, summary.json)\n",
                f.end.c_str(), static_cast<unsigned long long>(f.cycles), o.log_dir.c_str());

@@ -39,7 +39,8 @@ target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAK
 add_executable(sidestep-world world.cpp)
 sidestep_cli_source(world.cpp)
 target_link_libraries(sidestep-world PRIVATE sidestep_sim sidestep::cli sidestep::kuka_fri_emulator
-                                             sidestep::kuka_kst_emulator sidestep::sick_tim_emulator sidestep::scan_scene)
+                                             sidestep::kuka_kst_emulator sidestep::sick_tim_emulator sidestep::scan_scene
+                                             sidestep::polhemus_liberty_emulator util)
 sidestep_warnings(sidestep-world)
 sidestep_sanitize(sidestep-world)
 # sidestep-replay DIR: the replay page of any run directory (a simulation, a

@@ -70,13 +70,6 @@ Qd random_rotation(std::uint64_t& state, double max_rad) {
 
 Qd yaw(double a) { return Qd(Eigen::AngleAxisd(a, V3::UnitZ())); }
 
-/// How each IMU sits on its segment: fixed, different for every sensor
-/// (segment to sensor).
-Qd mounting(int site) {
-  const V3 axis = V3(1.0, 0.3 * site - 0.5, 0.7).normalized();
-  return Qd(Eigen::AngleAxisd(0.6 + 0.45 * site, axis));
-}
-
 /// An arm segment's orientation in the world: its -z axis along `dir`, no
 /// twist relative to the body (yaw `psi`).
 Qd arm_orientation(double psi, const V3& dir) {
@@ -149,6 +142,40 @@ struct PtyDevice {
     if (liberty_emu) liberty_emu->poll(0);
   }
 };
+
+Qd mounting(int site) {
+  const V3 axis = V3(1.0, 0.3 * site - 0.5, 0.7).normalized();
+  return Qd(Eigen::AngleAxisd(0.6 + 0.45 * site, axis));
+}
+
+void segment_frames(const HumanScript& person, double t, bool calibrating, CalibrationPose pose_kind,
+                    double heading_rad, const std::array<Qd, kBodyImus>* posture_error,
+                    std::array<Vec3<double>, kBodyImus>& root, std::array<Qd, kBodyImus>& world) {
+  const HumanBodyPose<double> pose = human_pose_at(person, calibrating ? 0.0 : t);
+  const HumanSkeleton<double> k = skeleton_from_pose(person.dims, pose);
+  // Each segment's proximal end: where the tracker's sensors hang from.
+  root[int(ImuSite::chest)] = k.torso_bottom;
+  for (int side = 0; side < 2; ++side) {
+    const std::size_t upper = side == 0 ? std::size_t(ImuSite::left_upper_arm) : std::size_t(ImuSite::right_upper_arm);
+    root[upper] = k.shoulder[side];
+    root[upper + 1] = k.elbow[side];
+  }
+  if (calibrating) {
+    // The calibration pose facing the commissioned heading, each segment
+    // off by its posture error.
+    for (int i = 0; i < kBodyImus; ++i) {
+      const Qd off = posture_error != nullptr ? (*posture_error)[std::size_t(i)] : Qd::Identity();
+      world[std::size_t(i)] = off * yaw(heading_rad) * body_detail::calibration_orientation<double>(pose_kind, i);
+    }
+    return;
+  }
+  world[int(ImuSite::chest)] = yaw(pose.yaw_rad);  // the model's torso is upright
+  for (int side = 0; side < 2; ++side) {
+    const std::size_t upper = side == 0 ? std::size_t(ImuSite::left_upper_arm) : std::size_t(ImuSite::right_upper_arm);
+    world[upper] = arm_orientation(pose.yaw_rad, (k.elbow[side] - k.shoulder[side]).normalized());
+    world[upper + 1] = arm_orientation(pose.yaw_rad, (k.hand[side] - k.elbow[side]).normalized());
+  }
+}
 
 ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
     : person_(s.humans.front()),
@@ -239,32 +266,9 @@ ImuHuman::ImuHuman(const Scenario& s, double error_budget_m, ImuLink link)
 ImuHuman::~ImuHuman() = default;
 
 void ImuHuman::render(double t) {
-  const HumanBodyPose<double> pose = human_pose_at(person_, calibrating_ ? 0.0 : t);
-  const HumanSkeleton<double> k = skeleton_from_pose(person_.dims, pose);
-  // Each segment's proximal end: where the tracker's sensors hang from.
   std::array<V3, kBodyImus> root;
-  root[int(ImuSite::chest)] = k.torso_bottom;
-  for (int side = 0; side < 2; ++side) {
-    const std::size_t upper = side == 0 ? std::size_t(ImuSite::left_upper_arm) : std::size_t(ImuSite::right_upper_arm);
-    root[upper] = k.shoulder[side];
-    root[upper + 1] = k.elbow[side];
-  }
   std::array<Qd, kBodyImus> world;
-  if (calibrating_) {
-    // The calibration pose facing the commissioned heading, each segment
-    // off by its posture error.
-    for (int i = 0; i < kBodyImus; ++i) {
-      world[i] = posture_error_[i] * yaw(calibration_heading_rad_) *
-                 body_detail::calibration_orientation<double>(calibration_pose_, i);
-    }
-  } else {
-    world[int(ImuSite::chest)] = yaw(pose.yaw_rad);  // the model's torso is upright
-    for (int side = 0; side < 2; ++side) {
-      const int upper = side == 0 ? int(ImuSite::left_upper_arm) : int(ImuSite::right_upper_arm);
-      world[upper] = arm_orientation(pose.yaw_rad, (k.elbow[side] - k.shoulder[side]).normalized());
-      world[upper + 1] = arm_orientation(pose.yaw_rad, (k.hand[side] - k.elbow[side]).normalized());
-    }
-  }
+  segment_frames(person_, t, calibrating_, calibration_pose_, calibration_heading_rad_, &posture_error_, root, world);
   for (int i = 0; i < kBodyImus; ++i) {
     // The board's angle_error_deg at most: 95 % of it slow (slow_error),
     // 5 % white (seeded, a random axis per sample). A white error of the

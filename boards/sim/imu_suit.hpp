@@ -47,6 +47,17 @@ namespace sidestep::sim {
 enum class ImuLink;
 struct PtyDevice;
 
+/// How each sensor sits on its segment (segment to sensor): fixed,
+/// different for every one, as a real suit's straps leave them.
+[[nodiscard]] Eigen::Quaterniond mounting(int site);
+/// The person's five segments at t (ImuSite order): each one's proximal
+/// end (robot base frame) and orientation. `calibrating`: the board's
+/// calibration pose at `heading_rad`, each segment off by its
+/// `posture_error` (nullptr: none), where the script starts.
+void segment_frames(const HumanScript& person, double t, bool calibrating, CalibrationPose pose_kind,
+                    double heading_rad, const std::array<Eigen::Quaterniond, kBodyImus>* posture_error,
+                    std::array<Vec3<double>, kBodyImus>& root, std::array<Eigen::Quaterniond, kBodyImus>& world);
+
 /// One IMU's slowly wandering orientation error (imu_suit.cpp,
 /// slow_error): the axis's azimuth and elevation, the angle's swing.
 struct SensorErrorPath {

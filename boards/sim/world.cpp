@@ -10,8 +10,9 @@
 // cell's FRI port, at the scenario's rate) or the KST server emulator
 // (listening on P; 0: any). The person: the scenario's first person, whose
 // legs are rendered as SICK TiM scans and served by the scanner emulator
-// (listening on --laser-port; 0: any) at the board's laser rate. The
-// person's script starts when the robot first commands. --ports-file gets
+// (listening on --laser-port; 0: any) at the board's laser rate, or with
+// --tracker whose five Liberty sensors are served on a pty. The person's
+// script starts when the robot first moves. --ports-file gets
 // {"robot": P, "laser": P} once both listen.
 //
 // The world's own measure, in --out/summary.json: every control period,
@@ -34,7 +35,12 @@
 #include <thread>
 #include <vector>
 
+#include <pty.h>
+#include <unistd.h>
+
+#include "imu_suit.hpp"
 #include "kuka_fri/emulator/emulator.hpp"
+#include "polhemus_liberty/emulator/emulator.hpp"
 #include "kuka_kst/emulator/emulator.hpp"
 #include "scan_scene.hpp"
 #include "scenario.hpp"
@@ -55,6 +61,7 @@ struct Options {
   int robot_port = 30200, laser_port = 0, foreign_every_ms = 0, quality_window = 32;
   double duration_s = 30, robot_silent_after_s = -1, rate_hz = 0;
   std::vector<double> laser_silent;  ///< from, until (s)
+  bool tracker = false;              ///< a Liberty on a pty instead of the scanner
 };
 
 /// The world's measure of the promise.
@@ -67,6 +74,24 @@ struct Measure {
   double final_speed_radps = 0;  ///< the fastest joint over the last control period
   std::int64_t first_command_ns = -1;
 };
+
+/// The Liberty's five records at person time t: each sensor on its
+/// segment at its commissioned mount, in the source's frame (exact: the
+/// estimator's error model is the simulation's to test).
+void render_tracker(const sim::HumanScript& person, const TrackerBodyConfig<double>& tc, double t, bool calibrating,
+                    double heading_rad, drivers::polhemus_liberty::Emulator& emu) {
+  std::array<Vec3<double>, kBodyImus> root;
+  std::array<Eigen::Quaterniond, kBodyImus> world;
+  sim::segment_frames(person, t, calibrating, tc.calibration_pose, heading_rad, nullptr, root, world);
+  for (int i = 0; i < kBodyImus; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Vec3<double> w = root[k] + world[k] * tc.mount_m[k];
+    const Vec3<double> p = tc.source_orientation.conjugate() * (w - tc.source_position_m);
+    const Eigen::Quaterniond q =
+        (tc.source_orientation.conjugate() * world[k] * sim::mounting(i).conjugate()).normalized();
+    emu.set_pose(i + 1, {p.x(), p.y(), p.z()}, {q.w(), q.x(), q.y(), q.z()});
+  }
+}
 
 }  // namespace
 
@@ -88,6 +113,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, drivers::kuka_fri::kMaxQualityWindow));
   app.add_option("--foreign-every-ms", o.foreign_every_ms, "junk datagrams from 127.0.0.2 to the FRI port");
+  app.add_flag("--tracker", o.tracker,
+               "the person wears a Polhemus Liberty's five sensors, served on a pty (its path in the ports file's "
+               "\"imu\"), instead of the scanner");
   app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")
       ->expected(2);
   app.add_option("--robot-silent-after", o.robot_silent_after_s, "the FRI controller stops sending at S seconds");
@@ -149,8 +177,23 @@ int main(int argc, char** argv) {
   drivers::sick_tim::Emulator laser(ec, clock);
   const std::uint16_t laser_port = laser.start(static_cast<std::uint16_t>(o.laser_port));
   if (laser_port == 0) return cli::code(cli::Exit::cannot_connect);
+  // The tracker: the Liberty emulator on a pty's master side; the cell
+  // opens the slave by its path. The person stands in the board's
+  // calibration pose at its heading until the robot first moves.
+  char tty_path[128] = "";
+  std::unique_ptr<hal::FdStream> tracker_fd;
+  std::unique_ptr<drivers::polhemus_liberty::Emulator> liberty;
+  int slave_fd = -1;
+  if (o.tracker) {
+    int master = -1;
+    if (openpty(&master, &slave_fd, tty_path, nullptr, nullptr) != 0) return cli::code(cli::Exit::cannot_connect);
+    tracker_fd = std::make_unique<hal::FdStream>(master, clock);
+    drivers::polhemus_liberty::EmulatorConfig lc;
+    lc.stations = 0x1f;
+    liberty = std::make_unique<drivers::polhemus_liberty::Emulator>(lc, *tracker_fd, clock);
+  }
   if (!o.ports_file.empty()) {
-    const nlohmann::json j = {{"robot", robot_port}, {"laser", laser_port}};
+    const nlohmann::json j = {{"robot", robot_port}, {"laser", laser_port}, {"imu", tty_path}};
     std::ofstream(o.ports_file + ".tmp") << j.dump() << "\n";
     std::rename((o.ports_file + ".tmp").c_str(), o.ports_file.c_str());
   }
@@ -163,7 +206,8 @@ int main(int argc, char** argv) {
   drivers::sick_tim::Scan scan;
   const std::int64_t t0 = clock.now_ns(), end = t0 + std::llround(o.duration_s * 1e9);
   const std::int64_t scan_period = std::llround(1e9 / sc->laser.rate_hz);
-  std::int64_t next_scan = t0, next_period = t0, next_foreign = t0, next_measure = t0;
+  std::int64_t next_scan = t0, next_period = t0, next_foreign = t0, next_measure = t0, next_tracker = t0;
+  const double heading = sc->calibration_heading_rad.value_or(sim::human_pose_at(person, 0.0).yaw_rad);
   std::uint32_t scan_index = 0;
   Measure m;
   VecN<double, 7> q_prev = q0;
@@ -184,15 +228,18 @@ int main(int argc, char** argv) {
       for (std::int64_t left = next_period - clock.now_ns(); left > 0; left = next_period - clock.now_ns()) {
         if (!fri->await_answer(std::min<std::int64_t>(left, kMs))) break;
       }
-      if (m.first_command_ns < 0 && fri->stats().commanded_steps > 0) m.first_command_ns = now;
     } else {
       kst->poll(now, kMs);
-      if (m.first_command_ns < 0 && kst->stats().targets > 0) m.first_command_ns = now;
     }
-    // The person, as the scanner sees them.
+    // The person, as the scanner or the tracker sees them.
     const std::int64_t after = clock.now_ns();
     const double tp = person_t(after);
-    if (after >= next_scan) {
+    if (liberty && after >= next_tracker) {
+      next_tracker = after + kMs;
+      render_tracker(person, sc->tracker, tp, m.first_command_ns < 0, heading, *liberty);
+      liberty->poll(0);
+    }
+    if (!liberty && after >= next_scan) {
       next_scan += scan_period;
       const bool silent = o.laser_silent.size() == 2 && t_world >= o.laser_silent[0] && t_world < o.laser_silent[1];
       if (!silent) {
@@ -236,6 +283,10 @@ int main(int argc, char** argv) {
       }
       m.final_tcp_error_m = (kin.tcp.p - sc->path.back().end_m).norm();
       m.final_speed_radps = 0;
+      // The person's script starts when the robot first moves (a hold is
+      // not a move): until then they stand (in the calibration pose, with
+      // the tracker).
+      if (m.first_command_ns < 0 && (q - q0).cwiseAbs().maxCoeff() > 1e-5) m.first_command_ns = after;
       for (int i = 0; i < 7; ++i) {
         m.max_excursion_rad = std::max(m.max_excursion_rad, std::abs(q[i] - q0[i]));
         if (m.periods > 1) {
@@ -252,6 +303,7 @@ int main(int argc, char** argv) {
     if (kst == nullptr && fri == nullptr) break;
   }
   laser.stop();
+  if (slave_fd >= 0) ::close(slave_fd);
   nlohmann::json s = {{"scenario", sc->name},
                       {"robot", o.robot},
                       {"periods", m.periods},
