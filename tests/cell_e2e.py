@@ -124,7 +124,7 @@ def common(rc, c, w, log, rc_expected=0):
     check(rc == rc_expected, "cell exit %d (expected %d)" % (rc, rc_expected))
     check(c["rt_allocations"] == 0, "0 allocations on the RT thread (%d)" % c["rt_allocations"])
     r = c["records"]
-    check(r["trace_dropped"] == 0 and r["events_dropped"] == 0, "no record dropped: %s" % r)
+    check(r["trace_dropped"] == 0 and r["events_dropped"] == 0 and r["scene_dropped"] == 0, "no record dropped: %s" % r)
     check(r["trace_rows"] == c["cycles"], "a trace row per cycle (%d rows, %d cycles)" % (r["trace_rows"], c["cycles"]))
     check(len(trace(log)) == c["cycles"], "trace.csv holds them all")
     check(w["periods_below_d_cr"] == 0 and not w["contact"],
@@ -146,6 +146,12 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         ev = events(log)
         check(any(e["event"] == "people" for e in ev), "the laser person was seen")
         check(c["robot"]["link_losses"] == 0, "the robot link held")
+        # The simulation's tools read a cell's log: the replay page draws its capsules.
+        replay = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "boards", "sim", "replay.py")
+        rp = subprocess.run(["/usr/bin/python3", replay, log], capture_output=True, text=True)
+        page = os.path.join(log, "replay.html")
+        check(rp.returncode == 0 and os.path.exists(page) and "no capsules" not in open(page).read(),
+              "sidestep-replay draws the cell's log with its capsules (%s)" % rp.stderr.strip()[-200:])
         lat = c["latency"]["turnaround"]
         print("figure %s: turnaround p50 %.3f ms, p99 %.3f ms, max %.3f ms; cycle interval p99 %.3f ms, max %.3f ms; "
               "%d cycles, %d overruns; closest %.3f m" % (

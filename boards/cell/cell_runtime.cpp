@@ -70,13 +70,27 @@ struct TraceRecord {
   std::int64_t t_ns = 0;
   std::array<double, 7> q{}, qd_cmd{};
   std::array<double, 3> ee{}, goal{};
-  double d_min = 0, d_cr_eff = 0, override_ratio = 0, scale = 0, gamma = 0;
+  double d_min = 0, d_cr_eff = 0, override_ratio = 0, scale = 0, gamma = 0, ee_speed = 0;
   int segment = 0;
   bool goal_held = false;
   const char* mode = "";
   const char* report = "";
   const char* stop = "";
   std::int64_t step_ns = 0, turnaround_ns = 0;
+};
+
+/// The scene as the cell saw it in one cycle (capsules.csv, the replay's):
+/// the robot's capsules and the obstacles the law was given.
+struct SceneRecord {
+  std::int64_t t_ns = 0;
+  int n_robot = 0, n_people = 0;
+  std::array<Capsule<double>, kMaxRobotCapsules> robot{};
+  std::array<Capsule<double>, kMaxObstacles> people{};
+  std::array<int, kMaxObstacles> body{};
+  SceneRecord() = default;
+  SceneRecord(const SceneRecord&) = default;
+  // Fixed-size members only: copying cannot throw (the ring's requirement).
+  SceneRecord& operator=(const SceneRecord&) noexcept = default;
 };
 
 template <typename T, std::size_t N>
@@ -366,7 +380,8 @@ class Log {
     }
     trace_ = std::fopen((dir + "/trace.csv").c_str(), "w");
     events_ = std::fopen((dir + "/events.jsonl").c_str(), "w");
-    if (trace_ == nullptr || events_ == nullptr) {
+    scene_ = std::fopen((dir + "/capsules.csv").c_str(), "w");
+    if (trace_ == nullptr || events_ == nullptr || scene_ == nullptr) {
       error = "cannot write in " + dir;
       return false;
     }
@@ -374,13 +389,15 @@ class Log {
     for (int i = 1; i <= 7; ++i) std::fprintf(trace_, ",q%d_rad", i);
     for (int i = 1; i <= 7; ++i) std::fprintf(trace_, ",qd%d_cmd_radps", i);
     std::fprintf(trace_,
-                 ",ee_x_m,ee_y_m,ee_z_m,goal_x_m,goal_y_m,goal_z_m,d_min_m,segment,mode,gamma,goal_held,d_cr_eff_m,"
-                 "supervisor_scale,override,report,stop_reason,step_us,turnaround_us\n");
+                 ",ee_x_m,ee_y_m,ee_z_m,ee_speed_mps,goal_x_m,goal_y_m,goal_z_m,d_min_m,segment,mode,gamma,goal_held,"
+                 "d_cr_eff_m,supervisor_scale,override,report,stop_reason,step_us,turnaround_us\n");
+    std::fprintf(scene_, "t_s,body,index,ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n");
     return true;
   }
   ~Log() {
     if (trace_ != nullptr) std::fclose(trace_);
     if (events_ != nullptr) std::fclose(events_);
+    if (scene_ != nullptr) std::fclose(scene_);
   }
   void write(const TraceRecord& r, std::int64_t t0) {
     ++rows_;
@@ -388,6 +405,7 @@ class Log {
     for (const double v : r.q) std::fprintf(trace_, ",%.9g", v);
     for (const double v : r.qd_cmd) std::fprintf(trace_, ",%.9g", v);
     for (const double v : r.ee) std::fprintf(trace_, ",%.9g", v);
+    std::fprintf(trace_, ",%.6g", r.ee_speed);
     for (const double v : r.goal) std::fprintf(trace_, ",%.9g", v);
     std::fprintf(trace_, ",%.9g,%d,%s,%.6g,%d,%.6g,%.6g,%.6g,%s,%s,%.3f,%.3f\n", r.d_min, r.segment, r.mode, r.gamma,
                  r.goal_held ? 1 : 0, r.d_cr_eff, r.scale, r.override_ratio, r.report, r.stop,
@@ -402,13 +420,31 @@ class Log {
     std::fprintf(events_, "%s\n", j.dump().c_str());
     std::fflush(events_);
   }
-  void flush() { std::fflush(trace_); }
+  /// The same t_s as the trace's row of that cycle (the replay matches them).
+  void write(const SceneRecord& r, std::int64_t t0) {
+    const double t = static_cast<double>(r.t_ns - t0) * 1e-9;
+    const auto line = [&](const char* body, int tag, int index, const Capsule<double>& c) {
+      std::fprintf(scene_, "%.6f,%s%s,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f\n", t, body,
+                   tag >= 0 ? std::to_string(tag + 1).c_str() : "", index, c.a.x(), c.a.y(), c.a.z(), c.b.x(), c.b.y(),
+                   c.b.z(), c.radius);
+    };
+    for (int i = 0; i < r.n_robot; ++i) line("robot", -1, i, r.robot[static_cast<std::size_t>(i)]);
+    for (int i = 0; i < r.n_people; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      line("person", std::max(0, r.body[k]), i, r.people[k]);
+    }
+  }
+  void flush() {
+    std::fflush(trace_);
+    std::fflush(scene_);
+  }
   [[nodiscard]] std::uint64_t rows() const { return rows_; }
   [[nodiscard]] std::uint64_t events() const { return events_written_; }
 
  private:
   std::FILE* trace_ = nullptr;
   std::FILE* events_ = nullptr;
+  std::FILE* scene_ = nullptr;
   std::uint64_t rows_ = 0, events_written_ = 0;
 };
 
@@ -423,6 +459,8 @@ struct RtFigures {
   std::string end = "running";
   int exit_code = 0;
   std::uint64_t foreign_datagrams = 0;
+  double min_d_min_m = 1e9;             ///< the closest approach the cell saw (its estimate)
+  std::uint64_t cycles_below_d_cr = 0;  ///< cycles the cell saw d_min below d_cr
 };
 
 class RtLoop {
@@ -482,6 +520,9 @@ class RtLoop {
   RtFigures& figures() { return fig_; }
   EventRing& events() { return events_; }
   Ring<TraceRecord, 4096>& trace() { return trace_; }
+  Ring<SceneRecord, 256>& scene() { return scene_; }
+  /// The obstacles the law had at the closest approach (read after the RT thread ended).
+  [[nodiscard]] const ObstacleSet<double>& closest() const { return closest_; }
 
  private:
   void rt_thread_setup() {
@@ -585,6 +626,9 @@ class RtLoop {
     fig_.turnaround.add(turnaround);
     const auto reason = static_cast<std::size_t>(out_.stop_reason);
     if (reason < fig_.stop_cycles.size()) ++fig_.stop_cycles[reason];
+    if (out_.law.d_min_m < fig_.min_d_min_m) closest_ = ctl_->obstacles();  // the people at the closest approach
+    fig_.min_d_min_m = std::min(fig_.min_d_min_m, out_.law.d_min_m);
+    if (out_.law.d_min_m < o_.board.params.d_cr_m) ++fig_.cycles_below_d_cr;
     report_changes(now, ci.report);
     record(now, ci.report, t_sent - t_step, turnaround);
     // A requested end: done once the ramp and the shaper have the robot at rest.
@@ -611,6 +655,9 @@ class RtLoop {
       r.ee[static_cast<std::size_t>(i)] = data.kinematics_valid ? data.kin.tcp.p[i] : 0.0;
       r.goal[static_cast<std::size_t>(i)] = out_.goal_m[i];
     }
+    if (data.kinematics_valid) {
+      r.ee_speed = (data.J_e_pos * Eigen::Map<const VecN<double, 7>>(rs_.qd_radps.data())).norm();
+    }
     r.d_min = out_.law.d_min_m;
     r.d_cr_eff = out_.law.d_cr_eff_m;
     r.gamma = out_.law.gamma;
@@ -624,6 +671,20 @@ class RtLoop {
     r.step_ns = step_ns;
     r.turnaround_ns = turnaround_ns;
     (void)trace_.push(r);
+    // The scene for the replay, 25 times a second.
+    if (now < next_scene_ns_ || !data.kinematics_valid) return;
+    next_scene_ns_ = now + 40 * kMs;
+    SceneRecord& sr = scene_work_;
+    sr.t_ns = now;
+    sr.n_robot = std::min<int>(data.robot.size(), kMaxRobotCapsules);
+    for (int i = 0; i < sr.n_robot; ++i) sr.robot[static_cast<std::size_t>(i)] = data.robot[i];
+    const ObstacleSet<double>& obs = ctl_->obstacles();
+    sr.n_people = std::min<int>(obs.size(), kMaxObstacles);
+    for (int i = 0; i < sr.n_people; ++i) {
+      sr.people[static_cast<std::size_t>(i)] = obs[i];
+      sr.body[static_cast<std::size_t>(i)] = obs.body(i);
+    }
+    (void)scene_.push(sr);
   }
   void finish(const std::string& end, int code) {
     fig_.end = end;
@@ -655,6 +716,10 @@ class RtLoop {
   RtFigures fig_;
   EventRing events_;
   Ring<TraceRecord, 4096> trace_;
+  Ring<SceneRecord, 256> scene_;
+  SceneRecord scene_work_;
+  ObstacleSet<double> closest_;
+  std::int64_t next_scene_ns_ = 0;
 };
 
 /// The operator's lines on stdin, without waiting longer than `timeout_ms`:
@@ -739,6 +804,19 @@ int run(const RunOptions& o) {
     std::fprintf(stderr, "sidestep-cell: %s\n", error.c_str());
     return cli::code(cli::Exit::failed);
   }
+  {
+    // What the replay page (sidestep-replay) and plot.py read beside the trace.
+    std::ofstream nom(o.log_dir + "/nominal_path.csv");
+    nom << "x_m,y_m,z_m\n";
+    for (const auto& seg : o.board.path) {
+      for (int k = 0; k <= 20; ++k) {
+        const Vec3<double> p = seg.at(seg.length_m() * k / 20.0);
+        nom << p.x() << ',' << p.y() << ',' << p.z() << '\n';
+      }
+    }
+    const nlohmann::json scene = {{"floor_z_m", o.board.floor_z_m ? nlohmann::json(*o.board.floor_z_m) : nullptr}};
+    std::ofstream(o.log_dir + "/scene.json") << scene.dump() << "\n";
+  }
   const RobotModel<double, 7> model =
       make_iiwa<double>(o.board.variant, o.board.flange, Frame<double>::translation(o.board.tool_m));
   RobotSide robot = make_robot(o.board, *o.board.devices.find("robot"), model, clock);
@@ -766,6 +844,7 @@ int run(const RunOptions& o) {
   EventRing main_events;  // the operator's lines
   TraceRecord tr;
   EventRecord ev;
+  auto sc = std::make_unique<SceneRecord>();
   std::vector<EventRecord> batch;  // the main thread's: events of all threads, in time order
   batch.reserve(2048);
   const auto drain = [&] {
@@ -779,6 +858,7 @@ int run(const RunOptions& o) {
     for (const EventRecord& e : batch) log.write(e, t0);
     batch.clear();
     while (rt->trace().pop(tr)) log.write(tr, t0);
+    while (rt->scene().pop(*sc)) log.write(*sc, t0);
     log.flush();
   };
   while (!rt_done.load()) {
@@ -829,11 +909,30 @@ int run(const RunOptions& o) {
        {{"trace_rows", log.rows()},
         {"events", log.events()},
         {"trace_dropped", rt->trace().dropped()},
+        {"scene_dropped", rt->scene().dropped()},
         {"events_dropped", rt->events().dropped() + (laser ? laser->events().dropped() : 0)}}},
       {"foreign_datagrams", f.foreign_datagrams},
+      // The simulation's names, for plot.py and the replay page: the
+      // distances are the cell's own estimate (the world's truth is not
+      // the cell's to know).
+      {"scenario", o.board.board_name},
+      {"strategy", "avoid"},
+      {"rate_hz", o.board.rate_hz},
+      {"human_source", laser ? (laser->sensor() == boards::PersonSensor::laser ? "laser" : "tracker") : "none"},
+      {"critical_distance_m", o.board.params.d_cr_m},
+      {"min_distance_m", f.min_d_min_m},
+      {"steps_below_critical", f.cycles_below_d_cr},
+      {"passed", f.exit_code == 0},
   };
   if (laser) s["person_source"] = laser->stats();
   std::ofstream(o.log_dir + "/summary.json") << s.dump(2) << "\n";
+  std::ofstream caps(o.log_dir + "/human_at_closest.csv");
+  caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";
+  for (int i = 0; i < rt->closest().size(); ++i) {
+    const Capsule<double>& c = rt->closest()[i];
+    caps << c.a.x() << ',' << c.a.y() << ',' << c.a.z() << ',' << c.b.x() << ',' << c.b.y() << ',' << c.b.z() << ','
+         << c.radius << '\n';
+  }
   std::fprintf(stderr, "sidestep-cell: %s after %llu cycles; log in %s (trace.csv, events.jsonl, summary.json)\n",
                f.end.c_str(), static_cast<unsigned long long>(f.cycles), o.log_dir.c_str());
   return f.exit_code;
