@@ -153,10 +153,13 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(rp.returncode == 0 and os.path.exists(page) and "no capsules" not in open(page).read(),
               "sidestep-replay draws the cell's log with its capsules (%s)" % rp.stderr.strip()[-200:])
         lat = c["latency"]["turnaround"]
-        print("figure %s: turnaround p50 %.3f ms, p99 %.3f ms, max %.3f ms; cycle interval p99 %.3f ms, max %.3f ms; "
-              "%d cycles, %d overruns; closest %.3f m" % (
-                  CASE, lat["p50_ms"], lat["p99_ms"], lat["max_ms"], c["latency"]["cycle_interval"]["p99_ms"],
-                  c["latency"]["cycle_interval"]["max_ms"], c["cycles"], c["overruns"], w["min_distance_m"]))
+        s2c = c["latency"]["sensor_to_command"]
+        print("figure %s: turnaround p50 %.3f ms, p99 %.3f ms, max %.3f ms; scan in to its first command p50 %.3f ms, "
+              "p99 %.3f ms, max %.3f ms; cycle interval p99 %.3f ms, max %.3f ms; %d cycles, %d overruns; closest %.3f m"
+              % (CASE, lat["p50_ms"], lat["p99_ms"], lat["max_ms"], s2c["p50_ms"], s2c["p99_ms"], s2c["max_ms"],
+                 c["latency"]["cycle_interval"]["p99_ms"], c["latency"]["cycle_interval"]["max_ms"], c["cycles"],
+                 c["overruns"], w["min_distance_m"]))
+        check(s2c["samples"] > 100, "every scan reached a command (%d)" % s2c["samples"])
     elif CASE == "kst_liberty":
         # config1-xy's cell, the person wearing the Liberty on a pty: calibrated on the operator's word.
         rc, c, w, log = run(d, "kst", 13, 10, tracker=True, calibrate_at=1.0)

@@ -456,6 +456,7 @@ struct RtFigures {
   std::uint64_t acks_restarted = 0, acks_refused = 0, restarts = 0;
   std::array<std::uint64_t, 10> stop_cycles{};  ///< cycles per StopReason
   Histogram step, turnaround, interval;
+  Histogram sensor_to_command;  ///< a person sample's bytes in to the first command computed from it
   std::string end = "running";
   int exit_code = 0;
   std::uint64_t foreign_datagrams = 0;
@@ -596,10 +597,12 @@ class RtLoop {
     ci.q_rad = Eigen::Map<const VecN<double, 7>>(rs_.q_rad.data());
     ci.qd_radps = Eigen::Map<const VecN<double, 7>>(rs_.qd_radps.data());
     const ObstacleSet<double>* observed = &none_;
+    std::int64_t sample_in_ns = -1;
     ci.report = SensorReport::no_data;
     if (laser_ != nullptr) {
-      (void)laser_->mailbox().take();
+      const bool fresh_sample = laser_->mailbox().take() == hal::MailboxTake::fresh;
       const PersonSnapshot& p = laser_->mailbox().front();
+      if (fresh_sample) sample_in_ns = p.t_ns;
       // The source's report while it is younger than the board's age limit;
       // older, it is no data (never empty): the person policy keeps whoever
       // it knew, inflated, and stops after its timeout.
@@ -622,6 +625,7 @@ class RtLoop {
     if (!have || robot_.link->send(cmd) != hal::RobotLinkStatus::ok) ++fig_.sends_refused;
     const std::int64_t t_sent = clock_.now_ns();
     fig_.step.add(t_sent - t_step);
+    if (sample_in_ns > 0) fig_.sensor_to_command.add(t_sent - sample_in_ns);
     const std::int64_t turnaround = robot_.fri ? robot_.fri->client_stats().last_turnaround_ns : t_sent - now;
     fig_.turnaround.add(turnaround);
     const auto reason = static_cast<std::size_t>(out_.stop_reason);
@@ -904,7 +908,10 @@ int run(const RunOptions& o) {
       {"acks", {{"restarted", f.acks_restarted}, {"refused", f.acks_refused}}},
       {"stop_reasons", stop_reasons(f)},
       {"latency",
-       {{"step", f.step.json()}, {"turnaround", f.turnaround.json()}, {"cycle_interval", f.interval.json()}}},
+       {{"step", f.step.json()},
+        {"turnaround", f.turnaround.json()},
+        {"cycle_interval", f.interval.json()},
+        {"sensor_to_command", f.sensor_to_command.json()}}},
       {"records",
        {{"trace_rows", log.rows()},
         {"events", log.events()},
