@@ -75,3 +75,35 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sidestepConfigVersi
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sidestepConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/sidestepConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sidestep)
+
+# --- the cell's Debian package (docs/cell.md, "On the industrial PC") ---
+# `cpack` in a built x86_64-ipc or aarch64 tree makes sidestep-cell_VERSION_
+# {amd64,arm64}.deb: the programs (component `cell`), the shipped boards in
+# share/sidestep/cells, and the systemd unit. Cross builds link yaml-cpp
+# statically: the package needs only the C and C++ runtimes.
+install(FILES boards/cell/sidestep-cell@.service DESTINATION lib/systemd/system COMPONENT cell)
+install(DIRECTORY boards/cells/ DESTINATION ${CMAKE_INSTALL_DATADIR}/sidestep/cells COMPONENT cell
+        FILES_MATCHING PATTERN "*.yaml")
+install(FILES docs/cell.md README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/sidestep-cell COMPONENT cell)
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME sidestep)
+set(CPACK_PACKAGE_VENDOR "sidestep")
+set(CPACK_PACKAGE_CONTACT "sidestep maintainers <sidestep@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "sidestep-cell: a collaborative robot that bends its path around people")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEB_COMPONENT_INSTALL ON)
+set(CPACK_COMPONENTS_ALL cell)
+set(CPACK_DEBIAN_CELL_PACKAGE_NAME sidestep-cell)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
+else()
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE amd64)
+endif()
+set(CPACK_DEBIAN_CELL_PACKAGE_DEPENDS "libc6 (>= 2.36), libstdc++6 (>= 12), libgcc-s1")
+if(NOT CMAKE_CROSSCOMPILING)
+  string(APPEND CPACK_DEBIAN_CELL_PACKAGE_DEPENDS ", libyaml-cpp0.7")
+endif()
+include(CPack)
+

@@ -267,6 +267,13 @@ if(TARGET sidestep-cell)
   add_test(NAME cell.dry_run COMMAND sidestep-cell --board ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-laser-fri.yaml
                                      --dry-run --at robot=10.0.0.2:30222)
   set_tests_properties(cell.dry_run PROPERTIES LABELS cell PASS_REGULAR_EXPRESSION "\"port\": 30222")
+  # The arm64 Debian package: unpacked, its sidestep-cell run under qemu-user.
+  if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64")
+    add_test(NAME cell.package
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_check.sh ${CMAKE_BINARY_DIR}
+                     ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-laser-fri.yaml arm64 ${CMAKE_CROSSCOMPILING_EMULATOR})
+    set_tests_properties(cell.package PROPERTIES LABELS cell RUN_SERIAL TRUE)
+  endif()
   if(NOT CMAKE_CROSSCOMPILING)
     find_program(SIDESTEP_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
     add_test(NAME cell.cli COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_cli_check.py

@@ -11,4 +11,4 @@ target_link_libraries(sidestep-cell PRIVATE sidestep::core sidestep::hal sideste
                                             sidestep::alloc_counter nlohmann_json::nlohmann_json)
 sidestep_warnings(sidestep-cell)
 sidestep_sanitize(sidestep-cell)
-install(TARGETS sidestep-cell RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS sidestep-cell RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cell)

@@ -97,15 +97,16 @@ int main(int argc, char** argv) {
       return cli::code(cli::Exit::usage);
     }
   }
-  if (const std::string e = cell::check_board(*board); !e.empty()) {
-    std::fprintf(stderr, "sidestep-cell: %s: %s\n", board->board_source.c_str(), e.c_str());
+  if (log_dir.empty()) log_dir = default_log_dir();
+  const std::string refused = cell::check_board(*board);
+  // --dry-run prints what it resolved, also for a board the cell refuses
+  // (then with the reason, and exit 1): commissioning sees both.
+  if (dry_run) std::printf("%s\n", resolved(*board, log_dir, duration_s).dump(2).c_str());
+  if (!refused.empty()) {
+    std::fprintf(stderr, "sidestep-cell: %s: %s\n", board->board_source.c_str(), refused.c_str());
     return cli::code(cli::Exit::usage);
   }
-  if (log_dir.empty()) log_dir = default_log_dir();
-  if (dry_run) {
-    std::printf("%s\n", resolved(*board, log_dir, duration_s).dump(2).c_str());
-    return cli::code(cli::Exit::ok);
-  }
+  if (dry_run) return cli::code(cli::Exit::ok);
   cli::install_stop_signals();
   cell::RunOptions o;
   o.board = *board;

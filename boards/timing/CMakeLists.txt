@@ -6,7 +6,7 @@ add_executable(sidestep-rt-timing rt_timing.cpp)
 target_link_libraries(sidestep-rt-timing PRIVATE sidestep::core sidestep::hal sidestep::alloc_counter sidestep::cli)
 sidestep_warnings(sidestep-rt-timing)
 sidestep_sanitize(sidestep-rt-timing)
-install(TARGETS sidestep-rt-timing RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS sidestep-rt-timing RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cell)
 
 # The short run of CI: asserts only what is stable on a shared VM (zero
 # allocations, exact bookkeeping, no step error, compute p99 far below the

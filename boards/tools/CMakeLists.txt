@@ -11,7 +11,7 @@ if(SIDESTEP_BUILD_TOOLS)
   target_link_libraries(sidestep-scan PRIVATE sidestep::sick_tim sidestep::core sidestep::cli)
   sidestep_warnings(sidestep-scan)
   sidestep_sanitize(sidestep-scan)
-  install(TARGETS sidestep-scan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS sidestep-scan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cell)
 
   # sidestep-robot: the robot-link commissioning tool (KST DirectServo, FRI).
   # It links the emulators (--emulate: the loopback runs) and the allocation
@@ -21,7 +21,7 @@ if(SIDESTEP_BUILD_TOOLS)
                                                sidestep::alloc_counter sidestep::cli)
   sidestep_warnings(sidestep-robot)
   sidestep_sanitize(sidestep-robot)
-  install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS sidestep-robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cell)
 endif()
 
 # sidestep-imu: the IMU commissioning tool (Xsens Xbus over serial, USB, Bluetooth; Tech-IMUs and the
@@ -43,5 +43,5 @@ if(SIDESTEP_BUILD_TOOLS)
   add_executable(sidestep-imu)
   target_link_libraries(sidestep-imu PRIVATE sidestep_imu_main)
   sidestep_sanitize(sidestep-imu)
-  install(TARGETS sidestep-imu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS sidestep-imu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cell)
 endif()

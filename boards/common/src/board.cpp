@@ -354,7 +354,11 @@ bool parse_board(const YAML::Node& node, const std::string& where, Board& out, s
   return false;
 }
 
-std::string cells_dir() { return SIDESTEP_CELLS_DIR; }
+std::string cells_dir() {
+  // The source tree's boards where it exists (a build), else the installed ones (the package).
+  std::error_code ec;
+  return std::filesystem::is_directory(SIDESTEP_CELLS_DIR, ec) ? SIDESTEP_CELLS_DIR : SIDESTEP_INSTALLED_CELLS_DIR;
+}
 
 EstimateBounds<double> estimate_bounds(const Board& b, PersonSensor sensor) {
   EstimateBounds<double> e = b.cell.estimate;

@@ -123,7 +123,8 @@ enum class PersonSensor : unsigned char {
 /// returns nullopt and a message naming the file and the field.
 [[nodiscard]] std::optional<Board> load_board(const std::string& name_or_path, std::string& error);
 
-/// The folder of the shipped board files.
+/// The folder of the shipped board files: the source tree's where it exists (a
+/// build), otherwise the installed ones (share/sidestep/cells: the package).
 [[nodiscard]] std::string cells_dir();
 
 /// The first key of the map `node` that is not in `allowed`, or "" if all
