@@ -106,10 +106,11 @@ void put_event(EventRing& ring, std::int64_t t_ns, const char* source, const cha
   (void)ring.push(e);
 }
 
-/// A latency histogram without allocation: 5 us bins up to 20 ms.
+/// A latency histogram without allocation: 5 us bins up to 100 ms (a 25 Hz
+/// cycle's waits fit), beyond that counted and the maximum kept.
 struct Histogram {
   static constexpr std::int64_t kBinNs = 5'000;
-  std::array<std::uint32_t, 4000> bins{};
+  std::array<std::uint32_t, 20000> bins{};
   std::uint64_t n = 0, over = 0;
   std::int64_t max_ns = 0;
   void add(std::int64_t ns) noexcept {
@@ -122,7 +123,8 @@ struct Histogram {
       ++bins[static_cast<std::size_t>(b)];
     }
   }
-  /// The upper edge of the bin holding percentile p (0..1), ms.
+  /// The upper edge of the bin holding percentile p (0..1), ms (the
+  /// maximum if it lies beyond the bins).
   [[nodiscard]] double percentile_ms(double p) const {
     if (n == 0) return 0;
     const auto want = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(n)));
@@ -131,14 +133,14 @@ struct Histogram {
       seen += bins[i];
       if (seen >= std::max<std::uint64_t>(want, 1)) return static_cast<double>((i + 1) * kBinNs) * 1e-6;
     }
-    return static_cast<double>(max_ns) * 1e-6;
+    return static_cast<double>(max_ns) * 1e-6;  // in the overflow: the maximum bounds it
   }
   [[nodiscard]] nlohmann::json json() const {
     return {{"samples", n},
             {"p50_ms", percentile_ms(0.5)},
             {"p99_ms", percentile_ms(0.99)},
             {"max_ms", static_cast<double>(max_ns) * 1e-6},
-            {"over_20ms", over}};
+            {"over_100ms", over}};
   }
 };
 
