@@ -319,6 +319,42 @@ TEST(PeriodicLoop, AnOverrunSkipsWholePeriodsAndStaysOnTheGrid) {
   EXPECT_EQ(loop.stats().skipped_periods, 2u);
 }
 
+// A host-clocked link's wait: it handles its replies until the deadline
+// instead of sleeping (the KST session); here it records the deadlines.
+class RecordingWait final : public DeadlineWait {
+ public:
+  explicit RecordingWait(SteppingClock& c) : clock_(c) {}
+  void wait_until(std::int64_t deadline_ns) noexcept override {
+    deadlines.push_back(deadline_ns);
+    clock_.work(deadline_ns - clock_.now_ns() + 10'000);  // "handled replies" until just past it
+  }
+  std::vector<std::int64_t> deadlines;
+
+ private:
+  SteppingClock& clock_;
+};
+
+TEST(PeriodicLoop, ATimerLoopWaitsThroughItsOwnersWaitOnTheSameGrid) {
+  SteppingClock clock;
+  RecordingWait wait(clock);
+  const std::int64_t p = 40'000'000;
+  PeriodicLoop loop(clock, LoopConfig{p, p}, wait);
+  ASSERT_TRUE(loop.start(0));
+  clock.work(-clock.now_ns());
+  for (int k = 1; k <= 3; ++k) {
+    ASSERT_EQ(loop.next_deadline_ns(), k * p);
+    const Tick t = loop.wait();
+    EXPECT_EQ(t.status, TickStatus::on_time);
+    EXPECT_EQ(t.deadline_ns, k * p);
+    EXPECT_EQ(t.lateness_ns, 10'000);
+  }
+  EXPECT_EQ(wait.deadlines, (std::vector<std::int64_t>{p, 2 * p, 3 * p}));
+  // An overrun does not wait: the owner's wait is not called.
+  clock.work(2 * p);
+  EXPECT_EQ(loop.wait().status, TickStatus::overrun);
+  EXPECT_EQ(wait.deadlines.size(), 3u);
+}
+
 // A source the test drives: each wait either "arrives" after a delay or
 // times out at the deadline.
 class ScriptedSource final : public CycleSource {

@@ -66,7 +66,11 @@ Tick PeriodicLoop::wait_timer() noexcept {
     ++stats_.overruns;
     stats_.skipped_periods += t.skipped;
   } else if (now < due) {
-    clock_.sleep_until_ns(due);
+    if (wait_ != nullptr) {
+      wait_->wait_until(due);
+    } else {
+      clock_.sleep_until_ns(due);
+    }
     now = clock_.now_ns();
     t.status = TickStatus::on_time;
   } else {

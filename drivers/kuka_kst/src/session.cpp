@@ -64,7 +64,11 @@ const char* to_string(StopReason r) noexcept {
 }
 
 Session::Session(const SessionConfig& cfg, hal::ByteStream& link, const hal::Clock& clock) noexcept
-    : cfg_(cfg), link_(link), clock_(clock) {
+    : cfg_(cfg),
+      link_(link),
+      clock_(clock),
+      loop_(clock, hal::LoopConfig{cfg.period_ns > 0 ? cfg.period_ns : 1, cfg.period_ns > 0 ? cfg.period_ns : 1},
+            reply_wait_) {
   cfg_.tool_values = std::clamp(cfg_.tool_values, 0, 7);
   cfg_.max_missing_replies = std::clamp(cfg_.max_missing_replies, 0, 14);  // the send-time ring holds 16
 }
@@ -89,6 +93,7 @@ bool Session::start() noexcept {
     return false;
   }
   state_ = State::configuring;
+  (void)loop_.start(clock_.now_ns());  // the cycle grid: the first cycle one period from now
   step_ = cfg_.set_tool ? Step::tool : Step::start_servo;
   step_sent_ = false;
   return true;
@@ -410,29 +415,28 @@ hal::RobotLinkStatus Session::read_state(hal::RobotState<kJoints>& out) noexcept
   return hal::RobotLinkStatus::ok;
 }
 
+void Session::ReplyWait::wait_until(std::int64_t deadline_ns) noexcept {
+  for (std::int64_t now = session.clock_.now_ns(); now < deadline_ns && session.running();
+       now = session.clock_.now_ns()) {
+    (void)session.poll(deadline_ns - now);
+  }
+}
+
 hal::CycleStatus Session::wait_cycle(std::int64_t timeout_ns) noexcept {
-  const auto running = [this] {
-    return state_ == State::configuring || state_ == State::servoing || state_ == State::stopping;
-  };
   if (!running()) return hal::CycleStatus::stopped;
-  std::int64_t now = clock_.now_ns();
   if (!clock_.can_wait()) {
     for (int i = 0; i < 64 && running() && poll(0) != Event::none; ++i) {
     }
     return running() ? hal::CycleStatus::cycle : hal::CycleStatus::stopped;
   }
-  if (next_cycle_ns_ < 0 || now - next_cycle_ns_ > cfg_.period_ns) {
-    next_cycle_ns_ = now + cfg_.period_ns;  // the first cycle, or after an overrun: re-anchored
-  } else {
-    next_cycle_ns_ += cfg_.period_ns;
+  const std::int64_t now = clock_.now_ns();
+  if (!loop_.started()) (void)loop_.start(now);
+  if (timeout_ns < loop_.next_deadline_ns() - now) {
+    reply_wait_.wait_until(now + std::max<std::int64_t>(0, timeout_ns));
+    return running() ? hal::CycleStatus::timeout : hal::CycleStatus::stopped;
   }
-  const std::int64_t until = std::min(next_cycle_ns_, now + std::max<std::int64_t>(0, timeout_ns));
-  while (now < until && running()) {
-    (void)poll(until - now);
-    now = clock_.now_ns();
-  }
-  if (!running()) return hal::CycleStatus::stopped;
-  return now >= next_cycle_ns_ ? hal::CycleStatus::cycle : hal::CycleStatus::timeout;
+  (void)loop_.wait();  // on time, or an overrun that skipped whole periods: a cycle either way
+  return running() ? hal::CycleStatus::cycle : hal::CycleStatus::stopped;
 }
 
 hal::LinkStop Session::link_stop() const noexcept {

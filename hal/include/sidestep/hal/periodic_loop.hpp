@@ -66,6 +66,17 @@ class DatagramCycleSource final : public CycleSource {
   IoStatus last_error_ = IoStatus::ok;
 };
 
+/// How timer mode waits for a deadline: by default the loop sleeps on its
+/// clock. A host-clocked link that must read its replies meanwhile (the KST
+/// session) waits by handling them until the deadline.
+class DeadlineWait {
+ public:
+  virtual ~DeadlineWait() = default;
+  /// Returns at `deadline_ns` on the loop's clock, or earlier when the owner
+  /// has reason to (its link stopped).
+  virtual void wait_until(std::int64_t deadline_ns) noexcept = 0;
+};
+
 struct LoopConfig {
   std::int64_t period_ns = 1'000'000;  ///< the cycle (timer mode), or the source's expected period
   /// Timer mode: a wake-up later than this past its deadline trips the
@@ -108,6 +119,9 @@ class PeriodicLoop {
  public:
   /// Timer mode: the host clocks the cycle.
   PeriodicLoop(const Clock& clock, const LoopConfig& config) noexcept : clock_(clock), config_(config) {}
+  /// Timer mode, waiting through `wait` instead of sleeping (it must outlive the loop).
+  PeriodicLoop(const Clock& clock, const LoopConfig& config, DeadlineWait& wait) noexcept
+      : clock_(clock), config_(config), wait_(&wait) {}
   /// Source mode: `source` clocks the cycle (it must outlive the loop).
   PeriodicLoop(const Clock& clock, const LoopConfig& config, CycleSource& source) noexcept
       : clock_(clock), config_(config), source_(&source) {}
@@ -127,6 +141,10 @@ class PeriodicLoop {
   [[nodiscard]] Tick wait() noexcept;
 
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
+  /// Whether start() anchored the grid.
+  [[nodiscard]] bool started() const noexcept { return started_; }
+  /// Timer mode: when the next cycle is due.
+  [[nodiscard]] std::int64_t next_deadline_ns() const noexcept { return deadline_ns_ + config_.period_ns; }
 
   /// For another thread: whether the loop has not begun a cycle for longer
   /// than period + watchdog as of `now_ns` (the loop's thread is stuck, or
@@ -141,6 +159,7 @@ class PeriodicLoop {
   const Clock& clock_;
   LoopConfig config_;
   CycleSource* source_ = nullptr;
+  DeadlineWait* wait_ = nullptr;
   bool started_ = false;
   std::int64_t deadline_ns_ = 0;    // the current cycle's deadline (timer), or its arrival (source)
   std::int64_t last_cycle_ns_ = 0;  // when the current cycle began

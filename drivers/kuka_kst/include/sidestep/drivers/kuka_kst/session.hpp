@@ -29,6 +29,7 @@
 #include "sidestep/drivers/kuka_kst/wire.hpp"
 #include "sidestep/hal/byte_stream.hpp"
 #include "sidestep/hal/clock.hpp"
+#include "sidestep/hal/periodic_loop.hpp"
 #include "sidestep/hal/robot_link.hpp"
 
 namespace sidestep::drivers::kuka_kst {
@@ -107,16 +108,20 @@ class Session final : public hal::RobotLink<kJoints> {
   /// Ends a servo session cleanly: stopDirectServoJoints, then (on its done
   /// or the reply timeout) `end` and close.
   void stop() noexcept override;
-  /// The host clocks KST: waits until the next period (period_ns after the
-  /// last cycle, on the session's clock; an overrun re-anchors, never a
-  /// burst), handling the replies and the start-up and stop sequences
-  /// meanwhile. `stopped` once the session is not running. On a clock that
+  /// The host clocks KST: the hal's PeriodicLoop on the session's clock
+  /// (absolute deadlines start + k x period_ns; an overrun skips the whole
+  /// periods it passed, never a burst), its waits spent handling the
+  /// replies and the start-up and stop sequences. A timeout shorter than
+  /// the time to the next deadline handles replies that long and returns
+  /// `timeout`. `stopped` once the session is not running. On a clock that
   /// cannot wait it handles what has arrived and returns at once.
   [[nodiscard]] hal::CycleStatus wait_cycle(std::int64_t timeout_ns) noexcept override;
   [[nodiscard]] hal::LinkStop link_stop() const noexcept override;
   [[nodiscard]] const char* last_error() const noexcept override { return to_string(stop_); }
   [[nodiscard]] hal::CycleClock cycle_clock() const noexcept override { return hal::CycleClock::host; }
   [[nodiscard]] std::int64_t period_ns() const noexcept override { return cfg_.period_ns; }
+  /// The cycle loop's counters (cycles, overruns, skipped periods).
+  [[nodiscard]] const hal::LoopStats& loop_stats() const noexcept { return loop_.stats(); }
   /// The current command epoch (entries into servoing since construction).
   [[nodiscard]] std::uint64_t command_epoch() const noexcept { return epoch_; }
 
@@ -159,8 +164,18 @@ class Session final : public hal::RobotLink<kJoints> {
   std::int64_t measured_ns_ = 0, last_send_ns_ = 0;
   std::array<double, kJoints> measured_{}, qd_est_{}, last_target_{};
   std::uint64_t state_sequence_ = 0, read_sequence_ = 0;
-  std::uint64_t epoch_ = 0;          ///< entries into servoing
-  std::int64_t next_cycle_ns_ = -1;  ///< wait_cycle's next deadline (-1: none yet)
+  std::uint64_t epoch_ = 0;  ///< entries into servoing
+  /// The loop's waits: the session handles its replies until the deadline.
+  struct ReplyWait final : hal::DeadlineWait {
+    explicit ReplyWait(Session& s) noexcept : session(s) {}
+    void wait_until(std::int64_t deadline_ns) noexcept override;
+    Session& session;
+  };
+  [[nodiscard]] bool running() const noexcept {
+    return state_ == State::configuring || state_ == State::servoing || state_ == State::stopping;
+  }
+  ReplyWait reply_wait_{*this};
+  hal::PeriodicLoop loop_;  ///< wait_cycle's grid, anchored at the first wait after start()
   WireError last_wire_ = WireError::ok;
   SessionStats stats_{};
   hal::RobotLinkStats link_stats_{};
