@@ -5,7 +5,7 @@
 // scenario's (boards/sim/scenario.hpp), which names or embeds a board.
 //
 // One schema and one loader (yaml-cpp), with errors that name the file and
-// the field, for sidestep-sim and the coming industrial-PC cell. Board files
+// the field, for sidestep-sim and sidestep-cell (boards/cell). Board files
 // live in boards/cells/ (format in docs/scenarios.md). Units: m, s, rad
 // (degrees only where the key says _deg); robot base frame.
 #pragma once
