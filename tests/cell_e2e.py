@@ -22,6 +22,10 @@ Cases (ctest cell.e2e.CASE):
   kst_liberty  config1-xy's cell over KST, the person wearing a Liberty on a pty,
                calibrated on the operator's `calibrate`: no motion before it,
                the task completes, 0 periods below d_cr
+  link_lost    the FRI controller goes silent mid-motion: the client latches the
+               lost link, the cell holds; the controller drops and later re-arms
+               commanding; an `ack` brings the link up again and restarts the
+               robot from its measured position, no command refused
   ack          the scanner stalls mid-motion: the cell stops and holds; the
                scans come back and it still holds; an `ack` on stdin while the
                data is stale is refused, one after it restarts the robot
@@ -57,7 +61,8 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     if os.path.exists(ports):
         os.remove(ports)  # a kept folder's last run (CELL_E2E_KEEP)
     # A port of this test's own for FRI (each case its own: ctest may run them side by side).
-    fri_port = {"fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256}.get(CASE, 30255)
+    fri_port = {"fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
+                "link_lost": 30257}.get(CASE, 30255)
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
     # 32-answer window then falls below GOOD and drops commanding; the drop
@@ -225,6 +230,27 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(any(moving(r) for r in rows if float(r["t_s"]) > t_ack + 0.1), "moving again after the ack")
         after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_ack]
         check(all(b - a <= 0.006 for a, b in zip(after, after[1:])), "the speed comes back on the ramp, never a step")
+    elif CASE == "link_lost":
+        rc, c, w, log = run(d, "fri", 12, 9, world_args=["--robot-silent", "3.0", "3.4", "--rearm-after", "0.5"],
+                            acks=(5.5,))
+        common(rc, c, w, log)
+        ev = events(log)
+        lost = [e for e in ev if e["source"] == "robot" and e["event"] == "link_stopped"]
+        up = [e for e in ev if e["source"] == "robot" and e["event"] == "commanding"]
+        check(len(lost) == 1, "the lost link was logged once (%s)" % [e["detail"] for e in lost])
+        check(len(up) == 2 and lost and up[1]["t_s"] > lost[0]["t_s"], "the link came up again after the ack (%d)" % len(up))
+        check(c["robot"]["link_losses"] == 1 and c["robot"]["restarts"] == 1 and c["robot"]["epochs"] == 2,
+              "one loss, one restart, a new command epoch (%s)" % c["robot"])
+        check(c["robot"]["stale_targets"] == 0, "no stale target was sent")
+        check(w["fri"]["drops"] >= 1, "the controller dropped commanding (%d)" % w["fri"]["drops"])
+        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit, across the re-entry (%.3f)" % w["fri"]["max_step_ratio"])
+        rows = trace(log)
+        moving = lambda r: any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4 for i in range(1, 8))
+        t_up = up[1]["t_s"] if len(up) == 2 else 1e9
+        check(any(moving(r) for r in rows if float(r["t_s"]) > t_up + 0.1), "moving again after the restart")
+        after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_up]
+        check(bool(after) and after[0] <= 0.006 and all(b - a <= 0.006 for a, b in zip(after, after[1:])),
+              "it restarts from rest, on the ramp (first override %s)" % after[:1])
     else:
         check(False, "unknown case " + CASE)
 

@@ -4,7 +4,8 @@
 //   sidestep-world --scenario NAME --robot fri|kst [--framing bare|crc32]
 //                  [--rate HZ] [--robot-port P] [--laser-port P] [--ports-file F]
 //                  [--duration S] [--out DIR] [--foreign-every-ms N]
-//                  [--laser-silent FROM UNTIL] [--robot-silent-after S] [--quality-window N]
+//                  [--laser-silent FROM UNTIL] [--robot-silent FROM UNTIL] [--rearm-after S]
+//                  [--quality-window N]
 //
 // The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
 // cell's FRI port, at the scenario's rate) or the KST server emulator
@@ -21,8 +22,9 @@
 // final distance from the path's end, and what the robot refused.
 // --foreign-every-ms sends a junk datagram from 127.0.0.2 to the cell's FRI
 // port every N ms (the cell must drop and count them). --laser-silent and
-// --robot-silent-after make a device go quiet (a stalled scanner, a pulled
-// cable). World times count from its start.
+// --robot-silent make a device go quiet (a stalled scanner, a pulled
+// cable); --rearm-after restarts the FRI application after the controller
+// dropped commanding. World times count from its start.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -59,7 +61,8 @@ constexpr std::int64_t kMs = 1'000'000;
 struct Options {
   std::string scenario = "config3", robot = "fri", framing = "bare", ports_file, out = "world-out";
   int robot_port = 30200, laser_port = 0, foreign_every_ms = 0, quality_window = 32;
-  double duration_s = 30, robot_silent_after_s = -1, rate_hz = 0;
+  double duration_s = 30, rate_hz = 0, rearm_after_s = -1;
+  std::vector<double> robot_silent;  ///< from, until (s)
   std::vector<double> laser_silent;  ///< from, until (s)
   bool tracker = false;              ///< a Liberty on a pty instead of the scanner
 };
@@ -118,7 +121,11 @@ int main(int argc, char** argv) {
                "\"imu\"), instead of the scanner");
   app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")
       ->expected(2);
-  app.add_option("--robot-silent-after", o.robot_silent_after_s, "the FRI controller stops sending at S seconds");
+  app.add_option("--robot-silent", o.robot_silent, "FROM UNTIL: the FRI controller sends nothing from FROM to UNTIL s")
+      ->expected(2);
+  app.add_option("--rearm-after", o.rearm_after_s,
+                 "FRI: S seconds after the controller dropped commanding, the robot application asks for it again "
+                 "(the operator restarting it on the pendant)");
   if (const auto rc = cli::parse(app, argc, argv)) return *rc;
   std::string error;
   const auto sc = sim::load_scenario(o.scenario, error);
@@ -211,6 +218,8 @@ int main(int argc, char** argv) {
   std::uint32_t scan_index = 0;
   Measure m;
   VecN<double, 7> q_prev = q0;
+  std::uint64_t drops_seen = 0;
+  std::int64_t rearm_at = -1;
   std::uint64_t foreign_sent = 0;
   const auto person_t = [&](std::int64_t now) {
     return m.first_command_ns < 0 ? 0.0 : static_cast<double>(now - m.first_command_ns) * 1e-9;
@@ -221,7 +230,15 @@ int main(int argc, char** argv) {
     // The robot's period.
     if (fri) {
       if (now >= next_period) {
-        fri->set_silent(o.robot_silent_after_s >= 0 && t_world >= o.robot_silent_after_s);
+        fri->set_silent(o.robot_silent.size() == 2 && t_world >= o.robot_silent[0] && t_world < o.robot_silent[1]);
+        if (fri->stats().drops > drops_seen) {
+          drops_seen = fri->stats().drops;
+          rearm_at = o.rearm_after_s >= 0 ? now + std::llround(o.rearm_after_s * 1e9) : -1;
+        }
+        if (rearm_at >= 0 && now >= rearm_at) {
+          fri->restart_commanding();
+          rearm_at = -1;
+        }
         fri->step(now);
         next_period = std::max(next_period + period_ns, now + period_ns / 2);
       }
