@@ -45,7 +45,7 @@ constexpr std::int64_t kMs = 1'000'000;
 
 // --- what the threads hand over -------------------------------------------
 
-/// The laser thread's newest person observation.
+/// A person source's newest observation (its I/O thread to the RT thread).
 struct PersonSnapshot {
   std::int64_t t_ns = 0;                        ///< when its scan was perceived (0: never)
   SensorReport report = SensorReport::no_data;  ///< the source's own report (the core's rule, classify)
@@ -468,16 +468,16 @@ struct RtFigures {
 
 class RtLoop {
  public:
-  RtLoop(const RunOptions& o, RobotSide& robot, SourceThread* laser, const hal::Clock& clock, std::atomic<bool>& ack,
+  RtLoop(const RunOptions& o, RobotSide& robot, SourceThread* source, const hal::Clock& clock, std::atomic<bool>& ack,
          std::atomic<bool>& end)
-      : o_(o), robot_(robot), laser_(laser), clock_(clock), ack_(ack), end_(end) {}
+      : o_(o), robot_(robot), source_(source), clock_(clock), ack_(ack), end_(end) {}
 
   std::string make() {
     model_ = make_iiwa<double>(o_.board.variant, o_.board.flange, Frame<double>::translation(o_.board.tool_m));
     for (const auto& seg : o_.board.path) (void)path_.push(seg);
     CellConfig<double> cc = o_.board.cell;
     cc.latch_stops = true;
-    cc.estimate = boards::estimate_bounds(o_.board, laser_->sensor());
+    cc.estimate = boards::estimate_bounds(o_.board, source_->sensor());
     ctl_ = std::make_unique<CellController<double, 7, 16>>();
     if (!ctl_->make(model_, o_.board.params, cc, path_).ok()) return "the cell's configuration is refused by the core";
     return "";
@@ -601,14 +601,14 @@ class RtLoop {
     const ObstacleSet<double>* observed = &none_;
     std::int64_t sample_in_ns = -1;
     ci.report = SensorReport::no_data;
-    if (laser_ != nullptr) {
-      const bool fresh_sample = laser_->mailbox().take() == hal::MailboxTake::fresh;
-      const PersonSnapshot& p = laser_->mailbox().front();
+    if (source_ != nullptr) {
+      const bool fresh_sample = source_->mailbox().take() == hal::MailboxTake::fresh;
+      const PersonSnapshot& p = source_->mailbox().front();
       if (fresh_sample) sample_in_ns = p.t_ns;
       // The source's report while it is younger than the board's age limit;
       // older, it is no data (never empty): the person policy keeps whoever
       // it knew, inflated, and stops after its timeout.
-      if (p.t_ns > 0 && now - p.t_ns <= laser_->stale_ns()) ci.report = p.report;
+      if (p.t_ns > 0 && now - p.t_ns <= source_->stale_ns()) ci.report = p.report;
       observed = &p.obstacles;
     }
     ci.stop_request = ending ? StopReason::requested : StopReason::none;
@@ -705,7 +705,7 @@ class RtLoop {
 
   const RunOptions& o_;
   RobotSide& robot_;
-  SourceThread* laser_;  ///< the person source
+  SourceThread* source_;  ///< the person source
   const hal::Clock& clock_;
   std::atomic<bool>& ack_;
   std::atomic<bool>& end_;
@@ -830,17 +830,17 @@ int run(const RunOptions& o) {
     std::fprintf(stderr, "sidestep-cell: %s\n", robot.error.c_str());
     return cli::code(cli::Exit::cannot_connect);
   }
-  std::unique_ptr<SourceThread> laser;  // the one person source (check_board)
-  if (const Device* d = o.board.devices.find("laser")) laser = std::make_unique<LaserThread>(o.board, *d, clock);
-  if (const Device* d = o.board.devices.find("imu")) laser = std::make_unique<TrackerThread>(o.board, *d, clock);
+  std::unique_ptr<SourceThread> source;  // the one person source (check_board)
+  if (const Device* d = o.board.devices.find("laser")) source = std::make_unique<LaserThread>(o.board, *d, clock);
+  if (const Device* d = o.board.devices.find("imu")) source = std::make_unique<TrackerThread>(o.board, *d, clock);
   std::atomic<bool> ack{false}, end{false}, io_stop{false}, rt_done{false};
-  auto rt = std::make_unique<RtLoop>(o, robot, laser.get(), clock, ack, end);
+  auto rt = std::make_unique<RtLoop>(o, robot, source.get(), clock, ack, end);
   if (const std::string e = rt->make(); !e.empty()) {
     std::fprintf(stderr, "sidestep-cell: %s\n", e.c_str());
     return cli::code(cli::Exit::usage);
   }
   const std::int64_t t0 = clock.now_ns();
-  if (laser) laser->start(o.board.devices.layout.io_cpu, io_stop);
+  if (source) source->start(o.board.devices.layout.io_cpu, io_stop);
   std::thread rt_thread([&] {
     rt->run(t0);
     rt_done = true;
@@ -856,8 +856,8 @@ int run(const RunOptions& o) {
   const auto drain = [&] {
     while (rt->events().pop(ev)) batch.push_back(ev);
     while (main_events.pop(ev)) batch.push_back(ev);
-    if (laser) {
-      while (laser->events().pop(ev)) batch.push_back(ev);
+    if (source) {
+      while (source->events().pop(ev)) batch.push_back(ev);
     }
     std::stable_sort(batch.begin(), batch.end(),
                      [](const EventRecord& a, const EventRecord& b) { return a.t_ns < b.t_ns; });
@@ -874,9 +874,9 @@ int run(const RunOptions& o) {
     if (o.read_stdin) {
       const Commands c = stdin_commands(20, pending);
       if (c.ack) ack = true;
-      if (c.calibrate && laser) {
+      if (c.calibrate && source) {
         put_event(main_events, clock.now_ns(), "operator", "calibrate", "");
-        laser->request_calibration();
+        source->request_calibration();
       }
       if (c.unknown > 0)
         put_event(main_events, clock.now_ns(), "operator", "unknown_line", "neither ack nor calibrate");
@@ -887,7 +887,7 @@ int run(const RunOptions& o) {
   }
   rt_thread.join();
   io_stop = true;
-  if (laser) laser->join();
+  if (source) source->join();
   drain();
   const RtFigures& f = rt->figures();
   nlohmann::json s = {
@@ -919,7 +919,7 @@ int run(const RunOptions& o) {
         {"events", log.events()},
         {"trace_dropped", rt->trace().dropped()},
         {"scene_dropped", rt->scene().dropped()},
-        {"events_dropped", rt->events().dropped() + (laser ? laser->events().dropped() : 0)}}},
+        {"events_dropped", rt->events().dropped() + (source ? source->events().dropped() : 0)}}},
       {"foreign_datagrams", f.foreign_datagrams},
       // The simulation's names, for plot.py and the replay page: the
       // distances are the cell's own estimate (the world's truth is not
@@ -927,13 +927,13 @@ int run(const RunOptions& o) {
       {"scenario", o.board.board_name},
       {"strategy", "avoid"},
       {"rate_hz", o.board.rate_hz},
-      {"human_source", laser ? (laser->sensor() == boards::PersonSensor::laser ? "laser" : "tracker") : "none"},
+      {"human_source", source ? (source->sensor() == boards::PersonSensor::laser ? "laser" : "tracker") : "none"},
       {"critical_distance_m", o.board.params.d_cr_m},
       {"min_distance_m", f.min_d_min_m},
       {"steps_below_critical", f.cycles_below_d_cr},
       {"passed", f.exit_code == 0},
   };
-  if (laser) s["person_source"] = laser->stats();
+  if (source) s["person_source"] = source->stats();
   std::ofstream(o.log_dir + "/summary.json") << s.dump(2) << "\n";
   std::ofstream caps(o.log_dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

@@ -1,9 +1,10 @@
 // boards/cell: sidestep-cell's runtime, the program that moves a real
 // robot. It wires what exists; it decides no safety policy (the core's
 // CellController with latch_stops does, hal's start_link brings the link
-// up, boards/common's LaserPeople reports the person):
+// up, boards/common's person sources report the person):
 //
-//   laser I/O thread:  sick_tim::Session -> perceive -> LaserPeople -> Mailbox
+//   person I/O thread: sick_tim::Session -> perceive -> LaserPeople -> Mailbox,
+//                      or polhemus_liberty::Session -> TrackerSource -> Mailbox
 //   RT thread:         RobotLink::wait_cycle -> read_state -> newest person
 //                      -> CellController::step -> JointTargetIntegrator
 //                      -> RobotLink::send; records into SPSC rings

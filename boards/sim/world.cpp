@@ -317,7 +317,6 @@ int main(int argc, char** argv) {
       const std::uint8_t junk[16] = {0xde, 0xad, 0xbe, 0xef};
       if (foreign_udp.send(std::span<const std::uint8_t>(junk, sizeof junk)).ok()) ++foreign_sent;
     }
-    if (kst == nullptr && fri == nullptr) break;
   }
   laser.stop();
   if (slave_fd >= 0) ::close(slave_fd);
