@@ -242,6 +242,17 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/socketcan_vm.sh $<TARGET_FILE:test_socketcan_vm>
                    ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-socketcan $<TARGET_FILE:sidestep-imu-vm>)
   set_tests_properties(hal.socketcan_vm PROPERTIES LABELS hal TIMEOUT 300)
+  # sidestep-cell and sidestep-world in the same VM: config3's door card
+  # with the laser and five Tech-IMUs on vcan0 (tests/vm/cell_vm.sh).
+  if(TARGET sidestep-cell AND TARGET sidestep-world)
+    find_program(SIDESTEP_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+    add_test(NAME cell.vm.kst_technaid
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/cell_vm.sh $<TARGET_FILE:sidestep-cell>
+                     $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-technaid-kst.yaml
+                     ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-cell ${PROJECT_SOURCE_DIR}
+                     ${SIDESTEP_DEBIAN_PYTHON3})
+    set_tests_properties(cell.vm.kst_technaid PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360)
+  endif()
 endif()
 if(SIDESTEP_UNIT_TESTS)
   sidestep_test(test_legs SOURCES test_legs.cpp LIBS sidestep::sick_tim_emulator sidestep::scan_scene sidestep::alloc_counter)
@@ -267,11 +278,18 @@ if(TARGET sidestep-cell)
   add_test(NAME cell.dry_run COMMAND sidestep-cell --board ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-laser-fri.yaml
                                      --dry-run --at robot=10.0.0.2:30222)
   set_tests_properties(cell.dry_run PROPERTIES LABELS cell PASS_REGULAR_EXPRESSION "\"port\": 30222")
-  # The arm64 Debian package: unpacked, its sidestep-cell run under qemu-user.
+  # The industrial PC's Debian packages: unpacked, and their sidestep-cell
+  # run (arm64 under qemu-user, the x86_64-ipc build's amd64 here).
   if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64")
+    set(sidestep_deb_arch arm64)
+  elseif(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64")
+    set(sidestep_deb_arch amd64)
+  endif()
+  if(sidestep_deb_arch AND SIDESTEP_BUILD_TOOLS)
     add_test(NAME cell.package
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_check.sh ${CMAKE_BINARY_DIR}
-                     ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-laser-fri.yaml arm64 ${CMAKE_CROSSCOMPILING_EMULATOR})
+                     ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-laser-fri.yaml ${sidestep_deb_arch}
+                     ${CMAKE_CROSSCOMPILING_EMULATOR})
     set_tests_properties(cell.package PROPERTIES LABELS cell RUN_SERIAL TRUE)
   endif()
   if(NOT CMAKE_CROSSCOMPILING)
@@ -287,7 +305,7 @@ endif()
 # (tests/cell_e2e.py). Serial: real-time runs, and their FRI ports.
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
-  foreach(case fri_laser kst_laser kst_liberty no_sensor sigterm foreign ack link_lost)
+  foreach(case fri_laser kst_laser kst_liberty kst_xbus no_sensor sigterm foreign ack link_lost)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})

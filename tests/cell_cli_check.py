@@ -68,6 +68,30 @@ with tempfile.TemporaryDirectory() as tmp:
         rc, out, err = cell("--board", bad, "--log", os.path.join(tmp, "log"))
         check(rc == 1 and field in err, "a board with %s: exit 1, names the field (%s)" % (field, err.strip()[:140]))
         check(not os.path.exists(os.path.join(tmp, "log")), "  and nothing was opened (no log)")
+    # The suits: five MTi ttys or a CAN interface, and the laser to place the wearer.
+    xbus = os.path.join(BOARDS, "e2e-c3-xbus-kst.yaml")
+    technaid = os.path.join(BOARDS, "e2e-c3-technaid-kst.yaml")
+    rc, out, err = cell("--board", technaid, "--dry-run", "--at", "imu=can:can1")
+    check(rc == 0 and json.loads(out)["devices"]["imu"]["can"] == "can1", "--at imu=can:can1 on a Tech-IMU suit")
+    rc, out, err = cell("--board", xbus, "--dry-run", "--at", "imu=/dev/rfcomm0,/dev/rfcomm1,/dev/rfcomm2,/dev/rfcomm3")
+    check(rc == 1 and "five tty paths" in err, "an Xbus suit with four ttys: exit 1, says five (%s)" % err.strip()[:120])
+    with open(xbus) as f:
+        text = f.read()
+    for old, new, field in [
+        ("  laser: {type: sick_tim, address: 127.0.0.1}\n", "", "an IMU suit needs the laser"),
+        ("calibration_heading_deg: 180", "calibration_pose: n_pose", "imu_suit.calibration_heading_deg: required"),
+        ("link: xbus", "link: technaid", "devices.imu: the imu is xbus, but imu_suit.link is technaid"),
+    ]:
+        with open(bad, "w") as f:
+            f.write(text.replace(old, new))
+        rc, out, err = cell("--board", bad, "--log", os.path.join(tmp, "log"))
+        check(rc == 1 and field in err, "a suit board with %s: exit 1, names the field (%s)" % (field, err.strip()[:140]))
+        check(not os.path.exists(os.path.join(tmp, "log")), "  and nothing was opened (no log)")
+    # Every shipped board runs as a cell as it is (its example addresses).
+    shipped = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "boards", "cells")
+    for name in sorted(os.listdir(shipped)):
+        rc, out, err = cell("--board", os.path.join(shipped, name), "--dry-run")
+        check(rc == 0, "the shipped board %s: --dry-run exit 0 (%s)" % (name, err.strip()[:140]))
     # KST with nobody listening: the robot cannot be reached, exit 2, and the log says why.
     log = os.path.join(tmp, "kst-log")
     rc, out, err = cell("--board", KST, "--at", "robot=127.0.0.1:9", "--at", "laser=127.0.0.1:9", "--log", log,

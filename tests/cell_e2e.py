@@ -22,13 +22,22 @@ Cases (ctest cell.e2e.CASE):
   kst_liberty  config1-xy's cell over KST, the person wearing a Liberty on a pty,
                calibrated on the operator's `calibrate`: no motion before it,
                the task completes, 0 periods below d_cr
+  kst_xbus     config3's door card over KST with the board's sensors as the
+               paper has them: the laser gives the base, five IMUs the posture
+               (Xsens MTis, each on a pty; the Tech-IMUs on CAN run in the qemu
+               VM: tests/vm/cell_vm.sh); calibrated on the operator's word
   link_lost    the FRI controller goes silent mid-motion: the client latches the
                lost link, the cell holds; the controller drops and later re-arms
-               commanding; an `ack` brings the link up again and restarts the
+               commanding; an `ack` (through the operator's pipe, --operator,
+               as under systemd) brings the link up again and restarts the
                robot from its measured position, no command refused
   ack          the scanner stalls mid-motion: the cell stops and holds; the
                scans come back and it still holds; an `ack` on stdin while the
                data is stale is refused, one after it restarts the robot
+  latency      (a documented command, not a ctest) the FRI run at 1 kHz for
+               CELL_E2E_SECONDS (30) with cyclictest beside it: the turnaround,
+               the scan-to-command latency and the RT thread's wake-up jitter
+               next to cyclictest's
 """
 import json
 import os
@@ -54,14 +63,14 @@ def load(path):
 
 
 def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
-        tracker=False, calibrate_at=None):
+        tracker=False, calibrate_at=None, suit=None, operator_fifo=False):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
     if os.path.exists(ports):
         os.remove(ports)  # a kept folder's last run (CELL_E2E_KEEP)
     # A port of this test's own for FRI (each case its own: ctest may run them side by side).
-    fri_port = {"fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
+    fri_port = {"latency": 30258, "fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
                 "link_lost": 30257}.get(CASE, 30255)
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
@@ -73,6 +82,8 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     scenario = "config1-xy" if tracker else "config3"
     if tracker:
         wa.append("--tracker")
+    if suit:
+        wa += ["--suit", suit]
     world = subprocess.Popen([WORLD, "--scenario", scenario, *wa, "--ports-file", ports, "--duration", str(world_s),
                               "--out", os.path.join(case_dir, "world"), *world_args],
                              stderr=subprocess.PIPE, text=True)
@@ -83,21 +94,33 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     p = load(ports)
     laser = at_laser or "127.0.0.1:%d" % p["laser"]
     log = os.path.join(case_dir, "cell")
-    board = "e2e-c1-liberty-%s.yaml" % link if tracker else "e2e-c3-laser-%s.yaml" % link
+    board = "e2e-c1-liberty-%s.yaml" % link if tracker else "e2e-c3-%s-%s.yaml" % (suit or "laser", link)
     sensor = ["--at", "imu=" + p["imu"]] if tracker else ["--at", "laser=" + laser]
+    if suit == "xbus":
+        sensor += ["--at", "imu=" + p["imu"]]
     cmd = [CELL, "--board", os.path.join(BOARDS, board), "--at", "robot=127.0.0.1:%d" % p["robot"], *sensor, "--log",
            log, *cell_args]
     lines = sorted([(t, "ack") for t in acks] + ([(calibrate_at, "calibrate")] if calibrate_at is not None else []))
-    if not lines:
+    fifo = os.path.join(case_dir, "operator")
+    if operator_fifo:  # the operator's lines through the pipe, as under systemd (no stdin)
+        if os.path.exists(fifo):
+            os.remove(fifo)
+        cmd += ["--operator", fifo]
+    if not lines or operator_fifo:
         cmd.append("--no-stdin")
     if cell_s is not None:
         cmd += ["--duration", str(cell_s)]
-    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdin=subprocess.PIPE if lines else None, text=True)
+    stdin = subprocess.PIPE if lines and not operator_fifo else None
+    cell = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdin=stdin, text=True)
     started = time.monotonic()
     for at, line in lines:  # the operator's words, at these times after the start
         time.sleep(max(0.0, started + at - time.monotonic()))
-        cell.stdin.write(line + "\n")
-        cell.stdin.flush()
+        if operator_fifo:
+            with open(fifo, "w") as f:  # the cell made it at its start
+                f.write(line + "\n")
+        else:
+            cell.stdin.write(line + "\n")
+            cell.stdin.flush()
     if signal_after is not None:
         time.sleep(signal_after)
         cell.send_signal(signal.SIGTERM)
@@ -179,6 +202,24 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(c["person_source"]["missed"] == 0, "no Liberty record missed (%d)" % c["person_source"]["missed"])
         print("figure kst_liberty: %d cycles, closest %.3f m (the world's), %d tracker samples" % (
             c["cycles"], w["min_distance_m"], c["person_source"]["samples"]))
+    elif CASE == "kst_xbus":
+        rc, c, w, log = run(d, "kst", 22, 19, suit="xbus", calibrate_at=1.0)
+        common(rc, c, w, log)
+        check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
+        ev = events(log)
+        cal = [e for e in ev if e["source"] == "imu" and e["event"] == "calibrated"]
+        check(len(cal) == 1 and "ok, 5 sensors" in cal[0]["detail"], "calibrated once, every sensor (%s)" % cal)
+        first_move = next((float(r["t_s"]) for r in trace(log) if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4
+                                                                       for i in range(1, 8))), 1e9)
+        check(cal and first_move >= cal[0]["t_s"], "no motion before the calibration (first at %.3f s)" % first_move)
+        ps = c["person_source"]
+        check(c["human_source"] == "sensors" and ps["link"] == "xbus", "the suit on the laser's base")
+        check(ps["base_updates"] > 100, "the laser placed the wearer (%d bases)" % ps["base_updates"])
+        check(ps["missed"] == 0 and ps["checksum_errors"] == 0, "no MTi sample missed or corrupt (%d, %d)" % (
+            ps["missed"], ps["checksum_errors"]))
+        check(any(e["event"] == "people" for e in ev), "the suit reported the person")
+        print("figure kst_xbus: %d cycles, closest %.3f m (the world's), %.3f m (the cell's), %d IMU samples, %d bases"
+              % (c["cycles"], w["min_distance_m"], c["min_distance_m"], ps["samples"], ps["base_updates"]))
     elif CASE == "no_sensor":
         rc, c, w, log = run(d, "fri", 8, 5, at_laser="127.0.0.1:9")  # the discard port: nobody listens
         common(rc, c, w, log)
@@ -232,7 +273,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(all(b - a <= 0.006 for a, b in zip(after, after[1:])), "the speed comes back on the ramp, never a step")
     elif CASE == "link_lost":
         rc, c, w, log = run(d, "fri", 12, 9, world_args=["--robot-silent", "3.0", "3.4", "--rearm-after", "0.5"],
-                            acks=(5.5,))
+                            acks=(5.5,), operator_fifo=True)
         common(rc, c, w, log)
         ev = events(log)
         lost = [e for e in ev if e["source"] == "robot" and e["event"] == "link_stopped"]
@@ -251,6 +292,42 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_up]
         check(bool(after) and after[0] <= 0.006 and all(b - a <= 0.006 for a, b in zip(after, after[1:])),
               "it restarts from rest, on the ramp (first override %s)" % after[:1])
+    elif CASE == "latency":
+        # Not a ctest: the latency figure (docs/performance.md). The FRI run
+        # at 1 kHz for CELL_E2E_SECONDS (default 30), cyclictest beside it
+        # in the same run (SCHED_FIFO 79, one below the cell's RT thread).
+        secs = int(os.environ.get("CELL_E2E_SECONDS", "30"))
+        os.makedirs(d, exist_ok=True)
+        ct_out = os.path.join(d, "cyclictest.txt")
+        with open(ct_out, "w") as f:
+            ct = subprocess.Popen(["cyclictest", "-q", "-m", "-p", "79", "-i", "1000", "-h", "2000",
+                                   "-D", "%ds" % (secs + 2)], stdout=f, stderr=subprocess.STDOUT)
+            rc, c, w, log = run(d, "fri", secs + 3, secs)
+            ct.wait(timeout=secs + 30)
+        common(rc, c, w, log)
+        hist, total = {}, 0
+        for line in open(ct_out):
+            parts = line.split()
+            if len(parts) >= 2 and parts[0].isdigit() and parts[1].isdigit() and not line.startswith("#"):
+                hist[int(parts[0])] = int(parts[1])
+                total += int(parts[1])
+        def pct(p):
+            seen = 0
+            for us in sorted(hist):
+                seen += hist[us]
+                if seen >= p * total:
+                    return us
+            return -1
+        mx = max((us for us, n in hist.items() if n), default=-1)
+        lat = c["latency"]
+        print("figure latency (%d s, FRI 1 kHz): turnaround p50/p99/max %.3f/%.3f/%.3f ms; scan to command "
+              "p50/p99/max %.3f/%.3f/%.3f ms; the RT thread's wake-up jitter p50/p99/max %.3f/%.3f/%.3f ms; "
+              "cyclictest beside it (%d samples) p50/p99/max %d/%d/%d us; %d cycles, %d overruns"
+              % (secs, lat["turnaround"]["p50_ms"], lat["turnaround"]["p99_ms"], lat["turnaround"]["max_ms"],
+                 lat["sensor_to_command"]["p50_ms"], lat["sensor_to_command"]["p99_ms"],
+                 lat["sensor_to_command"]["max_ms"], lat["wake_jitter"]["p50_ms"], lat["wake_jitter"]["p99_ms"],
+                 lat["wake_jitter"]["max_ms"], total, pct(0.5), pct(0.99), mx, c["cycles"], c["overruns"]))
+        check(total > 1000, "cyclictest ran beside the cell (%d samples)" % total)
     else:
         check(False, "unknown case " + CASE)
 

@@ -2,7 +2,7 @@
 # The cell's Debian package (CPack), from a built tree: it holds the
 # programs, the shipped boards and the systemd unit, declares its
 # architecture, and its sidestep-cell runs (under qemu-user on a cross
-# build) and reads a board: ctest cell.package.
+# build) and accepts every shipped board: ctest cell.package.
 #   package_check.sh BUILD_DIR BOARD EXPECTED_ARCH [EMULATOR...]
 set -euo pipefail
 build=$1 board=$2 arch=$3
@@ -26,12 +26,15 @@ check "grep -q '^Restart=no' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.se
 check "grep -q '^LimitMEMLOCK=infinity' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.service' && grep -q '^LimitRTPRIO=' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.service'" "the unit sets the real-time limits"
 out=$("$@" "$tmp/root/usr/bin/sidestep-cell" --board "$board" --dry-run --at robot=10.0.0.2:30222)
 check "echo '$out' | grep -q '\"port\": 30222'" "the packaged sidestep-cell --dry-run resolves a board and an override"
-# A packaged board: printed, and refused with its field (its worn sensors are not wired yet).
-set +e
-out=$("$@" "$tmp/root/usr/bin/sidestep-cell" --board "$tmp/root/usr/share/sidestep/cells/paper-c3-door-card.yaml" --dry-run 2>&1)
-rc=$?
-set -e
-check "[ $rc -eq 1 ] && echo '$out' | grep -q 'paper-c3-door-card' && echo '$out' | grep -q 'devices.imu'" \
-  "the packaged door-card board is read and printed, and refused by name (exit $rc)"
+# Every packaged board: read, resolved and accepted as a cell.
+for b in "$tmp"/root/usr/share/sidestep/cells/*.yaml; do
+  name=$(basename "$b" .yaml)
+  set +e
+  out=$("$@" "$tmp/root/usr/bin/sidestep-cell" --board "$b" --dry-run 2>&1)
+  rc=$?
+  set -e
+  check "[ $rc -eq 0 ] && echo '$out' | grep -q '\"board\": \"$name\"' && echo '$out' | grep -q '\"robot\"'" \
+    "the packaged board $name is read, printed and accepted (exit $rc)"
+done
 [ $fail -eq 0 ] && echo "package check: passed" || echo "package check: failed"
 exit $fail

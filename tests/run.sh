@@ -47,11 +47,11 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
       extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF
         -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF)
       ;;
-    # x86_64-ipc builds what its tests run (the tools are compiled in
-    # host-debug and aarch64).
+    # x86_64-ipc builds what its tests run, and the tools its Debian
+    # package ships (cell.package).
     x86_64-ipc)
       extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
-      targets=(--target sidestep-cell test_board test_devices test_cli test_person_sources test_closed_loop test_no_heap 01_point_obstacle
+      targets=(--target sidestep-cell sidestep-robot sidestep-scan sidestep-imu test_board test_devices test_cli test_person_sources test_closed_loop test_no_heap 01_point_obstacle
         02_closest_pair 03_custom_robot 04_cell_1khz test_capsule_distance test_kinematics test_geometry_cases
         test_batch_distance test_control_law test_cell test_repulsion_shaping test_supervisor test_path_human
         test_body_estimate test_hal_rt test_legs)

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "sidestep/boards/board.hpp"
 #include "sidestep/drivers/kuka_fri/codec.hpp"
@@ -166,6 +167,42 @@ TEST(Devices, TheFloorAndTheLaserPersonsArmsAreBoardKeys) {
   EXPECT_EQ(error, "floor_z_m: in (-3, 0] m (below the robot base)");
   EXPECT_FALSE(sb::parse_board(YAML::Load(base + "laser: {person_arms_deg: [45, 10]}\n"), "", b, error));
   EXPECT_EQ(error, "laser.person_arms_deg: [elevation, azimuth, elbow]");
+}
+
+}  // namespace
+
+namespace {
+
+// An Xbus suit is five MTis on five ttys, in ImuSite order; the suit's
+// navigation heading is a board key (the commissioning's).
+TEST(Devices, AnXbusSuitHasFiveTtysInSiteOrder) {
+  const std::string five = "/dev/rfcomm0,/dev/rfcomm1,/dev/rfcomm2,/dev/rfcomm3,/dev/rfcomm4";
+  std::string error;
+  sb::CellDevices d = parse(
+      "devices:\n  robot: {type: kst, address: 10.0.0.1}\n  imu: {type: xbus, address: \"" + five + "\"}\n", error);
+  ASSERT_EQ(error, "");
+  ASSERT_NE(d.find("imu"), nullptr);
+  const std::vector<std::string> ttys = sb::xbus_ttys(d.find("imu")->address);
+  ASSERT_EQ(ttys.size(), 5u);
+  EXPECT_EQ(ttys[0], "/dev/rfcomm0");
+  EXPECT_EQ(ttys[4], "/dev/rfcomm4");
+  for (const char* bad : {"/dev/rfcomm0", "/dev/a,/dev/b,/dev/c,/dev/d,", "/dev/a,/dev/b,/dev/c,/dev/d,e",
+                          "/dev/a,/dev/b,/dev/c,/dev/d,/dev/e,/dev/f"}) {
+    EXPECT_FALSE(sb::override_address(d, std::string("imu=") + bad, error)) << bad;
+    EXPECT_NE(error.find("five tty paths"), std::string::npos) << error;
+  }
+  EXPECT_EQ(d.find("imu")->address, five);  // refused overrides changed nothing
+  ASSERT_TRUE(sb::override_address(d, "imu=/dev/a,/dev/b,/dev/c,/dev/d,/dev/e", error)) << error;
+  EXPECT_EQ(sb::xbus_ttys(d.find("imu")->address)[2], "/dev/c");
+
+  const std::string base = "path:\n  - {type: line, from: [0.5, 0, 0.5], to: [0.6, 0, 0.5], speed_mps: 0.1}\n";
+  sb::Board b;
+  ASSERT_TRUE(sb::parse_board(YAML::Load(base), "", b, error)) << error;
+  EXPECT_EQ(b.imu_suit.nav_heading_rad, 0.0);
+  ASSERT_TRUE(sb::parse_board(YAML::Load(base + "imu_suit: {nav_heading_deg: -30}\n"), "", b, error)) << error;
+  EXPECT_NEAR(b.imu_suit.nav_heading_rad, -30 * 3.14159265358979323846 / 180, 1e-12);
+  EXPECT_FALSE(sb::parse_board(YAML::Load(base + "imu_suit: {nav_heading_deg: 400}\n"), "", b, error));
+  EXPECT_EQ(error, "imu_suit.nav_heading_deg: in [-360, 360]");
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "cell_runtime.hpp"
 
+#include <fcntl.h>
 #include <poll.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -8,6 +10,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -17,6 +20,7 @@
 #include <thread>
 
 #include "sidestep/boards/cli.hpp"
+#include "sidestep/boards/devices.hpp"
 #include "sidestep/boards/person_sources.hpp"
 #include "sidestep/boards/robot_limits.hpp"
 #include "sidestep/core/legs.hpp"
@@ -26,8 +30,11 @@
 #include "sidestep/drivers/polhemus_liberty/session.hpp"
 #include "sidestep/drivers/sick_tim/lmdscandata.hpp"
 #include "sidestep/drivers/sick_tim/session.hpp"
+#include "sidestep/drivers/technaid_can/session.hpp"
+#include "sidestep/drivers/xsens_xbus/session.hpp"
 #include "sidestep/hal/alloc_counter.hpp"
 #include "sidestep/hal/byte_stream.hpp"
+#include "sidestep/hal/can_bus.hpp"
 #include "sidestep/hal/joint_target.hpp"
 #include "sidestep/hal/link_start.hpp"
 #include "sidestep/hal/mailbox.hpp"
@@ -55,6 +62,14 @@ struct PersonSnapshot {
   PersonSnapshot(const PersonSnapshot&) = default;
   // Fixed-size members only: copying cannot throw (the mailbox's requirement).
   PersonSnapshot& operator=(const PersonSnapshot&) noexcept = default;
+};
+
+/// The laser track's base for a worn suit (the laser's I/O thread to the
+/// suit's): the confirmed person nearest the robot base, robot base frame.
+struct BaseSnapshot {
+  std::int64_t t_ns = 0;           ///< the scan's time
+  bool have = false;               ///< a fresh scan with a confirmed person
+  std::array<double, 2> p{}, v{};  ///< position (m), velocity (m/s)
 };
 
 /// One line of events.jsonl. `source` and `what` are static strings.
@@ -214,6 +229,8 @@ class LaserThread final : public SourceThread {
     return {{"scans", session_->stats().scans}, {"stale_events", session_->stats().stale_events}};
   }
   [[nodiscard]] boards::PersonSensor sensor() const override { return boards::PersonSensor::laser; }
+  /// The nearest person's base, per scan (read by a worn suit's thread).
+  hal::Mailbox<BaseSnapshot>& base() { return base_; }
 
  private:
   void stop_device() override { session_->stop(); }
@@ -234,6 +251,15 @@ class LaserThread final : public SourceThread {
       s.t_ns = now;
       s.report = people_.observe(legs_->tracker, !session_->stale(now), now, s.obstacles, s.dropped);
       box_.publish();
+      BaseSnapshot& b = base_.back();
+      const Track<double>* k = nearest_person(legs_->tracker, Vec2<double>(Vec2<double>::Zero()));
+      b.t_ns = now;
+      b.have = k != nullptr && !session_->stale(now);
+      if (k != nullptr) {
+        b.p = {k->p.x(), k->p.y()};
+        b.v = {k->v.x(), k->v.y()};
+      }
+      base_.publish();
     }
   }
 
@@ -244,6 +270,55 @@ class LaserThread final : public SourceThread {
   std::unique_ptr<LegData<double>> legs_;
   std::vector<double> ranges_;
   boards::LaserPeople people_;
+  hal::Mailbox<BaseSnapshot> base_;
+};
+
+/// A worn source's calibration and observations, after each poll of its
+/// sessions: the calibration on the operator's word, once the sensors have
+/// reported for kSettleNs (before that the word waits, logged), then at
+/// most one observation per ms into the mailbox. Until it has calibrated,
+/// it publishes nothing: the cell has no data and holds.
+class WornCalibration {
+ public:
+  static constexpr std::int64_t kSettleNs = 500 * kMs;
+  explicit WornCalibration(double heading_rad) : heading_rad_(heading_rad) {}
+  /// `reporting`: the sensors' samples have started; `refused`: why a
+  /// calibration can fail, for the log; `event(now, what, detail)` logs.
+  template <typename Source, typename Log>
+  void step(Source& source, std::int64_t now, bool reporting, std::atomic<bool>& request,
+            hal::Mailbox<PersonSnapshot>& box, const char* refused, Log&& event) {
+    if (reporting && first_ns_ < 0) first_ns_ = now;
+    if (!calibrated_) {
+      if (!request.load()) return;
+      if (first_ns_ < 0 || now - first_ns_ < kSettleNs) {
+        if (now - last_attempt_ns_ > 200 * kMs) event(now, "calibration_waits", "the sensors are settling");
+        last_attempt_ns_ = now;
+        return;
+      }
+      request.store(false);
+      calibrated_ = source.calibrate(heading_rad_, now) == CalibrationStatus::ok;
+      char d[112];
+      std::snprintf(d, sizeof d, "heading %.1f deg: %s, %d sensors", heading_deg(), calibrated_ ? "ok" : refused,
+                    source.calibration().sensors_calibrated);
+      event(now, calibrated_ ? "calibrated" : "calibration_refused", d);
+      return;
+    }
+    if (now - last_observe_ns_ < kMs) return;
+    last_observe_ns_ = now;
+    PersonSnapshot& s = box.back();
+    s.t_ns = now;
+    s.report = source.observe(now, 0, s.obstacles, estimate_);
+    s.dropped = 0;
+    box.publish();
+  }
+  [[nodiscard]] bool calibrated() const { return calibrated_; }
+  [[nodiscard]] double heading_deg() const { return heading_rad_ * 180.0 / 3.14159265358979323846; }
+
+ private:
+  double heading_rad_;
+  bool calibrated_ = false;
+  std::int64_t first_ns_ = -1, last_attempt_ns_ = -1000 * kMs, last_observe_ns_ = -1;
+  BodyEstimate<double> estimate_;
 };
 
 /// The six-degree-of-freedom tracker (a Polhemus Liberty, stations 1 to 5,
@@ -252,15 +327,15 @@ class LaserThread final : public SourceThread {
 /// `calibrate` on stdin once the wearer stands in the board's calibration
 /// pose (imu_suit.calibration_pose) facing imu_suit.calibration_heading_deg
 /// (the source cannot tell a wrong pose, and a wrong one misplaces the
-/// arms). It is refused until every station has reported for kSettleNs;
+/// arms). It is refused until every station has reported for
+/// WornCalibration::kSettleNs;
 /// the result is logged. Until then the source reports nothing: the cell
 /// has no data and holds.
 class TrackerThread final : public SourceThread {
  public:
-  static constexpr std::int64_t kSettleNs = 500 * kMs;
   static constexpr std::uint16_t kStations = 0x1f;
   TrackerThread(const boards::Board& b, const Device& dev, const hal::Clock& clock)
-      : SourceThread(dev), clock_(clock), tty_(clock), source_(b.tracker), heading_rad_(*b.calibration_heading_rad) {
+      : SourceThread(dev), clock_(clock), tty_(clock), source_(b.tracker), worn_(*b.calibration_heading_rad) {
     (void)tty_.open(dev.address.c_str(), 115200);  // a failure is the session's: it reopens on its back-off
     drivers::polhemus_liberty::SessionConfig sc;
     sc.stations = kStations;
@@ -270,7 +345,7 @@ class TrackerThread final : public SourceThread {
   [[nodiscard]] nlohmann::json stats() const override {
     const CalibrationResult<double>& c = source_.calibration();
     return {{"samples", samples_},
-            {"calibrated", calibrated_},
+            {"calibrated", worn_.calibrated()},
             {"calibration_heading_deg", c.heading_rad * 180.0 / 3.14159265358979323846},
             {"missed", session_->stats().missed}};
   }
@@ -279,7 +354,6 @@ class TrackerThread final : public SourceThread {
  private:
   void stop_device() override { tty_.close(); }
   void loop(const std::atomic<bool>& stop) override {
-    std::int64_t first_ns = -1, last_attempt_ns = -1000 * kMs, last_observe_ns = -1;
     while (!stop.load(std::memory_order_relaxed)) {
       const drivers::polhemus_liberty::Event e = session_->poll(10 * kMs);
       const std::int64_t now = clock_.now_ns();
@@ -290,30 +364,8 @@ class TrackerThread final : public SourceThread {
       }
       if (e != drivers::polhemus_liberty::Event::sample) continue;
       if (source_.take(session_->sample(), 0) == SampleStatus::accepted) ++samples_;
-      if (first_ns < 0) first_ns = now;
-      if (!calibrated_) {
-        if (!calibrate_.load()) continue;
-        if (now - first_ns < kSettleNs) {
-          if (now - last_attempt_ns > 200 * kMs) event(now, "calibration_waits", "the stations are settling");
-          last_attempt_ns = now;
-          continue;
-        }
-        calibrate_.store(false);
-        const CalibrationStatus c = source_.calibrate(heading_rad_, now);
-        calibrated_ = c == CalibrationStatus::ok;
-        char d[96];
-        std::snprintf(d, sizeof d, "heading %.1f deg: %s", heading_rad_ * 180.0 / 3.14159265358979323846,
-                      calibrated_ ? "ok" : "refused (not every station fresh and steady)");
-        event(now, calibrated_ ? "calibrated" : "calibration_refused", d);
-        continue;
-      }
-      if (now - last_observe_ns < kMs) continue;  // one observation per ms, not per record
-      last_observe_ns = now;
-      PersonSnapshot& s = box_.back();
-      s.t_ns = now;
-      s.report = source_.observe(now, 0, s.obstacles, estimate_);
-      s.dropped = 0;
-      box_.publish();
+      worn_.step(source_, now, true, calibrate_, box_, "refused (not every station fresh and steady)",
+                 [this](std::int64_t t, const char* what, const char* d) { event(t, what, d); });
     }
   }
 
@@ -321,10 +373,171 @@ class TrackerThread final : public SourceThread {
   hal::SerialStream tty_;
   std::unique_ptr<drivers::polhemus_liberty::Session> session_;
   boards::TrackerSource source_;
-  BodyEstimate<double> estimate_;
-  double heading_rad_;
-  bool calibrated_ = false;
+  WornCalibration worn_;
   std::uint64_t samples_ = 0;
+};
+
+/// The IMU suit on the laser track's base (the paper's configuration 3):
+/// five Tech-IMUs (NID 1 to 5, in ImuSite order) on the board's CAN bus,
+/// or five Xsens MTis over Xbus on five ttys; the laser thread's nearest
+/// person as the base; the ImuSuitSource. As the tracker's, the
+/// calibration is the operator's `calibrate` once the wearer stands in the
+/// calibration pose facing imu_suit.calibration_heading_deg; until then,
+/// and without a fresh base, the source reports no data (never empty).
+class SuitThread final : public SourceThread {
+ public:
+  SuitThread(const boards::Board& b, const Device& dev, const hal::Clock& clock, LaserThread& laser)
+      : SourceThread(dev),
+        clock_(clock),
+        laser_(laser),
+        source_(suit_config(b)),
+        worn_(*b.calibration_heading_rad),
+        base_error_m_(b.laser.error_bound_m),
+        technaid_(dev.type == DeviceType::technaid),
+        address_(dev.address) {
+    if (technaid_) {
+      bus_ = std::make_unique<hal::SocketCanBus>(clock_);
+      drivers::technaid_can::SessionConfig sc;
+      for (int i = 0; i < kBodyImus; ++i) {
+        sc.imus[static_cast<std::size_t>(i)] = {static_cast<std::uint8_t>(i + 1),
+                                                drivers::technaid_can::Code::quaternion};
+      }
+      sc.imu_count = kBodyImus;
+      sc.stale_after_ns = stale_ns();
+      can_ = std::make_unique<drivers::technaid_can::Session>(sc, *bus_, clock_);
+      return;
+    }
+    const std::vector<std::string> ttys = boards::xbus_ttys(dev.address);
+    for (std::size_t i = 0; i < ttys.size() && i < mti_.size(); ++i) {
+      Mti& m = mti_[i];
+      m.path = ttys[i];
+      m.tty = std::make_unique<hal::SerialStream>(clock_);
+      (void)m.tty->open(m.path.c_str(), 115200);  // a failure is the session's: it reopens on its back-off
+      drivers::xsens_xbus::SessionConfig sc;
+      sc.stale_after_ns = stale_ns();
+      m.session = std::make_unique<drivers::xsens_xbus::Session>(sc, *m.tty, clock_);
+    }
+  }
+  [[nodiscard]] nlohmann::json stats() const override {
+    nlohmann::json j = {{"link", technaid_ ? "technaid" : "xbus"},
+                        {"samples", samples_},
+                        {"base_updates", base_updates_},
+                        {"calibrated", worn_.calibrated()},
+                        {"calibration_heading_deg", worn_.heading_deg()}};
+    if (technaid_) {
+      const drivers::technaid_can::SessionStats& st = can_->stats();
+      j["polls"] = st.polls_sent;
+      j["no_reply"] = st.no_reply;
+      j["bad_values"] = st.bad_values;
+      j["bus_off"] = st.bus_off;
+      j["bus_open_failures"] = open_failures_;
+    } else {
+      std::uint64_t missed = 0, checksum = 0;
+      for (const Mti& m : mti_) {
+        missed += m.session->stats().missed;
+        checksum += m.session->framing().checksum_errors;
+      }
+      j["missed"] = missed;
+      j["checksum_errors"] = checksum;
+    }
+    return j;
+  }
+  [[nodiscard]] boards::PersonSensor sensor() const override { return boards::PersonSensor::imu_suit; }
+
+ private:
+  struct Mti {
+    std::string path;
+    std::unique_ptr<hal::SerialStream> tty;
+    std::unique_ptr<drivers::xsens_xbus::Session> session;
+  };
+  static BodyEstimateConfig<double> suit_config(const boards::Board& b) {
+    BodyEstimateConfig<double> c = b.imu_suit;
+    c.floor_z_m = b.floor_z_m.value_or(0.0);
+    return c;
+  }
+  void stop_device() override {
+    if (bus_) bus_->close();
+    for (Mti& m : mti_) {
+      if (m.tty) m.tty->close();
+    }
+  }
+  /// The CAN bus, (re)opened once a second until it is there.
+  bool bus_ready(std::int64_t now) {
+    if (bus_->is_open()) return true;
+    if (now < next_open_ns_) return false;
+    next_open_ns_ = now + 1000 * kMs;
+    const hal::IoResult r = bus_->open(address_.c_str());
+    if (r.ok()) {
+      event(now, "bus_open", address_.c_str());
+      return true;
+    }
+    ++open_failures_;
+    char d[96];
+    std::snprintf(d, sizeof d, "%s: %s (errno %d); again in 1 s", address_.c_str(), hal::to_string(r.status),
+                  r.sys_errno);
+    event(now, "cannot_open", d);
+    return false;
+  }
+  /// The sessions' samples into the source, for up to ~2 ms.
+  void pump(std::int64_t now) {
+    if (technaid_) {
+      if (!bus_ready(now)) {
+        clock_.sleep_until_ns(now + 10 * kMs);
+        return;
+      }
+      for (drivers::technaid_can::Event e = can_->poll(2 * kMs); e != drivers::technaid_can::Event::none;
+           e = can_->poll(0)) {
+        if (e == drivers::technaid_can::Event::sample) {
+          if (source_.take(can_->sample(), 0) == SampleStatus::accepted) ++samples_;
+          continue;
+        }
+        char d[64];
+        std::snprintf(d, sizeof d, "imu %zu", can_->event_index() + 1);
+        event(clock_.now_ns(), to_string(e), d);
+      }
+      return;
+    }
+    std::array<pollfd, kBodyImus> fds{};
+    for (std::size_t i = 0; i < mti_.size(); ++i) {
+      Mti& m = mti_[i];
+      for (drivers::xsens_xbus::Event e = m.session->poll(0); e != drivers::xsens_xbus::Event::none;
+           e = m.session->poll(0)) {
+        if (e == drivers::xsens_xbus::Event::sample) {
+          if (source_.take(static_cast<ImuSite>(i), m.session->sample(), 0) == SampleStatus::accepted) ++samples_;
+          continue;
+        }
+        event(clock_.now_ns(), to_string(e), m.path.c_str());
+      }
+      fds[i] = {m.tty->fd(), POLLIN, 0};
+    }
+    (void)::poll(fds.data(), fds.size(), 2);  // a closed tty's -1 is skipped
+  }
+  void loop(const std::atomic<bool>& stop) override {
+    while (!stop.load(std::memory_order_relaxed)) {
+      pump(clock_.now_ns());
+      const std::int64_t now = clock_.now_ns();
+      if (laser_.base().take() == hal::MailboxTake::fresh && laser_.base().front().have) {
+        const BaseSnapshot& b = laser_.base().front();
+        const Vec2<double> p(b.p[0], b.p[1]), v(b.v[0], b.v[1]);
+        if (source_.base(p, v, base_error_m_, b.t_ns) == SampleStatus::accepted) ++base_updates_;
+      }
+      worn_.step(source_, now, samples_ > 0, calibrate_, box_, "refused (no fresh chest sensor)",
+                 [this](std::int64_t t, const char* what, const char* d) { event(t, what, d); });
+    }
+  }
+
+  const hal::Clock& clock_;
+  LaserThread& laser_;
+  boards::ImuSuitSource source_;
+  WornCalibration worn_;
+  double base_error_m_;
+  bool technaid_;
+  std::string address_;  ///< technaid: the CAN interface
+  std::unique_ptr<hal::SocketCanBus> bus_;
+  std::unique_ptr<drivers::technaid_can::Session> can_;
+  std::array<Mti, kBodyImus> mti_{};
+  std::int64_t next_open_ns_ = 0;
+  std::uint64_t samples_ = 0, base_updates_ = 0, open_failures_ = 0;
 };
 
 // --- the robot -------------------------------------------------------------
@@ -458,6 +671,7 @@ struct RtFigures {
   std::uint64_t acks_restarted = 0, acks_refused = 0, restarts = 0;
   std::array<std::uint64_t, 10> stop_cycles{};  ///< cycles per StopReason
   Histogram step, turnaround, interval;
+  Histogram wake_jitter;        ///< |cycle interval - the link's period|: the RT thread's wake-up jitter
   Histogram sensor_to_command;  ///< a person sample's bytes in to the first command computed from it
   std::string end = "running";
   int exit_code = 0;
@@ -511,6 +725,7 @@ class RtLoop {
       if (last_cycle >= 0) {
         const std::int64_t dt = now - last_cycle;
         fig_.interval.add(dt);
+        fig_.wake_jitter.add(std::abs(dt - robot_.link->period_ns()));
         if (dt > robot_.link->period_ns() * 3 / 2) ++fig_.overruns;
       }
       last_cycle = now;
@@ -728,33 +943,104 @@ class RtLoop {
   std::int64_t next_scene_ns_ = 0;
 };
 
-/// The operator's lines on stdin, without waiting longer than `timeout_ms`:
-/// `ack` (restart after a stop), `calibrate` (the wearer stands in the
-/// calibration pose). Anything else is ignored (and logged by the caller).
+/// The operator's lines on stdin and on the operator's pipe, without
+/// waiting longer than `timeout_ms`: `ack` (restart after a stop),
+/// `calibrate` (the wearer stands in the calibration pose). Anything else
+/// is ignored (and logged by the caller).
 struct Commands {
   bool ack = false, calibrate = false;
   int unknown = 0;
 };
-Commands stdin_commands(int timeout_ms, std::string& pending) {
-  Commands c;
-  pollfd p{STDIN_FILENO, POLLIN, 0};
-  if (::poll(&p, 1, timeout_ms) <= 0 || (p.revents & (POLLIN | POLLHUP)) == 0) return c;
-  char buf[256];
-  const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);
-  if (n <= 0) return c;
-  pending.append(buf, static_cast<std::size_t>(n));
-  for (auto nl = pending.find('\n'); nl != std::string::npos; nl = pending.find('\n')) {
-    const std::string line = pending.substr(0, nl);
-    pending.erase(0, nl + 1);
-    if (line == "ack") {
-      c.ack = true;
-    } else if (line == "calibrate") {
-      c.calibrate = true;
-    } else if (!line.empty()) {
-      ++c.unknown;
+class OperatorLines {
+ public:
+  /// `stdin_too`: read stdin; `fifo`: a named pipe as well (made if
+  /// missing). False and a message if the pipe cannot be opened.
+  bool open(bool stdin_too, const std::string& fifo, std::string& error) {
+    if (stdin_too) inputs_.push_back({STDIN_FILENO, {}});
+    if (fifo.empty()) return true;
+    if (::mkfifo(fifo.c_str(), 0620) != 0 && errno != EEXIST) {
+      error = "cannot make the operator's pipe " + fifo + ": " + std::strerror(errno);
+      return false;
     }
+    struct stat st {};
+    // Read and write: the pipe always has a writer (us), so poll waits for
+    // the operator's lines instead of reporting the end of each one's echo.
+    const int fd = ::open(fifo.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISFIFO(st.st_mode)) {
+      if (fd >= 0) ::close(fd);
+      error = "the operator's pipe " + fifo + " is not a named pipe, or cannot be opened";
+      return false;
+    }
+    fifo_fd_ = fd;
+    inputs_.push_back({fd, {}});
+    return true;
   }
-  return c;
+  ~OperatorLines() {
+    if (fifo_fd_ >= 0) ::close(fifo_fd_);
+  }
+  OperatorLines() = default;
+  OperatorLines(const OperatorLines&) = delete;
+  OperatorLines& operator=(const OperatorLines&) = delete;
+  [[nodiscard]] bool any() const { return !inputs_.empty(); }
+  Commands read(int timeout_ms) {
+    Commands c;
+    std::array<pollfd, 2> p{};
+    for (std::size_t i = 0; i < inputs_.size(); ++i) p[i] = {inputs_[i].fd, POLLIN, 0};
+    if (::poll(p.data(), inputs_.size(), timeout_ms) <= 0) return c;
+    for (std::size_t i = 0; i < inputs_.size(); ++i) {
+      if ((p[i].revents & (POLLIN | POLLHUP)) == 0) continue;
+      char buf[256];
+      const ssize_t n = ::read(inputs_[i].fd, buf, sizeof buf);
+      if (n <= 0) {
+        if (inputs_[i].fd == STDIN_FILENO) inputs_[i].fd = -1;  // stdin closed: poll skips it from now on
+        continue;
+      }
+      std::string& pending = inputs_[i].pending;
+      pending.append(buf, static_cast<std::size_t>(n));
+      for (auto nl = pending.find('\n'); nl != std::string::npos; nl = pending.find('\n')) {
+        const std::string line = pending.substr(0, nl);
+        pending.erase(0, nl + 1);
+        if (line == "ack") {
+          c.ack = true;
+        } else if (line == "calibrate") {
+          c.calibrate = true;
+        } else if (!line.empty()) {
+          ++c.unknown;
+        }
+      }
+      if (pending.size() > 4096) pending.clear();  // no line that long is the operator's
+    }
+    return c;
+  }
+
+ private:
+  struct Input {
+    int fd;
+    std::string pending;
+  };
+  std::vector<Input> inputs_;
+  int fifo_fd_ = -1;
+};
+
+std::uint64_t events_dropped(RtLoop& rt, const std::vector<SourceThread*>& threads) {
+  std::uint64_t n = rt.events().dropped();
+  for (SourceThread* t : threads) n += t->events().dropped();
+  return n;
+}
+
+/// The simulation's name of a person source (summary.json's human_source).
+const char* human_source_name(boards::PersonSensor s) {
+  switch (s) {
+    case boards::PersonSensor::laser:
+      return "laser";
+    case boards::PersonSensor::imu_suit:
+      return "sensors";
+    case boards::PersonSensor::tracker:
+      return "tracker";
+    case boards::PersonSensor::truth:
+      break;
+  }
+  return "truth";
 }
 
 nlohmann::json stop_reasons(const RtFigures& f) {
@@ -778,27 +1064,34 @@ std::string check_board(const boards::Board& b) {
   } else if (b.rate_hz > 100) {
     return "rate_hz: KST DirectServo streams at 1 to 100 Hz";
   }
-  int sensors = 0;
+  const auto calibration = [&]() -> std::string {
+    if (b.calibration_heading_rad) return "";
+    return "imu_suit.calibration_heading_deg: required by the cell (the heading the person faces in the "
+           "calibration pose)";
+  };
+  bool laser = false, tracker = false, suit = false;
   for (const Device& d : b.devices.list) {
     if (d.name == "robot") continue;
     if (d.type == DeviceType::sick_tim) {
       if (d.name != "laser") return "devices." + d.name + ": the laser scanner is named laser";
       if (!b.floor_z_m) return "floor_z_m: required with a laser (the floor in the robot base frame)";
-    } else if (d.type == DeviceType::liberty) {
-      if (d.name != "imu") return "devices." + d.name + ": the worn sensor is named imu";
-      if (b.imu_link != "liberty") return "devices.imu: a liberty, but imu_suit.link is " + b.imu_link;
-      if (!b.calibration_heading_rad) {
-        return "imu_suit.calibration_heading_deg: required by the cell (the heading the person faces in the "
-               "calibration pose)";
-      }
-    } else {
-      return "devices." + d.name + ": a " + std::string(to_string(d.type)) +
-             " suit is not wired in sidestep-cell yet (the laser person and the Liberty tracker are)";
+      laser = true;
+      continue;
     }
-    ++sensors;
+    if (d.name != "imu") return "devices." + d.name + ": the worn sensor is named imu";
+    const std::string type = to_string(d.type);
+    if (b.imu_link != type) return "devices.imu: the imu is " + type + ", but imu_suit.link is " + b.imu_link;
+    if (std::string e = calibration(); !e.empty()) return e;
+    (d.type == DeviceType::liberty ? tracker : suit) = true;
   }
-  if (sensors > 1) return "devices: one person sensor (the laser or the Liberty) in this version";
-  if (sensors == 0) return "devices: no person sensor (a cell that sees nobody has not proven that nobody is there)";
+  if (suit && !laser) {
+    return "devices.imu: an IMU suit needs the laser (devices.laser) to place the wearer (the suit gives the "
+           "posture, the scanner the base)";
+  }
+  if (laser && tracker) return "devices: the laser or the Liberty tracker in this version, not both";
+  if (!laser && !tracker) {
+    return "devices: no person sensor (a cell that sees nobody has not proven that nobody is there)";
+  }
   return "";
 }
 
@@ -807,6 +1100,11 @@ int run(const RunOptions& o) {
   Log log;
   std::string error;
   if (!log.open(o.log_dir, error)) {
+    std::fprintf(stderr, "sidestep-cell: %s\n", error.c_str());
+    return cli::code(cli::Exit::failed);
+  }
+  OperatorLines operator_lines;
+  if (!operator_lines.open(o.read_stdin, o.operator_fifo, error)) {
     std::fprintf(stderr, "sidestep-cell: %s\n", error.c_str());
     return cli::code(cli::Exit::failed);
   }
@@ -830,23 +1128,36 @@ int run(const RunOptions& o) {
     std::fprintf(stderr, "sidestep-cell: %s\n", robot.error.c_str());
     return cli::code(cli::Exit::cannot_connect);
   }
-  std::unique_ptr<SourceThread> source;  // the one person source (check_board)
-  if (const Device* d = o.board.devices.find("laser")) source = std::make_unique<LaserThread>(o.board, *d, clock);
-  if (const Device* d = o.board.devices.find("imu")) source = std::make_unique<TrackerThread>(o.board, *d, clock);
+  // The person source the RT thread reads (check_board): the laser, the
+  // tracker, or the suit on the laser's base (the laser then runs as its input).
+  std::unique_ptr<LaserThread> laser;
+  std::unique_ptr<SourceThread> worn;
+  if (const Device* d = o.board.devices.find("laser")) laser = std::make_unique<LaserThread>(o.board, *d, clock);
+  if (const Device* d = o.board.devices.find("imu")) {
+    if (d->type == DeviceType::liberty) {
+      worn = std::make_unique<TrackerThread>(o.board, *d, clock);
+    } else {
+      worn = std::make_unique<SuitThread>(o.board, *d, clock, *laser);
+    }
+  }
+  SourceThread* source = worn ? worn.get() : laser.get();
+  std::vector<SourceThread*> threads;
+  for (SourceThread* t : {static_cast<SourceThread*>(laser.get()), worn.get()}) {
+    if (t != nullptr) threads.push_back(t);
+  }
   std::atomic<bool> ack{false}, end{false}, io_stop{false}, rt_done{false};
-  auto rt = std::make_unique<RtLoop>(o, robot, source.get(), clock, ack, end);
+  auto rt = std::make_unique<RtLoop>(o, robot, source, clock, ack, end);
   if (const std::string e = rt->make(); !e.empty()) {
     std::fprintf(stderr, "sidestep-cell: %s\n", e.c_str());
     return cli::code(cli::Exit::usage);
   }
   const std::int64_t t0 = clock.now_ns();
-  if (source) source->start(o.board.devices.layout.io_cpu, io_stop);
+  for (SourceThread* t : threads) t->start(o.board.devices.layout.io_cpu, io_stop);
   std::thread rt_thread([&] {
     rt->run(t0);
     rt_done = true;
   });
   // The main thread: the end conditions, the operator's word, the log.
-  std::string pending;
   EventRing main_events;  // the operator's lines
   TraceRecord tr;
   EventRecord ev;
@@ -856,8 +1167,8 @@ int run(const RunOptions& o) {
   const auto drain = [&] {
     while (rt->events().pop(ev)) batch.push_back(ev);
     while (main_events.pop(ev)) batch.push_back(ev);
-    if (source) {
-      while (source->events().pop(ev)) batch.push_back(ev);
+    for (SourceThread* t : threads) {
+      while (t->events().pop(ev)) batch.push_back(ev);
     }
     std::stable_sort(batch.begin(), batch.end(),
                      [](const EventRecord& a, const EventRecord& b) { return a.t_ns < b.t_ns; });
@@ -871,8 +1182,8 @@ int run(const RunOptions& o) {
     if (cli::stop_requested() || (o.duration_s > 0 && clock.now_ns() - t0 > std::llround(o.duration_s * 1e9))) {
       end = true;
     }
-    if (o.read_stdin) {
-      const Commands c = stdin_commands(20, pending);
+    if (operator_lines.any()) {
+      const Commands c = operator_lines.read(20);
       if (c.ack) ack = true;
       if (c.calibrate && source) {
         put_event(main_events, clock.now_ns(), "operator", "calibrate", "");
@@ -887,7 +1198,7 @@ int run(const RunOptions& o) {
   }
   rt_thread.join();
   io_stop = true;
-  if (source) source->join();
+  for (SourceThread* t : threads) t->join();
   drain();
   const RtFigures& f = rt->figures();
   nlohmann::json s = {
@@ -913,13 +1224,14 @@ int run(const RunOptions& o) {
        {{"step", f.step.json()},
         {"turnaround", f.turnaround.json()},
         {"cycle_interval", f.interval.json()},
+        {"wake_jitter", f.wake_jitter.json()},
         {"sensor_to_command", f.sensor_to_command.json()}}},
       {"records",
        {{"trace_rows", log.rows()},
         {"events", log.events()},
         {"trace_dropped", rt->trace().dropped()},
         {"scene_dropped", rt->scene().dropped()},
-        {"events_dropped", rt->events().dropped() + (source ? source->events().dropped() : 0)}}},
+        {"events_dropped", events_dropped(*rt, threads)}}},
       {"foreign_datagrams", f.foreign_datagrams},
       // The simulation's names, for plot.py and the replay page: the
       // distances are the cell's own estimate (the world's truth is not
@@ -927,13 +1239,14 @@ int run(const RunOptions& o) {
       {"scenario", o.board.board_name},
       {"strategy", "avoid"},
       {"rate_hz", o.board.rate_hz},
-      {"human_source", source ? (source->sensor() == boards::PersonSensor::laser ? "laser" : "tracker") : "none"},
+      {"human_source", human_source_name(source->sensor())},
       {"critical_distance_m", o.board.params.d_cr_m},
       {"min_distance_m", f.min_d_min_m},
       {"steps_below_critical", f.cycles_below_d_cr},
       {"passed", f.exit_code == 0},
   };
-  if (source) s["person_source"] = source->stats();
+  s["person_source"] = source->stats();
+  if (worn && laser) s["laser"] = laser->stats();
   std::ofstream(o.log_dir + "/summary.json") << s.dump(2) << "\n";
   std::ofstream caps(o.log_dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

@@ -9,7 +9,8 @@
 //                      -> CellController::step -> JointTargetIntegrator
 //                      -> RobotLink::send; records into SPSC rings
 //   main thread:       the rings into trace.csv and events.jsonl; `ack`
-//                      lines on stdin; summary.json at the end
+//                      and `calibrate` lines on stdin or the operator's
+//                      pipe; summary.json at the end
 //
 // The RT thread never blocks on anything but the link's cycle, never
 // allocates after start-up (counted per cycle: summary.json's
@@ -27,7 +28,11 @@ struct RunOptions {
   boards::Board board;
   std::string log_dir;     ///< trace.csv, events.jsonl, summary.json
   double duration_s = -1;  ///< > 0: end after this long with the stop ramp; else at SIGINT / SIGTERM
-  bool read_stdin = true;  ///< take `ack` lines from stdin
+  bool read_stdin = true;  ///< take the operator's lines (`ack`, `calibrate`) from stdin
+  /// A named pipe to take them from as well (made if missing): a cell
+  /// under systemd has no stdin. Not a socket: only local users with the
+  /// pipe's permission can write to it.
+  std::string operator_fifo;
 };
 
 /// Whether `b` can run as a cell with this build: its robot and rate, its
@@ -36,7 +41,8 @@ struct RunOptions {
 
 /// Runs the cell to its end; the exit code (cli::Exit): 0 ended as asked,
 /// 2 the robot could not be reached, 3 it refused the start-up, 4 the link
-/// was lost and not restarted, 5 a log could not be written.
+/// was lost and not restarted, 5 a log (or the operator's pipe) could not
+/// be opened.
 [[nodiscard]] int run(const RunOptions& o);
 
 }  // namespace sidestep::cell

@@ -2,12 +2,15 @@
 // to the robot (docs/cell.md).
 //
 //   sidestep-cell --board FILE [--dry-run] [--log DIR] [--duration S] [--at NAME=ADDRESS]...
+//                 [--no-stdin] [--operator FIFO]
 //
 // It reads the board (boards/cells: the same files and loader as
 // sidestep-sim), applies the --at overrides, refuses a bad board or
 // override with the field's name and exit 1 before any device is opened,
 // and runs the cell (cell_runtime.hpp) until SIGINT, SIGTERM or --duration,
-// each ending with the stop ramp. `ack` on stdin restarts after a stop.
+// each ending with the stop ramp. `ack` on stdin (or on the --operator
+// FIFO, under systemd) restarts after a stop; `calibrate` calibrates a worn
+// sensor.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -73,7 +76,7 @@ nlohmann::json resolved(const boards::Board& b, const std::string& log_dir, doub
 
 int main(int argc, char** argv) {
   CLI::App app{"sidestep-cell: run a cell: the robot beside people, from a board file"};
-  std::string board_name, log_dir;
+  std::string board_name, log_dir, operator_fifo;
   bool dry_run = false, no_stdin = false;
   double duration_s = -1;
   std::vector<std::string> at;
@@ -83,7 +86,10 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration_s, "end after S seconds with the stop ramp (default: at SIGINT or SIGTERM)")
       ->check(CLI::PositiveNumber);
   app.add_option("--at", at, "NAME=ADDRESS: one device's address (HOST[:PORT], a tty path, can:IFACE)");
-  app.add_flag("--no-stdin", no_stdin, "do not read `ack` lines from stdin");
+  app.add_flag("--no-stdin", no_stdin, "do not read the operator's lines (`ack`, `calibrate`) from stdin");
+  app.add_option("--operator", operator_fifo,
+                 "also read the operator's lines from this named pipe (made if missing, mode 0620): under systemd, "
+                 "`echo ack > FIFO`");
   if (const auto rc = cli::parse(app, argc, argv)) return *rc;
   std::string error;
   auto board = boards::load_board(board_name, error);
@@ -113,5 +119,6 @@ int main(int argc, char** argv) {
   o.log_dir = log_dir;
   o.duration_s = duration_s;
   o.read_stdin = !no_stdin;
+  o.operator_fifo = operator_fifo;
   return cell::run(o);
 }

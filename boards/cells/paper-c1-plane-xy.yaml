@@ -9,7 +9,7 @@ path:
 # sensors, as in the paper's configurations 1 and 2: each body part's
 # position and orientation (docs/body-estimate.md). The source stands on
 # the table's edge; the error model is the tracker block's defaults.
-imu_suit: {link: liberty}
+imu_suit: {link: liberty, calibration_heading_deg: 143.1}  # where the scenario's person faces at its start
 tracker: {source_m: [1.0, -0.6, 0.0], source_yaw_deg: 90}
 # What sidestep-cell opens (docs/cell.md; boards/common/devices.hpp): the
 # robot over DirectServo at the board's 25 Hz, and the Liberty's serial

@@ -16,6 +16,9 @@ hold_goal_in_safety_zone: true   # the paper's automotive algorithm
 # five Tech-IMUs on a CAN bus. The addresses are examples: set them, or
 # --at NAME=ADDRESS.
 floor_z_m: -0.85  # the robot stands on a table (the scenario's floor)
+# The five Tech-IMUs' suit (link technaid): the wearer calibrates facing
+# the robot (180 deg), where config3's person stands.
+imu_suit: {link: technaid, calibration_heading_deg: 180}
 devices:
   robot: {type: kst, address: 192.168.1.10}
   laser: {type: sick_tim, address: 192.168.1.20}

@@ -5,16 +5,22 @@
 //                  [--rate HZ] [--robot-port P] [--laser-port P] [--ports-file F]
 //                  [--duration S] [--out DIR] [--foreign-every-ms N]
 //                  [--laser-silent FROM UNTIL] [--robot-silent FROM UNTIL] [--rearm-after S]
-//                  [--quality-window N]
+//                  [--quality-window N] [--tracker | --suit technaid|xbus [--can IFACE]]
 //
 // The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
 // cell's FRI port, at the scenario's rate) or the KST server emulator
 // (listening on P; 0: any). The person: the scenario's first person, whose
 // legs are rendered as SICK TiM scans and served by the scanner emulator
 // (listening on --laser-port; 0: any) at the board's laser rate, or with
-// --tracker whose five Liberty sensors are served on a pty. The person's
-// script starts when the robot first moves. --ports-file gets
-// {"robot": P, "laser": P} once both listen.
+// --tracker whose five Liberty sensors are served on a pty; with --suit the
+// scanner serves the legs and the person wears five IMUs as well: Tech-IMUs
+// (NID 1 to 5, ImuSite order) answering on the CAN interface --can names,
+// or Xsens MTis on five ptys. Each IMU reports its segment's orientation
+// through its own mounting, in the navigation frame the board's
+// imu_suit.nav_heading_deg commissions. The person's script starts when
+// the robot first moves; until then they stand in the board's calibration
+// pose. --ports-file gets {"robot": P, "laser": P, "imu": PATHS} once all
+// listen (the tty paths: the tracker's one, the suit's five comma-separated).
 //
 // The world's own measure, in --out/summary.json: every control period,
 // the distance from the emulated robot (its own joint positions) to the
@@ -43,12 +49,15 @@
 #include "imu_suit.hpp"
 #include "kuka_fri/emulator/emulator.hpp"
 #include "polhemus_liberty/emulator/emulator.hpp"
+#include "technaid_can/emulator/emulator.hpp"
+#include "xsens_xbus/emulator/emulator.hpp"
 #include "kuka_kst/emulator/emulator.hpp"
 #include "scan_scene.hpp"
 #include "scenario.hpp"
 #include "sick_tim/emulator/emulator.hpp"
 #include "sidestep/boards/cli.hpp"
 #include "sidestep/boards/robot_limits.hpp"
+#include "sidestep/hal/can_bus.hpp"
 #include "sidestep/hal/udp.hpp"
 #include "sim.hpp"
 
@@ -65,7 +74,74 @@ struct Options {
   std::vector<double> robot_silent;  ///< from, until (s)
   std::vector<double> laser_silent;  ///< from, until (s)
   bool tracker = false;              ///< a Liberty on a pty instead of the scanner
+  std::string suit;                  ///< technaid or xbus: an IMU suit beside the scanner
+  std::string can = "vcan0";         ///< technaid: the CAN interface
 };
+
+/// The suit's IMUs, device side: Tech-IMUs on a CAN bus or MTis on ptys.
+struct SuitDevices {
+  std::unique_ptr<hal::SocketCanBus> bus;
+  std::unique_ptr<drivers::technaid_can::Emulator> technaid;
+  std::vector<std::unique_ptr<hal::FdStream>> masters;
+  std::vector<std::unique_ptr<drivers::xsens_xbus::Emulator>> mtis;
+  std::vector<int> slaves;
+  std::string paths;  ///< the MTis' ttys, comma-separated (the cell's address)
+  ~SuitDevices() {
+    for (const int fd : slaves) ::close(fd);
+  }
+  void poll() {
+    if (technaid) technaid->poll(0);
+    for (auto& m : mtis) m->poll(0);
+  }
+};
+
+/// The suit's five IMUs at person time t: each segment's orientation
+/// through its sensor's mounting, in the navigation frame (exact, as the
+/// tracker's).
+void render_suit(const sim::HumanScript& person, const BodyEstimateConfig<double>& bc, double t, bool calibrating,
+                 double heading_rad, SuitDevices& suit) {
+  std::array<Vec3<double>, kBodyImus> root;
+  std::array<Eigen::Quaterniond, kBodyImus> world;
+  sim::segment_frames(person, t, calibrating, bc.calibration_pose, heading_rad, nullptr, root, world);
+  const Eigen::Quaterniond to_nav(Eigen::AngleAxisd(-bc.nav_heading_rad, Vec3<double>::UnitZ()));
+  for (int i = 0; i < kBodyImus; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Eigen::Quaterniond q = (to_nav * world[k] * sim::mounting(i).conjugate()).normalized();
+    if (suit.technaid) {
+      suit.technaid->set_quaternion(k, {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()),
+                                        static_cast<float>(q.w())});
+    } else {
+      suit.mtis[k]->set_motion({q.w(), q.x(), q.y(), q.z()}, {0.0, 0.0, 9.81}, {0.0, 0.0, 0.0});
+    }
+  }
+}
+
+/// The suit's devices; "" or why they cannot be opened.
+std::string open_suit(const Options& o, const hal::Clock& clock, SuitDevices& suit) {
+  if (o.suit == "technaid") {
+    suit.bus = std::make_unique<hal::SocketCanBus>(clock);
+    if (const hal::IoResult r = suit.bus->open(o.can.c_str()); !r.ok()) {
+      return "cannot open CAN interface " + o.can + " (" + hal::to_string(r.status) + ")";
+    }
+    drivers::technaid_can::EmulatorConfig ec;
+    for (int i = 0; i < kBodyImus; ++i) ec.imus[static_cast<std::size_t>(i)].nid = static_cast<std::uint8_t>(i + 1);
+    ec.imu_count = kBodyImus;
+    suit.technaid = std::make_unique<drivers::technaid_can::Emulator>(ec, *suit.bus, clock);
+    return "";
+  }
+  for (int i = 0; i < kBodyImus; ++i) {
+    int master = -1, slave = -1;
+    char path[128] = "";
+    if (openpty(&master, &slave, path, nullptr, nullptr) != 0) return "cannot open a pty";
+    suit.slaves.push_back(slave);
+    suit.masters.push_back(std::make_unique<hal::FdStream>(master, clock));
+    drivers::xsens_xbus::EmulatorConfig ec;
+    ec.device_id = 0x037003F8U + static_cast<std::uint32_t>(i);
+    suit.mtis.push_back(std::make_unique<drivers::xsens_xbus::Emulator>(ec, *suit.masters.back(), clock));
+    suit.paths += (i > 0 ? "," : "") + std::string(path);
+  }
+  return "";
+}
 
 /// The world's measure of the promise.
 struct Measure {
@@ -119,6 +195,11 @@ int main(int argc, char** argv) {
   app.add_flag("--tracker", o.tracker,
                "the person wears a Polhemus Liberty's five sensors, served on a pty (its path in the ports file's "
                "\"imu\"), instead of the scanner");
+  app.add_option("--suit", o.suit,
+                 "the person wears an IMU suit as well as being scanned: technaid (Tech-IMUs on --can) or xbus (five "
+                 "MTis, each on a pty; their paths in the ports file's \"imu\")")
+      ->check(CLI::IsMember({"technaid", "xbus"}));
+  app.add_option("--can", o.can, "technaid: the CAN interface the IMUs answer on")->capture_default_str();
   app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")
       ->expected(2);
   app.add_option("--robot-silent", o.robot_silent, "FROM UNTIL: the FRI controller sends nothing from FROM to UNTIL s")
@@ -199,8 +280,19 @@ int main(int argc, char** argv) {
     lc.stations = 0x1f;
     liberty = std::make_unique<drivers::polhemus_liberty::Emulator>(lc, *tracker_fd, clock);
   }
+  SuitDevices suit;
+  if (!o.suit.empty()) {
+    if (o.tracker) {
+      std::fprintf(stderr, "sidestep-world: --tracker or --suit, not both\n");
+      return cli::code(cli::Exit::usage);
+    }
+    if (const std::string e = open_suit(o, clock, suit); !e.empty()) {
+      std::fprintf(stderr, "sidestep-world: %s\n", e.c_str());
+      return cli::code(cli::Exit::cannot_connect);
+    }
+  }
   if (!o.ports_file.empty()) {
-    const nlohmann::json j = {{"robot", robot_port}, {"laser", laser_port}, {"imu", tty_path}};
+    const nlohmann::json j = {{"robot", robot_port}, {"laser", laser_port}, {"imu", o.tracker ? tty_path : suit.paths}};
     std::ofstream(o.ports_file + ".tmp") << j.dump() << "\n";
     std::rename((o.ports_file + ".tmp").c_str(), o.ports_file.c_str());
   }
@@ -256,6 +348,11 @@ int main(int argc, char** argv) {
       render_tracker(person, sc->tracker, tp, m.first_command_ns < 0, heading, *liberty);
       liberty->poll(0);
     }
+    if (!o.suit.empty() && after >= next_tracker) {
+      next_tracker = after + kMs;
+      render_suit(person, sc->imu_suit, tp, m.first_command_ns < 0, heading, suit);
+    }
+    suit.poll();
     if (!liberty && after >= next_scan) {
       next_scan += scan_period;
       const bool silent = o.laser_silent.size() == 2 && t_world >= o.laser_silent[0] && t_world < o.laser_silent[1];

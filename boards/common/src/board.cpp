@@ -212,7 +212,8 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   if (const auto u = root["imu_suit"]) {
     check_keys(u,
                {"calibration_pose", "calibration_heading_deg", "angle_error_deg", "calibration_pose_error_deg",
-                "nav_heading_error_deg", "heading_drift_deg_s", "relative_drift_deg_s", "timeout_s", "link"},
+                "nav_heading_deg", "nav_heading_error_deg", "heading_drift_deg_s", "relative_drift_deg_s", "timeout_s",
+                "link"},
                w + "imu_suit.");
     b.imu_link = read_text(u["link"], w + "imu_suit.link", b.imu_link);
     if (b.imu_link != "technaid" && b.imu_link != "xbus" && b.imu_link != "liberty") {
@@ -229,6 +230,12 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
       if (!(deg >= -360 && deg <= 360)) throw Error{w + "imu_suit.calibration_heading_deg: in [-360, 360]"};
       b.calibration_heading_rad = deg * kDeg;
     }
+    // The suit's navigation frame's heading in the robot base frame (the
+    // commissioning's: magnetic north's heading, or the reset jig's). The
+    // simulation renders its own and ignores this key.
+    const double nav = read_number(u["nav_heading_deg"], w + "imu_suit.nav_heading_deg", m.nav_heading_rad / kDeg);
+    if (!(nav >= -360 && nav <= 360)) throw Error{w + "imu_suit.nav_heading_deg: in [-360, 360]"};
+    m.nav_heading_rad = nav * kDeg;
     // Angles in degrees, at most 30 (beyond that a capsule is no estimate).
     auto angle = [&](const char* key, double& rad, double max_deg) {
       const double deg = read_number(u[key], w + "imu_suit." + key, rad / kDeg);

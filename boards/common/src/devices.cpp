@@ -2,7 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "sidestep/boards/board.hpp"
 #include "sidestep/boards/cli.hpp"
@@ -57,13 +59,28 @@ bool set_address(Device& d, const std::string& text, bool with_port, std::string
       d.port = hp->port;
       return true;
     }
-    case Reach::tty:
+    case Reach::tty: {
+      if (d.type == DeviceType::xbus) {
+        // Five MTis, one tty each, in ImuSite order (core/body_estimate.hpp).
+        const std::vector<std::string> paths = xbus_ttys(text);
+        const bool all_paths = std::all_of(paths.begin(), paths.end(),
+                                           [](const std::string& t) { return !t.empty() && t.front() == '/'; });
+        if (paths.size() != 5 || !all_paths) {
+          error = "'" + text +
+                  "': five tty paths, comma-separated, in the order left upper arm, left forearm, right upper arm, "
+                  "right forearm, chest (/dev/rfcomm0,/dev/rfcomm1,...)";
+          return false;
+        }
+        d.address = text;
+        return true;
+      }
       if (text.empty() || text.front() != '/') {
         error = "'" + text + "': a tty path (/dev/ttyUSB0, /dev/rfcomm0)";
         return false;
       }
       d.address = text;
       return true;
+    }
     case Reach::can:
       if (text.rfind("can:", 0) != 0 || text.size() == 4 || text.size() > 4 + 15) {
         error = "'" + text + "': can:IFACE (can:can0)";
@@ -146,6 +163,14 @@ int read_int(const YAML::Node& n, const std::string& field, int fallback, int lo
 }  // namespace
 
 const char* to_string(DeviceType t) noexcept { return info(t).name; }
+
+std::vector<std::string> xbus_ttys(const std::string& address) {
+  std::vector<std::string> out;
+  std::stringstream in(address);
+  for (std::string part; std::getline(in, part, ',');) out.push_back(part);
+  if (!address.empty() && address.back() == ',') out.emplace_back();
+  return out;
+}
 
 Reach reach_of(DeviceType t) noexcept { return info(t).reach; }
 

@@ -13,7 +13,9 @@
 //
 // Addresses: a host (numeric IPv4 in a cell: no name lookup in the loop)
 // with its port for network devices; a tty path for serial ones (a
-// Bluetooth /dev/rfcommN too); can:IFACE for a CAN bus. For FRI the address
+// Bluetooth /dev/rfcommN too; an xbus suit's five MTis: five paths,
+// comma-separated, xbus_ttys); can:IFACE for a CAN bus (a technaid suit:
+// the Tech-IMUs with NID 1 to 5, in ImuSite order). For FRI the address
 // is the controller's and the port the local one it sends to.
 #pragma once
 
@@ -69,6 +71,11 @@ struct CellDevices {
   [[nodiscard]] const Device* find(const std::string& name) const noexcept;
   [[nodiscard]] Device* find(const std::string& name) noexcept;
 };
+
+/// An xbus device's address: its five ttys (comma-separated, in ImuSite
+/// order: left upper arm, left forearm, right upper arm, right forearm,
+/// chest). Empty parts are kept (the loader refuses them).
+[[nodiscard]] std::vector<std::string> xbus_ttys(const std::string& address);
 
 /// Reads `devices:` and `layout:` (either may be absent). `w` prefixes the
 /// field names. Throws FieldError naming the field.

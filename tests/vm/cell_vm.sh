@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# sidestep-cell end to end on a real kernel CAN stack: config3's door card
+# with the board's own sensors, the laser's base and five Tech-IMUs on a CAN
+# bus, as the paper's configuration 3 has them. This machine's kernel has
+# no AF_CAN, so both processes run inside the qemu VM that the SocketCAN
+# tests use (tests/vm/socketcan_vm.sh): Debian's kernel, its can, can-raw,
+# can-dev and vcan modules, busybox. sidestep-world serves the robot (the
+# KST server emulator on the VM's loopback), the scanner (TCP) and the
+# Tech-IMUs (the emulator answering on vcan0); sidestep-cell opens the
+# same board file a cell on vcan0 would, with --at for the world's ports.
+# The operator's `calibrate` goes in on stdin after 1 s (the session waits
+# for the IMUs' own 6.5 s calibration first). candump on vcan0 counts the
+# frames the bus carried, a peer that is neither process.
+#
+# The binaries are the host's, dynamically linked: every library ldd names
+# is copied into the initramfs. The scenarios and boards sit at their
+# source paths (the binaries look for them there).
+#
+# usage: cell_vm.sh CELL WORLD BOARD_FILE KERNEL_DIR WORK_DIR SOURCE_DIR PYTHON
+# Verdict: the checks of tests/vm/cell_vm_check.py on the summaries the VM
+# prints on its console.
+set -euo pipefail
+cell=$1
+world=$2
+board=$3
+kernel_dir=$4
+work=$5
+source_dir=$6
+python=$7
+
+for tool in qemu-system-x86_64 busybox cpio candump ip; do
+  if ! command -v "${tool}" >/dev/null; then
+    echo "FAIL: ${tool} is missing: run tests/run.sh, or source tests/deps.sh and call sidestep_install_deps" >&2
+    exit 1
+  fi
+done
+if [ ! -f "${kernel_dir}/vmlinuz" ]; then
+  echo "FAIL: no kernel in ${kernel_dir}: source tests/deps.sh and call sidestep_vm_kernel" >&2
+  exit 1
+fi
+
+rm -rf "${work}"
+root="${work}/root"
+mkdir -p "${root}"/{bin,sbin,lib/modules,proc,sys,dev,tmp,run,cells}
+cp "$(command -v busybox)" "${root}/bin/busybox"
+cp "${kernel_dir}"/*.ko "${root}/lib/modules/"
+cp "${board}" "${root}/cells/board.yaml"
+mkdir -p "${root}${source_dir}/boards/sim" "${root}${source_dir}/boards/cells"
+cp -r "${source_dir}/boards/sim/scenarios" "${root}${source_dir}/boards/sim/"
+cp "${source_dir}"/boards/cells/*.yaml "${root}${source_dir}/boards/cells/"
+copy_with_libs() {  # path, destination
+  cp "$1" "${root}$2"
+  for lib in $(ldd "$1" | grep -o '/[^ ]*'); do
+    mkdir -p "${root}$(dirname "${lib}")"
+    cp -n "${lib}" "${root}${lib}"
+  done
+}
+copy_with_libs "${cell}" /bin/sidestep-cell
+copy_with_libs "${world}" /bin/sidestep-world
+for tool in ip candump; do copy_with_libs "$(command -v "${tool}")" "/sbin/${tool}"; done
+
+cat > "${root}/init" <<'INIT'
+#!/bin/busybox sh
+/bin/busybox --install -s /bin
+export PATH=/sbin:/bin
+mount -t proc proc /proc
+mount -t sysfs sys /sys
+mount -t devtmpfs dev /dev
+mount -t tmpfs tmp /tmp
+mkdir -p /dev/pts && mount -t devpts devpts /dev/pts
+for m in can can-raw can-dev vcan; do
+  insmod /lib/modules/${m}.ko || echo "SIDESTEP-VM-FAIL insmod ${m}"
+done
+/sbin/ip link set lo up || echo "SIDESTEP-VM-FAIL lo"
+/sbin/ip link add dev vcan0 type vcan && /sbin/ip link set vcan0 up || echo "SIDESTEP-VM-FAIL vcan0"
+echo "SIDESTEP-VM-BOOTED $(cut -d' ' -f1 /proc/uptime) s"
+/sbin/candump -n 1000000 vcan0 > /tmp/candump.txt 2>&1 &
+dump=$!
+/bin/sidestep-world --scenario config3 --robot kst --robot-port 0 --suit technaid --can vcan0 \
+  --ports-file /tmp/ports.json --duration 45 --out /tmp/world 2> /tmp/world.err &
+world=$!
+i=0
+while [ ! -f /tmp/ports.json ] && [ $i -lt 200 ]; do sleep 0.1; i=$((i + 1)); done
+robot=$(sed -n 's/.*"robot":\([0-9]*\).*/\1/p' /tmp/ports.json)
+laser=$(sed -n 's/.*"laser":\([0-9]*\).*/\1/p' /tmp/ports.json)
+echo "SIDESTEP-VM-PORTS robot ${robot} laser ${laser}"
+(sleep 1; echo calibrate; sleep 40) | /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
+  --at laser=127.0.0.1:${laser} --log /tmp/cell --duration 27 2> /tmp/cell.err
+echo "SIDESTEP-VM-CELL-EXIT $?"
+kill -TERM ${world}
+wait ${world}
+kill -TERM ${dump}
+echo "SIDESTEP-VM-CANDUMP-LINES $(wc -l < /tmp/candump.txt)"
+echo "SIDESTEP-VM-CANDUMP-POLLS $(grep -c '03F  *\[0\]' /tmp/candump.txt)"
+cat /tmp/cell.err /tmp/world.err
+echo "SIDESTEP-VM-CELL-SUMMARY $(tr -d '\n' < /tmp/cell/summary.json)"
+echo "SIDESTEP-VM-WORLD-SUMMARY $(tr -d '\n' < /tmp/world/summary.json)"
+while read -r line; do echo "SIDESTEP-VM-EVENT ${line}"; done < /tmp/cell/events.jsonl
+echo "SIDESTEP-VM-UPTIME $(cut -d' ' -f1 /proc/uptime) s"
+poweroff -f
+INIT
+chmod +x "${root}/init"
+(cd "${root}" && find . | cpio -o -H newc --quiet) | gzip -1 > "${work}/initramfs.gz"
+
+console="${work}/console.txt"
+start=$(date +%s.%N)
+timeout 300 qemu-system-x86_64 -accel tcg -smp 2 -m 768 -nographic -no-reboot -nic none \
+  -kernel "${kernel_dir}/vmlinuz" -initrd "${work}/initramfs.gz" \
+  -append 'console=ttyS0 panic=-1 quiet' > "${console}" 2>&1 || true
+end=$(date +%s.%N)
+tr -d '\r' < "${console}" > "${work}/console-clean.txt"
+grep -v "SIDESTEP-VM-EVENT\|SUMMARY" "${work}/console-clean.txt" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
+printf 'cell VM: qemu wall time %.1f s\n' "$(echo "${end} - ${start}" | bc)"
+"${python}" "$(dirname "$0")/cell_vm_check.py" "${work}/console-clean.txt"
