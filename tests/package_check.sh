@@ -23,6 +23,7 @@ for f in usr/bin/sidestep-cell usr/bin/sidestep-robot usr/bin/sidestep-scan usr/
   check "[ -e '$tmp/root/$f' ]" "the package holds /$f"
 done
 check "grep -q '^Restart=no' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.service'" "the unit restarts nothing by itself"
+check "grep -q '^ExecStart=.* --operator /run/sidestep-cell/%i/operator' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.service'" "the unit takes the operator's lines on a named pipe (no stdin under systemd)"
 check "grep -q '^LimitMEMLOCK=infinity' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.service' && grep -q '^LimitRTPRIO=' '$tmp/root/usr/lib/systemd/system/sidestep-cell@.service'" "the unit sets the real-time limits"
 out=$("$@" "$tmp/root/usr/bin/sidestep-cell" --board "$board" --dry-run --at robot=10.0.0.2:30222)
 check "echo '$out' | grep -q '\"port\": 30222'" "the packaged sidestep-cell --dry-run resolves a board and an override"
