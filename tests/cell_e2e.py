@@ -26,6 +26,7 @@ Cases (ctest cell.e2e.CASE):
                paper has them: the laser gives the base, five IMUs the posture
                (Xsens MTis, each on a pty; the Tech-IMUs on CAN run in the qemu
                VM: tests/vm/cell_vm.sh); calibrated on the operator's word
+  fri_xbus     the same over FRI 2.7 at 1 kHz
   link_lost    the FRI controller goes silent mid-motion: the client latches the
                lost link, the cell holds; the controller drops and later re-arms
                commanding; an `ack` (through the operator's pipe, --operator,
@@ -71,7 +72,7 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
         os.remove(ports)  # a kept folder's last run (CELL_E2E_KEEP)
     # A port of this test's own for FRI (each case its own: ctest may run them side by side).
     fri_port = {"latency": 30258, "fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
-                "link_lost": 30257}.get(CASE, 30255)
+                "link_lost": 30257, "fri_xbus": 30259}.get(CASE, 30255)
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
     # 32-answer window then falls below GOOD and drops commanding; the drop
@@ -202,8 +203,8 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(c["person_source"]["missed"] == 0, "no Liberty record missed (%d)" % c["person_source"]["missed"])
         print("figure kst_liberty: %d cycles, closest %.3f m (the world's), %d tracker samples" % (
             c["cycles"], w["min_distance_m"], c["person_source"]["samples"]))
-    elif CASE == "kst_xbus":
-        rc, c, w, log = run(d, "kst", 22, 19, suit="xbus", calibrate_at=1.0)
+    elif CASE in ("kst_xbus", "fri_xbus"):
+        rc, c, w, log = run(d, CASE.split("_")[0], 22, 19, suit="xbus", calibrate_at=1.0)
         common(rc, c, w, log)
         check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
         ev = events(log)
@@ -218,8 +219,8 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(ps["missed"] == 0 and ps["checksum_errors"] == 0, "no MTi sample missed or corrupt (%d, %d)" % (
             ps["missed"], ps["checksum_errors"]))
         check(any(e["event"] == "people" for e in ev), "the suit reported the person")
-        print("figure kst_xbus: %d cycles, closest %.3f m (the world's), %.3f m (the cell's), %d IMU samples, %d bases"
-              % (c["cycles"], w["min_distance_m"], c["min_distance_m"], ps["samples"], ps["base_updates"]))
+        print("figure %s: %d cycles, closest %.3f m (the world's), %.3f m (the cell's), %d IMU samples, %d bases"
+              % (CASE, c["cycles"], w["min_distance_m"], c["min_distance_m"], ps["samples"], ps["base_updates"]))
     elif CASE == "no_sensor":
         rc, c, w, log = run(d, "fri", 8, 5, at_laser="127.0.0.1:9")  # the discard port: nobody listens
         common(rc, c, w, log)

@@ -9,6 +9,12 @@ set(sim $<TARGET_FILE:sidestep-sim>)
 function(scenario_variant out scenario board extra)
   file(READ ${CMAKE_CURRENT_SOURCE_DIR}/../scenarios/${scenario}.yaml text)
   file(READ ${PROJECT_SOURCE_DIR}/boards/cells/${board}.yaml board_text)
+  # The extra key replaces the board's own (a one-line top-level key): YAML
+  # takes no key twice.
+  string(REGEX MATCH "^[a-z_]+:" key "${extra}")
+  if(key)
+    string(REGEX REPLACE "(^|\n)${key}[^\n]*" "" board_text "${board_text}")
+  endif()
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${out}-board.yaml "${board_text}${extra}\n")
   string(REPLACE "board: ${board}" "board: ${CMAKE_CURRENT_BINARY_DIR}/${out}-board.yaml" text "${text}")
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${out}.yaml "${text}")
