@@ -27,6 +27,10 @@ Cases (ctest cell.e2e.CASE):
                (Xsens MTis, each on a pty; the Tech-IMUs on CAN run in the qemu
                VM: tests/vm/cell_vm.sh); calibrated on the operator's word
   fri_xbus     the same over FRI 2.7 at 1 kHz
+  kst_bystander  two people (two-coworkers): the suit's wearer reaches in from
+               the side, a bystander seen by the laser only walks past in
+               front; both are bodies of the cell, 0 periods below d_cr from
+               either
   link_lost    the FRI controller goes silent mid-motion: the client latches the
                lost link, the cell holds; the controller drops and later re-arms
                commanding; an `ack` (through the operator's pipe, --operator,
@@ -64,7 +68,7 @@ def load(path):
 
 
 def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
-        tracker=False, calibrate_at=None, suit=None, operator_fifo=False):
+        tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
@@ -80,7 +84,7 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     wa = ["--robot", "fri", "--framing", "crc32", "--rate", "1000", "--robot-port", str(fri_port),
           "--quality-window", "500"] if link == "fri" \
         else ["--robot", "kst", "--robot-port", "0"]
-    scenario = "config1-xy" if tracker else "config3"
+    scenario = scenario or ("config1-xy" if tracker else "config3")
     if tracker:
         wa.append("--tracker")
     if suit:
@@ -221,6 +225,19 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(any(e["event"] == "people" for e in ev), "the suit reported the person")
         print("figure %s: %d cycles, closest %.3f m (the world's), %.3f m (the cell's), %d IMU samples, %d bases"
               % (CASE, c["cycles"], w["min_distance_m"], c["min_distance_m"], ps["samples"], ps["base_updates"]))
+    elif CASE == "kst_bystander":
+        # Two people: the wearer of the suit reaches in from the side while a
+        # bystander, seen by the laser only, walks past in front.
+        rc, c, w, log = run(d, "kst", 26, 23, suit="xbus", calibrate_at=1.0, scenario="two-coworkers")
+        common(rc, c, w, log)
+        check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
+        with open(os.path.join(log, "capsules.csv")) as f:
+            bodies = {line.split(",")[1] for line in f.read().splitlines()[1:]}
+        people = sorted(b for b in bodies if b.startswith("person"))
+        check("person1000001" in people and len(people) >= 3,
+              "the wearer from the suit and the laser's people, each a body (%s)" % people)
+        print("figure kst_bystander: %d cycles, closest %.3f m (the world's, either person), %s" % (
+            c["cycles"], w["min_distance_m"], c["stop_reasons"]))
     elif CASE == "no_sensor":
         rc, c, w, log = run(d, "fri", 8, 5, at_laser="127.0.0.1:9")  # the discard port: nobody listens
         common(rc, c, w, log)

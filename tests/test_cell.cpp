@@ -783,3 +783,34 @@ TEST(CellLatch, ThePersonPoliciesStopLatchesTooAndWithoutTheRuleItLifts) {
     }
   }
 }
+
+namespace {
+
+// A person source whose set was full (CellInput::source_dropped): the
+// cell stops in that cycle, as for the policy's own overflow, and a source
+// that holds everyone again lets it go on (or, latched, wait for the word).
+TEST(CellLatch, APersonTheSourceCouldNotHoldIsAStop) {
+  for (const bool latch : {false, true}) {
+    Rig rig;
+    rig.cfg.latch_stops = latch;
+    ASSERT_TRUE(rig.make());
+    for (int k = 0; k < 30; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    ASSERT_EQ(rig.out.override_ratio, 1.0);
+    rig.in.source_dropped = 5;
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::too_many_obstacles);
+    EXPECT_EQ(rig.out.people.capsules_dropped, 5);
+    EXPECT_LT(rig.out.override_ratio, 1.0);  // the ramp started in this cycle
+    rig.in.source_dropped = 0;
+    for (int k = 0; k < 40; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    if (latch) {
+      EXPECT_EQ(rig.out.override_ratio, 0.0);
+      EXPECT_EQ(rig.cell.acknowledge(), sidestep::RestartAck::restarted);
+    } else {
+      EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+      EXPECT_EQ(rig.out.override_ratio, 1.0);
+    }
+  }
+}
+
+}  // namespace

@@ -67,6 +67,74 @@ TEST(PersonSources, AWornSuitWithoutItsBaseIsUnknownNeverEmpty) {
   EXPECT_EQ(out.body(0), 3);
 }
 
+// With the suit, everyone else the laser sees stays in the cell's view:
+// the wearer from the suit (one fixed tag), the bystanders as the laser
+// placed them, and no data whenever the laser or the suit has none.
+TEST(PersonSources, TheSuitsWearerComesWithEveryoneElseTheLaserSees) {
+  sb::LaserPeople laser;
+  sidestep::TrackerData<double, 8> tracks;
+  tracks.tracks[0] = confirmed(4, 1.0, 0.5, 0);   // the wearer
+  tracks.tracks[1] = confirmed(9, -1.0, 1.2, 0);  // a bystander
+  sidestep::ObstacleSet<double> seen;
+  int dropped = -1;
+  ASSERT_EQ(laser.observe(tracks, true, 10 * kMs, seen, dropped), SensorReport::people);
+
+  sb::ImuSuitSource suit(sidestep::BodyEstimateConfig<double>{});
+  sidestep::drivers::technaid_can::Sample s;
+  s.index = static_cast<std::size_t>(sidestep::ImuSite::chest);
+  s.m.quaternion_xyzw = {0.0F, 0.0F, 0.0F, 1.0F};
+  s.t_ns = 5 * kMs;
+  ASSERT_EQ(suit.take(s, 0), sidestep::SampleStatus::accepted);
+  ASSERT_EQ(suit.calibrate(3.14159, 5 * kMs), sidestep::CalibrationStatus::ok);
+  sidestep::ObstacleSet<double> out;
+  sidestep::BodyEstimate<double> e;
+  // No base yet: the wearer cannot be placed, so no data, with the
+  // laser's people kept in the set all the same.
+  EXPECT_EQ(sb::observe_with_bystanders(suit, 10 * kMs, SensorReport::people, seen, 4, out, e, dropped),
+            SensorReport::no_data);
+  ASSERT_EQ(out.size(), 2 * sidestep::kHumanCapsules);
+  EXPECT_EQ(out.body(0), 4);
+  EXPECT_EQ(out.body(sidestep::kHumanCapsules), 9);
+  ASSERT_EQ(suit.base({1.0, 0.5}, {0.0, 0.0}, 0.06, 10 * kMs), sidestep::SampleStatus::accepted);
+  EXPECT_EQ(sb::observe_with_bystanders(suit, 11 * kMs, SensorReport::people, seen, 4, out, e, dropped),
+            SensorReport::people);
+  // With a bystander about, the wearer's own track keeps its laser body
+  // too: the suit may stand on the wrong person.
+  ASSERT_EQ(out.size(), 3 * sidestep::kHumanCapsules);
+  int wearer = 0, bystander = 0, track4 = 0, other = 0;
+  for (int i = 0; i < out.size(); ++i) {
+    const int b = out.body(i);
+    (b == sb::kWearerBody ? wearer : b == 9 ? bystander : b == 4 ? track4 : other) += 1;
+  }
+  EXPECT_EQ(wearer, sidestep::kHumanCapsules);
+  EXPECT_EQ(bystander, sidestep::kHumanCapsules);
+  EXPECT_EQ(track4, sidestep::kHumanCapsules);
+  EXPECT_EQ(other, 0);
+  EXPECT_EQ(dropped, 0);
+  // The wearer alone: only the suit's body (the laser's track 4 left out).
+  sidestep::TrackerData<double, 8> one;
+  one.tracks[0] = confirmed(4, 1.0, 0.5, 0);
+  sidestep::ObstacleSet<double> alone;
+  ASSERT_EQ(laser.observe(one, true, 10 * kMs, alone, dropped), SensorReport::people);
+  EXPECT_EQ(sb::observe_with_bystanders(suit, 11 * kMs, SensorReport::people, alone, 4, out, e, dropped),
+            SensorReport::people);
+  ASSERT_EQ(out.size(), sidestep::kHumanCapsules);
+  EXPECT_EQ(out.body(0), sb::kWearerBody);
+  // A laser without fresh data makes the whole observation unknown.
+  EXPECT_EQ(sb::observe_with_bystanders(suit, 11 * kMs, SensorReport::no_data, seen, 4, out, e, dropped),
+            SensorReport::no_data);
+  // More people than the set holds: counted, never silently lost.
+  sidestep::ObstacleSet<double> crowd;
+  for (int k = 0; k < 7; ++k) {
+    tracks.tracks[static_cast<std::size_t>(k)] = confirmed(10 + k, -1.0 - 0.6 * k, 1.2, 0);
+  }
+  ASSERT_EQ(laser.observe(tracks, true, 10 * kMs, crowd, dropped), SensorReport::people);
+  EXPECT_EQ(sb::observe_with_bystanders(suit, 11 * kMs, SensorReport::people, crowd, 4, out, e, dropped),
+            SensorReport::people);
+  EXPECT_EQ(out.size() + dropped, sidestep::kHumanCapsules + crowd.size());
+  EXPECT_GT(dropped, 0);
+}
+
 TEST(PersonSources, ATrackerRecordWithoutAPoseIsRefused) {
   sb::TrackerSource tracker(sidestep::TrackerBodyConfig<double>{});
   ASSERT_TRUE(tracker.ok());

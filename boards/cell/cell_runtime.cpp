@@ -69,6 +69,7 @@ struct PersonSnapshot {
 struct BaseSnapshot {
   std::int64_t t_ns = 0;           ///< the scan's time
   bool have = false;               ///< a fresh scan with a confirmed person
+  int track = -1;                  ///< that person's track id (their body tag in the laser's observation)
   std::array<double, 2> p{}, v{};  ///< position (m), velocity (m/s)
 };
 
@@ -255,6 +256,7 @@ class LaserThread final : public SourceThread {
       const Track<double>* k = nearest_person(legs_->tracker, Vec2<double>(Vec2<double>::Zero()));
       b.t_ns = now;
       b.have = k != nullptr && !session_->stale(now);
+      b.track = k != nullptr ? k->id : -1;
       if (k != nullptr) {
         b.p = {k->p.x(), k->p.y()};
         b.v = {k->v.x(), k->v.y()};
@@ -284,9 +286,10 @@ class WornCalibration {
   explicit WornCalibration(double heading_rad) : heading_rad_(heading_rad) {}
   /// `reporting`: the sensors' samples have started; `refused`: why a
   /// calibration can fail, for the log; `event(now, what, detail)` logs.
-  template <typename Source, typename Log>
+  /// `observe(t, obstacles, estimate, dropped)`: the source's report.
+  template <typename Source, typename Observe, typename Log>
   void step(Source& source, std::int64_t now, bool reporting, std::atomic<bool>& request,
-            hal::Mailbox<PersonSnapshot>& box, const char* refused, Log&& event) {
+            hal::Mailbox<PersonSnapshot>& box, const char* refused, Observe&& observe, Log&& event) {
     if (reporting && first_ns_ < 0) first_ns_ = now;
     if (!calibrated_) {
       if (!request.load()) return;
@@ -307,8 +310,7 @@ class WornCalibration {
     last_observe_ns_ = now;
     PersonSnapshot& s = box.back();
     s.t_ns = now;
-    s.report = source.observe(now, 0, s.obstacles, estimate_);
-    s.dropped = 0;
+    s.report = observe(now, s.obstacles, estimate_, s.dropped);
     box.publish();
   }
   [[nodiscard]] bool calibrated() const { return calibrated_; }
@@ -364,8 +366,13 @@ class TrackerThread final : public SourceThread {
       }
       if (e != drivers::polhemus_liberty::Event::sample) continue;
       if (source_.take(session_->sample(), 0) == SampleStatus::accepted) ++samples_;
-      worn_.step(source_, now, true, calibrate_, box_, "refused (not every station fresh and steady)",
-                 [this](std::int64_t t, const char* what, const char* d) { event(t, what, d); });
+      worn_.step(
+          source_, now, true, calibrate_, box_, "refused (not every station fresh and steady)",
+          [this](std::int64_t t, ObstacleSet<double>& out, BodyEstimate<double>& est, int& dropped) {
+            dropped = 0;
+            return source_.observe(t, 0, out, est);
+          },
+          [this](std::int64_t t, const char* what, const char* d) { event(t, what, d); });
     }
   }
 
@@ -380,7 +387,8 @@ class TrackerThread final : public SourceThread {
 /// The IMU suit on the laser track's base (the paper's configuration 3):
 /// five Tech-IMUs (NID 1 to 5, in ImuSite order) on the board's CAN bus,
 /// or five Xsens MTis over Xbus on five ttys; the laser thread's nearest
-/// person as the base; the ImuSuitSource. As the tracker's, the
+/// person as the base; the ImuSuitSource. Everyone else the laser sees goes
+/// to the cell beside the wearer (boards::observe_with_bystanders). As the tracker's, the
 /// calibration is the operator's `calibrate` once the wearer stands in the
 /// calibration pose facing imu_suit.calibration_heading_deg; until then,
 /// and without a fresh base, the source reports no data (never empty).
@@ -520,9 +528,20 @@ class SuitThread final : public SourceThread {
         const BaseSnapshot& b = laser_.base().front();
         const Vec2<double> p(b.p[0], b.p[1]), v(b.v[0], b.v[1]);
         if (source_.base(p, v, base_error_m_, b.t_ns) == SampleStatus::accepted) ++base_updates_;
+        wearer_track_ = b.track;
       }
-      worn_.step(source_, now, samples_ > 0, calibrate_, box_, "refused (no fresh chest sensor)",
-                 [this](std::int64_t t, const char* what, const char* d) { event(t, what, d); });
+      (void)laser_.mailbox().take();  // the laser's people: the wearer's bystanders
+      worn_.step(
+          source_, now, samples_ > 0, calibrate_, box_, "refused (no fresh chest sensor)",
+          [this](std::int64_t t, ObstacleSet<double>& out, BodyEstimate<double>& est, int& dropped) {
+            // Everyone the laser sees besides the wearer, as the laser
+            // sees them; its age limit is the RT thread's rule for both.
+            const PersonSnapshot& l = laser_.mailbox().front();
+            const bool fresh = l.t_ns > 0 && t - l.t_ns <= laser_.stale_ns();
+            return boards::observe_with_bystanders(source_, t, fresh ? l.report : SensorReport::no_data, l.obstacles,
+                                                   wearer_track_, out, est, dropped);
+          },
+          [this](std::int64_t t, const char* what, const char* d) { event(t, what, d); });
     }
   }
 
@@ -538,6 +557,7 @@ class SuitThread final : public SourceThread {
   std::array<Mti, kBodyImus> mti_{};
   std::int64_t next_open_ns_ = 0;
   std::uint64_t samples_ = 0, base_updates_ = 0, open_failures_ = 0;
+  int wearer_track_ = -1;  ///< the laser's track the suit stands on (its newest base)
 };
 
 // --- the robot -------------------------------------------------------------
@@ -825,6 +845,7 @@ class RtLoop {
       // it knew, inflated, and stops after its timeout.
       if (p.t_ns > 0 && now - p.t_ns <= source_->stale_ns()) ci.report = p.report;
       observed = &p.obstacles;
+      ci.source_dropped = p.dropped;  // people the source could not hold: the core stops
     }
     ci.stop_request = ending ? StopReason::requested : StopReason::none;
     if (ack_.exchange(false)) {

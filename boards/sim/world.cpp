@@ -9,10 +9,10 @@
 //
 // The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
 // cell's FRI port, at the scenario's rate) or the KST server emulator
-// (listening on P; 0: any). The person: the scenario's first person, whose
-// legs are rendered as SICK TiM scans and served by the scanner emulator
-// (listening on --laser-port; 0: any) at the board's laser rate, or with
-// --tracker whose five Liberty sensors are served on a pty; with --suit the
+// (listening on P; 0: any). The people: every person's legs rendered as
+// SICK TiM scans and served by the scanner emulator (listening on
+// --laser-port; 0: any) at the board's laser rate, or with --tracker the
+// first person's five Liberty sensors served on a pty; with --suit the
 // scanner serves the legs and the person wears five IMUs as well: Tech-IMUs
 // (NID 1 to 5, ImuSite order) answering on the CAN interface --can names,
 // or Xsens MTis on five ptys. Each IMU reports its segment's orientation
@@ -23,7 +23,7 @@
 // listen (the tty paths: the tracker's one, the suit's five comma-separated).
 //
 // The world's own measure, in --out/summary.json: every control period,
-// the distance from the emulated robot (its own joint positions) to the
+// the distance from the emulated robot (its own joint positions) to every
 // true person; cycles below d_cr, the closest approach, contact, the TCP's
 // final distance from the path's end, and what the robot refused.
 // --foreign-every-ms sends a junk datagram from 127.0.0.2 to the cell's FRI
@@ -357,13 +357,15 @@ int main(int argc, char** argv) {
       next_scan += scan_period;
       const bool silent = o.laser_silent.size() == 2 && t_world >= o.laser_silent[0] && t_world < o.laser_silent[1];
       if (!silent) {
-        const HumanBodyPose<double> p = sim::human_pose_at(person, tp);
-        const HumanBodyPose<double> a = sim::human_pose_at(person, tp - 0.05);
-        const double vx = (p.x_m - a.x_m) / 0.05, vy = (p.y_m - a.y_m) / 0.05;
-        const double speed = std::hypot(vx, vy);
         sim::Scene scene;
-        const double swing = std::min(0.25, 0.35 * speed) * std::sin(2 * 3.14159265358979323846 * tp / 1.2);
-        sim::add_person_legs(scene, p.x_m, p.y_m, speed > 0.05 ? std::atan2(vy, vx) : p.yaw_rad, swing);
+        for (const sim::HumanScript& h : sc->humans) {  // everyone's legs (the suit or tracker: the first's)
+          const HumanBodyPose<double> p = sim::human_pose_at(h, tp);
+          const HumanBodyPose<double> a = sim::human_pose_at(h, tp - 0.05);
+          const double vx = (p.x_m - a.x_m) / 0.05, vy = (p.y_m - a.y_m) / 0.05;
+          const double speed = std::hypot(vx, vy);
+          const double swing = std::min(0.25, 0.35 * speed) * std::sin(2 * 3.14159265358979323846 * tp / 1.2);
+          sim::add_person_legs(scene, p.x_m, p.y_m, speed > 0.05 ? std::atan2(vy, vx) : p.yaw_rad, swing);
+        }
         if (sc->laser.table_legs) {
           for (const double sx : {-1.0, 1.0}) {
             for (const double sy : {-1.0, 1.0}) {
@@ -384,10 +386,12 @@ int main(int argc, char** argv) {
       forward_kinematics(model.chain, q, kin);
       RobotCapsuleSet<double> caps;
       place_robot_capsules(model, kin, caps);
-      HumanSkeleton<double> hp, hv;
-      sim::human_at(person, tp, hp, hv);
-      ObstacleSet<double> human;
-      (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, 0, human);
+      ObstacleSet<double> human;  // every person, true
+      for (std::size_t i = 0; i < sc->humans.size(); ++i) {
+        HumanSkeleton<double> hp, hv;
+        sim::human_at(sc->humans[i], tp, hp, hv);
+        (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, static_cast<int>(i), human);
+      }
       SetDistance<double, kMaxRobotCapsules> md;
       if (min_distance(caps, human, md) == DistanceStatus::ok) {
         ++m.periods;

@@ -66,7 +66,7 @@ export PATH=/sbin:/bin
 mount -t proc proc /proc
 mount -t sysfs sys /sys
 mount -t devtmpfs dev /dev
-mount -t tmpfs tmp /tmp
+# /tmp stays on the initramfs (the source tree may lie under /tmp: a tmpfs would hide it)
 mkdir -p /dev/pts && mount -t devpts devpts /dev/pts
 for m in can can-raw can-dev vcan; do
   insmod /lib/modules/${m}.ko || echo "SIDESTEP-VM-FAIL insmod ${m}"

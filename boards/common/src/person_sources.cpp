@@ -48,6 +48,25 @@ SensorReport ImuSuitSource::observe(std::int64_t t_ns, int body, ObstacleSet<dou
   return worn_report(*estimator_, t_ns, body, out, estimate);
 }
 
+SensorReport observe_with_bystanders(const ImuSuitSource& suit, std::int64_t t_ns, SensorReport laser_report,
+                                     const ObstacleSet<double>& laser, int wearer_track, ObstacleSet<double>& out,
+                                     BodyEstimate<double>& estimate, int& dropped) noexcept {
+  dropped = 0;
+  SensorReport r = suit.observe(t_ns, kWearerBody, out, estimate);
+  // The suit stands on the laser's nearest person. Only when that is the
+  // one person the laser sees is the association certain; with others
+  // about, the suit's posture may be someone else's, so every track keeps
+  // its laser body (the template's arms) as well.
+  bool alone = true;
+  for (int i = 0; i < laser.size(); ++i) alone = alone && laser.body(i) == wearer_track;
+  for (int i = 0; i < laser.size(); ++i) {
+    if (alone && laser.body(i) == wearer_track) continue;
+    if (!out.push(laser[i], laser.vel_a(i), laser.vel_b(i), laser.body(i))) ++dropped;
+  }
+  if (laser_report == SensorReport::no_data) r = SensorReport::no_data;
+  return r;
+}
+
 TrackerSource::TrackerSource(const TrackerBodyConfig<double>& cfg)
     : estimator_(std::make_unique<TrackerBodyEstimator<double>>(cfg)) {}
 

@@ -123,6 +123,11 @@ struct CellInput {
   /// (robot_link), a signal or the end of a timed run (requested). The
   /// ramp starts in this cycle.
   StopReason stop_request = StopReason::none;
+  /// What the person source could not fit into `observed` (bodies or
+  /// capsules; its set was full). Any is a stop (too_many_obstacles), as
+  /// the person policy's own overflow: a person the cell cannot hold is not
+  /// one it may forget. Counted into PersonPolicyOutput::capsules_dropped.
+  int source_dropped = 0;
 };
 
 template <typename S, int N>
@@ -224,6 +229,10 @@ class CellController {
       started_ = true;
     }
     people_.resolve(in.t_ns, in.report, observed, obstacles_, out.people);
+    if (in.source_dropped > 0) {
+      out.people.capsules_dropped += in.source_dropped;
+      out.people.stop = StopReason::too_many_obstacles;
+    }
     const S dt_s = seconds<S>(in.dt_ns);
 
     // The guard of CA-off segments, on the distance of the previous cycle.

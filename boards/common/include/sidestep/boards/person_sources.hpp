@@ -74,6 +74,25 @@ class ImuSuitSource {
   std::unique_ptr<BodyEstimator<double>> estimator_;
 };
 
+/// The body tag of the suit's wearer beside the laser's people (whose
+/// tags are their track ids, >= 0): fixed, so that the person policy keeps
+/// one body for the wearer even when the laser's track of them changes.
+inline constexpr int kWearerBody = 1'000'000;
+
+/// The suit's wearer and everyone else the laser sees, in one observation:
+/// the wearer (the laser's track `wearer_track`, the suit's base) from the
+/// suit, tagged kWearerBody; every other body of `laser` (LaserPeople's,
+/// tagged by track) as the laser placed it. The wearer's own laser body is
+/// left out only when the laser sees nobody else: with several people the
+/// suit may stand on the wrong one, so each keeps the template's arms too.
+/// A laser that saw nothing fresh, or a wearer the suit cannot place, is no
+/// data (never empty): the person policy keeps everyone it knew.
+/// `dropped`: capsules that did not fit (the cell stops: source_dropped).
+[[nodiscard]] SensorReport observe_with_bystanders(const ImuSuitSource& suit, std::int64_t t_ns,
+                                                   SensorReport laser_report, const ObstacleSet<double>& laser,
+                                                   int wearer_track, ObstacleSet<double>& out,
+                                                   BodyEstimate<double>& estimate, int& dropped) noexcept;
+
 /// A six-degree-of-freedom tracker's five sensors (stations 1 to 5).
 class TrackerSource {
  public:
