@@ -438,15 +438,19 @@ class SuitThread final : public SourceThread {
       j["no_reply"] = st.no_reply;
       j["bad_values"] = st.bad_values;
       j["bus_off"] = st.bus_off;
+      j["other_frames"] = st.other_frames;  // frames on ids that are no IMU's reply: dropped, counted
+      j["late_frames"] = st.late_frames;
       j["bus_open_failures"] = open_failures_;
     } else {
-      std::uint64_t missed = 0, checksum = 0;
+      std::uint64_t missed = 0, checksum = 0, other = 0;
       for (const Mti& m : mti_) {
         missed += m.session->stats().missed;
         checksum += m.session->framing().checksum_errors;
+        other += m.session->stats().other_frames;
       }
       j["missed"] = missed;
       j["checksum_errors"] = checksum;
+      j["other_frames"] = other;
     }
     return j;
   }

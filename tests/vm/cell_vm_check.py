@@ -49,6 +49,7 @@ cal = [e for e in ev if e["source"] == "imu" and e["event"] == "calibrated"]
 check(len(cal) == 1 and "ok, 5 sensors" in cal[0]["detail"], "calibrated once, every IMU (%s)" % cal)
 check(ps.get("samples", 0) > 5 * 100 * 10, "the IMUs' samples came over vcan0 (%d)" % ps.get("samples", 0))
 check(ps.get("base_updates", 0) > 100, "the laser placed the wearer (%d bases)" % ps.get("base_updates", 0))
+check(ps.get("other_frames", -1) == 0, "no frame on vcan0 from anyone but the IMUs (%d)" % ps.get("other_frames", -1))
 polls = number("SIDESTEP-VM-CANDUMP-POLLS")
 check(polls > 1000 and ps.get("polls", 0) > 0 and abs(polls - ps["polls"]) <= 2,
       "candump saw the cell's polls on vcan0 (%d; the cell sent %d)" % (polls, ps.get("polls", 0)))
