@@ -12,7 +12,7 @@ Cases (ctest cell.e2e.CASE):
                the task completes, 0 periods below d_cr, 0 allocations on the
                RT thread, every record logged, no command refused
   kst_laser    the same over KST DirectServo at 25 Hz
-  no_sensor    the laser's address has nobody behind it: the robot never
+  no_sensor    the board's own laser address has nobody behind it: the robot never
                leaves its measured position, the cell answers every cycle,
                and the log says why
   sigterm      SIGTERM mid-motion: the ramp, the robot at rest, exit 0, the log
@@ -47,6 +47,7 @@ Cases (ctest cell.e2e.CASE):
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -101,6 +102,8 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     log = os.path.join(case_dir, "cell")
     board = "e2e-c1-liberty-%s.yaml" % link if tracker else "e2e-c3-%s-%s.yaml" % (suit or "laser", link)
     sensor = ["--at", "imu=" + p["imu"]] if tracker else ["--at", "laser=" + laser]
+    if at_laser == "board":  # the board's own address (127.0.0.1:2112), with nothing behind it
+        sensor = []
     if suit == "xbus":
         sensor += ["--at", "imu=" + p["imu"]]
     cmd = [CELL, "--board", os.path.join(BOARDS, board), "--at", "robot=127.0.0.1:%d" % p["robot"], *sensor, "--log",
@@ -239,7 +242,13 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         print("figure kst_bystander: %d cycles, closest %.3f m (the world's, either person), %s" % (
             c["cycles"], w["min_distance_m"], c["stop_reasons"]))
     elif CASE == "no_sensor":
-        rc, c, w, log = run(d, "fri", 8, 5, at_laser="127.0.0.1:9")  # the discard port: nobody listens
+        # The board's own laser address, 127.0.0.1:2112: nobody listens there
+        # (the world's scanner emulator listens on a port of its own).
+        probe = socket.socket()
+        free = probe.connect_ex(("127.0.0.1", 2112)) != 0
+        probe.close()
+        check(free, "nothing listens on the board's laser address, 127.0.0.1:2112")
+        rc, c, w, log = run(d, "fri", 8, 5, at_laser="board")
         common(rc, c, w, log)
         check(w["max_joint_excursion_rad"] < 1e-6,
               "the robot never left its measured position (%.2e rad)" % w["max_joint_excursion_rad"])
