@@ -156,6 +156,16 @@ def trace(log):
     return [dict(zip(head, r.split(","))) for r in rows[1:]]
 
 
+def calibrated_on_the_word(log, detail):
+    """The worn sensor calibrated once, on the operator's line (its log
+    detail holding `detail`), and the robot moved only after it."""
+    cal = [e for e in events(log) if e["source"] == "imu" and e["event"] == "calibrated"]
+    check(len(cal) == 1 and detail in cal[0]["detail"], "calibrated once, on the word (%s)" % cal)
+    first_move = next((float(r["t_s"]) for r in trace(log) if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4
+                                                                   for i in range(1, 8))), 1e9)
+    check(bool(cal) and first_move >= cal[0]["t_s"], "no motion before the calibration (first at %.3f s)" % first_move)
+
+
 def common(rc, c, w, log, rc_expected=0):
     check(rc == rc_expected, "cell exit %d (expected %d)" % (rc, rc_expected))
     check(c["rt_allocations"] == 0, "0 allocations on the RT thread (%d)" % c["rt_allocations"])
@@ -201,12 +211,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         rc, c, w, log = run(d, "kst", 13, 10, tracker=True, calibrate_at=1.0)
         common(rc, c, w, log)
         check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
-        ev = events(log)
-        cal = [e for e in ev if e["source"] == "imu" and e["event"] == "calibrated"]
-        check(len(cal) == 1 and "ok" in cal[0]["detail"], "calibrated once, on the word (%s)" % cal)
-        first_move = next((float(r["t_s"]) for r in trace(log) if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4
-                                                                       for i in range(1, 8))), 1e9)
-        check(cal and first_move >= cal[0]["t_s"], "no motion before the calibration (first at %.3f s)" % first_move)
+        calibrated_on_the_word(log, "ok")
         check(c["person_source"]["missed"] == 0, "no Liberty record missed (%d)" % c["person_source"]["missed"])
         print("figure kst_liberty: %d cycles, closest %.3f m (the world's), %d tracker samples" % (
             c["cycles"], w["min_distance_m"], c["person_source"]["samples"]))
@@ -215,11 +220,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         common(rc, c, w, log)
         check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
         ev = events(log)
-        cal = [e for e in ev if e["source"] == "imu" and e["event"] == "calibrated"]
-        check(len(cal) == 1 and "ok, 5 sensors" in cal[0]["detail"], "calibrated once, every sensor (%s)" % cal)
-        first_move = next((float(r["t_s"]) for r in trace(log) if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4
-                                                                       for i in range(1, 8))), 1e9)
-        check(cal and first_move >= cal[0]["t_s"], "no motion before the calibration (first at %.3f s)" % first_move)
+        calibrated_on_the_word(log, "ok, 5 sensors")
         ps = c["person_source"]
         check(c["human_source"] == "sensors" and ps["link"] == "xbus", "the suit on the laser's base")
         check(ps["base_updates"] > 100, "the laser placed the wearer (%d bases)" % ps["base_updates"])

@@ -1,3 +1,5 @@
+vm_boot "${work}" "${kernel_dir}" 300 -smp 2 -m 768
+console="${work}/console.txt"
 #!/usr/bin/env bash
 # sidestep-cell end to end on a real kernel CAN stack: config3's door card
 # with the board's own sensors, the laser's base and five Tech-IMUs on a CAN
@@ -28,36 +30,18 @@ work=$5
 source_dir=$6
 python=$7
 
-for tool in qemu-system-x86_64 busybox cpio candump ip; do
-  if ! command -v "${tool}" >/dev/null; then
-    echo "FAIL: ${tool} is missing: run tests/run.sh, or source tests/deps.sh and call sidestep_install_deps" >&2
-    exit 1
-  fi
-done
-if [ ! -f "${kernel_dir}/vmlinuz" ]; then
-  echo "FAIL: no kernel in ${kernel_dir}: source tests/deps.sh and call sidestep_vm_kernel" >&2
-  exit 1
-fi
+source "$(dirname "$0")/vm_common.sh"
+vm_require "${kernel_dir}" candump ip
 
 rm -rf "${work}"
 root="${work}/root"
-mkdir -p "${root}"/{bin,sbin,lib/modules,proc,sys,dev,tmp,run,cells}
-cp "$(command -v busybox)" "${root}/bin/busybox"
-cp "${kernel_dir}"/*.ko "${root}/lib/modules/"
+vm_root "${root}" "${kernel_dir}" cells "${source_dir}/boards/sim" "${source_dir}/boards/cells"
 cp "${board}" "${root}/cells/board.yaml"
-mkdir -p "${root}${source_dir}/boards/sim" "${root}${source_dir}/boards/cells"
 cp -r "${source_dir}/boards/sim/scenarios" "${root}${source_dir}/boards/sim/"
 cp "${source_dir}"/boards/cells/*.yaml "${root}${source_dir}/boards/cells/"
-copy_with_libs() {  # path, destination
-  cp "$1" "${root}$2"
-  for lib in $(ldd "$1" | grep -o '/[^ ]*'); do
-    mkdir -p "${root}$(dirname "${lib}")"
-    cp -n "${lib}" "${root}${lib}"
-  done
-}
-copy_with_libs "${cell}" /bin/sidestep-cell
-copy_with_libs "${world}" /bin/sidestep-world
-for tool in ip candump; do copy_with_libs "$(command -v "${tool}")" "/sbin/${tool}"; done
+vm_copy "${root}" "${cell}" /bin/sidestep-cell
+vm_copy "${root}" "${world}" /bin/sidestep-world
+for tool in ip candump; do vm_copy "${root}" "$(command -v "${tool}")" "/sbin/${tool}"; done
 
 cat > "${root}/init" <<'INIT'
 #!/bin/busybox sh
@@ -77,15 +61,15 @@ echo "SIDESTEP-VM-BOOTED $(cut -d' ' -f1 /proc/uptime) s"
 /sbin/candump -n 1000000 vcan0 > /tmp/candump.txt 2>&1 &
 dump=$!
 /bin/sidestep-world --scenario config3 --robot kst --robot-port 0 --suit technaid --can vcan0 \
-  --ports-file /tmp/ports.json --duration 45 --out /tmp/world 2> /tmp/world.err &
+  --ports-file /tmp/ports.json --duration 50 --out /tmp/world 2> /tmp/world.err &
 world=$!
 i=0
 while [ ! -f /tmp/ports.json ] && [ $i -lt 200 ]; do sleep 0.1; i=$((i + 1)); done
 robot=$(sed -n 's/.*"robot":\([0-9]*\).*/\1/p' /tmp/ports.json)
 laser=$(sed -n 's/.*"laser":\([0-9]*\).*/\1/p' /tmp/ports.json)
 echo "SIDESTEP-VM-PORTS robot ${robot} laser ${laser}"
-(sleep 1; echo calibrate; sleep 40) | /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
-  --at laser=127.0.0.1:${laser} --log /tmp/cell --duration 27 2> /tmp/cell.err
+(sleep 1; echo calibrate; sleep 45) | /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
+  --at laser=127.0.0.1:${laser} --log /tmp/cell --duration 33 2> /tmp/cell.err
 echo "SIDESTEP-VM-CELL-EXIT $?"
 kill -TERM ${world}
 wait ${world}
@@ -96,19 +80,15 @@ cat /tmp/cell.err /tmp/world.err
 echo "SIDESTEP-VM-CELL-SUMMARY $(tr -d '\n' < /tmp/cell/summary.json)"
 echo "SIDESTEP-VM-WORLD-SUMMARY $(tr -d '\n' < /tmp/world/summary.json)"
 while read -r line; do echo "SIDESTEP-VM-EVENT ${line}"; done < /tmp/cell/events.jsonl
+# The trace's header and every 25th row (once a second): what the cell did, for a failure's diagnosis.
+awk 'NR == 1 || NR % 25 == 0' /tmp/cell/trace.csv | while read -r line; do echo "SIDESTEP-VM-TRACE ${line}"; done
 echo "SIDESTEP-VM-UPTIME $(cut -d' ' -f1 /proc/uptime) s"
 poweroff -f
 INIT
 chmod +x "${root}/init"
-(cd "${root}" && find . | cpio -o -H newc --quiet) | gzip -1 > "${work}/initramfs.gz"
-
+vm_boot "${work}" "${kernel_dir}" 300 -smp 2 -m 768
 console="${work}/console.txt"
-start=$(date +%s.%N)
-timeout 300 qemu-system-x86_64 -accel tcg -smp 2 -m 768 -nographic -no-reboot -nic none \
-  -kernel "${kernel_dir}/vmlinuz" -initrd "${work}/initramfs.gz" \
-  -append 'console=ttyS0 panic=-1 quiet' > "${console}" 2>&1 || true
-end=$(date +%s.%N)
 tr -d '\r' < "${console}" > "${work}/console-clean.txt"
-grep -v "SIDESTEP-VM-EVENT\|SUMMARY" "${work}/console-clean.txt" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
-printf 'cell VM: qemu wall time %.1f s\n' "$(echo "${end} - ${start}" | bc)"
+grep -v "SIDESTEP-VM-EVENT\|SIDESTEP-VM-TRACE\|SUMMARY" "${work}/console-clean.txt" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
+printf 'cell VM: qemu wall time %.1f s\n' "${vm_wall_s}"
 "${python}" "$(dirname "$0")/cell_vm_check.py" "${work}/console-clean.txt"

@@ -17,33 +17,16 @@ kernel_dir=$2
 work=$3
 imu_tool=${4:-}
 
-for tool in qemu-system-x86_64 busybox cpio cansend candump ip; do
-  if ! command -v "${tool}" >/dev/null; then
-    echo "FAIL: ${tool} is missing: run tests/run.sh, or source tests/deps.sh and call sidestep_install_deps" >&2
-    exit 1
-  fi
-done
-if [ ! -f "${kernel_dir}/vmlinuz" ]; then
-  echo "FAIL: no kernel in ${kernel_dir}: source tests/deps.sh and call sidestep_vm_kernel" >&2
-  exit 1
-fi
+source "$(dirname "$0")/vm_common.sh"
+vm_require "${kernel_dir}" cansend candump ip
 
 rm -rf "${work}"
 root="${work}/root"
-mkdir -p "${root}"/{bin,sbin,lib/modules,proc,sys,dev,tmp,run}
-cp "$(command -v busybox)" "${root}/bin/busybox"
-cp "${kernel_dir}"/*.ko "${root}/lib/modules/"
+vm_root "${root}" "${kernel_dir}"
 cp "${test_binary}" "${root}/bin/test_socketcan"
 if [ -n "${imu_tool}" ]; then cp "${imu_tool}" "${root}/bin/sidestep-imu"; fi
 # Dynamically linked peers: the binaries and every library ldd names.
-for tool in ip cansend candump; do
-  path="$(command -v "${tool}")"
-  cp "${path}" "${root}/sbin/${tool}"
-  for lib in $(ldd "${path}" | grep -o '/[^ ]*'); do
-    mkdir -p "${root}$(dirname "${lib}")"
-    cp -n "${lib}" "${root}${lib}"
-  done
-done
+for tool in ip cansend candump; do vm_copy "${root}" "$(command -v "${tool}")" "/sbin/${tool}"; done
 
 cat > "${root}/init" <<'INIT'
 #!/bin/busybox sh
@@ -66,14 +49,8 @@ echo "SIDESTEP-VM-UPTIME $(cut -d' ' -f1 /proc/uptime) s"
 poweroff -f
 INIT
 chmod +x "${root}/init"
-(cd "${root}" && find . | cpio -o -H newc --quiet) | gzip -1 > "${work}/initramfs.gz"
-
 console="${work}/console.txt"
-start=$(date +%s.%N)
-timeout 240 qemu-system-x86_64 -accel tcg -m 256 -nographic -no-reboot -nic none \
-  -kernel "${kernel_dir}/vmlinuz" -initrd "${work}/initramfs.gz" \
-  -append 'console=ttyS0 panic=-1 quiet' > "${console}" 2>&1 || true
-end=$(date +%s.%N)
+vm_boot "${work}" "${kernel_dir}" 240 -m 256
 # The console without the kernel's carriage returns.
 tr -d '\r' < "${console}" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
 
@@ -84,6 +61,6 @@ grep -q "\[  SKIPPED \]" "${console}" && { echo "tests skipped inside the VM: th
 passed=$(tr -d '\r' < "${console}" | sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' | tail -n 1)
 [ -n "${passed}" ] || verdict=FAIL
 printf 'socketcan VM: %s, %s tests passed in the VM, qemu wall time %.1f s (%s from kernel start to the tests)\n' \
-  "${verdict}" "${passed:-0}" "$(echo "${end} - ${start}" | bc)" \
+  "${verdict}" "${passed:-0}" "${vm_wall_s}" \
   "$(tr -d '\r' < "${console}" | sed -n 's/.*SIDESTEP-VM-BOOTED \(.*\)$/\1/p')"
 [ "${verdict}" = PASS ]
