@@ -693,7 +693,7 @@ class Log {
 struct RtFigures {
   std::uint64_t cycles = 0, timeouts = 0, overruns = 0, rt_allocations = 0, sends_refused = 0, link_losses = 0;
   std::uint64_t acks_restarted = 0, acks_refused = 0, restarts = 0;
-  std::array<std::uint64_t, 10> stop_cycles{};  ///< cycles per StopReason
+  std::array<std::uint64_t, kStopReasonCount> stop_cycles{};  ///< cycles per StopReason
   Histogram step, turnaround, interval;
   Histogram wake_jitter;        ///< |cycle interval - the link's period|: the RT thread's wake-up jitter
   Histogram sensor_to_command;  ///< a person sample's bytes in to the first command computed from it

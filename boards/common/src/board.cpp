@@ -63,6 +63,10 @@ std::string cell_key(const CellCheck<double>& c) {
       return "goal.accel_mps2";
     case CellField::goal_entry:
       return "goal.working_entry_m";
+    case CellField::safety_io_age:
+      return "safety_io.max_age_s";
+    case CellField::safety_io_reduced_speed:
+      return "safety_io.reduced_speed_ratio";
     case CellField::path:
       return "path";
     case CellField::none:

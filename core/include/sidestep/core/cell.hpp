@@ -8,8 +8,10 @@
 //   - the control law (control_step, core/control_law.hpp),
 //   - the supervisor's gate (core/supervisor_gate.hpp, ISO/TS 15066 speed
 //     and separation monitoring) on the law's command,
-//   - the stop ramp (core/stop_ramp.hpp): every stop (person policy,
-//     supervisor, refused step) as one ramped speed override,
+//   - the safety controller's word (core/safety_io.hpp): its stop bits,
+//     its link, its acknowledge button and its reduced speed,
+//   - the stop ramp (core/stop_ramp.hpp): every stop (safety controller,
+//     person policy, supervisor, refused step) as one ramped speed override,
 //   - the shaper (core/shaping.hpp) within the robot's acceleration and
 //     jerk bounds,
 //   - the goal drive (core/goal_drive.hpp): the goal point along the path,
@@ -27,6 +29,7 @@
 #include "sidestep/core/path.hpp"
 #include "sidestep/core/person_policy.hpp"
 #include "sidestep/core/restart_latch.hpp"
+#include "sidestep/core/safety_io.hpp"
 #include "sidestep/core/shaping.hpp"
 #include "sidestep/core/stop_ramp.hpp"
 #include "sidestep/core/supervisor.hpp"
@@ -88,6 +91,8 @@ struct CellConfig {
   /// until the inputs are fresh, latch every stop until acknowledge().
   /// Off: a stop lifts with its cause (the simulation's paper figures).
   bool latch_stops = false;
+  /// The safety controller's process data (used when CellInput::safety is configured).
+  SafetyIoConfig<S> safety{};
 };
 
 /// Every part's validate(), in one place: the cell and the board loader
@@ -95,7 +100,7 @@ struct CellConfig {
 template <typename S>
 [[nodiscard]] CellCheck<S> validate(const CellConfig<S>& c) noexcept {
   for (const CellCheck<S> part : {validate(c.guard), validate(c.stop), validate(c.person), validate(c.estimate),
-                                  validate(c.supervisor), validate(c.goal)}) {
+                                  validate(c.supervisor), validate(c.goal), validate(c.safety)}) {
     if (!part.ok()) return part;
   }
   return {};
@@ -128,6 +133,9 @@ struct CellInput {
   /// the person policy's own overflow: a person the cell cannot hold is not
   /// one it may forget. Counted into PersonPolicyOutput::capsules_dropped.
   int source_dropped = 0;
+  /// The safety controller's process data and link (core/safety_io.hpp);
+  /// not configured: the cell has none.
+  SafetyIoInput safety{};
 };
 
 template <typename S, int N>
@@ -151,6 +159,10 @@ struct CellOutput {
   /// stop it called for. stop_reason reports a refused step (step_error)
   /// before it.
   PersonPolicyOutput<S> people{};
+  /// The safety controller's verdict; when its acknowledge bit rose, what
+  /// the acknowledgement did (safety_ack).
+  SafetyIoVerdict<S> safety{};
+  RestartAck safety_ack = RestartAck::nothing_latched;
 };
 
 /// The cell: path, goal point, mode, person policy and law. Build it once
@@ -204,6 +216,7 @@ class CellController {
     gate_ = SupervisorGate<S, N>(gs);
     people_ = PersonPolicy<S>(cfg.person);
     latch_ = RestartLatch(cfg.latch_stops);
+    safety_ = SafetyIoMonitor<S>(cfg.safety);
     guard_ = WorkingGuard<S>(cfg.guard);
     ramp_ = StopRamp<S>(cfg.stop);
     if (cfg.latch_stops) ramp_.hold();
@@ -228,6 +241,10 @@ class CellController {
       people_.start(in.t_ns);
       started_ = true;
     }
+    out.safety = safety_.update(in.safety);
+    // The safety controller's acknowledge button, judged as the operator's
+    // word between cycles: on the last cycle's causes and inputs.
+    if (out.safety.acknowledged) out.safety_ack = latch_.acknowledge();
     people_.resolve(in.t_ns, in.report, observed, obstacles_, out.people);
     if (in.source_dropped > 0) {
       out.people.capsules_dropped += in.source_dropped;
@@ -283,8 +300,10 @@ class CellController {
     if (reason == StopReason::none && gate_.stopped()) reason = StopReason::protective_stop;
     if (out.status != StepStatus::ok) reason = StopReason::step_error;
     if (reason == StopReason::none) reason = in.stop_request;
-    reason = latch_.update(reason, in.report != SensorReport::no_data);
-    const S override_ratio = ramp_.update(reason != StopReason::none, dt_s);
+    // The safety controller's word comes first: its reason is the one reported.
+    if (out.safety.stop != StopReason::none) reason = out.safety.stop;
+    reason = latch_.update(reason, in.report != SensorReport::no_data && out.safety.fresh);
+    const S override_ratio = ramp_.update(reason != StopReason::none, dt_s, out.safety.speed_limit);
     out.override_ratio = override_ratio;
     out.stop_reason = reason;
     if (reason != StopReason::none) out.mode = CellMode::stopped;
@@ -356,6 +375,7 @@ class CellController {
   SupervisorGate<S, N> gate_{};
   StopRamp<S> ramp_{};
   RestartLatch latch_{};
+  SafetyIoMonitor<S> safety_{};
   bool started_ = false;
   S supervisor_scale_ = S(1);
   MotionBounds<S, N> bounds_{};

@@ -12,19 +12,21 @@ namespace sidestep {
 /// validate() names its own).
 enum class CellField : unsigned char {
   none,
-  working_guard,         ///< WorkingGuardConfig::distance_m
-  working_guard_growth,  ///< WorkingGuardConfig::growth_s
-  guard_hysteresis,      ///< WorkingGuardConfig::hysteresis_m
-  stop_ramp,             ///< StopRampConfig::ramp_s
-  person_speed,          ///< PersonPolicyConfig::speed_mps
-  person_timeout,        ///< PersonPolicyConfig::timeout_ns
-  sensor_timeout,        ///< PersonPolicyConfig::sensor_timeout_ns
-  estimate_error,        ///< EstimateBounds::error_m
-  estimate_latency,      ///< EstimateBounds::latency_ns
-  supervisor,            ///< a term of SupervisorConfig
-  path,                  ///< the path is empty
-  goal,                  ///< GoalDriveConfig::accel_mps2
-  goal_entry,            ///< GoalDriveConfig::working_entry_m
+  working_guard,            ///< WorkingGuardConfig::distance_m
+  working_guard_growth,     ///< WorkingGuardConfig::growth_s
+  guard_hysteresis,         ///< WorkingGuardConfig::hysteresis_m
+  stop_ramp,                ///< StopRampConfig::ramp_s
+  person_speed,             ///< PersonPolicyConfig::speed_mps
+  person_timeout,           ///< PersonPolicyConfig::timeout_ns
+  sensor_timeout,           ///< PersonPolicyConfig::sensor_timeout_ns
+  estimate_error,           ///< EstimateBounds::error_m
+  estimate_latency,         ///< EstimateBounds::latency_ns
+  supervisor,               ///< a term of SupervisorConfig
+  path,                     ///< the path is empty
+  goal,                     ///< GoalDriveConfig::accel_mps2
+  goal_entry,               ///< GoalDriveConfig::working_entry_m
+  safety_io_age,            ///< SafetyIoConfig::max_age_ns
+  safety_io_reduced_speed,  ///< SafetyIoConfig::reduced_speed_ratio
 };
 
 template <typename S>
@@ -41,7 +43,14 @@ enum class StopReason : unsigned char {
   awaiting_inputs,  ///< latched start: no fresh person data and robot state yet
   requested,        ///< the outside asked: a signal, the end of a timed run, the operator
   robot_link,       ///< the robot link was lost or refused the command
+  // The safety controller's (core/safety_io.hpp):
+  emergency_stop,  ///< its emergency-stop input is 0
+  safety_stop,     ///< its protective-stop input is 0
+  safety_link,     ///< its process data are missing, stale, or its gateway is lost or not Operational
 };
+
+/// How many StopReasons there are (for per-reason counters).
+inline constexpr int kStopReasonCount = 12;
 
 [[nodiscard]] constexpr const char* to_string(StopReason r) noexcept {
   switch (r) {
@@ -63,9 +72,16 @@ enum class StopReason : unsigned char {
       return "requested";
     case StopReason::robot_link:
       return "robot_link";
+    case StopReason::emergency_stop:
+      return "emergency_stop";
+    case StopReason::safety_stop:
+      return "safety_stop";
+    case StopReason::safety_link:
+      return "safety_link";
   }
   return "?";
 }
+static_assert(static_cast<int>(StopReason::safety_link) + 1 == kStopReasonCount);
 
 /// The human estimate's bounds, for d_cr_effective (StepInput) and the
 /// supervisor's Z_d and T_r: its position error bound (0: ground truth; the

@@ -19,6 +19,7 @@
 #include "sidestep/core/person_policy.hpp"
 #include "sidestep/core/robot_model.hpp"
 #include "sidestep/core/shaping.hpp"
+#include "sidestep/core/safety_io.hpp"
 #include "sidestep/core/stop_ramp.hpp"
 #include "sidestep/core/supervisor.hpp"
 #include "sidestep/core/supervisor_gate.hpp"

@@ -27,10 +27,13 @@ class StopRamp {
   StopRamp() = default;
   explicit StopRamp(const StopRampConfig<S>& cfg) noexcept : cfg_(cfg) {}
 
-  /// One cycle of dt_s: down while `stopping`, else up. Returns the override.
-  S update(bool stopping, S dt_s) noexcept {
+  /// One cycle of dt_s: down to 0 while `stopping`, else towards `limit`
+  /// (a reduced speed, in (0, 1]; down or up at the ramp's rate). Returns
+  /// the override.
+  S update(bool stopping, S dt_s, S limit = S(1)) noexcept {
     const S step = dt_s / cfg_.ramp_s;
-    override_ = stopping ? std::max(S(0), override_ - step) : std::min(S(1), override_ + step);
+    const S target = stopping ? S(0) : limit;
+    override_ = override_ > target ? std::max(target, override_ - step) : std::min(target, override_ + step);
     return override_;
   }
   /// A scale that may fall at once but rises no faster than the ramp.
