@@ -58,6 +58,11 @@ sidestep_fuzz(can_frames can_frames.cpp
 sidestep_fuzz(canopen_session canopen_session.cpp
   SOURCES ${_src}/drivers/canopen/src/canopen.cpp ${_src}/drivers/canopen/src/session.cpp ${_src}/hal/src/can_bus.cpp
   INCLUDES ${_src}/drivers/canopen/include ${_hal_inc} ${_common_inc})
+# Flexi Soft FX0-GCAN: the cell's gateway master on a loopback bus.
+sidestep_fuzz(flexisoft_gcan flexisoft_gcan.cpp
+  SOURCES ${_src}/drivers/canopen/src/canopen.cpp ${_src}/drivers/canopen/src/session.cpp ${_src}/hal/src/can_bus.cpp
+          ${_src}/drivers/flexisoft_gcan/src/gateway.cpp ${_src}/drivers/flexisoft_gcan/src/session.cpp
+  INCLUDES ${_src}/drivers/canopen/include ${_src}/drivers/flexisoft_gcan/include ${_hal_inc} ${_common_inc})
 # Xsens Xbus: the deframer and the message parsers.
 sidestep_fuzz(xbus xbus.cpp SOURCES ${_src}/drivers/xsens_xbus/src/xbus.cpp
   INCLUDES ${_src}/drivers/xsens_xbus/include ${_hal_inc} ${_common_inc})

@@ -148,6 +148,8 @@ sidestep_test(test_socketcan SOURCES test_socketcan.cpp LIBS sidestep::hal sides
               nlohmann_json::nlohmann_json sidestep::alloc_counter LABEL hal)
 sidestep_test(test_canopen SOURCES test_canopen.cpp
               LIBS sidestep::canopen nlohmann_json::nlohmann_json LABEL drivers)
+sidestep_test(test_flexisoft_gcan SOURCES test_flexisoft_gcan.cpp
+              LIBS sidestep::flexisoft_gcan_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_canopen_session SOURCES test_canopen_session.cpp
               LIBS sidestep::canopen_emulator sidestep::alloc_counter LABEL drivers)
 sidestep_test(test_xsens_xbus_recordings SOURCES test_xsens_xbus_recordings.cpp
@@ -253,6 +255,22 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
                      ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-cell ${PROJECT_SOURCE_DIR}
                      ${SIDESTEP_DEBIAN_PYTHON3})
     set_tests_properties(cell.vm.kst_technaid PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360)
+    # The safety controller's gateway on vcan0: three faults, each followed
+    # by the acknowledge button; the faults' timings are their own tests,
+    # cell.fault.*, on the console this run leaves (tests/vm/cell_vm_check.py).
+    set(_gateway_vm ${CMAKE_CURRENT_BINARY_DIR}/vm-cell-gateway)
+    add_test(NAME cell.vm.kst_gateway
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/cell_vm.sh $<TARGET_FILE:sidestep-cell>
+                     $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-gateway-kst.yaml
+                     ${SIDESTEP_VM_KERNEL_DIR} ${_gateway_vm} ${PROJECT_SOURCE_DIR} ${SIDESTEP_DEBIAN_PYTHON3} gateway)
+    set_tests_properties(cell.vm.kst_gateway PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360
+                                                        FIXTURES_SETUP vm_gateway)
+    foreach(fault protective_stop_bit gateway_heartbeat_lost can_silence)
+      add_test(NAME cell.fault.${fault}
+               COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/vm/cell_vm_check.py
+                       ${_gateway_vm}/console-clean.txt gateway ${fault})
+      set_tests_properties(cell.fault.${fault} PROPERTIES LABELS cell FIXTURES_REQUIRED vm_gateway TIMEOUT 30)
+    endforeach()
   endif()
 endif()
 if(SIDESTEP_UNIT_TESTS)

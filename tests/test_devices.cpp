@@ -85,7 +85,7 @@ TEST(Devices, TheRobotPortsDefaultToTheDrivers) {
 
 TEST(Devices, EveryFaultIsNamed) {
   EXPECT_EQ(error_of("type: fri", "type: frii"),
-            "devices.robot.type: 'frii' (fri, kst, sick_tim, technaid, xbus or liberty)");
+            "devices.robot.type: 'frii' (fri, kst, sick_tim, technaid, xbus, liberty or flexisoft_gcan)");
   EXPECT_EQ(error_of("type: fri", "type: sick_tim"), "devices.robot.type: the robot is fri or kst");
   EXPECT_EQ(error_of("type: sick_tim", "type: kst"),
             "devices.laser.type: the device that drives the robot is named robot");
@@ -203,6 +203,57 @@ TEST(Devices, AnXbusSuitHasFiveTtysInSiteOrder) {
   EXPECT_NEAR(b.imu_suit.nav_heading_rad, -30 * 3.14159265358979323846 / 180, 1e-12);
   EXPECT_FALSE(sb::parse_board(YAML::Load(base + "imu_suit: {nav_heading_deg: 400}\n"), "", b, error));
   EXPECT_EQ(error, "imu_suit.nav_heading_deg: in [-360, 360]");
+}
+
+// The safety controller's gateway: a flexisoft_gcan device named safety and
+// the board's safety_io keys, the bits named by the board and checked by the
+// driver's own rule, and the gateway's process-data age from stale_after_s.
+TEST(Devices, TheSafetyGatewayNeedsItsBitsAndTheirMeaningsAreDistinct) {
+  const std::string base =
+      "path:\n  - {type: line, from: [0.5, 0, 0.5], to: [0.6, 0, 0.5], speed_mps: 0.1}\n"
+      "devices:\n  robot: {type: kst, address: 10.0.0.1}\n"
+      "  safety: {type: flexisoft_gcan, address: \"can:can0\", stale_after_s: 0.04}\n";
+  const std::string bits =
+      "  bits:\n    emergency_stop: {pdo: 1, byte: 0, bit: 0}\n    protective_stop: {pdo: 1, byte: 0, bit: 1}\n"
+      "    acknowledge: {pdo: 1, byte: 4, bit: 2}\n";
+  sb::Board b;
+  std::string error;
+  ASSERT_TRUE(sb::parse_board(YAML::Load(base + "safety_io:\n  gateway_node: 9\n  reduced_speed_ratio: 0.3\n" + bits),
+                              "", b, error))
+      << error;
+  ASSERT_TRUE(b.safety_io.has_value());
+  EXPECT_EQ(b.safety_io->gateway_node, 9);
+  EXPECT_EQ(b.safety_io->acknowledge.byte, 4);
+  EXPECT_FALSE(b.safety_io->has_reduced_speed);
+  EXPECT_EQ(b.cell.safety.max_age_ns, 40'000'000);
+  EXPECT_DOUBLE_EQ(b.cell.safety.reduced_speed_ratio, 0.3);
+  EXPECT_EQ(b.devices.find("safety")->address, "can0");
+  const auto fails = [&](const std::string& text) {
+    sb::Board x;
+    EXPECT_FALSE(sb::parse_board(YAML::Load(text), "", x, error)) << text;
+    return error;
+  };
+  EXPECT_EQ(fails(base), "safety_io: required with the flexisoft_gcan device safety");
+  EXPECT_EQ(fails(base + "safety_io:\n  gateway_node: 3\n"),
+            "safety_io.bits: required (emergency_stop, protective_stop, acknowledge)");
+  EXPECT_EQ(fails(base + "safety_io:\n  master_node: 3\n" + bits),
+            "safety_io.master_node: must differ from gateway_node");
+  EXPECT_EQ(
+      fails(base + "safety_io:\n  bits:\n    emergency_stop: {pdo: 1, byte: 0, bit: 0}\n"
+                   "    protective_stop: {pdo: 1, byte: 0, bit: 0}\n    acknowledge: {pdo: 1, byte: 0, bit: 2}\n"),
+      "safety_io.bits.protective_stop: shares its bit with another meaning");
+  EXPECT_EQ(fails(base + "safety_io:\n  bits:\n    emergency_stop: {pdo: 5, byte: 0, bit: 0}\n"),
+            "safety_io.bits.emergency_stop.pdo: an integer from 1 to 4");
+  EXPECT_EQ(fails(base + "safety_io:\n  bits:\n    emergency_stop: {pdo: 1, byte: 0, bit: 0}\n"
+                         "    protective_stop: {pdo: 1, byte: 0, bit: 1}\n"),
+            "safety_io.bits.acknowledge: required ({pdo: 1-4, byte: 0-7, bit: 0-7}: the safety logic's bit)");
+  EXPECT_EQ(fails(base + "safety_io:\n  reduced_speed_ratio: 0\n" + bits),
+            "safety_io.reduced_speed_ratio: must be in (0, 1]");
+  EXPECT_EQ(fails(base + "safety_io:\n  gateway_consumer_ms: 20\n" + bits),
+            "safety_io.gateway_consumer_ms: must exceed heartbeat_ms");
+  const std::string no_gateway =
+      "path:\n  - {type: line, from: [0.5, 0, 0.5], to: [0.6, 0, 0.5], speed_mps: 0.1}\nsafety_io:\n" + bits;
+  EXPECT_EQ(fails(no_gateway), "safety_io: needs a device of type flexisoft_gcan");
 }
 
 }  // namespace

@@ -8,7 +8,7 @@ add_executable(sidestep-cell main.cpp cell_runtime.cpp)
 sidestep_cli_source(main.cpp)
 target_link_libraries(sidestep-cell PRIVATE sidestep::core sidestep::hal sidestep::board sidestep::person_sources
                                             sidestep::cli sidestep::sick_tim sidestep::kuka_fri sidestep::kuka_kst sidestep::polhemus_liberty
-                                            sidestep::technaid_can sidestep::xsens_xbus
+                                            sidestep::technaid_can sidestep::xsens_xbus sidestep::flexisoft_gcan
                                             sidestep::alloc_counter nlohmann_json::nlohmann_json)
 sidestep_warnings(sidestep-cell)
 sidestep_sanitize(sidestep-cell)

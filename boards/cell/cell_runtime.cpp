@@ -23,6 +23,7 @@
 #include "sidestep/boards/devices.hpp"
 #include "sidestep/boards/person_sources.hpp"
 #include "sidestep/boards/robot_limits.hpp"
+#include "sidestep/boards/safety_gateway.hpp"
 #include "sidestep/core/legs.hpp"
 #include "sidestep/core/sidestep.hpp"
 #include "sidestep/drivers/kuka_fri/client.hpp"
@@ -162,15 +163,14 @@ struct Histogram {
 
 // --- the person sources ----------------------------------------------------
 
-/// A person source's I/O thread: its driver's session, the board's person
-/// source (boards/common/person_sources.hpp) and the newest observation in
-/// a mailbox for the RT thread; its link events in a ring for the log.
-class SourceThread {
+/// An I/O thread of the cell: its device's session, a mailbox for the RT
+/// thread, and its link events in a ring for the log.
+class IoThread {
  public:
-  explicit SourceThread(const Device& dev) : name_(dev.name), stale_ns_(std::llround(dev.stale_after_s * 1e9)) {}
-  virtual ~SourceThread() = default;
-  SourceThread(const SourceThread&) = delete;
-  SourceThread& operator=(const SourceThread&) = delete;
+  explicit IoThread(const Device& dev) : name_(dev.name), stale_ns_(std::llround(dev.stale_after_s * 1e9)) {}
+  virtual ~IoThread() = default;
+  IoThread(const IoThread&) = delete;
+  IoThread& operator=(const IoThread&) = delete;
   void start(int cpu, const std::atomic<bool>& stop) {
     thread_ = std::thread([this, cpu, &stop] {
       if (cpu >= 0) (void)hal::pin_current_thread(cpu);
@@ -181,14 +181,10 @@ class SourceThread {
     if (thread_.joinable()) thread_.join();
     stop_device();
   }
-  hal::Mailbox<PersonSnapshot>& mailbox() { return box_; }
   EventRing& events() { return events_; }
-  /// The operator's word that the wearer stands in the calibration pose.
-  void request_calibration() { calibrate_.store(true); }
-  /// The board's age limit: an observation older than this is no data.
+  /// The board's age limit: an input older than this is no data.
   [[nodiscard]] std::int64_t stale_ns() const { return stale_ns_; }
   [[nodiscard]] virtual nlohmann::json stats() const = 0;
-  [[nodiscard]] virtual boards::PersonSensor sensor() const = 0;
 
  protected:
   virtual void loop(const std::atomic<bool>& stop) = 0;
@@ -196,14 +192,60 @@ class SourceThread {
   void event(std::int64_t t, const char* what, const char* detail) {
     put_event(events_, t, name_.c_str(), what, detail);
   }
-  hal::Mailbox<PersonSnapshot> box_;
-  std::atomic<bool> calibrate_{false};
 
  private:
   std::string name_;
   std::int64_t stale_ns_;
   EventRing events_;
   std::thread thread_;
+};
+
+/// A person source's I/O thread: the board's person source
+/// (boards/common/person_sources.hpp) and the newest observation in its
+/// mailbox.
+class SourceThread : public IoThread {
+ public:
+  using IoThread::IoThread;
+  hal::Mailbox<PersonSnapshot>& mailbox() { return box_; }
+  /// The operator's word that the wearer stands in the calibration pose.
+  void request_calibration() { calibrate_.store(true); }
+  [[nodiscard]] virtual boards::PersonSensor sensor() const = 0;
+
+ protected:
+  hal::Mailbox<PersonSnapshot> box_;
+  std::atomic<bool> calibrate_{false};
+};
+
+/// A CAN interface, (re)opened once a second until it is there, each
+/// attempt's failure logged.
+class CanOpener {
+ public:
+  CanOpener(const hal::Clock& clock, std::string iface) : bus_(clock), iface_(std::move(iface)) {}
+  template <typename Log>
+  bool ready(std::int64_t now, Log&& log) {
+    if (bus_.is_open()) return true;
+    if (now < next_open_ns_) return false;
+    next_open_ns_ = now + 1000 * kMs;
+    const hal::IoResult r = bus_.open(iface_.c_str());
+    if (r.ok()) {
+      log(now, "bus_open", iface_.c_str());
+      return true;
+    }
+    ++failures_;
+    char d[96];
+    std::snprintf(d, sizeof d, "%s: %s (errno %d); again in 1 s", iface_.c_str(), hal::to_string(r.status),
+                  r.sys_errno);
+    log(now, "cannot_open", d);
+    return false;
+  }
+  hal::SocketCanBus& bus() { return bus_; }
+  [[nodiscard]] std::uint64_t failures() const { return failures_; }
+
+ private:
+  hal::SocketCanBus bus_;
+  std::string iface_;
+  std::int64_t next_open_ns_ = 0;
+  std::uint64_t failures_ = 0;
 };
 
 /// The laser person: the SICK session on the board's address, the core's
@@ -401,10 +443,9 @@ class SuitThread final : public SourceThread {
         source_(suit_config(b)),
         worn_(*b.calibration_heading_rad),
         base_error_m_(b.laser.error_bound_m),
-        technaid_(dev.type == DeviceType::technaid),
-        address_(dev.address) {
+        technaid_(dev.type == DeviceType::technaid) {
     if (technaid_) {
-      bus_ = std::make_unique<hal::SocketCanBus>(clock_);
+      bus_ = std::make_unique<CanOpener>(clock_, dev.address);
       drivers::technaid_can::SessionConfig sc;
       for (int i = 0; i < kBodyImus; ++i) {
         sc.imus[static_cast<std::size_t>(i)] = {static_cast<std::uint8_t>(i + 1),
@@ -412,7 +453,7 @@ class SuitThread final : public SourceThread {
       }
       sc.imu_count = kBodyImus;
       sc.stale_after_ns = stale_ns();
-      can_ = std::make_unique<drivers::technaid_can::Session>(sc, *bus_, clock_);
+      can_ = std::make_unique<drivers::technaid_can::Session>(sc, bus_->bus(), clock_);
       return;
     }
     const std::vector<std::string> ttys = boards::xbus_ttys(dev.address);
@@ -440,7 +481,7 @@ class SuitThread final : public SourceThread {
       j["bus_off"] = st.bus_off;
       j["other_frames"] = st.other_frames;  // frames on ids that are no IMU's reply: dropped, counted
       j["late_frames"] = st.late_frames;
-      j["bus_open_failures"] = open_failures_;
+      j["bus_open_failures"] = bus_->failures();
     } else {
       std::uint64_t missed = 0, checksum = 0, other = 0;
       for (const Mti& m : mti_) {
@@ -468,32 +509,15 @@ class SuitThread final : public SourceThread {
     return c;
   }
   void stop_device() override {
-    if (bus_) bus_->close();
+    if (bus_) bus_->bus().close();
     for (Mti& m : mti_) {
       if (m.tty) m.tty->close();
     }
   }
-  /// The CAN bus, (re)opened once a second until it is there.
-  bool bus_ready(std::int64_t now) {
-    if (bus_->is_open()) return true;
-    if (now < next_open_ns_) return false;
-    next_open_ns_ = now + 1000 * kMs;
-    const hal::IoResult r = bus_->open(address_.c_str());
-    if (r.ok()) {
-      event(now, "bus_open", address_.c_str());
-      return true;
-    }
-    ++open_failures_;
-    char d[96];
-    std::snprintf(d, sizeof d, "%s: %s (errno %d); again in 1 s", address_.c_str(), hal::to_string(r.status),
-                  r.sys_errno);
-    event(now, "cannot_open", d);
-    return false;
-  }
   /// The sessions' samples into the source, for up to ~2 ms.
   void pump(std::int64_t now) {
     if (technaid_) {
-      if (!bus_ready(now)) {
+      if (!bus_->ready(now, [this](std::int64_t t, const char* w, const char* d) { event(t, w, d); })) {
         clock_.sleep_until_ns(now + 10 * kMs);
         return;
       }
@@ -555,13 +579,106 @@ class SuitThread final : public SourceThread {
   WornCalibration worn_;
   double base_error_m_;
   bool technaid_;
-  std::string address_;  ///< technaid: the CAN interface
-  std::unique_ptr<hal::SocketCanBus> bus_;
+  std::unique_ptr<CanOpener> bus_;  ///< technaid: the CAN interface
   std::unique_ptr<drivers::technaid_can::Session> can_;
   std::array<Mti, kBodyImus> mti_{};
-  std::int64_t next_open_ns_ = 0;
-  std::uint64_t samples_ = 0, base_updates_ = 0, open_failures_ = 0;
+  std::uint64_t samples_ = 0, base_updates_ = 0;
   int wearer_track_ = -1;  ///< the laser's track the suit stands on (its newest base)
+};
+
+// --- the safety controller -------------------------------------------------
+
+/// The gateway's word as the safety thread last read it.
+struct SafetySnapshot {
+  drivers::flexisoft_gcan::LinkWord word{};
+};
+
+/// The safety controller's gateway (drivers/flexisoft_gcan): the cell as
+/// its CANopen master on the board's CAN interface. The RT thread reads the
+/// word and its age; what they mean is the core's (core/safety_io.hpp).
+class SafetyThread final : public IoThread {
+ public:
+  SafetyThread(const boards::Board& b, const Device& dev, const hal::Clock& clock)
+      : IoThread(dev),
+        clock_(clock),
+        can_(clock, dev.address),
+        master_(boards::master_config(*b.safety_io), can_.bus(), clock) {}
+  hal::Mailbox<SafetySnapshot>& mailbox() { return box_; }
+  /// The cell's state for the safety logic, sent as RxPDO1 byte 0 after
+  /// every SYNC: bit 0 the cell calls for no stop, bit 1 a stop is latched.
+  void set_cell_state(std::uint8_t bits) { cell_state_.store(bits, std::memory_order_relaxed); }
+  [[nodiscard]] nlohmann::json stats() const override {
+    const drivers::flexisoft_gcan::MasterStats& st = master_.stats();
+    return {{"state", to_string(master_.state())},
+            {"tpdos", st.tpdos},
+            {"bad_pdos", st.bad_pdos},
+            {"bad_frames", st.bad_frames},
+            {"foreign_frames", st.foreign},
+            {"syncs", st.syncs},
+            {"rpdos", st.rpdos},
+            {"heartbeats_sent", st.heartbeats_sent},
+            {"heartbeat_losses", st.heartbeat_losses},
+            {"configurations", st.configurations},
+            {"sdo_failures", st.sdo_failures},
+            {"reboots", st.reboots},
+            {"emergencies", st.emergencies},
+            {"nmt_resets", st.nmt_resets},
+            {"write_errors", st.write_errors},
+            {"bus_open_failures", can_.failures()}};
+  }
+
+ private:
+  void stop_device() override { can_.bus().close(); }
+  void loop(const std::atomic<bool>& stop) override {
+    const auto log = [this](std::int64_t t, const char* w, const char* d) { event(t, w, d); };
+    bool started = false;
+    while (!stop.load(std::memory_order_relaxed)) {
+      const std::int64_t now = clock_.now_ns();
+      if (!can_.ready(now, log)) {
+        clock_.sleep_until_ns(now + 10 * kMs);
+        continue;
+      }
+      if (!started) {
+        master_.start(now);
+        started = true;
+      }
+      master_.set_outputs({cell_state_.load(std::memory_order_relaxed), 0, 0, 0, 0, 0, 0, 0});
+      const std::uint64_t refused = master_.stats().write_errors;
+      const drivers::flexisoft_gcan::MasterEvent e = master_.poll(kMs);
+      box_.back().word = master_.word();
+      box_.publish();
+      report(e);
+      // A bus that is down fails at once instead of waiting: do not spin.
+      if (master_.stats().write_errors > refused) clock_.sleep_until_ns(clock_.now_ns() + kMs);
+    }
+  }
+  /// An event for the log; the same one again only after a second (a bus
+  /// that is down refuses every write).
+  void report(drivers::flexisoft_gcan::MasterEvent e) {
+    using drivers::flexisoft_gcan::MasterEvent;
+    if (e == MasterEvent::none) return;
+    const std::int64_t now = clock_.now_ns();
+    if (e == last_ && now - last_ns_ < 1000 * kMs) return;
+    last_ = e;
+    last_ns_ = now;
+    char d[96];
+    if (e == MasterEvent::emergency) {
+      std::snprintf(d, sizeof d, "EMCY 0x%04X", master_.emcy_code());
+    } else if (e == MasterEvent::sdo_failed) {
+      std::snprintf(d, sizeof d, "%s; again in 1 s", drivers::canopen::to_string(master_.sdo_result()));
+    } else {
+      std::snprintf(d, sizeof d, "%s", to_string(master_.state()));
+    }
+    event(now, to_string(e), d);
+  }
+
+  const hal::Clock& clock_;
+  CanOpener can_;
+  drivers::flexisoft_gcan::Master master_;
+  hal::Mailbox<SafetySnapshot> box_;
+  std::atomic<std::uint8_t> cell_state_{0};
+  drivers::flexisoft_gcan::MasterEvent last_ = drivers::flexisoft_gcan::MasterEvent::none;
+  std::int64_t last_ns_ = 0;
 };
 
 // --- the robot -------------------------------------------------------------
@@ -706,9 +823,9 @@ struct RtFigures {
 
 class RtLoop {
  public:
-  RtLoop(const RunOptions& o, RobotSide& robot, SourceThread* source, const hal::Clock& clock, std::atomic<bool>& ack,
-         std::atomic<bool>& end)
-      : o_(o), robot_(robot), source_(source), clock_(clock), ack_(ack), end_(end) {}
+  RtLoop(const RunOptions& o, RobotSide& robot, SourceThread* source, SafetyThread* safety, const hal::Clock& clock,
+         std::atomic<bool>& ack, std::atomic<bool>& end)
+      : o_(o), robot_(robot), source_(source), safety_(safety), clock_(clock), ack_(ack), end_(end) {}
 
   std::string make() {
     model_ = make_iiwa<double>(o_.board.variant, o_.board.flange, Frame<double>::translation(o_.board.tool_m));
@@ -760,6 +877,7 @@ class RtLoop {
     finish("ended as asked", 0);
   }
   RtFigures& figures() { return fig_; }
+  [[nodiscard]] double stopping_budget_s() const { return ctl_->config().supervisor.stopping_time_s; }
   EventRing& events() { return events_; }
   Ring<TraceRecord, 4096>& trace() { return trace_; }
   Ring<SceneRecord, 256>& scene() { return scene_; }
@@ -851,6 +969,7 @@ class RtLoop {
       observed = &p.obstacles;
       ci.source_dropped = p.dropped;  // people the source could not hold: the core stops
     }
+    if (safety_ != nullptr) read_safety(now, ci.safety);
     ci.stop_request = ending ? StopReason::requested : StopReason::none;
     if (ack_.exchange(false)) {
       const RestartAck a = ctl_->acknowledge();
@@ -876,9 +995,42 @@ class RtLoop {
     fig_.min_d_min_m = std::min(fig_.min_d_min_m, out_.law.d_min_m);
     if (out_.law.d_min_m < o_.board.params.d_cr_m) ++fig_.cycles_below_d_cr;
     report_changes(now, ci.report);
+    if (safety_ != nullptr) report_safety(now);
     record(now, ci.report, t_sent - t_step, turnaround);
     // A requested end: done once the ramp and the shaper have the robot at rest.
     return ending && out_.override_ratio == 0.0 && out_.qd_cmd.norm() == 0.0;
+  }
+  /// The gateway's newest word and its age (the core decides what it means).
+  void read_safety(std::int64_t now, SafetyIoInput& in) {
+    (void)safety_->mailbox().take();
+    const drivers::flexisoft_gcan::LinkWord& w = safety_->mailbox().front().word;
+    in.configured = true;
+    in.received = w.word.oldest_ns > 0;
+    in.age_ns = now - w.word.oldest_ns;
+    in.heartbeat_alive = w.heartbeat_alive;
+    in.operational = w.operational;
+    in.emergency_stop_ok = w.word.emergency_stop_ok;
+    in.protective_stop_ok = w.word.protective_stop_ok;
+    in.acknowledge = w.word.acknowledge;
+    in.reduced_speed = w.word.reduced_speed;
+  }
+  /// The safety verdict's changes and the acknowledge button, for the log;
+  /// the cell's state back to the safety logic.
+  void report_safety(std::int64_t now) {
+    const SafetyIoVerdict<double>& v = out_.safety;
+    if (v.stop != last_safety_.stop || v.link != last_safety_.link || v.speed_limit != last_safety_.speed_limit) {
+      char d[64];
+      std::snprintf(d, sizeof d, "link %s, speed limit %.2f", to_string(v.link), v.speed_limit);
+      put_event(events_, now, "safety", v.stop == StopReason::none ? "clear" : to_string(v.stop), d);
+      last_safety_ = v;
+    }
+    if (v.acknowledged) {
+      out_.safety_ack == RestartAck::restarted ? ++fig_.acks_restarted : ++fig_.acks_refused;
+      put_event(events_, now, "safety", "ack", to_string(out_.safety_ack));
+    }
+    const bool running = out_.stop_reason == StopReason::none;
+    const bool latched = ctl_->latched() != StopReason::none;
+    safety_->set_cell_state(static_cast<std::uint8_t>((running ? 1U : 0U) | (latched ? 2U : 0U)));
   }
   void report_changes(std::int64_t now, SensorReport report) {
     if (out_.stop_reason != last_stop_) {
@@ -946,6 +1098,7 @@ class RtLoop {
   const RunOptions& o_;
   RobotSide& robot_;
   SourceThread* source_;  ///< the person source
+  SafetyThread* safety_;  ///< the safety controller's gateway, if the board has one
   const hal::Clock& clock_;
   std::atomic<bool>& ack_;
   std::atomic<bool>& end_;
@@ -958,6 +1111,7 @@ class RtLoop {
   ObstacleSet<double> none_;
   std::int64_t t0_ = 0;
   StopReason last_stop_ = StopReason::none;
+  SafetyIoVerdict<double> last_safety_{};
   SensorReport last_report_ = SensorReport::no_data;
   RtFigures fig_;
   EventRing events_;
@@ -1047,9 +1201,9 @@ class OperatorLines {
   int fifo_fd_ = -1;
 };
 
-std::uint64_t events_dropped(RtLoop& rt, const std::vector<SourceThread*>& threads) {
+std::uint64_t events_dropped(RtLoop& rt, const std::vector<IoThread*>& threads) {
   std::uint64_t n = rt.events().dropped();
-  for (SourceThread* t : threads) n += t->events().dropped();
+  for (IoThread* t : threads) n += t->events().dropped();
   return n;
 }
 
@@ -1097,6 +1251,10 @@ std::string check_board(const boards::Board& b) {
   bool laser = false, tracker = false, suit = false;
   for (const Device& d : b.devices.list) {
     if (d.name == "robot") continue;
+    if (d.type == DeviceType::flexisoft_gcan) {
+      if (d.name != "safety") return "devices." + d.name + ": the safety controller's gateway is named safety";
+      continue;
+    }
     if (d.type == DeviceType::sick_tim) {
       if (d.name != "laser") return "devices." + d.name + ": the laser scanner is named laser";
       if (!b.floor_z_m) return "floor_z_m: required with a laser (the floor in the robot base frame)";
@@ -1166,18 +1324,21 @@ int run(const RunOptions& o) {
     }
   }
   SourceThread* source = worn ? worn.get() : laser.get();
-  std::vector<SourceThread*> threads;
-  for (SourceThread* t : {static_cast<SourceThread*>(laser.get()), worn.get()}) {
+  std::unique_ptr<SafetyThread> safety;
+  if (const Device* d = o.board.devices.find("safety")) safety = std::make_unique<SafetyThread>(o.board, *d, clock);
+  std::vector<IoThread*> threads;
+  for (IoThread* t : {static_cast<IoThread*>(laser.get()), static_cast<IoThread*>(worn.get()),
+                      static_cast<IoThread*>(safety.get())}) {
     if (t != nullptr) threads.push_back(t);
   }
   std::atomic<bool> ack{false}, end{false}, io_stop{false}, rt_done{false};
-  auto rt = std::make_unique<RtLoop>(o, robot, source, clock, ack, end);
+  auto rt = std::make_unique<RtLoop>(o, robot, source, safety.get(), clock, ack, end);
   if (const std::string e = rt->make(); !e.empty()) {
     std::fprintf(stderr, "sidestep-cell: %s\n", e.c_str());
     return cli::code(cli::Exit::usage);
   }
   const std::int64_t t0 = clock.now_ns();
-  for (SourceThread* t : threads) t->start(o.board.devices.layout.io_cpu, io_stop);
+  for (IoThread* t : threads) t->start(o.board.devices.layout.io_cpu, io_stop);
   std::thread rt_thread([&] {
     rt->run(t0);
     rt_done = true;
@@ -1192,7 +1353,7 @@ int run(const RunOptions& o) {
   const auto drain = [&] {
     while (rt->events().pop(ev)) batch.push_back(ev);
     while (main_events.pop(ev)) batch.push_back(ev);
-    for (SourceThread* t : threads) {
+    for (IoThread* t : threads) {
       while (t->events().pop(ev)) batch.push_back(ev);
     }
     std::stable_sort(batch.begin(), batch.end(),
@@ -1223,13 +1384,17 @@ int run(const RunOptions& o) {
   }
   rt_thread.join();
   io_stop = true;
-  for (SourceThread* t : threads) t->join();
+  for (IoThread* t : threads) t->join();
   drain();
   const RtFigures& f = rt->figures();
   nlohmann::json s = {
       {"board", o.board.board_name},
       {"end", f.end},
       {"exit_code", f.exit_code},
+      {"t0_monotonic_ns", t0},  // the log's times count from here (CLOCK_MONOTONIC)
+      // The stopping time the supervisor's S_p assumes (the stop ramp, the
+      // shaper's braking): every stop must bring the robot to rest within it.
+      {"stopping_budget_s", rt->stopping_budget_s()},
       {"robot",
        {{"link", to_string(o.board.devices.find("robot")->type)},
         {"commands_sent", robot.link->stats().commands_sent},
@@ -1272,6 +1437,7 @@ int run(const RunOptions& o) {
   };
   s["person_source"] = source->stats();
   if (worn && laser) s["laser"] = laser->stats();
+  if (safety) s["safety"] = safety->stats();
   std::ofstream(o.log_dir + "/summary.json") << s.dump(2) << "\n";
   std::ofstream caps(o.log_dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

@@ -57,8 +57,30 @@ nlohmann::json resolved(const boards::Board& b, const std::string& log_dir, doub
     if (d.type != boards::DeviceType::fri && d.type != boards::DeviceType::kst) j["stale_after_s"] = d.stale_after_s;
     devices[d.name] = j;
   }
+  nlohmann::json safety = nullptr;
+  if (b.safety_io) {
+    const boards::SafetyIoSetup& x = *b.safety_io;
+    const auto bit = [](const boards::SafetyBit& r) {
+      return nlohmann::json{{"pdo", r.pdo}, {"byte", r.byte}, {"bit", r.bit}};
+    };
+    safety = {{"gateway_node", x.gateway_node},
+              {"master_node", x.master_node},
+              {"sync_ms", x.sync_ms},
+              {"heartbeat_ms", x.heartbeat_ms},
+              {"gateway_heartbeat_ms", x.gateway_heartbeat_ms},
+              {"gateway_consumer_ms", x.gateway_consumer_ms},
+              {"consumer_timeout_ms", x.consumer_timeout_ms},
+              {"max_age_s", double(b.cell.safety.max_age_ns) * 1e-9},
+              {"reduced_speed_ratio", b.cell.safety.reduced_speed_ratio},
+              {"bits",
+               {{"emergency_stop", bit(x.emergency_stop)},
+                {"protective_stop", bit(x.protective_stop)},
+                {"acknowledge", bit(x.acknowledge)},
+                {"reduced_speed", x.has_reduced_speed ? bit(x.reduced_speed) : nlohmann::json(nullptr)}}}};
+  }
   return {{"board", b.board_name},
           {"file", b.board_source},
+          {"safety_io", safety},
           {"rate_hz", b.rate_hz},
           {"floor_z_m", b.floor_z_m ? nlohmann::json(*b.floor_z_m) : nlohmann::json(nullptr)},
           {"path_segments", b.path.size()},

@@ -21,7 +21,7 @@ message(STATUS "sidestep: yaml-cpp for the board loader: ${SIDESTEP_YAML_CPP_LIB
 add_library(sidestep_board STATIC src/board.cpp src/devices.cpp)
 add_library(sidestep::board ALIAS sidestep_board)
 target_include_directories(sidestep_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sidestep_board PUBLIC sidestep::core sidestep::drivers_common PRIVATE sidestep::yaml_cpp sidestep::cli)
+target_link_libraries(sidestep_board PUBLIC sidestep::core sidestep::drivers_common sidestep::flexisoft_gcan PRIVATE sidestep::yaml_cpp sidestep::cli)
 target_compile_definitions(sidestep_board PRIVATE SIDESTEP_CELLS_DIR="${PROJECT_SOURCE_DIR}/boards/cells"
                                                   SIDESTEP_INSTALLED_CELLS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/sidestep/cells")
 sidestep_warnings(sidestep_board)

@@ -38,7 +38,7 @@ target_compile_definitions(sidestep-sim PRIVATE SIDESTEP_SIM_PLOT_SCRIPT="${CMAK
 # process of their own, for sidestep-cell's end-to-end tests (world.cpp).
 add_executable(sidestep-world world.cpp)
 sidestep_cli_source(world.cpp)
-target_link_libraries(sidestep-world PRIVATE sidestep_sim sidestep::cli sidestep::kuka_fri_emulator
+target_link_libraries(sidestep-world PRIVATE sidestep_sim sidestep::cli sidestep::flexisoft_gcan_emulator sidestep::kuka_fri_emulator
                                              sidestep::kuka_kst_emulator sidestep::sick_tim_emulator sidestep::scan_scene
                                              sidestep::polhemus_liberty_emulator sidestep::technaid_can_emulator
                                              sidestep::xsens_xbus_emulator util)

@@ -6,6 +6,8 @@
 //                  [--duration S] [--out DIR] [--foreign-every-ms N]
 //                  [--laser-silent FROM UNTIL] [--robot-silent FROM UNTIL] [--rearm-after S]
 //                  [--quality-window N] [--tracker | --suit technaid|xbus [--can IFACE]]
+//                  [--gateway IFACE --gateway-board FILE [--gateway-stop FROM UNTIL]
+//                   [--gateway-silent FROM UNTIL] [--gateway-ack T...] [--can-down FROM UNTIL]]
 //
 // The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
 // cell's FRI port, at the scenario's rate) or the KST server emulator
@@ -31,10 +33,23 @@
 // --robot-silent make a device go quiet (a stalled scanner, a pulled
 // cable); --rearm-after restarts the FRI application after the controller
 // dropped commanding. World times count from its start.
+//
+// --gateway runs the safety controller's Flexi Soft gateway (its emulator,
+// drivers/flexisoft_gcan) on the CAN interface IFACE, with the node id and
+// the bits of FILE's safety_io (the cell's board): the e-stop and the
+// protective stop released, and these faults: the protective-stop bit 0
+// from FROM to UNTIL, the gateway silent (no heartbeat, no PDO) from FROM
+// to UNTIL, the acknowledge bit 1 for 200 ms at each T, and the CAN
+// interface itself down from FROM to UNTIL (`ip link set IFACE down`, as
+// root: the bus silent for every node). summary.json
+// lists each fault with its CLOCK_MONOTONIC time (t_ns), the cell's log
+// holds its own t0 there: the end-to-end tests time the cell's reactions
+// from them.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -49,6 +64,8 @@
 #include "imu_suit.hpp"
 #include "kuka_fri/emulator/emulator.hpp"
 #include "polhemus_liberty/emulator/emulator.hpp"
+#include "flexisoft_gcan/emulator/emulator.hpp"
+#include "sidestep/boards/safety_gateway.hpp"
 #include "technaid_can/emulator/emulator.hpp"
 #include "xsens_xbus/emulator/emulator.hpp"
 #include "kuka_kst/emulator/emulator.hpp"
@@ -71,11 +88,93 @@ struct Options {
   std::string scenario = "config3", robot = "fri", framing = "bare", ports_file, out = "world-out";
   int robot_port = 30200, laser_port = 0, foreign_every_ms = 0, quality_window = 32;
   double duration_s = 30, rate_hz = 0, rearm_after_s = -1;
-  std::vector<double> robot_silent;  ///< from, until (s)
-  std::vector<double> laser_silent;  ///< from, until (s)
-  bool tracker = false;              ///< a Liberty on a pty instead of the scanner
-  std::string suit;                  ///< technaid or xbus: an IMU suit beside the scanner
-  std::string can = "vcan0";         ///< technaid: the CAN interface
+  std::vector<double> robot_silent;    ///< from, until (s)
+  std::vector<double> laser_silent;    ///< from, until (s)
+  bool tracker = false;                ///< a Liberty on a pty instead of the scanner
+  std::string suit;                    ///< technaid or xbus: an IMU suit beside the scanner
+  std::string can = "vcan0";           ///< technaid: the CAN interface
+  std::string gateway, gateway_board;  ///< the safety gateway's CAN interface and the cell's board
+  std::vector<double> gateway_stop, gateway_silent, gateway_ack, can_down;
+};
+
+/// The safety controller's gateway, device side, and its scripted faults.
+struct Gateway {
+  std::unique_ptr<hal::SocketCanBus> bus;
+  std::unique_ptr<drivers::flexisoft_gcan::GatewayEmulator> emu;
+  drivers::flexisoft_gcan::BitMap bits;
+  nlohmann::json faults = nlohmann::json::array();
+  bool stopped = false, silent = false, down = false;
+  std::size_t acks_done = 0;
+  bool ack_high = false;
+  std::int64_t ack_until = 0;
+
+  /// "" or why it cannot run.
+  std::string open(const Options& o, const hal::Clock& clock) {
+    std::string error;
+    const auto board = boards::load_board(o.gateway_board, error);
+    if (!board) return error;
+    if (!board->safety_io) return o.gateway_board + ": no safety_io";
+    bits = boards::bit_map(*board->safety_io);
+    clock_ = &clock;
+    bus = std::make_unique<hal::SocketCanBus>(clock);
+    if (const hal::IoResult r = bus->open(o.gateway.c_str()); !r.ok()) {
+      return "cannot open CAN interface " + o.gateway + " (" + hal::to_string(r.status) + ")";
+    }
+    drivers::flexisoft_gcan::GatewayEmulatorConfig gc;
+    gc.node = static_cast<std::uint8_t>(board->safety_io->gateway_node);
+    gc.protective_stop = bits.protective_stop;
+    emu = std::make_unique<drivers::flexisoft_gcan::GatewayEmulator>(gc, *bus, clock);
+    emu->set_bit(bits.emergency_stop, true);
+    emu->set_bit(bits.protective_stop, true);
+    return "";
+  }
+  void fault(std::int64_t now, const char* what) { faults.push_back({{"fault", what}, {"t_ns", now}}); }
+  const hal::Clock* clock_ = nullptr;
+  [[nodiscard]] std::int64_t clock_now() const { return clock_->now_ns(); }
+  static bool within(const std::vector<double>& w, double t) { return w.size() == 2 && t >= w[0] && t < w[1]; }
+  void step(const Options& o, std::int64_t now, double t_world) {
+    if (!emu) return;
+    if (const bool stop = within(o.gateway_stop, t_world); stop != stopped) {
+      stopped = stop;
+      emu->set_bit(bits.protective_stop, !stop);
+      fault(now, stop ? "protective_stop" : "protective_stop_cleared");
+    }
+    if (const bool quiet = within(o.gateway_silent, t_world); quiet != silent) {
+      silent = quiet;
+      emu->set_silent(quiet);
+      fault(now, quiet ? "gateway_silent" : "gateway_back");
+    }
+    if (const bool off = within(o.can_down, t_world); off != down) {
+      down = off;
+      const std::string cmd = "ip link set " + o.gateway + (off ? " down" : " up");
+      const std::int64_t t = clock_now();
+      const int rc = std::system(cmd.c_str());
+      fault(t, off ? (rc == 0 ? "can_down" : "can_down_failed") : "can_up");
+    }
+    if (acks_done < o.gateway_ack.size() && t_world >= o.gateway_ack[acks_done]) {
+      ++acks_done;
+      ack_high = true;
+      ack_until = now + 200 * kMs;
+      emu->set_bit(bits.acknowledge, true);
+      fault(now, "acknowledge");
+    }
+    if (ack_high && now >= ack_until) {
+      ack_high = false;
+      emu->set_bit(bits.acknowledge, false);
+    }
+    emu->poll(0);
+  }
+  [[nodiscard]] nlohmann::json summary() const {
+    if (!emu) return nullptr;
+    const auto& st = emu->stats();
+    return {{"state", drivers::canopen::to_string(emu->state())},
+            {"tpdos", st.tpdos},
+            {"rpdos", st.rpdos},
+            {"syncs", st.syncs},
+            {"cable_breaks", st.cable_breaks},
+            {"cell_state_byte", emu->received()[0][0]},
+            {"faults", faults}};
+  }
 };
 
 /// The suit's IMUs, device side: Tech-IMUs on a CAN bus or MTis on ptys.
@@ -200,6 +299,14 @@ int main(int argc, char** argv) {
                  "MTis, each on a pty; their paths in the ports file's \"imu\")")
       ->check(CLI::IsMember({"technaid", "xbus"}));
   app.add_option("--can", o.can, "technaid: the CAN interface the IMUs answer on")->capture_default_str();
+  app.add_option("--gateway", o.gateway, "the safety controller's Flexi Soft gateway on this CAN interface");
+  app.add_option("--gateway-board", o.gateway_board, "the cell's board file: the gateway's node id and bits");
+  app.add_option("--gateway-stop", o.gateway_stop, "FROM UNTIL: the protective-stop bit is 0 (s)")->expected(2);
+  app.add_option("--gateway-silent", o.gateway_silent, "FROM UNTIL: the gateway sends nothing (s)")->expected(2);
+  app.add_option("--gateway-ack", o.gateway_ack, "T...: the acknowledge button pressed for 200 ms at each T (s)")
+      ->expected(1, 16);
+  app.add_option("--can-down", o.can_down, "FROM UNTIL: the gateway's CAN interface is down (ip link, as root)")
+      ->expected(2);
   app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")
       ->expected(2);
   app.add_option("--robot-silent", o.robot_silent, "FROM UNTIL: the FRI controller sends nothing from FROM to UNTIL s")
@@ -291,6 +398,13 @@ int main(int argc, char** argv) {
       return cli::code(cli::Exit::cannot_connect);
     }
   }
+  Gateway gateway;
+  if (!o.gateway.empty()) {
+    if (const std::string e = gateway.open(o, clock); !e.empty()) {
+      std::fprintf(stderr, "sidestep-world: the gateway: %s\n", e.c_str());
+      return cli::code(cli::Exit::cannot_connect);
+    }
+  }
   if (!o.ports_file.empty()) {
     const nlohmann::json j = {{"robot", robot_port}, {"laser", laser_port}, {"imu", o.tracker ? tty_path : suit.paths}};
     std::ofstream(o.ports_file + ".tmp") << j.dump() << "\n";
@@ -353,6 +467,7 @@ int main(int argc, char** argv) {
       render_suit(person, sc->imu_suit, tp, m.first_command_ns < 0, heading, suit);
     }
     suit.poll();
+    gateway.step(o, after, t_world);
     if (!liberty && after >= next_scan) {
       next_scan += scan_period;
       const bool silent = o.laser_silent.size() == 2 && t_world >= o.laser_silent[0] && t_world < o.laser_silent[1];
@@ -433,7 +548,9 @@ int main(int argc, char** argv) {
                       {"final_joint_speed_radps", m.final_speed_radps},
                       {"commanded", m.first_command_ns >= 0},
                       {"scans_published", scan_index},
-                      {"foreign_sent", foreign_sent}};
+                      {"foreign_sent", foreign_sent},
+                      {"t0_monotonic_ns", t0}};
+  if (gateway.emu) s["gateway"] = gateway.summary();
   if (fri) {
     s["fri"] = {{"sent", fri->stats().sent},
                 {"answers_on_time", fri->stats().answers_on_time},

@@ -1,24 +1,31 @@
 vm_boot "${work}" "${kernel_dir}" 300 -smp 2 -m 768
 console="${work}/console.txt"
 #!/usr/bin/env bash
-# sidestep-cell end to end on a real kernel CAN stack: config3's door card
-# with the board's own sensors, the laser's base and five Tech-IMUs on a CAN
-# bus, as the paper's configuration 3 has them. This machine's kernel has
+# sidestep-cell end to end on a real kernel CAN stack, config3's door card,
+# in one of two cases:
+#   technaid  the board's own sensors, the laser's base and five Tech-IMUs
+#             on a CAN bus, as the paper's configuration 3 has them;
+#   gateway   the laser person and the safety controller's Flexi Soft
+#             gateway on the CAN bus: the protective-stop bit cleared, the
+#             gateway silent, the bus down (ip link), each followed by the
+#             acknowledge button.
+# This machine's kernel has
 # no AF_CAN, so both processes run inside the qemu VM that the SocketCAN
 # tests use (tests/vm/socketcan_vm.sh): Debian's kernel, its can, can-raw,
 # can-dev and vcan modules, busybox. sidestep-world serves the robot (the
 # KST server emulator on the VM's loopback), the scanner (TCP) and the
-# Tech-IMUs (the emulator answering on vcan0); sidestep-cell opens the
-# same board file a cell on vcan0 would, with --at for the world's ports.
-# The operator's `calibrate` goes in on stdin after 1 s (the session waits
-# for the IMUs' own 6.5 s calibration first). candump on vcan0 counts the
-# frames the bus carried, a peer that is neither process.
+# Tech-IMUs or the gateway (the emulators answering on vcan0);
+# sidestep-cell opens the same board file a cell on vcan0 would, with --at
+# for the world's ports. With the suit, the operator's `calibrate` goes in
+# on stdin after 1 s (the session waits for the IMUs' own 6.5 s calibration
+# first). candump on vcan0 logs the frames the bus carried, a peer that is
+# neither process.
 #
 # The binaries are the host's, dynamically linked: every library ldd names
 # is copied into the initramfs. The scenarios and boards sit at their
 # source paths (the binaries look for them there).
 #
-# usage: cell_vm.sh CELL WORLD BOARD_FILE KERNEL_DIR WORK_DIR SOURCE_DIR PYTHON
+# usage: cell_vm.sh CELL WORLD BOARD_FILE KERNEL_DIR WORK_DIR SOURCE_DIR PYTHON [technaid|gateway]
 # Verdict: the checks of tests/vm/cell_vm_check.py on the summaries the VM
 # prints on its console.
 set -euo pipefail
@@ -29,6 +36,25 @@ kernel_dir=$4
 work=$5
 source_dir=$6
 python=$7
+case_name=${8:-technaid}
+case "${case_name}" in
+  technaid)
+    world_args="--suit technaid --can vcan0"
+    cell_input="sleep 1; echo calibrate; sleep 45"
+    cell_seconds=33
+    ;;
+  gateway)
+    # World seconds; the robot starts about 1 s in.
+    world_args="--gateway vcan0 --gateway-board /cells/board.yaml --gateway-stop 8 9 --gateway-silent 14 14.5"
+    world_args="${world_args} --can-down 20 20.5 --gateway-ack 11 17 23"
+    cell_input="sleep 55"
+    cell_seconds=44
+    ;;
+  *)
+    echo "cell_vm.sh: unknown case ${case_name}" >&2
+    exit 2
+    ;;
+esac
 
 source "$(dirname "$0")/vm_common.sh"
 vm_require "${kernel_dir}" candump ip
@@ -37,6 +63,8 @@ rm -rf "${work}"
 root="${work}/root"
 vm_root "${root}" "${kernel_dir}" cells "${source_dir}/boards/sim" "${source_dir}/boards/cells"
 cp "${board}" "${root}/cells/board.yaml"
+printf 'case_name=%s\nworld_args="%s"\ncell_input="%s"\ncell_seconds=%s\n' "${case_name}" "${world_args}" \
+  "${cell_input}" "${cell_seconds}" > "${root}/case.sh"
 cp -r "${source_dir}/boards/sim/scenarios" "${root}${source_dir}/boards/sim/"
 cp "${source_dir}"/boards/cells/*.yaml "${root}${source_dir}/boards/cells/"
 vm_copy "${root}" "${cell}" /bin/sidestep-cell
@@ -58,30 +86,37 @@ done
 /sbin/ip link set lo up || echo "SIDESTEP-VM-FAIL lo"
 /sbin/ip link add dev vcan0 type vcan && /sbin/ip link set vcan0 up || echo "SIDESTEP-VM-FAIL vcan0"
 echo "SIDESTEP-VM-BOOTED $(cut -d' ' -f1 /proc/uptime) s"
-/sbin/candump -n 1000000 vcan0 > /tmp/candump.txt 2>&1 &
+. /case.sh
+# candump ends when the bus goes down (the gateway case's fault): it is started again.
+(while :; do /sbin/candump vcan0 >> /tmp/candump.txt 2> /dev/null; sleep 0.02; done) &
 dump=$!
-/bin/sidestep-world --scenario config3 --robot kst --robot-port 0 --suit technaid --can vcan0 \
-  --ports-file /tmp/ports.json --duration 50 --out /tmp/world 2> /tmp/world.err &
+/bin/sidestep-world --scenario config3 --robot kst --robot-port 0 ${world_args} \
+  --ports-file /tmp/ports.json --duration $((cell_seconds + 17)) --out /tmp/world 2> /tmp/world.err &
 world=$!
 i=0
 while [ ! -f /tmp/ports.json ] && [ $i -lt 200 ]; do sleep 0.1; i=$((i + 1)); done
 robot=$(sed -n 's/.*"robot":\([0-9]*\).*/\1/p' /tmp/ports.json)
 laser=$(sed -n 's/.*"laser":\([0-9]*\).*/\1/p' /tmp/ports.json)
 echo "SIDESTEP-VM-PORTS robot ${robot} laser ${laser}"
-(sleep 1; echo calibrate; sleep 45) | /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
-  --at laser=127.0.0.1:${laser} --log /tmp/cell --duration 33 2> /tmp/cell.err
+(eval "${cell_input}") | /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
+  --at laser=127.0.0.1:${laser} --log /tmp/cell --duration ${cell_seconds} 2> /tmp/cell.err
 echo "SIDESTEP-VM-CELL-EXIT $?"
+sleep 0.5  # the gateway notices the cell's heartbeat is gone
 kill -TERM ${world}
 wait ${world}
 kill -TERM ${dump}
+killall candump 2> /dev/null
 echo "SIDESTEP-VM-CANDUMP-LINES $(wc -l < /tmp/candump.txt)"
 echo "SIDESTEP-VM-CANDUMP-POLLS $(grep -c '03F  *\[0\]' /tmp/candump.txt)"
+for id in 080 185 285 385 485 205 701 705 085; do
+  echo "SIDESTEP-VM-CANDUMP-ID ${id} $(grep -c " ${id}  *\[" /tmp/candump.txt)"
+done
 cat /tmp/cell.err /tmp/world.err
 echo "SIDESTEP-VM-CELL-SUMMARY $(tr -d '\n' < /tmp/cell/summary.json)"
 echo "SIDESTEP-VM-WORLD-SUMMARY $(tr -d '\n' < /tmp/world/summary.json)"
 while read -r line; do echo "SIDESTEP-VM-EVENT ${line}"; done < /tmp/cell/events.jsonl
 # The trace's header and every 25th row (once a second): what the cell did, for a failure's diagnosis.
-awk 'NR == 1 || NR % 25 == 0' /tmp/cell/trace.csv | while read -r line; do echo "SIDESTEP-VM-TRACE ${line}"; done
+awk -v all="${case_name}" 'NR == 1 || NR % 25 == 0 || all == "gateway"' /tmp/cell/trace.csv | while read -r line; do echo "SIDESTEP-VM-TRACE ${line}"; done
 echo "SIDESTEP-VM-UPTIME $(cut -d' ' -f1 /proc/uptime) s"
 poweroff -f
 INIT
@@ -91,4 +126,4 @@ console="${work}/console.txt"
 tr -d '\r' < "${console}" > "${work}/console-clean.txt"
 grep -v "SIDESTEP-VM-EVENT\|SIDESTEP-VM-TRACE\|SUMMARY" "${work}/console-clean.txt" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
 printf 'cell VM: qemu wall time %.1f s\n' "${vm_wall_s}"
-"${python}" "$(dirname "$0")/cell_vm_check.py" "${work}/console-clean.txt"
+"${python}" "$(dirname "$0")/cell_vm_check.py" "${work}/console-clean.txt" "${case_name}"

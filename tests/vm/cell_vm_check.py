@@ -1,14 +1,27 @@
 #!/usr/bin/env python3
 """The verdict of tests/vm/cell_vm.sh: sidestep-cell against sidestep-world
-inside the qemu VM, config3's door card with the laser and five Tech-IMUs on
-vcan0. Reads the summaries and events the VM printed on its console.
+inside the qemu VM, config3's door card on vcan0: with the laser and five
+Tech-IMUs (technaid), or with the laser and the safety controller's Flexi
+Soft gateway (gateway). Reads the summaries, events and trace the VM printed
+on its console.
 
-  cell_vm_check.py CONSOLE
+  cell_vm_check.py CONSOLE [technaid|gateway] [FAULT]
+
+With FAULT (gateway only: protective_stop_bit, gateway_heartbeat_lost,
+can_silence), only
+that fault's timing is checked and printed (ctest cell.fault.FAULT, on the
+console cell.vm.kst_gateway left).
 """
 import json
+import os
 import sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import fault_timing  # noqa: E402
+
 lines = open(sys.argv[1], errors="replace").read().splitlines()
+case = sys.argv[2] if len(sys.argv) > 2 else "technaid"
+only = sys.argv[3] if len(sys.argv) > 3 else None
 failures = []
 
 
@@ -36,6 +49,73 @@ try:
 except (IndexError, ValueError) as e:
     print("FAIL  the VM printed no summaries (%s)" % e)
     sys.exit(1)
+trace_lines = tagged("SIDESTEP-VM-TRACE")
+head = trace_lines[0].split(",") if trace_lines else []
+rows = [dict(zip(head, t.split(","))) for t in trace_lines[1:]]
+period_s = 1.0 / c["rate_hz"]
+
+
+def fault_check(name, world_fault, detects, detect_limit_ms):
+    """One fault's line and its checks: detected within its limit, the ramp
+    in the cycle of the detection, at rest within the stopping budget."""
+    f = [x for x in w["gateway"]["faults"] if x["fault"] == world_fault]
+    if not f:
+        check(False, "the world made the fault %s" % world_fault)
+        return
+    t = fault_timing.timing(c["t0_monotonic_ns"], f[0]["t_ns"], ev, rows, detects)
+    print(fault_timing.line(name, t))
+    check(t["detected_ms"] is not None and 0 <= t["detected_ms"] <= detect_limit_ms,
+          "%s detected within %.0f ms (%s)" % (name, detect_limit_ms, t["event"]))
+    check(t["ramp_s"] is not None and t["ramp_s"] - t["detected_s"] <= period_s + 1e-6,
+          "%s: the ramp began within one cycle of the detection" % name)
+    check(fault_timing.at_rest_within(t, c["stopping_budget_s"], period_s),
+          "%s: at rest within the stopping budget, %.3f s (%s cycles after the ramp began)" % (
+              name, c["stopping_budget_s"], t["cycles"]))
+
+
+if case == "gateway":
+    sio = c.get("safety", {})
+    if only is None:
+        check(c["rt_allocations"] == 0, "0 allocations on the RT thread (%d)" % c["rt_allocations"])
+        check(sio.get("configurations", 0) >= 1 and sio.get("state") == "operational",
+              "the cell configured the gateway and ran it Operational (%s)" % sio)
+        check(sio.get("bad_pdos", -1) == 0 and sio.get("bad_frames", -1) == 0 and sio.get("foreign_frames", -1) == 0,
+              "no bad PDO, bad frame or stranger's frame on vcan0 (%s)" % sio)
+        acks = [e for e in ev if e["source"] == "safety" and e["event"] == "ack"]
+        check([a["detail"] for a in acks] == ["restarted"] * 3,
+              "the acknowledge button restarted the cell after each stop (%s)" % [a["detail"] for a in acks])
+        check(c["acks"]["restarted"] == 3, "three restarts on the button (%s)" % c["acks"])
+        ids = {t.split()[0]: int(t.split()[1]) for t in tagged("SIDESTEP-VM-CANDUMP-ID")}
+        tpdos = sum(ids.get(i, 0) for i in ("185", "285", "385", "485"))
+        # (candump exits when the bus goes down and is started again: a few frames of the gap are not in its log)
+        check(abs(ids.get("080", 0) - sio.get("syncs", 0)) <= 10,
+              "candump saw the cell's SYNCs (%d; the cell sent %d)" % (ids.get("080", 0), sio.get("syncs", 0)))
+        check(abs(tpdos - w["gateway"]["tpdos"]) <= 40 and 0.9 * tpdos <= sio.get("tpdos", 0),
+              "the gateway's TxPDOs on the wire (%d) are what it sent (%d) and the cell took (%d)" % (
+                  tpdos, w["gateway"]["tpdos"], sio.get("tpdos", 0)))
+        check(ids.get("205", 0) > 1000 and ids.get("701", 0) > 500,
+              "the cell's RxPDO1 and heartbeat on the wire (%d, %d)" % (ids.get("205", 0), ids.get("701", 0)))
+        check(w["gateway"]["cable_breaks"] >= 1 and w["gateway"]["cell_state_byte"] == 0,
+              "the cell gone, the gateway zeroed its data and reported the cable break (%s)" % w["gateway"])
+        check(w["periods_below_d_cr"] == 0 and not w["contact"], "the world: 0 periods below d_cr, no contact")
+        check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end"
+              % w["final_tcp_error_m"])
+        check(c["robot"]["commands_rejected"] == 0 and w["kst"]["malformed"] == 0, "no command refused or malformed")
+        check(number("SIDESTEP-VM-CELL-EXIT") == 0, "sidestep-cell exit 0")
+    sync_ms = 10
+    if only in (None, "protective_stop_bit"):
+        fault_check("protective_stop_bit", "protective_stop",
+                    lambda e: e["source"] == "safety" and e["event"] == "safety_stop", sync_ms + 1e3 * period_s + 20)
+    age_ms = 50  # the board's devices.safety.stale_after_s
+    if only in (None, "gateway_heartbeat_lost"):
+        fault_check("gateway_heartbeat_lost", "gateway_silent",
+                    lambda e: e["source"] == "safety" and e["event"] == "safety_link", age_ms + 1e3 * period_s + 20)
+    if only in (None, "can_silence"):
+        fault_check("can_silence", "can_down",
+                    lambda e: e["source"] == "safety" and e["event"] == "safety_link", age_ms + 1e3 * period_s + 20)
+    print("cell VM (gateway%s): %s" % (" " + only if only else "", "FAIL" if failures else "PASS"))
+    sys.exit(1 if failures else 0)
+
 ps = c.get("person_source", {})
 check(c["human_source"] == "sensors" and ps.get("link") == "technaid", "the Tech-IMU suit on the laser's base")
 check(c["rt_allocations"] == 0, "0 allocations on the RT thread (%d)" % c["rt_allocations"])

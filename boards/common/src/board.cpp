@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <map>
 
+#include "sidestep/boards/safety_gateway.hpp"
+
 namespace sidestep::boards {
 
 namespace {
@@ -64,7 +66,7 @@ std::string cell_key(const CellCheck<double>& c) {
     case CellField::goal_entry:
       return "goal.working_entry_m";
     case CellField::safety_io_age:
-      return "safety_io.max_age_s";
+      return "devices.safety.stale_after_s";
     case CellField::safety_io_reduced_speed:
       return "safety_io.reduced_speed_ratio";
     case CellField::path:
@@ -73,6 +75,79 @@ std::string cell_key(const CellCheck<double>& c) {
       break;
   }
   return "?";
+}
+
+SafetyBit safety_bit(const YAML::Node& n, const std::string& f) {
+  if (!n) throw Error{f + ": required ({pdo: 1-4, byte: 0-7, bit: 0-7}: the safety logic's bit)"};
+  if (!n.IsMap()) throw Error{f + ": expected {pdo, byte, bit}"};
+  check_keys(n, {"pdo", "byte", "bit"}, f + ".");
+  const auto part = [&](const char* key, int lo, int hi) {
+    const double v = read_number(n[key], f + "." + key);
+    if (!(v >= lo && v <= hi && v == std::floor(v))) {
+      throw Error{f + "." + key + ": an integer from " + std::to_string(lo) + " to " + std::to_string(hi)};
+    }
+    return static_cast<int>(v);
+  };
+  return {part("pdo", 1, 4), part("byte", 0, 7), part("bit", 0, 7)};
+}
+
+/// `safety_io:` with a flexisoft_gcan device: both or neither.
+void parse_safety_io(const YAML::Node& n, const std::string& w, Board& b) {
+  const Device* dev = nullptr;
+  for (const Device& d : b.devices.list) {
+    if (d.type == DeviceType::flexisoft_gcan) {
+      if (dev != nullptr) throw Error{w + "devices." + d.name + ": one flexisoft_gcan gateway per cell"};
+      dev = &d;
+    }
+  }
+  if (!n) {
+    if (dev != nullptr) throw Error{w + "safety_io: required with the flexisoft_gcan device " + dev->name};
+    return;
+  }
+  if (dev == nullptr) throw Error{w + "safety_io: needs a device of type flexisoft_gcan"};
+  const std::string f = w + "safety_io.";
+  check_keys(n,
+             {"gateway_node", "master_node", "sync_ms", "heartbeat_ms", "gateway_heartbeat_ms", "gateway_consumer_ms",
+              "consumer_timeout_ms", "reduced_speed_ratio", "bits"},
+             f);
+  SafetyIoSetup s;
+  const auto integer = [&](const char* key, int fallback, int lo, int hi) {
+    const double v = read_number(n[key], f + key, fallback);
+    if (!(v >= lo && v <= hi && v == std::floor(v))) {
+      throw Error{f + key + ": an integer from " + std::to_string(lo) + " to " + std::to_string(hi)};
+    }
+    return static_cast<int>(v);
+  };
+  s.gateway_node = integer("gateway_node", s.gateway_node, 1, 127);
+  s.master_node = integer("master_node", s.master_node, 1, 127);
+  if (s.master_node == s.gateway_node) throw Error{f + "master_node: must differ from gateway_node"};
+  s.sync_ms = integer("sync_ms", s.sync_ms, 1, 1000);
+  s.heartbeat_ms = integer("heartbeat_ms", s.heartbeat_ms, 1, 1000);
+  s.gateway_heartbeat_ms = integer("gateway_heartbeat_ms", s.gateway_heartbeat_ms, 4, 1000);
+  s.gateway_consumer_ms = integer("gateway_consumer_ms", s.gateway_consumer_ms, 2, 65535);
+  if (s.gateway_consumer_ms <= s.heartbeat_ms) throw Error{f + "gateway_consumer_ms: must exceed heartbeat_ms"};
+  s.consumer_timeout_ms = integer("consumer_timeout_ms", s.consumer_timeout_ms, 5, 10000);
+  if (s.consumer_timeout_ms <= s.gateway_heartbeat_ms) {
+    throw Error{f + "consumer_timeout_ms: must exceed gateway_heartbeat_ms"};
+  }
+  b.cell.safety.reduced_speed_ratio =
+      read_number(n["reduced_speed_ratio"], f + "reduced_speed_ratio", b.cell.safety.reduced_speed_ratio);
+  b.cell.safety.max_age_ns = to_ns(dev->stale_after_s);
+  const YAML::Node bits = n["bits"];
+  if (!bits || !bits.IsMap()) throw Error{f + "bits: required (emergency_stop, protective_stop, acknowledge)"};
+  check_keys(bits, {"emergency_stop", "protective_stop", "acknowledge", "reduced_speed"}, f + "bits.");
+  s.emergency_stop = safety_bit(bits["emergency_stop"], f + "bits.emergency_stop");
+  s.protective_stop = safety_bit(bits["protective_stop"], f + "bits.protective_stop");
+  s.acknowledge = safety_bit(bits["acknowledge"], f + "bits.acknowledge");
+  s.has_reduced_speed = static_cast<bool>(bits["reduced_speed"]);
+  if (s.has_reduced_speed) s.reduced_speed = safety_bit(bits["reduced_speed"], f + "bits.reduced_speed");
+  // The gateway driver's own rule: every bit in range and none shared.
+  namespace fx = drivers::flexisoft_gcan;
+  fx::Meaning which = fx::Meaning::none;
+  if (const fx::MapError e = fx::check(bit_map(s), which); e != fx::MapError::ok) {
+    throw Error{f + "bits." + fx::to_string(which) + ": " + fx::to_string(e)};
+  }
+  b.safety_io = s;
 }
 
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
@@ -97,6 +172,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
               "tracker",
               "devices",
               "layout",
+              "safety_io",
               "floor_z_m"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
@@ -339,6 +415,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
     }
   }
   parse_devices(root["devices"], root["layout"], w, b.devices);
+  parse_safety_io(root["safety_io"], w, b);
   if (root["floor_z_m"]) {
     b.floor_z_m = read_number(root["floor_z_m"], w + "floor_z_m");
     if (!(*b.floor_z_m > -3 && *b.floor_z_m <= 0)) throw Error{w + "floor_z_m: in (-3, 0] m (below the robot base)"};
@@ -411,6 +488,27 @@ std::optional<Board> load_board(const std::string& name_or_path, std::string& er
   b.board_source = file.string();
   if (b.board_name.empty()) b.board_name = file.stem().string();
   return b;
+}
+
+drivers::flexisoft_gcan::BitMap bit_map(const SafetyIoSetup& s) noexcept {
+  const auto ref = [](const SafetyBit& x) {
+    return drivers::flexisoft_gcan::BitRef{static_cast<std::uint8_t>(x.pdo), static_cast<std::uint8_t>(x.byte),
+                                           static_cast<std::uint8_t>(x.bit)};
+  };
+  return {ref(s.emergency_stop), ref(s.protective_stop), ref(s.acknowledge), s.has_reduced_speed, ref(s.reduced_speed)};
+}
+
+drivers::flexisoft_gcan::MasterConfig master_config(const SafetyIoSetup& s) noexcept {
+  drivers::flexisoft_gcan::MasterConfig c;
+  c.gateway_node = static_cast<std::uint8_t>(s.gateway_node);
+  c.master_node = static_cast<std::uint8_t>(s.master_node);
+  c.sync_ms = static_cast<std::uint16_t>(s.sync_ms);
+  c.master_heartbeat_ms = static_cast<std::uint16_t>(s.heartbeat_ms);
+  c.gateway_heartbeat_ms = static_cast<std::uint16_t>(s.gateway_heartbeat_ms);
+  c.gateway_consumer_ms = static_cast<std::uint16_t>(s.gateway_consumer_ms);
+  c.consumer_timeout_ns = std::int64_t(s.consumer_timeout_ms) * 1'000'000;
+  c.bits = bit_map(s);
+  return c;
 }
 
 std::string unknown_key(const YAML::Node& node, std::initializer_list<const char*> allowed) {

@@ -30,6 +30,7 @@ constexpr TypeInfo kTypes[] = {
     {DeviceType::technaid, "technaid", Reach::can, 0, 0.05},
     {DeviceType::xbus, "xbus", Reach::tty, 0, 0.05},
     {DeviceType::liberty, "liberty", Reach::tty, 0, 0.05},
+    {DeviceType::flexisoft_gcan, "flexisoft_gcan", Reach::can, 0, 0.05},  // five SYNC periods of 10 ms
 };
 
 const TypeInfo& info(DeviceType t) {
@@ -108,7 +109,8 @@ Device parse_device(const std::string& name, const YAML::Node& n, const std::str
       known = true;
     }
   }
-  if (!known) throw FieldError{f + "type: '" + type + "' (fri, kst, sick_tim, technaid, xbus or liberty)"};
+  if (!known)
+    throw FieldError{f + "type: '" + type + "' (fri, kst, sick_tim, technaid, xbus, liberty or flexisoft_gcan)"};
   if (name == "robot" && !is_robot(d.type)) throw FieldError{f + "type: the robot is fri or kst"};
   if (name != "robot" && is_robot(d.type))
     throw FieldError{f + "type: the device that drives the robot is named robot"};

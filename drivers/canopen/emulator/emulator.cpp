@@ -11,7 +11,9 @@ NodeEmulator::NodeEmulator(const NodeEmulatorConfig& cfg, hal::CanBus& bus, cons
   name_size_ = cfg.name == nullptr ? 0 : std::min<std::size_t>(std::strlen(cfg.name), 32);
 }
 
-void NodeEmulator::send(const hal::CanFrame& f) noexcept { (void)bus_.write(f, 10'000'000); }
+void NodeEmulator::send(const hal::CanFrame& f) noexcept {
+  if (!silent_) (void)bus_.write(f, 10'000'000);
+}
 
 void NodeEmulator::answer_sdo(const Sdo& s) noexcept {
   ++stats_.sdo_requests;
@@ -35,6 +37,11 @@ void NodeEmulator::answer_sdo(const Sdo& s) noexcept {
         return send(encode_sdo_upload_response(n, s.index, 0, heartbeat_ms_, 2));
       if (s.index == 0x1018 && s.subindex == 1)
         return send(encode_sdo_upload_response(n, s.index, 1, cfg_.vendor_id, 4));
+      if (std::uint32_t v = 0; hooks_ != nullptr) {
+        std::uint8_t size = 0;
+        if (hooks_->upload(s.index, s.subindex, v, size))
+          return send(encode_sdo_upload_response(n, s.index, s.subindex, v, size));
+      }
       if (s.index == 0x1008 && s.subindex == 0) {
         if (name_size_ <= 4) {
           std::uint32_t v = 0;
@@ -71,6 +78,10 @@ void NodeEmulator::answer_sdo(const Sdo& s) noexcept {
         return send(encode_sdo_download_response(n, s.index, 0));
       }
       if ((s.index == 0x1000 || s.index == 0x1008 || s.index == 0x1018)) return abort(abort_code::read_only);
+      if (hooks_ != nullptr) {
+        if (const std::uint32_t code = hooks_->download(s.index, s.subindex, s.value); code != 0) return abort(code);
+        return send(encode_sdo_download_response(n, s.index, s.subindex));
+      }
       return abort(abort_code::no_object);
     default:
       return abort(abort_code::invalid_command);
@@ -79,7 +90,7 @@ void NodeEmulator::answer_sdo(const Sdo& s) noexcept {
 
 void NodeEmulator::poll(std::int64_t timeout_ns) noexcept {
   const std::int64_t now = clock_.now_ns();
-  if (!booted_) {
+  if (!booted_ && !silent_) {
     booted_ = true;
     ++stats_.boot_ups;
     send(encode_heartbeat(cfg_.node, NmtState::boot_up));
@@ -91,7 +102,8 @@ void NodeEmulator::poll(std::int64_t timeout_ns) noexcept {
   while (bus_.read(f, wait).ok()) {
     wait = 0;
     Message m;
-    if (decode(f, m) != DecodeError::ok) continue;
+    if (silent_ || decode(f, m) != DecodeError::ok) continue;
+    if (hooks_ != nullptr) hooks_->frame(m);
     if (m.kind == Kind::sdo_request && m.node == cfg_.node) answer_sdo(m.sdo);
     if (m.kind == Kind::nmt && (m.nmt_target == 0 || m.nmt_target == cfg_.node)) {
       ++stats_.nmt_commands;
@@ -113,7 +125,7 @@ void NodeEmulator::poll(std::int64_t timeout_ns) noexcept {
       }
     }
   }
-  if (heartbeat_on_ && booted_ && heartbeat_ms_ > 0 && clock_.now_ns() >= next_heartbeat_ns_) {
+  if (heartbeat_on_ && !silent_ && booted_ && heartbeat_ms_ > 0 && clock_.now_ns() >= next_heartbeat_ns_) {
     send(encode_heartbeat(cfg_.node, state_));
     ++stats_.heartbeats;
     next_heartbeat_ns_ += std::int64_t(heartbeat_ms_) * 1'000'000;

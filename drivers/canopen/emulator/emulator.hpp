@@ -25,6 +25,22 @@ struct NodeEmulatorConfig {
   int wrong_toggle_segment = -1;            ///< answer this segment (0-based) with the wrong toggle bit
 };
 
+/// What a device built on the node adds (the Flexi Soft gateway: its
+/// PDOs and objects): every decoded frame, and the SDO objects the node
+/// itself does not have.
+class NodeHooks {
+ public:
+  virtual ~NodeHooks() = default;
+  virtual void frame(const Message& m) noexcept = 0;
+  /// An expedited upload of an object the node does not have: true and the
+  /// value (1-4 bytes) if the device has it.
+  [[nodiscard]] virtual bool upload(std::uint16_t index, std::uint8_t subindex, std::uint32_t& value,
+                                    std::uint8_t& size) noexcept = 0;
+  /// An expedited download: an abort code, or 0 when taken.
+  [[nodiscard]] virtual std::uint32_t download(std::uint16_t index, std::uint8_t subindex,
+                                               std::uint32_t value) noexcept = 0;
+};
+
 struct NodeEmulatorStats {
   std::uint64_t sdo_requests = 0, sdo_aborts_sent = 0, sdo_aborts_received = 0, heartbeats = 0, boot_ups = 0;
   std::uint64_t nmt_commands = 0;
@@ -37,13 +53,18 @@ class NodeEmulator {
   /// the boot-up (first call, and after a reset) and the heartbeat when due.
   void poll(std::int64_t timeout_ns) noexcept;
   void set_heartbeat(bool on) noexcept { heartbeat_on_ = on; }
+  /// Silent: hears nothing and sends nothing (a node off the bus).
+  void set_silent(bool on) noexcept { silent_ = on; }
+  [[nodiscard]] bool silent() const noexcept { return silent_; }
+  void set_hooks(NodeHooks* hooks) noexcept { hooks_ = hooks; }
+  /// Sends a frame of the device's (unless silent).
+  void send(const hal::CanFrame& f) noexcept;
   [[nodiscard]] NmtState state() const noexcept { return state_; }
   [[nodiscard]] std::uint16_t heartbeat_ms() const noexcept { return heartbeat_ms_; }
   [[nodiscard]] const NodeEmulatorStats& stats() const noexcept { return stats_; }
 
  private:
   void answer_sdo(const Sdo& s) noexcept;
-  void send(const hal::CanFrame& f) noexcept;
 
   NodeEmulatorConfig cfg_;
   hal::CanBus& bus_;
@@ -51,6 +72,8 @@ class NodeEmulator {
   NmtState state_ = NmtState::boot_up;
   bool booted_ = false;
   bool heartbeat_on_ = true;
+  bool silent_ = false;
+  NodeHooks* hooks_ = nullptr;
   std::uint16_t heartbeat_ms_ = 0;
   std::int64_t next_heartbeat_ns_ = 0;
   // A segmented upload in progress.

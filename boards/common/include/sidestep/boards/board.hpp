@@ -51,6 +51,29 @@ struct LaserSetup {
   double occluded_from_s = -1, occluded_until_s = -1;
 };
 
+/// One bit of the safety gateway's TxPDOs (drivers/flexisoft_gcan's BitRef).
+struct SafetyBit {
+  int pdo = 1, byte = 0, bit = 0;  ///< TxPDO 1-4, byte 0-7, bit 0-7
+};
+
+/// The safety controller behind its CANopen gateway (the board's
+/// `safety_io:` keys, with a `flexisoft_gcan` device). The bits' meanings
+/// are the safety logic's, so the board names each; none has a default.
+/// The process data's age limit is the device's stale_after_s, the
+/// reduced-speed cap is cell.safety.
+struct SafetyIoSetup {
+  int gateway_node = 3;           ///< the gateway's node id, 1-127
+  int master_node = 1;            ///< the cell's heartbeat node id, 1-127
+  int sync_ms = 10;               ///< the SYNC period: the TxPDOs' rate
+  int heartbeat_ms = 20;          ///< the cell's heartbeat period
+  int gateway_heartbeat_ms = 20;  ///< written to the gateway's 1017h
+  int gateway_consumer_ms = 100;  ///< written to its 1016h:01 (the cell's heartbeat lost after this)
+  int consumer_timeout_ms = 100;  ///< the gateway's heartbeat lost after this
+  SafetyBit emergency_stop, protective_stop, acknowledge;
+  bool has_reduced_speed = false;
+  SafetyBit reduced_speed;
+};
+
 struct Board {
   std::string board_name;    ///< the board's `name`
   std::string board_source;  ///< its file, or "embedded"
@@ -95,6 +118,8 @@ struct Board {
   /// The board's `devices:` and `layout:` (devices.hpp): what sidestep-cell
   /// opens, and where its threads run.
   CellDevices devices{};
+  /// The safety controller (with a flexisoft_gcan device; its `safety_io:` keys).
+  std::optional<SafetyIoSetup> safety_io;
 };
 
 /// Which of the board's sensors estimates the person (sidestep-sim's

@@ -9,6 +9,7 @@
 //     robot: {type: fri, address: 192.168.1.10, port: 30200, framing: crc32}
 //     laser: {type: sick_tim, address: 192.168.1.20, port: 2112, stale_after_s: 0.2}
 //     imu:   {type: liberty, address: /dev/ttyUSB0, stale_after_s: 0.1}
+//     safety: {type: flexisoft_gcan, address: "can:can0", stale_after_s: 0.05}
 //   layout: {rt_cpu: 1, rt_priority: 80, io_cpu: 0}
 //
 // Addresses: a host (numeric IPv4 in a cell: no name lookup in the loop)
@@ -30,12 +31,13 @@ class Node;
 namespace sidestep::boards {
 
 enum class DeviceType : unsigned char {
-  fri,       ///< KUKA FRI 1.x-2.7 (UDP): the robot
-  kst,       ///< KUKA Sunrise Toolbox DirectServo (TCP): the robot
-  sick_tim,  ///< SICK TiM laser scanner (TCP, CoLa): the laser person
-  technaid,  ///< Tech-IMUs on a CAN bus: the IMU suit
-  xbus,      ///< Xsens MTis over Xbus (tty): the IMU suit
-  liberty,   ///< Polhemus Liberty (tty): the tracker
+  fri,             ///< KUKA FRI 1.x-2.7 (UDP): the robot
+  kst,             ///< KUKA Sunrise Toolbox DirectServo (TCP): the robot
+  sick_tim,        ///< SICK TiM laser scanner (TCP, CoLa): the laser person
+  technaid,        ///< Tech-IMUs on a CAN bus: the IMU suit
+  xbus,            ///< Xsens MTis over Xbus (tty): the IMU suit
+  liberty,         ///< Polhemus Liberty (tty): the tracker
+  flexisoft_gcan,  ///< SICK Flexi Soft FX0-GCAN (CAN): the safety controller's inputs (the board's safety_io)
 };
 
 [[nodiscard]] const char* to_string(DeviceType t) noexcept;
@@ -52,7 +54,8 @@ struct Device {
   bool crc32 = false;      ///< fri: FRI 2.7's framing (`framing: crc32`) instead of bare
   /// Person sensors: no fresh sample for this long is stale (the source
   /// reports no_data; the cell's person policy keeps the person, inflated,
-  /// and stops after its timeout).
+  /// and stops after its timeout). The safety controller: process data
+  /// older than this are a stop (core/safety_io.hpp's max_age).
   double stale_after_s = 0.2;
 };
 
