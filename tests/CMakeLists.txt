@@ -330,4 +330,24 @@ if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})
     set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 120)
   endforeach()
+  # The faults, timed from the cell's log: three runs (fixtures) make them
+  # in turn, each fault's check is its own test (tests/cell_fault_check.py).
+  set(_faults ${CMAKE_CURRENT_BINARY_DIR}/cell-faults)
+  foreach(run faults_laser faults_robot faults_suit)
+    add_test(NAME cell.e2e.${run}
+             COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
+                     $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${run})
+    set_tests_properties(cell.e2e.${run} PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 120
+                                                    ENVIRONMENT CELL_E2E_KEEP=${_faults} FIXTURES_SETUP ${run})
+  endforeach()
+  foreach(pair faults_laser:scanner_stalls faults_laser:scanner_cable faults_laser:scanner_garbage faults_laser:sigint
+               faults_robot:robot_link_lost faults_robot:quality_falls faults_robot:sigterm
+               faults_suit:imu_stale faults_suit:imu_corrupt)
+    string(REPLACE ":" ";" _p ${pair})
+    list(GET _p 0 run)
+    list(GET _p 1 fault)
+    add_test(NAME cell.fault.${fault}
+             COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_fault_check.py ${_faults} ${fault})
+    set_tests_properties(cell.fault.${fault} PROPERTIES LABELS cell FIXTURES_REQUIRED ${run} TIMEOUT 30)
+  endforeach()
 endif()

@@ -39,6 +39,14 @@ Cases (ctest cell.e2e.CASE):
   ack          the scanner stalls mid-motion: the cell stops and holds; the
                scans come back and it still holds; an `ack` on stdin while the
                data is stale is refused, one after it restarts the robot
+  faults_laser, faults_robot, faults_suit
+               the fault runs (ctest fixtures): each makes several faults of
+               issue "Safety inputs and faults" in turn, each followed by an
+               `ack`, and leaves its logs in CELL_E2E_KEEP for the
+               cell.fault.* checks (tests/cell_fault_check.py): the scanner
+               stalled, its cable pulled, garbage mid-telegram, SIGINT; the
+               FRI link lost, its quality falling, SIGTERM; one MTi silent,
+               one corrupt (over KST with the Xbus suit)
   latency      (a documented command, not a ctest) the FRI run at 1 kHz for
                CELL_E2E_SECONDS (30) with cyclictest beside it: the turnaround,
                the scan-to-command latency and the RT thread's wake-up jitter
@@ -69,7 +77,7 @@ def load(path):
 
 
 def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
-        tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None):
+        tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None, sig=signal.SIGTERM):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
@@ -77,7 +85,7 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
         os.remove(ports)  # a kept folder's last run (CELL_E2E_KEEP)
     # A port of this test's own for FRI (each case its own: ctest may run them side by side).
     fri_port = {"latency": 30258, "fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
-                "link_lost": 30257, "fri_xbus": 30259}.get(CASE, 30255)
+                "link_lost": 30257, "fri_xbus": 30259, "faults_laser": 30260, "faults_robot": 30261}.get(CASE, 30255)
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
     # 32-answer window then falls below GOOD and drops commanding; the drop
@@ -129,9 +137,11 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
         else:
             cell.stdin.write(line + "\n")
             cell.stdin.flush()
-    if signal_after is not None:
-        time.sleep(signal_after)
-        cell.send_signal(signal.SIGTERM)
+    if signal_after is not None:  # seconds after the cell's start; its CLOCK_MONOTONIC time kept for the fault's timing
+        time.sleep(max(0.0, started + signal_after - time.monotonic()))
+        with open(os.path.join(case_dir, "signal.json"), "w") as f:
+            json.dump({"signal": signal.Signals(sig).name, "t_ns": time.monotonic_ns()}, f)
+        cell.send_signal(sig)
     try:
         _, err = cell.communicate(timeout=cell_s + 20 if cell_s else 60)
     except subprocess.TimeoutExpired:
@@ -320,6 +330,34 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_up]
         check(bool(after) and after[0] <= 0.006 and all(b - a <= 0.006 for a, b in zip(after, after[1:])),
               "it restarts from rest, on the ramp (first override %s)" % after[:1])
+    elif CASE == "faults_laser":
+        # World seconds: the cell starts about 0.2 s after the world, the robot moves from about 0.5 s.
+        # Each fault outlasts the person policy's 1 s for a person it knows (shorter ones it rides out, inflated).
+        rc, c, w, log = run(d, "fri", 21, None, world_args=["--laser-silent", "2.0", "3.6", "--laser-drop", "6.0", "7.6",
+                                                             "--laser-garbage", "11.0", "12.6"],
+                            acks=(4.5, 9.5, 14.0), signal_after=16.5, sig=signal.SIGINT)
+        common(rc, c, w, log)
+        check(c["end"] == "ended as asked", "SIGINT ended the run as asked (%s)" % c["end"])
+        check(w["laser"]["drops"] == 1 and w["laser"]["garbled"] > 5, "the scanner dropped the cell once and sent "
+              "garbled telegrams (%s)" % w["laser"])
+    elif CASE == "faults_robot":
+        rc, c, w, log = run(d, "fri", 20, None, world_args=["--robot-silent", "2.0", "2.4", "--robot-lossy", "7.0", "9.0",
+                                                             "--rearm-after", "0.5"],
+                            acks=(4.5, 11.5), operator_fifo=True, signal_after=15.0, sig=signal.SIGTERM)
+        common(rc, c, w, log)
+        check(c["robot"]["link_losses"] == 2 and c["robot"]["restarts"] == 2, "two losses, two restarts (%s)" % c["robot"])
+        check(w["fri"]["drops"] >= 1, "the controller dropped commanding (%d)" % w["fri"]["drops"])
+        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit (%.3f)" % w["fri"]["max_step_ratio"])
+    elif CASE == "faults_suit":
+        rc, c, w, log = run(d, "kst", 20, 16, suit="xbus", calibrate_at=1.0,
+                            world_args=["--imu-silent", "4", "5.0", "6.6", "--imu-corrupt", "1", "9.0", "10.6"],
+                            acks=(7.8, 11.8))
+        common(rc, c, w, log)
+        calibrated_on_the_word(log, "ok, 5 sensors")
+        check(c["stop_reasons"].get("sensor_lost", 0) > 0, "a worn sensor lost past the timeout stopped the cell (%s)"
+              % c["stop_reasons"])
+        check(c["person_source"]["checksum_errors"] > 10, "the corrupt MTi's checksums were refused and counted (%d)"
+              % c["person_source"]["checksum_errors"])
     elif CASE == "latency":
         # Not a ctest: the latency figure (docs/performance.md). The FRI run
         # at 1 kHz for CELL_E2E_SECONDS (default 30), cyclictest beside it

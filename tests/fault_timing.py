@@ -20,7 +20,8 @@ def timing(t0_ns, fault_ns, events, rows, detects):
     text), detects(event) -> bool. Returns a dict of the times (s after
     the cell's t0 and ms after the fault), or None where one is missing."""
     t_fault = (fault_ns - t0_ns) * 1e-9
-    out = {"t_fault_s": t_fault, "event": None, "detected_s": None, "ramp_s": None, "rest_s": None}
+    out = {"t_fault_s": t_fault, "event": None, "detected_s": None, "ramp_s": None, "rest_s": None,
+           "detected_ms": None, "ramp_ms": None, "rest_ms": None, "cycles": None}
     ev = next((e for e in events if e["t_s"] >= t_fault - 1e-6 and detects(e)), None)
     if ev is None:
         return out

@@ -375,6 +375,11 @@ TEST(BodyEstimate, AStaleSegmentIsASphereHoldingEveryPoseItCouldTake) {
     feed(est, suit, t, now, Eigen::Vector2d::Zero(), 0.0, false, stale);
     BodyEstimate<double> e;
     est.estimate(now, e);
+    // How long it has been past its timeout: the cell's sensor_lost clock.
+    EXPECT_EQ(e.stale_sensor_ns, now - cfg.imu_timeout_ns);
+    BodyEstimate<double> fresh;
+    est.estimate(cfg.imu_timeout_ns, fresh);
+    EXPECT_EQ(fresh.stale_sensor_ns, 0) << "at its timeout a sensor is not stale yet";
     std::vector<int> caps;
     if (stale == int(ImuSite::right_forearm)) caps = {int(HumanPart::right_forearm)};
     if (stale == int(ImuSite::left_upper_arm)) caps = {int(HumanPart::left_upper_arm), int(HumanPart::left_forearm)};
@@ -934,6 +939,7 @@ TEST(TrackerBody, AStaleSegmentIsASphereHoldingEveryPlaceItCouldBe) {
     BodyEstimate<double> e;
     est.estimate(t1, e);
     ASSERT_TRUE(e.valid);
+    EXPECT_EQ(e.stale_sensor_ns, t1 - 10 * kMs - cfg.timeout_ns);  // the cell's sensor_lost clock
     const std::array<V3, kBodyPoints> want = truth_points(cfg.body, -0.65, moved);
     for (int i = 0; i < kBodyImus; ++i) {
       if (e.state[i] == SegmentState::measured) continue;

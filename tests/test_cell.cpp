@@ -705,6 +705,65 @@ TEST(CellParts, ThePolicyKeepsAnUnseenPersonGrowingThenStops) {
   EXPECT_EQ(out.stop, sidestep::StopReason::none);
 }
 
+// An observation older than the estimate's latency bound covers (a scan
+// reused while its source is not yet stale, a late one): the person is
+// where they were that long ago, so they are grown by the walking speed
+// over the excess, and the timeout counts from the sample, not from now.
+TEST(CellParts, ALateObservationIsGrownAndItsTimeoutCountsFromTheSample) {
+  sidestep::PersonPolicyConfig<double> cfg;
+  cfg.timeout_ns = 1000 * kMs;
+  sidestep::PersonPolicy<double> policy(cfg);
+  sidestep::ObstacleSet<double> seen, law;
+  ASSERT_TRUE(seen.push({V(1, 0, 0), V(1, 0, 1), 0.1}, V(0.5, 0, 0), V(0.5, 0, 0), 4));
+  sidestep::PersonPolicyOutput<double> out;
+  policy.start(0);
+  policy.resolve(0, sidestep::SensorReport::people, seen, law, out);
+  EXPECT_EQ(law[0].radius, 0.1);  // on time: as observed
+  policy.resolve(10 * kMs, sidestep::SensorReport::people, seen, law, out, 250 * kMs);
+  ASSERT_EQ(law.size(), 1);
+  EXPECT_DOUBLE_EQ(law[0].radius, 0.1 + 1.6 * 0.25);
+  EXPECT_EQ(law.vel_a(0), V(0.5, 0, 0));  // still the observed person, with their velocity
+  EXPECT_FALSE(policy.remembered(0));
+  // The same 250 ms late sample until 1.25 s: seen at 1.0 s at the latest, lost after 2.0 s.
+  for (std::int64_t t = 20; t <= 1250; t += 10) {
+    policy.resolve(t * kMs, sidestep::SensorReport::people, seen, law, out, 250 * kMs);
+  }
+  policy.resolve(1900 * kMs, sidestep::SensorReport::no_data, seen, law, out);
+  EXPECT_EQ(out.stop, sidestep::StopReason::none);
+  EXPECT_NEAR(law[0].radius, 0.1 + 1.6 * 0.9, 1e-12);  // remembered since 1.0 s
+  policy.resolve(2001 * kMs, sidestep::SensorReport::no_data, seen, law, out);
+  EXPECT_EQ(out.stop, sidestep::StopReason::person_lost);
+  // In the cell: the age beyond the estimate's latency bound is what counts.
+  Rig rig;
+  rig.cfg.estimate.latency_ns = 60 * kMs;
+  ASSERT_TRUE(rig.make());
+  rig.in.observed_age_ns = 60 * kMs;  // within the bound: as observed
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.cell.obstacles()[0].radius, 0.05);
+  rig.in.observed_age_ns = 160 * kMs;
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_DOUBLE_EQ(rig.cell.obstacles()[0].radius, 0.05 + 1.6 * 0.1);
+}
+
+// A worn sensor stale: its segment is a reach sphere meanwhile (the
+// estimator's rule), and past the person policy's timeout the cell stops.
+TEST(CellParts, AWornSensorLostPastThePersonTimeoutIsAStop) {
+  Rig rig;
+  rig.cfg.person.timeout_ns = 1000 * kMs;
+  ASSERT_TRUE(rig.make());
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  rig.in.sensor_stale_ns = 1000 * kMs;  // at the timeout: still moving
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+  rig.in.sensor_stale_ns = 1000 * kMs + 1;
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::sensor_lost);
+  EXPECT_LT(rig.out.override_ratio, 1.0);
+  rig.in.sensor_stale_ns = 0;  // back: without the latch the stop lifts
+  ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+  EXPECT_EQ(rig.out.stop_reason, sidestep::StopReason::none);
+}
+
 }  // namespace
 
 // The cell program's restart rule (core/restart_latch.hpp, latch_stops).

@@ -58,6 +58,7 @@ struct PersonSnapshot {
   std::int64_t t_ns = 0;                        ///< when its scan was perceived (0: never)
   SensorReport report = SensorReport::no_data;  ///< the source's own report (the core's rule, classify)
   int dropped = 0;                              ///< tracks that did not fit
+  std::int64_t sensor_stale_ns = 0;             ///< a worn sensor stale this long (BodyEstimate::stale_sensor_ns)
   ObstacleSet<double> obstacles{};
   PersonSnapshot() = default;
   PersonSnapshot(const PersonSnapshot&) = default;
@@ -353,6 +354,7 @@ class WornCalibration {
     PersonSnapshot& s = box.back();
     s.t_ns = now;
     s.report = observe(now, s.obstacles, estimate_, s.dropped);
+    s.sensor_stale_ns = estimate_.valid ? estimate_.stale_sensor_ns : 0;
     box.publish();
   }
   [[nodiscard]] bool calibrated() const { return calibrated_; }
@@ -853,6 +855,10 @@ class RtLoop {
         fig_.rt_allocations += static_cast<std::uint64_t>(hal::alloc_count_stop());
         // The robot's controller stopped it: the cell holds at rest, latched.
         ctl_->hold(StopReason::robot_link);
+        if (last_stop_ != StopReason::robot_link) {
+          put_event(events_, now, "cell", "stop", to_string(StopReason::robot_link));
+          last_stop_ = StopReason::robot_link;
+        }
         if (!link_down()) return;
         open_cycle = true;
         last_cycle = -1;
@@ -877,7 +883,8 @@ class RtLoop {
     finish("ended as asked", 0);
   }
   RtFigures& figures() { return fig_; }
-  [[nodiscard]] double stopping_budget_s() const { return ctl_->config().supervisor.stopping_time_s; }
+  [[nodiscard]] double stopping_budget_s() const { return ctl_->stop_budget_s(); }
+  [[nodiscard]] const EstimateBounds<double>& estimate() const { return ctl_->config().estimate; }
   EventRing& events() { return events_; }
   Ring<TraceRecord, 4096>& trace() { return trace_; }
   Ring<SceneRecord, 256>& scene() { return scene_; }
@@ -965,7 +972,11 @@ class RtLoop {
       // The source's report while it is younger than the board's age limit;
       // older, it is no data (never empty): the person policy keeps whoever
       // it knew, inflated, and stops after its timeout.
-      if (p.t_ns > 0 && now - p.t_ns <= source_->stale_ns()) ci.report = p.report;
+      if (p.t_ns > 0 && now - p.t_ns <= source_->stale_ns()) {
+        ci.report = p.report;
+        ci.observed_age_ns = now - p.t_ns;  // beyond one sample period the core grows the people it holds
+        if (p.sensor_stale_ns > 0) ci.sensor_stale_ns = p.sensor_stale_ns + (now - p.t_ns);
+      }
       observed = &p.obstacles;
       ci.source_dropped = p.dropped;  // people the source could not hold: the core stops
     }
@@ -1393,8 +1404,23 @@ int run(const RunOptions& o) {
       {"exit_code", f.exit_code},
       {"t0_monotonic_ns", t0},  // the log's times count from here (CLOCK_MONOTONIC)
       // The stopping time the supervisor's S_p assumes (the stop ramp, the
-      // shaper's braking): every stop must bring the robot to rest within it.
+      // shaper's braking) and the shaper's lag: every stop must bring the
+      // command to rest within it (CellController::stop_budget_s).
       {"stopping_budget_s", rt->stopping_budget_s()},
+      // What the cell assumes about a person it cannot see (core/person_policy.hpp).
+      {"person_policy",
+       {{"timeout_s", double(o.board.cell.person.timeout_ns) * 1e-9},
+        {"sensor_timeout_s", double(o.board.cell.person.sensor_timeout_ns) * 1e-9},
+        {"speed_mps", o.board.cell.person.speed_mps}}},
+      // The person estimate's bounds the cell adds to d_cr (boards::estimate_bounds).
+      {"estimate",
+       {{"error_m", rt->estimate().error_m},
+        {"latency_s", double(rt->estimate().latency_ns) * 1e-9},
+        // A worn sensor's own timeout (its segment a reach sphere after it; a stop after person_policy.timeout_s more).
+        {"sensor_timeout_s",
+         double(source->sensor() == boards::PersonSensor::tracker ? o.board.tracker.timeout_ns
+                                                                  : o.board.imu_suit.imu_timeout_ns) *
+             1e-9}}},
       {"robot",
        {{"link", to_string(o.board.devices.find("robot")->type)},
         {"commands_sent", robot.link->stats().commands_sent},

@@ -95,14 +95,34 @@ struct Options {
   std::string can = "vcan0";           ///< technaid: the CAN interface
   std::string gateway, gateway_board;  ///< the safety gateway's CAN interface and the cell's board
   std::vector<double> gateway_stop, gateway_silent, gateway_ack, can_down;
+  std::vector<double> laser_drop;                  ///< from, until (s): the connection closed, and refused until then
+  std::vector<double> laser_garbage, robot_lossy;  ///< from, until (s)
+  std::vector<double> imu_silent, imu_corrupt;     ///< which MTi (0-4), from, until (s)
 };
+
+/// Every fault the world made, with its CLOCK_MONOTONIC time: the
+/// end-to-end tests time the cell's reactions from them.
+struct FaultLog {
+  nlohmann::json list = nlohmann::json::array();
+  void add(std::int64_t t_ns, const char* what) { list.push_back({{"fault", what}, {"t_ns", t_ns}}); }
+  /// A window's edges: `what` when it opens, `what`_end when it closes.
+  void window(bool& state, bool now_in, std::int64_t t_ns, const char* what) {
+    if (now_in == state) return;
+    state = now_in;
+    add(t_ns, now_in ? what : (std::string(what) + "_end").c_str());
+  }
+};
+
+bool within(const std::vector<double>& w, double t, std::size_t from = 0) {
+  return w.size() >= from + 2 && t >= w[from] && t < w[from + 1];
+}
 
 /// The safety controller's gateway, device side, and its scripted faults.
 struct Gateway {
   std::unique_ptr<hal::SocketCanBus> bus;
   std::unique_ptr<drivers::flexisoft_gcan::GatewayEmulator> emu;
   drivers::flexisoft_gcan::BitMap bits;
-  nlohmann::json faults = nlohmann::json::array();
+  FaultLog* faults = nullptr;
   bool stopped = false, silent = false, down = false;
   std::size_t acks_done = 0;
   bool ack_high = false;
@@ -128,10 +148,9 @@ struct Gateway {
     emu->set_bit(bits.protective_stop, true);
     return "";
   }
-  void fault(std::int64_t now, const char* what) { faults.push_back({{"fault", what}, {"t_ns", now}}); }
+  void fault(std::int64_t now, const char* what) { faults->add(now, what); }
   const hal::Clock* clock_ = nullptr;
   [[nodiscard]] std::int64_t clock_now() const { return clock_->now_ns(); }
-  static bool within(const std::vector<double>& w, double t) { return w.size() == 2 && t >= w[0] && t < w[1]; }
   void step(const Options& o, std::int64_t now, double t_world) {
     if (!emu) return;
     if (const bool stop = within(o.gateway_stop, t_world); stop != stopped) {
@@ -172,8 +191,7 @@ struct Gateway {
             {"rpdos", st.rpdos},
             {"syncs", st.syncs},
             {"cable_breaks", st.cable_breaks},
-            {"cell_state_byte", emu->received()[0][0]},
-            {"faults", faults}};
+            {"cell_state_byte", emu->received()[0][0]}};
   }
 };
 
@@ -213,6 +231,17 @@ void render_suit(const sim::HumanScript& person, const BodyEstimateConfig<double
       suit.mtis[k]->set_motion({q.w(), q.x(), q.y(), q.z()}, {0.0, 0.0, 9.81}, {0.0, 0.0, 0.0});
     }
   }
+}
+
+/// The scripted faults of one MTi (xbus): silent, or every sample corrupt.
+void suit_faults(const Options& o, std::int64_t now, double t_world, SuitDevices& suit, FaultLog& faults, bool& quiet,
+                 bool& bad) {
+  if (suit.mtis.empty()) return;
+  const bool q = within(o.imu_silent, t_world, 1), b = within(o.imu_corrupt, t_world, 1);
+  if (q != quiet) suit.mtis[static_cast<std::size_t>(o.imu_silent[0]) % kBodyImus]->set_silent(q);
+  if (b != bad) suit.mtis[static_cast<std::size_t>(o.imu_corrupt[0]) % kBodyImus]->set_corrupt_every(b ? 1 : 0);
+  faults.window(quiet, q, now, "imu_silent");
+  faults.window(bad, b, now, "imu_corrupt");
 }
 
 /// The suit's devices; "" or why they cannot be opened.
@@ -305,6 +334,21 @@ int main(int argc, char** argv) {
   app.add_option("--gateway-silent", o.gateway_silent, "FROM UNTIL: the gateway sends nothing (s)")->expected(2);
   app.add_option("--gateway-ack", o.gateway_ack, "T...: the acknowledge button pressed for 200 ms at each T (s)")
       ->expected(1, 16);
+  app.add_option("--laser-drop", o.laser_drop,
+                 "FROM UNTIL: the scanner closes the connection at FROM and refuses every one until UNTIL (s): a "
+                 "pulled cable, put back")
+      ->expected(2);
+  app.add_option("--laser-garbage", o.laser_garbage,
+                 "FROM UNTIL: 16 random bytes in the middle of every scan telegram (s)")
+      ->expected(2);
+  app.add_option("--imu-silent", o.imu_silent, "K FROM UNTIL: MTi K (0-4, ImuSite order) sends nothing (s)")
+      ->expected(3);
+  app.add_option("--imu-corrupt", o.imu_corrupt, "K FROM UNTIL: every sample of MTi K has a bad checksum (s)")
+      ->expected(3);
+  app.add_option("--robot-lossy", o.robot_lossy,
+                 "FROM UNTIL: FRI: 30 %% of the monitoring messages lost and 30 %% late, until the controller drops "
+                 "commanding (s)")
+      ->expected(2);
   app.add_option("--can-down", o.can_down, "FROM UNTIL: the gateway's CAN interface is down (ip link, as root)")
       ->expected(2);
   app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")
@@ -398,7 +442,9 @@ int main(int argc, char** argv) {
       return cli::code(cli::Exit::cannot_connect);
     }
   }
+  FaultLog faults;
   Gateway gateway;
+  gateway.faults = &faults;
   if (!o.gateway.empty()) {
     if (const std::string e = gateway.open(o, clock); !e.empty()) {
       std::fprintf(stderr, "sidestep-world: the gateway: %s\n", e.c_str());
@@ -427,6 +473,9 @@ int main(int argc, char** argv) {
   std::uint64_t drops_seen = 0;
   std::int64_t rearm_at = -1;
   std::uint64_t foreign_sent = 0;
+  bool robot_quiet = false, robot_lossy = false, laser_quiet = false, laser_garbled = false, laser_dropped = false;
+  bool imu_quiet = false, imu_bad = false;
+  std::int64_t robot_fault_ns = -1;  ///< a robot fault began: the robot's rest after it is logged
   const auto person_t = [&](std::int64_t now) {
     return m.first_command_ns < 0 ? 0.0 : static_cast<double>(now - m.first_command_ns) * 1e-9;
   };
@@ -436,7 +485,12 @@ int main(int argc, char** argv) {
     // The robot's period.
     if (fri) {
       if (now >= next_period) {
-        fri->set_silent(o.robot_silent.size() == 2 && t_world >= o.robot_silent[0] && t_world < o.robot_silent[1]);
+        const bool quiet = within(o.robot_silent, t_world), lossy = within(o.robot_lossy, t_world);
+        if (quiet != robot_quiet || lossy != robot_lossy) robot_fault_ns = now;
+        faults.window(robot_quiet, quiet, now, "robot_silent");
+        faults.window(robot_lossy, lossy, now, "robot_lossy");
+        fri->set_silent(quiet);
+        fri->set_link_faults(lossy ? 0.3 : 0.0, lossy ? 0.3 : 0.0);
         if (fri->stats().drops > drops_seen) {
           drops_seen = fri->stats().drops;
           rearm_at = o.rearm_after_s >= 0 ? now + std::llround(o.rearm_after_s * 1e9) : -1;
@@ -466,11 +520,20 @@ int main(int argc, char** argv) {
       next_tracker = after + kMs;
       render_suit(person, sc->imu_suit, tp, m.first_command_ns < 0, heading, suit);
     }
+    suit_faults(o, after, t_world, suit, faults, imu_quiet, imu_bad);
     suit.poll();
     gateway.step(o, after, t_world);
+    faults.window(laser_garbled, within(o.laser_garbage, t_world), after, "laser_garbage");
+    laser.set_garbage_mid_telegram(laser_garbled);
+    if (o.laser_drop.size() == 2 && !laser_dropped && t_world >= o.laser_drop[0]) {
+      laser_dropped = true;
+      laser.drop_client(std::llround((o.laser_drop[1] - o.laser_drop[0]) * 1e9));
+      faults.add(after, "laser_drop");
+    }
     if (!liberty && after >= next_scan) {
       next_scan += scan_period;
-      const bool silent = o.laser_silent.size() == 2 && t_world >= o.laser_silent[0] && t_world < o.laser_silent[1];
+      const bool silent = within(o.laser_silent, t_world);
+      faults.window(laser_quiet, silent, after, "laser_silent");
       if (!silent) {
         sim::Scene scene;
         for (const sim::HumanScript& h : sc->humans) {  // everyone's legs (the suit or tracker: the first's)
@@ -526,6 +589,12 @@ int main(int argc, char** argv) {
           m.final_speed_radps = std::max(m.final_speed_radps, std::abs(q[i] - q_prev[i]) * 1e9 / period_ns);
         }
       }
+      // The robot's own controller stopped it: the first period it stands still after a robot fault.
+      if (robot_fault_ns >= 0 && (robot_quiet || robot_lossy || fri->stats().drops > 0) && m.periods > 1 &&
+          (q - q_prev).cwiseAbs().maxCoeff() == 0.0 && after > robot_fault_ns) {
+        faults.add(after, "robot_rest");
+        robot_fault_ns = -1;
+      }
       q_prev = q;
     }
     if (o.foreign_every_ms > 0 && foreign_udp.is_open() && after >= next_foreign) {
@@ -549,7 +618,9 @@ int main(int argc, char** argv) {
                       {"commanded", m.first_command_ns >= 0},
                       {"scans_published", scan_index},
                       {"foreign_sent", foreign_sent},
-                      {"t0_monotonic_ns", t0}};
+                      {"t0_monotonic_ns", t0},
+                      {"faults", faults.list},
+                      {"laser", {{"drops", laser.drops.load()}, {"garbled", laser.garbled_sent.load()}}}};
   if (gateway.emu) s["gateway"] = gateway.summary();
   if (fri) {
     s["fri"] = {{"sent", fri->stats().sent},

@@ -58,7 +58,7 @@ period_s = 1.0 / c["rate_hz"]
 def fault_check(name, world_fault, detects, detect_limit_ms):
     """One fault's line and its checks: detected within its limit, the ramp
     in the cycle of the detection, at rest within the stopping budget."""
-    f = [x for x in w["gateway"]["faults"] if x["fault"] == world_fault]
+    f = [x for x in w["faults"] if x["fault"] == world_fault]
     if not f:
         check(False, "the world made the fault %s" % world_fault)
         return

@@ -81,6 +81,12 @@ class Controller {
   void inject_jump(int joint, double dq_rad) noexcept;
   /// Stops or resumes sending (a pulled cable: nothing goes out).
   void set_silent(bool silent) noexcept { silent_ = silent; }
+  /// The link's faults while running: the probability per monitoring
+  /// message that it is lost or arrives late (the quality falls).
+  void set_link_faults(double loss, double late) noexcept {
+    cfg_.loss = loss;
+    cfg_.late = late;
+  }
 
   [[nodiscard]] SessionState session_state() const noexcept { return session_; }
   [[nodiscard]] Quality quality() const noexcept { return quality_; }

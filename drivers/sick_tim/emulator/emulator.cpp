@@ -93,6 +93,21 @@ bool Emulator::wait_streaming(double timeout_s) {
 }
 
 bool Emulator::send_framed(const std::uint8_t* frame, std::size_t size) {
+  if (garbage_mid_ && size > 32) {
+    // Random bytes in the middle of the telegram.
+    std::uint8_t junk[16];
+    for (std::uint8_t& b : junk) {
+      noise_ ^= noise_ << 13;
+      noise_ ^= noise_ >> 7;
+      noise_ ^= noise_ << 17;
+      b = static_cast<std::uint8_t>(noise_ >> 24);
+    }
+    const std::size_t half = size / 2;
+    ++garbled_sent;
+    return client_->write_all(std::span<const std::uint8_t>(frame, half), 1'000'000'000).ok() &&
+           client_->write_all(std::span<const std::uint8_t>(junk, sizeof junk), 1'000'000'000).ok() &&
+           client_->write_all(std::span<const std::uint8_t>(frame + half, size - half), 1'000'000'000).ok();
+  }
   bool ok = true;
   const std::size_t chunk = cfg_.faults.split_chunk > 0 ? cfg_.faults.split_chunk : size;
   for (std::size_t off = 0; off < size && ok; off += chunk) {
@@ -292,11 +307,17 @@ void Emulator::poll(std::int64_t timeout_ns) {
   if (!client_->is_open()) {
     if (!listener_.accept(*client_, timeout_ns).ok()) return;
     ++connections;
-    if (cfg_.faults.refuse) {
+    if (cfg_.faults.refuse || clock_.now_ns() < refuse_until_ns_) {
       client_->close();
       return;
     }
     begin_connection();
+    return;
+  }
+  if (drop_requested_.exchange(false)) {
+    ++drops;
+    refuse_until_ns_ = clock_.now_ns() + refuse_ns_.load();
+    end_connection();
     return;
   }
   const std::int64_t now = clock_.now_ns();

@@ -81,7 +81,19 @@ class Emulator {
   bool wait_streaming(double timeout_s);
 
   // What happened (read after stop(), or racy while running).
+  /// Faults while running (from any thread): close the client's
+  /// connection at the next poll and refuse (accept and close) every
+  /// connection for `refuse_ns` on the clock after it (a pulled cable, put
+  /// back), and while set, 16 random bytes in the middle of every scan
+  /// telegram (the client's deframer must drop the frame and resync).
+  void drop_client(std::int64_t refuse_ns = 0) {
+    refuse_ns_ = refuse_ns;
+    drop_requested_ = true;
+  }
+  void set_garbage_mid_telegram(bool on) { garbage_mid_ = on; }
   std::atomic<int> connections{0};
+  std::atomic<int> drops{0};
+  std::atomic<int> garbled_sent{0};
   std::atomic<int> scans_sent{0};
   std::atomic<int> corrupted_sent{0};
   [[nodiscard]] std::vector<std::string> requests() const;  ///< every request, as "sMN SetAccessMode" ...
@@ -103,6 +115,10 @@ class Emulator {
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> streaming_{false};
+  std::atomic<bool> drop_requested_{false}, garbage_mid_{false};
+  std::atomic<std::int64_t> refuse_ns_{0};
+  std::int64_t refuse_until_ns_ = -1;
+  std::uint64_t noise_ = 0x9e3779b97f4a7c15ULL;  ///< the garbage's generator (xorshift)
   mutable std::mutex m_;
   std::deque<Scan> queue_;
   std::vector<std::string> requests_;

@@ -77,6 +77,7 @@ void Emulator::answer(const Frame& f, std::int64_t now) noexcept {
 void Emulator::send_sample() noexcept {
   ++counter_;
   sample_time_fine_ += 10000U / rate_hz_;
+  if (silent_) return;  // the device counts on, the host hears nothing
   if (cfg_.skip_every > 0 && counter_ % cfg_.skip_every == 0) {
     ++stats_.skipped;
     return;

@@ -41,6 +41,10 @@ class Emulator {
   /// The orientation (w, x, y, z), acceleration and rate of turn of the next samples.
   void set_motion(const std::array<double, 4>& q, const std::array<double, 3>& acc,
                   const std::array<double, 3>& gyro) noexcept;
+  /// Faults while running: no samples at all (a sensor gone quiet), and
+  /// every Nth sample's payload corrupted (0: none), as corrupt_every.
+  void set_silent(bool on) noexcept { silent_ = on; }
+  void set_corrupt_every(int n) noexcept { cfg_.corrupt_every = n; }
   [[nodiscard]] bool measuring() const noexcept { return measuring_; }
   [[nodiscard]] std::uint16_t rate_hz() const noexcept { return rate_hz_; }
   [[nodiscard]] const EmulatorStats& stats() const noexcept { return stats_; }
@@ -56,6 +60,7 @@ class Emulator {
   Deframer deframer_;
   Frame frame_{};
   bool measuring_ = false;
+  bool silent_ = false;
   std::uint16_t rate_hz_ = 100;
   std::int64_t next_sample_ns_ = 0;
   std::uint16_t counter_ = 0;

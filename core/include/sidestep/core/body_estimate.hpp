@@ -184,6 +184,11 @@ struct BodyEstimate {
   S inflation_m = S(0);    ///< the stale base's growth (walking_speed x age), on every radius
   std::int64_t base_age_ns = 0;
   bool base_fresh = false;
+  /// How long the longest-stale calibrated sensor has been past its
+  /// timeout (its segment a reach sphere meanwhile); 0: every one fresh.
+  /// The cell stops when it outlasts the person policy's timeout
+  /// (CellInput::sensor_stale_ns).
+  std::int64_t stale_sensor_ns = 0;
   S heading_correction_rad = S(0);  ///< delta
   S heading_error_rad = S(0);       ///< the chest heading's bound now
 };
@@ -195,6 +200,16 @@ struct BodyEstimateCounters {
 };
 
 namespace body_detail {
+
+/// The longest any calibrated sensor has been past `timeout_ns` at t_ns (0: none).
+template <typename Sensors>
+[[nodiscard]] std::int64_t stale_for(const Sensors& sensors, std::int64_t t_ns, std::int64_t timeout_ns) noexcept {
+  std::int64_t worst = 0;
+  for (const auto& s : sensors) {
+    if (s.calibrated) worst = std::max(worst, t_ns - s.t_ns - timeout_ns);
+  }
+  return worst;
+}
 
 template <typename S>
 [[nodiscard]] Quat<S> yaw(S a) noexcept {
@@ -407,6 +422,7 @@ class BodyEstimator {
     const std::int64_t age = std::max<std::int64_t>(0, t_ns - base_t_ns_);
     out.base_age_ns = age;
     out.base_fresh = age <= c.base_fresh_ns;
+    out.stale_sensor_ns = body_detail::stale_for(sensors_, t_ns, c.imu_timeout_ns);
     Vec2<S> p = base_p_;
     if (out.base_fresh) {
       p += base_v_ * seconds(age);

@@ -136,6 +136,16 @@ struct CellInput {
   /// The safety controller's process data and link (core/safety_io.hpp);
   /// not configured: the cell has none.
   SafetyIoInput safety{};
+  /// The observation's age at t_ns (ns; its sample's arrival): beyond the
+  /// estimate's latency bound (EstimateBounds::latency_ns, which d_cr
+  /// already covers), the person policy grows its bodies by how far they
+  /// could have walked and counts their timeout from the sample.
+  std::int64_t observed_age_ns = 0;
+  /// How long a sensor of the person estimate has been stale
+  /// (BodyEstimate::stale_sensor_ns): its segment is a reach sphere, which
+  /// bounds the person; past the person policy's timeout the cell stops
+  /// (sensor_lost): a sensor does not stay lost unnoticed.
+  std::int64_t sensor_stale_ns = 0;
 };
 
 template <typename S, int N>
@@ -245,10 +255,14 @@ class CellController {
     // The safety controller's acknowledge button, judged as the operator's
     // word between cycles: on the last cycle's causes and inputs.
     if (out.safety.acknowledged) out.safety_ack = latch_.acknowledge();
-    people_.resolve(in.t_ns, in.report, observed, obstacles_, out.people);
+    people_.resolve(in.t_ns, in.report, observed, obstacles_, out.people,
+                    in.observed_age_ns - cfg_.estimate.latency_ns);
     if (in.source_dropped > 0) {
       out.people.capsules_dropped += in.source_dropped;
       out.people.stop = StopReason::too_many_obstacles;
+    }
+    if (out.people.stop == StopReason::none && in.sensor_stale_ns > cfg_.person.timeout_ns) {
+      out.people.stop = StopReason::sensor_lost;
     }
     const S dt_s = seconds<S>(in.dt_ns);
 
@@ -359,6 +373,12 @@ class CellController {
   /// The configuration as made: the supervisor's terms carry the cell's
   /// stopping time and the shaper's lag.
   [[nodiscard]] const CellConfig<S>& config() const noexcept { return cfg_; }
+  /// From the first cycle of a stop to the command at rest, at most: the
+  /// stopping time the supervisor's S_p assumes and the shaper's lag (its
+  /// reaction-time share), as made.
+  [[nodiscard]] S stop_budget_s() const noexcept {
+    return cfg_.supervisor.stopping_time_s + (cfg_.shape_command ? bounds_.lag_s() : S(0));
+  }
 
  private:
   ControllerModel<S, N> model_{};

@@ -47,10 +47,12 @@ enum class StopReason : unsigned char {
   emergency_stop,  ///< its emergency-stop input is 0
   safety_stop,     ///< its protective-stop input is 0
   safety_link,     ///< its process data are missing, stale, or its gateway is lost or not Operational
+  // The person estimate's (CellInput::sensor_stale_ns):
+  sensor_lost,  ///< a sensor of the estimate stale longer than person_timeout (its segment a reach sphere meanwhile)
 };
 
 /// How many StopReasons there are (for per-reason counters).
-inline constexpr int kStopReasonCount = 12;
+inline constexpr int kStopReasonCount = 13;
 
 [[nodiscard]] constexpr const char* to_string(StopReason r) noexcept {
   switch (r) {
@@ -78,10 +80,12 @@ inline constexpr int kStopReasonCount = 12;
       return "safety_stop";
     case StopReason::safety_link:
       return "safety_link";
+    case StopReason::sensor_lost:
+      return "sensor_lost";
   }
   return "?";
 }
-static_assert(static_cast<int>(StopReason::safety_link) + 1 == kStopReasonCount);
+static_assert(static_cast<int>(StopReason::sensor_lost) + 1 == kStopReasonCount);
 
 /// The human estimate's bounds, for d_cr_effective (StepInput) and the
 /// supervisor's Z_d and T_r: its position error bound (0: ground truth; the

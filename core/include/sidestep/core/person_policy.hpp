@@ -122,8 +122,13 @@ class PersonPolicy {
 
   /// One cycle: fills `obstacles` (the law's: fresh bodies as observed,
   /// remembered ones grown) from `observed` (read only for `people`).
+  /// `late_ns`: how much older the observation is than the estimate's
+  /// latency bound covers (a scan that came late, a sample reused while
+  /// its source is not yet stale): its bodies count as seen that long ago,
+  /// grown by the walking speed over it, and the timeout counts from then.
   void resolve(std::int64_t t_ns, SensorReport report, const ObstacleSet<S>& observed, ObstacleSet<S>& obstacles,
-               PersonPolicyOutput<S>& out) noexcept {
+               PersonPolicyOutput<S>& out, std::int64_t late_ns = 0) noexcept {
+    late_ns_ = std::max<std::int64_t>(0, late_ns);
     out = PersonPolicyOutput<S>{};
     if (report != SensorReport::no_data) t_last_data_ns_ = t_ns;
     const bool fresh = report == SensorReport::people && !observed.empty();
@@ -232,7 +237,7 @@ class PersonPolicy {
       const bool take_seen = jk >= n_kept || (js < seen.n && seen.ids[js] < kept[jk].id);
       KnownBody nb;
       nb.id = take_seen ? seen.ids[js] : kept[jk].id;
-      nb.t_seen_ns = take_seen ? t_ns : kept[jk].t_seen_ns;
+      nb.t_seen_ns = take_seen ? t_ns - late_ns_ : kept[jk].t_seen_ns;
       nb.first = memory.size();
       const std::int64_t age = std::max<std::int64_t>(0, t_ns - nb.t_seen_ns);  // a clock step back: the law refuses it
       const S grow = cfg_.speed_mps * seconds<S>(age);
@@ -242,8 +247,12 @@ class PersonPolicy {
           return;
         }
         ++nb.count;
-        if (take_seen) {
+        if (take_seen && late_ns_ == 0) {
           (void)obstacles.push(c, va, vb, nb.id);
+        } else if (take_seen) {
+          Capsule<S> grown = c;  // seen late_ns ago: wherever they walked since
+          grown.radius += grow;
+          (void)obstacles.push(grown, va, vb, nb.id);
         } else {
           Capsule<S> grown = c;
           grown.radius += grow;
@@ -293,6 +302,7 @@ class PersonPolicy {
   std::int64_t t_last_data_ns_ = 0;
   bool person_lost_ = false;
   int lost_needs_bodies_ = 0;  ///< a lost-person stop lifts when a fresh observation holds this many bodies
+  std::int64_t late_ns_ = 0;   ///< this cycle's observation's age beyond the latency bound
 };
 
 }  // namespace sidestep

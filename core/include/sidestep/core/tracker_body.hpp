@@ -320,6 +320,7 @@ class TrackerBodyEstimator {
     out.inflation_m = grow;
     out.base_age_ns = std::max<std::int64_t>(0, t_ns - last_hip_t_ns_);
     out.base_fresh = chest_ok;
+    out.stale_sensor_ns = body_detail::stale_for(sensors_, t_ns, c.timeout_ns);
   }
 
  private:
