@@ -324,12 +324,18 @@ endif()
 # (tests/cell_e2e.py). Serial: real-time runs, and their FRI ports.
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
-  foreach(case fri_laser kst_laser kst_liberty kst_xbus fri_xbus kst_bystander no_sensor sigterm foreign ack link_lost)
+  foreach(case fri_laser kst_laser kst_liberty kst_xbus fri_xbus kst_bystander no_sensor sigterm foreign bad_input ack
+               link_lost)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})
     set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 120)
   endforeach()
+  # The soak, per commit for 60 s (the documented hour: CELL_E2E_SECONDS=3600).
+  add_test(NAME cell.e2e.soak
+           COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
+                   $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells soak)
+  set_tests_properties(cell.e2e.soak PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 150)
   # The faults, timed from the cell's log: three runs (fixtures) make them
   # in turn, each fault's check is its own test (tests/cell_fault_check.py).
   set(_faults ${CMAKE_CURRENT_BINARY_DIR}/cell-faults)

@@ -36,6 +36,10 @@ Cases (ctest cell.e2e.CASE):
                commanding; an `ack` (through the operator's pipe, --operator,
                as under systemd) brings the link up again and restarts the
                robot from its measured position, no command refused
+  bad_input    bad datagrams on the FRI port (random bytes; a right 2.7 length and
+               CRC around random content) from the controller's own address and
+               port, from another port and from another address: each refused
+               and counted, the link held, no command beyond the limits
   ack          the scanner stalls mid-motion: the cell stops and holds; the
                scans come back and it still holds; an `ack` on stdin while the
                data is stale is refused, one after it restarts the robot
@@ -47,6 +51,12 @@ Cases (ctest cell.e2e.CASE):
                stalled, its cable pulled, garbage mid-telegram, SIGINT; the
                FRI link lost, its quality falling, SIGTERM; one MTi silent,
                one corrupt (over KST with the Xbus suit)
+  soak         config3's door card as a cyclic task (the path closed, --repeat)
+               over FRI at 1 kHz for CELL_E2E_SECONDS (60; the documented hour:
+               3600), the person coming and going every 12 s: 0 records lost,
+               0 allocations on the RT thread, resident memory flat after the
+               warm-up (a minute, or a third of a shorter run), the overruns and
+               the whole run's latency histogram reported
   latency      (a documented command, not a ctest) the FRI run at 1 kHz for
                CELL_E2E_SECONDS (30) with cyclictest beside it: the turnaround,
                the scan-to-command latency and the RT thread's wake-up jitter
@@ -77,7 +87,8 @@ def load(path):
 
 
 def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
-        tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None, sig=signal.SIGTERM):
+        tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None, sig=signal.SIGTERM,
+        board=None):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
@@ -85,7 +96,8 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
         os.remove(ports)  # a kept folder's last run (CELL_E2E_KEEP)
     # A port of this test's own for FRI (each case its own: ctest may run them side by side).
     fri_port = {"latency": 30258, "fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
-                "link_lost": 30257, "fri_xbus": 30259, "faults_laser": 30260, "faults_robot": 30261}.get(CASE, 30255)
+                "link_lost": 30257, "fri_xbus": 30259, "faults_laser": 30260, "faults_robot": 30261, "bad_input": 30262,
+                "soak": 30263}.get(CASE, 30255)
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
     # 32-answer window then falls below GOOD and drops commanding; the drop
@@ -108,7 +120,7 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     p = load(ports)
     laser = at_laser or "127.0.0.1:%d" % p["laser"]
     log = os.path.join(case_dir, "cell")
-    board = "e2e-c1-liberty-%s.yaml" % link if tracker else "e2e-c3-%s-%s.yaml" % (suit or "laser", link)
+    board = board or ("e2e-c1-liberty-%s.yaml" % link if tracker else "e2e-c3-%s-%s.yaml" % (suit or "laser", link))
     sensor = ["--at", "imu=" + p["imu"]] if tracker else ["--at", "laser=" + laser]
     if at_laser == "board":  # the board's own address (127.0.0.1:2112), with nothing behind it
         sensor = []
@@ -181,8 +193,10 @@ def common(rc, c, w, log, rc_expected=0):
     check(c["rt_allocations"] == 0, "0 allocations on the RT thread (%d)" % c["rt_allocations"])
     r = c["records"]
     check(r["trace_dropped"] == 0 and r["events_dropped"] == 0 and r["scene_dropped"] == 0, "no record dropped: %s" % r)
-    check(r["trace_rows"] == c["cycles"], "a trace row per cycle (%d rows, %d cycles)" % (r["trace_rows"], c["cycles"]))
-    check(len(trace(log)) == c["cycles"], "trace.csv holds them all")
+    every = c.get("trace_every", 1)
+    check(r["trace_rows"] == c["cycles"] // every, "a trace row per %d cycles (%d rows, %d cycles)" % (
+        every, r["trace_rows"], c["cycles"]))
+    check(len(trace(log)) == r["trace_rows"], "trace.csv holds them all")
     check(w["periods_below_d_cr"] == 0 and not w["contact"],
           "the world: 0 periods below d_cr, no contact (%d, closest %.3f m)" % (w["periods_below_d_cr"], w["min_distance_m"]))
     if "fri" in w:
@@ -289,6 +303,26 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(w["foreign_sent"] > 200, "the world sent foreign datagrams (%d)" % w["foreign_sent"])
         check(c["foreign_datagrams"] >= 300, "the cell dropped and counted them (%d)" % c["foreign_datagrams"])
         check(c["robot"]["link_losses"] == 0 and c["end"] == "ended as asked", "no effect on the link (%s)" % c["end"])
+    elif CASE == "bad_input":
+        # Bad datagrams on the FRI port every 5 ms: from the controller's own address and port and from another
+        # port of it (random bytes; a right 2.7 length and CRC around random content), and from 127.0.0.2.
+        # (from 127.0.0.2 every 10 ms for the whole run: the cell's count may miss the world's last few)
+        rc, c, w, log = run(d, "fri", 9, 6, world_args=["--fri-junk", "1.0", "5.0", "--foreign-every-ms", "10"])
+        common(rc, c, w, log)
+        j, fr = w["fri_junk"], c["fri"]
+        check(j["own_port"] > 300 and j["other_port"] > 300 and j["framed"] > 300, "the world sent them (%s)" % j)
+        check(fr["decode_errors"] == j["own_port"], "every bad datagram from the controller's port refused and "
+              "counted (%d of %d; %d with a right CRC)" % (fr["decode_errors"], j["own_port"], j["framed"]))
+        check(j["other_port"] + w["foreign_sent"] - 400 <= c["foreign_datagrams"] <= j["other_port"] + w["foreign_sent"],
+              "every datagram from another port or address dropped and counted (%d of %d)" % (
+                  c["foreign_datagrams"], j["other_port"] + w["foreign_sent"]))
+        check(c["robot"]["link_losses"] == 0 and c["end"] == "ended as asked", "the link held (%s)" % c["end"])
+        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit (%.3f)" % w["fri"]["max_step_ratio"])
+        check(fr["position_clamped"] == 0 and fr["step_clamped"] == 0, "nothing the cell sent needed clamping")
+        print("figure bad_input: %d bad datagrams (%d random bytes, %d a right 2.7 length and CRC around random "
+              "content), %d from the controller's port and %d from another port, and %d from 127.0.0.2: each refused "
+              "and counted; %d cycles" % (j["own_port"] + j["other_port"], j["random"], j["framed"], j["own_port"],
+                                          j["other_port"], w["foreign_sent"], c["cycles"]))
     elif CASE == "ack":
         rc, c, w, log = run(d, "fri", 12, 9, world_args=["--laser-silent", "2.0", "4.5"], acks=(3.9, 6.5))
         common(rc, c, w, log)
@@ -358,6 +392,44 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
               % c["stop_reasons"])
         check(c["person_source"]["checksum_errors"] > 10, "the corrupt MTi's checksums were refused and counted (%d)"
               % c["person_source"]["checksum_errors"])
+    elif CASE == "soak":
+        secs = int(os.environ.get("CELL_E2E_SECONDS", "60"))
+        every = 1 if secs <= 120 else 100  # an hour at 1 kHz: every 100th cycle in trace.csv
+        rc, c, w, log = run(d, "fri", secs + 5, secs, world_args=["--person-period", "12"],
+                            cell_args=["--repeat", "--trace-every", str(every)], board="soak-c3-laser-fri.yaml")
+        common(rc, c, w, log)
+        check(c["end"] == "ended as asked", "ended as asked (%s)" % c["end"])
+        check(c["robot"]["link_losses"] == 0, "the robot link held for the whole run")
+        check(c["task_cycles"] >= secs // 30, "the task ran again and again (%d cycles of the path)" % c["task_cycles"])
+        # The person came and went: the cell's d_min fell below 0.4 m and rose above 0.8 m again, every 12 s.
+        arrivals, near = 0, False
+        for r in trace(log):
+            dm = float(r["d_min_m"])
+            if not near and dm < 0.4:
+                near, arrivals = True, arrivals + 1
+            elif near and dm > 0.8:
+                near = False
+        check(arrivals >= secs // 12 - 1, "the person came and went (%d arrivals)" % arrivals)
+        with open(os.path.join(log, "memory.csv")) as f:
+            mem = [tuple(map(float, line.split(","))) for line in f.read().splitlines()[1:]]
+        warm = min(60.0, secs / 3.0)
+        after = [kb for t, kb in mem if t >= warm]
+        at_warm = after[0] if after else -1
+        growth = max(after) - at_warm if after else -1
+        check(bool(after) and growth <= 256, "resident memory flat after %.0f s: %.0f kB, at most +%.0f kB after" % (
+            warm, at_warm, growth))
+        with open(os.path.join(log, "latency_histogram.csv")) as f:
+            hist_rows = f.read().splitlines()
+        check(len(hist_rows) > 3, "the whole run's latency histogram (%d bins)" % (len(hist_rows) - 2))
+        lat = c["latency"]
+        print("figure soak %d s: %d cycles, %d overruns, %d task cycles, %d arrivals; turnaround p50 %.3f p99 %.3f "
+              "p99.9 %.3f max %.3f ms; wake jitter p50 %.3f p99 %.3f p99.9 %.3f max %.3f ms; scan to command p99 %.3f "
+              "max %.3f ms; RSS %.0f kB at %.0f s, +%.0f kB after; closest %.3f m (the world's)"
+              % (secs, c["cycles"], c["overruns"], c["task_cycles"], arrivals, lat["turnaround"]["p50_ms"],
+                 lat["turnaround"]["p99_ms"], lat["turnaround"]["p99_9_ms"], lat["turnaround"]["max_ms"],
+                 lat["wake_jitter"]["p50_ms"], lat["wake_jitter"]["p99_ms"], lat["wake_jitter"]["p99_9_ms"],
+                 lat["wake_jitter"]["max_ms"], lat["sensor_to_command"]["p99_ms"], lat["sensor_to_command"]["max_ms"],
+                 at_warm, warm, growth, w["min_distance_m"]))
     elif CASE == "latency":
         # Not a ctest: the latency figure (docs/performance.md). The FRI run
         # at 1 kHz for CELL_E2E_SECONDS (default 30), cyclictest beside it

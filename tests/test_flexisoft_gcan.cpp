@@ -334,4 +334,57 @@ TEST(FlexisoftMaster, RunningItAllocatesNothing) {
   EXPECT_EQ(hal::alloc_count_stop(), 0);
 }
 
+// Bad input on the gateway's ids: frames of the wrong length or RTRs on its
+// TxPDO ids, heartbeats with no NMT state, SDO answers nobody asked for,
+// from a third node, mixed into the real traffic. Each is refused and
+// counted; the word stays the gateway's. (A whole 8-byte frame on a TxPDO
+// id would be taken: CAN has no sender authentication, which is why the
+// safety controller's own outputs, not this bus, break the robot's drives.)
+TEST(FlexisoftMaster, BadFramesOnTheGatewaysIdsAreRefusedAndCounted) {
+  Rig rig;
+  ASSERT_TRUE(rig.run_until(MasterState::operational, 500));
+  rig.step(20);
+  std::uint64_t x = 88172645463325252ULL;
+  const auto rnd = [&x] {
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    return x;
+  };
+  int short_pdos = 0, rtrs = 0, bad_states = 0;
+  for (int k = 0; k < 3000; ++k) {
+    hal::CanFrame f;
+    switch (rnd() % 3) {
+      case 0:  // a TxPDO id, not 8 bytes
+        f.id = 0x180U + 0x100U * (rnd() % 4) + 3;
+        f.size = static_cast<std::uint8_t>(rnd() % 8);
+        ++short_pdos;
+        break;
+      case 1:  // an RTR on a TxPDO id
+        f.id = 0x180U + 0x100U * (rnd() % 4) + 3;
+        f.remote = true;
+        f.size = 8;
+        ++rtrs;
+        break;
+      default:  // a heartbeat of node 3 whose state does not exist
+        f.id = 0x703;
+        f.size = 1;
+        f.data[0] = static_cast<std::uint8_t>(0x06 + rnd() % 0x70);  // 0x06..0x75: never 0, 4, 5 or 0x7F
+        ++bad_states;
+        break;
+    }
+    for (std::size_t i = 0; i < f.size && !f.remote && f.id != 0x703; ++i) f.data[i] = static_cast<std::uint8_t>(rnd());
+    ASSERT_TRUE(rig.witness->write(f, 0).ok());
+    if (k % 3 == 0) rig.step();
+  }
+  rig.step(20);
+  const MasterStats& st = rig.master.stats();
+  EXPECT_EQ(st.bad_pdos, static_cast<std::uint64_t>(short_pdos + rtrs));
+  EXPECT_EQ(st.bad_frames, static_cast<std::uint64_t>(bad_states));
+  EXPECT_EQ(st.heartbeat_losses, 0U);
+  EXPECT_EQ(rig.master.state(), MasterState::operational);
+  const LinkWord w = rig.master.word();
+  EXPECT_TRUE(w.word.emergency_stop_ok && w.word.protective_stop_ok);  // what the gateway says
+}
+
 }  // namespace

@@ -157,6 +157,8 @@ struct Histogram {
     return {{"samples", n},
             {"p50_ms", percentile_ms(0.5)},
             {"p99_ms", percentile_ms(0.99)},
+            {"p99_9_ms", percentile_ms(0.999)},
+            {"p99_99_ms", percentile_ms(0.9999)},
             {"max_ms", static_cast<double>(max_ns) * 1e-6},
             {"over_100ms", over}};
   }
@@ -812,6 +814,7 @@ class Log {
 struct RtFigures {
   std::uint64_t cycles = 0, timeouts = 0, overruns = 0, rt_allocations = 0, sends_refused = 0, link_losses = 0;
   std::uint64_t acks_restarted = 0, acks_refused = 0, restarts = 0;
+  std::uint64_t task_cycles = 0;                              ///< --repeat: the path completed and started again
   std::array<std::uint64_t, kStopReasonCount> stop_cycles{};  ///< cycles per StopReason
   Histogram step, turnaround, interval;
   Histogram wake_jitter;        ///< |cycle interval - the link's period|: the RT thread's wake-up jitter
@@ -1007,6 +1010,13 @@ class RtLoop {
     if (out_.law.d_min_m < o_.board.params.d_cr_m) ++fig_.cycles_below_d_cr;
     report_changes(now, ci.report);
     if (safety_ != nullptr) report_safety(now);
+    if (o_.repeat && ctl_->goal().finished && ctl_->data().kinematics_valid &&
+        (ctl_->data().kin.tcp.p - o_.board.path.back().end_m).norm() <= o_.repeat_tolerance_m && ctl_->restart_path()) {
+      ++fig_.task_cycles;
+      char d[32];
+      std::snprintf(d, sizeof d, "%llu", static_cast<unsigned long long>(fig_.task_cycles));
+      put_event(events_, now, "cell", "task_done", d);
+    }
     record(now, ci.report, t_sent - t_step, turnaround);
     // A requested end: done once the ramp and the shaper have the robot at rest.
     return ending && out_.override_ratio == 0.0 && out_.qd_cmd.norm() == 0.0;
@@ -1079,7 +1089,7 @@ class RtLoop {
     r.stop = to_string(out_.stop_reason);
     r.step_ns = step_ns;
     r.turnaround_ns = turnaround_ns;
-    (void)trace_.push(r);
+    if (fig_.cycles % static_cast<std::uint64_t>(o_.trace_every) == 0 || o_.trace_every <= 1) (void)trace_.push(r);
     // The scene for the replay, 25 times a second.
     if (now < next_scene_ns_ || !data.kinematics_valid) return;
     next_scene_ns_ = now + 40 * kMs;
@@ -1233,6 +1243,45 @@ const char* human_source_name(boards::PersonSensor s) {
   return "truth";
 }
 
+/// The whole run's latency histograms, the bins any of them holds:
+/// latency_histogram.csv (the bin's upper edge in us, then the counts).
+void write_histograms(const std::string& path, const RtFigures& f) {
+  std::ofstream out(path);
+  out << "bin_upper_us,step,turnaround,cycle_interval,wake_jitter,sensor_to_command\n";
+  const Histogram* h[] = {&f.step, &f.turnaround, &f.interval, &f.wake_jitter, &f.sensor_to_command};
+  for (std::size_t i = 0; i < f.step.bins.size(); ++i) {
+    bool any = false;
+    for (const Histogram* x : h) any = any || x->bins[i] > 0;
+    if (!any) continue;
+    out << (i + 1) * Histogram::kBinNs / 1000;
+    for (const Histogram* x : h) out << ',' << x->bins[i];
+    out << '\n';
+  }
+  out << "over_100ms";
+  for (const Histogram* x : h) out << ',' << x->over;
+  out << '\n';
+}
+
+/// The process's resident memory (kB), from /proc/self/statm; -1 if unreadable.
+long resident_kb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages = 0, resident = -1;
+  if (!(statm >> pages >> resident)) return -1;
+  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
+/// What the FRI client refused or clamped (every refusal counted).
+nlohmann::json fri_stats(const drivers::kuka_fri::ClientStats& st) {
+  return {{"monitoring", st.monitoring},
+          {"decode_errors", st.decode_errors},
+          {"bad_crc", st.bad_crc},
+          {"out_of_order", st.out_of_order},
+          {"sequence_gaps", st.sequence_gaps},
+          {"late_answers", st.late_answers},
+          {"position_clamped", st.position_clamped},
+          {"step_clamped", st.step_clamped}};
+}
+
 nlohmann::json stop_reasons(const RtFigures& f) {
   nlohmann::json j = nlohmann::json::object();
   for (std::size_t i = 0; i < f.stop_cycles.size(); ++i) {
@@ -1375,7 +1424,15 @@ int run(const RunOptions& o) {
     while (rt->scene().pop(*sc)) log.write(*sc, t0);
     log.flush();
   };
+  // Resident memory once a second (memory.csv): a soak's memory stays flat.
+  std::vector<std::pair<double, long>> rss;
+  rss.reserve(8192);
+  std::int64_t next_rss = t0;
   while (!rt_done.load()) {
+    if (const std::int64_t now = clock.now_ns(); now >= next_rss) {
+      next_rss += 1000 * kMs;
+      if (rss.size() < rss.capacity()) rss.emplace_back(static_cast<double>(now - t0) * 1e-9, resident_kb());
+    }
     if (cli::stop_requested() || (o.duration_s > 0 && clock.now_ns() - t0 > std::llround(o.duration_s * 1e9))) {
       end = true;
     }
@@ -1449,6 +1506,7 @@ int run(const RunOptions& o) {
         {"scene_dropped", rt->scene().dropped()},
         {"events_dropped", events_dropped(*rt, threads)}}},
       {"foreign_datagrams", f.foreign_datagrams},
+      {"fri", robot.fri == nullptr ? nlohmann::json(nullptr) : fri_stats(robot.fri->client_stats())},
       // The simulation's names, for plot.py and the replay page: the
       // distances are the cell's own estimate (the world's truth is not
       // the cell's to know).
@@ -1461,6 +1519,22 @@ int run(const RunOptions& o) {
       {"steps_below_critical", f.cycles_below_d_cr},
       {"passed", f.exit_code == 0},
   };
+  {
+    std::ofstream mem(o.log_dir + "/memory.csv");
+    mem << "t_s,rss_kb\n";
+    long rss_max = -1;
+    for (const auto& [t, kb] : rss) {
+      mem << t << ',' << kb << '\n';
+      rss_max = std::max(rss_max, kb);
+    }
+    s["memory"] = {{"samples", rss.size()},
+                   {"rss_kb_first", rss.empty() ? -1 : rss.front().second},
+                   {"rss_kb_last", rss.empty() ? -1 : rss.back().second},
+                   {"rss_kb_max", rss_max}};
+  }
+  write_histograms(o.log_dir + "/latency_histogram.csv", f);
+  s["task_cycles"] = f.task_cycles;
+  s["trace_every"] = o.trace_every;
   s["person_source"] = source->stats();
   if (worn && laser) s["laser"] = laser->stats();
   if (safety) s["safety"] = safety->stats();

@@ -33,6 +33,13 @@ struct RunOptions {
   /// under systemd has no stdin. Not a socket: only local users with the
   /// pipe's permission can write to it.
   std::string operator_fifo;
+  /// A cyclic task: the path is closed, and each time the TCP has reached
+  /// its end (within repeat_tolerance_m) the goal starts it again.
+  bool repeat = false;
+  double repeat_tolerance_m = 0.005;
+  /// Every Nth cycle's row in trace.csv (1: every one; a soak of hours
+  /// writes fewer). Events are never thinned.
+  int trace_every = 1;
 };
 
 /// Whether `b` can run as a cell with this build: its robot and rate, its

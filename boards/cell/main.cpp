@@ -99,7 +99,8 @@ nlohmann::json resolved(const boards::Board& b, const std::string& log_dir, doub
 int main(int argc, char** argv) {
   CLI::App app{"sidestep-cell: run a cell: the robot beside people, from a board file"};
   std::string board_name, log_dir, operator_fifo;
-  bool dry_run = false, no_stdin = false;
+  bool dry_run = false, no_stdin = false, repeat = false;
+  int trace_every = 1;
   double duration_s = -1;
   std::vector<std::string> at;
   app.add_option("--board", board_name, "a board file, or a shipped board's name (boards/cells)")->required();
@@ -112,6 +113,12 @@ int main(int argc, char** argv) {
   app.add_option("--operator", operator_fifo,
                  "also read the operator's lines from this named pipe (made if missing, mode 0620): under systemd, "
                  "`echo ack > FIFO`");
+  app.add_flag("--repeat", repeat,
+               "a cyclic task: the board's path is closed, and the cell starts it again each time the TCP reaches "
+               "its end");
+  app.add_option("--trace-every", trace_every, "write every Nth cycle to trace.csv (a soak of hours: 100)")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   if (const auto rc = cli::parse(app, argc, argv)) return *rc;
   std::string error;
   auto board = boards::load_board(board_name, error);
@@ -126,7 +133,11 @@ int main(int argc, char** argv) {
     }
   }
   if (log_dir.empty()) log_dir = default_log_dir();
-  const std::string refused = cell::check_board(*board);
+  std::string refused = cell::check_board(*board);
+  if (refused.empty() && repeat && !board->path.empty() &&
+      (board->path.back().end_m - board->path.front().start_m).norm() > 1e-9) {
+    refused = "--repeat: the path is not closed (its end is not its start)";
+  }
   // --dry-run prints what it resolved, also for a board the cell refuses
   // (then with the reason, and exit 1): commissioning sees both.
   if (dry_run) std::printf("%s\n", resolved(*board, log_dir, duration_s).dump(2).c_str());
@@ -142,5 +153,7 @@ int main(int argc, char** argv) {
   o.duration_s = duration_s;
   o.read_stdin = !no_stdin;
   o.operator_fifo = operator_fifo;
+  o.repeat = repeat;
+  o.trace_every = trace_every;
   return cell::run(o);
 }

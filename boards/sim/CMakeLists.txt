@@ -41,7 +41,7 @@ sidestep_cli_source(world.cpp)
 target_link_libraries(sidestep-world PRIVATE sidestep_sim sidestep::cli sidestep::flexisoft_gcan_emulator sidestep::kuka_fri_emulator
                                              sidestep::kuka_kst_emulator sidestep::sick_tim_emulator sidestep::scan_scene
                                              sidestep::polhemus_liberty_emulator sidestep::technaid_can_emulator
-                                             sidestep::xsens_xbus_emulator util)
+                                             sidestep::xsens_xbus_emulator ${SIDESTEP_ZLIB_LIBRARY} util)
 sidestep_warnings(sidestep-world)
 sidestep_sanitize(sidestep-world)
 # sidestep-replay DIR: the replay page of any run directory (a simulation, a

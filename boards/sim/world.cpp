@@ -5,7 +5,7 @@
 //                  [--rate HZ] [--robot-port P] [--laser-port P] [--ports-file F]
 //                  [--duration S] [--out DIR] [--foreign-every-ms N]
 //                  [--laser-silent FROM UNTIL] [--robot-silent FROM UNTIL] [--rearm-after S]
-//                  [--quality-window N] [--tracker | --suit technaid|xbus [--can IFACE]]
+//                  [--quality-window N] [--tracker | --suit technaid|xbus [--can IFACE]] [--person-period S]
 //                  [--gateway IFACE --gateway-board FILE [--gateway-stop FROM UNTIL]
 //                   [--gateway-silent FROM UNTIL] [--gateway-ack T...] [--can-down FROM UNTIL]]
 //
@@ -60,6 +60,7 @@
 
 #include <pty.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include "imu_suit.hpp"
 #include "kuka_fri/emulator/emulator.hpp"
@@ -87,6 +88,7 @@ constexpr std::int64_t kMs = 1'000'000;
 struct Options {
   std::string scenario = "config3", robot = "fri", framing = "bare", ports_file, out = "world-out";
   int robot_port = 30200, laser_port = 0, foreign_every_ms = 0, quality_window = 32;
+  std::vector<double> fri_junk;  ///< from, until (s): a bad datagram every 5 ms
   double duration_s = 30, rate_hz = 0, rearm_after_s = -1;
   std::vector<double> robot_silent;    ///< from, until (s)
   std::vector<double> laser_silent;    ///< from, until (s)
@@ -95,9 +97,37 @@ struct Options {
   std::string can = "vcan0";           ///< technaid: the CAN interface
   std::string gateway, gateway_board;  ///< the safety gateway's CAN interface and the cell's board
   std::vector<double> gateway_stop, gateway_silent, gateway_ack, can_down;
+  double person_period_s = 0;                      ///< > 0: the person's script starts again every this many seconds
   std::vector<double> laser_drop;                  ///< from, until (s): the connection closed, and refused until then
   std::vector<double> laser_garbage, robot_lossy;  ///< from, until (s)
   std::vector<double> imu_silent, imu_corrupt;     ///< which MTi (0-4), from, until (s)
+};
+
+/// Bad datagrams for the cell's FRI port: random bytes, or (2.7's framing)
+/// a length and a CRC-32 that are right around a random body.
+struct FriJunk {
+  std::uint64_t state = 0x2545F4914F6CDD1DULL;
+  std::uint64_t sent_random = 0, sent_framed = 0;
+  std::uint8_t next() {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return static_cast<std::uint8_t>(state >> 32);
+  }
+  std::vector<std::uint8_t> make(bool framed) {
+    const std::size_t n = 1 + next() % 200;
+    std::vector<std::uint8_t> body(n);
+    for (std::uint8_t& b : body) b = next();
+    if (!framed) return body;
+    std::vector<std::uint8_t> d(4 + n + 4);
+    const auto put = [&](std::size_t at, std::uint32_t v) {
+      for (int k = 0; k < 4; ++k) d[at + static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(v >> (8 * k));
+    };
+    put(0, static_cast<std::uint32_t>(n));
+    std::copy(body.begin(), body.end(), d.begin() + 4);
+    put(4 + n, static_cast<std::uint32_t>(::crc32(::crc32(0L, Z_NULL, 0), body.data(), static_cast<uInt>(n))));
+    return d;
+  }
 };
 
 /// Every fault the world made, with its CLOCK_MONOTONIC time: the
@@ -320,6 +350,11 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, drivers::kuka_fri::kMaxQualityWindow));
   app.add_option("--foreign-every-ms", o.foreign_every_ms, "junk datagrams from 127.0.0.2 to the FRI port");
+  app.add_option("--fri-junk", o.fri_junk,
+                 "FROM UNTIL: a bad datagram to the FRI port every 5 ms (s), in turn from the controller's own address "
+                 "and port and from another port of it: random bytes, and (crc32 framing) a right length and CRC "
+                 "around random content")
+      ->expected(2);
   app.add_flag("--tracker", o.tracker,
                "the person wears a Polhemus Liberty's five sensors, served on a pty (its path in the ports file's "
                "\"imu\"), instead of the scanner");
@@ -334,6 +369,9 @@ int main(int argc, char** argv) {
   app.add_option("--gateway-silent", o.gateway_silent, "FROM UNTIL: the gateway sends nothing (s)")->expected(2);
   app.add_option("--gateway-ack", o.gateway_ack, "T...: the acknowledge button pressed for 200 ms at each T (s)")
       ->expected(1, 16);
+  app.add_option("--person-period", o.person_period_s,
+                 "S: the person's script starts again every S seconds (a soak: they come and go)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--laser-drop", o.laser_drop,
                  "FROM UNTIL: the scanner closes the connection at FROM and refuses every one until UNTIL (s): a "
                  "pulled cable, put back")
@@ -376,7 +414,9 @@ int main(int argc, char** argv) {
   const std::int64_t period_ns = std::llround(1e9 / rate_hz);
 
   // The robot.
-  hal::UdpLink robot_udp(clock), foreign_udp(clock);
+  hal::UdpLink robot_udp(clock), foreign_udp(clock), junk_udp(clock);
+  FriJunk junk;
+  std::uint64_t junk_own_port = 0, junk_other_port = 0;
   std::unique_ptr<drivers::kuka_fri::Controller> fri;
   std::unique_ptr<drivers::kuka_kst::Server> kst;
   int robot_port = o.robot_port;
@@ -392,6 +432,12 @@ int main(int argc, char** argv) {
     cc.q0_rad = q0a;
     cc.quality_window = o.quality_window;
     fri = std::make_unique<drivers::kuka_fri::Controller>(cc, robot_udp, clock);
+    if (!o.fri_junk.empty()) {
+      hal::UdpConfig j;
+      j.local_address = j.peer_address = "127.0.0.1";  // the controller's address, another port
+      j.peer_port = static_cast<std::uint16_t>(o.robot_port);
+      if (!junk_udp.open(j).ok()) return cli::code(cli::Exit::cannot_connect);
+    }
     if (o.foreign_every_ms > 0) {
       hal::UdpConfig f;
       f.local_address = "127.0.0.2";
@@ -466,6 +512,7 @@ int main(int argc, char** argv) {
   const std::int64_t t0 = clock.now_ns(), end = t0 + std::llround(o.duration_s * 1e9);
   const std::int64_t scan_period = std::llround(1e9 / sc->laser.rate_hz);
   std::int64_t next_scan = t0, next_period = t0, next_foreign = t0, next_measure = t0, next_tracker = t0;
+  std::int64_t next_junk = t0;
   const double heading = sc->calibration_heading_rad.value_or(sim::human_pose_at(person, 0.0).yaw_rad);
   std::uint32_t scan_index = 0;
   Measure m;
@@ -477,7 +524,8 @@ int main(int argc, char** argv) {
   bool imu_quiet = false, imu_bad = false;
   std::int64_t robot_fault_ns = -1;  ///< a robot fault began: the robot's rest after it is logged
   const auto person_t = [&](std::int64_t now) {
-    return m.first_command_ns < 0 ? 0.0 : static_cast<double>(now - m.first_command_ns) * 1e-9;
+    const double t = m.first_command_ns < 0 ? 0.0 : static_cast<double>(now - m.first_command_ns) * 1e-9;
+    return o.person_period_s > 0 ? std::fmod(t, o.person_period_s) : t;
   };
   while (!cli::stop_requested() && clock.now_ns() < end) {
     const std::int64_t now = clock.now_ns();
@@ -597,10 +645,21 @@ int main(int argc, char** argv) {
       }
       q_prev = q;
     }
+    if (fri && within(o.fri_junk, t_world) && after >= next_junk) {
+      next_junk = after + 5 * kMs;
+      const bool framed = o.framing == "crc32" && (junk.sent_random + junk.sent_framed) % 2 == 1;
+      const std::vector<std::uint8_t> d = junk.make(framed);
+      ++(framed ? junk.sent_framed : junk.sent_random);
+      // In turn: the controller's own socket (its address and port), and another port of its address.
+      const bool own = (junk_own_port + junk_other_port) % 2 == 0;
+      if ((own ? robot_udp : junk_udp).send(std::span<const std::uint8_t>(d.data(), d.size())).ok()) {
+        ++(own ? junk_own_port : junk_other_port);
+      }
+    }
     if (o.foreign_every_ms > 0 && foreign_udp.is_open() && after >= next_foreign) {
       next_foreign += o.foreign_every_ms * kMs;
-      const std::uint8_t junk[16] = {0xde, 0xad, 0xbe, 0xef};
-      if (foreign_udp.send(std::span<const std::uint8_t>(junk, sizeof junk)).ok()) ++foreign_sent;
+      const std::uint8_t bytes[16] = {0xde, 0xad, 0xbe, 0xef};
+      if (foreign_udp.send(std::span<const std::uint8_t>(bytes, sizeof bytes)).ok()) ++foreign_sent;
     }
   }
   laser.stop();
@@ -618,6 +677,11 @@ int main(int argc, char** argv) {
                       {"commanded", m.first_command_ns >= 0},
                       {"scans_published", scan_index},
                       {"foreign_sent", foreign_sent},
+                      {"fri_junk",
+                       {{"own_port", junk_own_port},
+                        {"other_port", junk_other_port},
+                        {"random", junk.sent_random},
+                        {"framed", junk.sent_framed}}},
                       {"t0_monotonic_ns", t0},
                       {"faults", faults.list},
                       {"laser", {{"drops", laser.drops.load()}, {"garbled", laser.garbled_sent.load()}}}};

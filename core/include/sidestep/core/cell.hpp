@@ -347,6 +347,16 @@ class CellController {
     return out.status;
   }
 
+  /// A cyclic task: once the goal has finished a closed path (its end is
+  /// its start), it starts the path again; false (and nothing changed)
+  /// when it has not finished or the path is not closed.
+  [[nodiscard]] bool restart_path() noexcept {
+    if (!goal_.finished || path_.size() == 0) return false;
+    if (!(path_[path_.size() - 1].end_m - path_[0].start_m).isZero(S(1e-9))) return false;
+    goal_ = GoalPoint<S>{};
+    drive_ = GoalDrive<S>{};
+    return true;
+  }
   /// The operator confirms that nobody is in the cell: forget a lost person.
   void acknowledge_clear() noexcept { people_.acknowledge_clear(); }
   /// The operator's word to restart after a latched stop (latch_stops):
