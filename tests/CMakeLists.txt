@@ -324,8 +324,7 @@ endif()
 # (tests/cell_e2e.py). Serial: real-time runs, and their FRI ports.
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
-  foreach(case fri_laser kst_laser kst_liberty kst_xbus fri_xbus kst_bystander no_sensor sigterm foreign bad_input ack
-               link_lost)
+  foreach(case fri_laser kst_laser kst_liberty fri_xbus kst_bystander no_sensor bad_input ack)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})

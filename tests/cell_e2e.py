@@ -15,31 +15,23 @@ Cases (ctest cell.e2e.CASE):
   no_sensor    the board's own laser address has nobody behind it: the robot never
                leaves its measured position, the cell answers every cycle,
                and the log says why
-  sigterm      SIGTERM mid-motion: the ramp, the robot at rest, exit 0, the log
-               complete
-  foreign      datagrams from 127.0.0.2 to the FRI port: dropped, counted, no
-               effect
   kst_liberty  config1-xy's cell over KST, the person wearing a Liberty on a pty,
                calibrated on the operator's `calibrate`: no motion before it,
                the task completes, 0 periods below d_cr
-  kst_xbus     config3's door card over KST with the board's sensors as the
-               paper has them: the laser gives the base, five IMUs the posture
-               (Xsens MTis, each on a pty; the Tech-IMUs on CAN run in the qemu
-               VM: tests/vm/cell_vm.sh); calibrated on the operator's word
-  fri_xbus     the same over FRI 2.7 at 1 kHz
+  fri_xbus     config3's door card over FRI 2.7 at 1 kHz with the board's
+               sensors as the paper has them: the laser gives the base, five
+               IMUs the posture (Xsens MTis, each on a pty; the Tech-IMUs on CAN
+               run in the qemu VM: tests/vm/cell_vm.sh); calibrated on the
+               operator's word (over KST: faults_suit)
   kst_bystander  two people (two-coworkers): the suit's wearer reaches in from
                the side, a bystander seen by the laser only walks past in
                front; both are bodies of the cell, 0 periods below d_cr from
                either
-  link_lost    the FRI controller goes silent mid-motion: the client latches the
-               lost link, the cell holds; the controller drops and later re-arms
-               commanding; an `ack` (through the operator's pipe, --operator,
-               as under systemd) brings the link up again and restarts the
-               robot from its measured position, no command refused
   bad_input    bad datagrams on the FRI port (random bytes; a right 2.7 length and
                CRC around random content) from the controller's own address and
-               port, from another port and from another address: each refused
-               and counted, the link held, no command beyond the limits
+               port, from another port and from another address (127.0.0.2):
+               each refused and counted, the link held, no command beyond the
+               limits
   ack          the scanner stalls mid-motion: the cell stops and holds; the
                scans come back and it still holds; an `ack` on stdin while the
                data is stale is refused, one after it restarts the robot
@@ -49,8 +41,12 @@ Cases (ctest cell.e2e.CASE):
                `ack`, and leaves its logs in CELL_E2E_KEEP for the
                cell.fault.* checks (tests/cell_fault_check.py): the scanner
                stalled, its cable pulled, garbage mid-telegram, SIGINT; the
-               FRI link lost, its quality falling, SIGTERM; one MTi silent,
-               one corrupt (over KST with the Xbus suit)
+               FRI link lost and its quality falling, each restarted by an
+               `ack` through the operator's pipe (as under systemd) from its
+               measured position on the ramp, then SIGTERM mid-motion (the
+               ramp, the robot at rest, exit 0, the log complete); over KST
+               with the Xbus suit (calibrated on the word), one MTi silent
+               and one corrupt, the task completed
   soak         config3's door card as a cyclic task (the path closed, --repeat)
                over FRI at 1 kHz for CELL_E2E_SECONDS (60; the documented hour:
                3600), the person coming and going every 12 s: 0 records lost,
@@ -239,7 +235,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(c["person_source"]["missed"] == 0, "no Liberty record missed (%d)" % c["person_source"]["missed"])
         print("figure kst_liberty: %d cycles, closest %.3f m (the world's), %d tracker samples" % (
             c["cycles"], w["min_distance_m"], c["person_source"]["samples"]))
-    elif CASE in ("kst_xbus", "fri_xbus"):
+    elif CASE == "fri_xbus":
         rc, c, w, log = run(d, CASE.split("_")[0], 22, 19, suit="xbus", calibrate_at=1.0)
         common(rc, c, w, log)
         check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
@@ -283,31 +279,13 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(any(e["event"] == "stop" and e["detail"] == "awaiting_inputs" for e in ev), "the log: the cell awaits its inputs")
         check(set(c["stop_reasons"]) <= {"awaiting_inputs", "no_sensor_data", "requested"},
               "it never ran (%s)" % c["stop_reasons"])
-    elif CASE == "sigterm":
-        rc, c, w, log = run(d, "fri", 10, None, signal_after=3.0)
-        common(rc, c, w, log)
-        rows = trace(log)
-        last = rows[-1]
-        check(float(last["override"]) == 0.0 and all(float(last["qd%d_cmd_radps" % i]) == 0.0 for i in range(1, 8)),
-              "the last cycle commands rest (override %s)" % last["override"])
-        moving = [r for r in rows if any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-3 for i in range(1, 8))]
-        check(len(moving) > 1000, "it was moving when the signal came (%d moving cycles)" % len(moving))
-        check(w["final_joint_speed_radps"] < 1e-3, "the robot at rest at the end (%.2e rad/s)" % w["final_joint_speed_radps"])
-        ev = events(log)
-        check(any(e["event"] == "stop" and e["detail"] == "requested" for e in ev), "the log: the requested stop")
-        check(ev[-1]["event"] == "end" and c["end"] == "ended as asked", "the log ends with the end (%s)" % c["end"])
-        check(c["stop_reasons"].get("requested", 0) >= 200, "the ramp took its 0.2 s (%s)" % c["stop_reasons"])
-    elif CASE == "foreign":
-        rc, c, w, log = run(d, "fri", 7, 4, world_args=["--foreign-every-ms", "10"])
-        common(rc, c, w, log)
-        check(w["foreign_sent"] > 200, "the world sent foreign datagrams (%d)" % w["foreign_sent"])
-        check(c["foreign_datagrams"] >= 300, "the cell dropped and counted them (%d)" % c["foreign_datagrams"])
-        check(c["robot"]["link_losses"] == 0 and c["end"] == "ended as asked", "no effect on the link (%s)" % c["end"])
     elif CASE == "bad_input":
         # Bad datagrams on the FRI port every 5 ms: from the controller's own address and port and from another
         # port of it (random bytes; a right 2.7 length and CRC around random content), and from 127.0.0.2.
         # (from 127.0.0.2 every 10 ms for the whole run: the cell's count may miss the world's last few)
         rc, c, w, log = run(d, "fri", 9, 6, world_args=["--fri-junk", "1.0", "5.0", "--foreign-every-ms", "10"])
+        check(w["foreign_sent"] > 200 and c["foreign_datagrams"] >= 300, "the datagrams from 127.0.0.2 (%d sent, %d "
+              "dropped and counted with the others)" % (w["foreign_sent"], c["foreign_datagrams"]))
         common(rc, c, w, log)
         j, fr = w["fri_junk"], c["fri"]
         check(j["own_port"] > 300 and j["other_port"] > 300 and j["framed"] > 300, "the world sent them (%s)" % j)
@@ -343,27 +321,6 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(any(moving(r) for r in rows if float(r["t_s"]) > t_ack + 0.1), "moving again after the ack")
         after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_ack]
         check(all(b - a <= 0.006 for a, b in zip(after, after[1:])), "the speed comes back on the ramp, never a step")
-    elif CASE == "link_lost":
-        rc, c, w, log = run(d, "fri", 12, 9, world_args=["--robot-silent", "3.0", "3.4", "--rearm-after", "0.5"],
-                            acks=(5.5,), operator_fifo=True)
-        common(rc, c, w, log)
-        ev = events(log)
-        lost = [e for e in ev if e["source"] == "robot" and e["event"] == "link_stopped"]
-        up = [e for e in ev if e["source"] == "robot" and e["event"] == "commanding"]
-        check(len(lost) == 1, "the lost link was logged once (%s)" % [e["detail"] for e in lost])
-        check(len(up) == 2 and lost and up[1]["t_s"] > lost[0]["t_s"], "the link came up again after the ack (%d)" % len(up))
-        check(c["robot"]["link_losses"] == 1 and c["robot"]["restarts"] == 1 and c["robot"]["epochs"] == 2,
-              "one loss, one restart, a new command epoch (%s)" % c["robot"])
-        check(c["robot"]["stale_targets"] == 0, "no stale target was sent")
-        check(w["fri"]["drops"] >= 1, "the controller dropped commanding (%d)" % w["fri"]["drops"])
-        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit, across the re-entry (%.3f)" % w["fri"]["max_step_ratio"])
-        rows = trace(log)
-        moving = lambda r: any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4 for i in range(1, 8))
-        t_up = up[1]["t_s"] if len(up) == 2 else 1e9
-        check(any(moving(r) for r in rows if float(r["t_s"]) > t_up + 0.1), "moving again after the restart")
-        after = [float(r["override"]) for r in rows if float(r["t_s"]) >= t_up]
-        check(bool(after) and after[0] <= 0.006 and all(b - a <= 0.006 for a, b in zip(after, after[1:])),
-              "it restarts from rest, on the ramp (first override %s)" % after[:1])
     elif CASE == "faults_laser":
         # World seconds: the cell starts about 0.2 s after the world, the robot moves from about 0.5 s.
         # Each fault outlasts the person policy's 1 s for a person it knows (shorter ones it rides out, inflated).
@@ -375,23 +332,60 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         check(w["laser"]["drops"] == 1 and w["laser"]["garbled"] > 5, "the scanner dropped the cell once and sent "
               "garbled telegrams (%s)" % w["laser"])
     elif CASE == "faults_robot":
+        # The link lost (the controller silent, then its commanding dropped and re-armed), its quality falling
+        # (late and lost datagrams until the controller drops commanding), each restarted by an `ack` through the
+        # operator's pipe (as under systemd), then SIGTERM mid-motion.
         rc, c, w, log = run(d, "fri", 20, None, world_args=["--robot-silent", "2.0", "2.4", "--robot-lossy", "7.0", "9.0",
                                                              "--rearm-after", "0.5"],
                             acks=(4.5, 11.5), operator_fifo=True, signal_after=15.0, sig=signal.SIGTERM)
         common(rc, c, w, log)
-        check(c["robot"]["link_losses"] == 2 and c["robot"]["restarts"] == 2, "two losses, two restarts (%s)" % c["robot"])
+        ev = events(log)
+        lost = [e for e in ev if e["source"] == "robot" and e["event"] == "link_stopped"]
+        up = [e for e in ev if e["source"] == "robot" and e["event"] == "commanding"]
+        check(len(lost) == 2 and len(up) == 3, "each loss logged once, the link up again after each ack (%d, %d)" % (
+            len(lost), len(up)))
+        check(c["robot"]["link_losses"] == 2 and c["robot"]["restarts"] == 2 and c["robot"]["epochs"] == 3,
+              "two losses, two restarts, a new command epoch each (%s)" % c["robot"])
+        check(c["robot"]["stale_targets"] == 0, "no stale target was sent")
         check(w["fri"]["drops"] >= 1, "the controller dropped commanding (%d)" % w["fri"]["drops"])
-        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit (%.3f)" % w["fri"]["max_step_ratio"])
+        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit, across the re-entries (%.3f)"
+              % w["fri"]["max_step_ratio"])
+        rows = trace(log)
+        moving = lambda r: any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4 for i in range(1, 8))
+        for k, u in enumerate(up[1:]):
+            after = [float(r["override"]) for r in rows if u["t_s"] <= float(r["t_s"]) < u["t_s"] + 1.0]
+            check(bool(after) and after[0] <= 0.006 and all(b - a <= 0.006 for a, b in zip(after, after[1:])),
+                  "restart %d from rest, on the ramp (first override %s)" % (k + 1, after[:1]))
+            check(any(moving(r) for r in rows if u["t_s"] + 0.1 < float(r["t_s"]) < u["t_s"] + 2.0),
+                  "moving again after restart %d" % (k + 1))
+        # SIGTERM: the ramp, the robot at rest, exit 0, the log complete.
+        last = rows[-1]
+        check(float(last["override"]) == 0.0 and not moving(last), "the last cycle commands rest (override %s)"
+              % last["override"])
+        check(w["final_joint_speed_radps"] < 1e-3, "the robot at rest at the end (%.2e rad/s)" % w["final_joint_speed_radps"])
+        check(ev[-1]["event"] == "end" and c["end"] == "ended as asked", "the log ends with the end (%s)" % c["end"])
+        check(c["stop_reasons"].get("requested", 0) >= 200, "the ramp took its 0.2 s (%s)" % c["stop_reasons"])
     elif CASE == "faults_suit":
-        rc, c, w, log = run(d, "kst", 20, 16, suit="xbus", calibrate_at=1.0,
+        # config3's door card over KST with the board's sensors as the paper has them: the laser gives the base,
+        # five Xsens MTis on ptys the posture (the Tech-IMUs on CAN run in the qemu VM), calibrated on the
+        # operator's word; one MTi silent, then another corrupt, each past the person timeout, each followed by
+        # an `ack`; the task still completes.
+        rc, c, w, log = run(d, "kst", 26, 23, suit="xbus", calibrate_at=1.0,
                             world_args=["--imu-silent", "4", "5.0", "6.6", "--imu-corrupt", "1", "9.0", "10.6"],
                             acks=(7.8, 11.8))
         common(rc, c, w, log)
+        check(w["final_tcp_error_m"] < 0.005, "the task completed: the TCP %.4f m from the path's end" % w["final_tcp_error_m"])
         calibrated_on_the_word(log, "ok, 5 sensors")
+        ps = c["person_source"]
+        check(c["human_source"] == "sensors" and ps["link"] == "xbus", "the suit on the laser's base")
+        check(ps["base_updates"] > 100, "the laser placed the wearer (%d bases)" % ps["base_updates"])
         check(c["stop_reasons"].get("sensor_lost", 0) > 0, "a worn sensor lost past the timeout stopped the cell (%s)"
               % c["stop_reasons"])
-        check(c["person_source"]["checksum_errors"] > 10, "the corrupt MTi's checksums were refused and counted (%d)"
-              % c["person_source"]["checksum_errors"])
+        check(ps["checksum_errors"] > 10, "the corrupt MTi's checksums were refused and counted (%d)"
+              % ps["checksum_errors"])
+        print("figure faults_suit: %d cycles, closest %.3f m (the world's), %.3f m (the cell's), %d IMU samples, %d "
+              "bases, %d checksum errors" % (c["cycles"], w["min_distance_m"], c["min_distance_m"], ps["samples"],
+                                             ps["base_updates"], ps["checksum_errors"]))
     elif CASE == "soak":
         secs = int(os.environ.get("CELL_E2E_SECONDS", "60"))
         every = 1 if secs <= 120 else 100  # an hour at 1 kHz: every 100th cycle in trace.csv

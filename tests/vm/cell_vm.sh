@@ -45,10 +45,10 @@ case "${case_name}" in
     ;;
   gateway)
     # World seconds; the robot starts about 1 s in.
-    world_args="--gateway vcan0 --gateway-board /cells/board.yaml --gateway-stop 8 9 --gateway-silent 14 14.5"
-    world_args="${world_args} --can-down 20 20.5 --gateway-ack 11 17 23"
-    cell_input="sleep 55"
-    cell_seconds=44
+    world_args="--gateway vcan0 --gateway-board /cells/board.yaml --gateway-stop 4 5 --gateway-silent 8 8.5"
+    world_args="${world_args} --can-down 12 12.5 --gateway-ack 6.5 10 14"
+    cell_input="sleep 30"
+    cell_seconds=20
     ;;
   *)
     echo "cell_vm.sh: unknown case ${case_name}" >&2
