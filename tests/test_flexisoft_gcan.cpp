@@ -156,6 +156,50 @@ TEST(FlexisoftMaster, ItConfiguresTheGatewayAndReadsItsPdosAfterEverySync) {
   EXPECT_LE(rig.clock.now_ns() - w.word.oldest_ns, 10 * kMs);
 }
 
+// A gateway someone left running (Operational, its heartbeat on, its own
+// PDO settings): the master resets its communication and configures it from
+// its defaults after the boot-up, as at a cold start.
+TEST(FlexisoftMaster, AGatewayAlreadyRunningIsResetAndConfiguredFromItsDefaults) {
+  GatewayEmulatorConfig g;
+  g.heartbeat_ms = 50;
+  hal::ManualClock clock;
+  clock.set_ns(1'000'000'000);
+  hal::CanLoopback bus{clock, false};
+  hal::CanLoopback::Node* host = bus.attach();
+  hal::CanLoopback::Node* dev = bus.attach();
+  hal::CanLoopback::Node* other = bus.attach();
+  GatewayEmulator gw(g, *dev, clock);
+  for (int k = 0; k < 10; ++k) {
+    clock.advance_ns(kMs);
+    gw.poll(0);
+  }
+  ASSERT_TRUE(other->write(canopen::encode_nmt(canopen::NmtCommand::start, 3), 0).ok());
+  hal::CanFrame f;
+  while (host->read(f, 0).ok()) {
+  }
+  for (int k = 0; k < 100; ++k) {
+    clock.advance_ns(kMs);
+    gw.poll(0);
+  }
+  ASSERT_EQ(gw.state(), canopen::NmtState::operational);
+  while (host->read(f, 0).ok()) {  // the master was not there for the boot-up
+  }
+  Master master(master_config(), *host, clock);
+  master.start(clock.now_ns() + 10 * 1000 * kMs);  // its first reset only in 10 s: it must hear the heartbeat
+  int ms = 0;
+  for (; ms < 1000 && master.state() != MasterState::operational; ++ms) {
+    clock.advance_ns(kMs);
+    gw.poll(0);
+    (void)master.poll(0);
+    gw.poll(0);
+  }
+  EXPECT_EQ(master.state(), MasterState::operational);
+  EXPECT_LT(ms, 200);  // one heartbeat period, the reset, the writes
+  EXPECT_EQ(master.stats().nmt_resets, 1U);
+  EXPECT_EQ(master.stats().configurations, 1U);
+  EXPECT_EQ(gw.node().heartbeat_ms(), 20);  // the board's, written after the reset
+}
+
 TEST(FlexisoftMaster, ABitReachesTheWordWithinOneSyncPeriod) {
   Rig rig;
   ASSERT_TRUE(rig.run_until(MasterState::operational, 500));

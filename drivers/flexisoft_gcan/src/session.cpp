@@ -167,11 +167,11 @@ MasterEvent Master::take(const canopen::Message& m, std::int64_t now) noexcept {
     return again ? MasterEvent::rebooted : MasterEvent::heard;
   }
   if (!heard_) {
-    heard_ = true;  // a gateway already running: configure it all the same
-    state_ = MasterState::configuring;
-    write_step_ = 0;
+    // A gateway already running (in whatever state someone left it): reset
+    // its communication now, and configure it from its defaults after the
+    // boot-up that follows.
     retry_at_ns_ = now;
-    return MasterEvent::heard;
+    return MasterEvent::none;
   }
   if (ev == canopen::HeartbeatEvent::returned) return MasterEvent::heartbeat_back;
   if (state_ == MasterState::starting && m.state == canopen::NmtState::operational) {

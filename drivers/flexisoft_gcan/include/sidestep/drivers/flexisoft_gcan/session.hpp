@@ -1,9 +1,10 @@
 // The cell as the gateway's CANopen master, over any hal::CanBus
 // (SocketCAN, the loopback):
-//   waiting     until the gateway's boot-up or heartbeat is heard (at
-//               start, and every restart_ns while it hears nothing, an NMT
-//               reset communication, so that the gateway boots up with its
-//               defaults and is configured from them);
+//   waiting     until the gateway's boot-up is heard: at start, every
+//               restart_ns while it hears nothing, and at once when it hears
+//               a gateway already running, an NMT reset communication, so
+//               that the gateway boots up with its defaults and is
+//               configured from them;
 //   configuring its producer heartbeat time (1017h), its consumer time for
 //               the master's heartbeat (1016h:01, so that the gateway
 //               zeroes the master's data and reports a cable break when
@@ -56,7 +57,7 @@ enum class MasterState : std::uint8_t { waiting, configuring, starting, operatio
 
 enum class MasterEvent : std::uint8_t {
   none,
-  heard,             ///< the gateway's first boot-up or heartbeat
+  heard,             ///< the gateway's first boot-up
   configured,        ///< every SDO write was confirmed; NMT start sent
   sdo_failed,        ///< a write was aborted or timed out (sdo_result() says which): back to waiting
   operational,       ///< the gateway's heartbeat says Operational
