@@ -312,7 +312,8 @@ LinkWord Master::word() const noexcept {
   w.word = read_word(image_, cfg_.bits);
   const canopen::NodeStatus* s = hb_.status(cfg_.gateway_node);
   w.heartbeat_alive = s != nullptr && s->alive;
-  w.operational = state_ == MasterState::operational && s != nullptr && s->state == canopen::NmtState::operational;
+  // Operational as last heard, and heard within the consumer time.
+  w.operational = w.heartbeat_alive && state_ == MasterState::operational && s->state == canopen::NmtState::operational;
   w.state = state_;
   return w;
 }

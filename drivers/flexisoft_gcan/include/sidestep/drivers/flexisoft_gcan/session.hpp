@@ -84,7 +84,7 @@ struct MasterStats {
 struct LinkWord {
   Word word{};
   bool heartbeat_alive = false;
-  bool operational = false;
+  bool operational = false;  ///< its last heartbeat, within the consumer time, said Operational
   MasterState state = MasterState::waiting;
 };
 
