@@ -7,7 +7,8 @@
 //                  [--laser-silent FROM UNTIL] [--robot-silent FROM UNTIL] [--rearm-after S]
 //                  [--quality-window N] [--tracker | --suit technaid|xbus [--can IFACE]] [--person-period S]
 //                  [--gateway IFACE --gateway-board FILE [--gateway-stop FROM UNTIL]
-//                   [--gateway-silent FROM UNTIL] [--gateway-ack T...] [--can-down FROM UNTIL]]
+//                   [--gateway-silent FROM UNTIL] [--gateway-ack T...] [--gateway-reduced FROM UNTIL]
+//                   [--can-down FROM UNTIL]]
 //
 // The robot: the FRI controller emulator (it sends to 127.0.0.1:P, the
 // cell's FRI port, at the scenario's rate) or the KST server emulator
@@ -39,7 +40,8 @@
 // the bits of FILE's safety_io (the cell's board): the e-stop and the
 // protective stop released, and these faults: the protective-stop bit 0
 // from FROM to UNTIL, the gateway silent (no heartbeat, no PDO) from FROM
-// to UNTIL, the acknowledge bit 1 for 200 ms at each T, and the CAN
+// to UNTIL, the acknowledge bit 1 for 200 ms at each T, the reduced-speed
+// bit 1 from FROM to UNTIL (if the board maps one), and the CAN
 // interface itself down from FROM to UNTIL (`ip link set IFACE down`, as
 // root: the bus silent for every node). summary.json
 // lists each fault with its CLOCK_MONOTONIC time (t_ns), the cell's log
@@ -96,7 +98,7 @@ struct Options {
   std::string suit;                    ///< technaid or xbus: an IMU suit beside the scanner
   std::string can = "vcan0";           ///< technaid: the CAN interface
   std::string gateway, gateway_board;  ///< the safety gateway's CAN interface and the cell's board
-  std::vector<double> gateway_stop, gateway_silent, gateway_ack, can_down;
+  std::vector<double> gateway_stop, gateway_silent, gateway_ack, can_down, gateway_reduced;
   double person_period_s = 0;                      ///< > 0: the person's script starts again every this many seconds
   std::vector<double> laser_drop;                  ///< from, until (s): the connection closed, and refused until then
   std::vector<double> laser_garbage, robot_lossy;  ///< from, until (s)
@@ -153,7 +155,7 @@ struct Gateway {
   std::unique_ptr<drivers::flexisoft_gcan::GatewayEmulator> emu;
   drivers::flexisoft_gcan::BitMap bits;
   FaultLog* faults = nullptr;
-  bool stopped = false, silent = false, down = false;
+  bool stopped = false, silent = false, down = false, reduced = false;
   std::size_t acks_done = 0;
   bool ack_high = false;
   std::int64_t ack_until = 0;
@@ -187,6 +189,11 @@ struct Gateway {
       stopped = stop;
       emu->set_bit(bits.protective_stop, !stop);
       fault(now, stop ? "protective_stop" : "protective_stop_cleared");
+    }
+    if (const bool slow = within(o.gateway_reduced, t_world); slow != reduced && bits.has_reduced_speed) {
+      reduced = slow;
+      emu->set_bit(bits.reduced_speed, slow);
+      fault(now, slow ? "reduced_speed" : "reduced_speed_end");
     }
     if (const bool quiet = within(o.gateway_silent, t_world); quiet != silent) {
       silent = quiet;
@@ -387,6 +394,7 @@ int main(int argc, char** argv) {
                  "FROM UNTIL: FRI: 30 %% of the monitoring messages lost and 30 %% late, until the controller drops "
                  "commanding (s)")
       ->expected(2);
+  app.add_option("--gateway-reduced", o.gateway_reduced, "FROM UNTIL: the reduced-speed bit is 1 (s)")->expected(2);
   app.add_option("--can-down", o.can_down, "FROM UNTIL: the gateway's CAN interface is down (ip link, as root)")
       ->expected(2);
   app.add_option("--laser-silent", o.laser_silent, "FROM UNTIL: the scanner sends nothing from FROM to UNTIL s")

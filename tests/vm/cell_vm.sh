@@ -8,7 +8,7 @@ console="${work}/console.txt"
 #   gateway   the laser person and the safety controller's Flexi Soft
 #             gateway on the CAN bus: the protective-stop bit cleared, the
 #             gateway silent, the bus down (ip link), each followed by the
-#             acknowledge button.
+#             acknowledge button; then the reduced-speed bit.
 # This machine's kernel has
 # no AF_CAN, so both processes run inside the qemu VM that the SocketCAN
 # tests use (tests/vm/socketcan_vm.sh): Debian's kernel, its can, can-raw,
@@ -46,7 +46,7 @@ case "${case_name}" in
   gateway)
     # World seconds; the robot starts about 1 s in.
     world_args="--gateway vcan0 --gateway-board /cells/board.yaml --gateway-stop 4 5 --gateway-silent 8 8.5"
-    world_args="${world_args} --can-down 12 12.5 --gateway-ack 6.5 10 14"
+    world_args="${world_args} --can-down 12 12.5 --gateway-ack 6.5 10 14 --gateway-reduced 15.5 18"
     cell_input="sleep 30"
     cell_seconds=20
     ;;

@@ -102,6 +102,19 @@ if case == "gateway":
               % w["min_distance_m"])
         check(c["robot"]["commands_rejected"] == 0 and w["kst"]["malformed"] == 0, "no command refused or malformed")
         check(number("SIDESTEP-VM-CELL-EXIT") == 0, "sidestep-cell exit 0")
+        # The reduced-speed bit: the override falls to the board's 0.25 at the ramp's rate, stays there, and comes
+        # back when the bit does; no stop.
+        red = [x for x in w["faults"] if x["fault"] in ("reduced_speed", "reduced_speed_end")]
+        if len(red) == 2:
+            t_on, t_off = [(x["t_ns"] - c["t0_monotonic_ns"]) * 1e-9 for x in red]
+            during = [float(r["override"]) for r in rows if t_on + 0.3 <= float(r["t_s"]) <= t_off]
+            after = [float(r["override"]) for r in rows if t_off + 0.4 <= float(r["t_s"]) <= t_off + 1.5]
+            stops = [r for r in rows if t_on <= float(r["t_s"]) <= t_off + 1.5 and r["stop_reason"] != "none"]
+            check(bool(during) and max(during) <= 0.25 + 1e-9 and min(during) >= 0.25 - 1e-9 and not stops,
+                  "reduced speed: the override held at 0.25, no stop (%s)" % sorted(set(during))[:4])
+            check(bool(after) and min(after) == 1.0, "and back to 1 after the bit (%s)" % sorted(set(after))[:3])
+        else:
+            check(False, "the world set the reduced-speed bit (%s)" % red)
     sync_ms = 10
     if only in (None, "protective_stop_bit"):
         fault_check("protective_stop_bit", "protective_stop",
