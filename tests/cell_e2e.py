@@ -94,6 +94,8 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     fri_port = {"latency": 30258, "fri_laser": 30251, "no_sensor": 30252, "sigterm": 30253, "foreign": 30254, "ack": 30256,
                 "link_lost": 30257, "fri_xbus": 30259, "faults_laser": 30260, "faults_robot": 30261, "bad_input": 30262,
                 "soak": 30263}.get(CASE, 30255)
+    if CASE == "soak" and int(os.environ.get("CELL_E2E_SECONDS", "60")) > 120:
+        fri_port = 30264  # the documented hour may run beside the per-commit suite
     # The quality window: 500 answers (a real controller rates fewer). This
     # shared 2-core VM stalls a process for up to ~10 ms now and then, and a
     # 32-answer window then falls below GOOD and drops commanding; the drop
