@@ -321,20 +321,22 @@ endif()
 
 # sidestep-cell end to end: the cell and sidestep-world (the robot and the
 # person emulated on real time) as two processes over loopback
-# (tests/cell_e2e.py). Serial: real-time runs, and their FRI ports.
+# (tests/cell_e2e.py). One at a time (RESOURCE_LOCK cell_rt: real-time runs,
+# their FRI ports), beside the other tests: the cell's RT thread and the
+# world (a robot controller is a machine of its own) run SCHED_FIFO.
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
   foreach(case fri_laser kst_laser kst_liberty fri_xbus kst_bystander no_sensor bad_input ack)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})
-    set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 120)
+    set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 120)
   endforeach()
   # The soak, per commit for 60 s (the documented hour: CELL_E2E_SECONDS=3600).
   add_test(NAME cell.e2e.soak
            COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                    $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells soak)
-  set_tests_properties(cell.e2e.soak PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 150)
+  set_tests_properties(cell.e2e.soak PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 150)
   # The faults, timed from the cell's log: three runs (fixtures) make them
   # in turn, each fault's check is its own test (tests/cell_fault_check.py).
   set(_faults ${CMAKE_CURRENT_BINARY_DIR}/cell-faults)
@@ -342,7 +344,7 @@ if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
     add_test(NAME cell.e2e.${run}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${run})
-    set_tests_properties(cell.e2e.${run} PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 120
+    set_tests_properties(cell.e2e.${run} PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 120
                                                     ENVIRONMENT CELL_E2E_KEEP=${_faults} FIXTURES_SETUP ${run})
   endforeach()
   foreach(pair faults_laser:scanner_stalls faults_laser:scanner_cable faults_laser:scanner_garbage faults_laser:sigint

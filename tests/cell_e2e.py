@@ -84,7 +84,7 @@ def load(path):
 
 def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
         tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None, sig=signal.SIGTERM,
-        board=None, world_rt=False):
+        board=None, world_rt=True):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")
@@ -109,7 +109,8 @@ def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=N
     if suit:
         wa += ["--suit", suit]
     # world_rt: the world under SCHED_FIFO 70 (one step below the cell's RT thread), as a robot controller is a
-    # machine of its own that the cell PC's other work cannot stall; where chrt cannot do it, as it is.
+    # machine of its own that the cell PC's other work (here: the other tests) cannot stall; where chrt cannot do
+    # it, as it is.
     rt = ["chrt", "-f", "70"] if world_rt and subprocess.run(["chrt", "-f", "70", "true"]).returncode == 0 else []
     world = subprocess.Popen([*rt, WORLD, "--scenario", scenario, *wa, "--ports-file", ports, "--duration", str(world_s),
                               "--out", os.path.join(case_dir, "world"), *world_args],
@@ -395,8 +396,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         secs = int(os.environ.get("CELL_E2E_SECONDS", "60"))
         every = 1 if secs <= 120 else 100  # an hour at 1 kHz: every 100th cycle in trace.csv
         rc, c, w, log = run(d, "fri", secs + 5, secs, world_args=["--person-period", "12"],
-                            cell_args=["--repeat", "--trace-every", str(every)], board="soak-c3-laser-fri.yaml",
-                            world_rt=True)
+                            cell_args=["--repeat", "--trace-every", str(every)], board="soak-c3-laser-fri.yaml")
         common(rc, c, w, log)
         check(c["end"] == "ended as asked", "ended as asked (%s)" % c["end"])
         check(c["robot"]["link_losses"] == 0, "the robot link held for the whole run")

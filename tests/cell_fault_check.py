@@ -103,7 +103,8 @@ elif sensor and stop is not None:
     # The timeout counts from the estimate's last sample, plus the age the estimate's latency bound allows it.
     hold = (pp["timeout_s"] if reason == "person_lost" else pp["sensor_timeout_s"]) + c["estimate"]["latency_s"]
     check(reason in ("person_lost", "no_sensor_data"), "the person policy's stop (%s)" % reason)
-    check(bool(fresh) and t["ramp_s"] is not None and t["ramp_s"] - fresh[-1] <= hold + period + 1e-6,
+    # (the last sample may have come between that cycle and the next: one more cycle)
+    check(bool(fresh) and t["ramp_s"] is not None and t["ramp_s"] - fresh[-1] <= hold + 2 * period + 1e-6,
           "the ramp began when the policy's %.3f s after the last fresh estimate ran out (%.3f s after it)" % (
               hold, (t["ramp_s"] or 0) - (fresh[-1] if fresh else 0)))
 if not robot_fault:

@@ -5,7 +5,7 @@
 # kernel CAN stack) and both industrial-PC presets (x86_64-ipc natively, aarch64 under
 # qemu-user), checks the format and runs clang-tidy on the C++ files changed
 # since the style was adopted (tests/lint.sh), then runs each fuzz target
-# for 10 s, five at a time (SIDESTEP_FUZZ_SECONDS, SIDESTEP_FUZZ_JOBS; the
+# for 10 s, six at a time (SIDESTEP_FUZZ_SECONDS, SIDESTEP_FUZZ_JOBS; the
 # long runs are `bash fuzz/run.sh 3600`).
 # Exit status is non-zero if anything fails.
 set -euo pipefail
@@ -71,5 +71,5 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
 done
 
 echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-10} s per target)"
-SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 3))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-10}"
+SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 4))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-10}"
 echo "sidestep: all test presets and fuzz smoke runs passed"
