@@ -326,7 +326,9 @@ endif()
 # world (a robot controller is a machine of its own) run SCHED_FIFO.
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
-  foreach(case fri_laser kst_laser kst_liberty fri_xbus kst_bystander no_sensor bad_input ack)
+  # (fri_xbus, the suit at 1 kHz, is a documented run: the suit is faults_suit's and kst_bystander's, 1 kHz
+  # fri_laser's)
+  foreach(case fri_laser kst_laser kst_liberty kst_bystander no_sensor bad_input ack)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})

@@ -22,7 +22,8 @@ Cases (ctest cell.e2e.CASE):
                sensors as the paper has them: the laser gives the base, five
                IMUs the posture (Xsens MTis, each on a pty; the Tech-IMUs on CAN
                run in the qemu VM: tests/vm/cell_vm.sh); calibrated on the
-               operator's word (over KST: faults_suit)
+               operator's word (over KST: faults_suit; a documented run, not
+               a ctest: the per-commit budget)
   kst_bystander  two people (two-coworkers): the suit's wearer reaches in from
                the side, a bystander seen by the laser only walks past in
                front; both are bodies of the cell, 0 periods below d_cr from

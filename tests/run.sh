@@ -32,7 +32,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   #   closed loop, the no-heap check, the board loader, the person sources
   #   and the numbered examples (built only there), not the simulation;
   # - aarch64 (cross-built, under qemu-user): the core's unit tests, the
-  #   device tests and the no-heap check.
+  #   board loader, the cell and its package, and the no-heap check.
   extra=()
   targets=()
   case "${preset}" in
@@ -56,7 +56,9 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
         test_batch_distance test_control_law test_cell test_safety_io test_repulsion_shaping test_supervisor test_path_human
         test_body_estimate test_hal_rt test_legs)
       ;;
-    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF) ;;
+    # aarch64: the device tests run natively in host-debug (ASan + UBSan)
+    # and are fuzzed; here they would cost a minute and a half of the budget.
+    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF) ;;
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}" "${targets[@]}"
