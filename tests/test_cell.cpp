@@ -305,29 +305,42 @@ TEST(Cell, TheStopStrategyIsTheSupervisorAloneWithIsoSpeeds) {
   EXPECT_GT(rig.out.override_ratio, 0.0);
 }
 
-// With avoidance, the supervisor holds every motion towards a person inside
-// S_p(0) and lets the robot move away.
-TEST(Cell, TheSupervisorHoldsMotionTowardsAPersonInsideSp) {
+// With avoidance, the supervisor removes from the command only what moves
+// the robot towards a person inside S_p(0): the rest of the command, and
+// any motion away, goes on (a projection: what it removed is orthogonal to
+// what it kept).
+TEST(Cell, TheSupervisorRemovesOnlyTheMotionTowardsAPersonInsideSp) {
   for (const bool enabled : {true, false}) {
     Rig rig(/*ca_segment=*/false);
     rig.cfg.guard.distance_m = 0;  // only attraction: the goal leads the TCP towards the person
     rig.cfg.supervisor_enabled = enabled;
+    rig.cfg.shape_command = false;                                 // qd_cmd is the gated command itself
+    rig.params.repulsion = sidestep::RepulsionMode::closest_pair;  // one pair
     rig.person.clear();
-    const V towards(0, -1.0, 0);
-    ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.3, 0.0), rig.tcp + V(0.3, 0.3, 0.0), 0.05}, towards, towards));
+    // The person stands at 45 degrees to the path, ahead of the TCP, and
+    // walks towards it: half the goal's pull closes on them.
+    const V towards = V(-1.0, -1.0, 0).normalized();
+    ASSERT_TRUE(rig.person.push({rig.tcp + V(0.2, 0.2, -0.3), rig.tcp + V(0.2, 0.2, 0.3), 0.05}, towards, towards));
     ASSERT_TRUE(rig.make());
-    int held = 0, moved = 0;
+    int gated = 0, kept_moving = 0, moved = 0;
     for (int k = 0; k < 40; ++k) {
       const Q q = rig.in.q_rad;
       ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
       const auto& sv = rig.out.supervisor;
       const V v_cp = rig.cell.data().J_cp * rig.out.qd_cmd;
+      const Q law = rig.out.law.qd_cmd * rig.out.override_ratio;
       if (enabled && sv.verdict == sidestep::SupervisorVerdict::protective_stop) {
-        if (rig.out.supervisor_scale == 0.0) {
-          EXPECT_EQ(rig.out.qd_cmd, Q::Zero());
-          ++held;
+        EXPECT_GE(v_cp.dot(rig.out.law.s), -1e-6) << "no motion towards the person, cycle " << k;
+        if (rig.out.supervisor_scale < 1.0) {
+          ++gated;
+          // One pair (the closest): the nearest command that does not
+          // close it, law - (a . law / |a|^2) a with a its closing direction.
+          const Q a = -(rig.cell.data().J_cp.transpose() * rig.out.law.s);
+          const Q expected = law - (a.dot(law) / a.squaredNorm()) * a;
+          EXPECT_LT((rig.out.qd_cmd - expected).norm(), 1e-9 * law.norm()) << "cycle " << k;
+          if (rig.out.qd_cmd.norm() > 0.1 * law.norm()) ++kept_moving;
         } else {
-          EXPECT_GE(v_cp.dot(rig.out.law.s), -1e-12) << "moves away";
+          EXPECT_EQ(rig.out.qd_cmd, law) << "nothing closes: the command goes on whole";
         }
       }
       if (!enabled) {
@@ -337,7 +350,8 @@ TEST(Cell, TheSupervisorHoldsMotionTowardsAPersonInsideSp) {
       rig.in.q_rad = q + rig.out.qd_cmd * 0.01;
     }
     if (enabled) {
-      EXPECT_GT(held, 0);
+      EXPECT_GT(gated, 0);
+      EXPECT_GT(kept_moving, 0) << "the gate keeps the part of the command that does not close";
     } else {
       EXPECT_GT(moved, 0) << "without the supervisor the goal pulls the robot towards the person";
     }

@@ -19,7 +19,7 @@ function(scenario_variant out scenario board extra)
   string(REPLACE "board: ${board}" "board: ${CMAKE_CURRENT_BINARY_DIR}/${out}-board.yaml" text "${text}")
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${out}.yaml "${text}")
 endfunction()
-foreach(scenario config1-y config1-z config1-xy config2 config3 two-hands two-coworkers coworkers-line-y)
+foreach(scenario config1-y config1-z config1-xy config1-xy-closing config2 config3 two-hands two-coworkers coworkers-line-y)
   set(rates 25 1000)
   if(SIDESTEP_SANITIZE AND scenario MATCHES "coworkers")
     set(rates 25)  # the sanitizer build's time goes to the paper's scenarios

@@ -159,10 +159,13 @@ struct CellOutput {
   S guard_m = S(0);                  ///< the working guard's distance this cycle (0: guard off)
   Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
   StepStatus status = StepStatus::ok;
-  StepOutput<S, N> law{};                     ///< the law's values (d_min, closest pair, gamma, beta, ...)
-  SupervisorOutput<S> supervisor{};           ///< the last line's verdict and S_p's terms
-  S supervisor_scale = S(1);                  ///< the scale the supervisor applied (1: it did not act)
-  VecN<S, N> qd_target = VecN<S, N>::Zero();  ///< the command before the shaper (law x override x scale)
+  StepOutput<S, N> law{};            ///< the law's values (d_min, closest pair, gamma, beta, ...)
+  SupervisorOutput<S> supervisor{};  ///< the last line's verdict and S_p's terms
+  /// The share of the law's command the supervisor kept (1: it did not
+  /// act; with avoidance |gated| / |law's|, the gate having removed what
+  /// closes a pair within S_p; the stop baseline: its scale).
+  S supervisor_scale = S(1);
+  VecN<S, N> qd_target = VecN<S, N>::Zero();  ///< the command before the shaper (the gated law x override)
   bool shaped = false;                        ///< the shaper's bounds acted (qd_cmd != qd_target)
   /// The person policy's verdict (core/person_policy.hpp): the people the
   /// law was given, fresh (age 0) or remembered (radii inflated), and the
@@ -308,9 +311,13 @@ class CellController {
     gi.robot = &model_.robot();
     gi.shaper = cfg_.shape_command && shaper_.initialized ? &shaper_ : nullptr;
     gi.people = &people_;
-    const S verdict_scale = gate_.gate(gi, out.supervisor);
+    // With avoidance the gate removes what closes a pair within S_p from
+    // the command itself; the stop baseline scales the whole command.
+    VecN<S, N> qd_gated = out.law.qd_cmd;
+    const S verdict_scale = gate_.gate(gi, qd_gated, out.supervisor);
     supervisor_scale_ = avoid ? verdict_scale : ramp_.limit_rise(supervisor_scale_, verdict_scale, dt_s);
     const S scale = supervisor_scale_;
+    if (!avoid) qd_gated = out.law.qd_cmd * scale;
     if (reason == StopReason::none && gate_.stopped()) reason = StopReason::protective_stop;
     if (out.status != StepStatus::ok) reason = StopReason::step_error;
     if (reason == StopReason::none) reason = in.stop_request;
@@ -322,7 +329,7 @@ class CellController {
     out.stop_reason = reason;
     if (reason != StopReason::none) out.mode = CellMode::stopped;
     out.supervisor_scale = scale;
-    out.qd_target = out.law.qd_cmd * (override_ratio * scale);
+    out.qd_target = qd_gated * override_ratio;
     out.qd_cmd = out.qd_target;
     if (cfg_.shape_command) {
       (void)shape_command(bounds_, dt_s, out.qd_target, in.qd_radps, shaper_);

@@ -2,9 +2,15 @@
 // last line; core/supervisor.hpp computes ISO/TS 15066's S_p). Every cycle
 // it checks the command against every pair the law took (all_pairs) and
 // the closest pair in any case:
-//   - with avoidance (the sidestep strategy) it holds any motion towards a
-//     person inside S_p(0) (scale 0 for a command that closes the pair) and
-//     slows one inside S_p; a robot that retreats goes on;
+//   - with avoidance (the sidestep strategy) it removes from the command
+//     only what closes a pair faster than S_p allows: inside S_p(0) no
+//     closing at all, inside S_p the closing component slowed by the
+//     verdict's scale. Each pair is a half-space of the joint velocities
+//     (its closing speed at most its allowance); the command is projected
+//     onto their intersection, the nearest point in joint space (Hildreth's
+//     dual coordinate ascent, a fixed number of sweeps), then scaled down
+//     until every allowance holds. What does not close a pair within S_p,
+//     the repulsion and every retreat, goes on;
 //   - the stop strategy (the industrial baseline) is the supervisor alone:
 //     a protective stop inside S_p(0), latched until S_p at the speed it
 //     would resume to is clear by resume_margin_m.
@@ -15,6 +21,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 
 #include "sidestep/core/cell_common.hpp"
@@ -64,16 +71,31 @@ struct GateInput {
   const PersonPolicy<S>* people = nullptr;
 };
 
+/// The most half-spaces the gate projects onto: every pair the law took and
+/// its closest pair.
+inline constexpr int kMaxGatePairs = kMaxRepulsionPairs + 1;
+/// Hildreth's sweeps over the pairs. The scaling after them makes the
+/// result safe whatever they reached; more sweeps only keep more of the
+/// command where several pairs bind at once.
+inline constexpr int kGateSweeps = 16;
+/// A closing speed this far above its allowance (m/s) is the sweeps'
+/// rounding, not motion.
+template <typename S>
+inline constexpr S kGateTolerance_mps = S(1e-6);
+
 template <typename S, int N>
 class SupervisorGate {
  public:
   SupervisorGate() = default;
   explicit SupervisorGate(const SupervisorGateSetup<S>& setup) noexcept : setup_(setup) {}
 
-  /// One cycle: the binding pair's verdict in `out`; returns the scale of
-  /// the command (1: it did not act). The stop baseline's protective stop
-  /// is latched in stopped().
-  S gate(const GateInput<S, N>& x, SupervisorOutput<S>& out) noexcept {
+  /// One cycle. `qd` holds the law's command (rad/s, before the override):
+  /// with avoidance it leaves as the gated command; in the stop baseline it
+  /// is not changed and the returned scale is the command's share. The
+  /// binding pair's verdict goes to `out`. Returns the share of the command
+  /// kept (1: the gate did not act; with avoidance |gated| / |command|).
+  /// The stop baseline's protective stop is latched in stopped().
+  S gate(const GateInput<S, N>& x, VecN<S, N>& qd, SupervisorOutput<S>& out) noexcept {
     out = SupervisorOutput<S>{};
     out.verdict = SupervisorVerdict::ok;
     out.speed_scale = S(1);
@@ -84,16 +106,17 @@ class SupervisorGate {
       return S(1);
     }
     Verdicts v;
-    check(x, law.d_min_m, law.s, x.data->J_cp, law.human_speed_towards_mps, law.obstacle_capsule, v, out);
+    n_half_ = 0;
+    Mat3N<S, N> J = x.data->J_cp;
+    check(x, law.d_min_m, law.s, J, law.human_speed_towards_mps, law.obstacle_capsule, v, out);
     const ControllerData<S, N>& d = *x.data;
-    Mat3N<S, N> J;
     for (int k = 0; k < d.n_pairs; ++k) {
       const RepulsionPair<S>& e = d.pairs[k];
       if (e.robot_capsule == law.robot_capsule && e.obstacle == law.obstacle_capsule) continue;
       point_jacobian(d.kin, x.robot->capsules[e.robot_capsule].link, e.p_robot, J);
       check(x, e.d_m, e.s, J, e.human_speed_towards_mps, e.obstacle, v, out);
     }
-    if (setup_.avoid) return v.scale;
+    if (setup_.avoid) return v.hold ? hold(qd) : project(qd);
     // The stop baseline: the supervisor alone, latched, ramped.
     if (v.stop) stopped_ = true;
     if (stopped_ && v.resume) stopped_ = false;
@@ -109,12 +132,55 @@ class SupervisorGate {
     bool stop = false;
     bool resume = true;
     bool first = true;
+    bool hold = false;  ///< a pair the supervisor could not judge: no motion at all
   };
 
-  /// One pair: separation, direction s (robot to person), the point's
+  /// One pair's half-space of the law's command: a . qd <= b, a . qd its
+  /// closing speed (m/s, towards the person at the override).
+  struct HalfSpace {
+    VecN<S, N> a = VecN<S, N>::Zero();
+    S b = S(0);
+  };
+
+  static S hold(VecN<S, N>& qd) noexcept {
+    qd.setZero();
+    return S(0);
+  }
+
+  /// Projects qd onto the pairs' half-spaces (b >= 0 in each: at rest is
+  /// always allowed), then scales it down until each holds exactly.
+  S project(VecN<S, N>& qd) const noexcept {
+    bool inside = true;
+    for (int i = 0; i < n_half_; ++i) inside = inside && half_[i].a.dot(qd) <= half_[i].b;
+    if (inside) return S(1);
+    const VecN<S, N> qd0 = qd;
+    std::array<S, kMaxGatePairs> lambda{};
+    for (int sweep = 0; sweep < kGateSweeps; ++sweep) {
+      for (int i = 0; i < n_half_; ++i) {
+        const HalfSpace& h = half_[i];
+        const S aa = h.a.squaredNorm();
+        if (!(aa > S(0))) continue;
+        const S next = std::max(S(0), lambda[i] + (h.a.dot(qd) - h.b) / aa);
+        qd -= (next - lambda[i]) * h.a;
+        lambda[i] = next;
+      }
+    }
+    // What the sweeps left over: closing speeds within kGateTolerance_mps
+    // of their allowance are rounding (a micrometre per second).
+    S t = S(1);
+    for (int i = 0; i < n_half_; ++i) {
+      const S c = half_[i].a.dot(qd);
+      if (c > half_[i].b + kGateTolerance_mps<S>) t = std::min(t, half_[i].b / c);
+    }
+    qd *= t;
+    const S n0 = qd0.norm();
+    return n0 > S(0) ? std::min(S(1), qd.norm() / n0) : S(1);
+  }
+
+  /// One pair: separation, direction s (obstacle to robot), the point's
   /// Jacobian, the person's measured speed towards it and the obstacle.
   void check(const GateInput<S, N>& x, S separation, const Vec3<S>& s, const Mat3N<S, N>& J, S human_speed,
-             int obstacle, Verdicts& v, SupervisorOutput<S>& out) const noexcept {
+             int obstacle, Verdicts& v, SupervisorOutput<S>& out) noexcept {
     const StepOutput<S, N>& law = *x.law;
     const Vec3<S> v_cp = J * (law.qd_cmd * x.override_ratio);
     const S commanded_towards = -v_cp.dot(s);
@@ -136,19 +202,14 @@ class SupervisorGate {
     supervise(setup_.terms, si, sv);
     S k = S(1);
     if (setup_.avoid) {
-      // With avoidance the robot may always move away: a protective stop
-      // holds every motion towards the person (the robot terms of S_p),
-      // and a robot that retreats goes on (stopping it would only let the
-      // person close the gap: the campaigns in docs/scenarios.md).
-      if (sv.verdict == SupervisorVerdict::protective_stop) k = commanded_towards > S(0) ? S(0) : S(1);
-    } else if (sv.verdict == SupervisorVerdict::protective_stop) {
-      v.stop = true;
-    }
-    if (sv.verdict == SupervisorVerdict::slow) k = sv.speed_scale;
-    // The stop baseline resumes only where S_p at the speed it resumes to
-    // (the law's command, the whole stopping time) is clear by
-    // resume_margin_m: a stopped robot has a small S_p.
-    if (!setup_.avoid) {
+      k = allow(sv, separation, J, s, x.override_ratio, commanded_towards);
+      v.hold = v.hold || !sv.input_valid;
+    } else {
+      if (sv.verdict == SupervisorVerdict::protective_stop) v.stop = true;
+      if (sv.verdict == SupervisorVerdict::slow) k = sv.speed_scale;
+      // The stop baseline resumes only where S_p at the speed it resumes to
+      // (the law's command, the whole stopping time) is clear by
+      // resume_margin_m: a stopped robot has a small S_p.
       SupervisorInput<S> at = si;
       at.robot_speed_towards_mps = -(J * law.qd_cmd).dot(s);
       at.stop_fraction = S(1);
@@ -165,7 +226,41 @@ class SupervisorGate {
     v.scale = std::min(v.scale, k);
   }
 
+  /// With avoidance: the pair's half-space, and the share of its closing
+  /// speed that it keeps (reported).
+  ///   - inside S_p(0) (protective_stop): no closing at all;
+  ///   - inside S_p (slow): the closing speed times the verdict's scale;
+  ///     if the command does not close the pair (the shaped motion's lag
+  ///     made the verdict), the command may not start to;
+  ///   - beyond S_p (ok): what S_p allows, (d - S_p(0)) / (T_r + T_s / 2)
+  ///     (the command and the shaped motion close slower: it binds only
+  ///     where another pair's projection would make this one close).
+  /// A retreat is inside every half-space.
+  S allow(const SupervisorOutput<S>& sv, S separation, const Mat3N<S, N>& J, const Vec3<S>& s, S override_ratio,
+          S commanded) noexcept {
+    if (!sv.input_valid || n_half_ == kMaxGatePairs || !(override_ratio > S(0))) return S(1);
+    HalfSpace& h = half_[n_half_];
+    h.a = -(J.transpose() * s) * override_ratio;
+    S k = S(1);
+    if (sv.verdict == SupervisorVerdict::protective_stop) {
+      h.b = S(0);
+      k = commanded > S(0) ? S(0) : S(1);
+    } else if (sv.verdict == SupervisorVerdict::slow) {
+      h.b = commanded > S(0) ? sv.speed_scale * commanded : S(0);
+      k = commanded > S(0) ? sv.speed_scale : S(1);
+    } else {
+      const SupervisorTerms<S>& t = sv.terms;
+      const S per_speed = t.t_r_s + t.t_s_s / S(2);
+      if (!(per_speed > S(0))) return S(1);
+      h.b = std::max(S(0), (separation - t.s_p_rest_m) / per_speed);
+    }
+    ++n_half_;
+    return k;
+  }
+
   SupervisorGateSetup<S> setup_{};
+  std::array<HalfSpace, kMaxGatePairs> half_{};
+  int n_half_ = 0;
   bool stopped_ = false;
 };
 
