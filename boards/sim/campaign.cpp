@@ -136,24 +136,25 @@ HumanScript walker(const Scenario& s, const HumanScript& base, std::mt19937_64& 
 
 }  // namespace
 
-Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim,
-                   const RobotCapsuleSet<double>* robot_at_start, int* redraws) {
+Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim, const StartRule* rule,
+                   int* redraws) {
   Scenario s = base;
   s.name = base.name + "#" + std::to_string(run);
   const HumanScript& person = base.humans.front();
-  RobotCapsuleSet<double> own;
-  if (robot_at_start == nullptr) {
-    own = robot_start_capsules(base);
-    robot_at_start = &own;
+  StartRule own;
+  if (rule == nullptr) {
+    own = start_rule(base);
+    rule = &own;
   }
-  // A person drawn within d_cr of the robot's start pose (or inside it) is
-  // drawn again from the same stream: the run would start below d_cr, which
-  // no law can undo. Counted.
+  // A person drawn within the robot's protective separation distance at
+  // their speed (or within d_cr, or inside the robot) at t = 0 is drawn
+  // again from the same stream: the run would start where even a robot at
+  // rest is too close for that person, which no law can undo. Counted.
   int again = 0;
   auto draw = [&](auto&& make) {
     for (int k = 0;; ++k) {
       HumanScript h = make();
-      if (k >= kMaxRedraws || start_clearance_m(*robot_at_start, h) > base.params.d_cr_m) return h;
+      if (k >= kMaxRedraws || rule->margin_m(h) > 0) return h;
       ++again;
     }
   };
@@ -186,10 +187,10 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
   CampaignResult res;
   res.runs = runs;
   nlohmann::json rows = nlohmann::json::array();
-  const RobotCapsuleSet<double> robot_at_start = robot_start_capsules(base);
+  const StartRule rule = start_rule(base);
   for (int i = 0; i < runs; ++i) {
     int redraws = 0;
-    const Scenario s = randomise(base, seed, i, lim, &robot_at_start, &redraws);
+    const Scenario s = randomise(base, seed, i, lim, &rule, &redraws);
     res.redraws += redraws;
     if (redraws > 0) ++res.runs_redrawn;
     nlohmann::json row = {{"run", i}, {"people", s.humans.size()}, {"redraws", redraws}};

@@ -28,12 +28,13 @@ struct CampaignLimits {
 /// drawn), hesitates back and forth 0..2 times, holds, withdraws, walks
 /// out; each other one does the same at their own target, or walks past
 /// the robot. Deterministic for (base, seed, run, limits); with one person
-/// the same as before there were several. A person who at t = 0 would be
-/// within d_cr of the robot's start pose (robot_at_start; computed here when
-/// null) is drawn again from the same stream, and `redraws` (if given)
-/// counts them.
+/// the same as before there were several. A person who at t = 0 would not
+/// be beyond the robot's protective separation distance at their speed
+/// (StartRule: S_p(0) and d_cr from the robot's start pose; computed here
+/// when null) is drawn again from the same stream, and `redraws` (if
+/// given) counts them.
 [[nodiscard]] Scenario randomise(const Scenario& base, std::uint64_t seed, int run, const CampaignLimits& lim,
-                                 const RobotCapsuleSet<double>* robot_at_start = nullptr, int* redraws = nullptr);
+                                 const StartRule* rule = nullptr, int* redraws = nullptr);
 
 struct CampaignResult {
   int runs = 0;
@@ -58,7 +59,7 @@ struct CampaignResult {
   /// CA-off segment (entry included), commanded joint acceleration.
   double max_overshoot_m[2] = {0, 0}, max_working_deviation_m[2] = {0, 0}, max_joint_accel_rad_s2[2] = {0, 0};
   double max_command_accel_ratio[2] = {0, 0}, max_command_jerk_ratio[2] = {0, 0};  ///< of the model's bounds
-  long long redraws = 0;  ///< people drawn again: within d_cr of the robot's start pose at t = 0
+  long long redraws = 0;  ///< people drawn again: within S_p(0) (or d_cr) of the robot's start pose at t = 0
   int runs_redrawn = 0;   ///< runs with at least one redraw
   std::string json;
 };

@@ -125,6 +125,35 @@ double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript
                                                                   : std::numeric_limits<double>::infinity();
 }
 
+double start_speed_mps(const HumanScript& person) {
+  HumanSkeleton<double> hp, hv;
+  human_at(person, 0.0, hp, hv);
+  double v = std::max(hv.torso_bottom.norm(), hv.head_top.norm());
+  for (int side = 0; side < 2; ++side) {
+    v = std::max({v, hv.shoulder[side].norm(), hv.elbow[side].norm(), hv.hand[side].norm()});
+  }
+  return v;
+}
+
+StartRule start_rule(const Scenario& s) {
+  StartRule rule;
+  rule.d_cr_m = s.params.d_cr_m;
+  if (s.path.empty()) return rule;
+  const auto model = make_iiwa<double>(s.variant, s.flange, Frame<double>::translation(s.tool_m));
+  Path<double, 16> path;
+  for (const auto& seg : s.path) (void)path.push(seg);
+  CellConfig<double> cc = s.cell;
+  cc.strategy = CellStrategy::avoid;
+  cc.estimate = boards::estimate_bounds(s, boards::PersonSensor::truth);
+  auto cell = std::make_unique<CellController<double, 7, 16>>();
+  if (!cell->make(model, s.params, cc, path).ok()) return rule;
+  const std::int64_t dt_ns = std::llround(1e9 / s.rate_hz);
+  rule.s_p_rest_m = cell->protective_separation_at_rest(0.0, dt_ns);
+  rule.s_p_per_speed_s = cell->protective_separation_at_rest(1.0, dt_ns) - rule.s_p_rest_m;
+  rule.robot = robot_start_capsules(s);
+  return rule;
+}
+
 RunResult run(const Scenario& s, const RunOptions& opt) {
   RunResult res;
   Summary& sum = res.summary;

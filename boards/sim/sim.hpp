@@ -1,6 +1,8 @@
 // boards/sim: one closed-loop run of a scenario.
 #pragma once
 
+#include <algorithm>
+
 #include <string>
 #include <vector>
 
@@ -146,9 +148,33 @@ void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, Human
 /// a path).
 [[nodiscard]] RobotCapsuleSet<double> robot_start_capsules(const Scenario& s);
 /// The smallest distance (m) from `person` at t = 0 to those capsules (0
-/// where they overlap; infinite for an empty set). A campaign redraws a
-/// person drawn within d_cr.
+/// where they overlap; infinite for an empty set).
 [[nodiscard]] double start_clearance_m(const RobotCapsuleSet<double>& robot, const HumanScript& person);
+/// The fastest point of `person`'s body at t = 0 (m/s): their approach
+/// speed, at most.
+[[nodiscard]] double start_speed_mps(const HumanScript& person);
+
+/// Where a campaign may place a person at t = 0: beyond the robot's
+/// protective separation distance S_p(0) at their speed, as the scenario's
+/// cell computes it (its supervisor terms, stopping time and shaper, the
+/// board's rate, the true person's estimate bounds), and beyond d_cr.
+/// S_p(0) is linear in the person's speed: rest + per_speed * v.
+struct StartRule {
+  RobotCapsuleSet<double> robot{};  ///< the robot at its start pose (empty: no rule)
+  double d_cr_m = 0;
+  double s_p_rest_m = 0;       ///< S_p(0) for a person standing still
+  double s_p_per_speed_s = 0;  ///< its growth with the person's speed (T_r + T_s)
+  /// The separation a person at `speed_mps` needs at t = 0 (m).
+  [[nodiscard]] double required_m(double speed_mps) const {
+    return std::max(d_cr_m, s_p_rest_m + s_p_per_speed_s * std::max(speed_mps, 0.0));
+  }
+  /// Clearance minus what is required (> 0: the person may start there).
+  [[nodiscard]] double margin_m(const HumanScript& person) const {
+    return start_clearance_m(robot, person) - required_m(start_speed_mps(person));
+  }
+};
+/// The scenario's rule (an empty robot where the cell cannot be made).
+[[nodiscard]] StartRule start_rule(const Scenario& s);
 
 /// Writes trace.csv, summary.json, human_at_closest.csv and nominal_path.csv.
 /// Returns an empty string or an error message.

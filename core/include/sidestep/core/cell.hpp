@@ -396,6 +396,21 @@ class CellController {
   [[nodiscard]] S stop_budget_s() const noexcept {
     return cfg_.supervisor.stopping_time_s + (cfg_.shape_command ? bounds_.lag_s() : S(0));
   }
+  /// S_p(0) as the supervisor's gate computes it for a fresh person: the
+  /// protective separation distance (m) from a person approaching at
+  /// human_speed_mps (>= 0) from a robot at rest, at the full stopping time,
+  /// for a control period dt_ns; NaN for a non-finite input. The
+  /// simulation's campaigns place every person beyond it at t = 0.
+  [[nodiscard]] S protective_separation_at_rest(S human_speed_mps, std::int64_t dt_ns) const noexcept {
+    SupervisorInput<S> si;
+    si.separation_m = S(0);
+    si.human_speed_mps = human_speed_mps;
+    si.reaction_time_s = seconds<S>(cfg_.estimate.latency_ns + dt_ns);
+    si.human_uncertainty_m = cfg_.estimate.error_m;
+    SupervisorOutput<S> out;
+    supervise(cfg_.supervisor, si, out);
+    return out.input_valid ? out.terms.s_p_rest_m : std::numeric_limits<S>::quiet_NaN();
+  }
 
  private:
   ControllerModel<S, N> model_{};
