@@ -11,7 +11,10 @@
 #include <kdl/chainjnttojacsolver.hpp>
 
 #include <Eigen/Dense>
+#include <cmath>
 #include <memory>
+#include <span>
+#include <vector>
 
 #include "fixture.hpp"
 
@@ -267,7 +270,7 @@ void BM_Cell_people(benchmark::State& state) {
     benchmark::DoNotOptimize(cell->step(in, seen, *out));
     benchmark::DoNotOptimize(out->qd_cmd.data());
   }
-  state.counters["bodies_remembered"] = out->bodies_remembered;
+  state.counters["bodies_remembered"] = out->people.bodies_remembered;
   state.counters["pairs"] = out->law.n_pairs;
 }
 BENCHMARK(BM_Cell_people)->Arg(1)->Arg(3)->Arg(6)->ArgName("people");
@@ -435,6 +438,103 @@ void BM_Cycle_fcl_kdl(benchmark::State& state) {
   state.counters["d_min_m"] = d_report;
 }
 BENCHMARK(BM_Cycle_fcl_kdl)->Arg(5)->Arg(50)->Arg(500)->Arg(1000);
+
+// --- 5. The person estimators: one update each, as a cell runs them -------------
+
+/// The IMU suit's body estimate (core/body_estimate.hpp): five orientation
+/// samples and the laser's base, then the five capsules with their bounds,
+/// appended to an obstacle set as the cell's person source does.
+void BM_Estimator_imu_suit(benchmark::State& state) {
+  sidestep::BodyEstimator<double> est;
+  const Eigen::Quaterniond q0 = Eigen::Quaterniond::Identity();
+  for (int i = 0; i < sidestep::kBodyImus; ++i) (void)est.imu(sidestep::ImuSite(i), q0, 0);
+  (void)est.base(Eigen::Vector2d(1.2, -0.3), Eigen::Vector2d::Zero(), 0.05, 0);
+  if (est.calibrate(0.0, 0) != sidestep::CalibrationStatus::ok) std::abort();
+  sidestep::BodyEstimate<double> e;
+  sidestep::ObstacleSet<double> out;
+  std::int64_t t = 0;
+  double a = 0;
+  for (auto _ : state) {
+    t += 10'000'000;  // 100 Hz samples
+    a += 1e-3;
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.3 * std::sin(a), V::UnitY()));
+    for (int i = 0; i < sidestep::kBodyImus; ++i) benchmark::DoNotOptimize(est.imu(sidestep::ImuSite(i), q, t));
+    benchmark::DoNotOptimize(
+        est.base(Eigen::Vector2d(1.2, -0.3 + 0.1 * std::sin(a)), Eigen::Vector2d(0, 0.1), 0.05, t));
+    est.estimate(t, e);
+    out.clear();
+    benchmark::DoNotOptimize(sidestep::append_body_estimate(e, 0, out));
+  }
+  state.counters["capsules"] = out.size();
+}
+BENCHMARK(BM_Estimator_imu_suit);
+
+/// The six-degree-of-freedom tracker's body (core/tracker_body.hpp, the
+/// Liberty): five positions and orientations, then the five capsules.
+void BM_Estimator_tracker(benchmark::State& state) {
+  sidestep::TrackerBodyEstimator<double> est;
+  const Eigen::Quaterniond q0 = Eigen::Quaterniond::Identity();
+  const V p0[sidestep::kBodyImus] = {V(1.2, 0.2, 1.3), V(1.2, 0.2, 1.0), V(1.2, -0.2, 1.3), V(1.2, -0.2, 1.0),
+                                     V(1.2, 0.0, 1.2)};
+  for (int i = 0; i < sidestep::kBodyImus; ++i) (void)est.pose(sidestep::ImuSite(i), p0[i], q0, 0);
+  if (est.calibrate(0.0, 0) != sidestep::CalibrationStatus::ok) std::abort();
+  sidestep::BodyEstimate<double> e;
+  sidestep::ObstacleSet<double> out;
+  std::int64_t t = 0;
+  double a = 0;
+  for (auto _ : state) {
+    t += 4'166'667;  // the Liberty's 240 Hz
+    a += 1e-3;
+    const V shift(0, 0.05 * std::sin(a), 0);
+    for (int i = 0; i < sidestep::kBodyImus; ++i) {
+      benchmark::DoNotOptimize(est.pose(sidestep::ImuSite(i), p0[i] + shift, q0, t));
+    }
+    est.estimate(t, e);
+    out.clear();
+    benchmark::DoNotOptimize(sidestep::append_body_estimate(e, 0, out));
+  }
+  state.counters["capsules"] = out.size();
+}
+BENCHMARK(BM_Estimator_tracker);
+
+/// The laser's leg perception (core/legs.hpp): one TiM781-sized scan (811
+/// beams over 270 degrees) of a wall 3 m away and two legs of a person at
+/// 1.3 m, walking sideways; points, legs, pairing and the tracks.
+void BM_Estimator_legs(benchmark::State& state) {
+  sidestep::LegModel<double> model;
+  auto data = std::make_unique<sidestep::LegData<double>>();
+  constexpr int kBeams = 811;
+  constexpr double kStart = -135.0, kStep = 270.0 / (kBeams - 1);
+  std::vector<double> ranges(kBeams);
+  auto render = [&](double y) {
+    for (int i = 0; i < kBeams; ++i) {
+      const double th = (kStart + kStep * i) * 3.14159265358979323846 / 180.0;
+      const Eigen::Vector2d u(std::cos(th), std::sin(th));
+      double r = 3.0;
+      for (const double dy : {-0.1, 0.1}) {
+        const Eigen::Vector2d c(1.3, y + dy);  // a leg: a circle of 6 cm
+        const double b = u.dot(c), disc = b * b - (c.squaredNorm() - 0.06 * 0.06);
+        if (disc >= 0 && b - std::sqrt(disc) > 0) r = std::min(r, b - std::sqrt(disc));
+      }
+      ranges[i] = r;
+    }
+  };
+  std::int64_t t = 0;
+  double y = -0.5;
+  for (auto _ : state) {
+    state.PauseTiming();
+    y = y > 0.5 ? -0.5 : y + 0.01;  // 0.15 m/s at the scanner's 15 Hz
+    render(y);
+    state.ResumeTiming();
+    t += 66'666'667;
+    sidestep::perceive(model, *data, std::span<const double>(ranges.data(), ranges.size()), kStart, kStep, t);
+    benchmark::DoNotOptimize(data.get());
+  }
+  int confirmed = 0;
+  for (const auto& k : data->tracker.tracks) confirmed += k.state == sidestep::TrackState::confirmed;
+  state.counters["confirmed_tracks"] = confirmed;
+}
+BENCHMARK(BM_Estimator_legs);
 
 }  // namespace
 
