@@ -38,7 +38,7 @@ set(_common_inc ${_src}/drivers/common/include)
 # takes the core's headers and flags (-ffp-contract=off, core/CMakeLists.txt),
 # not its library (whose uninstrumented float and double instantiations it
 # would not use: a minute and a half of CPU in this build).
-foreach(target capsule_distance batch_distance control_step cell_people body_estimate)
+foreach(target capsule_distance batch_distance control_step cell_people body_estimate supervisor_gate)
   sidestep_fuzz(${target} ${target}.cpp INCLUDES ${_src}/core/include ${_src}/tests LIBS Eigen3::Eigen
                 DEFINES SIDESTEP_NO_EXTERN_TEMPLATES OPTIONS -ffp-contract=off)
 endforeach()

@@ -16,9 +16,9 @@ mapfile -t targets < build/fuzz/fuzz_targets.txt
 cmake --build --preset fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
 # One target per core at a time (each fuzzer is single-threaded), so the
 # run takes SECONDS x targets / cores; SIDESTEP_FUZZ_JOBS sets another
-# number of targets at a time (the test command's smoke run takes three
-# more than the cores, so sixteen targets take four rounds: 40 s at 10 s
-# each, with fewer executions per target than one per core).
+# number of targets at a time (the test command's smoke run takes four
+# more than the cores, so eighteen targets take three rounds on two cores:
+# 30 s at 10 s each, with fewer executions per target than one per core).
 run_one() {
   local target=$1
   local work=build/fuzz-corpus/${target}

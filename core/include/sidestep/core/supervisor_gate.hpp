@@ -22,6 +22,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 #include "sidestep/core/cell_common.hpp"
@@ -116,7 +117,7 @@ class SupervisorGate {
       point_jacobian(d.kin, x.robot->capsules[e.robot_capsule].link, e.p_robot, J);
       check(x, e.d_m, e.s, J, e.human_speed_towards_mps, e.obstacle, v, out);
     }
-    if (setup_.avoid) return v.hold ? hold(qd) : project(qd);
+    if (setup_.avoid) return v.hold || !qd.allFinite() ? hold(qd) : project(qd);
     // The stop baseline: the supervisor alone, latched, ramped.
     if (v.stop) stopped_ = true;
     if (stopped_ && v.resume) stopped_ = false;
@@ -132,7 +133,7 @@ class SupervisorGate {
     bool stop = false;
     bool resume = true;
     bool first = true;
-    bool hold = false;  ///< a pair the supervisor could not judge: no motion at all
+    bool hold = false;  ///< a pair the supervisor could not judge (or a non-finite command): no motion at all
   };
 
   /// One pair's half-space of the law's command: a . qd <= b, a . qd its
@@ -173,7 +174,10 @@ class SupervisorGate {
       if (c > half_[i].b + kGateTolerance_mps<S>) t = std::min(t, half_[i].b / c);
     }
     qd *= t;
+    // A command too large for the arithmetic (far beyond any joint speed
+    // limit; the law never gives one): hold.
     const S n0 = qd0.norm();
+    if (!qd.allFinite() || !std::isfinite(n0)) return hold(qd);
     return n0 > S(0) ? std::min(S(1), qd.norm() / n0) : S(1);
   }
 
