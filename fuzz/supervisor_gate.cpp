@@ -1,11 +1,11 @@
 // libFuzzer target: the supervisor's gate with avoidance
 // (core/supervisor_gate.hpp). Fuzzed pairs (separation, direction, the
-// person's speed, the robot point), the law's command, the override and
-// S_p's terms (possibly NaN, inf, huge); the robot's pose from a grid.
+// person's speed, the robot point), the law's command, the override, d_cr
+// and S_p's terms (possibly NaN, inf, huge); the robot's pose from a grid.
 // Invariants:
 //   - the gated command is finite, the share kept in [0, 1], and the
 //     command never grows;
-//   - with every input finite: no pair inside S_p(0) (the standard's
+//   - with every input finite: no pair inside d_cr + S_p(0) (the standard's
 //     formula, computed here) is closed, none beyond it faster than S_p
 //     allows, and a command that already keeps every allowance passes
 //     untouched;
@@ -45,14 +45,18 @@ struct Scene {
   bool finite = true;
 };
 
-/// S_p(0) and the robot speed towards the person S_p allows at pair k.
+/// The separation the gate keeps S_p beyond: d_cr.
+S c_crit(const Scene& sc) { return sc.setup.critical_m; }
+
+/// S_p(0) and the robot speed towards the person S_p allows at pair k,
+/// beyond d_cr.
 void allowance(const Scene& sc, int k, S& rest, S& allowed) {
   const sidestep::SupervisorConfig<S>& c = sc.setup.terms;
   const S t_r = S(1e-9) * static_cast<S>(sc.setup.estimate.latency_ns + sc.dt_ns) + c.extra_reaction_time_s;
   const S t_s = c.stopping_time_s * std::min(std::max(sc.override_ratio, S(0)), S(1));
   const S v_h = std::max(sc.pair[k].human_speed_towards_mps, S(0));
   rest = v_h * (t_r + t_s) + c.intrusion_m + std::max(sc.setup.estimate.error_m, S(0)) + c.robot_uncertainty_m;
-  allowed = (sc.pair[k].d_m - rest) / (t_r + t_s / S(2));
+  allowed = (sc.pair[k].d_m - c_crit(sc) - rest) / (t_r + t_s / S(2));
 }
 
 }  // namespace
@@ -80,6 +84,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   sc.setup.estimate.latency_ns = (tweak & 16) ? std::int64_t(in.byte()) * 1'000'000 : 0;
   sc.dt_ns = std::int64_t(1 + in.byte()) * 1'000'000;
   sc.override_ratio = (tweak & 32) ? S(in.byte()) / S(255) : S(1);
+  sc.setup.critical_m = (tweak & 64) ? S(in.byte()) / S(1000) : S(0.03);  // d_cr: 0 to 0.255 m
   sc.n = 1 + in.byte() % kPairs;
   for (int k = 0; k < sc.n; ++k) {
     sidestep::RepulsionPair<S>& e = sc.pair[k];
@@ -143,7 +148,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       inside = false;  // huge terms: the checks below would not be exact
       continue;
     }
-    if (sc.pair[k].d_m < rest) {
+    if (sc.pair[k].d_m - c_crit(sc) < rest) {
       check(c <= tol, "no pair inside S_p(0) is closed", c);
       inside = inside && c0 <= -tol;
     } else {

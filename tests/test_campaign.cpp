@@ -1,5 +1,5 @@
 // The randomised campaigns' draw: every person starts beyond the robot's
-// protective separation distance S_p(0) at their speed (and beyond d_cr)
+// protective separation distance S_p(0) at their speed, kept beyond d_cr,
 // from its start pose. Draws only (no runs): thousands per cell are cheap.
 #include <gtest/gtest.h>
 
@@ -20,8 +20,8 @@ Scenario load(const std::string& name) {
 }
 
 // Every shipped configuration-1 and 3 cell, one and several people: every
-// person at t = 0 is beyond S_p(0) at their speed, recomputed here from
-// ISO/TS 15066's formula with the cell's terms, and beyond d_cr. In the
+// person at t = 0 is beyond d_cr + S_p(0) at their speed (S_p recomputed
+// here from ISO/TS 15066's formula with the cell's terms). In the
 // same draws without the rule, some people started within it (the rule
 // acts), and a draw that needed no redraw is the same as before (the seeds
 // keep their meaning).
@@ -53,9 +53,8 @@ TEST(CampaignDraw, EveryPersonStartsBeyondTheProtectiveSeparationDistance) {
         for (const auto& h : s.humans) {
           const double c = start_clearance_m(rule.robot, h);
           const double v = start_speed_mps(h);
-          const double need = sv.robot_uncertainty_m + sv.intrusion_m + v * rule.s_p_per_speed_s;
-          worst = std::min(worst, c - std::max(need, base.params.d_cr_m));
-          ASSERT_GT(c, base.params.d_cr_m) << name << " run " << run << " people " << people;
+          const double need = base.params.d_cr_m + sv.robot_uncertainty_m + sv.intrusion_m + v * rule.s_p_per_speed_s;
+          worst = std::min(worst, c - need);
           ASSERT_GT(c, need) << name << " run " << run << " people " << people << " speed " << v;
         }
         if (again == 0 && people == 1) {
@@ -68,7 +67,7 @@ TEST(CampaignDraw, EveryPersonStartsBeyondTheProtectiveSeparationDistance) {
       }
     }
     std::printf(
-        "%s: 6000 draws (1 and 1-3 people), %lld people redrawn in %d runs, smallest margin over S_p(0) %.3f m "
+        "%s: 6000 draws (1 and 1-3 people), %lld people redrawn in %d runs, smallest margin over d_cr + S_p(0) %.3f m "
         "(S_p(0) = %.3f m + %.3f s x v)\n",
         name, redraws, runs_redrawn, worst, rule.s_p_rest_m, rule.s_p_per_speed_s);
     EXPECT_GT(worst, 0.0);

@@ -146,4 +146,33 @@ TEST(SupervisorGate, ARetreatGoesOnWhole) {
   EXPECT_EQ(retreats, 500);
 }
 
+// With avoidance the gate keeps S_p beyond d_cr: a still person (S_p(0) is
+// only Z_d + Z_r, 25 mm here) whom the robot approaches at 2 to 8 cm/s,
+// 45 mm away, is within d_cr + S_p(0): the approach is removed. Judged on
+// d_min alone (critical_m 0) it is allowed (S_p at 8 cm/s: 35 mm).
+TEST(SupervisorGate, ItKeepsSpBeyondTheCriticalDistance) {
+  std::mt19937_64 rng(3);
+  int found = 0;
+  for (int scene = 0; found < 200 && scene < 100000; ++scene) {
+    Scene<double> sc(rng);
+    sc.n = 1;
+    sc.data.n_pairs = 0;
+    sc.pair[0].d_m = 0.045;
+    sc.pair[0].human_speed_towards_mps = 0.0;
+    sc.law.d_min_m = 0.045;
+    sc.law.human_speed_towards_mps = 0.0;
+    const double c0 = sc.closing(0, sc.law.qd_cmd);
+    if (c0 < 0.02 || c0 > 0.08) continue;  // approaching at 2 to 8 cm/s
+    ++found;
+    sidestep::VecN<double, 7> qd = sc.law.qd_cmd;
+    sc.setup.critical_m = 0.0;
+    EXPECT_EQ(sc.gate(qd), 1.0) << "45 mm is beyond S_p";
+    qd = sc.law.qd_cmd;
+    sc.setup.critical_m = 0.03;
+    EXPECT_LT(sc.gate(qd), 1.0);
+    EXPECT_LE(sc.closing(0, qd), 1e-6) << "within d_cr + S_p(0): no approach";
+  }
+  EXPECT_EQ(found, 200);
+}
+
 }  // namespace

@@ -157,7 +157,8 @@ void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, Human
 /// Where a campaign may place a person at t = 0: beyond the robot's
 /// protective separation distance S_p(0) at their speed, as the scenario's
 /// cell computes it (its supervisor terms, stopping time and shaper, the
-/// board's rate, the true person's estimate bounds), and beyond d_cr.
+/// board's rate, the true person's estimate bounds), kept beyond d_cr as
+/// the supervisor's gate keeps it: d_cr + S_p(0).
 /// S_p(0) is linear in the person's speed: rest + per_speed * v.
 struct StartRule {
   RobotCapsuleSet<double> robot{};  ///< the robot at its start pose (empty: no rule)
@@ -166,7 +167,7 @@ struct StartRule {
   double s_p_per_speed_s = 0;  ///< its growth with the person's speed (T_r + T_s)
   /// The separation a person at `speed_mps` needs at t = 0 (m).
   [[nodiscard]] double required_m(double speed_mps) const {
-    return std::max(d_cr_m, s_p_rest_m + s_p_per_speed_s * std::max(speed_mps, 0.0));
+    return d_cr_m + s_p_rest_m + s_p_per_speed_s * std::max(speed_mps, 0.0);
   }
   /// Clearance minus what is required (> 0: the person may start there).
   [[nodiscard]] double margin_m(const HumanScript& person) const {

@@ -441,36 +441,45 @@ BENCHMARK(BM_Cycle_fcl_kdl)->Arg(5)->Arg(50)->Arg(500)->Arg(1000);
 
 // --- 5. The person estimators: one update each, as a cell runs them -------------
 
-/// The IMU suit's body estimate (core/body_estimate.hpp): five orientation
-/// samples and the laser's base, then the five capsules with their bounds,
-/// appended to an obstacle set as the cell's person source does.
-void BM_Estimator_imu_suit(benchmark::State& state) {
-  sidestep::BodyEstimator<double> est;
-  const Eigen::Quaterniond q0 = Eigen::Quaterniond::Identity();
-  for (int i = 0; i < sidestep::kBodyImus; ++i) (void)est.imu(sidestep::ImuSite(i), q0, 0);
-  (void)est.base(Eigen::Vector2d(1.2, -0.3), Eigen::Vector2d::Zero(), 0.05, 0);
-  if (est.calibrate(0.0, 0) != sidestep::CalibrationStatus::ok) std::abort();
+/// One estimator's cycle, timed: `feed(t_ns, a)` hands it the samples of
+/// time t (a: a slow phase for the motion), then the estimate and its five
+/// capsules appended to an obstacle set, as the cell's person source does.
+template <typename Estimator, typename Feed>
+void time_estimator(benchmark::State& state, Estimator& est, std::int64_t period_ns, Feed&& feed) {
   sidestep::BodyEstimate<double> e;
   sidestep::ObstacleSet<double> out;
   std::int64_t t = 0;
   double a = 0;
   for (auto _ : state) {
-    t += 10'000'000;  // 100 Hz samples
+    t += period_ns;
     a += 1e-3;
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.3 * std::sin(a), V::UnitY()));
-    for (int i = 0; i < sidestep::kBodyImus; ++i) benchmark::DoNotOptimize(est.imu(sidestep::ImuSite(i), q, t));
-    benchmark::DoNotOptimize(
-        est.base(Eigen::Vector2d(1.2, -0.3 + 0.1 * std::sin(a)), Eigen::Vector2d(0, 0.1), 0.05, t));
+    feed(t, a);
     est.estimate(t, e);
     out.clear();
     benchmark::DoNotOptimize(sidestep::append_body_estimate(e, 0, out));
   }
   state.counters["capsules"] = out.size();
 }
+
+/// The IMU suit's body estimate (core/body_estimate.hpp): five orientation
+/// samples and the laser's base at 100 Hz.
+void BM_Estimator_imu_suit(benchmark::State& state) {
+  sidestep::BodyEstimator<double> est;
+  const Eigen::Quaterniond q0 = Eigen::Quaterniond::Identity();
+  for (int i = 0; i < sidestep::kBodyImus; ++i) (void)est.imu(sidestep::ImuSite(i), q0, 0);
+  (void)est.base(Eigen::Vector2d(1.2, -0.3), Eigen::Vector2d::Zero(), 0.05, 0);
+  if (est.calibrate(0.0, 0) != sidestep::CalibrationStatus::ok) std::abort();
+  time_estimator(state, est, 10'000'000, [&](std::int64_t t, double a) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.3 * std::sin(a), V::UnitY()));
+    for (int i = 0; i < sidestep::kBodyImus; ++i) benchmark::DoNotOptimize(est.imu(sidestep::ImuSite(i), q, t));
+    benchmark::DoNotOptimize(
+        est.base(Eigen::Vector2d(1.2, -0.3 + 0.1 * std::sin(a)), Eigen::Vector2d(0, 0.1), 0.05, t));
+  });
+}
 BENCHMARK(BM_Estimator_imu_suit);
 
 /// The six-degree-of-freedom tracker's body (core/tracker_body.hpp, the
-/// Liberty): five positions and orientations, then the five capsules.
+/// Liberty): five positions and orientations at its 240 Hz.
 void BM_Estimator_tracker(benchmark::State& state) {
   sidestep::TrackerBodyEstimator<double> est;
   const Eigen::Quaterniond q0 = Eigen::Quaterniond::Identity();
@@ -478,22 +487,12 @@ void BM_Estimator_tracker(benchmark::State& state) {
                                      V(1.2, 0.0, 1.2)};
   for (int i = 0; i < sidestep::kBodyImus; ++i) (void)est.pose(sidestep::ImuSite(i), p0[i], q0, 0);
   if (est.calibrate(0.0, 0) != sidestep::CalibrationStatus::ok) std::abort();
-  sidestep::BodyEstimate<double> e;
-  sidestep::ObstacleSet<double> out;
-  std::int64_t t = 0;
-  double a = 0;
-  for (auto _ : state) {
-    t += 4'166'667;  // the Liberty's 240 Hz
-    a += 1e-3;
+  time_estimator(state, est, 4'166'667, [&](std::int64_t t, double a) {
     const V shift(0, 0.05 * std::sin(a), 0);
     for (int i = 0; i < sidestep::kBodyImus; ++i) {
       benchmark::DoNotOptimize(est.pose(sidestep::ImuSite(i), p0[i] + shift, q0, t));
     }
-    est.estimate(t, e);
-    out.clear();
-    benchmark::DoNotOptimize(sidestep::append_body_estimate(e, 0, out));
-  }
-  state.counters["capsules"] = out.size();
+  });
 }
 BENCHMARK(BM_Estimator_tracker);
 

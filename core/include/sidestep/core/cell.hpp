@@ -226,6 +226,7 @@ class CellController {
     gs.shaper_lag_s = bounds_.lag_s();
     gs.person_speed_mps = cfg.person.speed_mps;
     gs.estimate = cfg.estimate;
+    gs.critical_m = params.d_cr_m;
     gate_ = SupervisorGate<S, N>(gs);
     people_ = PersonPolicy<S>(cfg.person);
     latch_ = RestartLatch(cfg.latch_stops);
@@ -399,8 +400,9 @@ class CellController {
   /// S_p(0) as the supervisor's gate computes it for a fresh person: the
   /// protective separation distance (m) from a person approaching at
   /// human_speed_mps (>= 0) from a robot at rest, at the full stopping time,
-  /// for a control period dt_ns; NaN for a non-finite input. The
-  /// simulation's campaigns place every person beyond it at t = 0.
+  /// for a control period dt_ns; NaN for a non-finite input. With
+  /// avoidance the gate keeps it beyond d_cr; the simulation's campaigns
+  /// place every person beyond d_cr + it at t = 0.
   [[nodiscard]] S protective_separation_at_rest(S human_speed_mps, std::int64_t dt_ns) const noexcept {
     SupervisorInput<S> si;
     si.separation_m = S(0);

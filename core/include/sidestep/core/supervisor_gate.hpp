@@ -2,10 +2,10 @@
 // last line; core/supervisor.hpp computes ISO/TS 15066's S_p). Every cycle
 // it checks the command against every pair the law took (all_pairs) and
 // the closest pair in any case:
-//   - with avoidance (the sidestep strategy) it removes from the command
-//     only what closes a pair faster than S_p allows: inside S_p(0) no
-//     closing at all, inside S_p the closing component slowed by the
-//     verdict's scale. Each pair is a half-space of the joint velocities
+//   - with avoidance (the sidestep strategy) it keeps S_p beyond d_cr and
+//     removes from the command only what closes a pair faster than S_p
+//     allows: inside d_cr + S_p(0) no closing at all, inside d_cr + S_p the
+//     closing component slowed by the verdict's scale. Each pair is a half-space of the joint velocities
 //     (its closing speed at most its allowance); the command is projected
 //     onto their intersection, the nearest point in joint space (Hildreth's
 //     dual coordinate ascent, a fixed number of sweeps), then scaled down
@@ -57,6 +57,11 @@ struct SupervisorGateSetup {
   S shaper_lag_s = S(0);        ///< the shaper's lag (0: no shaper)
   S person_speed_mps = S(1.6);  ///< a remembered person's approach speed
   EstimateBounds<S> estimate{};
+  /// With avoidance, S_p is kept beyond this (m; the cell: d_cr): the
+  /// separation the gate judges is d_min - critical_m, so that a robot
+  /// never drives into a person, even a still one (whose S_p is only the
+  /// robot's own terms), closer than d_cr. The stop baseline judges d_min.
+  S critical_m = S(0);
 };
 
 /// What the gate reads of this cycle.
@@ -195,7 +200,9 @@ class SupervisorGate {
       towards = std::max(towards, now + std::max(S(0), accel) * setup_.shaper_lag_s);
     }
     SupervisorInput<S> si;
-    si.separation_m = separation;
+    // With avoidance S_p is kept beyond d_cr (critical_m).
+    const S beyond = setup_.avoid ? separation - setup_.critical_m : separation;
+    si.separation_m = beyond;
     const bool remembered = x.people != nullptr && x.people->remembered(obstacle);
     si.human_speed_mps = remembered ? std::max(human_speed, setup_.person_speed_mps) : human_speed;
     si.robot_speed_towards_mps = towards;
@@ -206,7 +213,7 @@ class SupervisorGate {
     supervise(setup_.terms, si, sv);
     S k = S(1);
     if (setup_.avoid) {
-      k = allow(sv, separation, J, s, x.override_ratio, commanded_towards);
+      k = allow(sv, beyond, J, s, x.override_ratio, commanded_towards);
       v.hold = v.hold || !sv.input_valid;
     } else {
       if (sv.verdict == SupervisorVerdict::protective_stop) v.stop = true;
