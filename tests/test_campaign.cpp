@@ -105,4 +105,47 @@ TEST(CampaignDraw, WithoutTheRuleTheRedrawnRunsStartTooClose) {
   EXPECT_GT(found, 0) << "no redraw in 6000 draws: this test no longer shows the rule";
 }
 
+// The path-bound reference (Summary::path_bound_time_s): with nobody near
+// the path it finishes at the nominal time (to one period); with a person
+// standing on the path's middle for the whole run it never passes them;
+// with one who stands there and then leaves, it waits for them and no
+// longer.
+TEST(PathBound, ItWaitsExactlyWhileAPersonCoversThePathAhead) {
+  Scenario base = load("config1-xy");
+  ASSERT_FALSE(base.path.empty());
+  const double dt = 1.0 / base.rate_hz;
+  auto with_person = [&](std::vector<std::pair<double, double>> where_x) {
+    Scenario s = base;
+    s.humans.resize(1);
+    HumanScript& h = s.humans[0];
+    const HumanKeyframe k0 = h.keyframes.front();
+    h.keyframes.clear();
+    for (const auto& [t, x] : where_x) {
+      HumanKeyframe k = k0;
+      k.t_s = t;
+      k.pose.x_m = x;
+      k.pose.y_m = 0.02;  // the path's middle: (0.59, 0.02, 0.25)
+      k.pose.left = k.pose.right = sidestep::ArmAngles<double>{0.1, 0.0, 0.3};
+      h.keyframes.push_back(k);
+    }
+    s.duration_s = 12;
+    RunOptions opt;
+    opt.keep_trace = false;
+    return run(s, opt).summary;
+  };
+  const Summary far = with_person({{0.0, 5.0}});
+  EXPECT_NEAR(far.path_bound_time_s, far.nominal_time_s, dt + 1e-9);
+  const Summary stays = with_person({{0.0, 0.59}});
+  EXPECT_EQ(stays.path_bound_time_s, -1.0) << "the torso covers the path's middle for the whole run";
+  // Standing on the middle until t = 4 s, then gone at once (to 5 m by
+  // 4.1 s): the reference reaches them at about half the nominal time and
+  // waits until 4 s.
+  const Summary leaves = with_person({{0.0, 0.59}, {4.0, 0.59}, {4.1, 5.0}});
+  ASSERT_GT(leaves.path_bound_time_s, 0.0);
+  EXPECT_GT(leaves.path_bound_time_s, 4.0 + 0.3) << "the rest of the path after the person left";
+  EXPECT_LT(leaves.path_bound_time_s, 4.1 + leaves.nominal_time_s) << "no waiting once they are gone";
+  std::printf("path bound: far %.2f s (nominal %.2f), standing until 4 s: %.2f s\n", far.path_bound_time_s,
+              far.nominal_time_s, leaves.path_bound_time_s);
+}
+
 }  // namespace

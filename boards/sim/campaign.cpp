@@ -225,7 +225,11 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         ++res.completed[k];
         res.penalty_s[k].push_back(sum.completion_time_s - sum.nominal_time_s);
       }
-      if (k == 0) row["nominal_time_s"] = sum.nominal_time_s;
+      if (k == 0) {
+        row["nominal_time_s"] = sum.nominal_time_s;
+        row["path_bound_time_s"] = sum.path_bound_time_s;
+        if (sum.path_bound_time_s >= 0) res.path_bound_penalty_s.push_back(sum.path_bound_time_s - sum.nominal_time_s);
+      }
       row[k == 0 ? "avoid" : "stop"] = {
           {"min_distance_m", sum.min_distance_m},
           {"contact", sum.contact},
@@ -260,7 +264,12 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                         {"shape_command", base.cell.shape_command},
                         {"people", {lim.people_min, lim.people_max}},
                         {"people_redrawn", res.redraws},
-                        {"runs_with_a_redraw", res.runs_redrawn}};
+                        {"runs_with_a_redraw", res.runs_redrawn},
+                        {"path_bound_penalty_s",
+                         {{"p50", pct(res.path_bound_penalty_s, 0.5)},
+                          {"p90", pct(res.path_bound_penalty_s, 0.9)},
+                          {"max", pct(res.path_bound_penalty_s, 1.0)},
+                          {"runs", res.path_bound_penalty_s.size()}}}};
   for (int k = 0; k < 2; ++k) {
     agg[k == 0 ? "avoid" : "stop"] = {
         {"runs_below_critical", res.runs_below_critical[k]},

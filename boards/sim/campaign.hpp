@@ -55,6 +55,9 @@ struct CampaignResult {
   int completed[2] = {0, 0};
   double min_margin_m[2] = {1e9, 1e9};  ///< min over runs of d_min - d_cr
   std::vector<double> penalty_s[2];     ///< completion time - nominal, completed runs
+  /// The path-bound reference's penalty per run (Summary::path_bound_time_s
+  /// - nominal; the people's alone, the same for both strategies).
+  std::vector<double> path_bound_penalty_s;
   /// Maxima over the runs: overshoot past the path's end, deviation off a
   /// CA-off segment (entry included), commanded joint acceleration.
   double max_overshoot_m[2] = {0, 0}, max_working_deviation_m[2] = {0, 0}, max_joint_accel_rad_s2[2] = {0, 0};

@@ -13,7 +13,9 @@
 # Every person starts beyond the robot's protective separation distance
 # S_p(0) at their speed (the people_redrawn column counts the draws this
 # rule refused). Prints one row per campaign, the totals per cell and
-# rate, and the table of docs/scenarios.md ("Campaigns per cell"); exits 1
+# rate, and the table of docs/scenarios.md ("Campaigns per cell", with the
+# path-bound reference's penalty: the time the people's reach covered the
+# path still ahead, Summary::path_bound_time_s); exits 1
 # if any avoid run came below d_cr. Columns: overshoot past the path's end, deviation off the
 # working segment, peak joint acceleration (rad/s^2) and the command's peak
 # acceleration as a share of the robot's bound, maxima per campaign.
@@ -70,6 +72,9 @@ for f in files:
         t["verdict"] += a["runs_supervisor_stop"]; t["acted"] += a["runs_supervisor_acted"]
         t["worst"] = min(t["worst"], a["min_margin_over_critical_m"])
         t["redrawn"] += j.get("people_redrawn", 0)
+        pb = j.get("path_bound_penalty_s")
+        if pb and pb.get("p50") is not None and pb["p50"] >= 0:
+            t.setdefault("pb50", []).append(pb["p50"]); t.setdefault("pb90", []).append(pb["p90"])
         p = a["time_penalty_s"]
         t["p50"].append(p["p50"]); t["p90"].append(p["p90"])
         ppl = "-".join(str(p) for p in j.get("people", [1, 1]))
@@ -90,15 +95,16 @@ for (cell, rep, rate, k), t in sorted(total.items()):
           f"supervisor stop verdict in {t['verdict']} runs, acted in {t['acted']}")
 # docs/scenarios.md's table: one row per cell, repulsion and rate.
 print()
-print("| cell | repulsion | rate | runs | people redrawn | below d_cr (robot approaching) | worst d_min - d_cr | max overshoot | penalty p50 / p90 avoid | penalty p50 / p90 stop |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+print("| cell | repulsion | rate | runs | people redrawn | below d_cr (robot approaching) | worst d_min - d_cr | max overshoot | penalty p50 / p90 avoid | penalty p50 / p90 stop | path-bound p50 / p90 |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
 for (cell, rep, rate, k), t in sorted(total.items()):
     if k != "avoid":
         continue
     st = total.get((cell, rep, rate, "stop"))
     rng = lambda xs: f"{min(xs):.2f}" if min(xs) == max(xs) else f"{min(xs):.2f}–{max(xs):.2f}"
     stop = f"{rng(st['p50'])} / {rng(st['p90'])} s" if st else "–"
+    bound = f"{rng(t['pb50'])} / {rng(t['pb90'])} s" if t.get("pb50") else "–"
     print(f"| {cell} | {rep} | {rate:.0f} Hz | {t['runs']} | {t['redrawn']} | {t['below']} ({t['approach']}) | {t['worst'] * 1e3:+.1f} mm | "
-          f"{t['overshoot'] * 1e3:.1f} mm | {rng(t['p50'])} / {rng(t['p90'])} s | {stop} |")
+          f"{t['overshoot'] * 1e3:.1f} mm | {rng(t['p50'])} / {rng(t['p90'])} s | {stop} | {bound} |")
 sys.exit(1 if bad else 0)
 PY

@@ -154,6 +154,42 @@ StartRule start_rule(const Scenario& s) {
   return rule;
 }
 
+namespace {
+
+/// Summary::path_bound_time_s, one cycle at a time.
+class PathBound {
+ public:
+  /// Moves the reference tool over this cycle, or holds it where the point
+  /// it would reach is within `clearance` of a person.
+  void step(const Path<double, 16>& path, const ObstacleSet<double>& people, double radius, double clearance, double dt,
+            double t_end) {
+    if (done_s_ >= 0 || path.size() == 0) return;
+    int seg = seg_;
+    double arc = arc_ + path[seg].speed_mps * dt;
+    while (seg < path.size() && arc >= path[seg].length_m()) {
+      arc -= path[seg].length_m();
+      if (++seg < path.size()) arc *= path[seg].speed_mps / path[seg - 1].speed_mps;  // the next segment's speed
+    }
+    const Vec3<double> p = seg < path.size() ? path[seg].at(arc) : path[path.size() - 1].end_m;
+    const Capsule<double> tool{p, p, radius};
+    for (int j = 0; j < people.size(); ++j) {
+      CapsuleDistance<double> d;
+      if (capsule_distance(tool, people[j], d) != DistanceStatus::ok || d.distance < clearance) return;  // waits
+    }
+    seg_ = seg;
+    arc_ = arc;
+    if (seg_ >= path.size()) done_s_ = t_end;
+  }
+  [[nodiscard]] double done_s() const { return done_s_; }
+
+ private:
+  int seg_ = 0;
+  double arc_ = 0;
+  double done_s_ = -1;
+};
+
+}  // namespace
+
 RunResult run(const Scenario& s, const RunOptions& opt) {
   RunResult res;
   Summary& sum = res.summary;
@@ -254,6 +290,8 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
   }
 
+  PathBound path_bound;
+  const double tool_radius = model.capsules[model.n_capsules - 1].radius_m;
   for (int k = 0; k <= steps; ++k) {
     const std::int64_t t_ns = k * dt_ns;
     const double t = seconds<double>(t_ns);
@@ -274,6 +312,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       (void)append_human_capsules(hp, hv, HumanDimensions<double>{}, static_cast<int>(i), observed);
     }
     truth_obstacles = observed;
+    path_bound.step(path, truth_obstacles, tool_radius, s.params.d_cr_m, dt, t + dt);
     if (laser) {
       const HumanScript& h0 = s.humans.front();
       const HumanBodyPose<double> truth = human_pose_at(h0, t);
@@ -476,6 +515,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     qd_prev = qd_real;
     q_cmd_prev = q_cmd;
   }
+  sum.path_bound_time_s = path_bound.done_s();
   KinematicsData<double, 7> kin;
   forward_kinematics(model.chain, robot->q_true(), kin);
   {
@@ -592,6 +632,7 @@ std::string summary_json(const Summary& s) {
                       {"goal_reached", s.goal_reached},
                       {"completion_time_s", opt(s.completion_time_s)},
                       {"nominal_time_s", s.nominal_time_s},
+                      {"path_bound_time_s", opt(s.path_bound_time_s)},
                       {"final_error_m", s.final_error_m},
                       {"overshoot_m", s.overshoot_m},
                       {"working_deviation_m", s.working_deviation_m},

@@ -65,6 +65,15 @@ struct Summary {
   int steps_below_critical_robot_approaching = 0;
   bool goal_reached = false;
   double completion_time_s = -1, nominal_time_s = 0, final_error_m = 0;
+  /// The path-bound reference (s; -1: not within the run): a tool that
+  /// follows the nominal path at its speeds and waits while the point it
+  /// would move to next is within d_cr (plus the tool capsule's radius) of
+  /// a person. Its time minus the nominal one is the time the people's
+  /// reach covered the path still ahead: a lower bound on the penalty of
+  /// any strategy that keeps the tool on the path and d_cr from people (the
+  /// stop baseline); avoidance, which may leave the path on a CA segment,
+  /// can beat it there.
+  double path_bound_time_s = -1;
   /// Precision (m): the TCP past the path's end along the direction of
   /// arrival, once the goal is there and nobody is in the safety zone (0:
   /// never past); the TCP off the goal point while the goal moves along a
