@@ -404,14 +404,7 @@ class CellController {
   /// avoidance the gate keeps it beyond d_cr; the simulation's campaigns
   /// place every person beyond d_cr + it at t = 0.
   [[nodiscard]] S protective_separation_at_rest(S human_speed_mps, std::int64_t dt_ns) const noexcept {
-    SupervisorInput<S> si;
-    si.separation_m = S(0);
-    si.human_speed_mps = human_speed_mps;
-    si.reaction_time_s = seconds<S>(cfg_.estimate.latency_ns + dt_ns);
-    si.human_uncertainty_m = cfg_.estimate.error_m;
-    SupervisorOutput<S> out;
-    supervise(cfg_.supervisor, si, out);
-    return out.input_valid ? out.terms.s_p_rest_m : std::numeric_limits<S>::quiet_NaN();
+    return gate_.protective_separation_at_rest(human_speed_mps, dt_ns);
   }
 
  private:

@@ -5,8 +5,9 @@
 //   - with avoidance (the sidestep strategy) it keeps S_p beyond d_cr and
 //     removes from the command only what closes a pair faster than S_p
 //     allows: inside d_cr + S_p(0) no closing at all, inside d_cr + S_p the
-//     closing component slowed by the verdict's scale. Each pair is a half-space of the joint velocities
-//     (its closing speed at most its allowance); the command is projected
+//     closing component slowed by the verdict's scale. Each pair is a
+//     half-space of the joint velocities (its closing speed at most its
+//     allowance); the command is projected
 //     onto their intersection, the nearest point in joint space (Hildreth's
 //     dual coordinate ascent, a fixed number of sweeps), then scaled down
 //     until every allowance holds. What does not close a pair within S_p,
@@ -24,6 +25,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "sidestep/core/cell_common.hpp"
 #include "sidestep/core/control_law.hpp"
@@ -132,6 +134,16 @@ class SupervisorGate {
   /// The stop baseline's latched protective stop.
   [[nodiscard]] bool stopped() const noexcept { return stopped_; }
 
+  /// S_p(0) as the gate computes it for a fresh person approaching at
+  /// human_speed_mps from a robot at rest, at the full stopping time, for a
+  /// control period dt_ns (m); NaN for a non-finite input. With avoidance
+  /// it is kept beyond critical_m.
+  [[nodiscard]] S protective_separation_at_rest(S human_speed_mps, std::int64_t dt_ns) const noexcept {
+    SupervisorOutput<S> out;
+    supervise(setup_.terms, input(S(0), human_speed_mps, S(0), S(1), dt_ns), out);
+    return out.input_valid ? out.terms.s_p_rest_m : std::numeric_limits<S>::quiet_NaN();
+  }
+
  private:
   struct Verdicts {
     S scale = S(1);
@@ -147,6 +159,19 @@ class SupervisorGate {
     VecN<S, N> a = VecN<S, N>::Zero();
     S b = S(0);
   };
+
+  /// S_p's input for one pair: T_r is the estimate's latency plus one
+  /// period, Z_d the estimate's error bound.
+  SupervisorInput<S> input(S separation, S human_speed, S towards, S stop_fraction, std::int64_t dt_ns) const noexcept {
+    SupervisorInput<S> si;
+    si.separation_m = separation;
+    si.human_speed_mps = human_speed;
+    si.robot_speed_towards_mps = towards;
+    si.stop_fraction = stop_fraction;
+    si.reaction_time_s = seconds<S>(setup_.estimate.latency_ns + dt_ns);
+    si.human_uncertainty_m = setup_.estimate.error_m;
+    return si;
+  }
 
   static S hold(VecN<S, N>& qd) noexcept {
     qd.setZero();
@@ -199,16 +224,12 @@ class SupervisorGate {
       const S accel = -(J * x.shaper->qdd_radps2).dot(s);
       towards = std::max(towards, now + std::max(S(0), accel) * setup_.shaper_lag_s);
     }
-    SupervisorInput<S> si;
     // With avoidance S_p is kept beyond d_cr (critical_m).
     const S beyond = setup_.avoid ? separation - setup_.critical_m : separation;
-    si.separation_m = beyond;
     const bool remembered = x.people != nullptr && x.people->remembered(obstacle);
-    si.human_speed_mps = remembered ? std::max(human_speed, setup_.person_speed_mps) : human_speed;
-    si.robot_speed_towards_mps = towards;
-    si.stop_fraction = x.override_ratio;
-    si.reaction_time_s = seconds<S>(setup_.estimate.latency_ns + x.dt_ns);
-    si.human_uncertainty_m = setup_.estimate.error_m;
+    const SupervisorInput<S> si =
+        input(beyond, remembered ? std::max(human_speed, setup_.person_speed_mps) : human_speed, towards,
+              x.override_ratio, x.dt_ns);
     SupervisorOutput<S> sv;
     supervise(setup_.terms, si, sv);
     S k = S(1);
