@@ -237,6 +237,23 @@ TEST(SocketCan, EveryFrameKindBetweenTwoSockets) {
   EXPECT_EQ(a.stats().rejected, 1U);
 }
 
+TEST(SocketCan, TheReceiveTimeIsWhenTheKernelTookTheFrameNotWhenItWasRead) {
+  REQUIRE_VCAN();
+  SocketCanBus a{kRealClock}, b{kRealClock};
+  ASSERT_TRUE(a.open(kIface).ok());
+  ASSERT_TRUE(b.open(kIface).ok());
+  const std::int64_t t0 = monotonic_clock().now_ns();
+  ASSERT_TRUE(a.write(frame(0x211, {1, 2}), 100 * kMs).ok());
+  const std::int64_t t1 = monotonic_clock().now_ns();
+  monotonic_clock().sleep_until_ns(t1 + 60 * kMs);  // a reader that was late
+  CanFrame got;
+  ASSERT_TRUE(b.read(got, 1000 * kMs).ok());
+  const std::int64_t t2 = monotonic_clock().now_ns();
+  EXPECT_GE(got.t_ns, t0 - kMs);  // the wall and monotonic clocks read a moment apart
+  EXPECT_LE(got.t_ns, t1 + kMs);
+  EXPECT_GE(t2 - got.t_ns, 55 * kMs);
+}
+
 TEST(SocketCan, KernelFiltersAndDeadlines) {
   REQUIRE_VCAN();
   SocketCanBus a{kRealClock}, b{kRealClock};

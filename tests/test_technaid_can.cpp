@@ -253,6 +253,15 @@ struct Rig {
       record();
     }
   }
+  /// Time passes and the device answers, but the session's thread does not
+  /// run (a host that stalled): what the device sent waits on the bus.
+  void stall_ms(int n) {
+    for (int k = 0; k < n; ++k) {
+      clock.advance_ns(1'000'000);
+      emulator.poll(0);
+      record();
+    }
+  }
   [[nodiscard]] std::size_t count(Event e) const { return std::size_t(std::count(events.begin(), events.end(), e)); }
 };
 
@@ -369,7 +378,7 @@ TEST(TechImuSession, DroppedExtraAndNanFramesAreCountedNeverHandedOut) {
   // Every sample the emulator sent is accounted for: handed out, dropped
   // for a NaN, or lost with a dropped frame (incomplete, or nothing at all
   // when its only... every sample here has at least two frames).
-  EXPECT_EQ(st.samples + st.bad_values + st.incomplete, es.samples_sent);
+  EXPECT_EQ(st.samples + st.bad_values + st.incomplete + st.misaligned, es.samples_sent);
   EXPECT_LE(st.bad_values, es.nan_samples);
   EXPECT_GE(st.overflow_frames, 1U);
   EXPECT_LE(st.overflow_frames + st.late_frames, es.extra_frames + es.dropped_frames);
@@ -382,6 +391,87 @@ TEST(TechImuSession, DroppedExtraAndNanFramesAreCountedNeverHandedOut) {
   std::printf("faults: %llu samples sent, %llu handed out, %llu NaN dropped, %llu incomplete, %llu overflow frames\n",
               (unsigned long long)es.samples_sent, (unsigned long long)st.samples, (unsigned long long)st.bad_values,
               (unsigned long long)st.incomplete, (unsigned long long)st.overflow_frames);
+}
+
+/// The orientation IMU i reports at millisecond `ms`: a rotation about z
+/// that turns with time, different for each IMU.
+std::array<float, 4> turning(std::size_t i, std::int64_t ms) {
+  const float a = 0.1F * float(i + 1) + 0.001F * float(ms % 1000);
+  return {0.F, 0.F, std::sin(a), std::cos(a)};
+}
+
+TEST(TechImuSession, AThreadThatReadsLateStillBindsFramesToTheirPoll) {
+  // The session's thread misses 15 ms now and then. Frames that arrived in
+  // their poll's window are that poll's sample (their receive time says
+  // so), with the orientation the IMU had when it sent them; nothing is
+  // attributed to the poll sent after the stall.
+  SessionConfig sc = suit_config();
+  sc.calibration_ns = 0;
+  Rig rig(sc, suit_emulator(0));
+  auto drive = [&rig](int ms, bool stall) {
+    for (int k = 0; k < ms; ++k) {
+      for (std::size_t i = 0; i < 5; ++i)
+        rig.emulator.set_quaternion(i, turning(i, rig.clock.now_ns() / 1'000'000 + 1));
+      if (stall) {
+        rig.stall_ms(1);
+      } else {
+        rig.step_ms(1);
+      }
+    }
+  };
+  drive(400, false);
+  ASSERT_EQ(rig.session.state(), State::streaming);
+  rig.samples.clear();
+  const SessionStats before = rig.session.stats();
+  for (int k = 0; k < 40; ++k) {
+    drive(3 + k % 7, false);
+    drive(15, true);
+  }
+  drive(20, false);
+  const SessionStats& st = rig.session.stats();
+  ASSERT_GT(rig.samples.size(), 300U);
+  for (const Sample& s : rig.samples) {
+    const std::array<float, 4> q = turning(s.index, s.t_ns / 1'000'000);
+    ASSERT_EQ(std::memcmp(s.m.quaternion_xyzw.data(), q.data(), 16), 0) << "IMU " << s.index << " at " << s.t_ns;
+    EXPECT_GE(s.t_ns, s.poll_t_ns);
+    EXPECT_LE(s.t_ns - s.poll_t_ns, sc.reply_window_ns);
+  }
+  // Every poll was answered in its window: no round without its reply.
+  EXPECT_EQ(st.no_reply - before.no_reply, 0U);
+  EXPECT_EQ(st.incomplete + st.misaligned + st.late_frames + st.bad_values, 0U);
+  EXPECT_EQ(st.samples - before.samples, 5 * (st.polls_sent - before.polls_sent) - 5);  // the last round is open
+}
+
+TEST(TechImuSession, ALateTailIsNeverPairedWithTheNextSample) {
+  // The second half of a sample comes after the next poll, just before
+  // that poll's reply. The wire has no sequence number, so reassembly
+  // alone would take the late (z, w) for the next sample's (x, y), a unit
+  // quaternion that passes the norm check. The round that carries one
+  // frame too many is dropped instead.
+  SessionConfig sc = suit_config();
+  sc.calibration_ns = 0;
+  EmulatorConfig ec = suit_emulator(0);
+  ec.late_tail_every = 7;
+  Rig rig(sc, ec);
+  for (std::size_t i = 0; i < 5; ++i) rig.emulator.set_quaternion(i, turning(i, 0));
+  rig.step_ms(2000);
+  const SessionStats& st = rig.session.stats();
+  const EmulatorStats& es = rig.emulator.stats();
+  ASSERT_GT(es.late_tails, 100U);
+  for (const Sample& s : rig.samples) {
+    ASSERT_EQ(std::memcmp(s.m.quaternion_xyzw.data(), rig.emulator.measurement(s.index).quaternion_xyzw.data(), 16), 0)
+        << "IMU " << s.index << " at " << s.t_ns;
+  }
+  // A late tail costs two samples: its own (incomplete in its round) and
+  // the next one (misaligned); the last tail may still be held.
+  EXPECT_LE(st.misaligned, es.late_tails);
+  EXPECT_GE(st.misaligned + 1, es.late_tails);
+  EXPECT_GE(st.incomplete, es.late_tails);
+  EXPECT_EQ(st.samples + st.incomplete + st.misaligned, es.samples_sent);
+  EXPECT_GT(st.samples, 600U);
+  std::printf("late tails: %llu samples sent, %llu handed out, %llu incomplete, %llu misaligned\n",
+              (unsigned long long)es.samples_sent, (unsigned long long)st.samples, (unsigned long long)st.incomplete,
+              (unsigned long long)st.misaligned);
 }
 
 TEST(TechImuSession, AnImuThatFallsSilentGoesStaleAndIsRestarted) {

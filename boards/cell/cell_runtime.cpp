@@ -485,6 +485,8 @@ class SuitThread final : public SourceThread {
       j["bus_off"] = st.bus_off;
       j["other_frames"] = st.other_frames;  // frames on ids that are no IMU's reply: dropped, counted
       j["late_frames"] = st.late_frames;
+      j["incomplete"] = st.incomplete;
+      j["misaligned"] = st.misaligned;  // samples whose round held another round's frame: dropped
       j["bus_open_failures"] = bus_->failures();
     } else {
       std::uint64_t missed = 0, checksum = 0, other = 0;

@@ -431,7 +431,7 @@ void ImuHuman::update(double t) {
   const tc::SessionStats& st = session_->stats();
   stats_.polls = st.polls_sent;
   stats_.no_reply = st.no_reply;
-  stats_.incomplete = st.incomplete;
+  stats_.incomplete = st.incomplete + st.misaligned;  // a round short of its sample, or with a frame too many
   stats_.implausible = st.bad_values;
 }
 

@@ -192,13 +192,14 @@ int run_technaid(const TechnaidOptions& o) {
     }
   }
   const technaid::SessionStats& st = session->stats();
-  std::fprintf(stderr,
-               "sidestep-imu: %d samples; %llu polls, %llu no reply, %llu incomplete, %llu implausible, %llu late "
-               "frames, %llu restarts, %llu bus-off\n",
-               printed, static_cast<unsigned long long>(st.polls_sent), static_cast<unsigned long long>(st.no_reply),
-               static_cast<unsigned long long>(st.incomplete), static_cast<unsigned long long>(st.bad_values),
-               static_cast<unsigned long long>(st.late_frames), static_cast<unsigned long long>(st.restarts),
-               static_cast<unsigned long long>(st.bus_off));
+  std::fprintf(
+      stderr,
+      "sidestep-imu: %d samples; %llu polls, %llu no reply, %llu incomplete, %llu misaligned, %llu implausible, "
+      "%llu late frames, %llu restarts, %llu bus-off\n",
+      printed, static_cast<unsigned long long>(st.polls_sent), static_cast<unsigned long long>(st.no_reply),
+      static_cast<unsigned long long>(st.incomplete), static_cast<unsigned long long>(st.misaligned),
+      static_cast<unsigned long long>(st.bad_values), static_cast<unsigned long long>(st.late_frames),
+      static_cast<unsigned long long>(st.restarts), static_cast<unsigned long long>(st.bus_off));
   return code;
 }
 

@@ -5,6 +5,7 @@
 #include <net/if.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -46,6 +47,19 @@ void from_kernel(const canfd_frame& k, bool fd, CanFrame& f) noexcept {
   if (!f.remote) std::memcpy(f.data.data(), k.data, std::min<std::size_t>(k.len, sizeof k.data));
 }
 
+/// The kernel stamps a frame on CLOCK_REALTIME when it arrives; the bus
+/// reports it on its own clock: now, less the frame's age on the wall
+/// clock. A wall clock stepped back meanwhile gives age 0 (now); stepped
+/// forward, an earlier time. A clock the caller moves has no age to take.
+std::int64_t receive_time(const timespec* stamp, const Clock& clock) noexcept {
+  const std::int64_t now = clock.now_ns();
+  if (stamp == nullptr || !clock.can_wait()) return now;
+  timespec wall{};
+  ::clock_gettime(CLOCK_REALTIME, &wall);
+  const std::int64_t age = (std::int64_t(wall.tv_sec) - std::int64_t(stamp->tv_sec)) * 1'000'000'000 +
+                           (std::int64_t(wall.tv_nsec) - std::int64_t(stamp->tv_nsec));
+  return age > 0 && age < now ? now - age : now;
+}
 }  // namespace
 
 IoResult SocketCanBus::open(const char* interface_name) noexcept {
@@ -69,7 +83,8 @@ IoResult SocketCanBus::open(const char* interface_name) noexcept {
   const can_err_mask_t errors = CAN_ERR_MASK;
   const int one = 1;
   if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors) < 0 ||
-      ::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) {
+      ::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0 ||
+      ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0) {
     const int e = errno;
     ::close(fd);
     return {IoStatus::error, 0, e};
@@ -100,13 +115,15 @@ IoResult SocketCanBus::read(CanFrame& out, std::int64_t timeout_ns) noexcept {
   for (;;) {
     canfd_frame k{};
     iovec iov{&k, sizeof k};
-    alignas(cmsghdr) std::uint8_t control[CMSG_SPACE(sizeof(std::uint32_t))];
+    alignas(cmsghdr) std::uint8_t control[CMSG_SPACE(sizeof(std::uint32_t)) + CMSG_SPACE(sizeof(timespec))];
     msghdr m{};
     m.msg_iov = &iov;
     m.msg_iovlen = 1;
     m.msg_control = control;
     m.msg_controllen = sizeof control;
     const ssize_t n = ::recvmsg(fd_, &m, MSG_DONTWAIT);
+    timespec stamp{};
+    bool stamped = false;
     if (n < 0) {
       if (errno == EINTR) continue;
       if (errno != EAGAIN && errno != EWOULDBLOCK) return detail::from_errno(errno);
@@ -122,6 +139,9 @@ IoResult SocketCanBus::read(CanFrame& out, std::int64_t timeout_ns) noexcept {
         std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
         stats_.dropped += drops - kernel_drops_;  // the kernel's count only grows (mod 2^32)
         kernel_drops_ = drops;
+      } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        std::memcpy(&stamp, CMSG_DATA(c), sizeof stamp);
+        stamped = true;
       }
     }
     const bool fd = n == static_cast<ssize_t>(CANFD_MTU);
@@ -134,7 +154,7 @@ IoResult SocketCanBus::read(CanFrame& out, std::int64_t timeout_ns) noexcept {
       ++stats_.invalid;
       continue;
     }
-    out.t_ns = clock_->now_ns();
+    out.t_ns = receive_time(stamped ? &stamp : nullptr, *clock_);
     account_received(out, state_, stats_);
     return {IoStatus::ok, 1, 0};
   }

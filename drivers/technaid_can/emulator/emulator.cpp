@@ -53,6 +53,8 @@ void Emulator::reply(std::size_t i) noexcept {
   if (e.absent || !is_output_mode(u.mode) || clock_.now_ns() < u.calibrated_at_ns) return;
   if (e.silent_after_polls >= 0 && u.polls >= e.silent_after_polls) return;
   ++u.polls;
+  for (std::size_t j = 0; j < u.held_count; ++j) write(u.held[j]);
+  u.held_count = 0;
   Measurement m = measurement(i);
   ++stats_.samples_sent;
   if (cfg_.nan_every > 0 && stats_.samples_sent % std::uint64_t(cfg_.nan_every) == 0) {
@@ -67,7 +69,15 @@ void Emulator::reply(std::size_t i) noexcept {
   const std::size_t n = encode_payload(m, bytes);
   std::array<hal::CanFrame, kMaxReplyFrames> frames{};
   const std::size_t k = split_reply(e.nid, std::span<const std::uint8_t>(bytes.data(), n), frames);
-  for (std::size_t j = 0; j < k; ++j) write(frames[j]);
+  const bool late = k > 1 && cfg_.late_tail_every > 0 && stats_.samples_sent % std::uint64_t(cfg_.late_tail_every) == 0;
+  for (std::size_t j = 0; j < k; ++j) {
+    if (late && j > 0) {
+      u.held[u.held_count++] = frames[j];
+    } else {
+      write(frames[j]);
+    }
+  }
+  if (late) ++stats_.late_tails;
   if (cfg_.extra_frame_every > 0 && stats_.samples_sent % std::uint64_t(cfg_.extra_frame_every) == 0) {
     ++stats_.extra_frames;
     write(frames[0]);

@@ -6,7 +6,8 @@
 // (calibrating first, for the quaternion modes, with no replies meanwhile),
 // `s` by stopping, a poll by each IMU in a mode sending its sample split
 // into 8-byte frames on NID + 16. Faults: absent IMUs, unanswered checks,
-// an IMU that falls silent, dropped and extra reply frames, NaN values.
+// an IMU that falls silent, dropped and extra reply frames, NaN values, and
+// a sample whose later frames come only after the next poll.
 #pragma once
 
 #include <array>
@@ -32,11 +33,15 @@ struct EmulatorConfig {
   int drop_frame_every = 0;   ///< every Nth reply frame is not sent
   int extra_frame_every = 0;  ///< after every Nth sample, one more frame
   int nan_every = 0;          ///< every Nth sample carries a NaN
+  /// Every Nth sample sends its first frame at once and the others just
+  /// before its IMU answers the next poll (a device, or a bus, that held
+  /// them back for a poll period).
+  int late_tail_every = 0;
 };
 
 struct EmulatorStats {
   std::uint64_t commands = 0, polls = 0, checks_answered = 0, samples_sent = 0, frames_sent = 0;
-  std::uint64_t dropped_frames = 0, extra_frames = 0, nan_samples = 0, bad_frames = 0, write_errors = 0;
+  std::uint64_t dropped_frames = 0, extra_frames = 0, nan_samples = 0, late_tails = 0, bad_frames = 0, write_errors = 0;
 };
 
 class Emulator {
@@ -59,6 +64,8 @@ class Emulator {
     std::int64_t calibrated_at_ns = 0;
     int polls = 0;
     std::array<float, 4> q{0.F, 0.F, 0.F, 1.F};
+    std::array<hal::CanFrame, kMaxReplyFrames> held{};  ///< a late tail, sent before the next reply
+    std::size_t held_count = 0;
   };
   void answer(const Command& c, std::int64_t now) noexcept;
   void reply(std::size_t i) noexcept;

@@ -202,9 +202,10 @@ Event Session::step(std::int64_t now) noexcept {
       return Event::streaming;
     }
     case State::streaming: {
-      if (round_open_ && now >= poll_t_ns_ + cfg_.reply_window_ns) {
-        const Event e = end_round(now);
-        if (e != Event::none) return e;
+      if (const Event e = deliver(); e != Event::none) return e;
+      if (round_open_ && (now >= poll_t_ns_ + cfg_.reply_window_ns || now >= deadline_ns_)) {
+        if (const Event e = close_round(now); e != Event::none) return e;
+        if (const Event e = deliver(); e != Event::none) return e;
       }
       // Stale and restart, before the next poll.
       for (std::size_t i = 0; i < cfg_.imu_count; ++i) {
@@ -227,7 +228,10 @@ Event Session::step(std::int64_t now) noexcept {
       if (send(encode_poll())) ++stats_.polls_sent;
       poll_t_ns_ = now;
       round_open_ = true;
-      for (std::size_t i = 0; i < cfg_.imu_count; ++i) rx_[i].start(payload_size(cfg_.imus[i].mode));
+      for (std::size_t i = 0; i < cfg_.imu_count; ++i) {
+        rx_[i].start(payload_size(cfg_.imus[i].mode));
+        overflowed_[i] = false;
+      }
       // The next poll one period on (not later than one period from now
       // when this one was late).
       deadline_ns_ = std::max(deadline_ns_ + cfg_.poll_period_ns, now + cfg_.poll_period_ns / 2);
@@ -239,20 +243,68 @@ Event Session::step(std::int64_t now) noexcept {
   return Event::none;
 }
 
-Event Session::end_round(std::int64_t now) noexcept {
-  (void)now;
+Event Session::close_round(std::int64_t now) noexcept {
+  // Frames the bus received in the window but this thread had not read yet
+  // (it was late) still belong to the round: their t_ns says so.
+  hal::CanFrame f;
+  while (round_open_ && bus_.read(f, 0).ok()) {
+    if (const Event e = handle(f, now); e != Event::none) return e;
+  }
+  if (!round_open_) return Event::none;  // the bus went off meanwhile
   round_open_ = false;
-  for (std::size_t i = 0; i < cfg_.imu_count; ++i) {
-    Reassembler& r = rx_[i];
-    if (r.complete()) continue;
-    if (r.received() == 0) {
-      ++stats_.no_reply;
-      ++imus_[i].no_reply;
-    } else {
-      ++stats_.incomplete;
-      ++imus_[i].incomplete;
+  deliver_next_ = 0;
+  return Event::none;
+}
+
+Event Session::deliver() noexcept {
+  while (deliver_next_ < cfg_.imu_count) {
+    const std::size_t k = deliver_next_++;
+    Reassembler& r = rx_[k];
+    ImuStatus& s = imus_[k];
+    const bool complete = r.complete();
+    const std::size_t received = r.received();
+    if (!complete) {
+      r.start(0);
+      if (received == 0) {
+        ++stats_.no_reply;
+        ++s.no_reply;
+      } else {
+        ++stats_.incomplete;
+        ++s.incomplete;
+      }
+      continue;
     }
+    if (overflowed_[k]) {
+      r.start(0);
+      // More frames than the sample: one of them was another round's, and
+      // nothing on the wire says which.
+      ++stats_.misaligned;
+      ++s.misaligned;
+      continue;
+    }
+    Measurement m;
+    const DecodeError de = decode_payload(cfg_.imus[k].mode, r.bytes(), m);
     r.start(0);
+    if (de != DecodeError::ok || !plausible(m)) {
+      ++stats_.bad_values;
+      ++s.bad_values;
+      continue;
+    }
+    const std::int64_t t = last_rx_ns_[k];
+    if (t < s.trusted_from_ns) {
+      ++stats_.during_calibration;
+      continue;
+    }
+    s.fresh.sample(t);
+    ++s.samples;
+    ++stats_.samples;
+    sample_.index = k;
+    sample_.nid = cfg_.imus[k].nid;
+    sample_.m = m;
+    sample_.t_ns = t;
+    sample_.poll_t_ns = poll_t_ns_;
+    event_index_ = k;
+    return Event::sample;
   }
   return Event::none;
 }
@@ -284,37 +336,21 @@ Event Session::handle(const hal::CanFrame& f, std::int64_t now) noexcept {
     imus_[k].present = true;
     return Event::none;
   }
-  if (state_ != State::streaming || !round_open_ || now > poll_t_ns_ + cfg_.reply_window_ns) {
+  // When the bus received it: a frame is bound to the poll by its receive
+  // time, not by when this thread got round to reading it.
+  const std::int64_t rx = f.t_ns > 0 && f.t_ns <= now ? f.t_ns : now;
+  if (state_ != State::streaming || !round_open_ || rx < poll_t_ns_ || rx > poll_t_ns_ + cfg_.reply_window_ns) {
     ++stats_.late_frames;
     return Event::none;
   }
   const Reassembler::Status st = rx_[k].feed(f);
   if (st == Reassembler::Status::overflow || st == Reassembler::Status::idle) {
     ++stats_.overflow_frames;
+    overflowed_[k] = true;
     return Event::none;
   }
-  if (st != Reassembler::Status::complete) return Event::none;
-  Measurement m;
-  if (decode_payload(cfg_.imus[k].mode, rx_[k].bytes(), m) != DecodeError::ok || !plausible(m)) {
-    ++stats_.bad_values;
-    ++imus_[k].bad_values;
-    return Event::none;
-  }
-  if (now < imus_[k].trusted_from_ns) {
-    ++stats_.during_calibration;
-    return Event::none;
-  }
-  ImuStatus& s = imus_[k];
-  s.fresh.sample(now);
-  ++s.samples;
-  ++stats_.samples;
-  sample_.index = k;
-  sample_.nid = cfg_.imus[k].nid;
-  sample_.m = m;
-  sample_.t_ns = now;
-  sample_.poll_t_ns = poll_t_ns_;
-  event_index_ = k;
-  return Event::sample;
+  last_rx_ns_[k] = rx;
+  return Event::none;
 }
 
 Event Session::poll(std::int64_t timeout_ns) noexcept {

@@ -191,8 +191,9 @@ class CanLoopback {
 /// SocketCAN (PF_CAN, SOCK_RAW, CAN_RAW) on one interface: `can0`, `vcan0`,
 /// a slcan or a gs_usb adapter. Error frames are enabled (CAN_RAW_ERR_FILTER
 /// with every class), CAN FD where the interface's MTU is CANFD_MTU, and
-/// kernel-side drops are counted (SO_RXQ_OVFL). The receive time is the
-/// bus's clock when the frame is taken off the socket.
+/// kernel-side drops are counted (SO_RXQ_OVFL). The receive time is when
+/// the kernel took the frame in (SO_TIMESTAMPNS), on the bus's clock: a
+/// frame read late keeps the time it arrived.
 class SocketCanBus final : public CanBus {
  public:
   explicit SocketCanBus(const Clock& clock) noexcept : clock_(&clock) {}

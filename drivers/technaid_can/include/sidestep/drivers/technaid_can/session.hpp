@@ -9,11 +9,17 @@
 //                (the reference: about 6 s; the IMU must not move). An IMU
 //                is not trusted before its calibration is over.
 //   streaming    a poll (0x3F, DLC 0) every poll_period_ns; each IMU's
-//                frames within reply_window_ns are reassembled into one
-//                sample. A sample that is not finite, or whose quaternion's
-//                norm is not 1 +- 0.05, is dropped and counted. An IMU
-//                without a sample for restart_after_ns is sent its mode
-//                command again (and calibrates again).
+//                frames received (the frame's t_ns, not when it is read)
+//                within reply_window_ns after the poll are reassembled into
+//                one sample. The protocol carries no sequence number, so a
+//                sample is handed out only when its round closes (the
+//                window over, or the next poll due) with exactly its bytes:
+//                a round with more frames than the sample held a frame of
+//                another round (a late tail), and is dropped as misaligned.
+//                A sample that is not finite, or whose quaternion's norm is
+//                not 1 +- 0.05, is dropped and counted. An IMU without a
+//                sample for restart_after_ns is sent its mode command again
+//                (and calibrates again).
 //   bus_off      the controller went bus-off: nothing is written; the
 //                session streams again when the bus is back (the IMUs keep
 //                their mode).
@@ -98,7 +104,7 @@ struct ImuStatus {
   bool present = false;               ///< answered the last check
   std::int64_t trusted_from_ns = -1;  ///< calibration over
   FreshnessWatch fresh;               ///< its samples, expected from trusted_from_ns
-  std::uint64_t samples = 0, no_reply = 0, incomplete = 0, bad_values = 0, restarts = 0;
+  std::uint64_t samples = 0, no_reply = 0, incomplete = 0, bad_values = 0, misaligned = 0, restarts = 0;
 };
 
 struct SessionStats {
@@ -109,6 +115,7 @@ struct SessionStats {
   std::uint64_t incomplete = 0;          ///< a round ended with part of a sample
   std::uint64_t no_reply = 0;            ///< a round ended with nothing from a started IMU
   std::uint64_t overflow_frames = 0;     ///< reply frames beyond the sample's size
+  std::uint64_t misaligned = 0;          ///< samples dropped: their round carried more frames than the sample
   std::uint64_t late_frames = 0;         ///< reply frames outside a poll's reply window
   std::uint64_t other_frames = 0;        ///< frames on ids that are no configured IMU's reply id
   std::uint64_t error_frames = 0, bus_off = 0, restarts = 0, stale_events = 0;
@@ -137,7 +144,10 @@ class Session {
  private:
   [[nodiscard]] Event step(std::int64_t now) noexcept;
   [[nodiscard]] Event handle(const hal::CanFrame& f, std::int64_t now) noexcept;
-  [[nodiscard]] Event end_round(std::int64_t now) noexcept;
+  /// Reads what the bus already holds, then closes the open round.
+  [[nodiscard]] Event close_round(std::int64_t now) noexcept;
+  /// Hands out the closed round's samples, one per call.
+  [[nodiscard]] Event deliver() noexcept;
   [[nodiscard]] std::int64_t next_deadline(std::int64_t now) const noexcept;
   bool send(const hal::CanFrame& f) noexcept;
   void start_imu(std::size_t i, std::int64_t now) noexcept;
@@ -155,6 +165,9 @@ class Session {
   std::size_t event_index_ = 0;
   std::array<ImuStatus, kMaxImus> imus_{};
   std::array<Reassembler, kMaxImus> rx_{};
+  std::array<bool, kMaxImus> overflowed_{};          ///< this round, IMU i sent more than its sample
+  std::array<std::int64_t, kMaxImus> last_rx_ns_{};  ///< receive time of IMU i's last frame this round
+  std::size_t deliver_next_ = kMaxImus;              ///< the closed round's next IMU to hand out
   Sample sample_{};
   SessionStats stats_{};
 };
