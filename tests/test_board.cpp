@@ -17,9 +17,12 @@
 namespace sb = sidestep::boards;
 using sidestep::AvoidanceParams;
 using sidestep::CellConfig;
+using sidestep::FixtureSet;
+using sidestep::FixtureShape;
 using sidestep::IiwaFlange;
 using sidestep::IiwaVariant;
 using sidestep::SegmentType;
+using sidestep::Vec3;
 
 namespace {
 
@@ -182,6 +185,38 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.tracker.timeout_ns, tracker.timeout_ns);
   EXPECT_NEAR(b.tracker.error_budget_m, 0.0239, 0.0005);
   EXPECT_EQ(b.tracker.error_budget_m, sidestep::tracker_arm_bound(tracker));
+}
+
+TEST(BoardLoader, FixturesReachTheCellAndTheirErrorsAreNamed) {
+  const std::string base =
+      "{rate_hz: 25, path: [{type: line, from: [0.4, 0, 0.3], to: [0.5, 0, 0.3], speed_mps: 0.1}], ";
+  sb::Board b;
+  std::string error;
+  ASSERT_TRUE(parse(base +
+                        "fixture_approach_s: 0.2, fixtures: [{name: jig, box: {center_m: [0.6, 0, 0.3], size_m: [0.2, "
+                        "0.4, 0.6], rpy_deg: [0, 0, 90]}, clearance_m: 0.01, workpiece: true}, {capsule: {a_m: [0, 1, "
+                        "0], b_m: [1, 1, 0], radius_m: 0.05}, clearance_m: 0.02}]}",
+                    b, error))
+      << error;
+  const FixtureSet<double>& f = b.cell.fixtures;
+  ASSERT_EQ(f.count, 2);
+  EXPECT_EQ(f.approach_s, 0.2);
+  EXPECT_EQ(f.items[0].shape, FixtureShape::box);
+  EXPECT_TRUE(f.items[0].workpiece);
+  EXPECT_EQ(f.items[0].half_extent_m, Vec3<double>(0.1, 0.2, 0.3));
+  EXPECT_NEAR(f.items[0].rotation(1, 0), 1.0, 1e-12);  // yaw 90: the box's x along the base's y
+  EXPECT_EQ(f.items[1].shape, FixtureShape::capsule);
+  EXPECT_EQ(f.items[1].capsule.radius, 0.05);
+  EXPECT_EQ(f.items[1].clearance_m, 0.02);
+  EXPECT_FALSE(f.items[1].workpiece);
+  EXPECT_FALSE(parse(base + "fixtures: [{box: {center_m: [0, 0, 0], size_m: [0, 1, 1]}}]}", b, error));
+  EXPECT_EQ(error, "fixtures[0]: bad_size");
+  EXPECT_FALSE(parse(base + "fixtures: [{box: {center_m: [0, 0, 0], size_m: [1, 1, 1]}, clearance_m: -1}]}", b, error));
+  EXPECT_EQ(error, "fixtures[0]: bad_clearance");
+  EXPECT_FALSE(parse(base + "fixtures: [{clearance_m: 0.1}]}", b, error));
+  EXPECT_EQ(error, "fixtures[0].box or capsule: exactly one of them");
+  EXPECT_FALSE(parse(base + "fixtures: [{box: {center_m: [0, 0, 0], size_m: [1, 1, 1]}, colour: red}]}", b, error));
+  EXPECT_EQ(error, "fixtures[0].colour: unknown key");
 }
 
 TEST(BoardLoader, ErrorsNameTheField) {

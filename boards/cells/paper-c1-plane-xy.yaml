@@ -5,6 +5,15 @@ rate_hz: 25
 robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [-30, 50, 0, -70, 0, 60, 0]}
 path:
   - {type: line, from: [0.38, -0.26, 0.25], to: [0.80, 0.30, 0.25], speed_mps: 0.20, avoidance: true}
+# The workpiece the tool arrives at (a face through the path's end, square
+# to the arrival direction (0.6, 0.8, 0)) and the table the robot stands
+# on. The law's repulsion may push the tool towards the workpiece; the cell
+# keeps the TCP out of it and every capsule out of the clearances
+# (core/fixtures.hpp, docs/control-law.md "Fixtures").
+fixtures:
+  - {name: workpiece, box: {center_m: [0.83, 0.34, 0.25], size_m: [0.10, 0.30, 0.20], rpy_deg: [0, 0, 53.130102]},
+     clearance_m: 0.01, workpiece: true}
+  - {name: table, box: {center_m: [0.4, 0.0, -0.05], size_m: [1.6, 1.6, 0.10]}, clearance_m: 0.02}
 # With --human-source sensors, the person wears a Polhemus Liberty's five
 # sensors, as in the paper's configurations 1 and 2: each body part's
 # position and orientation (docs/body-estimate.md). The source stands on

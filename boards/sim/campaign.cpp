@@ -216,6 +216,9 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         res.worst_run[k] = i;
       }
       res.max_overshoot_m[k] = std::max(res.max_overshoot_m[k], sum.overshoot_m);
+      res.min_fixture_margin_m[k] = std::min(res.min_fixture_margin_m[k], sum.fixture_margin_m);
+      res.max_final_error_m[k] = std::max(res.max_final_error_m[k], sum.final_error_m);
+      res.runs_inside_fixture[k] += sum.steps_inside_fixture > 0 ? 1 : 0;
       res.max_working_deviation_m[k] =
           std::max({res.max_working_deviation_m[k], sum.working_deviation_m, sum.working_entry_m});
       res.max_joint_accel_rad_s2[k] = std::max(res.max_joint_accel_rad_s2[k], sum.max_joint_accel_rad_s2);
@@ -241,6 +244,8 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
           {"goal_reached", sum.goal_reached},
           {"completion_time_s", sum.completion_time_s},
           {"overshoot_m", sum.overshoot_m},
+          {"fixture_margin_m", sum.fixture_margin_m},
+          {"final_error_m", sum.final_error_m},
           {"working_deviation_m", std::max(sum.working_deviation_m, sum.working_entry_m)},
           {"max_joint_accel_rad_s2", sum.max_joint_accel_rad_s2}};
     }
@@ -285,6 +290,9 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
         {"min_margin_over_critical_m", res.min_margin_m[k]},
         {"max_overshoot_m", res.max_overshoot_m[k]},
+        {"min_fixture_margin_m", res.min_fixture_margin_m[k]},
+        {"runs_inside_fixture", res.runs_inside_fixture[k]},
+        {"max_final_error_m", res.max_final_error_m[k]},
         {"max_working_deviation_m", res.max_working_deviation_m[k]},
         {"max_joint_accel_rad_s2", res.max_joint_accel_rad_s2[k]},
         {"max_command_accel_ratio", res.max_command_accel_ratio[k]},

@@ -62,6 +62,11 @@ struct CampaignResult {
   /// CA-off segment (entry included), commanded joint acceleration.
   double max_overshoot_m[2] = {0, 0}, max_working_deviation_m[2] = {0, 0}, max_joint_accel_rad_s2[2] = {0, 0};
   double max_command_accel_ratio[2] = {0, 0}, max_command_jerk_ratio[2] = {0, 0};  ///< of the model's bounds
+  /// The board's fixtures: the smallest margin beyond a clearance over the
+  /// runs (m; 1e9: none), runs with a cycle inside one, and the largest
+  /// final distance of the TCP from the path's end (m).
+  double min_fixture_margin_m[2] = {1e9, 1e9}, max_final_error_m[2] = {0, 0};
+  int runs_inside_fixture[2] = {0, 0};
   long long redraws = 0;  ///< people drawn again: within S_p(0) (or d_cr) of the robot's start pose at t = 0
   int runs_redrawn = 0;   ///< runs with at least one redraw
   std::string json;

@@ -156,6 +156,25 @@ StartRule start_rule(const Scenario& s) {
 
 namespace {
 
+/// Summary::fixture_margin_m for one pose: each robot capsule beyond each
+/// fixture's clearance, and the TCP beyond a workpiece's surface (the
+/// tool's capsule may touch the workpiece it works on).
+double fixture_margin(const RobotModel<double, 7>& model, const FixtureSet<double>& set,
+                      const KinematicsData<double, 7>& kin) {
+  RobotCapsuleSet<double> caps;
+  place_robot_capsules(model, kin, caps);
+  double m = 1e9;
+  for (int k = 0; k < set.count; ++k) {
+    const Fixture<double>& f = set.items[k];
+    for (int c = 0; c < caps.size(); ++c) {
+      if (f.workpiece && c == caps.size() - 1) continue;
+      m = std::min(m, segment_fixture_distance(caps[c].a, caps[c].b, f).distance - caps[c].radius - f.clearance_m);
+    }
+    if (f.workpiece) m = std::min(m, segment_fixture_distance(kin.tcp.p, kin.tcp.p, f).distance);
+  }
+  return m;
+}
+
 /// Summary::path_bound_time_s, one cycle at a time.
 class PathBound {
  public:
@@ -500,6 +519,11 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     if (cell->goal().finished && !out.law.in_safety_zone) {
       sum.overshoot_m = std::max(sum.overshoot_m, (kin_now.tcp.p - end).dot(end_dir));
     }
+    if (s.cell.fixtures.count > 0) {
+      const double m = fixture_margin(model, s.cell.fixtures, kin_now);
+      sum.fixture_margin_m = std::min(sum.fixture_margin_m, m);
+      if (m < -1e-4) ++sum.steps_inside_fixture;
+    }
     const bool goal_moves_on_working =
         out.mode == CellMode::working && !path[out.segment].avoidance_enabled && !out.goal_held;
     if (goal_moves_on_working) {
@@ -596,6 +620,10 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       fail("reaction_distance_m: reacted at " + std::to_string(sum.reaction_distance_m) + " m");
     }
   }
+  if (sum.steps_inside_fixture > 0) {
+    fail("fixtures: " + std::to_string(sum.steps_inside_fixture) + " cycles inside a fixture's clearance (margin " +
+         std::to_string(sum.fixture_margin_m) + " m)");
+  }
   if (s.criteria.overshoot_at_most_m && sum.overshoot_m > *s.criteria.overshoot_at_most_m) {
     fail("overshoot_at_most_m: " + std::to_string(sum.overshoot_m) + " m past the path's end");
   }
@@ -635,6 +663,8 @@ std::string summary_json(const Summary& s) {
                       {"path_bound_time_s", opt(s.path_bound_time_s)},
                       {"final_error_m", s.final_error_m},
                       {"overshoot_m", s.overshoot_m},
+                      {"fixture_margin_m", s.fixture_margin_m},
+                      {"steps_inside_fixture", s.steps_inside_fixture},
                       {"working_deviation_m", s.working_deviation_m},
                       {"working_entry_m", s.working_entry_m},
                       {"max_joint_speed_ratio", s.max_joint_speed_ratio},

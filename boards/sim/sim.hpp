@@ -80,6 +80,12 @@ struct Summary {
   /// working segment (CA off, nobody near), and where it starts or resumes
   /// moving there (both 0: no working segment).
   double overshoot_m = 0, working_deviation_m = 0, working_entry_m = 0;
+  /// The board's fixtures (core/fixtures.hpp), on the true robot: the
+  /// smallest margin beyond a clearance over the run (m; a robot capsule,
+  /// or the TCP against a workpiece at clearance 0; 1e9: no fixtures), and
+  /// the cycles more than 0.1 mm inside one (the promise: 0).
+  double fixture_margin_m = 1e9;
+  int steps_inside_fixture = 0;
   double max_joint_speed_ratio = 0, max_joint_accel_rad_s2 = 0, max_command_step_rad = 0;
   /// The cell's command against the robot model's bounds, the largest over
   /// joints and cycles of |qdd_j| / qdd_max_j and |qddd_j| / qddd_max_j

@@ -71,10 +71,54 @@ std::string cell_key(const CellCheck<double>& c) {
       return "safety_io.reduced_speed_ratio";
     case CellField::path:
       return "path";
+    case CellField::fixture:
+      return c.element >= 0 ? "fixtures[" + std::to_string(c.element) + "]" : std::string("fixture_approach_s");
     case CellField::none:
       break;
   }
   return "?";
+}
+
+/// `fixtures:` (docs/scenarios.md, "Board files"): a list of boxes and
+/// capsules in the robot base frame, each with its clearance; the
+/// workpiece may be touched by the TCP.
+void parse_fixtures(const YAML::Node& list, const YAML::Node& approach, const std::string& w, FixtureSet<double>& out) {
+  out.count = 0;
+  out.approach_s = read_number(approach, w + "fixture_approach_s", FixtureSet<double>{}.approach_s);
+  if (!list) return;
+  if (!list.IsSequence()) throw Error{w + "fixtures: a list of {box: ...} or {capsule: ...}"};
+  if (list.size() > std::size_t(kMaxFixtures)) {
+    throw Error{w + "fixtures: at most " + std::to_string(kMaxFixtures) + " (core/fixtures.hpp)"};
+  }
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const YAML::Node n = list[i];
+    const std::string f = w + "fixtures[" + std::to_string(i) + "].";
+    check_keys(n, {"name", "box", "capsule", "clearance_m", "workpiece"}, f);
+    if (bool(n["box"]) == bool(n["capsule"])) throw Error{f + "box or capsule: exactly one of them"};
+    Fixture<double> x;
+    x.clearance_m = read_number(n["clearance_m"], f + "clearance_m", 0.0);
+    x.workpiece = read_flag(n["workpiece"], f + "workpiece", false);
+    if (const auto bx = n["box"]) {
+      check_keys(bx, {"center_m", "size_m", "rpy_deg"}, f + "box.");
+      x.shape = FixtureShape::box;
+      x.center_m = vec3(bx["center_m"], f + "box.center_m");
+      x.half_extent_m = 0.5 * vec3(bx["size_m"], f + "box.size_m");
+      if (bx["rpy_deg"]) {
+        const V3 rpy = vec3(bx["rpy_deg"], f + "box.rpy_deg") * (3.14159265358979323846 / 180.0);
+        x.rotation = (Eigen::AngleAxisd(rpy[2], V3::UnitZ()) * Eigen::AngleAxisd(rpy[1], V3::UnitY()) *
+                      Eigen::AngleAxisd(rpy[0], V3::UnitX()))
+                         .toRotationMatrix();
+      }
+    } else {
+      const YAML::Node c = n["capsule"];
+      check_keys(c, {"a_m", "b_m", "radius_m"}, f + "capsule.");
+      x.shape = FixtureShape::capsule;
+      x.capsule.a = vec3(c["a_m"], f + "capsule.a_m");
+      x.capsule.b = vec3(c["b_m"], f + "capsule.b_m");
+      x.capsule.radius = read_number(c["radius_m"], f + "capsule.radius_m");
+    }
+    (void)out.push(x);
+  }
 }
 
 SafetyBit safety_bit(const YAML::Node& n, const std::string& f) {
@@ -173,6 +217,8 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
               "devices",
               "layout",
               "safety_io",
+              "fixtures",
+              "fixture_approach_s",
               "floor_z_m"},
              w);
   b.board_name = read_text(root["name"], w + "name", b.board_name);
@@ -416,6 +462,7 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   }
   parse_devices(root["devices"], root["layout"], w, b.devices);
   parse_safety_io(root["safety_io"], w, b);
+  parse_fixtures(root["fixtures"], root["fixture_approach_s"], w, cell.fixtures);
   if (root["floor_z_m"]) {
     b.floor_z_m = read_number(root["floor_z_m"], w + "floor_z_m");
     if (!(*b.floor_z_m > -3 && *b.floor_z_m <= 0)) throw Error{w + "floor_z_m: in (-3, 0] m (below the robot base)"};

@@ -25,6 +25,7 @@
 
 #include "sidestep/core/cell_common.hpp"
 #include "sidestep/core/control_law.hpp"
+#include "sidestep/core/fixtures.hpp"
 #include "sidestep/core/goal_drive.hpp"
 #include "sidestep/core/path.hpp"
 #include "sidestep/core/person_policy.hpp"
@@ -93,6 +94,11 @@ struct CellConfig {
   bool latch_stops = false;
   /// The safety controller's process data (used when CellInput::safety is configured).
   SafetyIoConfig<S> safety{};
+  /// The cell's static fixtures (core/fixtures.hpp): no robot capsule is
+  /// commanded into a fixture's clearance, the TCP never into a workpiece.
+  /// Not people: the person policy, the guard and the supervisor never see
+  /// them. The damper's time is at least the cycle's period.
+  FixtureSet<S> fixtures{};
 };
 
 /// Every part's validate(), in one place: the cell and the board loader
@@ -102,6 +108,14 @@ template <typename S>
   for (const CellCheck<S> part : {validate(c.guard), validate(c.stop), validate(c.person), validate(c.estimate),
                                   validate(c.supervisor), validate(c.goal), validate(c.safety)}) {
     if (!part.ok()) return part;
+  }
+  int index = -1;
+  if (const FixtureError e = validate(c.fixtures, S(0), index); e != FixtureError::none) {
+    CellCheck<S> bad;
+    bad.field = CellField::fixture;
+    bad.rule = to_string(e);
+    bad.element = index;
+    return bad;
   }
   return {};
 }
@@ -176,6 +190,7 @@ struct CellOutput {
   /// the acknowledgement did (safety_ack).
   SafetyIoVerdict<S> safety{};
   RestartAck safety_ack = RestartAck::nothing_latched;
+  FixtureReport<S> fixtures{};  ///< the nearest fixture pair and how many limits were built
 };
 
 /// The cell: path, goal point, mode, person policy and law. Build it once
@@ -312,13 +327,19 @@ class CellController {
     gi.robot = &model_.robot();
     gi.shaper = cfg_.shape_command && shaper_.initialized ? &shaper_ : nullptr;
     gi.people = &people_;
+    const int n_fixture = limit_fixtures(out, dt_s);
+    gi.extra = fixture_half_.data();
+    gi.n_extra = n_fixture;
     // With avoidance the gate removes what closes a pair within S_p from
     // the command itself; the stop baseline scales the whole command.
     VecN<S, N> qd_gated = out.law.qd_cmd;
     const S verdict_scale = gate_.gate(gi, qd_gated, out.supervisor);
     supervisor_scale_ = avoid ? verdict_scale : ramp_.limit_rise(supervisor_scale_, verdict_scale, dt_s);
     const S scale = supervisor_scale_;
-    if (!avoid) qd_gated = out.law.qd_cmd * scale;
+    if (!avoid) {
+      qd_gated = out.law.qd_cmd * scale;
+      if (n_fixture > 0) (void)project_half_spaces(fixture_half_.data(), n_fixture, qd_gated);
+    }
     if (reason == StopReason::none && gate_.stopped()) reason = StopReason::protective_stop;
     if (out.status != StepStatus::ok) reason = StopReason::step_error;
     if (reason == StopReason::none) reason = in.stop_request;
@@ -408,6 +429,21 @@ class CellController {
   }
 
  private:
+  /// The fixtures' limits on this cycle's command (fixture_half_), to be
+  /// projected onto with the people's; on a workpiece the integral's part
+  /// into it is dropped. Returns their number.
+  int limit_fixtures(CellOutput<S, N>& out, S dt_s) noexcept {
+    const FixtureSet<S>& fx = cfg_.fixtures;
+    if (fx.count == 0 || out.status != StepStatus::ok || !data_.kinematics_valid) return 0;
+    const int n = fixture_limits(fx, model_.robot(), data_.kin, data_.robot, data_.J_e_pos, ramp_.override_ratio(),
+                                 std::max(fx.approach_s, dt_s), fixture_half_.data(), out.fixtures);
+    if (out.fixtures.tcp_margin_m < kFixtureContact_m<S>) {
+      const S into = state_.psi_i.dot(out.fixtures.tcp_normal);
+      if (into < S(0)) state_.psi_i -= into * out.fixtures.tcp_normal;
+    }
+    return n;
+  }
+
   ControllerModel<S, N> model_{};
   ControllerState<S> state_{};
   ControllerData<S, N> data_{};
@@ -420,6 +456,7 @@ class CellController {
   PersonPolicy<S> people_{};
   WorkingGuard<S> guard_{};
   SupervisorGate<S, N> gate_{};
+  std::array<HalfSpace<S, N>, kMaxFixtureLimits> fixture_half_{};
   StopRamp<S> ramp_{};
   RestartLatch latch_{};
   SafetyIoMonitor<S> safety_{};

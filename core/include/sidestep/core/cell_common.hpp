@@ -27,6 +27,7 @@ enum class CellField : unsigned char {
   goal_entry,               ///< GoalDriveConfig::working_entry_m
   safety_io_age,            ///< SafetyIoConfig::max_age_ns
   safety_io_reduced_speed,  ///< SafetyIoConfig::reduced_speed_ratio
+  fixture,                  ///< CellConfig::fixtures (element: which fixture; -1 the set's approach_s)
 };
 
 template <typename S>

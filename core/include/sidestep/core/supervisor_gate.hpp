@@ -29,6 +29,7 @@
 
 #include "sidestep/core/cell_common.hpp"
 #include "sidestep/core/control_law.hpp"
+#include "sidestep/core/fixtures.hpp"
 #include "sidestep/core/person_policy.hpp"
 #include "sidestep/core/shaping.hpp"
 #include "sidestep/core/supervisor.hpp"
@@ -77,19 +78,26 @@ struct GateInput {
   const RobotModel<S, N>* robot = nullptr;
   const ShaperState<S, N>* shaper = nullptr;  ///< null: the command is not shaped (or not yet)
   const PersonPolicy<S>* people = nullptr;
+  /// Other limits on the command, projected onto together with the
+  /// people's (the fixtures', core/fixtures.hpp); with avoidance only.
+  const HalfSpace<S, N>* extra = nullptr;
+  int n_extra = 0;
 };
 
 /// The most half-spaces the gate projects onto: every pair the law took and
 /// its closest pair.
 inline constexpr int kMaxGatePairs = kMaxRepulsionPairs + 1;
-/// Hildreth's sweeps over the pairs. The scaling after them makes the
-/// result safe whatever they reached; more sweeps only keep more of the
-/// command where several pairs bind at once.
-inline constexpr int kGateSweeps = 16;
+/// The people's half-spaces and the other limits (GateInput::extra).
+inline constexpr int kMaxGateLimits = kMaxGatePairs + kMaxFixtureLimits;
+/// Hildreth's sweeps over the pairs (core/fixtures.hpp's
+/// project_half_spaces). The scaling after them makes the result safe
+/// whatever they reached; more sweeps only keep more of the command where
+/// several pairs bind at once.
+inline constexpr int kGateSweeps = kHalfSpaceSweeps;
 /// A closing speed this far above its allowance (m/s) is the sweeps'
 /// rounding, not motion.
 template <typename S>
-inline constexpr S kGateTolerance_mps = S(1e-6);
+inline constexpr S kGateTolerance_mps = kHalfSpaceTolerance_mps<S>;
 
 template <typename S, int N>
 class SupervisorGate {
@@ -109,12 +117,14 @@ class SupervisorGate {
     out.speed_scale = S(1);
     out.input_valid = true;
     const StepOutput<S, N>& law = *x.law;
+    n_half_ = 0;
     if (!setup_.enabled || x.status != StepStatus::ok || law.robot_capsule < 0) {
       stopped_ = stopped_ && setup_.enabled && law.robot_capsule >= 0;
-      return S(1);
+      if (!setup_.avoid || x.status != StepStatus::ok || x.n_extra == 0) return S(1);
+      add_extra(x);  // nobody to judge; the other limits still hold
+      return !qd.allFinite() ? hold(qd) : project_half_spaces(half_.data(), n_half_, qd);
     }
     Verdicts v;
-    n_half_ = 0;
     Mat3N<S, N> J = x.data->J_cp;
     check(x, law.d_min_m, law.s, J, law.human_speed_towards_mps, law.obstacle_capsule, v, out);
     const ControllerData<S, N>& d = *x.data;
@@ -124,7 +134,10 @@ class SupervisorGate {
       point_jacobian(d.kin, x.robot->capsules[e.robot_capsule].link, e.p_robot, J);
       check(x, e.d_m, e.s, J, e.human_speed_towards_mps, e.obstacle, v, out);
     }
-    if (setup_.avoid) return v.hold || !qd.allFinite() ? hold(qd) : project(qd);
+    if (setup_.avoid) {
+      add_extra(x);
+      return v.hold || !qd.allFinite() ? hold(qd) : project_half_spaces(half_.data(), n_half_, qd);
+    }
     // The stop baseline: the supervisor alone, latched, ramped.
     if (v.stop) stopped_ = true;
     if (stopped_ && v.resume) stopped_ = false;
@@ -153,13 +166,6 @@ class SupervisorGate {
     bool hold = false;  ///< a pair the supervisor could not judge (or a non-finite command): no motion at all
   };
 
-  /// One pair's half-space of the law's command: a . qd <= b, a . qd its
-  /// closing speed (m/s, towards the person at the override).
-  struct HalfSpace {
-    VecN<S, N> a = VecN<S, N>::Zero();
-    S b = S(0);
-  };
-
   /// S_p's input for one pair: T_r is the estimate's latency plus one
   /// period, Z_d the estimate's error bound.
   SupervisorInput<S> input(S separation, S human_speed, S towards, S stop_fraction, std::int64_t dt_ns) const noexcept {
@@ -178,37 +184,8 @@ class SupervisorGate {
     return S(0);
   }
 
-  /// Projects qd onto the pairs' half-spaces (b >= 0 in each: at rest is
-  /// always allowed), then scales it down until each holds exactly.
-  S project(VecN<S, N>& qd) const noexcept {
-    bool inside = true;
-    for (int i = 0; i < n_half_; ++i) inside = inside && half_[i].a.dot(qd) <= half_[i].b;
-    if (inside) return S(1);
-    const VecN<S, N> qd0 = qd;
-    std::array<S, kMaxGatePairs> lambda{};
-    for (int sweep = 0; sweep < kGateSweeps; ++sweep) {
-      for (int i = 0; i < n_half_; ++i) {
-        const HalfSpace& h = half_[i];
-        const S aa = h.a.squaredNorm();
-        if (!(aa > S(0))) continue;
-        const S next = std::max(S(0), lambda[i] + (h.a.dot(qd) - h.b) / aa);
-        qd -= (next - lambda[i]) * h.a;
-        lambda[i] = next;
-      }
-    }
-    // What the sweeps left over: closing speeds within kGateTolerance_mps
-    // of their allowance are rounding (a micrometre per second).
-    S t = S(1);
-    for (int i = 0; i < n_half_; ++i) {
-      const S c = half_[i].a.dot(qd);
-      if (c > half_[i].b + kGateTolerance_mps<S>) t = std::min(t, half_[i].b / c);
-    }
-    qd *= t;
-    // A command too large for the arithmetic (far beyond any joint speed
-    // limit; the law never gives one): hold.
-    const S n0 = qd0.norm();
-    if (!qd.allFinite() || !std::isfinite(n0)) return hold(qd);
-    return n0 > S(0) ? std::min(S(1), qd.norm() / n0) : S(1);
+  void add_extra(const GateInput<S, N>& x) noexcept {
+    for (int i = 0; i < x.n_extra && n_half_ < kMaxGateLimits; ++i) half_[n_half_++] = x.extra[i];
   }
 
   /// One pair: separation, direction s (obstacle to robot), the point's
@@ -270,8 +247,8 @@ class SupervisorGate {
   /// A retreat is inside every half-space.
   S allow(const SupervisorOutput<S>& sv, S separation, const Mat3N<S, N>& J, const Vec3<S>& s, S override_ratio,
           S commanded) noexcept {
-    if (!sv.input_valid || n_half_ == kMaxGatePairs || !(override_ratio > S(0))) return S(1);
-    HalfSpace& h = half_[n_half_];
+    if (!sv.input_valid || n_half_ >= kMaxGatePairs || !(override_ratio > S(0))) return S(1);
+    HalfSpace<S, N>& h = half_[n_half_];
     h.a = -(J.transpose() * s) * override_ratio;
     S k = S(1);
     if (sv.verdict == SupervisorVerdict::protective_stop) {
@@ -291,7 +268,7 @@ class SupervisorGate {
   }
 
   SupervisorGateSetup<S> setup_{};
-  std::array<HalfSpace, kMaxGatePairs> half_{};
+  std::array<HalfSpace<S, N>, kMaxGateLimits> half_{};
   int n_half_ = 0;
   bool stopped_ = false;
 };

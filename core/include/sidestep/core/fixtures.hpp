@@ -1,0 +1,377 @@
+// sidestep core: the cell's static fixtures (the table, the workpiece, a
+// jig) and the limit they put on the robot's command.
+//
+// A fixture is a capsule or an oriented box in the robot base frame (m),
+// with its own clearance (m). It is not a person: the person policy, the
+// working guard and the supervisor never see it. The cell keeps every
+// robot capsule out of each fixture's clearance with a velocity damper:
+// the command may close a robot capsule on a fixture at most at
+//     (d - clearance) / approach_s        (m/s; 0 at or inside it),
+// d the capsule's signed distance to the fixture. With approach_s at least
+// one control period, one cycle at that speed never crosses into the
+// clearance. The limits are half-spaces of the joint velocities, projected
+// onto together with the supervisor's (core/supervisor_gate.hpp), so that
+// neither undoes the other; what does not close on a fixture is kept.
+//
+// A workpiece is the fixture the tool works on: the path may end on its
+// surface. For it, the tool's capsule (the robot's last capsule, which
+// holds the TCP) is not limited; the TCP itself is, at clearance 0: the
+// tool reaches a target on the surface and is never pushed into it. The
+// robot's other capsules keep the workpiece's clearance.
+//
+// The law's quasi-integral term may have grown towards a target the tool
+// was pushed away from; on the workpiece's surface its part into the
+// workpiece could never be carried out and would hold the tool where it
+// touched. The cell removes that part while the TCP is within
+// kFixtureContact_m of a workpiece (the rest of the integral is kept).
+//
+// Why a limit and not a repulsion: a repulsion from the workpiece would
+// push the tool off a target on its surface; the damper lets the tool
+// come to it and stops only the motion into the fixture.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include "sidestep/core/config_check.hpp"
+#include "sidestep/core/geometry.hpp"
+#include "sidestep/core/kinematics.hpp"
+#include "sidestep/core/robot_model.hpp"
+#include "sidestep/core/types.hpp"
+
+namespace sidestep {
+
+inline constexpr int kMaxFixtures = 16;
+
+enum class FixtureShape : unsigned char { capsule, box };
+
+template <typename S>
+struct Fixture {
+  FixtureShape shape = FixtureShape::box;
+  Capsule<S> capsule{};                     ///< shape capsule: axis a, b and radius (m)
+  Vec3<S> center_m = Vec3<S>::Zero();       ///< shape box: its centre (m)
+  Vec3<S> half_extent_m = Vec3<S>::Zero();  ///< shape box: half its size along its own axes (m, > 0)
+  Mat3<S> rotation = Mat3<S>::Identity();   ///< shape box: its axes in the base frame (columns)
+  S clearance_m = S(0);                     ///< no robot capsule inside this (m, >= 0)
+  bool workpiece = false;                   ///< the tool works on it: the TCP may touch it
+};
+
+template <typename S>
+struct FixtureSet {
+  std::array<Fixture<S>, kMaxFixtures> items{};
+  int count = 0;
+  S approach_s = S(0.1);  ///< the damper's time (s): at least one control period
+
+  bool push(const Fixture<S>& f) noexcept {
+    if (count >= kMaxFixtures) return false;
+    items[count++] = f;
+    return true;
+  }
+};
+
+enum class FixtureError : unsigned char {
+  none,
+  non_finite,     ///< a coordinate, size, clearance or the damper's time is not finite
+  bad_size,       ///< a box's half extent <= 0, a capsule's radius < 0, beyond kMaxCoordinate_m
+  bad_clearance,  ///< clearance < 0
+  bad_rotation,   ///< a box's axes are not orthonormal and right-handed (1e-6)
+  bad_approach,   ///< approach_s <= 0, or shorter than the control period
+};
+
+[[nodiscard]] constexpr const char* to_string(FixtureError e) noexcept {
+  switch (e) {
+    case FixtureError::none:
+      return "none";
+    case FixtureError::non_finite:
+      return "non_finite";
+    case FixtureError::bad_size:
+      return "bad_size";
+    case FixtureError::bad_clearance:
+      return "bad_clearance";
+    case FixtureError::bad_rotation:
+      return "bad_rotation";
+    case FixtureError::bad_approach:
+      return "bad_approach";
+  }
+  return "unknown";
+}
+
+/// The first problem with `set` for a control period of dt_s, and the
+/// index of the fixture (-1: the set's own approach_s).
+template <typename S>
+[[nodiscard]] FixtureError validate(const FixtureSet<S>& set, S dt_s, int& index) noexcept {
+  index = -1;
+  if (!std::isfinite(set.approach_s)) return FixtureError::non_finite;
+  if (set.count > 0 && !(set.approach_s > S(0) && set.approach_s >= dt_s)) return FixtureError::bad_approach;
+  for (int i = 0; i < set.count; ++i) {
+    index = i;
+    const Fixture<S>& f = set.items[i];
+    if (!std::isfinite(f.clearance_m)) return FixtureError::non_finite;
+    if (f.clearance_m < S(0)) return FixtureError::bad_clearance;
+    if (f.shape == FixtureShape::capsule) {
+      const DistanceStatus st = validate(f.capsule);
+      if (st == DistanceStatus::non_finite_input) return FixtureError::non_finite;
+      if (st != DistanceStatus::ok) return FixtureError::bad_size;
+    } else {
+      if (!f.center_m.allFinite() || !f.half_extent_m.allFinite() || !f.rotation.allFinite()) {
+        return FixtureError::non_finite;
+      }
+      if (!(f.half_extent_m.minCoeff() > S(0)) || f.half_extent_m.maxCoeff() > kMaxCoordinate_m<S> ||
+          f.center_m.cwiseAbs().maxCoeff() > kMaxCoordinate_m<S>) {
+        return FixtureError::bad_size;
+      }
+      const Mat3<S> e = f.rotation.transpose() * f.rotation - Mat3<S>::Identity();
+      if (e.cwiseAbs().maxCoeff() > S(1e-6) || std::abs(f.rotation.determinant() - S(1)) > S(1e-6)) {
+        return FixtureError::bad_rotation;
+      }
+    }
+  }
+  index = -1;
+  return FixtureError::none;
+}
+
+/// A point's signed distance to a fixture (m; < 0 inside) and the unit
+/// direction from the fixture's nearest surface point towards the point.
+template <typename S>
+struct FixtureDistance {
+  S distance = S(0);
+  Vec3<S> normal = Vec3<S>::UnitZ();
+  Vec3<S> point = Vec3<S>::Zero();  ///< the point on the segment it was taken at
+};
+
+namespace detail {
+
+/// Signed distance from x to the box, and its gradient (unit).
+template <typename S>
+void box_signed_distance(const Fixture<S>& f, const Vec3<S>& x, S& d, Vec3<S>& n) noexcept {
+  const Vec3<S> p = f.rotation.transpose() * (x - f.center_m);
+  const Vec3<S> q = p.cwiseAbs() - f.half_extent_m;
+  const Vec3<S> out = q.cwiseMax(S(0));
+  const S outside = out.norm();
+  if (outside > S(0)) {
+    d = outside;
+    Vec3<S> g;
+    for (int k = 0; k < 3; ++k) g[k] = p[k] < S(0) ? -out[k] : out[k];
+    n = f.rotation * (g / outside);
+    return;
+  }
+  // Inside (or on the surface): the nearest face.
+  int k = 0;
+  for (int j = 1; j < 3; ++j) k = q[j] > q[k] ? j : k;
+  d = q[k];
+  Vec3<S> g = Vec3<S>::Zero();
+  g[k] = p[k] < S(0) ? S(-1) : S(1);
+  n = f.rotation * g;
+}
+
+}  // namespace detail
+
+/// Golden-section steps on a segment against a box: the signed distance to
+/// a convex set is convex along a line, so the search converges to the
+/// segment's nearest point; 60 steps narrow [0, 1] below 1e-12.
+inline constexpr int kFixtureSearchSteps = 60;
+
+/// The segment a-b's signed distance to fixture f (the segment's own
+/// radius not subtracted).
+template <typename S>
+[[nodiscard]] FixtureDistance<S> segment_fixture_distance(const Vec3<S>& a, const Vec3<S>& b,
+                                                          const Fixture<S>& f) noexcept {
+  FixtureDistance<S> r;
+  if (f.shape == FixtureShape::capsule) {
+    CapsuleDistance<S> cd;
+    (void)capsule_distance(Capsule<S>{a, b, S(0)}, f.capsule, cd);
+    r.distance = cd.distance;
+    r.normal = cd.direction;
+    r.point = cd.p1;
+    return r;
+  }
+  auto at = [&](S t, S& d, Vec3<S>& n) noexcept { detail::box_signed_distance(f, Vec3<S>(a + t * (b - a)), d, n); };
+  const S g = S(0.6180339887498949);
+  S lo = S(0), hi = S(1);
+  S x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+  S d1, d2;
+  Vec3<S> n1, n2;
+  at(x1, d1, n1);
+  at(x2, d2, n2);
+  for (int i = 0; i < kFixtureSearchSteps; ++i) {
+    if (d1 <= d2) {
+      hi = x2;
+      x2 = x1;
+      d2 = d1;
+      x1 = hi - g * (hi - lo);
+      at(x1, d1, n1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      d1 = d2;
+      x2 = lo + g * (hi - lo);
+      at(x2, d2, n2);
+    }
+  }
+  // The ends: the minimum of a convex function on [0, 1] may be one of them.
+  S best_t = d1 <= d2 ? x1 : x2;
+  S best = S(0);
+  Vec3<S> best_n;
+  at(best_t, best, best_n);
+  for (const S t : {S(0), S(1)}) {
+    S d;
+    Vec3<S> n;
+    at(t, d, n);
+    if (d < best) {
+      best = d;
+      best_n = n;
+      best_t = t;
+    }
+  }
+  r.distance = best;
+  r.normal = best_n;
+  r.point = a + best_t * (b - a);
+  return r;
+}
+
+/// One limit on the command: a . qd <= b (rad/s in, m/s out).
+template <typename S, int N>
+struct HalfSpace {
+  VecN<S, N> a = VecN<S, N>::Zero();
+  S b = S(0);
+};
+
+/// The TCP this close to a workpiece (m) touches it (the integral's part
+/// into it is removed).
+template <typename S>
+inline constexpr S kFixtureContact_m = S(1e-3);
+
+/// The most half-spaces the sweeps take (beyond, only the scaling).
+inline constexpr int kMaxHalfSpaces = 256;
+/// Hildreth's sweeps over a set of half-spaces. The scaling after them
+/// makes the result safe whatever they reached.
+inline constexpr int kHalfSpaceSweeps = 16;
+/// A closing speed this far above its allowance (m/s) is the sweeps'
+/// rounding, not motion.
+template <typename S>
+inline constexpr S kHalfSpaceTolerance_mps = S(1e-6);
+
+/// Projects qd onto the intersection of `h[0..n)` (b >= 0 in each: at rest
+/// is always inside), the nearest point in joint space (Hildreth's dual
+/// coordinate ascent, kHalfSpaceSweeps fixed sweeps: deterministic), then
+/// scales it down until each holds exactly. Returns |result| / |qd| (1:
+/// untouched); a non-finite result is a hold (0).
+template <typename S, int N>
+[[nodiscard]] S project_half_spaces(const HalfSpace<S, N>* h, int n, VecN<S, N>& qd) noexcept {
+  bool inside = true;
+  for (int i = 0; i < n; ++i) inside = inside && h[i].a.dot(qd) <= h[i].b;
+  if (inside) return S(1);
+  const VecN<S, N> qd0 = qd;
+  std::array<S, kMaxHalfSpaces> lambda{};
+  const int m = n < kMaxHalfSpaces ? n : kMaxHalfSpaces;  // the scaling below holds every one
+  for (int sweep = 0; sweep < kHalfSpaceSweeps; ++sweep) {
+    for (int i = 0; i < m; ++i) {
+      const S aa = h[i].a.squaredNorm();
+      if (!(aa > S(0))) continue;
+      const S next = std::max(S(0), lambda[i] + (h[i].a.dot(qd) - h[i].b) / aa);
+      qd -= (next - lambda[i]) * h[i].a;
+      lambda[i] = next;
+    }
+  }
+  S t = S(1);
+  for (int i = 0; i < n; ++i) {
+    const S c = h[i].a.dot(qd);
+    if (c > h[i].b + kHalfSpaceTolerance_mps<S>) t = std::min(t, h[i].b / c);
+  }
+  qd *= t;
+  // A command too large for the arithmetic (far beyond any joint speed
+  // limit; the law never gives one): hold.
+  const S n0 = qd0.norm();
+  if (!qd.allFinite() || !std::isfinite(n0)) {
+    qd.setZero();
+    return S(0);
+  }
+  return n0 > S(0) ? std::min(S(1), qd.norm() / n0) : S(1);
+}
+
+/// The most limits the fixtures put on one cycle: every robot capsule (its
+/// nearest point and its axis's two ends) and the TCP against every
+/// fixture, for the iiwa's three capsules.
+inline constexpr int kMaxFixtureLimits = kMaxFixtures * 10;
+
+/// What the fixtures' limits saw this cycle.
+template <typename S>
+struct FixtureReport {
+  int limits = 0;                         ///< half-spaces built (pairs within reach)
+  S margin_m = S(1e9);                    ///< the smallest distance beyond a clearance (m; < 0: inside one)
+  int fixture = -1;                       ///< whose
+  int robot_capsule = -1;                 ///< which robot capsule (-1 with a fixture: the TCP)
+  S tcp_margin_m = S(1e9);                ///< the TCP's distance to the nearest workpiece (m)
+  Vec3<S> tcp_normal = Vec3<S>::UnitZ();  ///< from that workpiece towards the TCP
+};
+
+/// A pair farther than this beyond its clearance (m) is not limited: its
+/// allowance (at least 1 m / approach_s) binds no command a robot gives.
+template <typename S>
+inline constexpr S kFixtureHorizon_m = S(1);
+
+/// The fixtures' limits on the law's command (before the override
+/// `override_ratio`, which scales the closing speed), each pair's closing
+/// speed at most its margin over approach_s (the cell: the set's, or the
+/// cycle's period if longer): for each robot
+/// capsule (placed in `robot`, on links of `kin`) and each fixture, and the
+/// TCP (J_tcp, its positional Jacobian) against each workpiece. Writes at
+/// most kMaxFixtureLimits half-spaces to `out` and returns their number.
+template <typename S, int N>
+[[nodiscard]] int fixture_limits(const FixtureSet<S>& set, const RobotModel<S, N>& model,
+                                 const KinematicsData<S, N>& kin, const RobotCapsuleSet<S>& robot,
+                                 const Mat3N<S, N>& J_tcp, S override_ratio, S approach_s, HalfSpace<S, N>* out,
+                                 FixtureReport<S>& report) noexcept {
+  report = FixtureReport<S>{};
+  int n = 0;
+  const int tool = robot.size() - 1;  // the capsule that holds the TCP
+  auto add = [&](const FixtureDistance<S>& fd, S radius, S clearance, const Mat3N<S, N>& J, int fixture,
+                 int capsule) noexcept {
+    const S margin = fd.distance - radius - clearance;
+    if (margin < report.margin_m) {
+      report.margin_m = margin;
+      report.fixture = fixture;
+      report.robot_capsule = capsule;
+    }
+    if (margin > kFixtureHorizon_m<S> || n >= kMaxFixtureLimits) return;
+    HalfSpace<S, N>& h = out[n++];
+    h.a = -(J.transpose() * fd.normal) * override_ratio;
+    h.b = std::max(S(0), margin) / approach_s;
+  };
+  Mat3N<S, N> J;
+  for (int k = 0; k < set.count; ++k) {
+    const Fixture<S>& f = set.items[k];
+    for (int c = 0; c < robot.size(); ++c) {
+      if (f.workpiece && c == tool) continue;
+      const Capsule<S>& rc = robot[c];
+      const FixtureDistance<S> fd = segment_fixture_distance(rc.a, rc.b, f);
+      if (fd.distance - rc.radius - f.clearance_m > kFixtureHorizon_m<S>) {
+        add(fd, rc.radius, f.clearance_m, J, k, c);  // reported, not limited
+        continue;
+      }
+      point_jacobian(kin, model.capsules[c].link, fd.point, J);
+      add(fd, rc.radius, f.clearance_m, J, k, c);
+      // The axis's ends as well: where the capsule lies along a face, its
+      // nearest point is one of many, and a turn brings an end closer.
+      for (const Vec3<S>* e : {&rc.a, &rc.b}) {
+        const FixtureDistance<S> fe = segment_fixture_distance(*e, *e, f);
+        if (fe.distance - rc.radius - f.clearance_m > kFixtureHorizon_m<S>) continue;
+        point_jacobian(kin, model.capsules[c].link, *e, J);
+        add(fe, rc.radius, f.clearance_m, J, k, c);
+      }
+    }
+    if (f.workpiece) {
+      const FixtureDistance<S> fd = segment_fixture_distance(kin.tcp.p, kin.tcp.p, f);
+      add(fd, S(0), S(0), J_tcp, k, -1);
+      if (fd.distance < report.tcp_margin_m) {
+        report.tcp_margin_m = fd.distance;
+        report.tcp_normal = fd.normal;
+      }
+    }
+  }
+  report.limits = n;
+  return n;
+}
+
+}  // namespace sidestep

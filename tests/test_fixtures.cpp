@@ -1,0 +1,284 @@
+// The cell's fixtures (core/fixtures.hpp): a segment's signed distance to
+// a box against FCL (GJK) and a long-double reference, with degenerate
+// cases (a point, a segment along a face, through an edge, inside); the
+// limits on the command against finite differences of the distance along
+// the gated command; validate()'s errors.
+#include <gtest/gtest.h>
+
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "sidestep/core/fixtures.hpp"
+#include "sidestep/core/robot_model.hpp"
+
+using namespace sidestep;
+
+namespace {
+
+constexpr std::uint64_t kSeed = 20261224;
+
+Fixture<double> random_box(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1, 1), h(0.01, 0.4);
+  Fixture<double> f;
+  f.shape = FixtureShape::box;
+  f.center_m = Vec3<double>(u(rng), u(rng), u(rng)) * 0.5;
+  f.half_extent_m = Vec3<double>(h(rng), h(rng), h(rng));
+  f.rotation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+  return f;
+}
+
+/// The signed distance from x to the box in long double, from its own
+/// formula: outside, the norm of the clamped excess; inside, minus the
+/// distance to the nearest face.
+long double box_sd_ld(const Fixture<double>& f, const Vec3<double>& x) {
+  long double p[3], q[3];
+  for (int k = 0; k < 3; ++k) {
+    long double s = 0;
+    for (int j = 0; j < 3; ++j) s += (long double)f.rotation(j, k) * ((long double)x[j] - (long double)f.center_m[j]);
+    p[k] = s;
+    q[k] = std::fabs(p[k]) - (long double)f.half_extent_m[k];
+  }
+  long double out = 0;
+  for (long double v : q) out += v > 0 ? v * v : 0;
+  if (out > 0) return std::sqrt(out);
+  return std::max({q[0], q[1], q[2]});
+}
+
+/// The minimum over the segment by dense sampling and a local refinement
+/// (long double; an upper bound of the true minimum within 1e-12).
+long double segment_box_ld(const Fixture<double>& f, const Vec3<double>& a, const Vec3<double>& b) {
+  auto at = [&](long double t) {
+    Vec3<double> x;
+    for (int k = 0; k < 3; ++k) x[k] = double((long double)a[k] + t * ((long double)b[k] - (long double)a[k]));
+    return box_sd_ld(f, x);
+  };
+  const int n = 4000;
+  int best = 0;
+  long double bd = at(0);
+  for (int i = 1; i <= n; ++i) {
+    const long double d = at((long double)i / n);
+    if (d < bd) {
+      bd = d;
+      best = i;
+    }
+  }
+  long double lo = std::max(0, best - 1) / (long double)n, hi = std::min(n, best + 1) / (long double)n;
+  for (int i = 0; i < 200; ++i) {
+    const long double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+    if (at(m1) <= at(m2)) {
+      hi = m2;
+    } else {
+      lo = m1;
+    }
+  }
+  return std::min(bd, at((lo + hi) / 2));
+}
+
+double fcl_distance(const Fixture<double>& f, const Vec3<double>& a, const Vec3<double>& b, double r) {
+  auto box = std::make_shared<fcl::Boxd>(2 * f.half_extent_m);
+  fcl::Transform3d xb = fcl::Transform3d::Identity();
+  xb.linear() = f.rotation;
+  xb.translation() = f.center_m;
+  const Eigen::Vector3d d = b - a;
+  auto cap = std::make_shared<fcl::Capsuled>(r, d.norm());
+  fcl::Transform3d xc = fcl::Transform3d::Identity();
+  xc.translation() = 0.5 * (a + b);
+  if (d.norm() > 0) xc.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d).toRotationMatrix();
+  fcl::CollisionObjectd o1(box, xb), o2(cap, xc);
+  fcl::DistanceRequestd req;
+  req.enable_nearest_points = false;
+  req.gjk_solver_type = fcl::GST_LIBCCD;
+  req.distance_tolerance = 1e-9;
+  fcl::DistanceResultd res;
+  fcl::distance(&o1, &o2, req, res);
+  return res.min_distance;
+}
+
+TEST(FixtureDistance, SegmentToBoxAgreesWithFclAndALongDoubleReference) {
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double worst_ref = 0, worst_fcl = 0, worst_normal = 0;
+  int separated = 0, inside = 0;
+  const int kCases = 4000;
+  for (int i = 0; i < kCases; ++i) {
+    const Fixture<double> f = random_box(rng);
+    Vec3<double> a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng));
+    switch (i % 6) {
+      case 1:  // a point
+        b = a;
+        break;
+      case 2: {  // along a face, just outside it, in the box's frame
+        const Vec3<double> e = f.half_extent_m;
+        const Vec3<double> la(u(rng) * 2 * e[0], u(rng) * 2 * e[1], e[2] + 1e-3 * std::abs(u(rng)));
+        const Vec3<double> lb(u(rng) * 2 * e[0], u(rng) * 2 * e[1], la[2]);
+        a = f.center_m + f.rotation * la;
+        b = f.center_m + f.rotation * lb;
+        break;
+      }
+      case 3: {  // through an edge's line
+        const Vec3<double> e = f.half_extent_m;
+        const Vec3<double> corner(e[0], e[1], 0);
+        a = f.center_m + f.rotation * (corner + Vec3<double>(0.3, -0.3, 0.1));
+        b = f.center_m + f.rotation * (corner + Vec3<double>(-0.3, 0.3, -0.1));
+        break;
+      }
+      case 4:  // inside
+        a = f.center_m + f.rotation * f.half_extent_m.cwiseProduct(Vec3<double>(u(rng), u(rng), u(rng)) * 0.9);
+        b = f.center_m + f.rotation * f.half_extent_m.cwiseProduct(Vec3<double>(u(rng), u(rng), u(rng)) * 0.9);
+        break;
+      default:
+        break;
+    }
+    const FixtureDistance<double> fd = segment_fixture_distance(a, b, f);
+    const long double ref = segment_box_ld(f, a, b);
+    worst_ref = std::max(worst_ref, double(std::fabs((long double)fd.distance - ref)));
+    ASSERT_NEAR(fd.distance, double(ref), 1e-9) << "case " << i;
+    // The point lies on the segment and the normal is unit; stepping along
+    // it grows the distance at rate 1 (outside; inside, the face's normal).
+    ASSERT_NEAR(fd.normal.norm(), 1.0, 1e-12);
+    const double h = 1e-7;
+    const double grown = double(box_sd_ld(f, Vec3<double>(fd.point + h * fd.normal)));
+    worst_normal = std::max(worst_normal, std::abs((grown - fd.distance) / h - 1));
+    if (fd.distance > 1e-6) {
+      const double r = 0.02 * std::abs(u(rng));
+      const double fcl = fcl_distance(f, a, b, r);
+      if (fcl > 1e-6) {
+        worst_fcl = std::max(worst_fcl, std::abs(fcl - (fd.distance - r)));
+        ASSERT_NEAR(fcl, fd.distance - r, 1e-5) << "case " << i;  // GJK's own tolerance
+        ++separated;
+      }
+    } else {
+      ++inside;
+    }
+  }
+  EXPECT_LT(worst_normal, 1e-5);
+  EXPECT_GT(separated, kCases / 2);
+  EXPECT_GT(inside, kCases / 10);
+  std::printf(
+      "segment-box: %d cases (%d separated, checked against FCL; %d touching or inside): worst %.2e m "
+      "against long double, %.2e m against FCL, normal's rate off by %.2e\n",
+      kCases, separated, inside, worst_ref, worst_fcl, worst_normal);
+}
+
+TEST(FixtureDistance, ACapsuleFixtureIsTheCapsuleDistance) {
+  Fixture<double> f;
+  f.shape = FixtureShape::capsule;
+  f.capsule = Capsule<double>{Vec3<double>(0, 0, 0), Vec3<double>(1, 0, 0), 0.1};
+  const FixtureDistance<double> fd = segment_fixture_distance(Vec3<double>(0.5, 0, 0.5), Vec3<double>(0.5, 0, 1), f);
+  EXPECT_NEAR(fd.distance, 0.4, 1e-12);
+  EXPECT_NEAR(fd.normal.z(), 1.0, 1e-12);
+}
+
+TEST(FixtureSetCheck, ErrorsAreNamed) {
+  FixtureSet<double> set;
+  int index = 0;
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::none);
+  Fixture<double> box;
+  box.half_extent_m = Vec3<double>(0.1, 0.1, 0.1);
+  ASSERT_TRUE(set.push(box));
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::none);
+  set.approach_s = 0.01;
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::bad_approach);
+  set.approach_s = 0.1;
+  set.items[0].half_extent_m.x() = 0;
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::bad_size);
+  EXPECT_EQ(index, 0);
+  set.items[0].half_extent_m.x() = 0.1;
+  set.items[0].rotation(0, 1) = 0.5;
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::bad_rotation);
+  set.items[0].rotation = Mat3<double>::Identity();
+  set.items[0].clearance_m = -0.01;
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::bad_clearance);
+  set.items[0].clearance_m = std::nan("");
+  EXPECT_EQ(validate(set, 0.04, index), FixtureError::non_finite);
+}
+
+/// The distance of every limited pair (robot capsule c, or the TCP at
+/// c = -1, against fixture k) at joint positions q.
+double pair_distance(const RobotModel<double, 7>& model, const FixtureSet<double>& set, const VecN<double, 7>& q, int k,
+                     int c) {
+  KinematicsData<double, 7> kin;
+  forward_kinematics(model.chain, q, kin);
+  RobotCapsuleSet<double> caps;
+  place_robot_capsules(model, kin, caps);
+  const Fixture<double>& f = set.items[k];
+  if (c < 0) return segment_fixture_distance(kin.tcp.p, kin.tcp.p, f).distance;
+  return segment_fixture_distance(caps[c].a, caps[c].b, f).distance - caps[c].radius - f.clearance_m;
+}
+
+TEST(FixtureLimits, NoPairClosesFasterThanItsMarginAllowsAndAFreeCommandIsUntouched) {
+  const RobotModel<double, 7> model = make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_electric,
+                                                        Frame<double>::translation(Vec3<double>(0, 0, 0.1)));
+  std::mt19937_64 rng(kSeed + 1);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double approach = 0.1;
+  int bound = 0, untouched = 0, checked = 0;
+  double worst = 0;
+  for (int i = 0; i < 3000; ++i) {
+    VecN<double, 7> q;
+    for (int j = 0; j < 7; ++j) q[j] = u(rng) * 0.9 * model.q_max_rad[j];
+    KinematicsData<double, 7> kin;
+    forward_kinematics(model.chain, q, kin);
+    RobotCapsuleSet<double> caps;
+    place_robot_capsules(model, kin, caps);
+    Mat3N<double, 7> J_tcp;
+    eef_position_jacobian(kin, J_tcp);
+    // A box near the TCP (the workpiece) and a table under the robot.
+    FixtureSet<double> set;
+    set.approach_s = approach;
+    Fixture<double> work = random_box(rng);
+    work.center_m = kin.tcp.p + Vec3<double>(u(rng), u(rng), u(rng)) * 0.3;
+    work.workpiece = i % 2 == 0;
+    work.clearance_m = 0.01;
+    (void)set.push(work);
+    Fixture<double> table;
+    table.center_m = Vec3<double>(0.5, 0, -0.3 + 0.2 * u(rng));
+    table.half_extent_m = Vec3<double>(0.3, 0.5, 0.05);
+    table.clearance_m = 0.02;
+    (void)set.push(table);
+    std::array<HalfSpace<double, 7>, kMaxFixtureLimits> h{};
+    FixtureReport<double> rep;
+    const int n = fixture_limits(set, model, kin, caps, J_tcp, 1.0, approach, h.data(), rep);
+    VecN<double, 7> qd;
+    for (int j = 0; j < 7; ++j) qd[j] = u(rng) * 1.5;
+    const VecN<double, 7> qd0 = qd;
+    (void)project_half_spaces(h.data(), n, qd);
+    if (qd == qd0) ++untouched;
+    if (!(qd == qd0)) ++bound;
+    // Each pair within reach, by finite differences of its distance along
+    // the gated command: its closing rate is within what its margin allows.
+    const int tool = caps.size() - 1;
+    for (int k = 0; k < set.count; ++k) {
+      for (int c = -1; c < caps.size(); ++c) {
+        const Fixture<double>& f = set.items[k];
+        if ((c < 0 && !f.workpiece) || (c == tool && f.workpiece)) continue;
+        const double d = pair_distance(model, set, q, k, c);
+        // Beyond the clearance the distance is smooth; inside a box its
+        // nearest face may switch (the limit holds the one it found).
+        if (d > kFixtureHorizon_m<double> || d < 0) continue;
+        const double e = 1e-6;
+        const double d2 = pair_distance(model, set, VecN<double, 7>(q + e * qd), k, c);
+        const double rate = (d2 - d) / e;  // > 0: opening
+        const double allowed = std::max(0.0, d) / approach;
+        worst = std::max(worst, -rate - allowed);
+        EXPECT_GE(rate, -allowed - 1e-4) << "case " << i << " fixture " << k << " capsule " << c << " d " << d;
+        ++checked;
+      }
+    }
+    // The gated command keeps every limit (within the sweeps' rounding).
+    for (int j = 0; j < n; ++j) EXPECT_LE(h[j].a.dot(qd), h[j].b + kHalfSpaceTolerance_mps<double>);
+  }
+  EXPECT_GT(bound, 100);
+  EXPECT_GT(untouched, 100);
+  std::printf(
+      "fixture limits: 3000 scenes, %d pairs checked, %d commands limited, %d untouched; worst excess %.2e m/s\n",
+      checked, bound, untouched, worst);
+}
+
+}  // namespace
