@@ -53,7 +53,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
       extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
       targets=(--target sidestep-cell sidestep-robot sidestep-scan sidestep-imu sidestep-rt-timing test_board test_devices test_cli test_person_sources test_closed_loop test_no_heap 01_point_obstacle
         02_closest_pair 03_custom_robot 04_cell_1khz test_capsule_distance test_kinematics test_geometry_cases
-        test_batch_distance test_control_law test_cell test_safety_io test_repulsion_shaping test_supervisor test_supervisor_gate test_path_human
+        test_batch_distance test_control_law test_cell test_safety_io test_repulsion_shaping test_supervisor test_supervisor_gate test_fixtures test_path_human
         test_body_estimate test_hal_rt test_legs)
       ;;
     # aarch64: the device tests run natively in host-debug (ASan + UBSan)

@@ -268,11 +268,15 @@ TEST(FixtureLimits, NoPairClosesFasterThanItsMarginAllowsAndAFreeCommandIsUntouc
         const double allowed = std::max(0.0, d) / approach;
         worst = std::max(worst, -rate - allowed);
         EXPECT_GE(rate, -allowed - 1e-4) << "case " << i << " fixture " << k << " capsule " << c << " d " << d;
+        EXPECT_LT(std::abs(rate), 100.0) << "case " << i;  // the projection never blows the command up
         ++checked;
       }
     }
-    // The gated command keeps every limit (within the sweeps' rounding).
-    for (int j = 0; j < n; ++j) EXPECT_LE(h[j].a.dot(qd), h[j].b + kHalfSpaceTolerance_mps<double>);
+    // The gated command keeps every limit (within the sweeps' rounding); a
+    // pair inside (b < 0, asked to open) is at least not closed further.
+    for (int j = 0; j < n; ++j) {
+      EXPECT_LE(h[j].a.dot(qd), std::max(h[j].b, 0.0) + kHalfSpaceTolerance_mps<double>);
+    }
   }
   EXPECT_GT(bound, 100);
   EXPECT_GT(untouched, 100);

@@ -5,6 +5,11 @@ rate_hz: 25
 robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
 path:
   - {type: line, from: [0.7, 0.0, 0.90], to: [0.7, 0.0, 0.20], speed_mps: 0.20, avoidance: true}
+# The workpiece the tool comes down on (its top face through the path's
+# end) and the table the robot stands on (docs/control-law.md, "Fixtures").
+fixtures:
+  - {name: workpiece, box: {center_m: [0.7, 0.0, 0.15], size_m: [0.30, 0.30, 0.10]}, clearance_m: 0.01, workpiece: true}
+  - {name: table, box: {center_m: [0.4, 0.0, -0.05], size_m: [1.6, 1.6, 0.10]}, clearance_m: 0.02}
 # With --human-source sensors, the person wears a Polhemus Liberty's five
 # sensors, as in the paper's configurations 1 and 2: each body part's
 # position and orientation (docs/body-estimate.md). The source stands on

@@ -5,6 +5,10 @@ rate_hz: 25
 robot: {model: iiwa7, flange: media_flange_electric, tool_m: [0, 0, 0.10], q0_deg: [0, 30, 0, -80, 0, 70, 0]}
 path:
   - {type: line, from: [0.50, 0.0, 0.60], to: [0.50, 0.0, 0.60], speed_mps: 0.1, avoidance: true}
+# The table the robot stands on (docs/control-law.md, "Fixtures"); the
+# home pose has no workpiece.
+fixtures:
+  - {name: table, box: {center_m: [0.4, 0.0, -0.05], size_m: [1.6, 1.6, 0.10]}, clearance_m: 0.02}
 # With --human-source sensors, the person wears a Polhemus Liberty's five
 # sensors, as in the paper's configurations 1 and 2: each body part's
 # position and orientation (docs/body-estimate.md). The source stands on

@@ -10,6 +10,12 @@ path:
   - {type: arc, to: [0.77, 0.10, 0.50], centre: [0.62, 0.10, 0.50], speed_mps: 0.05, avoidance: false}
   # 3: back up and away (collision avoidance on)
   - {type: line, to: [0.45, 0.35, 0.70], speed_mps: 0.20, avoidance: true}
+# The door card: its top face holds the clip insertion's arc (z = 0.5), and
+# the tool rides on it; the table the robot stands on (docs/control-law.md,
+# "Fixtures").
+fixtures:
+  - {name: door_card, box: {center_m: [0.68, 0.04, 0.45], size_m: [0.30, 0.30, 0.10]}, clearance_m: 0.01, workpiece: true}
+  - {name: table, box: {center_m: [0.4, 0.0, -0.05], size_m: [1.6, 1.6, 0.10]}, clearance_m: 0.02}
 hold_goal_in_safety_zone: true   # the paper's automotive algorithm
 # What sidestep-cell opens (docs/cell.md; boards/common/devices.hpp): the
 # robot over DirectServo at the board's 25 Hz, the laser scanner, and the

@@ -72,6 +72,9 @@ for f in files:
         t["verdict"] += a["runs_supervisor_stop"]; t["acted"] += a["runs_supervisor_acted"]
         t["worst"] = min(t["worst"], a["min_margin_over_critical_m"])
         t["redrawn"] += j.get("people_redrawn", 0)
+        t["final"] = max(t.get("final", 0), a.get("max_final_error_m", 0))
+        t["inside"] = t.get("inside", 0) + a.get("runs_inside_fixture", 0)
+        t["fixture"] = min(t.get("fixture", 1e9), a.get("min_fixture_margin_m", 1e9))
         pb = j.get("path_bound_penalty_s")
         if pb and pb.get("p50") is not None and pb["p50"] >= 0:
             t.setdefault("pb50", []).append(pb["p50"]); t.setdefault("pb90", []).append(pb["p90"])
@@ -95,8 +98,8 @@ for (cell, rep, rate, k), t in sorted(total.items()):
           f"supervisor stop verdict in {t['verdict']} runs, acted in {t['acted']}")
 # docs/scenarios.md's table: one row per cell, repulsion and rate.
 print()
-print("| cell | repulsion | rate | runs | people redrawn | below d_cr (robot approaching) | worst d_min - d_cr | max overshoot | penalty p50 / p90 avoid | penalty p50 / p90 stop | path-bound p50 / p90 |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("| cell | repulsion | rate | runs | people redrawn | below d_cr (robot approaching) | worst d_min - d_cr | max overshoot | max final error | runs inside a fixture's clearance (worst margin) | penalty p50 / p90 avoid | penalty p50 / p90 stop | path-bound p50 / p90 |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for (cell, rep, rate, k), t in sorted(total.items()):
     if k != "avoid":
         continue
@@ -104,7 +107,8 @@ for (cell, rep, rate, k), t in sorted(total.items()):
     rng = lambda xs: f"{min(xs):.2f}" if min(xs) == max(xs) else f"{min(xs):.2f}–{max(xs):.2f}"
     stop = f"{rng(st['p50'])} / {rng(st['p90'])} s" if st else "–"
     bound = f"{rng(t['pb50'])} / {rng(t['pb90'])} s" if t.get("pb50") else "–"
+    fixture = f"{t['inside']} ({t['fixture'] * 1e3:+.2f} mm)" if t.get("fixture", 1e9) < 1e8 else "– (none)"
     print(f"| {cell} | {rep} | {rate:.0f} Hz | {t['runs']} | {t['redrawn']} | {t['below']} ({t['approach']}) | {t['worst'] * 1e3:+.1f} mm | "
-          f"{t['overshoot'] * 1e3:.1f} mm | {rng(t['p50'])} / {rng(t['p90'])} s | {stop} | {bound} |")
+          f"{t['overshoot'] * 1e3:.1f} mm | {t['final'] * 1e3:.1f} mm | {fixture} | {rng(t['p50'])} / {rng(t['p90'])} s | {stop} | {bound} |")
 sys.exit(1 if bad else 0)
 PY

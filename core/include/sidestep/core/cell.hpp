@@ -327,7 +327,7 @@ class CellController {
     gi.robot = &model_.robot();
     gi.shaper = cfg_.shape_command && shaper_.initialized ? &shaper_ : nullptr;
     gi.people = &people_;
-    const int n_fixture = limit_fixtures(out, dt_s);
+    const int n_fixture = limit_fixtures(in.q_rad, out, dt_s);
     gi.extra = fixture_half_.data();
     gi.n_extra = n_fixture;
     // With avoidance the gate removes what closes a pair within S_p from
@@ -432,11 +432,15 @@ class CellController {
   /// The fixtures' limits on this cycle's command (fixture_half_), to be
   /// projected onto with the people's; on a workpiece the integral's part
   /// into it is dropped. Returns their number.
-  int limit_fixtures(CellOutput<S, N>& out, S dt_s) noexcept {
+  int limit_fixtures(const VecN<S, N>& q_rad, CellOutput<S, N>& out, S dt_s) noexcept {
     const FixtureSet<S>& fx = cfg_.fixtures;
     if (fx.count == 0 || out.status != StepStatus::ok || !data_.kinematics_valid) return 0;
-    const int n = fixture_limits(fx, model_.robot(), data_.kin, data_.robot, data_.J_e_pos, ramp_.override_ratio(),
-                                 std::max(fx.approach_s, dt_s), fixture_half_.data(), out.fixtures);
+    const bool shaped = cfg_.shape_command && shaper_.initialized;
+    const FixturePrediction<S, N> predict{q_rad, out.law.qd_cmd * ramp_.override_ratio(), dt_s};
+    const int n =
+        fixture_limits(fx, model_.robot(), data_.kin, data_.robot, data_.J_e_pos, ramp_.override_ratio(),
+                       std::max(fx.approach_s, dt_s), fixture_half_.data(), out.fixtures,
+                       shaped ? shaper_.qd_radps : VecN<S, N>::Zero(), shaped ? bounds_.lag_s() : S(0), &predict);
     if (out.fixtures.tcp_margin_m < kFixtureContact_m<S>) {
       const S into = state_.psi_i.dot(out.fixtures.tcp_normal);
       if (into < S(0)) state_.psi_i -= into * out.fixtures.tcp_normal;

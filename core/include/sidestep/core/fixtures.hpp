@@ -252,15 +252,27 @@ inline constexpr int kHalfSpaceSweeps = 16;
 template <typename S>
 inline constexpr S kHalfSpaceTolerance_mps = S(1e-6);
 
-/// Projects qd onto the intersection of `h[0..n)` (b >= 0 in each: at rest
-/// is always inside), the nearest point in joint space (Hildreth's dual
+/// How fast a pair inside a fixture (b < 0) is asked to open at most (m/s):
+/// enough to undo a period's second-order drift, never a new motion.
+template <typename S>
+inline constexpr S kFixtureOpen_mps = S(0.02);
+
+/// Projects qd onto the intersection of `h[0..n)` taken at max(b, 0) (at
+/// rest is inside each), the nearest point in joint space (Hildreth's dual
 /// coordinate ascent, kHalfSpaceSweeps fixed sweeps: deterministic), then
-/// scales it down until each holds exactly. Returns |result| / |qd| (1:
-/// untouched); a non-finite result is a hold (0).
+/// scales it down until each holds exactly. Then each limit with b < 0 (a
+/// pair that should open, at most kFixtureOpen_mps) gets the least change
+/// that opens it, where that keeps every limit. Returns |result| / |qd|
+/// (1: untouched; above 1 only for an opening); a non-finite result is a
+/// hold (0).
 template <typename S, int N>
 [[nodiscard]] S project_half_spaces(const HalfSpace<S, N>* h, int n, VecN<S, N>& qd) noexcept {
-  bool inside = true;
-  for (int i = 0; i < n; ++i) inside = inside && h[i].a.dot(qd) <= h[i].b;
+  auto bound = [](const HalfSpace<S, N>& x) noexcept { return std::max(x.b, S(0)); };
+  bool inside = true, opens = false;
+  for (int i = 0; i < n; ++i) {
+    inside = inside && h[i].a.dot(qd) <= h[i].b;
+    opens = opens || h[i].b < S(0);
+  }
   if (inside) return S(1);
   const VecN<S, N> qd0 = qd;
   std::array<S, kMaxHalfSpaces> lambda{};
@@ -269,7 +281,7 @@ template <typename S, int N>
     for (int i = 0; i < m; ++i) {
       const S aa = h[i].a.squaredNorm();
       if (!(aa > S(0))) continue;
-      const S next = std::max(S(0), lambda[i] + (h[i].a.dot(qd) - h[i].b) / aa);
+      const S next = std::max(S(0), lambda[i] + (h[i].a.dot(qd) - bound(h[i])) / aa);
       qd -= (next - lambda[i]) * h[i].a;
       lambda[i] = next;
     }
@@ -277,9 +289,21 @@ template <typename S, int N>
   S t = S(1);
   for (int i = 0; i < n; ++i) {
     const S c = h[i].a.dot(qd);
-    if (c > h[i].b + kHalfSpaceTolerance_mps<S>) t = std::min(t, h[i].b / c);
+    if (c > bound(h[i]) + kHalfSpaceTolerance_mps<S>) t = std::min(t, bound(h[i]) / c);
   }
   qd *= t;
+  for (int i = 0; opens && i < n; ++i) {
+    const S aa = h[i].a.squaredNorm();
+    const S want = std::max(h[i].b, -kFixtureOpen_mps<S>);
+    const S c = h[i].a.dot(qd);
+    // A pair the joints barely move (|a| < 0.01 m/rad) is not opened: the
+    // change would be out of proportion.
+    if (!(h[i].b < S(0)) || !(aa > S(1e-4)) || c <= want) continue;
+    const VecN<S, N> next = qd - ((c - want) / aa) * h[i].a;
+    bool keeps = true;
+    for (int j = 0; j < n && keeps; ++j) keeps = h[j].a.dot(next) <= bound(h[j]) + kHalfSpaceTolerance_mps<S>;
+    if (keeps) qd = next;
+  }
   // A command too large for the arithmetic (far beyond any joint speed
   // limit; the law never gives one): hold.
   const S n0 = qd0.norm();
@@ -287,7 +311,8 @@ template <typename S, int N>
     qd.setZero();
     return S(0);
   }
-  return n0 > S(0) ? std::min(S(1), qd.norm() / n0) : S(1);
+  if (!(n0 > S(0))) return S(1);
+  return opens ? qd.norm() / n0 : std::min(S(1), qd.norm() / n0);
 }
 
 /// The most limits the fixtures put on one cycle: every robot capsule (its
@@ -306,6 +331,16 @@ struct FixtureReport {
   Vec3<S> tcp_normal = Vec3<S>::UnitZ();  ///< from that workpiece towards the TCP
 };
 
+/// What the TCP's second-order drift over one period is taken from: the
+/// measured joint positions, the law's command (before the limits) and
+/// the period.
+template <typename S, int N>
+struct FixturePrediction {
+  VecN<S, N> q = VecN<S, N>::Zero();
+  VecN<S, N> qd = VecN<S, N>::Zero();
+  S dt_s = S(0);
+};
+
 /// A pair farther than this beyond its clearance (m) is not limited: its
 /// allowance (at least 1 m / approach_s) binds no command a robot gives.
 template <typename S>
@@ -316,13 +351,16 @@ inline constexpr S kFixtureHorizon_m = S(1);
 /// speed at most its margin over approach_s (the cell: the set's, or the
 /// cycle's period if longer): for each robot
 /// capsule (placed in `robot`, on links of `kin`) and each fixture, and the
-/// TCP (J_tcp, its positional Jacobian) against each workpiece. Writes at
+/// TCP (J_tcp, its positional Jacobian) against each workpiece. With a
+/// shaper, qd_now is its present motion and lag_s its lag: the margin is
+/// first reduced by the distance that motion closes meanwhile. Writes at
 /// most kMaxFixtureLimits half-spaces to `out` and returns their number.
 template <typename S, int N>
 [[nodiscard]] int fixture_limits(const FixtureSet<S>& set, const RobotModel<S, N>& model,
                                  const KinematicsData<S, N>& kin, const RobotCapsuleSet<S>& robot,
                                  const Mat3N<S, N>& J_tcp, S override_ratio, S approach_s, HalfSpace<S, N>* out,
-                                 FixtureReport<S>& report) noexcept {
+                                 FixtureReport<S>& report, const VecN<S, N>& qd_now = VecN<S, N>::Zero(),
+                                 S lag_s = S(0), const FixturePrediction<S, N>* predict = nullptr) noexcept {
   report = FixtureReport<S>{};
   int n = 0;
   const int tool = robot.size() - 1;  // the capsule that holds the TCP
@@ -337,7 +375,13 @@ template <typename S, int N>
     if (margin > kFixtureHorizon_m<S> || n >= kMaxFixtureLimits) return;
     HalfSpace<S, N>& h = out[n++];
     h.a = -(J.transpose() * fd.normal) * override_ratio;
-    h.b = std::max(S(0), margin) / approach_s;
+    // The shaped motion closes at its present speed for up to lag_s after
+    // the command changes: that distance is spent before the limit acts.
+    const S closing_now = -(J * qd_now).dot(fd.normal);
+    // Inside (the second-order drift of a fast tangential motion, or a
+    // start there): the pair must open at |margin| / approach_s.
+    h.b =
+        margin < S(0) ? margin / approach_s : std::max(S(0), margin - std::max(S(0), closing_now) * lag_s) / approach_s;
   };
   Mat3N<S, N> J;
   for (int k = 0; k < set.count; ++k) {
@@ -363,7 +407,20 @@ template <typename S, int N>
     }
     if (f.workpiece) {
       const FixtureDistance<S> fd = segment_fixture_distance(kin.tcp.p, kin.tcp.p, f);
+      const int before = n;
       add(fd, S(0), S(0), J_tcp, k, -1);
+      // Near the surface, the TCP's path over one period bends: a fast
+      // motion along the surface dips into it by the second-order part of
+      // the step, which the linear limit does not see. It is taken from
+      // the pose the command would reach and subtracted from the limit.
+      if (predict != nullptr && n > before && fd.distance < kFixtureContact_m<S> * S(10) && predict->dt_s > S(0)) {
+        KinematicsData<S, N> next;
+        forward_kinematics(model.chain, VecN<S, N>(predict->q + predict->qd * predict->dt_s), next);
+        const S reached = segment_fixture_distance(next.tcp.p, next.tcp.p, f).distance;
+        const S linear = fd.distance + fd.normal.dot(J_tcp * predict->qd) * predict->dt_s;
+        const S drift = reached - linear;
+        if (drift < S(0)) out[n - 1].b += drift / predict->dt_s;
+      }
       if (fd.distance < report.tcp_margin_m) {
         report.tcp_margin_m = fd.distance;
         report.tcp_normal = fd.normal;
