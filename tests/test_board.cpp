@@ -40,7 +40,8 @@ path:
   - {type: arc, to: [0.6, 0.5, 0.7], centre: [0.6, 0.3, 0.7], speed_mps: 0.1}
 laser: {x: 0.5, y: -0.1, height_above_floor_m: 0.25, yaw_deg: 90, rate_hz: 25, cola: a, table_legs: false, noise_m: 0.02, error_bound_m: 0.08}
 hold_goal_in_safety_zone: true
-working_guard_m: 0.3
+working_guard: false
+working_guard_margin_m: 0.03
 working_guard_growth_s: 0.4
 person_estimate: {error_m: 0.06, latency_s: 0.12}
 stop: {ramp_s: 0.3}
@@ -107,7 +108,8 @@ TEST(BoardLoader, EveryKeyReachesItsField) {
   EXPECT_EQ(b.laser.noise_m, 0.02);
   EXPECT_EQ(b.laser.error_bound_m, 0.08);
   EXPECT_TRUE(b.cell.goal.hold_in_safety_zone);
-  EXPECT_EQ(b.cell.guard.distance_m, 0.3);
+  EXPECT_FALSE(b.cell.guard.enabled);
+  EXPECT_EQ(b.cell.guard.margin_m, 0.03);
   EXPECT_EQ(b.cell.guard.growth_s, 0.4);
   EXPECT_EQ(b.cell.estimate.error_m, 0.06);
   EXPECT_EQ(b.cell.estimate.latency_ns, 120'000'000);
@@ -156,7 +158,8 @@ TEST(BoardLoader, AbsentKeysAreTheDocumentedDefaults) {
   EXPECT_EQ(b.cell.person.timeout_ns, cell.person.timeout_ns);
   EXPECT_EQ(b.cell.person.sensor_timeout_ns, cell.person.sensor_timeout_ns);
   EXPECT_EQ(b.cell.person.trust_empty_scan, false);  // silence never proves the cell empty
-  EXPECT_EQ(b.cell.guard.distance_m, cell.guard.distance_m);
+  EXPECT_TRUE(b.cell.guard.enabled);
+  EXPECT_EQ(b.cell.guard.margin_m, cell.guard.margin_m);
   EXPECT_EQ(b.cell.estimate.error_m, 0.0);  // ground truth unless the board says otherwise
   EXPECT_EQ(b.cell.estimate.latency_ns, 0);
   EXPECT_TRUE(b.cell.supervisor_enabled);         // the last line is on unless a board turns it off
@@ -260,7 +263,12 @@ TEST(BoardLoader, ErrorsNameTheField) {
       {"trust_empty_scan: true", "trust_empty_scan: [true]", "person_policy.trust_empty_scan: expected true or false",
        false},
       {"name: test-cell", "name: {first: test}", "name: expected a string", false},
-      {"working_guard_m: 0.3", "working_guard_m: -0.3", "working_guard_m: must be >= 0", false},
+      {"working_guard_margin_m: 0.03", "working_guard_margin_m: -0.3", "working_guard_margin_m: must be >= 0", false},
+      {"working_guard: false", "working_guard: 0.25", "working_guard: expected true or false", false},
+      {"working_guard_margin_m: 0.03", "working_guard_m: 0.25",
+       "working_guard_m: replaced by working_guard_margin_m, the guard's margin beyond d_cr_effective "
+       "(docs/control-law.md, \"The working segment\"); working_guard: false turns the guard off",
+       false},
       {"error_m: 0.06", "error_m: -0.06", "person_estimate.error_m: must be in [0, 1] m", false},
       {"latency_s: 0.12", "latency_s: 5", "person_estimate.latency_s: must be in [0, 1] s", false},
       {"latency_s: 0.12", "latency: 0.12", "person_estimate.latency: unknown key", false},

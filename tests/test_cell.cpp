@@ -312,7 +312,7 @@ TEST(Cell, TheStopStrategyIsTheSupervisorAloneWithIsoSpeeds) {
 TEST(Cell, TheSupervisorRemovesOnlyTheMotionTowardsAPersonInsideSp) {
   for (const bool enabled : {true, false}) {
     Rig rig(/*ca_segment=*/false);
-    rig.cfg.guard.distance_m = 0;  // only attraction: the goal leads the TCP towards the person
+    rig.cfg.guard.enabled = false;  // only attraction: the goal leads the TCP towards the person
     rig.cfg.supervisor_enabled = enabled;
     rig.cfg.shape_command = false;                                 // qd_cmd is the gated command itself
     rig.params.repulsion = sidestep::RepulsionMode::closest_pair;  // one pair
@@ -360,7 +360,7 @@ TEST(Cell, TheSupervisorRemovesOnlyTheMotionTowardsAPersonInsideSp) {
 
 TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
   Rig rig(/*ca_segment=*/false);
-  rig.cfg.guard.distance_m = 0.25;
+  rig.cfg.guard.margin_m = 0.25;
   ASSERT_TRUE(rig.make());
   // First cycle: the guard reads the previous cycle's distance (none yet).
   ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
@@ -373,30 +373,32 @@ TEST(Cell, TheGuardOnAWorkingSegmentRepelsAndHoldsTheGoal) {
   EXPECT_EQ(rig.cell.goal().arc_m, arc);
   // Guard off: a working segment ignores the person.
   Rig off(false);
-  off.cfg.guard.distance_m = 0;
+  off.cfg.guard.enabled = false;
   ASSERT_TRUE(off.make());
   for (int k = 0; k < 3; ++k) ASSERT_EQ(off.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
   EXPECT_EQ(off.out.mode, sidestep::CellMode::working);
   EXPECT_EQ(off.out.law.v_rep_mod_mps, 0.0);
 }
 
-// The guard grows with the closing speed: a person beyond the 0.25 m guard
-// but closing fast engages it; the same person standing still does not.
+// The guard grows with the closing speed: a person beyond the guard's
+// static distance (d_cr_effective + 0.25 m) but closing fast engages it;
+// the same person standing still does not.
 TEST(Cell, TheGuardDistanceGrowsWithTheClosingSpeed) {
   for (const double speed : {1.5, 0.0}) {
     Rig rig(/*ca_segment=*/false);
-    rig.cfg.guard.distance_m = 0.25;
+    rig.cfg.guard.margin_m = 0.25;
     rig.cfg.guard.growth_s = 0.3;
     rig.person.clear();
     const V towards(0, -speed, 0);
     ASSERT_TRUE(rig.person.push({rig.tcp + V(-0.3, 0.6, 0.0), rig.tcp + V(0.3, 0.6, 0.0), 0.05}, towards, towards));
     ASSERT_TRUE(rig.make());
     ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
-    const double d = rig.out.law.d_min_m, closing = rig.out.law.closing_mps;
-    ASSERT_GT(d, 0.25 + 0.1);  // beyond the static guard and its hysteresis
-    ASSERT_LT(d, 0.25 + 0.3 * 1.5);
+    const double d = rig.out.law.d_min_m, closing = rig.out.law.closing_mps, d_cr_eff = rig.out.law.d_cr_eff_m;
+    EXPECT_GE(d_cr_eff, rig.params.d_cr_m);
+    ASSERT_GT(d, d_cr_eff + 0.25 + 0.1);  // beyond the static guard and its hysteresis
+    ASSERT_LT(d, d_cr_eff + 0.25 + 0.3 * 1.5);
     ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
-    EXPECT_EQ(rig.out.guard_m, 0.25 + 0.3 * closing) << speed;
+    EXPECT_DOUBLE_EQ(rig.out.guard_m, d_cr_eff + 0.25 + 0.3 * closing) << speed;
     if (speed > 0) {
       EXPECT_GT(closing, 1.4);
       EXPECT_EQ(rig.out.mode, sidestep::CellMode::guard);
@@ -404,6 +406,56 @@ TEST(Cell, TheGuardDistanceGrowsWithTheClosingSpeed) {
     } else {
       EXPECT_EQ(rig.out.mode, sidestep::CellMode::working);
     }
+  }
+}
+
+// On a working segment the goal waits while a person stands where the tool
+// goes next (within the guard's distance of the path ahead), although they
+// are beyond the guard from the robot itself; a person as near but beside
+// the path lets it go on, and so does the first once they step back.
+TEST(Cell, AWorkingSegmentWaitsWhileSomebodyStandsOnThePathAhead) {
+  const double ahead = 0.1 * [] {
+    Rig r(false);
+    EXPECT_TRUE(r.make());
+    return r.cell.stop_budget_s();
+  }();
+  ASSERT_GT(ahead, 0.01);
+  for (const bool on_path : {true, false}) {
+    Rig rig(/*ca_segment=*/false);
+    rig.person.clear();
+    // A standing person (a vertical capsule of radius 5 cm) whose surface is
+    // `gap` beyond the path ahead's end, on the path or 0.2 m beside it.
+    const double gap = 0.045;
+    const double r_tool = rig.robot.capsules[rig.robot.n_capsules - 1].radius_m;
+    const V at = rig.tcp + (on_path ? V(0, ahead + r_tool + gap + 0.05, 0) : V(0.2 + r_tool + 0.05, 0, 0));
+    ASSERT_TRUE(rig.person.push({at + V(0, 0, -0.4), at + V(0, 0, 0.4), 0.05}));
+    ASSERT_TRUE(rig.make());
+    // The first cycle's guard has no d_cr_effective yet (the guard reads
+    // the last cycle's).
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    const double arc0 = rig.cell.goal().arc_m;
+    int held = 0;
+    for (int k = 1; k < 5; ++k) {
+      ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+      EXPECT_EQ(rig.out.mode, sidestep::CellMode::working) << "the robot itself is beyond the guard";
+      EXPECT_GT(rig.out.law.d_min_m, rig.out.guard_m);
+      if (on_path) {
+        EXPECT_LT(rig.out.path_ahead_m, rig.out.guard_m);
+        EXPECT_NEAR(rig.out.path_ahead_m, gap, 1e-3);
+      } else {
+        EXPECT_GT(rig.out.path_ahead_m, rig.out.guard_m);
+      }
+      held += rig.out.goal_held;
+    }
+    EXPECT_EQ(held, on_path ? 4 : 0);
+    EXPECT_EQ(rig.cell.goal().arc_m > arc0, !on_path);
+    if (!on_path) continue;
+    // The person steps back 0.3 m: the path ahead is clear, the goal moves.
+    rig.person.clear();
+    ASSERT_TRUE(rig.person.push({at + V(0, 0.3, -0.4), at + V(0, 0.3, 0.4), 0.05}));
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    EXPECT_FALSE(rig.out.goal_held);
+    EXPECT_GT(rig.cell.goal().arc_m, arc0);
   }
 }
 
@@ -427,7 +479,7 @@ TEST(Cell, EveryConfigurationFaultIsNamed) {
     F field;
   };
   const Case cases[] = {
-      {[](Rig& r) { r.cfg.guard.distance_m = NAN; }, F::working_guard},
+      {[](Rig& r) { r.cfg.guard.margin_m = NAN; }, F::working_guard},
       {[](Rig& r) { r.cfg.guard.hysteresis_m = -0.1; }, F::guard_hysteresis},
       {[](Rig& r) { r.cfg.guard.growth_s = -0.3; }, F::working_guard_growth},
       {[](Rig& r) { r.cfg.estimate.error_m = INFINITY; }, F::estimate_error},
@@ -627,17 +679,19 @@ TEST(CellParts, EachValidateNamesItsFieldValueAndRule) {
 }
 
 TEST(CellParts, TheGuardEngagesWithTheClosingSpeedAndReleasesAboveItsHysteresis) {
-  sidestep::WorkingGuard<double> guard({0.25, 0.3, 0.1});
-  EXPECT_DOUBLE_EQ(guard.update(0.5, 0.0), 0.25);
+  sidestep::WorkingGuard<double> guard({true, 0.25, 0.3, 0.1});
+  EXPECT_DOUBLE_EQ(guard.update(0.5, 0.0, 0.03), 0.28);  // d_cr_effective + the margin
   EXPECT_FALSE(guard.engaged());
-  EXPECT_DOUBLE_EQ(guard.update(0.5, 1.0), 0.55);  // a hand closing at 1 m/s: engaged at 0.5 m
+  EXPECT_DOUBLE_EQ(guard.update(0.5, 1.0, 0.03), 0.58);  // a hand closing at 1 m/s: engaged at 0.5 m
   EXPECT_TRUE(guard.engaged());
-  guard.update(0.30, 0.0);  // within guard + hysteresis (0.35 m): stays on
+  guard.update(0.37, 0.0, 0.03);  // within guard + hysteresis (0.38 m): stays on
   EXPECT_TRUE(guard.engaged());
-  guard.update(0.36, 0.0);
+  guard.update(0.39, 0.0, 0.03);
   EXPECT_FALSE(guard.engaged());
-  sidestep::WorkingGuard<double> off({0.0, 0.3, 0.1});
-  EXPECT_EQ(off.update(0.0, 5.0), 0.0);
+  EXPECT_DOUBLE_EQ(guard.update(0.5, 0.0, 0.09), 0.34);   // an older or coarser estimate widens it
+  EXPECT_DOUBLE_EQ(guard.update(0.5, -1.0, -1.0), 0.25);  // an opening pair never narrows it
+  sidestep::WorkingGuard<double> off({false, 0.25, 0.3, 0.1});
+  EXPECT_EQ(off.update(0.0, 5.0, 0.03), 0.0);
   EXPECT_FALSE(off.engaged());
 }
 
@@ -668,8 +722,19 @@ TEST(CellParts, TheGoalWaitsForTheRulesOfItsStrategy) {
   d = drive_goal(cfg, x, held);
   EXPECT_FALSE(held);
   EXPECT_EQ(d.scale, 0.25);  // it moves no faster than the robot may
+  x.override_ratio = 1;
+  x.supervisor_scale = 1;
+  x.path_ahead_blocked = true;  // somebody where the tool goes next: only a working segment waits
+  (void)drive_goal(cfg, x, held);
+  EXPECT_FALSE(held);
   x.ca_segment = false;
   x.ca = false;
+  d = drive_goal(cfg, x, held);
+  EXPECT_TRUE(held);
+  EXPECT_EQ(d.rate, 0.0);
+  x.path_ahead_blocked = false;
+  (void)drive_goal(cfg, x, held);
+  EXPECT_FALSE(held);
   x.lag_m = 0.01;  // a working segment, the TCP 1 cm off it
   d = drive_goal(cfg, x, held);
   EXPECT_TRUE(held);

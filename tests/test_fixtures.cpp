@@ -286,3 +286,47 @@ TEST(FixtureLimits, NoPairClosesFasterThanItsMarginAllowsAndAFreeCommandIsUntouc
 }
 
 }  // namespace
+
+// The shaped transition's limit: with every joint anywhere between its
+// present speed and its command (the shaper takes each at its own pace),
+// the limit holds exactly when the worst of the 2^7 corners (each joint
+// still at its present speed or already at its command) closes no faster
+// than allowed; checked in long double on random speeds, gradients and
+// overrides, with commands that close, open and slide.
+TEST(FixtureLimits, TheShapedTransitionLimitHoldsExactlyWhenEveryCornerDoes) {
+  using Q = VecN<double, 7>;
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int held = 0, refused = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    Q g, now, x;
+    for (int j = 0; j < 7; ++j) {
+      g[j] = 0.5 * u(rng);
+      now[j] = u(rng);
+      x[j] = u(rng);
+      if (trial % 5 == 0 && j % 2 == 0) x[j] = now[j];  // joints that do not change
+    }
+    const double ovr = trial % 3 == 0 ? 1.0 : 0.5 * (u(rng) + 1.0);
+    HalfSpace<double, 7> h;
+    h.a = -g * ovr;
+    h.b = 0.05 * u(rng);  // the pair may close (b > 0) or must open (b < 0)
+    const HalfSpace<double, 7> t = transition_limit(h, g, now, Q(x * ovr), ovr);
+    long double worst = 0;  // the least opening over the corners
+    for (int corner = 0; corner < (1 << 7); ++corner) {
+      long double open = 0;
+      for (int j = 0; j < 7; ++j) {
+        const long double y = (corner >> j) & 1 ? static_cast<long double>(x[j]) * ovr : now[j];
+        open += static_cast<long double>(g[j]) * y;
+      }
+      worst = corner == 0 ? open : std::min(worst, open);
+    }
+    const bool corners_hold = -worst <= h.b;
+    const long double lhs = static_cast<long double>(t.a.dot(x));
+    if (std::abs(-worst - h.b) < 1e-12) continue;  // on the boundary: rounding decides
+    EXPECT_EQ(lhs <= t.b, corners_hold) << "trial " << trial;
+    EXPECT_NEAR(static_cast<double>(lhs - t.b), static_cast<double>(-worst - h.b), 1e-12) << "trial " << trial;
+    (corners_hold ? held : refused) += 1;
+  }
+  EXPECT_GT(held, 200);  // both outcomes are exercised
+  EXPECT_GT(refused, 200);
+}

@@ -42,7 +42,7 @@ std::int64_t to_ns(double sec) {
 std::string cell_key(const CellCheck<double>& c) {
   switch (c.field) {
     case CellField::working_guard:
-      return "working_guard_m";
+      return "working_guard_margin_m";
     case CellField::working_guard_growth:
       return "working_guard_growth_s";
     case CellField::guard_hysteresis:
@@ -195,6 +195,11 @@ void parse_safety_io(const YAML::Node& n, const std::string& w, Board& b) {
 }
 
 void parse(const YAML::Node& root, const std::string& w, Board& b) {
+  if (root["working_guard_m"]) {
+    throw Error{w +
+                "working_guard_m: replaced by working_guard_margin_m, the guard's margin beyond d_cr_effective "
+                "(docs/control-law.md, \"The working segment\"); working_guard: false turns the guard off"};
+  }
   check_keys(root,
              {"name",
               "description",
@@ -204,8 +209,10 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
               "path",
               "laser",
               "hold_goal_in_safety_zone",
-              "working_guard_m",
+              "working_guard",
+              "working_guard_margin_m",
               "working_guard_growth_s",
+              "working_guard_hysteresis_m",
               "goal",
               "stop",
               "person_policy",
@@ -415,8 +422,11 @@ void parse(const YAML::Node& root, const std::string& w, Board& b) {
   CellConfig<double>& cell = b.cell;
   cell.goal.hold_in_safety_zone =
       read_flag(root["hold_goal_in_safety_zone"], w + "hold_goal_in_safety_zone", cell.goal.hold_in_safety_zone);
-  cell.guard.distance_m = read_number(root["working_guard_m"], w + "working_guard_m", cell.guard.distance_m);
+  cell.guard.enabled = read_flag(root["working_guard"], w + "working_guard", cell.guard.enabled);
+  cell.guard.margin_m = read_number(root["working_guard_margin_m"], w + "working_guard_margin_m", cell.guard.margin_m);
   cell.guard.growth_s = read_number(root["working_guard_growth_s"], w + "working_guard_growth_s", cell.guard.growth_s);
+  cell.guard.hysteresis_m =
+      read_number(root["working_guard_hysteresis_m"], w + "working_guard_hysteresis_m", cell.guard.hysteresis_m);
   if (const auto pe = root["person_estimate"]) {
     check_keys(pe, {"error_m", "latency_s"}, w + "person_estimate.");
     cell.estimate.error_m = read_number(pe["error_m"], w + "person_estimate.error_m", cell.estimate.error_m);

@@ -167,10 +167,14 @@ struct CellOutput {
   VecN<S, N> qd_cmd = VecN<S, N>::Zero();  ///< joint speeds to command (rad/s), after the override
   CellMode mode = CellMode::avoid;
   StopReason stop_reason = StopReason::none;
-  S override_ratio = S(1);           ///< the speed override applied (1: none, 0: stopped)
-  bool goal_held = false;            ///< the goal point waited this cycle
-  int segment = 0;                   ///< the goal's segment during the cycle
-  S guard_m = S(0);                  ///< the working guard's distance this cycle (0: guard off)
+  S override_ratio = S(1);  ///< the speed override applied (1: none, 0: stopped)
+  bool goal_held = false;   ///< the goal point waited this cycle
+  int segment = 0;          ///< the goal's segment during the cycle
+  S guard_m = S(0);         ///< the working guard's distance this cycle (0: guard off)
+  /// On a working segment: the distance (m) from the path ahead of the goal
+  /// to the nearest obstacle (infinity elsewhere); below guard_m the goal
+  /// waits.
+  S path_ahead_m = std::numeric_limits<S>::infinity();
   Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
   StepStatus status = StepStatus::ok;
   StepOutput<S, N> law{};            ///< the law's values (d_min, closest pair, gamma, beta, ...)
@@ -288,10 +292,13 @@ class CellController {
     // The guard of CA-off segments, on the distance of the previous cycle.
     const int seg = goal_.segment;
     out.segment = seg;
-    out.guard_m = guard_.update(last_d_min_, last_closing_mps_);
+    out.guard_m = guard_.update(last_d_min_, last_closing_mps_, last_d_cr_eff_);
     const bool avoid = cfg_.strategy == CellStrategy::avoid;
     const bool ca_segment = path_[seg].avoidance_enabled;
     const bool ca = ca_segment || (guard_.engaged() && avoid);
+    // On a working segment the goal waits while somebody is within the
+    // guard's distance of where the tool goes next.
+    out.path_ahead_m = !ca_segment && out.guard_m > S(0) ? path_ahead_distance() : std::numeric_limits<S>::infinity();
 
     StepInput<S, N> si;
     si.t_ns = in.t_ns;
@@ -311,6 +318,7 @@ class CellController {
     out.mode = si.avoidance_enabled ? (ca_segment ? CellMode::avoid : CellMode::guard) : CellMode::working;
     last_d_min_ = out.law.d_min_m;
     last_closing_mps_ = out.law.closing_mps;
+    last_d_cr_eff_ = out.law.d_cr_eff_m;
 
     // Stops: the person policy, the supervisor (the stop strategy's only
     // rule) and a refused step, all through one ramped override.
@@ -366,6 +374,7 @@ class CellController {
     gsit.ca = ca;
     gsit.ca_segment = ca_segment;
     gsit.in_safety_zone = out.law.in_safety_zone;
+    gsit.path_ahead_blocked = out.path_ahead_m < out.guard_m;
     gsit.step_ok = out.status == StepStatus::ok;
     gsit.lag_m = out.law.error_m.norm();
     gsit.override_ratio = override_ratio;
@@ -448,6 +457,32 @@ class CellController {
     return n;
   }
 
+  /// The path ahead of the goal, as close as it comes to an obstacle (m):
+  /// the tool capsule swept along the goal's segment over the cell's stop
+  /// budget at the segment's speed (a chord, its radius grown by the arc's
+  /// sagitta, so the chord's capsule holds the arc's). An obstacle whose
+  /// distance cannot be taken counts as touching it.
+  [[nodiscard]] S path_ahead_distance() const noexcept {
+    const PathSegment<S>& seg = path_[goal_.segment];
+    const RobotModel<S, N>& robot = model_.robot();
+    Capsule<S> sweep;
+    sweep.a = seg.at(goal_.arc_m);
+    sweep.b = seg.at(goal_.arc_m + seg.speed_mps * stop_budget_s());
+    sweep.radius = robot.n_capsules > 0 ? robot.capsules[robot.n_capsules - 1].radius_m : S(0);
+    if (seg.type == SegmentType::arc) {
+      const S r = (seg.start_m - seg.centre_m).norm();
+      const S half = (sweep.b - sweep.a).norm() / S(2);
+      sweep.radius += r - std::sqrt(std::max(r * r - half * half, S(0)));
+    }
+    S nearest = std::numeric_limits<S>::infinity();
+    CapsuleDistance<S> d;
+    for (int j = 0; j < obstacles_.size(); ++j) {
+      if (capsule_distance(sweep, obstacles_[j], d) != DistanceStatus::ok) return S(0);
+      nearest = std::min(nearest, d.distance);
+    }
+    return nearest;
+  }
+
   ControllerModel<S, N> model_{};
   ControllerState<S> state_{};
   ControllerData<S, N> data_{};
@@ -471,6 +506,7 @@ class CellController {
   bool shaped_ = false;
   S last_d_min_ = std::numeric_limits<S>::infinity();
   S last_closing_mps_ = S(0);
+  S last_d_cr_eff_ = S(0);
 };
 
 }  // namespace sidestep

@@ -12,7 +12,7 @@ namespace sidestep {
 /// validate() names its own).
 enum class CellField : unsigned char {
   none,
-  working_guard,            ///< WorkingGuardConfig::distance_m
+  working_guard,            ///< WorkingGuardConfig::margin_m
   working_guard_growth,     ///< WorkingGuardConfig::growth_s
   guard_hysteresis,         ///< WorkingGuardConfig::hysteresis_m
   stop_ramp,                ///< StopRampConfig::ramp_s

@@ -316,9 +316,10 @@ template <typename S, int N>
 }
 
 /// The most limits the fixtures put on one cycle: every robot capsule (its
-/// nearest point and its axis's two ends) and the TCP against every
-/// fixture, for the iiwa's three capsules.
-inline constexpr int kMaxFixtureLimits = kMaxFixtures * 10;
+/// nearest point and its axis's two ends) and the TCP (its limit and its
+/// shaped transition's) against every fixture, for the iiwa's three
+/// capsules.
+inline constexpr int kMaxFixtureLimits = kMaxFixtures * 11;
 
 /// What the fixtures' limits saw this cycle.
 template <typename S>
@@ -340,6 +341,30 @@ struct FixturePrediction {
   VecN<S, N> qd = VecN<S, N>::Zero();
   S dt_s = S(0);
 };
+
+/// The limit `h` (closing at most h.b, the command before the override)
+/// for the shaped motion on its way from `qd_now` to `qd_next` (both after
+/// the override), with `g` the pair's opening speed per joint: with each
+/// joint anywhere between its present speed and its command, the opening
+/// is at least g . qd_now + the sum over the joints whose change closes
+/// (g_j (qd_next_j - qd_now_j) < 0) of g_j (override x_j - qd_now_j). Zero
+/// normal: no joint closes on the way (the present motion's own closing is
+/// in h.b already).
+template <typename S, int N>
+[[nodiscard]] HalfSpace<S, N> transition_limit(const HalfSpace<S, N>& h, const VecN<S, N>& g, const VecN<S, N>& qd_now,
+                                               const VecN<S, N>& qd_next, S override_ratio) noexcept {
+  HalfSpace<S, N> t;
+  t.a.setZero();
+  t.b = h.b;
+  for (int j = 0; j < N; ++j) {
+    if (g[j] * (qd_next[j] - qd_now[j]) < S(0)) {
+      t.a[j] = -g[j] * override_ratio;
+    } else {
+      t.b += g[j] * qd_now[j];
+    }
+  }
+  return t;
+}
 
 /// A pair farther than this beyond its clearance (m) is not limited: its
 /// allowance (at least 1 m / approach_s) binds no command a robot gives.
@@ -420,6 +445,17 @@ template <typename S, int N>
         const S linear = fd.distance + fd.normal.dot(J_tcp * predict->qd) * predict->dt_s;
         const S drift = reached - linear;
         if (drift < S(0)) out[n - 1].b += drift / predict->dt_s;
+      }
+      // Where the shaper's jerk bound can act within a period (its lag
+      // beyond the period), it takes each joint to the new command at its
+      // own pace, so on the way the TCP can close on the surface although
+      // neither the present motion nor the command does. The joints whose
+      // change closes are bounded as if they arrived first and the others
+      // last.
+      if (predict != nullptr && n > before && lag_s > predict->dt_s && n < kMaxFixtureLimits) {
+        const HalfSpace<S, N> t = transition_limit(out[n - 1], VecN<S, N>(J_tcp.transpose() * fd.normal), qd_now,
+                                                   predict->qd, override_ratio);
+        if (t.a.squaredNorm() > S(0)) out[n++] = t;
       }
       if (fd.distance < report.tcp_margin_m) {
         report.tcp_margin_m = fd.distance;

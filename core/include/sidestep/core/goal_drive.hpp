@@ -4,8 +4,10 @@
 // core/path.hpp):
 //   - with avoidance it waits while the person is in the safety zone on a
 //     CA segment (the paper's automotive algorithm, hold_in_safety_zone),
-//     on a guarded working segment, after a refused step, and on a working
-//     segment until the TCP is on it (within working_entry_m);
+//     on a guarded working segment, on a working segment while a person is
+//     within the guard's distance of the path ahead (the cell's
+//     path_ahead check), after a refused step, and on a working segment
+//     until the TCP is on it (within working_entry_m);
 //   - the stop baseline's goal waits while the override is below 1;
 //   - it moves no faster than the override and the supervisor let the
 //     robot. It does run ahead of a robot held back by a person on a CA
@@ -45,10 +47,13 @@ struct GoalSituation {
   bool ca = true;               ///< avoidance is on this cycle (a CA segment, or a guarded working one)
   bool ca_segment = true;       ///< the goal's segment has avoidance enabled
   bool in_safety_zone = false;  ///< the law's verdict this cycle
-  bool step_ok = true;          ///< the law accepted its input
-  S lag_m = S(0);               ///< |TCP - goal|
-  S override_ratio = S(1);      ///< the stop ramp's override
-  S supervisor_scale = S(1);    ///< the supervisor's scale
+  /// A person is within the working guard's distance of the path ahead of
+  /// the goal (the cell judges it only on a working segment).
+  bool path_ahead_blocked = false;
+  bool step_ok = true;        ///< the law accepted its input
+  S lag_m = S(0);             ///< |TCP - goal|
+  S override_ratio = S(1);    ///< the stop ramp's override
+  S supervisor_scale = S(1);  ///< the supervisor's scale
 };
 
 /// The goal's drive for this cycle; `held` says whether it waits.
@@ -59,6 +64,7 @@ template <typename S>
   if (x.avoid) {
     held = (cfg.hold_in_safety_zone && x.ca && x.in_safety_zone) ||  // automotive algorithm
            (x.ca && !x.ca_segment) ||                                // guarded working segment
+           (x.path_ahead_blocked && !x.ca_segment) ||                // somebody where the tool goes next
            waits_for_tcp || !x.step_ok;
   } else {
     held = x.override_ratio < S(1) || waits_for_tcp;

@@ -1,9 +1,17 @@
-// sidestep core: the working guard. On a CA-off (working) segment the law
-// runs with attraction only; the guard switches avoidance on, and holds the
-// goal, while a person is within its distance, which grows with the closing
-// speed as the law's d0 does, so that repulsion has time to act. It
-// switches off again above the distance plus a hysteresis.
+// sidestep core: the working guard (docs/control-law.md, "The working
+// segment"). On a CA-off (working) segment the law runs with attraction
+// only, and the tool must stay on the path. The guard switches avoidance
+// on, and holds the goal, while a person is within its distance of the
+// robot: d_cr_effective (the law's critical distance with the estimate's
+// error and age) plus a margin plus the distance the person closes in the
+// reaction time (growth_s x closing speed), so that repulsion has time to
+// act before the person reaches d_cr_effective. It switches off above that
+// distance plus a hysteresis. The same distance judges the path ahead of
+// the goal (the cell's path_ahead check): the goal does not lead the tool
+// to where the guard would engage.
 #pragma once
+
+#include <algorithm>
 
 #include "sidestep/core/cell_common.hpp"
 
@@ -11,10 +19,13 @@ namespace sidestep {
 
 template <typename S>
 struct WorkingGuardConfig {
-  /// Below this d_min (m) avoidance switches on and the goal waits. 0: off.
-  S distance_m = S(0.25);
-  /// It engages below distance_m + growth_s x closing speed (a hand at
-  /// 2 m/s: 0.85 m).
+  bool enabled = true;  ///< false: no guard (the working segment ignores people; the supervisor still gates)
+  /// Beyond d_cr_effective (m): with nobody closing the guard engages at
+  /// d_cr_effective + margin_m. The band a hand starting from rest crosses
+  /// before the closing term sees it (docs/control-law.md).
+  S margin_m = S(0.02);
+  /// The reaction time (s): it engages below d_cr_effective + margin_m +
+  /// growth_s x closing speed (a hand at 2 m/s: 0.6 m more).
   S growth_s = S(0.3);
   S hysteresis_m = S(0.1);  ///< it switches off above the engaging distance + this
 };
@@ -22,7 +33,7 @@ struct WorkingGuardConfig {
 template <typename S>
 [[nodiscard]] CellCheck<S> validate(const WorkingGuardConfig<S>& c) noexcept {
   using namespace config_detail;
-  if (!finite_nonneg(c.distance_m)) return {CellField::working_guard, c.distance_m, "must be >= 0"};
+  if (!finite_nonneg(c.margin_m)) return {CellField::working_guard, c.margin_m, "must be >= 0"};
   if (!finite_nonneg(c.growth_s)) return {CellField::working_guard_growth, c.growth_s, "must be >= 0"};
   if (!finite_nonneg(c.hysteresis_m)) return {CellField::guard_hysteresis, c.hysteresis_m, "must be >= 0"};
   return {};
@@ -34,11 +45,12 @@ class WorkingGuard {
   WorkingGuard() = default;
   explicit WorkingGuard(const WorkingGuardConfig<S>& cfg) noexcept : cfg_(cfg) {}
 
-  /// One cycle, on the previous cycle's d_min and closing speed (m, m/s).
-  /// Returns the engaging distance this cycle (0: the guard is off).
-  S update(S last_d_min_m, S last_closing_mps) noexcept {
-    if (!(cfg_.distance_m > S(0))) return S(0);
-    const S guard = cfg_.distance_m + cfg_.growth_s * last_closing_mps;
+  /// One cycle, on the previous cycle's d_min, closing speed and
+  /// d_cr_effective (m, m/s, m). Returns the engaging distance this cycle
+  /// (0: the guard is off).
+  S update(S last_d_min_m, S last_closing_mps, S last_d_cr_eff_m) noexcept {
+    if (!cfg_.enabled) return S(0);
+    const S guard = std::max(last_d_cr_eff_m, S(0)) + cfg_.margin_m + cfg_.growth_s * std::max(last_closing_mps, S(0));
     if (!engaged_ && last_d_min_m < guard) engaged_ = true;
     if (engaged_ && last_d_min_m > guard + cfg_.hysteresis_m) engaged_ = false;
     return guard;
