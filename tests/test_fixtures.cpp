@@ -330,3 +330,17 @@ TEST(FixtureLimits, TheShapedTransitionLimitHoldsExactlyWhenEveryCornerDoes) {
   EXPECT_GT(held, 200);  // both outcomes are exercised
   EXPECT_GT(refused, 200);
 }
+
+// A pair inside a fixture is asked to open: the command gains that motion,
+// and the share reported (the supervisor's scale in the cell) stays at most 1.
+TEST(FixtureLimits, AnOpeningAddsMotionButTheShareKeptIsAtMostOne) {
+  HalfSpace<double, 7> h;
+  h.a = VecN<double, 7>::Unit(0);
+  h.b = -0.01;  // 1 cm/s away from the fixture, along joint 1
+  VecN<double, 7> qd = VecN<double, 7>::Unit(1);
+  const double share = project_half_spaces(&h, 1, qd);
+  EXPECT_DOUBLE_EQ(qd[0], -0.01);  // opened
+  EXPECT_EQ(qd[1], 1.0);           // the rest kept
+  EXPECT_GT(qd.norm(), 1.0);
+  EXPECT_EQ(share, 1.0);
+}

@@ -439,6 +439,104 @@ void BM_Cycle_fcl_kdl(benchmark::State& state) {
 }
 BENCHMARK(BM_Cycle_fcl_kdl)->Arg(5)->Arg(50)->Arg(500)->Arg(1000);
 
+// --- 4b. Fixtures: segment-box distance against FCL, the limits of one cycle ------
+
+/// The door card of config3's board (a box the tool works on) and the table.
+sidestep::FixtureSet<double> door_card_cell() {
+  sidestep::FixtureSet<double> set;
+  sidestep::Fixture<double> card;
+  card.center_m = V(0.68, 0.04, 0.45);
+  card.half_extent_m = V(0.15, 0.15, 0.05);
+  card.clearance_m = 0.01;
+  card.workpiece = true;
+  sidestep::Fixture<double> table;
+  table.center_m = V(0.4, 0.0, -0.05);
+  table.half_extent_m = V(0.8, 0.8, 0.05);
+  table.clearance_m = 0.02;
+  if (!set.push(card) || !set.push(table)) std::abort();
+  return set;
+}
+
+/// Seeded segments within 0.4 m of the door card's centre (a, b).
+std::vector<std::pair<V, V>> segments_near(const V& centre) {
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  std::vector<std::pair<V, V>> out(kPairs);
+  for (auto& [a, b] : out) {
+    a = centre + V(u(rng), u(rng), u(rng));
+    b = centre + V(u(rng), u(rng), u(rng));
+  }
+  return out;
+}
+
+/// Those segments (and, with range(0) = 1, their first ends as points)
+/// against the door card: sidestep's golden-section search on the box's
+/// signed distance (a point: the box distance at once).
+void BM_FixtureDistance_sidestep(benchmark::State& state) {
+  const sidestep::Fixture<double> card = door_card_cell().items[0];
+  const auto segs = segments_near(card.center_m);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const auto& [a, b0] = segs[k++ % segs.size()];
+    const V b = state.range(0) ? a : b0;
+    benchmark::DoNotOptimize(sidestep::segment_fixture_distance(a, b, card).distance);
+  }
+}
+BENCHMARK(BM_FixtureDistance_sidestep)->Arg(0)->Arg(1)->ArgName("point");
+
+/// The same pairs through fcl::distance (box against a capsule of radius 0,
+/// libccd's GJK, as the unit test's oracle).
+void BM_FixtureDistance_fcl(benchmark::State& state) {
+  const sidestep::Fixture<double> card = door_card_cell().items[0];
+  const auto segs = segments_near(card.center_m);
+  auto box = std::make_shared<fcl::Boxd>(2 * card.half_extent_m);
+  fcl::Transform3d xb = fcl::Transform3d::Identity();
+  xb.translation() = card.center_m;
+  fcl::DistanceRequestd req;
+  req.gjk_solver_type = fcl::GST_LIBCCD;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const auto& [a, b] = segs[k++ % segs.size()];
+    auto cap = std::make_shared<fcl::Capsuled>(0.0, (b - a).norm());
+    fcl::Transform3d xc = fcl::Transform3d::Identity();
+    xc.translation() = 0.5 * (a + b);
+    xc.linear() = Eigen::Quaterniond::FromTwoVectors(V::UnitZ(), b - a).toRotationMatrix();
+    fcl::CollisionObjectd o1(box, xb), o2(cap, xc);
+    fcl::DistanceResultd res;
+    fcl::distance(&o1, &o2, req, res);
+    benchmark::DoNotOptimize(res.min_distance);
+  }
+}
+BENCHMARK(BM_FixtureDistance_fcl);
+
+/// One cycle's fixture limits in the door-card cell: the iiwa's three
+/// capsules (nearest point and axis ends) against the card and the table,
+/// the TCP on the card, with the shaper's motion, the second-order
+/// prediction and the shaped transition's limit (1 kHz).
+void BM_FixtureLimits(benchmark::State& state) {
+  const Model m = model();
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(m.chain, work_pose(), kin);
+  // The card under the TCP, its top face through it (the tool on the card).
+  sidestep::FixtureSet<double> set = door_card_cell();
+  set.items[0].center_m = kin.tcp.p - V(0, 0, 0.05);
+  sidestep::RobotCapsuleSet<double> robot;
+  sidestep::place_robot_capsules(m, kin, robot);
+  sidestep::Mat3N<double, 7> J_tcp;
+  sidestep::eef_position_jacobian(kin, J_tcp);
+  std::array<sidestep::HalfSpace<double, 7>, sidestep::kMaxFixtureLimits> half{};
+  sidestep::FixtureReport<double> report;
+  Q qd_now = Q::Constant(0.1), qd = Q::Constant(0.2);
+  const sidestep::FixturePrediction<double, 7> predict{work_pose(), qd, 0.001};
+  int n = 0;
+  for (auto _ : state) {
+    n = sidestep::fixture_limits(set, m, kin, robot, J_tcp, 1.0, 0.1, half.data(), report, qd_now, 0.02, &predict);
+    benchmark::DoNotOptimize(half.data());
+  }
+  state.counters["limits"] = n;
+}
+BENCHMARK(BM_FixtureLimits);
+
 // --- 5. The person estimators: one update each, as a cell runs them -------------
 
 /// One estimator's cycle, timed: `feed(t_ns, a)` hands it the samples of

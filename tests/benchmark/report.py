@@ -62,6 +62,7 @@ def main(raw_path, cg_path, json_out, md_out):
             ratios[f"set minimum {n} ({scene}): scalar / batch"] = ratio(f"BM_MinDistance_scalar/{n}/dense:{dense}",
                                                                           f"BM_MinDistance_batch/{n}/dense:{dense}")
     ratios["all 3 x 1000 distances: scalar / batch"] = ratio("BM_AllDistances_scalar", "BM_AllDistances_batch")
+    ratios["segment-box: fcl::distance / sidestep"] = ratio("BM_FixtureDistance_fcl", "BM_FixtureDistance_sidestep/point:0")
     callgrind, callgrind_distance = {}, {}
     for line in open(cg_path):
         parts = line.split()

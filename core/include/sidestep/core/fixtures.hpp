@@ -178,6 +178,11 @@ template <typename S>
 [[nodiscard]] FixtureDistance<S> segment_fixture_distance(const Vec3<S>& a, const Vec3<S>& b,
                                                           const Fixture<S>& f) noexcept {
   FixtureDistance<S> r;
+  if (f.shape == FixtureShape::box && a == b) {  // a point: the search below would find it 60 times
+    detail::box_signed_distance(f, a, r.distance, r.normal);
+    r.point = a;
+    return r;
+  }
   if (f.shape == FixtureShape::capsule) {
     CapsuleDistance<S> cd;
     (void)capsule_distance(Capsule<S>{a, b, S(0)}, f.capsule, cd);
@@ -262,9 +267,9 @@ inline constexpr S kFixtureOpen_mps = S(0.02);
 /// coordinate ascent, kHalfSpaceSweeps fixed sweeps: deterministic), then
 /// scales it down until each holds exactly. Then each limit with b < 0 (a
 /// pair that should open, at most kFixtureOpen_mps) gets the least change
-/// that opens it, where that keeps every limit. Returns |result| / |qd|
-/// (1: untouched; above 1 only for an opening); a non-finite result is a
-/// hold (0).
+/// that opens it, where that keeps every limit. Returns the share kept,
+/// min(1, |result| / |qd|) (1: untouched, or an opening that added
+/// motion); a non-finite result is a hold (0).
 template <typename S, int N>
 [[nodiscard]] S project_half_spaces(const HalfSpace<S, N>* h, int n, VecN<S, N>& qd) noexcept {
   auto bound = [](const HalfSpace<S, N>& x) noexcept { return std::max(x.b, S(0)); };
@@ -312,7 +317,7 @@ template <typename S, int N>
     return S(0);
   }
   if (!(n0 > S(0))) return S(1);
-  return opens ? qd.norm() / n0 : std::min(S(1), qd.norm() / n0);
+  return std::min(S(1), qd.norm() / n0);
 }
 
 /// The most limits the fixtures put on one cycle: every robot capsule (its
