@@ -47,6 +47,7 @@ struct TraceRow {
   double d_cr_eff, gamma_threat, guard;
   const char* supervisor = "";  // never null: a null char* would stop the trace's stream
   double s_p, speed_scale;
+  double path_ahead;  ///< on a working segment: the path ahead's distance to the nearest person (m; inf elsewhere)
   /// The scene of this cycle, for the replay page (capsules.csv): the
   /// robot's capsules at the measured q and the people's true capsules
   /// (five per person, HumanPart order), robot base frame.
