@@ -409,6 +409,34 @@ TEST(Cell, TheGuardDistanceGrowsWithTheClosingSpeed) {
   }
 }
 
+// The guard looks at every obstacle, not only the closest pair: a walker
+// closing at 1.6 m/s from 0.4 m engages it although a still hand 0.15 m
+// away is the closest and alone would not; the same walker passing
+// sideways does not, nor does the hand alone.
+TEST(Cell, AWalkerClosingBeyondANearerStillHandEngagesTheGuard) {
+  enum class Walker { none, closing, passing };
+  for (const Walker w : {Walker::closing, Walker::passing, Walker::none}) {
+    Rig rig(/*ca_segment=*/false);
+    rig.person.clear();
+    const V hand = rig.tcp + V(0.15 + 0.05 + 0.08, 0, 0);  // about 0.13 m from the tool capsule
+    ASSERT_TRUE(rig.person.push({hand + V(0, 0, -0.1), hand + V(0, 0, 0.1), 0.05}, V::Zero(), V::Zero(), 0));
+    const V body = rig.tcp + V(0, -(0.40 + 0.15 + 0.08), 0);
+    const V vel = w == Walker::closing ? V(0, 1.6, 0) : V(1.6, 0, 0);
+    if (w != Walker::none) {
+      ASSERT_TRUE(rig.person.push({body + V(0, 0, -0.5), body + V(0, 0, 0.5), 0.15}, vel, vel, 1));
+    }
+    ASSERT_TRUE(rig.make());
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    EXPECT_EQ(rig.out.law.obstacle_capsule, 0) << "the still hand is the closest";
+    EXPECT_GT(rig.out.law.d_min_m, rig.out.law.d_cr_eff_m + rig.cfg.guard.margin_m + 0.05);  // alone: no guard
+    EXPECT_LT(rig.out.law.closing_mps, 0.1);
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    EXPECT_EQ(rig.out.mode, w == Walker::closing ? sidestep::CellMode::guard : sidestep::CellMode::working)
+        << static_cast<int>(w);
+    EXPECT_EQ(rig.out.goal_held, w == Walker::closing);
+  }
+}
+
 // On a working segment the goal waits while a person stands where the tool
 // goes next (within the guard's distance of the path ahead), although they
 // are beyond the guard from the robot itself; a person as near but beside
@@ -690,6 +718,17 @@ TEST(CellParts, TheGuardEngagesWithTheClosingSpeedAndReleasesAboveItsHysteresis)
   EXPECT_FALSE(guard.engaged());
   EXPECT_DOUBLE_EQ(guard.update(0.5, 0.0, 0.09), 0.34);   // an older or coarser estimate widens it
   EXPECT_DOUBLE_EQ(guard.update(0.5, -1.0, -1.0), 0.25);  // an opening pair never narrows it
+  // Another obstacle's approach (the cell's approach_gap) engages it too,
+  // and it releases only when both are clear by the hysteresis.
+  sidestep::WorkingGuard<double> near({true, 0.02, 0.3, 0.1});
+  near.update(0.5, 0.0, 0.03, 0.049);  // below d_cr_effective + 0.02
+  EXPECT_TRUE(near.engaged());
+  near.update(0.5, 0.0, 0.03, 0.14);  // within 0.05 + 0.1
+  EXPECT_TRUE(near.engaged());
+  near.update(0.5, 0.0, 0.03, 0.16);
+  EXPECT_FALSE(near.engaged());
+  near.update(0.5, 0.0, 0.03, NAN);  // a gap that could not be taken
+  EXPECT_TRUE(near.engaged());
   sidestep::WorkingGuard<double> off({false, 0.25, 0.3, 0.1});
   EXPECT_EQ(off.update(0.0, 5.0, 0.03), 0.0);
   EXPECT_FALSE(off.engaged());

@@ -290,11 +290,11 @@ class CellController {
     const S dt_s = seconds<S>(in.dt_ns);
 
     // The guard of CA-off segments, on the distance of the previous cycle.
-    const int seg = goal_.segment;
-    out.segment = seg;
-    out.guard_m = guard_.update(last_d_min_, last_closing_mps_, last_d_cr_eff_);
+    out.segment = goal_.segment;
     const bool avoid = cfg_.strategy == CellStrategy::avoid;
-    const bool ca_segment = path_[seg].avoidance_enabled;
+    const bool ca_segment = path_[goal_.segment].avoidance_enabled;
+    out.guard_m = guard_.update(last_d_min_, last_closing_mps_, last_d_cr_eff_,
+                                ca_segment ? std::numeric_limits<S>::infinity() : approach_gap());
     const bool ca = ca_segment || (guard_.engaged() && avoid);
     // On a working segment the goal waits while somebody is within the
     // guard's distance of where the tool goes next.
@@ -455,6 +455,33 @@ class CellController {
       if (into < S(0)) state_.psi_i -= into * out.fixtures.tcp_normal;
     }
     return n;
+  }
+
+  /// The guard's look at every obstacle, not only the closest pair: the
+  /// least, over obstacle and robot capsules, of their distance (the robot's
+  /// capsules of the last cycle) less the guard's growth_s x the speed at
+  /// which the obstacle's closest point approaches the robot (its endpoint
+  /// velocities interpolated there, along the separation; a remembered
+  /// person's capsule also grows at the person policy's speed). A walker
+  /// closing from beyond a nearer, still hand engages the guard as early as
+  /// if they were the closest. An obstacle whose distance cannot be taken
+  /// engages it (-infinity).
+  [[nodiscard]] S approach_gap() const noexcept {
+    const RobotCapsuleSet<S>& robot = data_.robot;
+    S gap = std::numeric_limits<S>::infinity();
+    CapsuleDistance<S> d;
+    for (int j = 0; j < obstacles_.size(); ++j) {
+      const S grows = people_.remembered(j) ? cfg_.person.speed_mps : S(0);
+      for (int i = 0; i < robot.size(); ++i) {
+        if (capsule_distance(robot[i], obstacles_[j], d) != DistanceStatus::ok) {
+          return -std::numeric_limits<S>::infinity();
+        }
+        const Vec3<S> v = (S(1) - d.t) * obstacles_.vel_a(j) + d.t * obstacles_.vel_b(j);
+        const S approach = std::max(v.dot(d.direction), S(0)) + grows;
+        gap = std::min(gap, d.distance - guard_.growth_s() * approach);
+      }
+    }
+    return gap;
   }
 
   /// The path ahead of the goal, as close as it comes to an obstacle (m):

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <algorithm>
+#include <limits>
 
 #include "sidestep/core/cell_common.hpp"
 
@@ -46,15 +47,24 @@ class WorkingGuard {
   explicit WorkingGuard(const WorkingGuardConfig<S>& cfg) noexcept : cfg_(cfg) {}
 
   /// One cycle, on the previous cycle's d_min, closing speed and
-  /// d_cr_effective (m, m/s, m). Returns the engaging distance this cycle
-  /// (0: the guard is off).
-  S update(S last_d_min_m, S last_closing_mps, S last_d_cr_eff_m) noexcept {
+  /// d_cr_effective (m, m/s, m), and `approach_gap_m`: over every obstacle,
+  /// not only the closest, its distance from the robot less growth_s x its
+  /// speed (the cell's approach_gap). Engaged when either falls within its
+  /// distance. Returns the engaging distance of the closest pair this
+  /// cycle (0: the guard is off).
+  S update(S last_d_min_m, S last_closing_mps, S last_d_cr_eff_m,
+           S approach_gap_m = std::numeric_limits<S>::infinity()) noexcept {
     if (!cfg_.enabled) return S(0);
-    const S guard = std::max(last_d_cr_eff_m, S(0)) + cfg_.margin_m + cfg_.growth_s * std::max(last_closing_mps, S(0));
-    if (!engaged_ && last_d_min_m < guard) engaged_ = true;
-    if (engaged_ && last_d_min_m > guard + cfg_.hysteresis_m) engaged_ = false;
+    const S base = std::max(last_d_cr_eff_m, S(0)) + cfg_.margin_m;
+    const S guard = base + cfg_.growth_s * std::max(last_closing_mps, S(0));
+    // NaN compares false: a gap that cannot be taken engages.
+    if (!engaged_ && (last_d_min_m < guard || !(approach_gap_m >= base))) engaged_ = true;
+    if (engaged_ && last_d_min_m > guard + cfg_.hysteresis_m && approach_gap_m > base + cfg_.hysteresis_m) {
+      engaged_ = false;
+    }
     return guard;
   }
+  [[nodiscard]] S growth_s() const noexcept { return cfg_.growth_s; }
   /// A person is within the guard: avoidance on, goal held.
   [[nodiscard]] bool engaged() const noexcept { return engaged_; }
 
