@@ -293,12 +293,7 @@ class CellController {
     out.segment = goal_.segment;
     const bool avoid = cfg_.strategy == CellStrategy::avoid;
     const bool ca_segment = path_[goal_.segment].avoidance_enabled;
-    out.guard_m = guard_.update(last_d_min_, last_closing_mps_, last_d_cr_eff_,
-                                ca_segment ? std::numeric_limits<S>::infinity() : approach_gap());
-    const bool ca = ca_segment || (guard_.engaged() && avoid);
-    // On a working segment the goal waits while somebody is within the
-    // guard's distance of where the tool goes next.
-    out.path_ahead_m = !ca_segment && out.guard_m > S(0) ? path_ahead_distance() : std::numeric_limits<S>::infinity();
+    const bool ca = guard_working_segment(avoid, ca_segment, out);
 
     StepInput<S, N> si;
     si.t_ns = in.t_ns;
@@ -455,6 +450,17 @@ class CellController {
       if (into < S(0)) state_.psi_i -= into * out.fixtures.tcp_normal;
     }
     return n;
+  }
+
+  /// The guard of CA-off segments, on the previous cycle's distance, and
+  /// the path ahead: on a working segment the goal waits while somebody is
+  /// within the guard's distance of where the tool goes next. Returns
+  /// whether avoidance is on this cycle.
+  bool guard_working_segment(bool avoid, bool ca_segment, CellOutput<S, N>& out) noexcept {
+    constexpr S kNone = std::numeric_limits<S>::infinity();
+    out.guard_m = guard_.update(last_d_min_, last_closing_mps_, last_d_cr_eff_, ca_segment ? kNone : approach_gap());
+    out.path_ahead_m = !ca_segment && out.guard_m > S(0) ? path_ahead_distance() : kNone;
+    return ca_segment || (guard_.engaged() && avoid);
   }
 
   /// The guard's look at every obstacle, not only the closest pair: the
