@@ -15,6 +15,7 @@
 #include <Eigen/Cholesky>
 
 #include <cstdint>
+#include <limits>
 
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/config_check.hpp"
@@ -216,6 +217,8 @@ struct ControllerData {
   /// The pairs the all-pairs repulsion took (repulsion = all_pairs; n_pairs
   /// = 0 otherwise), for the supervisor to check each of them.
   std::array<RepulsionPair<S>, kMaxRepulsionPairs> pairs{};
+  /// pairs[k]'s point Jacobian at p_robot (the law's own, for the blend).
+  std::array<Mat3N<S, N>, kMaxRepulsionPairs> pair_J{};
   int n_pairs = 0;
 };
 
@@ -317,12 +320,15 @@ struct ControllerState {
   std::int64_t t_last_ns = 0;
   bool v_rel_valid = false;  ///< v_rel_filtered holds a value
   S v_rel_filtered_mps = S(0);
-  /// All-pairs repulsion: each pair's filtered v_rel, by robot capsule x
-  /// obstacle index (obstacles beyond kMaxObstacles are not filtered), and
-  /// whether it holds a value (the pair was within reach last cycle).
-  static constexpr int kPairSlots = kMaxRobotCapsules * kMaxObstacles;
-  std::array<S, kPairSlots> pair_v_rel_mps{};
-  std::array<bool, kPairSlots> pair_v_rel_valid{};
+  /// All-pairs repulsion: last cycle's pairs (those within reach), each
+  /// with its filtered v_rel.
+  struct PairMemory {
+    int robot_capsule = -1;
+    int obstacle = -1;
+    S v_rel_mps = S(0);
+  };
+  std::array<PairMemory, kMaxRepulsionPairs> pair_memory{};
+  int n_pair_memory = 0;
 
   /// Forget the integral and force a restart of gamma at the next cycle.
   void reset() noexcept { *this = ControllerState{}; }
@@ -466,43 +472,74 @@ template <typename S, int N>
 
 /// Every robot capsule x obstacle pair that can repel this cycle, into
 /// data.pairs (the closest kMaxRepulsionPairs), with each pair's v_rel
-/// filter carried in the state. A pair can repel only within its reach:
+/// filter carried in the state; and the set distance into data.distance,
+/// as min_distance gives it (the sets were validated). A pair can repel
+/// only within its reach:
 ///   reach = max(l2, d_cr + e + d1 + (c_v + exposure) v_c),
 /// with v_c a bound of its closing speed (the two capsules' point speed
 /// bounds, or the pair's filtered closing speed if larger): beyond it
-/// v_rep1 = v_rep2 = 0, since d - d_cr_eff >= d0 and d >= l2.
+/// v_rep1 = v_rep2 = 0, since d - d_cr_eff >= d0 and d >= l2. Each
+/// distance is computed once, and only where the capsules' boxes are within
+/// the larger of the reach and the robot capsule's minimum so far.
 template <typename S, int N, int Cap>
 void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const KinematicsData<S, N>& kin,
                 ControllerData<S, N>& data, const ControllerState<S>& state, ControllerState<S>& next,
                 const VecN<S, N>& qd, const CapsuleSet<S, Cap>& obstacles, StepOutput<S, N>& out) noexcept {
+  using Memory = typename ControllerState<S>::PairMemory;
   const AvoidanceParams<S>& p = x.p;
   const RobotCapsuleSet<S>& robot = data.robot;
+  SetDistance<S, kMaxRobotCapsules>& md = data.distance;
   std::array<S, kMaxRobotCapsules> robot_speed{};
+  std::array<S, kMaxRobotCapsules> prev_closing{};  // the largest filtered closing speed of its pairs last cycle
   std::array<Aabb<S>, kMaxRobotCapsules> robot_box{};
   for (int i = 0; i < robot.size(); ++i) {
     robot_speed[i] = capsule_speed_bound(kin, model.capsules[i].link, robot[i], qd);
     robot_box[i] = aabb(robot[i]);
   }
+  for (int k = 0; k < state.n_pair_memory; ++k) {
+    const Memory& m = state.pair_memory[k];
+    if (m.robot_capsule >= 0 && m.robot_capsule < robot.size()) {
+      prev_closing[m.robot_capsule] = std::max(prev_closing[m.robot_capsule], -m.v_rel_mps);
+    }
+  }
+  const S reach_at_rest = p.d_cr_m + x.estimate_error_m + p.d1_m;
+  auto reach = [&](S v_c) noexcept { return std::max(p.l2_m, reach_at_rest + (p.c_v_s + x.exposure_s) * v_c); };
   data.n_pairs = 0;
-  next.pair_v_rel_valid.fill(false);
   Mat3N<S, N> J;
-  CapsuleDistance<S> r;
   RepulsionPair<S> e;
+  S best_all = std::numeric_limits<S>::infinity();
+  CapsuleDistance<S> r;
   for (int j = 0; j < obstacles.size(); ++j) {
     const S obstacle_speed = std::max(obstacles.vel_a(j).norm(), obstacles.vel_b(j).norm());
     const Aabb<S> box = aabb(obstacles[j]);
     for (int i = 0; i < robot.size(); ++i) {
-      const int slot = j < kMaxObstacles ? i * kMaxObstacles + j : -1;
-      const bool have_prev = slot >= 0 && state.pair_v_rel_valid[slot];
-      const S prev = have_prev ? state.pair_v_rel_mps[slot] : S(0);
-      const S v_c = std::max(robot_speed[i] + obstacle_speed, -prev);
-      const S reach = std::max(p.l2_m, p.d_cr_m + x.estimate_error_m + p.d1_m + (p.c_v_s + x.exposure_s) * v_c);
-      if (farther_than(robot_box[i], box, reach)) continue;
+      S& robot_min = md.robot_min[i];
+      if (farther_than(robot_box[i], box,
+                       std::max(reach(std::max(robot_speed[i] + obstacle_speed, prev_closing[i])), robot_min))) {
+        continue;
+      }
       capsule_distance_valid(robot[i], obstacles[j], r);
-      if (!(r.distance < reach)) continue;
-      pair_terms(x, kin, model.capsules[i].link, robot[i].radius, obstacles, j, r, qd, have_prev, prev, J, e);
+      if (r.distance < robot_min) {
+        robot_min = r.distance;
+        md.robot_min_obstacle[i] = j;
+      }
+      if (r.distance < best_all) {  // ties: the first pair in (obstacle, robot) order, as min_distance
+        best_all = r.distance;
+        md.robot_index = i;
+        md.obstacle_index = j;
+        md.closest = r;
+      }
+      const Memory* prev = nullptr;
+      for (int k = 0; k < state.n_pair_memory && prev == nullptr; ++k) {
+        const Memory& m = state.pair_memory[k];
+        if (m.robot_capsule == i && m.obstacle == j) prev = &m;
+      }
+      const S prev_v = prev != nullptr ? prev->v_rel_mps : S(0);
+      if (!(r.distance < reach(std::max(robot_speed[i] + obstacle_speed, -prev_v)))) continue;
+      pair_terms(x, kin, model.capsules[i].link, robot[i].radius, obstacles, j, r, qd, prev != nullptr, prev_v, J, e);
       e.robot_capsule = i;
       if (data.n_pairs < kMaxRepulsionPairs) {
+        data.pair_J[data.n_pairs] = J;
         data.pairs[data.n_pairs++] = e;
         continue;
       }
@@ -512,16 +549,16 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
       for (int k = 1; k < kMaxRepulsionPairs; ++k) {
         if (data.pairs[k].d_m > data.pairs[far].d_m) far = k;
       }
-      if (e.d_m < data.pairs[far].d_m) data.pairs[far] = e;
+      if (e.d_m < data.pairs[far].d_m) {
+        data.pairs[far] = e;
+        data.pair_J[far] = J;
+      }
     }
   }
+  next.n_pair_memory = data.n_pairs;
   for (int k = 0; k < data.n_pairs; ++k) {
     const RepulsionPair<S>& q = data.pairs[k];
-    if (q.obstacle < kMaxObstacles) {
-      const int slot = q.robot_capsule * kMaxObstacles + q.obstacle;
-      next.pair_v_rel_mps[slot] = q.v_rel_mps;
-      next.pair_v_rel_valid[slot] = true;
-    }
+    next.pair_memory[k] = {q.robot_capsule, q.obstacle, q.v_rel_mps};
   }
   out.n_pairs = data.n_pairs;
 }
@@ -533,8 +570,7 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 /// One pair (w = 1) is the paper's J^T (J J^T + lambda^2 I)^-1 v. Returns
 /// the number of pairs with m_k > 0.
 template <typename S, int N>
-int blend_pairs(S lambda, const RobotModel<S, N>& model, const KinematicsData<S, N>& kin, ControllerData<S, N>& data,
-                VecN<S, N>& qd_rep) noexcept {
+int blend_pairs(S lambda, ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
   qd_rep.setZero();
   S m_max = S(0);
   for (int k = 0; k < data.n_pairs; ++k) m_max = std::max(m_max, data.pairs[k].v_rep_mps);
@@ -542,7 +578,6 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, const KinematicsData<S,
   Eigen::Matrix<S, N, N> A = Eigen::Matrix<S, N, N>::Zero();
   A.diagonal().setConstant(lambda * lambda);
   VecN<S, N> b = VecN<S, N>::Zero();
-  Mat3N<S, N> J;
   int repelling = 0;
   for (int k = 0; k < data.n_pairs; ++k) {
     RepulsionPair<S>& e = data.pairs[k];
@@ -552,7 +587,7 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, const KinematicsData<S,
     e.weight = u * u * u;
     if (!(e.weight > S(0))) continue;
     ++repelling;
-    point_jacobian(kin, model.capsules[e.robot_capsule].link, e.p_robot, J);
+    const Mat3N<S, N>& J = data.pair_J[k];
     A.noalias() += e.weight * (J.transpose() * J);
     b.noalias() += (e.weight * e.v_rep_mps) * (J.transpose() * e.s);
   }
@@ -778,7 +813,10 @@ template <typename S, int N, int Cap>
   eef_position_jacobian(kin, data.J_e_pos);
   data.kinematics_valid = true;
   SetDistance<S, kMaxRobotCapsules>& md = data.distance;
-  const DistanceStatus ds = min_distance(data.robot, obstacles, md);
+  const bool all_pairs = p.repulsion == RepulsionMode::all_pairs;
+  // all_pairs: the pair list computes the set distance with its pairs.
+  const DistanceStatus ds =
+      all_pairs ? validate_sets(data.robot, obstacles, md) : min_distance(data.robot, obstacles, md);
   if (ds != DistanceStatus::ok) {
     Diagnostic<S> d;
     d.status = md.bad_obstacle >= 0 ? StepStatus::bad_obstacle : StepStatus::bad_robot_capsule;
@@ -786,7 +824,6 @@ template <typename S, int N, int Cap>
     d.robot_capsule = md.bad_robot_capsule;
     return fail(d);
   }
-  data.distance_valid = true;
 
   // --- Controller switch (algorithm "Modified repulsion vector") ---------------
   ControllerState<S> next = detail::switched(state, in);
@@ -796,13 +833,15 @@ template <typename S, int N, int Cap>
   J_cp.setZero();
   VecN<S, N> qd_rep = VecN<S, N>::Zero();
   data.n_pairs = 0;
-  const bool have_pair = md.robot_index >= 0;
   const detail::PairContext<S> ctx{p,
                                    dt_s,
                                    seconds<S>(in.latency_ns + in.dt_ns),
                                    in.estimate_error_m,
                                    law::gamma(seconds<S>(in.t_ns - next.t_switch_ns), cm.tau_s()),
                                    S(3) * cm.tau_s()};
+  if (all_pairs) detail::list_pairs(ctx, model, kin, data, state, next, in.qd_radps, obstacles, out);
+  data.distance_valid = true;
+  const bool have_pair = md.robot_index >= 0;
   RepulsionPair<S> closest;
   if (have_pair) {
     const int link = model.capsules[md.robot_index].link;
@@ -814,14 +853,9 @@ template <typename S, int N, int Cap>
   } else {
     next.v_rel_valid = false;
   }
-  const bool all_pairs = p.repulsion == RepulsionMode::all_pairs;
-  if (all_pairs) {
-    detail::list_pairs(ctx, model, kin, data, state, next, in.qd_radps, obstacles, out);
-    // The closest pair's entry has this cycle's per-pair filter.
-    for (int k = 0; k < data.n_pairs; ++k) {
-      const RepulsionPair<S>& e = data.pairs[k];
-      if (e.robot_capsule == md.robot_index && e.obstacle == md.obstacle_index) closest = e;
-    }
+  for (int k = 0; k < data.n_pairs; ++k) {  // all_pairs: the closest pair's entry has its per-pair filter
+    const RepulsionPair<S>& e = data.pairs[k];
+    if (e.robot_capsule == md.robot_index && e.obstacle == md.obstacle_index) closest = e;
   }
   detail::report_closest(closest, md, have_pair, p, in.estimate_error_m, data, out);
   if (in.avoidance_enabled && have_pair) {
@@ -838,7 +872,7 @@ template <typename S, int N, int Cap>
     } else {
       // The smallest beta of all pairs: the attraction fades near any of them.
       for (int k = 0; k < data.n_pairs; ++k) out.beta = std::min(out.beta, data.pairs[k].beta);
-      out.pairs_repelling = detail::blend_pairs(p.lambda_m, model, kin, data, qd_rep);
+      out.pairs_repelling = detail::blend_pairs(p.lambda_m, data, qd_rep);
     }
   } else {
     out.beta = S(1);

@@ -350,6 +350,29 @@ template <typename S>
 }
 }  // namespace detail
 
+/// Resets `out` and validates every capsule of both sets: the first
+/// invalid one's status, named in out.bad_robot_capsule or out.bad_obstacle.
+template <typename S, int RC, int OC>
+[[nodiscard]] DistanceStatus validate_sets(const CapsuleSet<S, RC>& robot, const CapsuleSet<S, OC>& obstacles,
+                                           SetDistance<S, RC>& out) noexcept {
+  out = SetDistance<S, RC>{};
+  for (int i = 0; i < robot.size(); ++i) {
+    const DistanceStatus st = validate(robot[i]);
+    if (st != DistanceStatus::ok) {
+      out.bad_robot_capsule = i;
+      return st;
+    }
+  }
+  for (int j = 0; j < obstacles.size(); ++j) {
+    const DistanceStatus st = validate(obstacles[j]);
+    if (st != DistanceStatus::ok) {
+      out.bad_obstacle = j;
+      return st;
+    }
+  }
+  return DistanceStatus::ok;
+}
+
 /// Minimum distance between every robot capsule and every obstacle capsule.
 /// Ties keep the first pair in (obstacle, robot) order. An invalid capsule
 /// anywhere aborts with its status (see capsule_distance) and names the capsule
@@ -363,23 +386,9 @@ template <typename S>
 template <typename S, int RC, int OC>
 [[nodiscard]] DistanceStatus min_distance(const CapsuleSet<S, RC>& robot, const CapsuleSet<S, OC>& obstacles,
                                           SetDistance<S, RC>& out) noexcept {
-  out = SetDistance<S, RC>{};
+  if (const DistanceStatus st = validate_sets(robot, obstacles, out); st != DistanceStatus::ok) return st;
   std::array<detail::Aabb<S>, RC> robot_box;
-  for (int i = 0; i < robot.size(); ++i) {
-    const DistanceStatus st = validate(robot[i]);
-    if (st != DistanceStatus::ok) {
-      out.bad_robot_capsule = i;
-      return st;
-    }
-    robot_box[i] = detail::aabb(robot[i]);
-  }
-  for (int j = 0; j < obstacles.size(); ++j) {
-    const DistanceStatus st = validate(obstacles[j]);
-    if (st != DistanceStatus::ok) {
-      out.bad_obstacle = j;
-      return st;
-    }
-  }
+  for (int i = 0; i < robot.size(); ++i) robot_box[i] = detail::aabb(robot[i]);
   S best = std::numeric_limits<S>::infinity();
   CapsuleDistance<S> r;
   for (int j = 0; j < obstacles.size(); ++j) {
