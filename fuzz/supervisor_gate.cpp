@@ -109,7 +109,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   sc.law.human_speed_towards_mps = sc.pair[0].human_speed_towards_mps;
   sc.data.J_cp = sc.J[0];
   sc.data.n_pairs = sc.n - 1;
-  for (int k = 1; k < sc.n; ++k) sc.data.pairs[k - 1] = sc.pair[k];
+  for (int k = 1; k < sc.n; ++k) {
+    sc.data.pairs[k - 1] = sc.pair[k];
+    sc.data.pair_J[k - 1] = sc.J[k];
+  }
   for (int j = 0; j < 7; ++j) sc.law.qd_cmd[j] = in.number(mode);
   const bool command_finite = sc.law.qd_cmd.allFinite();
 
@@ -119,7 +122,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   x.override_ratio = sc.override_ratio;
   x.law = &sc.law;
   x.data = &sc.data;
-  x.robot = &robot;
   sidestep::SupervisorOutput<S> out;
   Q qd = sc.law.qd_cmd;
   const S share = gate.gate(x, qd, out);

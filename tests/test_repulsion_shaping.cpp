@@ -5,8 +5,10 @@
 // and the shaper's bounds.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "sidestep/core/sidestep.hpp"
 
@@ -179,6 +181,131 @@ TEST(AllPairs, OpposedHandsHoldTheRobotBetweenThemInsteadOfPushingItIntoOne) {
   // Symmetric hands: no sideways motion at all.
   const auto even = spheres({{sc.tcp + V(0, 0.21, 0), 0.05}, {sc.tcp + V(0, -0.21, 0), 0.05}});
   EXPECT_NEAR((J * sc.run(even, RepulsionMode::all_pairs).qd_cmd).y(), 0.0, 1e-9);
+}
+
+// --- The pair list: capacity, order, the set distance, the filters ----------
+
+/// `n` spheres of radius 0.03 m scattered within 0.35 m of the robot's
+/// three capsules (all within reach of a robot at rest), in a set larger
+/// than the shipped ObstacleSet.
+using BigSet = sidestep::CapsuleSet<double, 256>;
+BigSet scattered(const Scene& sc, int n, std::uint64_t seed) {
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(sc.model.chain, sc.in.q_rad, kin);
+  sidestep::RobotCapsuleSet<double> robot;
+  sidestep::place_robot_capsules(sc.model, kin, robot);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1), unit(0, 1);
+  BigSet o;
+  for (int k = 0; k < n; ++k) {
+    const sidestep::Capsule<double>& link = robot[k % robot.size()];
+    const V on_axis = link.a + unit(rng) * (link.b - link.a);
+    const V c = on_axis + (link.radius + 0.04 + 0.3 * unit(rng)) * V(u(rng), u(rng), u(rng)).normalized();
+    EXPECT_TRUE(o.push({c, c, 0.03}));
+  }
+  return o;
+}
+
+TEST(AllPairs, BeyondItsCapacityTheListKeepsTheClosestPairsInObstacleOrder) {
+  Scene sc;
+  sc.params.repulsion = RepulsionMode::all_pairs;
+  sidestep::ControllerModel<double, 7> cm;
+  const bool made = sidestep::ControllerModel<double, 7>::make(sc.model, sc.params, cm).ok();
+  ASSERT_TRUE(made);
+  const sidestep::AvoidanceParams<double>& p = cm.params();
+  // At rest with static obstacles every pair's reach is max(l2, d_cr + d1).
+  const double reach = std::max(p.l2_m, p.d_cr_m + p.d1_m);
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    const BigSet o = scattered(sc, 120, seed);
+    sidestep::ControllerState<double> st;
+    sidestep::ControllerData<double, 7> data;
+    sidestep::StepOutput<double, 7> out;
+    ASSERT_EQ(sidestep::control_step(cm, st, data, sc.in, o, out), sidestep::StepStatus::ok);
+    // The reference: every pair's distance, those within reach, the closest 64.
+    struct Pair {
+      double d;
+      int i, j;
+    };
+    std::vector<Pair> within;
+    for (int j = 0; j < o.size(); ++j) {
+      for (int i = 0; i < data.robot.size(); ++i) {
+        sidestep::CapsuleDistance<double> r;
+        ASSERT_EQ(sidestep::capsule_distance(data.robot[i], o[j], r), sidestep::DistanceStatus::ok);
+        if (r.distance < reach) within.push_back({r.distance, i, j});
+      }
+    }
+    ASSERT_GT(within.size(), std::size_t(sidestep::kMaxRepulsionPairs) + 20) << "the scene must overflow the list";
+    std::vector<Pair> closest = within;
+    std::sort(closest.begin(), closest.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+    closest.resize(sidestep::kMaxRepulsionPairs);
+    std::sort(closest.begin(), closest.end(),
+              [](const Pair& a, const Pair& b) { return a.j < b.j || (a.j == b.j && a.i < b.i); });
+    ASSERT_EQ(out.n_pairs, sidestep::kMaxRepulsionPairs);
+    EXPECT_EQ(out.pairs_dropped, static_cast<int>(within.size()) - sidestep::kMaxRepulsionPairs);
+    for (int k = 0; k < out.n_pairs; ++k) {
+      const sidestep::RepulsionPair<double>& e = data.pairs[k];
+      EXPECT_EQ(e.obstacle, closest[k].j) << "seed " << seed << " pair " << k;
+      EXPECT_EQ(e.robot_capsule, closest[k].i) << "seed " << seed << " pair " << k;
+      EXPECT_EQ(e.d_m, closest[k].d) << "seed " << seed << " pair " << k;
+      sidestep::Mat3N<double, 7> J;
+      sidestep::point_jacobian(data.kin, sc.model.capsules[e.robot_capsule].link, e.p_robot, J);
+      EXPECT_EQ(data.pair_J[k], J) << "the kept Jacobian is the pair's";
+    }
+    // The set distance the list computed is min_distance's, bit for bit.
+    sidestep::SetDistance<double, sidestep::kMaxRobotCapsules> md;
+    ASSERT_EQ(sidestep::min_distance(data.robot, o, md), sidestep::DistanceStatus::ok);
+    EXPECT_EQ(data.distance.robot_index, md.robot_index);
+    EXPECT_EQ(data.distance.obstacle_index, md.obstacle_index);
+    EXPECT_EQ(data.distance.closest.distance, md.closest.distance);
+    for (int i = 0; i < data.robot.size(); ++i) {
+      EXPECT_EQ(data.distance.robot_min[i], md.robot_min[i]);
+      EXPECT_EQ(data.distance.robot_min_obstacle[i], md.robot_min_obstacle[i]);
+    }
+  }
+}
+
+TEST(AllPairs, EveryPairKeepsItsVrelFilterWhateverTheObstaclesIndex) {
+  // One obstacle approaching the wrist, at index 100 of a large set (the
+  // others far away): its pair's v_rel is low-passed from one cycle to the
+  // next like the closest pair's.
+  Scene sc;
+  sc.params.repulsion = RepulsionMode::all_pairs;
+  sc.params.v_rel_filter_tau_s = 0.05;
+  sidestep::ControllerModel<double, 7> cm;
+  const bool made = sidestep::ControllerModel<double, 7>::make(sc.model, sc.params, cm).ok();
+  ASSERT_TRUE(made);
+  auto set = [&](double speed) {
+    BigSet o;
+    for (int k = 0; k < 100; ++k) EXPECT_TRUE(o.push({V(5.0 + k, 5, 0), V(5.0 + k, 5, 0), 0.05}));
+    const V c = sc.tcp + V(0, 0.25, 0);
+    EXPECT_TRUE(o.push({c, c, 0.04}, V(0, -speed, 0), V(0, -speed, 0)));
+    return o;
+  };
+  sidestep::ControllerState<double> st;
+  sidestep::ControllerData<double, 7> data;
+  sidestep::StepOutput<double, 7> out;
+  auto pair_of = [&](int j, int i) -> const sidestep::RepulsionPair<double>* {
+    for (int k = 0; k < data.n_pairs; ++k) {
+      if (data.pairs[k].obstacle == j && data.pairs[k].robot_capsule == i) return &data.pairs[k];
+    }
+    return nullptr;
+  };
+  sidestep::StepInput<double, 7> in = sc.in;
+  ASSERT_EQ(sidestep::control_step(cm, st, data, in, set(0.2), out), sidestep::StepStatus::ok);
+  const int i = out.robot_capsule;
+  ASSERT_EQ(out.obstacle_capsule, 100);
+  const sidestep::RepulsionPair<double>* first = pair_of(100, i);
+  ASSERT_NE(first, nullptr);
+  const double v1 = first->v_rel_mps;
+  EXPECT_EQ(v1, first->v_rel_raw_mps) << "no filter on a pair's first cycle";
+  in.t_ns += in.dt_ns;
+  ASSERT_EQ(sidestep::control_step(cm, st, data, in, set(0.6), out), sidestep::StepStatus::ok);
+  const sidestep::RepulsionPair<double>* second = pair_of(100, i);
+  ASSERT_NE(second, nullptr);
+  const double dt = 1e-9 * static_cast<double>(in.dt_ns);
+  const double alpha = dt / (sc.params.v_rel_filter_tau_s + dt);
+  EXPECT_LT(second->v_rel_raw_mps, v1 - 0.3) << "the person walks faster";
+  EXPECT_NEAR(second->v_rel_mps, v1 + alpha * (second->v_rel_raw_mps - v1), 1e-15);
 }
 
 // --- The supervisor checks every pair ----------------------------------------

@@ -53,7 +53,10 @@ struct Scene {
     law.human_speed_towards_mps = pair[0].human_speed_towards_mps;
     data.J_cp = J[0];
     data.n_pairs = n - 1;
-    for (int k = 1; k < n; ++k) data.pairs[k - 1] = pair[k];
+    for (int k = 1; k < n; ++k) {
+      data.pairs[k - 1] = pair[k];
+      data.pair_J[k - 1] = J[k];
+    }
     for (int j = 0; j < 7; ++j) law.qd_cmd[j] = S(u(rng));
   }
 
@@ -78,7 +81,6 @@ struct Scene {
     x.override_ratio = override_ratio;
     x.law = &law;
     x.data = &data;
-    x.robot = &robot;
     sidestep::SupervisorOutput<S> out;
     return g.gate(x, qd, out);
   }

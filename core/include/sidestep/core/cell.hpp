@@ -327,7 +327,6 @@ class CellController {
     gi.status = out.status;
     gi.law = &out.law;
     gi.data = &data_;
-    gi.robot = &model_.robot();
     gi.shaper = cfg_.shape_command && shaper_.initialized ? &shaper_ : nullptr;
     gi.people = &people_;
     const int n_fixture = limit_fixtures(in.q_rad, out, dt_s);

@@ -14,6 +14,7 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 
@@ -504,9 +505,26 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
   }
   const S reach_at_rest = p.d_cr_m + x.estimate_error_m + p.d1_m;
   auto reach = [&](S v_c) noexcept { return std::max(p.l2_m, reach_at_rest + (p.c_v_s + x.exposure_s) * v_c); };
-  data.n_pairs = 0;
-  Mat3N<S, N> J;
-  RepulsionPair<S> e;
+  // The pairs within reach: the closest kMaxRepulsionPairs (a max-heap by
+  // distance once full).
+  struct Candidate {
+    CapsuleDistance<S> r;
+    int robot_capsule;
+    int obstacle;
+    bool have_prev;
+    S prev_v_rel_mps;
+  };
+  auto before = [](const auto& a, const auto& b) noexcept {
+    return a.obstacle < b.obstacle || (a.obstacle == b.obstacle && a.robot_capsule < b.robot_capsule);
+  };
+  std::array<Candidate, kMaxRepulsionPairs> cand;
+  struct Entry {
+    S d;
+    int slot;
+  };
+  auto farther = [](const Entry& a, const Entry& b) noexcept { return a.d < b.d || (a.d == b.d && a.slot < b.slot); };
+  std::array<Entry, kMaxRepulsionPairs> heap;  // a max-heap by distance
+  int n_cand = 0;
   S best_all = std::numeric_limits<S>::infinity();
   CapsuleDistance<S> r;
   for (int j = 0; j < obstacles.size(); ++j) {
@@ -529,37 +547,44 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
         md.obstacle_index = j;
         md.closest = r;
       }
-      const Memory* prev = nullptr;
-      for (int k = 0; k < state.n_pair_memory && prev == nullptr; ++k) {
-        const Memory& m = state.pair_memory[k];
-        if (m.robot_capsule == i && m.obstacle == j) prev = &m;
-      }
-      const S prev_v = prev != nullptr ? prev->v_rel_mps : S(0);
+      // Last cycle's pairs are in (obstacle, robot capsule) order.
+      const Memory* const mem_end = state.pair_memory.data() + state.n_pair_memory;
+      const Memory* prev = std::lower_bound(state.pair_memory.data(), mem_end, Memory{i, j, S(0)}, before);
+      if (prev != mem_end && (prev->robot_capsule != i || prev->obstacle != j)) prev = mem_end;
+      const bool have_prev = prev != mem_end;
+      const S prev_v = have_prev ? prev->v_rel_mps : S(0);
       if (!(r.distance < reach(std::max(robot_speed[i] + obstacle_speed, -prev_v)))) continue;
-      pair_terms(x, kin, model.capsules[i].link, robot[i].radius, obstacles, j, r, qd, prev != nullptr, prev_v, J, e);
-      e.robot_capsule = i;
-      if (data.n_pairs < kMaxRepulsionPairs) {
-        data.pair_J[data.n_pairs] = J;
-        data.pairs[data.n_pairs++] = e;
+      if (n_cand < kMaxRepulsionPairs) {
+        cand[n_cand] = {r, i, j, have_prev, prev_v};
+        heap[n_cand] = {r.distance, n_cand};
+        if (++n_cand == kMaxRepulsionPairs) std::make_heap(heap.begin(), heap.end(), farther);
         continue;
       }
-      // Full: the farthest pair gives way to a closer one.
+      // Full: the farthest candidate gives way to a closer one.
       ++out.pairs_dropped;
-      int far = 0;
-      for (int k = 1; k < kMaxRepulsionPairs; ++k) {
-        if (data.pairs[k].d_m > data.pairs[far].d_m) far = k;
-      }
-      if (e.d_m < data.pairs[far].d_m) {
-        data.pairs[far] = e;
-        data.pair_J[far] = J;
-      }
+      if (!(r.distance < heap.front().d)) continue;
+      std::pop_heap(heap.begin(), heap.end(), farther);
+      cand[heap.back().slot] = {r, i, j, have_prev, prev_v};
+      heap.back().d = r.distance;
+      std::push_heap(heap.begin(), heap.end(), farther);
     }
   }
-  next.n_pair_memory = data.n_pairs;
-  for (int k = 0; k < data.n_pairs; ++k) {
-    const RepulsionPair<S>& q = data.pairs[k];
-    next.pair_memory[k] = {q.robot_capsule, q.obstacle, q.v_rel_mps};
+  // The pairs' terms, in (obstacle, robot capsule) order.
+  std::array<int, kMaxRepulsionPairs> order;
+  for (int k = 0; k < n_cand; ++k) order[k] = k;
+  if (out.pairs_dropped > 0) {
+    std::sort(order.begin(), order.begin() + n_cand, [&](int a, int b) noexcept { return before(cand[a], cand[b]); });
   }
+  for (int k = 0; k < n_cand; ++k) {
+    const Candidate& c = cand[order[k]];
+    RepulsionPair<S>& e = data.pairs[k];
+    pair_terms(x, kin, model.capsules[c.robot_capsule].link, robot[c.robot_capsule].radius, obstacles, c.obstacle, c.r,
+               qd, c.have_prev, c.prev_v_rel_mps, data.pair_J[k], e);
+    e.robot_capsule = c.robot_capsule;
+    next.pair_memory[k] = {c.robot_capsule, c.obstacle, e.v_rel_mps};
+  }
+  data.n_pairs = n_cand;
+  next.n_pair_memory = n_cand;
   out.n_pairs = data.n_pairs;
 }
 
@@ -570,7 +595,7 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 /// One pair (w = 1) is the paper's J^T (J J^T + lambda^2 I)^-1 v. Returns
 /// the number of pairs with m_k > 0.
 template <typename S, int N>
-int blend_pairs(S lambda, ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
+int blend_pairs(S lambda, const RobotModel<S, N>& model, ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
   qd_rep.setZero();
   S m_max = S(0);
   for (int k = 0; k < data.n_pairs; ++k) m_max = std::max(m_max, data.pairs[k].v_rep_mps);
@@ -588,7 +613,15 @@ int blend_pairs(S lambda, ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexce
     if (!(e.weight > S(0))) continue;
     ++repelling;
     const Mat3N<S, N>& J = data.pair_J[k];
-    A.noalias() += e.weight * (J.transpose() * J);
+    // w J^T J, the lower triangle (the Cholesky factorisation reads no
+    // other), over the joints that move the pair's point (J's columns
+    // beyond its link are zero).
+    const int moving = std::min(model.capsules[e.robot_capsule].link, N);
+    for (int c = 0; c < moving; ++c) {
+      for (int r = c; r < moving; ++r) {
+        A(r, c) += e.weight * ((J(0, r) * J(0, c) + J(1, r) * J(1, c)) + J(2, r) * J(2, c));
+      }
+    }
     b.noalias() += (e.weight * e.v_rep_mps) * (J.transpose() * e.s);
   }
   qd_rep = A.llt().solve(b);
@@ -872,7 +905,7 @@ template <typename S, int N, int Cap>
     } else {
       // The smallest beta of all pairs: the attraction fades near any of them.
       for (int k = 0; k < data.n_pairs; ++k) out.beta = std::min(out.beta, data.pairs[k].beta);
-      out.pairs_repelling = detail::blend_pairs(p.lambda_m, data, qd_rep);
+      out.pairs_repelling = detail::blend_pairs(p.lambda_m, model, data, qd_rep);
     }
   } else {
     out.beta = S(1);

@@ -74,9 +74,8 @@ struct GateInput {
   S override_ratio = S(1);  ///< the stop ramp's override (the command's share, and of T_s)
   StepStatus status = StepStatus::ok;
   const StepOutput<S, N>* law = nullptr;
-  const ControllerData<S, N>* data = nullptr;
-  const RobotModel<S, N>* robot = nullptr;
-  const ShaperState<S, N>* shaper = nullptr;  ///< null: the command is not shaped (or not yet)
+  const ControllerData<S, N>* data = nullptr;  ///< the law's workspace: J_cp and every pair with its pair_J
+  const ShaperState<S, N>* shaper = nullptr;   ///< null: the command is not shaped (or not yet)
   const PersonPolicy<S>* people = nullptr;
   /// Other limits on the command, projected onto together with the
   /// people's (the fixtures', core/fixtures.hpp); with avoidance only.
@@ -125,14 +124,12 @@ class SupervisorGate {
       return !qd.allFinite() ? hold(qd) : project_half_spaces(half_.data(), n_half_, qd);
     }
     Verdicts v;
-    Mat3N<S, N> J = x.data->J_cp;
-    check(x, law.d_min_m, law.s, J, law.human_speed_towards_mps, law.obstacle_capsule, v, out);
+    check(x, law.d_min_m, law.s, x.data->J_cp, law.human_speed_towards_mps, law.obstacle_capsule, v, out);
     const ControllerData<S, N>& d = *x.data;
     for (int k = 0; k < d.n_pairs; ++k) {
       const RepulsionPair<S>& e = d.pairs[k];
       if (e.robot_capsule == law.robot_capsule && e.obstacle == law.obstacle_capsule) continue;
-      point_jacobian(d.kin, x.robot->capsules[e.robot_capsule].link, e.p_robot, J);
-      check(x, e.d_m, e.s, J, e.human_speed_towards_mps, e.obstacle, v, out);
+      check(x, e.d_m, e.s, d.pair_J[k], e.human_speed_towards_mps, e.obstacle, v, out);
     }
     if (setup_.avoid) {
       add_extra(x);
