@@ -528,14 +528,15 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
   S best_all = std::numeric_limits<S>::infinity();
   CapsuleDistance<S> r;
   for (int j = 0; j < obstacles.size(); ++j) {
-    const S obstacle_speed = std::max(obstacles.vel_a(j).norm(), obstacles.vel_b(j).norm());
+    // sqrt(max(a, b)) = max(sqrt(a), sqrt(b)): one root, the same value.
+    const S obstacle_speed = std::sqrt(std::max(obstacles.vel_a(j).squaredNorm(), obstacles.vel_b(j).squaredNorm()));
     const Aabb<S> box = aabb(obstacles[j]);
     for (int i = 0; i < robot.size(); ++i) {
       S& robot_min = md.robot_min[i];
-      if (farther_than(robot_box[i], box,
-                       std::max(reach(std::max(robot_speed[i] + obstacle_speed, prev_closing[i])), robot_min))) {
-        continue;
-      }
+      // The boxes' gap is a lower bound of the distance (farther_than, inline).
+      const Vec3<S> gap = (box.lo - robot_box[i].hi).cwiseMax(robot_box[i].lo - box.hi).cwiseMax(Vec3<S>::Zero());
+      const S bound = std::max(reach(std::max(robot_speed[i] + obstacle_speed, prev_closing[i])), robot_min);
+      if (bound < S(0) ? gap.squaredNorm() > S(0) : gap.squaredNorm() > bound * bound) continue;
       capsule_distance_valid(robot[i], obstacles[j], r);
       if (r.distance < robot_min) {
         robot_min = r.distance;
