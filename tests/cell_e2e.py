@@ -376,8 +376,10 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
         # config3's door card over KST with the board's sensors as the paper has them: the laser gives the base,
         # five Xsens MTis on ptys the posture (the Tech-IMUs on CAN run in the qemu VM), calibrated on the
         # operator's word; one MTi silent, then another corrupt, each past the person timeout, each followed by
-        # an `ack`; the task still completes.
-        rc, c, w, log = run(d, "kst", 26, 23, suit="xbus", calibrate_at=1.0,
+        # an `ack`; the task still completes. It does so about 21.6 s into the cell's run when nothing is
+        # late; 29 s leave room for a loaded machine (a run that reached the clip insertion 1 s late, then
+        # waited 2.5 s for the TCP to catch up with the goal over the KST link, ended 79 mm short at 23 s).
+        rc, c, w, log = run(d, "kst", 32, 29, suit="xbus", calibrate_at=1.0,
                             world_args=["--imu-silent", "4", "5.0", "6.6", "--imu-corrupt", "1", "9.0", "10.6"],
                             acks=(7.8, 11.8))
         common(rc, c, w, log)
