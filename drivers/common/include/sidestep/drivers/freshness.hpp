@@ -67,10 +67,13 @@ class FreshnessWatch {
   [[nodiscard]] constexpr std::int64_t limit_ns() const noexcept { return limit_ns_; }
 
  private:
+  // reported_ first: after the int64_ts, GCC 12's -Wstringop-overflow at -O3
+  // takes the stores of an array of sessions' stations for an overflow of
+  // limit_ns_ (a false positive; drivers/polhemus_liberty's session).
+  bool reported_ = false;
   std::int64_t limit_ns_ = 0;
   std::int64_t last_ns_ = -1;
   std::int64_t expected_ns_ = -1;
-  bool reported_ = false;
 };
 
 }  // namespace sidestep::drivers
