@@ -9,7 +9,9 @@
 //     a frozen integral does not move and the integral stays within
 //     0.5 K_p i_band (the goal's velocity and the freeze are fuzzed too);
 //   - all pairs: at most kMaxRepulsionPairs, every weight in [0, 1], every
-//     pair's repulsion finite and >= 0;
+//     pair's repulsion finite and >= 0, the pairs in (obstacle, robot
+//     capsule) order, and the set distance the pair list computed exactly
+//     min_distance's;
 //   - the shaper: every shaped command finite, within the speed limit, its
 //     acceleration and jerk within the model's bounds;
 //   - the supervisor: scale in [0, 1], ok only at or beyond S_p, a stop
@@ -132,6 +134,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const auto& e = work.pairs[k];
         check(e.weight >= 0 && e.weight <= 1, "pair weight in [0, 1]", e.weight);
         check(std::isfinite(e.v_rep_mps) && e.v_rep_mps >= 0, "pair repulsion finite", e.v_rep_mps);
+        const auto& f = work.pairs[k > 0 ? k - 1 : 0];
+        check(k == 0 || f.obstacle < e.obstacle || (f.obstacle == e.obstacle && f.robot_capsule < e.robot_capsule),
+              "pairs in (obstacle, robot capsule) order", k);
+        check(!(e.d_m < work.distance.robot_min[e.robot_capsule]), "no pair closer than its capsule's minimum", e.d_m);
+      }
+      // The set distance (the all-pairs list computes it) is min_distance's.
+      sidestep::SetDistance<S, sidestep::kMaxRobotCapsules> md;
+      check(sidestep::min_distance(work.robot, obstacles, md) == sidestep::DistanceStatus::ok, "the sets are valid");
+      check(md.robot_index == work.distance.robot_index && md.obstacle_index == work.distance.obstacle_index &&
+                md.closest.distance == work.distance.closest.distance,
+            "the set distance is min_distance's", work.distance.closest.distance);
+      for (int i = 0; i < work.robot.size(); ++i) {
+        check(md.robot_min[i] == work.distance.robot_min[i] &&
+                  md.robot_min_obstacle[i] == work.distance.robot_min_obstacle[i],
+              "each capsule's minimum is min_distance's", i);
       }
       // The shaper on this command (the measured speeds start it).
       (void)sidestep::shape_command(limits, shape_dt, out.qd_cmd, step.qd_radps, shaper);
