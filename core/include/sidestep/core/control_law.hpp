@@ -218,7 +218,8 @@ struct ControllerData {
   /// The pairs the all-pairs repulsion took (repulsion = all_pairs; n_pairs
   /// = 0 otherwise), for the supervisor to check each of them.
   std::array<RepulsionPair<S>, kMaxRepulsionPairs> pairs{};
-  /// pairs[k]'s point Jacobian at p_robot (the law's own, for the blend).
+  /// pairs[k]'s point Jacobian at p_robot, as the law took it: the blend and
+  /// the supervisor read it.
   std::array<Mat3N<S, N>, kMaxRepulsionPairs> pair_J{};
   int n_pairs = 0;
 };
