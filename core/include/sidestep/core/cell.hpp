@@ -481,8 +481,7 @@ class CellController {
         if (capsule_distance(robot[i], obstacles_[j], d) != DistanceStatus::ok) {
           return -std::numeric_limits<S>::infinity();
         }
-        const Vec3<S> v = (S(1) - d.t) * obstacles_.vel_a(j) + d.t * obstacles_.vel_b(j);
-        const S approach = std::max(v.dot(d.direction), S(0)) + grows;
+        const S approach = std::max(obstacles_.point_velocity(j, d.t).dot(d.direction), S(0)) + grows;
         gap = std::min(gap, d.distance - guard_.growth_s() * approach);
       }
     }
