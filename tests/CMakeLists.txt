@@ -116,7 +116,7 @@ sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 # host-release, whose code the two shipped builds' runs cover).
 option(SIDESTEP_NO_HEAP_TEST "Build the no-heap check (test_no_heap)" ON)
 if(NOT SIDESTEP_SANITIZE AND SIDESTEP_NO_HEAP_TEST)
-  sidestep_test(test_no_heap SOURCES test_no_heap.cpp LIBS sidestep::alloc_counter)
+  sidestep_test(test_no_heap SOURCES test_no_heap.cpp test_no_heap_float.cpp LIBS sidestep::alloc_counter)
 endif()
 sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::yaml_cpp LABEL boards)
 sidestep_test(test_devices SOURCES test_devices.cpp LIBS sidestep::board sidestep::yaml_cpp sidestep::kuka_fri sidestep::kuka_kst LABEL boards)
@@ -326,6 +326,9 @@ endif()
 # (tests/cell_e2e.py). One at a time (RESOURCE_LOCK cell_rt: real-time runs,
 # their FRI ports), beside the other tests: the cell's RT thread and the
 # world (a robot controller is a machine of its own) run SCHED_FIFO.
+# Their COST (ctest starts the costliest first) puts the chain of them,
+# three and a half minutes, at the front, so that the other tests run beside
+# it instead of after it (a fresh clone has no timings of its own).
 option(SIDESTEP_CELL_E2E "Run sidestep-cell's end-to-end tests (cell.e2e.*)" ON)
 if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
   # (fri_xbus, the suit at 1 kHz, is a documented run: the suit is faults_suit's and kst_bystander's, 1 kHz
@@ -334,13 +337,13 @@ if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
     add_test(NAME cell.e2e.${case}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${case})
-    set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 120)
+    set_tests_properties(cell.e2e.${case} PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 120 COST 1000)
   endforeach()
   # The soak, per commit for 60 s (the documented hour: CELL_E2E_SECONDS=3600).
   add_test(NAME cell.e2e.soak
            COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                    $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells soak)
-  set_tests_properties(cell.e2e.soak PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 150)
+  set_tests_properties(cell.e2e.soak PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 150 COST 1000)
   # The faults, timed from the cell's log: three runs (fixtures) make them
   # in turn, each fault's check is its own test (tests/cell_fault_check.py).
   set(_faults ${CMAKE_CURRENT_BINARY_DIR}/cell-faults)
@@ -348,7 +351,7 @@ if(TARGET sidestep-cell AND TARGET sidestep-world AND SIDESTEP_CELL_E2E)
     add_test(NAME cell.e2e.${run}
              COMMAND ${SIDESTEP_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cell_e2e.py $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells ${run})
-    set_tests_properties(cell.e2e.${run} PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 120
+    set_tests_properties(cell.e2e.${run} PROPERTIES LABELS cell RESOURCE_LOCK cell_rt TIMEOUT 120 COST 1000
                                                     ENVIRONMENT CELL_E2E_KEEP=${_faults} FIXTURES_SETUP ${run})
   endforeach()
   foreach(pair faults_laser:scanner_stalls faults_laser:scanner_cable faults_laser:scanner_garbage faults_laser:sigint

@@ -16,10 +16,13 @@ sidestep_arm64_overlay
 sidestep_vm_kernel
 
 jobs=$(nproc)
+# Each stage's heading carries the seconds since the start: the budget is
+# 30 minutes on a fresh machine, and this is where its time goes.
+stage() { echo "=== [${SECONDS} s] $*"; }
 # host-debug: ASan + UBSan. host-release: -O3. x86_64-ipc: x86-64-v2 with
 # static libstdc++. aarch64: cross-built, tests under qemu-user.
 for preset in host-debug host-release x86_64-ipc aarch64; do
-  echo "=== ${preset}: configure and build"
+  stage "${preset}: configure and build"
   # What each preset adds or leaves out, to stay within the CI budget:
   # - host-debug (ASan + UBSan): the device tests, the tools and the
   #   simulation (short campaigns; the core runs under the sanitizers
@@ -51,7 +54,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # package ships (cell.package).
     x86_64-ipc)
       extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
-      targets=(--target sidestep-cell sidestep-robot sidestep-scan sidestep-imu sidestep-rt-timing test_board test_devices test_cli test_person_sources test_closed_loop test_no_heap 01_point_obstacle
+      targets=(--target test_no_heap sidestep-cell sidestep-robot sidestep-scan sidestep-imu sidestep-rt-timing test_board test_devices test_cli test_person_sources test_closed_loop 01_point_obstacle
         02_closest_pair 03_custom_robot 04_cell_1khz test_capsule_distance test_kinematics test_geometry_cases
         test_batch_distance test_control_law test_cell test_safety_io test_repulsion_shaping test_supervisor test_supervisor_gate test_fixtures test_path_human
         test_body_estimate test_hal_rt test_legs)
@@ -62,16 +65,16 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}" "${targets[@]}"
-  echo "=== ${preset}: ctest"
+  stage "${preset}: ctest"
   ctest --preset "${preset}" -j "${jobs}"
   if [ "${preset}" = host-release ]; then
-    echo "=== format and static checks of the changed files"
+    stage "format and static checks of the changed files"
     bash tests/lint.sh
     # The benchmarks are not built per commit (73 s of the budget): the
     # long-run command tests/benchmark/run.sh builds and runs them.
   fi
 done
 
-echo "=== fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-10} s per target)"
+stage "fuzz smoke run (${SIDESTEP_FUZZ_SECONDS:-10} s per target)"
 SIDESTEP_FUZZ_JOBS=${SIDESTEP_FUZZ_JOBS:-$(($(nproc) + 4))} bash fuzz/run.sh "${SIDESTEP_FUZZ_SECONDS:-10}"
-echo "sidestep: all test presets and fuzz smoke runs passed"
+echo "sidestep: all test presets and fuzz smoke runs passed (${SECONDS} s)"

@@ -90,7 +90,9 @@ foreach(c ${campaigns})
            COMMAND ${CMAKE_COMMAND} -DSIM=${sim} -DSCENARIO=config3 -DRATE=${rate} -DRUNS=${runs} -DSEED=${seed}
                    -DPEOPLE=${people} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/out/campaign-${rate}-${seed}-${people}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.cmake)
-  set_tests_properties(${name} PROPERTIES LABELS sim TIMEOUT 900)
+  # The longest of the simulation's tests: started early (ctest starts the
+  # costliest first), beside the cell's end-to-end runs.
+  set_tests_properties(${name} PROPERTIES LABELS sim TIMEOUT 900 COST 100)
 endforeach()
 # The count the several-people campaigns rest on (cycles below d_cr with
 # the robot moving towards the person) can fail: the stop baseline without
