@@ -109,12 +109,12 @@ TEST(CampaignDraw, WithoutTheRuleTheRedrawnRunsStartTooClose) {
 // the path it finishes at the nominal time (to one period); with a person
 // standing on the path's middle for the whole run it never passes them;
 // with one who stands there and then leaves, it waits for them and no
-// longer.
+// longer. The task-bound reference waits only at the path's end here.
 TEST(PathBound, ItWaitsExactlyWhileAPersonCoversThePathAhead) {
   Scenario base = load("config1-xy");
   ASSERT_FALSE(base.path.empty());
   const double dt = 1.0 / base.rate_hz;
-  auto with_person = [&](std::vector<std::pair<double, double>> where_x) {
+  auto with_person = [&](std::vector<std::pair<double, double>> where_x, double y = 0.02) {
     Scenario s = base;
     s.humans.resize(1);
     HumanScript& h = s.humans[0];
@@ -124,7 +124,7 @@ TEST(PathBound, ItWaitsExactlyWhileAPersonCoversThePathAhead) {
       HumanKeyframe k = k0;
       k.t_s = t;
       k.pose.x_m = x;
-      k.pose.y_m = 0.02;  // the path's middle: (0.59, 0.02, 0.25)
+      k.pose.y_m = y;  // 0.02: the path's middle, (0.59, 0.02, 0.25)
       k.pose.left = k.pose.right = sidestep::ArmAngles<double>{0.1, 0.0, 0.3};
       h.keyframes.push_back(k);
     }
@@ -146,6 +146,23 @@ TEST(PathBound, ItWaitsExactlyWhileAPersonCoversThePathAhead) {
   EXPECT_LT(leaves.path_bound_time_s, 4.1 + leaves.nominal_time_s) << "no waiting once they are gone";
   std::printf("path bound: far %.2f s (nominal %.2f), standing until 4 s: %.2f s\n", far.path_bound_time_s,
               far.nominal_time_s, leaves.path_bound_time_s);
+
+  // The task-bound reference (Summary::task_bound_time_s) passes through a
+  // person on the CA segment (config1-xy's only one), and waits only for
+  // one at the path's end: (0.80, 0.30, 0.25).
+  ASSERT_TRUE(base.path.front().avoidance_enabled);
+  EXPECT_NEAR(far.task_bound_time_s, far.nominal_time_s, dt + 1e-9);
+  // A person a quarter along the path, 0.5 m from its end, for the whole run.
+  const Summary quarter = with_person({{0.0, 0.485}}, -0.12);
+  EXPECT_EQ(quarter.path_bound_time_s, -1.0) << "the path passes through them";
+  EXPECT_NEAR(quarter.task_bound_time_s, quarter.nominal_time_s, dt + 1e-9) << "avoidance may go round them";
+  EXPECT_LE(leaves.task_bound_time_s, leaves.path_bound_time_s) << "it never waits where the path bound does not";
+  const Summary at_end = with_person({{0.0, 0.80}, {4.0, 0.80}, {4.1, 5.0}}, 0.30);
+  EXPECT_GT(at_end.path_bound_time_s, at_end.task_bound_time_s + 0.5) << "the path bound waits where the reach begins";
+  EXPECT_GT(at_end.task_bound_time_s, 4.0) << "the end is covered until 4 s";
+  EXPECT_LT(at_end.task_bound_time_s, 4.1 + dt + 1e-9) << "and no longer";
+  const Summary end_always = with_person({{0.0, 0.80}}, 0.30);
+  EXPECT_EQ(end_always.task_bound_time_s, -1.0) << "the end covered for the whole run";
 }
 
 }  // namespace

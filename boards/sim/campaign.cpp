@@ -232,6 +232,8 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         row["nominal_time_s"] = sum.nominal_time_s;
         row["path_bound_time_s"] = sum.path_bound_time_s;
         if (sum.path_bound_time_s >= 0) res.path_bound_penalty_s.push_back(sum.path_bound_time_s - sum.nominal_time_s);
+        row["task_bound_time_s"] = sum.task_bound_time_s;
+        if (sum.task_bound_time_s >= 0) res.task_bound_penalty_s.push_back(sum.task_bound_time_s - sum.nominal_time_s);
       }
       row[k == 0 ? "avoid" : "stop"] = {
           {"min_distance_m", sum.min_distance_m},
@@ -274,7 +276,12 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                          {{"p50", pct(res.path_bound_penalty_s, 0.5)},
                           {"p90", pct(res.path_bound_penalty_s, 0.9)},
                           {"max", pct(res.path_bound_penalty_s, 1.0)},
-                          {"runs", res.path_bound_penalty_s.size()}}}};
+                          {"runs", res.path_bound_penalty_s.size()}}},
+                        {"task_bound_penalty_s",
+                         {{"p50", pct(res.task_bound_penalty_s, 0.5)},
+                          {"p90", pct(res.task_bound_penalty_s, 0.9)},
+                          {"max", pct(res.task_bound_penalty_s, 1.0)},
+                          {"runs", res.task_bound_penalty_s.size()}}}};
   for (int k = 0; k < 2; ++k) {
     agg[k == 0 ? "avoid" : "stop"] = {
         {"runs_below_critical", res.runs_below_critical[k]},

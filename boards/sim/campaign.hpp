@@ -58,6 +58,9 @@ struct CampaignResult {
   /// The path-bound reference's penalty per run (Summary::path_bound_time_s
   /// - nominal; the people's alone, the same for both strategies).
   std::vector<double> path_bound_penalty_s;
+  /// The task-bound reference's (Summary::task_bound_time_s - nominal): a
+  /// lower bound for any strategy.
+  std::vector<double> task_bound_penalty_s;
   /// Maxima over the runs: overshoot past the path's end, deviation off a
   /// CA-off segment (entry included), commanded joint acceleration.
   double max_overshoot_m[2] = {0, 0}, max_working_deviation_m[2] = {0, 0}, max_joint_accel_rad_s2[2] = {0, 0};

@@ -15,7 +15,8 @@
 # rule refused). Prints one row per campaign, the totals per cell and
 # rate, and the table of docs/scenarios.md ("Campaigns per cell", with the
 # path-bound reference's penalty: the time the people's reach covered the
-# path still ahead, Summary::path_bound_time_s); exits 1
+# path still ahead, Summary::path_bound_time_s; and the task-bound
+# reference's, a lower bound for any strategy, Summary::task_bound_time_s); exits 1
 # if any avoid run came below d_cr. Columns: overshoot past the path's end, deviation off the
 # working segment, peak joint acceleration (rad/s^2) and the command's peak
 # acceleration as a share of the robot's bound, maxima per campaign.
@@ -78,6 +79,9 @@ for f in files:
         pb = j.get("path_bound_penalty_s")
         if pb and pb.get("p50") is not None and pb["p50"] >= 0:
             t.setdefault("pb50", []).append(pb["p50"]); t.setdefault("pb90", []).append(pb["p90"])
+        tb = j.get("task_bound_penalty_s")
+        if tb and tb.get("p50") is not None and tb["p50"] >= 0:
+            t.setdefault("tb50", []).append(tb["p50"]); t.setdefault("tb90", []).append(tb["p90"])
         p = a["time_penalty_s"]
         t["p50"].append(p["p50"]); t["p90"].append(p["p90"])
         ppl = "-".join(str(p) for p in j.get("people", [1, 1]))
@@ -98,8 +102,8 @@ for (cell, rep, rate, k), t in sorted(total.items()):
           f"supervisor stop verdict in {t['verdict']} runs, acted in {t['acted']}")
 # docs/scenarios.md's table: one row per cell, repulsion and rate.
 print()
-print("| cell | repulsion | rate | runs | people redrawn | below d_cr (robot approaching) | worst d_min - d_cr | max overshoot | max final error | runs inside a fixture's clearance (worst margin) | penalty p50 / p90 avoid | penalty p50 / p90 stop | path-bound p50 / p90 |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| cell | repulsion | rate | runs | people redrawn | below d_cr (robot approaching) | worst d_min - d_cr | max overshoot | max final error | runs inside a fixture's clearance (worst margin) | penalty p50 / p90 avoid | penalty p50 / p90 stop | path-bound p50 / p90 | task-bound p50 / p90 |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for (cell, rep, rate, k), t in sorted(total.items()):
     if k != "avoid":
         continue
@@ -107,8 +111,9 @@ for (cell, rep, rate, k), t in sorted(total.items()):
     rng = lambda xs: f"{min(xs):.2f}" if min(xs) == max(xs) else f"{min(xs):.2f}–{max(xs):.2f}"
     stop = f"{rng(st['p50'])} / {rng(st['p90'])} s" if st else "–"
     bound = f"{rng(t['pb50'])} / {rng(t['pb90'])} s" if t.get("pb50") else "–"
+    task = f"{rng(t['tb50'])} / {rng(t['tb90'])} s" if t.get("tb50") else "–"
     fixture = f"{t['inside']} ({t['fixture'] * 1e3:+.2f} mm)" if t.get("fixture", 1e9) < 1e8 else "– (none)"
     print(f"| {cell} | {rep} | {rate:.0f} Hz | {t['runs']} | {t['redrawn']} | {t['below']} ({t['approach']}) | {t['worst'] * 1e3:+.1f} mm | "
-          f"{t['overshoot'] * 1e3:.1f} mm | {t['final'] * 1e3:.1f} mm | {fixture} | {rng(t['p50'])} / {rng(t['p90'])} s | {stop} | {bound} |")
+          f"{t['overshoot'] * 1e3:.1f} mm | {t['final'] * 1e3:.1f} mm | {fixture} | {rng(t['p50'])} / {rng(t['p90'])} s | {stop} | {bound} | {task} |")
 sys.exit(1 if bad else 0)
 PY

@@ -175,11 +175,14 @@ double fixture_margin(const RobotModel<double, 7>& model, const FixtureSet<doubl
   return m;
 }
 
-/// Summary::path_bound_time_s, one cycle at a time.
+/// Summary::path_bound_time_s (or, `through_ca`, task_bound_time_s), one
+/// cycle at a time.
 class PathBound {
  public:
+  explicit PathBound(bool through_ca) : through_ca_(through_ca) {}
   /// Moves the reference tool over this cycle, or holds it where the point
-  /// it would reach is within `clearance` of a person.
+  /// it would reach is within `clearance` of a person (`through_ca`: only on
+  /// a CA-off segment and at the path's end).
   void step(const Path<double, 16>& path, const ObstacleSet<double>& people, double radius, double clearance, double dt,
             double t_end) {
     if (done_s_ >= 0 || path.size() == 0) return;
@@ -191,7 +194,8 @@ class PathBound {
     }
     const Vec3<double> p = seg < path.size() ? path[seg].at(arc) : path[path.size() - 1].end_m;
     const Capsule<double> tool{p, p, radius};
-    for (int j = 0; j < people.size(); ++j) {
+    const bool waits_for_people = !through_ca_ || seg >= path.size() || !path[seg].avoidance_enabled;
+    for (int j = 0; waits_for_people && j < people.size(); ++j) {
       CapsuleDistance<double> d;
       if (capsule_distance(tool, people[j], d) != DistanceStatus::ok || d.distance < clearance) return;  // waits
     }
@@ -202,6 +206,7 @@ class PathBound {
   [[nodiscard]] double done_s() const { return done_s_; }
 
  private:
+  bool through_ca_ = false;
   int seg_ = 0;
   double arc_ = 0;
   double done_s_ = -1;
@@ -309,7 +314,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
   }
 
-  PathBound path_bound;
+  PathBound path_bound(false), task_bound(true);
   const double tool_radius = model.capsules[model.n_capsules - 1].radius_m;
   for (int k = 0; k <= steps; ++k) {
     const std::int64_t t_ns = k * dt_ns;
@@ -332,6 +337,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
     truth_obstacles = observed;
     path_bound.step(path, truth_obstacles, tool_radius, s.params.d_cr_m, dt, t + dt);
+    task_bound.step(path, truth_obstacles, tool_radius, s.params.d_cr_m, dt, t + dt);
     if (laser) {
       const HumanScript& h0 = s.humans.front();
       const HumanBodyPose<double> truth = human_pose_at(h0, t);
@@ -541,6 +547,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     q_cmd_prev = q_cmd;
   }
   sum.path_bound_time_s = path_bound.done_s();
+  sum.task_bound_time_s = task_bound.done_s();
   KinematicsData<double, 7> kin;
   forward_kinematics(model.chain, robot->q_true(), kin);
   {
@@ -662,6 +669,7 @@ std::string summary_json(const Summary& s) {
                       {"completion_time_s", opt(s.completion_time_s)},
                       {"nominal_time_s", s.nominal_time_s},
                       {"path_bound_time_s", opt(s.path_bound_time_s)},
+                      {"task_bound_time_s", opt(s.task_bound_time_s)},
                       {"final_error_m", s.final_error_m},
                       {"overshoot_m", s.overshoot_m},
                       {"fixture_margin_m", s.fixture_margin_m},

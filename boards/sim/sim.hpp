@@ -75,6 +75,16 @@ struct Summary {
   /// stop baseline); avoidance, which may leave the path on a CA segment,
   /// can beat it there.
   double path_bound_time_s = -1;
+  /// The task-bound reference (s; -1: not within the run): the same tool,
+  /// but through people on a CA segment (as if going round them cost
+  /// nothing); it waits only where the next point of a CA-off segment, or
+  /// the path's end, is within d_cr (plus its radius) of a person. Every
+  /// strategy that does the task (the tool on a CA-off segment within its
+  /// tolerance, at the path's end at last), keeps d_cr from people and
+  /// whose goal moves no faster than the path's speeds waits at least as
+  /// long: its time minus the nominal one is a lower bound on any
+  /// strategy's penalty, avoidance's included.
+  double task_bound_time_s = -1;
   /// Precision (m): the TCP past the path's end along the direction of
   /// arrival, once the goal is there and nobody is in the safety zone (0:
   /// never past); the TCP off the goal point while the goal moves along a
