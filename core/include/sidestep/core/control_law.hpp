@@ -202,6 +202,19 @@ struct RepulsionPair {
   S beta = S(1);          ///< this pair's attraction factor
 };
 
+namespace detail {
+/// A pair within reach, as the all-pairs list found it (its distance, the
+/// v_rel filter of last cycle's same pair), before its terms.
+template <typename S>
+struct PairCandidate {
+  CapsuleDistance<S> r{};
+  int robot_capsule = -1;
+  int obstacle = -1;
+  bool have_prev = false;
+  S prev_v_rel_mps = S(0);
+};
+}  // namespace detail
+
 /// The workspace of one step (Pinocchio's Data), owned by the caller and
 /// built once. After a step it holds what the step computed at the
 /// measured q, for boards and supervisors to read instead of recomputing.
@@ -222,6 +235,9 @@ struct ControllerData {
   /// the supervisor read it.
   std::array<Mat3N<S, N>, kMaxRepulsionPairs> pair_J{};
   int n_pairs = 0;
+  /// The pair list's workspace (detail::list_pairs): held here so that a
+  /// step does not initialise it.
+  std::array<detail::PairCandidate<S>, kMaxRepulsionPairs> pair_candidates{};
 };
 
 // --- The paper's equations, one function each ----------------------------------
@@ -508,17 +524,10 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
   auto reach = [&](S v_c) noexcept { return std::max(p.l2_m, reach_at_rest + (p.c_v_s + x.exposure_s) * v_c); };
   // The pairs within reach: the closest kMaxRepulsionPairs (a max-heap by
   // distance once full).
-  struct Candidate {
-    CapsuleDistance<S> r;
-    int robot_capsule;
-    int obstacle;
-    bool have_prev;
-    S prev_v_rel_mps;
-  };
   auto before = [](const auto& a, const auto& b) noexcept {
     return a.obstacle < b.obstacle || (a.obstacle == b.obstacle && a.robot_capsule < b.robot_capsule);
   };
-  std::array<Candidate, kMaxRepulsionPairs> cand;
+  std::array<detail::PairCandidate<S>, kMaxRepulsionPairs>& cand = data.pair_candidates;
   struct Entry {
     S d;
     int slot;
@@ -578,7 +587,7 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
     std::sort(order.begin(), order.begin() + n_cand, [&](int a, int b) noexcept { return before(cand[a], cand[b]); });
   }
   for (int k = 0; k < n_cand; ++k) {
-    const Candidate& c = cand[order[k]];
+    const detail::PairCandidate<S>& c = cand[order[k]];
     RepulsionPair<S>& e = data.pairs[k];
     pair_terms(x, kin, model.capsules[c.robot_capsule].link, robot[c.robot_capsule].radius, obstacles, c.obstacle, c.r,
                qd, c.have_prev, c.prev_v_rel_mps, data.pair_J[k], e);
