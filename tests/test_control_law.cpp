@@ -432,6 +432,56 @@ TEST(ControlStep, JointPositionLimitsStopMotionIntoTheLimit) {
   }
 }
 
+// A command changed after the law (the supervisor's gate, whose projection
+// can move one joint faster while it removes another pair's closing
+// component; found by fuzz/cell_people) is scaled back into the law's
+// limits by one factor: direction kept, every joint within its speed and
+// position limits, and a half-space a q_dot <= b (b >= 0) that held still
+// holds. Within them it is left alone, to the bit.
+TEST(ControlStep, AGatedCommandIsScaledBackIntoTheJointLimits) {
+  Cell cell;
+  const auto& m = cell.model;
+  const double dt = 0.001;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int scaled = 0;
+  for (int k = 0; k < 500; ++k) {
+    Q q = cell.in.q_rad;
+    if (k % 5 == 0) q[k % 7] = m.q_max_rad[k % 7] - 0.01;  // within the soft margin of a limit
+    Q qd;
+    for (int i = 0; i < 7; ++i) qd[i] = 1.3 * u(rng) * m.qd_max_radps[i];
+    Q a;
+    for (int i = 0; i < 7; ++i) a[i] = u(rng);
+    const double b = std::max(a.dot(qd), 0.0) + 0.1 * std::abs(u(rng));  // it holds before
+    const Q before = qd;
+    const double t = law::scale_into_joint_limits(m, cell.params, q, dt, qd);
+    ASSERT_GE(t, 0.0);
+    ASSERT_LE(t, 1.0);
+    bool within = true;
+    for (int i = 0; i < 7; ++i) {
+      const double allowed = law::allowed_speed(m, cell.params, q, dt, i, before[i] > 0);
+      within = within && std::abs(before[i]) <= allowed;
+      ASSERT_LE(std::abs(qd[i]), allowed) << "joint " << i << ", case " << k;
+    }
+    if (within) {
+      ASSERT_EQ(t, 1.0);
+      ASSERT_EQ(qd, before);
+      continue;
+    }
+    ++scaled;
+    ASSERT_LT(t, 1.0);
+    ASSERT_LE(a.dot(qd), b + 1e-12) << "the half-space still holds";
+    if (t > 0) ASSERT_NEAR(qd.normalized().dot(before.normalized()), 1.0, 1e-12) << "the direction is kept";
+  }
+  EXPECT_GT(scaled, 300) << "most of the draws are beyond a limit";
+  // A joint at its soft limit, commanded into it: the whole command holds.
+  Q q = cell.in.q_rad;
+  q[1] = m.q_max_rad[1] - cell.params.q_limit_margin_rad;
+  Q qd = Q::Constant(0.1);
+  EXPECT_EQ(law::scale_into_joint_limits(m, cell.params, q, dt, qd), 0.0);
+  EXPECT_TRUE(qd.isZero(0));
+}
+
 TEST(ControlStep, BadInputHoldsWithAClearError) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   {

@@ -183,6 +183,10 @@ struct CellOutput {
   /// act; with avoidance |gated| / |law's|, the gate having removed what
   /// closes a pair within S_p; the stop baseline: its scale).
   S supervisor_scale = S(1);
+  /// The factor that took the gated command back into the law's joint
+  /// limits (1: it was within; law::scale_into_joint_limits): the gate's
+  /// projection can move a joint faster than the law let it.
+  S limits_scale = S(1);
   VecN<S, N> qd_target = VecN<S, N>::Zero();  ///< the command before the shaper (the gated law x override)
   bool shaped = false;                        ///< the shaper's bounds acted (qd_cmd != qd_target)
   /// The person policy's verdict (core/person_policy.hpp): the people the
@@ -342,6 +346,7 @@ class CellController {
       qd_gated = out.law.qd_cmd * scale;
       if (n_fixture > 0) (void)project_half_spaces(fixture_half_.data(), n_fixture, qd_gated);
     }
+    out.limits_scale = law::scale_into_joint_limits(model_.robot(), model_.params(), in.q_rad, dt_s, qd_gated);
     if (reason == StopReason::none && gate_.stopped()) reason = StopReason::protective_stop;
     if (out.status != StepStatus::ok) reason = StopReason::step_error;
     if (reason == StopReason::none) reason = in.stop_request;

@@ -785,6 +785,20 @@ template <typename S>
   return v_lin;
 }
 
+/// The speed (rad/s, >= 0) joint i may have at q towards its upper
+/// (`towards_max`) or lower position limit: its speed limit, fading to zero
+/// over q_limit_band before the soft limit (limit - margin), and never
+/// enough to cross it within one period.
+template <typename S, int N>
+[[nodiscard]] S allowed_speed(const RobotModel<S, N>& model, const AvoidanceParams<S>& p, const VecN<S, N>& q_rad,
+                              S dt_s, int i, bool towards_max) noexcept {
+  const S v_lim = p.joint_speed_fraction * model.qd_max_radps[i];
+  const S room = towards_max ? model.q_max_rad[i] - p.q_limit_margin_rad - q_rad[i]
+                             : q_rad[i] - (model.q_min_rad[i] + p.q_limit_margin_rad);
+  const S room_pos = room > S(0) ? room : S(0);
+  return std::min(v_lim * clamp01(room_pos / p.q_limit_band_rad), room_pos / dt_s);
+}
+
 /// The joint limits on q_dot = q_dot_att + q_dot_rep. Returns the ratio of
 /// the fastest joint to its limit (to check that it is finite);
 /// speed_scale and position_limited report what acted.
@@ -812,17 +826,36 @@ S joint_limits(const RobotModel<S, N>& model, const AvoidanceParams<S>& p, const
   //    crosses it within one period. Motion away from a limit is free. Only
   //    here can the direction change: a joint at its limit cannot follow.
   for (int i = 0; i < N; ++i) {
-    const S v_lim = p.joint_speed_fraction * model.qd_max_radps[i];
-    const S room = qd[i] > S(0) ? model.q_max_rad[i] - p.q_limit_margin_rad - q_rad[i]
-                                : q_rad[i] - (model.q_min_rad[i] + p.q_limit_margin_rad);
-    const S room_pos = room > S(0) ? room : S(0);
-    const S allowed = std::min(v_lim * clamp01(room_pos / p.q_limit_band_rad), room_pos / dt_s);
+    const S allowed = allowed_speed(model, p, q_rad, dt_s, i, qd[i] > S(0));
     if (std::abs(qd[i]) > allowed) {
       qd[i] = qd[i] > S(0) ? allowed : -allowed;
       ++position_limited;
     }
   }
   return ratio;
+}
+
+/// Scales q_dot by one factor t in [0, 1] (its direction kept) into what
+/// joint_limits allows at q: every joint within its speed limit and its
+/// allowed speed towards a position limit (allowed_speed). For a command
+/// changed after the law, such as the supervisor's gate, whose projection
+/// can move one joint faster while it removes another pair's closing
+/// component; scaling towards zero keeps every half-space a <= b with
+/// b >= 0 the gate projected onto. Returns t (1: it was within).
+template <typename S, int N>
+S scale_into_joint_limits(const RobotModel<S, N>& model, const AvoidanceParams<S>& p, const VecN<S, N>& q_rad, S dt_s,
+                          VecN<S, N>& qd) noexcept {
+  S t = S(1);
+  VecN<S, N> allowed;
+  for (int i = 0; i < N; ++i) {
+    allowed[i] = allowed_speed(model, p, q_rad, dt_s, i, qd[i] > S(0));
+    if (std::abs(qd[i]) > allowed[i]) t = std::min(t, allowed[i] / std::abs(qd[i]));
+  }
+  if (!(t < S(1))) return S(1);
+  qd *= t;
+  // The division can leave the limiting joint one rounding step above.
+  for (int i = 0; i < N; ++i) qd[i] = std::max(-allowed[i], std::min(allowed[i], qd[i]));
+  return t;
 }
 
 }  // namespace law
