@@ -7,6 +7,11 @@ if(CMAKE_CROSSCOMPILING)
   if(NOT GTest_FOUND)
     set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
     add_subdirectory(/usr/src/googletest ${CMAKE_CURRENT_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+    # GCC 12's -Wrestrict false positive on a std::string insert inside
+    # GoogleTest's own gtest.cc (aarch64, -O3; GCC bug 105329): not our code.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND TARGET gtest)
+      target_compile_options(gtest PRIVATE -Wno-restrict)
+    endif()
     if(NOT TARGET GTest::gtest_main)
       add_library(GTest::gtest_main ALIAS gtest_main)
     endif()
