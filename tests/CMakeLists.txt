@@ -59,11 +59,14 @@ function(sidestep_test name)
                        PROPERTIES LABELS ${T_LABEL} RUN_SERIAL ${serial})
 endfunction()
 
-# The core's unit tests and oracles. tests/run.sh runs them in
-# host-release and aarch64 (the sanitizer build and the shipped x86_64-ipc
-# build leave them out; the latter keeps the closed loop, the no-heap check
-# and the board loader).
+# The core's unit tests and oracles. tests/run.sh runs them in the two
+# shipped builds, x86_64-ipc and aarch64 (host-release and the sanitizer
+# build leave them out: the former runs the simulation's campaigns on the
+# same code, the latter the core's fuzz targets).
 option(SIDESTEP_UNIT_TESTS "Build the core's unit tests and oracles" ON)
+# hal's real-time tests, and on the host their ThreadSanitizer build: with
+# the unit tests by default (host-release builds them without the rest).
+option(SIDESTEP_HAL_RT_TESTS "Build hal's real-time tests (test_hal_rt, hal.rt_tsan)" ${SIDESTEP_UNIT_TESTS})
 if(SIDESTEP_UNIT_TESTS)
 if(fcl_FOUND)
   sidestep_test(test_capsule_distance SOURCES test_capsule_distance.cpp LIBS fcl)
@@ -94,7 +97,7 @@ endif()
 # host builds run the same file under ThreadSanitizer (test_hal_rt_tsan:
 # its verdict on the handovers is the memory-order check; the ring and the
 # mailbox are headers, the loop and the UDP seam compiled in with it).
-if(SIDESTEP_UNIT_TESTS)
+if(SIDESTEP_HAL_RT_TESTS)
   sidestep_test(test_hal_rt SOURCES test_hal_rt.cpp LIBS sidestep::hal LABEL hal)
   if(CMAKE_CROSSCOMPILING_EMULATOR)
     target_compile_definitions(test_hal_rt PRIVATE SIDESTEP_STRESS_HANDOVERS=2000000)

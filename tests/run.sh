@@ -27,10 +27,12 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   # - host-debug (ASan + UBSan): the device tests, the tools and the
   #   simulation (short campaigns; the core runs under the sanitizers
   #   through it, besides the core's fuzz targets);
-  # - host-release: the core's unit tests, the simulation with its
-  #   acceptance campaigns and the SocketCAN tests in a qemu VM (tests/vm/);
-  #   not the other device tests, nor the tools (but the IMU tool's object,
-  #   which the VM runs), nor the no-heap check (the shipped builds run it);
+  # - host-release: the simulation with its acceptance campaigns, the
+  #   cell's end-to-end runs, hal's real-time tests (with ThreadSanitizer)
+  #   and the SocketCAN tests in a qemu VM (tests/vm/); not the core's unit
+  #   tests nor the no-heap check (both shipped builds run them), nor the
+  #   other device tests, nor the tools (but the IMU tool's object, which
+  #   the VM runs);
   # - x86_64-ipc, the shipped build: the core's unit tests and oracles, the
   #   closed loop, the no-heap check, the board loader, the person sources
   #   and the numbered examples (built only there), not the simulation;
@@ -48,7 +50,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_CELL_E2E=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
     host-release)
       extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF
-        -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF)
+        -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_HAL_RT_TESTS=ON)
       ;;
     # x86_64-ipc builds what its tests run, and the tools its Debian
     # package ships (cell.package).
