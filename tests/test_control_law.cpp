@@ -471,7 +471,9 @@ TEST(ControlStep, AGatedCommandIsScaledBackIntoTheJointLimits) {
     ++scaled;
     ASSERT_LT(t, 1.0);
     ASSERT_LE(a.dot(qd), b + 1e-12) << "the half-space still holds";
-    if (t > 0) ASSERT_NEAR(qd.normalized().dot(before.normalized()), 1.0, 1e-12) << "the direction is kept";
+    if (t > 0) {
+      ASSERT_NEAR(qd.normalized().dot(before.normalized()), 1.0, 1e-12) << "the direction is kept";
+    }
   }
   EXPECT_GT(scaled, 300) << "most of the draws are beyond a limit";
   // A joint at its soft limit, commanded into it: the whole command holds.
