@@ -70,6 +70,10 @@ import time
 
 CELL, WORLD, BOARDS, CASE = sys.argv[1:5]
 failures = []
+# The emulated robot refuses a step beyond its speed limit by more than this
+# (drivers/kuka_fri/emulator: 1 + 1e-9, for the rounding of a step commanded at
+# the limit itself); the cell commands up to the limit, never beyond it.
+STEP_RATIO_REFUSED = 1.0 + 1e-9
 
 
 def check(ok, what):
@@ -302,7 +306,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
               "every datagram from another port or address dropped and counted (%d of %d)" % (
                   c["foreign_datagrams"], j["other_port"] + w["foreign_sent"]))
         check(c["robot"]["link_losses"] == 0 and c["end"] == "ended as asked", "the link held (%s)" % c["end"])
-        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit (%.3f)" % w["fri"]["max_step_ratio"])
+        check(w["fri"]["max_step_ratio"] <= STEP_RATIO_REFUSED, "no step beyond the speed limit (%.12f)" % w["fri"]["max_step_ratio"])
         check(fr["position_clamped"] == 0 and fr["step_clamped"] == 0, "nothing the cell sent needed clamping")
         print("figure bad_input: %d bad datagrams (%d random bytes, %d a right 2.7 length and CRC around random "
               "content), %d from the controller's port and %d from another port, and %d from 127.0.0.2: each refused "
@@ -355,7 +359,7 @@ with tempfile.TemporaryDirectory(prefix="cell-e2e-") as tmp:
               "two losses, two restarts, a new command epoch each (%s)" % c["robot"])
         check(c["robot"]["stale_targets"] == 0, "no stale target was sent")
         check(w["fri"]["drops"] >= 1, "the controller dropped commanding (%d)" % w["fri"]["drops"])
-        check(w["fri"]["max_step_ratio"] <= 1.0, "no step beyond the speed limit, across the re-entries (%.3f)"
+        check(w["fri"]["max_step_ratio"] <= STEP_RATIO_REFUSED, "no step beyond the speed limit, across the re-entries (%.12f)"
               % w["fri"]["max_step_ratio"])
         rows = trace(log)
         moving = lambda r: any(abs(float(r["qd%d_cmd_radps" % i])) > 1e-4 for i in range(1, 8))
