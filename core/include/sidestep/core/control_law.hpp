@@ -545,7 +545,11 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
       S& robot_min = md.robot_min[i];
       // The boxes' gap is a lower bound of the distance (farther_than, inline).
       const Vec3<S> gap = (box.lo - robot_box[i].hi).cwiseMax(robot_box[i].lo - box.hi).cwiseMax(Vec3<S>::Zero());
-      const S bound = std::max(reach(std::max(robot_speed[i] + obstacle_speed, prev_closing[i])), robot_min);
+      // The pair's reach at the largest filtered closing speed of this robot
+      // capsule's pairs last cycle: at least its reach with its own.
+      const S v_pair = robot_speed[i] + obstacle_speed;
+      const S reach_bound = reach(std::max(v_pair, prev_closing[i]));
+      const S bound = std::max(reach_bound, robot_min);
       if (bound < S(0) ? gap.squaredNorm() > S(0) : gap.squaredNorm() > bound * bound) continue;
       capsule_distance_valid(robot[i], obstacles[j], r);
       if (r.distance < robot_min) {
@@ -558,13 +562,14 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
         md.obstacle_index = j;
         md.closest = r;
       }
+      if (!(r.distance < reach_bound)) continue;  // then beyond its own reach too: no need to look it up
       // Last cycle's pairs are in (obstacle, robot capsule) order.
       const Memory* const mem_end = state.pair_memory.data() + state.n_pair_memory;
       const Memory* prev = std::lower_bound(state.pair_memory.data(), mem_end, Memory{i, j, S(0)}, before);
       if (prev != mem_end && (prev->robot_capsule != i || prev->obstacle != j)) prev = mem_end;
       const bool have_prev = prev != mem_end;
       const S prev_v = have_prev ? prev->v_rel_mps : S(0);
-      if (!(r.distance < reach(std::max(robot_speed[i] + obstacle_speed, -prev_v)))) continue;
+      if (!(r.distance < reach(std::max(v_pair, -prev_v)))) continue;
       if (n_cand < kMaxRepulsionPairs) {
         cand[n_cand] = {r, i, j, have_prev, prev_v};
         heap[n_cand] = {r.distance, n_cand};
