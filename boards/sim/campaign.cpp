@@ -211,6 +211,7 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
       if (sum.steps_supervisor_acted > 0) {
         if (res.runs_supervisor_acted[k]++ == 0) res.first_supervisor_acted_run[k] = i;
       }
+      if (sum.steps_limits_scaled > 0) ++res.runs_limits_scaled[k];
       if (sum.min_distance_m - sum.critical_distance_m < res.min_margin_m[k]) {
         res.min_margin_m[k] = sum.min_distance_m - sum.critical_distance_m;
         res.worst_run[k] = i;
@@ -243,6 +244,7 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
           {"steps_supervisor_stop", sum.steps_supervisor_stop},
           {"steps_supervisor_slow", sum.steps_supervisor_slow},
           {"steps_supervisor_acted", sum.steps_supervisor_acted},
+          {"steps_limits_scaled", sum.steps_limits_scaled},
           {"goal_reached", sum.goal_reached},
           {"completion_time_s", sum.completion_time_s},
           {"overshoot_m", sum.overshoot_m},
@@ -294,6 +296,7 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         {"first_supervisor_stop_run", res.first_supervisor_stop_run[k]},
         {"runs_supervisor_acted", res.runs_supervisor_acted[k]},
         {"first_supervisor_acted_run", res.first_supervisor_acted_run[k]},
+        {"runs_limits_scaled", res.runs_limits_scaled[k]},
         {"completion_rate", runs ? double(res.completed[k]) / runs : 0.0},
         {"min_margin_over_critical_m", res.min_margin_m[k]},
         {"max_overshoot_m", res.max_overshoot_m[k]},

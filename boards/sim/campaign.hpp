@@ -52,6 +52,7 @@ struct CampaignResult {
   int first_supervisor_stop_run[2] = {-1, -1};
   int runs_supervisor_acted[2] = {0, 0};  ///< runs where it changed the command
   int first_supervisor_acted_run[2] = {-1, -1};
+  int runs_limits_scaled[2] = {0, 0};  ///< runs with a cycle whose gated command was scaled into the joint limits
   int completed[2] = {0, 0};
   double min_margin_m[2] = {1e9, 1e9};  ///< min over runs of d_min - d_cr
   std::vector<double> penalty_s[2];     ///< completion time - nominal, completed runs

@@ -403,6 +403,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
     }
     if (out.supervisor.verdict == SupervisorVerdict::slow) ++sum.steps_supervisor_slow;
     if (out.supervisor_scale < 1.0 || out.stop_reason == StopReason::protective_stop) ++sum.steps_supervisor_acted;
+    if (out.limits_scale < 1.0) ++sum.steps_limits_scaled;
     if (out.supervisor.verdict == SupervisorVerdict::protective_stop) {
       ++sum.steps_supervisor_stop;
       if (sum.first_supervisor_stop_s < 0) sum.first_supervisor_stop_s = t;
@@ -512,6 +513,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            out.supervisor.terms.s_p_m,
                            out.supervisor_scale,
                            out.path_ahead_m,
+                           out.limits_scale,
                            std::move(robot_caps),
                            std::move(people_caps)});
     }
@@ -692,6 +694,7 @@ std::string summary_json(const Summary& s) {
                       {"steps_supervisor_stop", s.steps_supervisor_stop},
                       {"first_supervisor_stop_s", opt(s.first_supervisor_stop_s)},
                       {"steps_supervisor_acted", s.steps_supervisor_acted},
+                      {"steps_limits_scaled", s.steps_limits_scaled},
                       {"human_source", s.human_source},
                       {"robot_link", s.robot_link},
                       {"passed", s.passed},
@@ -754,7 +757,7 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
          "robot_point_x_m,robot_point_y_m,robot_point_z_m,human_point_x_m,human_point_y_m,human_point_z_m,"
          "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held,d_cr_eff_m,gamma_threat,guard_m,supervisor,s_p_"
          "m,"
-         "supervisor_scale,path_ahead_m\n";
+         "supervisor_scale,path_ahead_m,limits_scale\n";
   csv.precision(9);
   for (const auto& row : r.trace) {
     csv << row.t;
@@ -766,7 +769,7 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
         << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ',' << row.segment << ','
         << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << ',' << row.d_cr_eff << ','
         << row.gamma_threat << ',' << row.guard << ',' << row.supervisor << ',' << row.s_p << ',' << row.speed_scale
-        << ',' << row.path_ahead << '\n';
+        << ',' << row.path_ahead << ',' << row.limits_scale << '\n';
   }
   std::ofstream caps(dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

@@ -47,7 +47,8 @@ struct TraceRow {
   double d_cr_eff, gamma_threat, guard;
   const char* supervisor = "";  // never null: a null char* would stop the trace's stream
   double s_p, speed_scale;
-  double path_ahead;  ///< on a working segment: the path ahead's distance to the nearest person (m; inf elsewhere)
+  double path_ahead;    ///< on a working segment: the path ahead's distance to the nearest person (m; inf elsewhere)
+  double limits_scale;  ///< CellOutput::limits_scale (1: the gated command was within the joint limits)
   /// The scene of this cycle, for the replay page (capsules.csv): the
   /// robot's capsules at the measured q and the people's true capsules
   /// (five per person, HumanPart order), robot base frame.
@@ -114,6 +115,10 @@ struct Summary {
   int steps_supervisor_stop = 0;    ///< cycles with the verdict protective_stop (d_min < S_p(0))
   double first_supervisor_stop_s = -1;
   int steps_supervisor_acted = 0;  ///< cycles the supervisor changed the command (scaled it, or its stop)
+  /// Cycles in which the gated command was scaled back into the law's joint
+  /// limits (CellOutput::limits_scale < 1: the gate's projection had sped
+  /// a joint up past them).
+  int steps_limits_scaled = 0;
   std::string human_source = "truth";
   /// The robot link and what it counted (direct: commands only).
   std::string robot_link = "direct";
