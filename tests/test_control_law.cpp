@@ -663,6 +663,41 @@ TEST(ControlStep, RelativeVelocityIsLowPassFiltered) {
   }
 }
 
+TEST(ControlStep, TheDampingPushesARetreatingRobotAtThePersonsOwnSpeed) {
+  // A person's forearm closes at 0.8 m/s across y. The robot follows its
+  // own command (the measured q_dot is the last one), so it moves away and
+  // v_rel = u - h falls below the person's speed h. With k2_human = 1 v_rep2
+  // damps at least h; with 0 (the paper) only the relative speed h - u.
+  for (const double k2_human : {1.0, 0.0}) {
+    Cell cell;
+    cell.params.k2_human = k2_human;
+    cell.params.v_rel_filter_tau_s = 0;  // v_rel is this cycle's: u - h exactly
+    cell.in.goal_m = cell.ee;
+    const V v_h(0, -0.8, 0);
+    int retreating = 0;
+    for (int k = 0; k < 40; ++k) {
+      cell.obstacles.clear();
+      const V at = cell.ee + V(0, 0.35 - 0.8 * k * 0.001, 0);
+      ASSERT_TRUE(cell.obstacles.push({at + V(-0.5, 0, 0), at + V(0.5, 0, 0), 0.05}, v_h, v_h));
+      cell.in.t_ns = k * cell.in.dt_ns;
+      ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
+      const sidestep::StepOutput<double, 7>& o = cell.out;
+      ASSERT_NEAR(o.human_speed_towards_mps, 0.8 * -o.s.y(), 1e-12);
+      const double relative = -o.v_rel_mps;  // h - u
+      const double expected = o.c * cell.params.k2 * std::max({relative, k2_human * o.human_speed_towards_mps, 0.0});
+      ASSERT_DOUBLE_EQ(o.v_rep2_mps, expected) << "k2_human " << k2_human << " cycle " << k;
+      if (relative < o.human_speed_towards_mps - 1e-3 && o.c > 0) {  // the robot moves away
+        ++retreating;
+        if (k2_human > 0) {
+          EXPECT_GT(o.v_rep2_mps, o.c * cell.params.k2 * relative) << "the floor binds while it retreats";
+        }
+      }
+      cell.in.qd_radps = o.qd_cmd;  // the robot does what it was told
+    }
+    EXPECT_GT(retreating, 20) << "the scene must make the robot retreat";
+  }
+}
+
 }  // namespace
 
 namespace {
@@ -723,7 +758,7 @@ TEST(ControllerModel, EveryModelFaultIsNamed) {
 
 TEST(Params, TheTableNamesEveryFieldAndItsDefault) {
   const P p{};
-  ASSERT_EQ(sidestep::kParamCount, 21);
+  ASSERT_EQ(sidestep::kParamCount, 22);
   for (int i = 0; i < sidestep::kParamCount; ++i) {
     const auto& info = sidestep::kParams[i];
     const auto id = static_cast<sidestep::ParamId>(i);

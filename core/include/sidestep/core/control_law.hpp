@@ -461,7 +461,10 @@ void pair_terms(const PairContext<S>& x, const KinematicsData<S, N>& kin, int li
   e.d0_m = law::d0(p.d1_m, p.c_v_s, e.v_rel_mps);
   e.v_rep1_mps = law::v_rep1(p.k1_mps, e.d0_m, e.d_m, e.d_cr_eff_m, p.v_rep_max_mps);
   e.c = law::c(e.d_m, p.l1_m, p.l2_m);
-  e.v_rep2_mps = law::v_rep2(e.c, p.k2, e.v_rel_mps);
+  // The damping's closing speed is at least the person's own approach
+  // (k2_human of it): v_rel alone falls as the robot retreats, and a robot
+  // moving away then retreats at only c k2 / (1 + c k2) of the person's speed.
+  e.v_rep2_mps = law::v_rep2(e.c, p.k2, std::min(e.v_rel_mps, -p.k2_human * e.human_speed_towards_mps));
   e.gamma_threat = law::gamma_threat(e.d_m - e.d_cr_eff_m, e.closing_mps, x.threat_horizon_s);
   e.gamma = x.gamma_time + (S(1) - x.gamma_time) * e.gamma_threat;
   e.v_rep_mps = e.gamma * std::min(e.v_rep1_mps + e.v_rep2_mps, p.v_rep_max_mps);

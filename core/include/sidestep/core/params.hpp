@@ -29,6 +29,7 @@ enum class ParamRange : std::uint8_t { nonneg, positive, fraction };
   X(c_v_s, 0.30, "s", nonneg, "growth of d0 with approach speed: d0 = d1 - c_v v_rel")          \
   X(k1_mps, 0.05, "m/s", nonneg, "distance repulsion gain")                                     \
   X(k2, 1.0, "1", nonneg, "relative-velocity damping gain")                                     \
+  X(k2_human, 0.0, "1", nonneg, "v_rep2 damps at least this x the person's speed (0: paper)")   \
   X(l1_m, 0.10, "m", nonneg, "full damping below this d_min (l1 < l2)")                         \
   X(l2_m, 0.47, "m", positive, "no damping above this d_min")                                   \
   X(v_rep_max_mps, 1.0, "m/s", positive, "saturation of the repulsion speed (also below d_cr)") \
