@@ -514,6 +514,11 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
                            out.supervisor_scale,
                            out.path_ahead_m,
                            out.limits_scale,
+                           law.v_rep_mod_mps,
+                           law.human_speed_towards_mps,
+                           law.n_pairs,
+                           law.speed_scale,
+                           law.position_limited,
                            std::move(robot_caps),
                            std::move(people_caps)});
     }
@@ -757,7 +762,8 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
          "robot_point_x_m,robot_point_y_m,robot_point_z_m,human_point_x_m,human_point_y_m,human_point_z_m,"
          "robot_capsule,human_capsule,segment,mode,gamma,beta,goal_held,d_cr_eff_m,gamma_threat,guard_m,supervisor,s_p_"
          "m,"
-         "supervisor_scale,path_ahead_m,limits_scale\n";
+         "supervisor_scale,path_ahead_m,limits_scale,v_rep_mps,human_towards_mps,pairs,law_speed_scale,position_"
+         "limited\n";
   csv.precision(9);
   for (const auto& row : r.trace) {
     csv << row.t;
@@ -769,7 +775,8 @@ std::string write_outputs(const RunResult& r, const std::string& dir) {
         << row.p_human.z() << ',' << row.robot_capsule << ',' << row.human_capsule << ',' << row.segment << ','
         << row.mode << ',' << row.gamma << ',' << row.beta << ',' << int(row.hold) << ',' << row.d_cr_eff << ','
         << row.gamma_threat << ',' << row.guard << ',' << row.supervisor << ',' << row.s_p << ',' << row.speed_scale
-        << ',' << row.path_ahead << ',' << row.limits_scale << '\n';
+        << ',' << row.path_ahead << ',' << row.limits_scale << ',' << row.v_rep << ',' << row.human_towards << ','
+        << row.pairs << ',' << row.law_speed_scale << ',' << row.position_limited << '\n';
   }
   std::ofstream caps(dir + "/human_at_closest.csv");
   caps << "ax_m,ay_m,az_m,bx_m,by_m,bz_m,radius_m\n";

@@ -49,6 +49,14 @@ struct TraceRow {
   double s_p, speed_scale;
   double path_ahead;    ///< on a working segment: the path ahead's distance to the nearest person (m; inf elsewhere)
   double limits_scale;  ///< CellOutput::limits_scale (1: the gated command was within the joint limits)
+  /// The law's closest pair: its repulsion speed (gamma min(v_rep1 + v_rep2,
+  /// v_rep_max), m/s) and the person's speed towards the robot along s
+  /// (m/s); the pairs the all-pairs law took; the law's speed-limit factor
+  /// and the joints its position limits slowed.
+  double v_rep, human_towards;
+  int pairs;
+  double law_speed_scale;
+  int position_limited;
   /// The scene of this cycle, for the replay page (capsules.csv): the
   /// robot's capsules at the measured q and the people's true capsules
   /// (five per person, HumanPart order), robot base frame.
