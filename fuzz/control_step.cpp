@@ -58,6 +58,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (tweak & 16) p.k_p_per_s = in.number(mode);
   if (tweak & 32) p.v_rep_max_mps = in.number(mode);
   p.keep_orientation = tweak & 64;
+  p.k2_human = (in.last_byte() & 1) ? S(1) : S(0);  // the damping's floor at the person's speed, on or off
   p.repulsion = (tweak & 128) ? sidestep::RepulsionMode::closest_pair : sidestep::RepulsionMode::all_pairs;
 
   // The model is checked once; an invalid one must be refused by make and

@@ -17,6 +17,9 @@ class Input {
 
   std::uint8_t byte() { return pos_ < size_ ? data_[pos_++] : 0; }
   [[nodiscard]] bool empty() const { return pos_ >= size_; }
+  /// The input's last byte (0 if empty), not consumed: a switch that does
+  /// not move where the other numbers are read from.
+  [[nodiscard]] std::uint8_t last_byte() const { return size_ > 0 ? data_[size_ - 1] : 0; }
 
   double raw_double() {
     std::uint64_t bits = 0;
