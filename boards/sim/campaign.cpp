@@ -265,6 +265,12 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
     std::sort(v.begin(), v.end());
     return v[std::min(v.size() - 1, static_cast<std::size_t>(std::lround(p * double(v.size() - 1))))];
   };
+  // A penalty's p50, p90 and max (with_count: and "runs", how many values).
+  auto spread = [&](const std::vector<double>& v, bool with_count) {
+    nlohmann::json j = {{"p50", pct(v, 0.5)}, {"p90", pct(v, 0.9)}, {"max", pct(v, 1.0)}};
+    if (with_count) j["runs"] = v.size();
+    return j;
+  };
   nlohmann::json agg = {{"base_scenario", base.name},
                         {"runs", runs},
                         {"seed", seed},
@@ -274,16 +280,8 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
                         {"people", {lim.people_min, lim.people_max}},
                         {"people_redrawn", res.redraws},
                         {"runs_with_a_redraw", res.runs_redrawn},
-                        {"path_bound_penalty_s",
-                         {{"p50", pct(res.path_bound_penalty_s, 0.5)},
-                          {"p90", pct(res.path_bound_penalty_s, 0.9)},
-                          {"max", pct(res.path_bound_penalty_s, 1.0)},
-                          {"runs", res.path_bound_penalty_s.size()}}},
-                        {"task_bound_penalty_s",
-                         {{"p50", pct(res.task_bound_penalty_s, 0.5)},
-                          {"p90", pct(res.task_bound_penalty_s, 0.9)},
-                          {"max", pct(res.task_bound_penalty_s, 1.0)},
-                          {"runs", res.task_bound_penalty_s.size()}}}};
+                        {"path_bound_penalty_s", spread(res.path_bound_penalty_s, true)},
+                        {"task_bound_penalty_s", spread(res.task_bound_penalty_s, true)}};
   for (int k = 0; k < 2; ++k) {
     agg[k == 0 ? "avoid" : "stop"] = {
         {"runs_below_critical", res.runs_below_critical[k]},
@@ -307,10 +305,7 @@ CampaignResult run_campaign(const Scenario& base, int runs, std::uint64_t seed, 
         {"max_joint_accel_rad_s2", res.max_joint_accel_rad_s2[k]},
         {"max_command_accel_ratio", res.max_command_accel_ratio[k]},
         {"max_command_jerk_ratio", res.max_command_jerk_ratio[k]},
-        {"time_penalty_s",
-         {{"p50", pct(res.penalty_s[k], 0.5)},
-          {"p90", pct(res.penalty_s[k], 0.9)},
-          {"max", pct(res.penalty_s[k], 1.0)}}}};
+        {"time_penalty_s", spread(res.penalty_s[k], false)}};
   }
   res.json = agg.dump(2);
   if (!out_dir.empty()) {
