@@ -39,6 +39,14 @@ struct Scene {
     tcp = kin.tcp.p;
     in.goal_m = tcp;
   }
+  /// The TCP's position Jacobian at the scene's pose.
+  sidestep::Mat3N<double, 7> tcp_jacobian() const {
+    sidestep::KinematicsData<double, 7> kin;
+    sidestep::forward_kinematics(model.chain, in.q_rad, kin);
+    sidestep::Mat3N<double, 7> J;
+    sidestep::eef_position_jacobian(kin, J);
+    return J;
+  }
   sidestep::StepOutput<double, 7> run(const sidestep::ObstacleSet<double>& obstacles, RepulsionMode mode) {
     params.repulsion = mode;
     sidestep::ControllerModel<double, 7> cm;
@@ -161,10 +169,7 @@ TEST(AllPairs, APairEnteringTheBandDoesNotStepTheCommand) {
 
 TEST(AllPairs, OpposedHandsHoldTheRobotBetweenThemInsteadOfPushingItIntoOne) {
   Scene sc;
-  sidestep::KinematicsData<double, 7> kin;
-  sidestep::forward_kinematics(sc.model.chain, sc.in.q_rad, kin);
-  sidestep::Mat3N<double, 7> J;
-  sidestep::eef_position_jacobian(kin, J);
+  const sidestep::Mat3N<double, 7> J = sc.tcp_jacobian();
   // Two hands at the TCP's sides (+y and -y), the +y one 1 cm closer.
   const auto hands = spheres({{sc.tcp + V(0, 0.205, 0), 0.05}, {sc.tcp + V(0, -0.215, 0), 0.05}});
   const V v_paper = J * sc.run(hands, RepulsionMode::closest_pair).qd_cmd;
@@ -181,6 +186,36 @@ TEST(AllPairs, OpposedHandsHoldTheRobotBetweenThemInsteadOfPushingItIntoOne) {
   // Symmetric hands: no sideways motion at all.
   const auto even = spheres({{sc.tcp + V(0, 0.21, 0), 0.05}, {sc.tcp + V(0, -0.21, 0), 0.05}});
   EXPECT_NEAR((J * sc.run(even, RepulsionMode::all_pairs).qd_cmd).y(), 0.0, 1e-9);
+}
+
+TEST(AllPairs, AHandClosingFastOutweighsAStillOneAtTheSameCap) {
+  Scene sc;
+  const sidestep::Mat3N<double, 7> J = sc.tcp_jacobian();
+  // Two hands at the TCP's sides, both 2 mm beyond d_cr: the distance
+  // repulsion is at its cap for both (it saturates within k1 d0 / (v_max +
+  // k1) = 5.7 mm of d_cr).
+  const double probe = 0.21;
+  const double d_probe = sc.run(spheres({{sc.tcp + V(0, probe, 0), 0.05}}), RepulsionMode::all_pairs).d_min_m;
+  const double y = probe - (d_probe - (sc.params.d_cr_m + 0.002));
+  auto hands = [&](double speed_of_the_plus_y_hand) {
+    sidestep::ObstacleSet<double> o;
+    const V plus = sc.tcp + V(0, y, 0);
+    const V minus = sc.tcp - V(0, y, 0);
+    const V v(0, -speed_of_the_plus_y_hand, 0);  // towards the TCP
+    EXPECT_TRUE(o.push({plus, plus, 0.05}, v, v));
+    EXPECT_TRUE(o.push({minus, minus, 0.05}));
+    return o;
+  };
+  const sidestep::StepOutput<double, 7> still = sc.run(hands(0.0), RepulsionMode::all_pairs);
+  EXPECT_NEAR(still.d_min_m, sc.params.d_cr_m + 0.002, 1e-6);
+  EXPECT_NEAR((J * still.qd_cmd).y(), 0.0, 1e-6);  // the pushes cancel
+  // The +y hand closes at 0.5 m/s: its damping (c k2 |v_rel| = 0.5 m/s)
+  // adds to a repulsion already at the cap. Weighed by the repulsion they
+  // ask for before the cap (1.5 against 1.0 m/s), the blend moves the TCP
+  // away from it; weighed by the capped repulsion (1.0 each) it would
+  // stand still while the hand comes (-0.10 m/s there, -0.54 m/s here).
+  const V v_fast = J * sc.run(hands(0.5), RepulsionMode::all_pairs).qd_cmd;
+  EXPECT_LT(v_fast.y(), -0.2);
 }
 
 // --- The pair list: capacity, order, the set distance, the filters ----------

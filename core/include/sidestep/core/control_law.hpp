@@ -198,7 +198,8 @@ struct RepulsionPair {
   S gamma_threat = S(0);  ///< law::gamma_threat of this pair
   S gamma = S(0);         ///< effective gamma of this pair (its own threat term)
   S v_rep_mps = S(0);     ///< m_k = gamma min(v_rep1 + v_rep2, v_rep_max)
-  S weight = S(0);        ///< (m_k / max_l m_l)^3 (0 when no pair repels)
+  S urgency_mps = S(0);   ///< u_k = gamma (v_rep1 + v_rep2): the repulsion asked for, before the cap
+  S weight = S(0);        ///< (u_k / max_l u_l)^3 (0 when no pair repels)
   S beta = S(1);          ///< this pair's attraction factor
 };
 
@@ -468,6 +469,7 @@ void pair_terms(const PairContext<S>& x, const KinematicsData<S, N>& kin, int li
   e.gamma_threat = law::gamma_threat(e.d_m - e.d_cr_eff_m, e.closing_mps, x.threat_horizon_s);
   e.gamma = x.gamma_time + (S(1) - x.gamma_time) * e.gamma_threat;
   e.v_rep_mps = e.gamma * std::min(e.v_rep1_mps + e.v_rep2_mps, p.v_rep_max_mps);
+  e.urgency_mps = e.gamma * (e.v_rep1_mps + e.v_rep2_mps);
   e.beta = law::beta(e.d_m, e.d_cr_eff_m, e.d0_m);
 }
 
@@ -608,17 +610,19 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 }
 
 /// The all-pairs repulsion: the joint speeds that best give every pair k
-/// its repulsion m_k s_k at its closest point, each weighted by w_k = (m_k /
-/// max m)^3 (damped least squares with weights):
+/// its repulsion m_k s_k at its closest point, each weighted by w_k = (u_k /
+/// max u)^3, u_k = gamma (v_rep1 + v_rep2) its repulsion before the cap
+/// (damped least squares with weights):
 ///   q_dot_rep = (sum_k w_k J_k^T J_k + lambda^2 I)^-1 sum_k w_k J_k^T m_k s_k.
-/// One pair (w = 1) is the paper's J^T (J J^T + lambda^2 I)^-1 v. Returns
-/// the number of pairs with m_k > 0.
+/// Where no pair reaches the cap, u_k = m_k. One pair (w = 1) is the
+/// paper's J^T (J J^T + lambda^2 I)^-1 v. Returns the number of pairs with
+/// m_k > 0.
 template <typename S, int N>
 int blend_pairs(S lambda, const RobotModel<S, N>& model, ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
   qd_rep.setZero();
-  S m_max = S(0);
-  for (int k = 0; k < data.n_pairs; ++k) m_max = std::max(m_max, data.pairs[k].v_rep_mps);
-  if (!(m_max > S(0))) return 0;
+  S u_max = S(0);
+  for (int k = 0; k < data.n_pairs; ++k) u_max = std::max(u_max, data.pairs[k].urgency_mps);
+  if (!(u_max > S(0))) return 0;
   Eigen::Matrix<S, N, N> A = Eigen::Matrix<S, N, N>::Zero();
   A.diagonal().setConstant(lambda * lambda);
   VecN<S, N> b = VecN<S, N>::Zero();
@@ -627,7 +631,8 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, ControllerData<S, N>& d
     RepulsionPair<S>& e = data.pairs[k];
     // Cubed: the most urgent pairs dominate the blend, and a pair at a
     // tenth of the largest repulsion weighs a thousandth (docs/control-law.md).
-    const S u = e.v_rep_mps / m_max;
+    // Before the cap: of two pairs at the cap, the one closed faster weighs more.
+    const S u = e.urgency_mps / u_max;
     e.weight = u * u * u;
     if (!(e.weight > S(0))) continue;
     ++repelling;
