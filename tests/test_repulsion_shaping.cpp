@@ -241,60 +241,113 @@ BigSet scattered(const Scene& sc, int n, std::uint64_t seed) {
   return o;
 }
 
-TEST(AllPairs, BeyondItsCapacityTheListKeepsTheClosestPairsInObstacleOrder) {
-  Scene sc;
+/// Clutter: `n` capsules r_min to 3.5 m from the base's axis at 0.8 m
+/// height (from r_min = 0.6 m some within reach, from 1.8 m none), appended
+/// to `o`.
+void add_clutter(BigSet& o, int n, double r_min, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1), unit(0, 1);
+  for (int k = 0; k < n; ++k) {
+    const V a = V(0, 0, 0.8) + (r_min + (3.5 - r_min) * unit(rng)) * V(u(rng), u(rng), 0.3 * u(rng)).normalized();
+    EXPECT_TRUE(o.push({a, a + 0.3 * V(u(rng), u(rng), u(rng)), 0.05}));
+  }
+}
+
+/// The law's pair list and set distance for `o` against the reference:
+/// every pair's distance, those within `reach`, the closest 64 in
+/// (obstacle, robot capsule) order, the dropped count, each kept pair's
+/// Jacobian, and min_distance bit for bit.
+void expect_the_reference_list(const Scene& sc, double reach, const BigSet& o,
+                               const sidestep::ControllerData<double, 7>& data,
+                               const sidestep::StepOutput<double, 7>& out) {
+  struct Pair {
+    double d;
+    int i, j;
+  };
+  std::vector<Pair> within;
+  for (int j = 0; j < o.size(); ++j) {
+    for (int i = 0; i < data.robot.size(); ++i) {
+      sidestep::CapsuleDistance<double> r;
+      ASSERT_EQ(sidestep::capsule_distance(data.robot[i], o[j], r), sidestep::DistanceStatus::ok);
+      if (r.distance < reach) within.push_back({r.distance, i, j});
+    }
+  }
+  std::vector<Pair> closest = within;
+  std::sort(closest.begin(), closest.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  if (closest.size() > std::size_t(sidestep::kMaxRepulsionPairs)) closest.resize(sidestep::kMaxRepulsionPairs);
+  std::sort(closest.begin(), closest.end(),
+            [](const Pair& a, const Pair& b) { return a.j < b.j || (a.j == b.j && a.i < b.i); });
+  ASSERT_EQ(out.n_pairs, static_cast<int>(closest.size()));
+  EXPECT_EQ(out.pairs_dropped, static_cast<int>(within.size() - closest.size()));
+  for (int k = 0; k < out.n_pairs; ++k) {
+    const sidestep::RepulsionPair<double>& e = data.pairs[k];
+    EXPECT_EQ(e.obstacle, closest[k].j) << "pair " << k;
+    EXPECT_EQ(e.robot_capsule, closest[k].i) << "pair " << k;
+    EXPECT_EQ(e.d_m, closest[k].d) << "pair " << k;
+    sidestep::Mat3N<double, 7> J;
+    sidestep::point_jacobian(data.kin, sc.model.capsules[e.robot_capsule].link, e.p_robot, J);
+    EXPECT_EQ(data.pair_J[k], J) << "the kept Jacobian is the pair's";
+  }
+  // The set distance the list computed is min_distance's, bit for bit.
+  sidestep::SetDistance<double, sidestep::kMaxRobotCapsules> md;
+  ASSERT_EQ(sidestep::min_distance(data.robot, o, md), sidestep::DistanceStatus::ok);
+  EXPECT_EQ(data.distance.robot_index, md.robot_index);
+  EXPECT_EQ(data.distance.obstacle_index, md.obstacle_index);
+  EXPECT_EQ(data.distance.closest.distance, md.closest.distance);
+  for (int i = 0; i < data.robot.size(); ++i) {
+    EXPECT_EQ(data.distance.robot_min[i], md.robot_min[i]);
+    EXPECT_EQ(data.distance.robot_min_obstacle[i], md.robot_min_obstacle[i]);
+  }
+}
+
+/// The all-pairs model of a Scene.
+sidestep::ControllerModel<double, 7> all_pairs_model(Scene& sc) {
   sc.params.repulsion = RepulsionMode::all_pairs;
   sidestep::ControllerModel<double, 7> cm;
   const bool made = sidestep::ControllerModel<double, 7>::make(sc.model, sc.params, cm).ok();
-  ASSERT_TRUE(made);
-  const sidestep::AvoidanceParams<double>& p = cm.params();
-  // At rest with static obstacles every pair's reach is max(l2, d_cr + d1).
-  const double reach = std::max(p.l2_m, p.d_cr_m + p.d1_m);
+  EXPECT_TRUE(made);
+  return cm;
+}
+
+/// At rest with static obstacles every pair's reach is max(l2, d_cr + d1).
+double reach_at_rest(const sidestep::ControllerModel<double, 7>& cm) {
+  return std::max(cm.params().l2_m, cm.params().d_cr_m + cm.params().d1_m);
+}
+
+TEST(AllPairs, BeyondItsCapacityTheListKeepsTheClosestPairsInObstacleOrder) {
+  Scene sc;
+  const sidestep::ControllerModel<double, 7> cm = all_pairs_model(sc);
   for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(seed);
     const BigSet o = scattered(sc, 120, seed);
     sidestep::ControllerState<double> st;
     sidestep::ControllerData<double, 7> data;
     sidestep::StepOutput<double, 7> out;
     ASSERT_EQ(sidestep::control_step(cm, st, data, sc.in, o, out), sidestep::StepStatus::ok);
-    // The reference: every pair's distance, those within reach, the closest 64.
-    struct Pair {
-      double d;
-      int i, j;
-    };
-    std::vector<Pair> within;
-    for (int j = 0; j < o.size(); ++j) {
-      for (int i = 0; i < data.robot.size(); ++i) {
-        sidestep::CapsuleDistance<double> r;
-        ASSERT_EQ(sidestep::capsule_distance(data.robot[i], o[j], r), sidestep::DistanceStatus::ok);
-        if (r.distance < reach) within.push_back({r.distance, i, j});
+    ASSERT_GT(out.pairs_dropped, 20) << "the scene must overflow the list";
+    expect_the_reference_list(sc, reach_at_rest(cm), o, data, out);
+  }
+}
+
+TEST(AllPairs, InALargeSetFarObstaclesAreSkippedWholeAndNothingIsMissed) {
+  // Sets larger than the cell's first test each obstacle against the whole
+  // robot's box. Near obstacles among far clutter, and far clutter alone
+  // (no pair within reach: the set distance comes from beyond every reach).
+  Scene sc;
+  const sidestep::ControllerModel<double, 7> cm = all_pairs_model(sc);
+  for (const int near : {0, 10, 40}) {
+    for (const std::uint64_t seed : {4u, 5u, 6u}) {
+      SCOPED_TRACE(::testing::Message() << near << " near, seed " << seed);
+      BigSet o = near > 0 ? scattered(sc, near, seed) : BigSet{};
+      add_clutter(o, 150, near > 0 ? 0.6 : 1.8, seed);
+      sidestep::ControllerState<double> st;
+      sidestep::ControllerData<double, 7> data;
+      sidestep::StepOutput<double, 7> out;
+      ASSERT_EQ(sidestep::control_step(cm, st, data, sc.in, o, out), sidestep::StepStatus::ok);
+      if (near == 0) {
+        EXPECT_EQ(out.n_pairs, 0);
       }
-    }
-    ASSERT_GT(within.size(), std::size_t(sidestep::kMaxRepulsionPairs) + 20) << "the scene must overflow the list";
-    std::vector<Pair> closest = within;
-    std::sort(closest.begin(), closest.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
-    closest.resize(sidestep::kMaxRepulsionPairs);
-    std::sort(closest.begin(), closest.end(),
-              [](const Pair& a, const Pair& b) { return a.j < b.j || (a.j == b.j && a.i < b.i); });
-    ASSERT_EQ(out.n_pairs, sidestep::kMaxRepulsionPairs);
-    EXPECT_EQ(out.pairs_dropped, static_cast<int>(within.size()) - sidestep::kMaxRepulsionPairs);
-    for (int k = 0; k < out.n_pairs; ++k) {
-      const sidestep::RepulsionPair<double>& e = data.pairs[k];
-      EXPECT_EQ(e.obstacle, closest[k].j) << "seed " << seed << " pair " << k;
-      EXPECT_EQ(e.robot_capsule, closest[k].i) << "seed " << seed << " pair " << k;
-      EXPECT_EQ(e.d_m, closest[k].d) << "seed " << seed << " pair " << k;
-      sidestep::Mat3N<double, 7> J;
-      sidestep::point_jacobian(data.kin, sc.model.capsules[e.robot_capsule].link, e.p_robot, J);
-      EXPECT_EQ(data.pair_J[k], J) << "the kept Jacobian is the pair's";
-    }
-    // The set distance the list computed is min_distance's, bit for bit.
-    sidestep::SetDistance<double, sidestep::kMaxRobotCapsules> md;
-    ASSERT_EQ(sidestep::min_distance(data.robot, o, md), sidestep::DistanceStatus::ok);
-    EXPECT_EQ(data.distance.robot_index, md.robot_index);
-    EXPECT_EQ(data.distance.obstacle_index, md.obstacle_index);
-    EXPECT_EQ(data.distance.closest.distance, md.closest.distance);
-    for (int i = 0; i < data.robot.size(); ++i) {
-      EXPECT_EQ(data.distance.robot_min[i], md.robot_min[i]);
-      EXPECT_EQ(data.distance.robot_min_obstacle[i], md.robot_min_obstacle[i]);
+      expect_the_reference_list(sc, reach_at_rest(cm), o, data, out);
     }
   }
 }

@@ -493,6 +493,44 @@ template <typename S, int N>
   return std::max(va.norm(), vb.norm()) + w.norm() * c.radius;
 }
 
+/// The whole robot against one obstacle, for the pair list over a large
+/// set: the box of all robot capsules and the largest of their pairs'
+/// terms (point speed bound, last cycle's closing speed, minimum so far).
+/// An obstacle whose box is farther from it than the largest bound any of
+/// its pairs could have is skipped whole: exact, since each pair's boxes
+/// are at least as far apart. For a few people, all near the robot, it
+/// costs more than it saves (docs/performance.md), so the cell's sets do
+/// without it.
+template <typename S>
+struct WholeRobot {
+  Aabb<S> box{Vec3<S>::Zero(), Vec3<S>::Zero()};
+  S speed_max = S(0);
+  S closing_max = S(0);
+  S min_max = std::numeric_limits<S>::infinity();  ///< the largest robot capsule minimum so far
+
+  void make(int n, const Aabb<S>* boxes, const S* speed, const S* closing) noexcept {
+    if (n > 0) box = boxes[0];
+    for (int i = 0; i < n; ++i) {
+      box.lo = box.lo.cwiseMin(boxes[i].lo);
+      box.hi = box.hi.cwiseMax(boxes[i].hi);
+      speed_max = std::max(speed_max, speed[i]);
+      closing_max = std::max(closing_max, closing[i]);
+    }
+  }
+  /// A robot capsule's minimum went down.
+  void lowered(int n, const S* robot_min) noexcept {
+    min_max = robot_min[0];
+    for (int i = 1; i < n; ++i) min_max = std::max(min_max, robot_min[i]);
+  }
+  /// Whether an obstacle box is beyond every pair's bound (reach_max: the
+  /// reach at the largest closing speed any of its pairs can have).
+  [[nodiscard]] bool beyond(const Aabb<S>& b, S reach_max) const noexcept {
+    const S bound = std::max(reach_max, min_max);
+    const Vec3<S> gap = (b.lo - box.hi).cwiseMax(box.lo - b.hi).cwiseMax(Vec3<S>::Zero());
+    return gap.squaredNorm() > bound * bound;
+  }
+};
+
 /// Every robot capsule x obstacle pair that can repel this cycle, into
 /// data.pairs (the closest kMaxRepulsionPairs), with each pair's v_rel
 /// filter carried in the state; and the set distance into data.distance,
@@ -542,10 +580,18 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
   int n_cand = 0;
   S best_all = std::numeric_limits<S>::infinity();
   CapsuleDistance<S> r;
+  // Sets larger than the cell's (clutter, a point cloud's capsules) first
+  // test each obstacle against the whole robot (WholeRobot).
+  constexpr bool kWhole = Cap > kMaxObstacles;
+  WholeRobot<S> whole;
+  if constexpr (kWhole) whole.make(robot.size(), robot_box.data(), robot_speed.data(), prev_closing.data());
   for (int j = 0; j < obstacles.size(); ++j) {
     // sqrt(max(a, b)) = max(sqrt(a), sqrt(b)): one root, the same value.
     const S obstacle_speed = std::sqrt(std::max(obstacles.vel_a(j).squaredNorm(), obstacles.vel_b(j).squaredNorm()));
     const Aabb<S> box = aabb(obstacles[j]);
+    if constexpr (kWhole) {
+      if (whole.beyond(box, reach(std::max(whole.speed_max + obstacle_speed, whole.closing_max)))) continue;
+    }
     for (int i = 0; i < robot.size(); ++i) {
       S& robot_min = md.robot_min[i];
       // The boxes' gap is a lower bound of the distance (farther_than, inline).
@@ -560,6 +606,7 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
       if (r.distance < robot_min) {
         robot_min = r.distance;
         md.robot_min_obstacle[i] = j;
+        if constexpr (kWhole) whole.lowered(robot.size(), md.robot_min.data());
       }
       if (r.distance < best_all) {  // ties: the first pair in (obstacle, robot) order, as min_distance
         best_all = r.distance;
