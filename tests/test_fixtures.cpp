@@ -344,3 +344,70 @@ TEST(FixtureLimits, AnOpeningAddsMotionButTheShareKeptIsAtMostOne) {
   EXPECT_GT(qd.norm(), 1.0);
   EXPECT_EQ(share, 1.0);
 }
+
+// The TCP on a workpiece's face with a command into the face and along it
+// (the stall of docs/control-law.md, "Why the tool stalls there"): the
+// projection removes the part into the face and keeps the slide along it,
+// because the TCP's limit is corrected along J^+ n. The nearest point in
+// joint space (the correction along a = -J^T n) is computed beside it: it
+// loses much of the slide.
+TEST(FixtureLimits, TheToolOnAWorkpieceKeepsItsSlideAlongTheFace) {
+  const RobotModel<double, 7> model = make_iiwa<double>(IiwaVariant::lbr_iiwa_7_r800, IiwaFlange::media_flange_electric,
+                                                        Frame<double>::translation(Vec3<double>(0, 0, 0.1)));
+  std::mt19937_64 rng(kSeed + 7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int cases = 0, joint_space_loses = 0;
+  double worst_slide = 0, worst_into = 0;
+  for (int i = 0; i < 500; ++i) {
+    VecN<double, 7> q;
+    for (int j = 0; j < 7; ++j) q[j] = u(rng) * 0.8 * model.q_max_rad[j];
+    KinematicsData<double, 7> kin;
+    forward_kinematics(model.chain, q, kin);
+    Mat3N<double, 7> J;
+    eef_position_jacobian(kin, J);
+    const Eigen::JacobiSVD<Mat3N<double, 7>> svd(J);
+    if (svd.singularValues()[2] < 0.1) continue;  // away from singular poses
+    RobotCapsuleSet<double> caps;
+    place_robot_capsules(model, kin, caps);
+    // The workpiece in front of the tool, its face through the TCP: the
+    // face's outward normal n is minus the tool's axis.
+    const Vec3<double> axis = kin.tcp.R.col(2);
+    FixtureSet<double> set;
+    Fixture<double> work;
+    work.half_extent_m = Vec3<double>(0.1, 0.1, 0.05);
+    work.rotation = kin.tcp.R;
+    work.center_m = kin.tcp.p + 0.05 * axis;
+    work.workpiece = true;
+    ASSERT_TRUE(set.push(work));
+    const Vec3<double> n = -axis;
+    // 0.05 m/s into the face and 0.05 m/s along it: no other limit binds.
+    Vec3<double> t = Vec3<double>(u(rng), u(rng), u(rng)).cross(n).normalized();
+    const Vec3<double> v = 0.05 * t - 0.05 * n;
+    const VecN<double, 7> qd_law = J.transpose() * (J * J.transpose()).ldlt().solve(v);
+    std::array<HalfSpace<double, 7>, kMaxFixtureLimits> h{};
+    FixtureReport<double> rep;
+    const int m = fixture_limits(set, model, kin, caps, J, 1.0, 0.1, h.data(), rep);
+    ASSERT_GE(m, 1);
+    VecN<double, 7> qd = qd_law;
+    (void)project_half_spaces(h.data(), m, qd);
+    for (int k = 0; k < m; ++k) h[k].c.setZero();  // the nearest point in joint space
+    VecN<double, 7> qd_joint = qd_law;
+    (void)project_half_spaces(h.data(), m, qd_joint);
+    const Vec3<double> got = J * qd;
+    const Vec3<double> got_joint = J * qd_joint;
+    const Vec3<double> slide = got - got.dot(n) * n;
+    const Vec3<double> slide_joint = got_joint - got_joint.dot(n) * n;
+    worst_into = std::max(worst_into, -got.dot(n));
+    worst_slide = std::max(worst_slide, (slide - 0.05 * t).norm() / 0.05);
+    EXPECT_GE(got.dot(n), -1e-6) << "case " << i << ": the TCP goes into the face";
+    EXPECT_LT((slide - 0.05 * t).norm(), 0.02 * 0.05) << "case " << i << ": the slide is not kept";
+    if ((slide_joint - 0.05 * t).norm() > 0.1 * 0.05) ++joint_space_loses;
+    ++cases;
+  }
+  EXPECT_GT(cases, 200);
+  EXPECT_GT(joint_space_loses, cases / 2) << "the scene must show the nearest point's loss";
+  std::printf(
+      "tool on a workpiece: %d poses, slide kept within %.2e (relative), into the face at most %.1e m/s; "
+      "the nearest point in joint space loses more than 10 %% of the slide in %d\n",
+      cases, worst_slide, worst_into, joint_space_loses);
+}

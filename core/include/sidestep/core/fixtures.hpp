@@ -235,12 +235,21 @@ template <typename S>
   return r;
 }
 
-/// One limit on the command: a . qd <= b (rad/s in, m/s out).
+/// One limit on the command: a . qd <= b (rad/s in, m/s out). The
+/// projection corrects a command that breaks it along c, or along a itself
+/// (the nearest point in joint space) where c is zero.
 template <typename S, int N>
 struct HalfSpace {
   VecN<S, N> a = VecN<S, N>::Zero();
   S b = S(0);
+  VecN<S, N> c = VecN<S, N>::Zero();
 };
+
+/// The direction a half-space's correction takes (see HalfSpace::c).
+template <typename S, int N>
+[[nodiscard]] const VecN<S, N>& correction(const HalfSpace<S, N>& h) noexcept {
+  return h.c.squaredNorm() > S(0) ? h.c : h.a;
+}
 
 /// The TCP this close to a workpiece (m) touches it (the integral's part
 /// into it is removed).
@@ -284,10 +293,11 @@ template <typename S, int N>
   const int m = n < kMaxHalfSpaces ? n : kMaxHalfSpaces;  // the scaling below holds every one
   for (int sweep = 0; sweep < kHalfSpaceSweeps; ++sweep) {
     for (int i = 0; i < m; ++i) {
-      const S aa = h[i].a.squaredNorm();
-      if (!(aa > S(0))) continue;
-      const S next = std::max(S(0), lambda[i] + (h[i].a.dot(qd) - bound(h[i])) / aa);
-      qd -= (next - lambda[i]) * h[i].a;
+      const VecN<S, N>& c = correction(h[i]);
+      const S ac = h[i].a.dot(c);
+      if (!(ac > S(0))) continue;
+      const S next = std::max(S(0), lambda[i] + (h[i].a.dot(qd) - bound(h[i])) / ac);
+      qd -= (next - lambda[i]) * c;
       lambda[i] = next;
     }
   }
@@ -371,6 +381,18 @@ template <typename S, int N>
   return t;
 }
 
+/// The joint direction that moves the TCP straight away from a surface of
+/// normal n: -(J^T (J J^T + eps I)^-1 n), scaled like a limit's a (by the
+/// override); zero (the projection then takes a) where J is singular.
+template <typename S, int N>
+[[nodiscard]] VecN<S, N> tcp_normal_direction(const Mat3N<S, N>& J, const Vec3<S>& n, S override_ratio) noexcept {
+  Mat3<S> JJt = J * J.transpose();
+  JJt.diagonal().array() += S(1e-4);
+  const Vec3<S> y = JJt.llt().solve(n);
+  const VecN<S, N> c = -(J.transpose() * y) * override_ratio;
+  return c.allFinite() ? c : VecN<S, N>::Zero();
+}
+
 /// A pair farther than this beyond its clearance (m) is not limited: its
 /// allowance (at least 1 m / approach_s) binds no command a robot gives.
 template <typename S>
@@ -405,6 +427,7 @@ template <typename S, int N>
     if (margin > kFixtureHorizon_m<S> || n >= kMaxFixtureLimits) return;
     HalfSpace<S, N>& h = out[n++];
     h.a = -(J.transpose() * fd.normal) * override_ratio;
+    h.c.setZero();
     // The shaped motion closes at its present speed for up to lag_s after
     // the command changes: that distance is spent before the limit acts.
     const S closing_now = -(J * qd_now).dot(fd.normal);
@@ -439,6 +462,11 @@ template <typename S, int N>
       const FixtureDistance<S> fd = segment_fixture_distance(kin.tcp.p, kin.tcp.p, f);
       const int before = n;
       add(fd, S(0), S(0), J_tcp, k, -1);
+      // The TCP's own limit is corrected along J_tcp^+ n, which changes the
+      // TCP's velocity only along the normal: the projection keeps its
+      // slide along the surface (nearest in joint space, along a, the TCP
+      // would lose J J^T n's share of it, which is not along n, and stall).
+      if (n > before) out[n - 1].c = tcp_normal_direction(J_tcp, fd.normal, override_ratio);
       // Near the surface, the TCP's path over one period bends: a fast
       // motion along the surface dips into it by the second-order part of
       // the step, which the linear limit does not see. It is taken from

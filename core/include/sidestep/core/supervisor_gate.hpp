@@ -247,6 +247,7 @@ class SupervisorGate {
     if (!sv.input_valid || n_half_ >= kMaxGatePairs || !(override_ratio > S(0))) return S(1);
     HalfSpace<S, N>& h = half_[n_half_];
     h.a = -(J.transpose() * s) * override_ratio;
+    h.c.setZero();  // the nearest point in joint space
     S k = S(1);
     if (sv.verdict == SupervisorVerdict::protective_stop) {
       h.b = S(0);
