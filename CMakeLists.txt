@@ -15,6 +15,12 @@ option(SIDESTEP_SANITIZE "Build everything with ASan + UBSan" OFF)
 option(SIDESTEP_BUILD_FUZZ "Build the libFuzzer targets (clang)" OFF)
 option(SIDESTEP_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark, FCL, KDL)" OFF)
 option(SIDESTEP_BUILD_TOOLS "Build the commissioning tools (sidestep-scan, sidestep-robot, sidestep-imu)" ON)
+# The cell's explicit instantiations (both scalars) are compiled under the
+# core's flags as a check; nothing links them (users instantiate the cell
+# implicitly). The sanitizer build in tests/run.sh leaves them out: they are
+# the core's largest translation units, a minute of its compile time, and
+# every other preset compiles them.
+option(SIDESTEP_CORE_CELL_CHECK "Compile the cell's explicit instantiations under the core's flags" ON)
 
 include(cmake/SidestepFlags.cmake)
 include(cmake/SidestepCcache.cmake)

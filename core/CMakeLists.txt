@@ -2,8 +2,11 @@
 # instantiations (double and float, 7 joints), built without exceptions or
 # RTTI. Deterministic floating point: no FMA contraction anywhere the core's
 # code is compiled, hence PUBLIC.
-add_library(sidestep_core STATIC src/instantiate_double.cpp src/instantiate_float.cpp src/instantiate_cell_double.cpp
-            src/instantiate_cell_float.cpp)
+add_library(sidestep_core STATIC src/instantiate_double.cpp src/instantiate_float.cpp)
+# The cell's explicit instantiations: a compile check, nothing links them.
+if(SIDESTEP_CORE_CELL_CHECK)
+  target_sources(sidestep_core PRIVATE src/instantiate_cell_double.cpp src/instantiate_cell_float.cpp)
+endif()
 add_library(sidestep::core ALIAS sidestep_core)
 set_target_properties(sidestep_core PROPERTIES EXPORT_NAME core)
 target_include_directories(sidestep_core PUBLIC

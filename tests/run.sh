@@ -46,8 +46,10 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # at -Og (a third less), but the core and the simulation at -O1
     # (sidestep_sanitize_optimised: their speed is the ctest's).
     # The end-to-end runs of sidestep-cell (cell.e2e.*, real time, a minute)
-    # run once, in host-release.
-    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_CELL_E2E=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
+    # run once, in host-release. The cell's explicit instantiations, a
+    # compile check that nothing links, are compiled by the other presets.
+    host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_CELL_E2E=OFF
+      -DSIDESTEP_CORE_CELL_CHECK=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
     host-release)
       extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF
         -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_HAL_RT_TESTS=ON)

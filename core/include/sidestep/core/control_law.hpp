@@ -522,8 +522,8 @@ struct WholeRobot {
     min_max = robot_min[0];
     for (int i = 1; i < n; ++i) min_max = std::max(min_max, robot_min[i]);
   }
-  /// Whether an obstacle box is beyond every pair's bound (reach_max: the
-  /// reach at the largest closing speed any of its pairs can have).
+  /// Whether an obstacle box is beyond every pair's bound (reach_max: the largest closing speed's reach).
+  /// farther_than written out: calling it costs 2 % more at 1000 obstacles (docs/performance.md).
   [[nodiscard]] bool beyond(const Aabb<S>& b, S reach_max) const noexcept {
     const S bound = std::max(reach_max, min_max);
     const Vec3<S> gap = (b.lo - box.hi).cwiseMax(box.lo - b.hi).cwiseMax(Vec3<S>::Zero());
