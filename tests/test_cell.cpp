@@ -487,6 +487,54 @@ TEST(Cell, AWorkingSegmentWaitsWhileSomebodyStandsOnThePathAhead) {
   }
 }
 
+TEST(Cell, TheToolGoesRoundAWorkpiecesEdgeToATargetOnItsFace) {
+  // The TCP rests on a workpiece's top face, 3 mm behind the plane of its
+  // front face; the path ends on the front face 0.1 m below. The straight
+  // line to the target runs into the box, and its part along the top face
+  // is 3 % of it: the attraction would press the tool into the top face
+  // (which the TCP's limit stops) and barely move it; on the edge, not at
+  // all (without the detour the TCP stops there, 0.100 m from the target).
+  // The cell aims in front of the front face until the TCP is past its plane.
+  Rig rig;
+  sidestep::Frame<double> tool;  // a 0.15 m tool: the wrist stays above the box
+  tool.p = V(0, 0, 0.15);
+  rig.robot = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none, tool);
+  {
+    sidestep::KinematicsData<double, 7> kin;
+    sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, kin);
+    rig.tcp = kin.tcp.p;
+  }
+  const V target = rig.tcp + V(0, -0.003, -0.1);
+  rig.path = {};
+  ASSERT_EQ(rig.path.push({target + V(0, 0, 0.001), target, 0.1, true}), sidestep::PathStatus::ok);
+  sidestep::Fixture<double> box;
+  box.center_m = V(rig.tcp.x(), target.y() + 0.1, rig.tcp.z() - 0.1);
+  box.half_extent_m = V(0.15, 0.1, 0.1);
+  box.clearance_m = 0.01;
+  box.workpiece = true;
+  ASSERT_TRUE(rig.cfg.fixtures.push(box));
+  ASSERT_TRUE(rig.make());
+  rig.person.clear();
+  ASSERT_TRUE(rig.person.push({rig.tcp + V(3, 0, 0), rig.tcp + V(3, 0.1, 0), 0.05}));
+  double deepest = 1, error = 1;
+  int detours = 0;
+  for (int k = 0; k < 800; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    detours += rig.out.detour == 0 ? 1 : 0;
+    rig.in.q_rad += rig.out.qd_cmd * 0.01;
+    sidestep::KinematicsData<double, 7> kin;
+    sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, kin);
+    double d = 0;
+    V n;
+    sidestep::detail::box_signed_distance(box, kin.tcp.p, d, n);
+    deepest = std::min(deepest, d);
+    error = (kin.tcp.p - target).norm();
+  }
+  EXPECT_GT(detours, 0);
+  EXPECT_LT(error, 0.001);
+  EXPECT_GT(deepest, -1e-4);  // never into the box
+}
+
 TEST(Cell, ARefusedStepHoldsWithTheGoal) {
   Rig rig;
   ASSERT_TRUE(rig.make());

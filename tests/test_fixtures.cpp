@@ -411,3 +411,83 @@ TEST(FixtureLimits, TheToolOnAWorkpieceKeepsItsSlideAlongTheFace) {
       "the nearest point in joint space loses more than 10 %% of the slide in %d\n",
       cases, worst_slide, worst_into, joint_space_loses);
 }
+
+namespace {
+/// A point of `f` in its own coordinates.
+Vec3<double> at(const Fixture<double>& f, const Vec3<double>& local) { return f.center_m + f.rotation * local; }
+}  // namespace
+
+TEST(FixtureDetour, TheAttractionGoesRoundAnEdgeOnlyWhenTheLineToTheGoalIsBlocked) {
+  std::mt19937_64 rng(kSeed + 7);
+  std::uniform_real_distribution<double> u(-1, 1), unit(0, 1);
+  int detours = 0, kept = 0;
+  for (int n = 0; n < 4000; ++n) {
+    FixtureSet<double> fx;
+    Fixture<double> f = random_box(rng);
+    f.workpiece = true;
+    ASSERT_TRUE(fx.push(f));
+    const Vec3<double>& h = f.half_extent_m;
+    // A goal on a random face, inside its extent (up to its edges).
+    const int k = n % 3;
+    const double side = n % 2 == 0 ? 1 : -1;
+    Vec3<double> g(u(rng) * h.x(), u(rng) * h.y(), u(rng) * h.z());
+    g[k] = side * h[k];
+    // The TCP on or beyond another face, from 20 mm behind the goal face's
+    // plane to 20 mm in front of it.
+    const int a = (k + 1 + n / 2 % 2) % 3;
+    // Within the third axis's extent by 1 mm at least: beside on `a` only.
+    Vec3<double> t = (Vec3<double>(u(rng), u(rng), u(rng)).array() * (h.array() - 0.001)).matrix();
+    t[a] = (u(rng) < 0 ? -1 : 1) * (h[a] + 0.05 * unit(rng) * unit(rng));
+    t[k] = side * (h[k] + 0.02 * u(rng));
+    int which = -7;
+    const Vec3<double> goal = at(f, g);
+    const Vec3<double> aim = attraction_goal(fx, at(f, t), goal, which);
+    const bool in_front = side * t[k] >= h[k] + kOnFace_m<double>;
+    const bool beyond_goal = std::abs(t[a]) > std::abs(g[a]) + kOnFace_m<double>;
+    if (in_front || !beyond_goal) {
+      // The line to the goal is clear (in front), or the TCP is at the
+      // goal's edge: the goal, to the bit.
+      EXPECT_EQ(which, -1) << n;
+      EXPECT_TRUE((aim.array() == goal.array()).all()) << n;
+      ++kept;
+      continue;
+    }
+    ++detours;
+    ASSERT_EQ(which, 0) << n;
+    // The TCP moved along the face's normal only, to 20 mm in front of it.
+    const Vec3<double> w = f.rotation.transpose() * (aim - f.center_m);
+    EXPECT_NEAR(side * w[k] - h[k], kDetourStandoff_m<double>, 1e-9) << n;
+    for (int b = 0; b < 3; ++b) {
+      if (b != k) EXPECT_NEAR(w[b], t[b], 1e-9) << n;
+    }
+    // From there the line to the goal stays out of the box.
+    for (int i = 0; i <= 100; ++i) {
+      const Vec3<double> p = aim + (i / 100.0) * (goal - aim);
+      EXPECT_GT(box_sd_ld(f, p), -1e-9L) << n << " at " << i;
+    }
+  }
+  EXPECT_GT(detours, 1000);
+  EXPECT_GT(kept, 1000);
+
+  // A goal off every face, a box that is not a workpiece, a capsule: the goal.
+  FixtureSet<double> fx;
+  Fixture<double> f = random_box(rng);
+  f.workpiece = true;
+  ASSERT_TRUE(fx.push(f));
+  const Vec3<double> h = f.half_extent_m;
+  const Vec3<double> tcp = at(f, Vec3<double>(0, -h.y() + 0.005, h.z()));  // on top, behind the -y face
+  int which = -7;
+  const Vec3<double> off_face = at(f, Vec3<double>(0, -h.y() - 0.01, 0));
+  EXPECT_TRUE((attraction_goal(fx, tcp, off_face, which).array() == off_face.array()).all());
+  EXPECT_EQ(which, -1);
+  const Vec3<double> on_face = at(f, Vec3<double>(0, -h.y(), 0));
+  (void)attraction_goal(fx, tcp, on_face, which);
+  EXPECT_EQ(which, 0);  // the case itself goes round
+  fx.items[0].workpiece = false;
+  EXPECT_TRUE((attraction_goal(fx, tcp, on_face, which).array() == on_face.array()).all());
+  EXPECT_EQ(which, -1);
+  fx.items[0].workpiece = true;
+  fx.items[0].shape = FixtureShape::capsule;
+  EXPECT_TRUE((attraction_goal(fx, tcp, on_face, which).array() == on_face.array()).all());
+  EXPECT_EQ(which, -1);
+}

@@ -175,7 +175,11 @@ struct CellOutput {
   /// to the nearest obstacle (infinity elsewhere); below guard_m the goal
   /// waits.
   S path_ahead_m = std::numeric_limits<S>::infinity();
-  Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point given to the law
+  Vec3<S> goal_m = Vec3<S>::Zero();  ///< the goal point on the path (the law's, but with a detour)
+  /// The workpiece the law's attraction went round this cycle (-1: none;
+  /// attraction_goal in core/fixtures.hpp): the law aimed in front of the
+  /// goal's face, not at the goal.
+  int detour = -1;
   StepStatus status = StepStatus::ok;
   StepOutput<S, N> law{};            ///< the law's values (d_min, closest pair, gamma, beta, ...)
   SupervisorOutput<S> supervisor{};  ///< the last line's verdict and S_p's terms
@@ -313,6 +317,7 @@ class CellController {
     si.estimate_error_m = cfg_.estimate.error_m;
     si.latency_ns = cfg_.estimate.latency_ns;
     out.goal_m = si.goal_m;
+    si.goal_m = aim(si.goal_m, out.detour);
     out.status = control_step(model_, state_, data_, si, obstacles_, out.law);
     out.mode = si.avoidance_enabled ? (ca_segment ? CellMode::avoid : CellMode::guard) : CellMode::working;
     last_d_min_ = out.law.d_min_m;
@@ -437,6 +442,14 @@ class CellController {
   }
 
  private:
+  /// Where the law's attraction aims: the goal, or round a workpiece's
+  /// edge (attraction_goal) from where the TCP was at the last cycle.
+  [[nodiscard]] Vec3<S> aim(const Vec3<S>& goal, int& detour) const noexcept {
+    detour = -1;
+    if (cfg_.fixtures.count == 0 || !data_.kinematics_valid) return goal;
+    return attraction_goal(cfg_.fixtures, data_.kin.tcp.p, goal, detour);
+  }
+
   /// The fixtures' limits on this cycle's command (fixture_half_), to be
   /// projected onto with the people's; on a workpiece the integral's part
   /// into it is dropped. Returns their number.

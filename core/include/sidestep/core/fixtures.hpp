@@ -500,4 +500,63 @@ template <typename S, int N>
   return n;
 }
 
+/// A goal this close to a workpiece box's face plane lies on that face (m).
+template <typename S>
+inline constexpr S kOnFace_m = S(1e-3);
+/// How far in front of the goal's face a detour aims (m).
+template <typename S>
+inline constexpr S kDetourStandoff_m = S(0.02);
+
+/// The point the law's attraction aims at this cycle, for the TCP at `tcp`
+/// (m, base frame): the goal, unless the straight line to it runs into a
+/// workpiece box from beyond an edge. That is when the goal lies on a face
+/// of the box (within kOnFace_m of its plane, inside its extent) and the
+/// TCP is not in front of that face's plane (by kOnFace_m) but on or beyond
+/// another face (and beyond the goal on that face's axis). The TCP's limit
+/// stops the part into the box, and what is left of the attraction along
+/// the face the TCP rests on is nearly nothing at the edge; on the edge
+/// itself, nothing. The detour is the TCP's own position moved along the
+/// goal face's normal to kDetourStandoff_m in front of its plane: the tool
+/// slides round the edge, and once in front of the plane, where the line
+/// to the goal is clear, the goal is the goal again. `detour` tells which
+/// fixture it went round (-1: none).
+template <typename S>
+[[nodiscard]] Vec3<S> attraction_goal(const FixtureSet<S>& fx, const Vec3<S>& tcp, const Vec3<S>& goal,
+                                      int& detour) noexcept {
+  detour = -1;
+  for (int i = 0; i < fx.count; ++i) {
+    const Fixture<S>& f = fx.items[i];
+    if (!f.workpiece || f.shape != FixtureShape::box) continue;
+    const Vec3<S> g = f.rotation.transpose() * (goal - f.center_m);
+    const Vec3<S> t = f.rotation.transpose() * (tcp - f.center_m);
+    const Vec3<S>& h = f.half_extent_m;
+    // The face the goal lies on (the nearest plane within kOnFace_m, inside
+    // the face's extent), and whether the TCP is beside the box otherwise.
+    if ((g.cwiseAbs() - h).maxCoeff() > kOnFace_m<S>) continue;
+    int k = -1;
+    S nearest = kOnFace_m<S>;
+    for (int a = 0; a < 3; ++a) {
+      const S off = std::abs(std::abs(g[a]) - h[a]);
+      if (off <= nearest) {
+        nearest = off;
+        k = a;
+      }
+    }
+    if (k < 0) continue;
+    const S side = g[k] < S(0) ? S(-1) : S(1);
+    if (side * t[k] >= h[k] + kOnFace_m<S>) continue;  // in front of the face's plane: the line is clear
+    bool beside = false;
+    for (int a = 0; a < 3; ++a) {
+      beside =
+          beside || (a != k && std::abs(t[a]) >= h[a] - kOnFace_m<S> && std::abs(t[a]) > std::abs(g[a]) + kOnFace_m<S>);
+    }
+    if (!beside) continue;
+    Vec3<S> w = t;
+    w[k] = side * (h[k] + kDetourStandoff_m<S>);
+    detour = i;
+    return f.center_m + f.rotation * w;
+  }
+  return goal;
+}
+
 }  // namespace sidestep
