@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -47,13 +48,17 @@ struct Scene {
     sidestep::eef_position_jacobian(kin, J);
     return J;
   }
-  sidestep::StepOutput<double, 7> run(const sidestep::ObstacleSet<double>& obstacles, RepulsionMode mode) {
+  /// Two steps, at rest and then with `obstacles`; the step's pairs in
+  /// `data` when given.
+  sidestep::StepOutput<double, 7> run(const sidestep::ObstacleSet<double>& obstacles, RepulsionMode mode,
+                                      sidestep::ControllerData<double, 7>* pairs = nullptr) {
     params.repulsion = mode;
     sidestep::ControllerModel<double, 7> cm;
     const bool made = sidestep::ControllerModel<double, 7>::make(model, params, cm).ok();
     EXPECT_TRUE(made);
     sidestep::ControllerState<double> st;
-    sidestep::ControllerData<double, 7> data;
+    sidestep::ControllerData<double, 7> local;
+    sidestep::ControllerData<double, 7>& data = pairs != nullptr ? *pairs : local;
     sidestep::StepOutput<double, 7> out;
     sidestep::StepInput<double, 7> first = in;
     first.t_ns = 0;
@@ -64,12 +69,21 @@ struct Scene {
     EXPECT_EQ(sidestep::control_step(cm, st, data, now, obstacles, out), sidestep::StepStatus::ok);
     return out;
   }
+  /// How far along +y from the TCP a hand (a 0.05 m sphere) stands
+  /// `beyond` d_cr (m): the distance is measured once at 0.21 m.
+  double hand_offset_at(double beyond);
 };
 
 sidestep::ObstacleSet<double> spheres(std::initializer_list<std::pair<V, double>> list) {
   sidestep::ObstacleSet<double> o;
   for (const auto& [c, r] : list) EXPECT_TRUE(o.push({c, c, r}));
   return o;
+}
+
+double Scene::hand_offset_at(double beyond) {
+  const double probe = 0.21;
+  const double d_probe = run(spheres({{tcp + V(0, probe, 0), 0.05}}), RepulsionMode::all_pairs).d_min_m;
+  return probe - (d_probe - (params.d_cr_m + beyond));
 }
 
 TEST(AllPairs, OnePairIsThePapersLaw) {
@@ -194,9 +208,7 @@ TEST(AllPairs, AHandClosingFastOutweighsAStillOneAtTheSameCap) {
   // Two hands at the TCP's sides, both 2 mm beyond d_cr: the distance
   // repulsion is at its cap for both (it saturates within k1 d0 / (v_max +
   // k1) = 5.7 mm of d_cr).
-  const double probe = 0.21;
-  const double d_probe = sc.run(spheres({{sc.tcp + V(0, probe, 0), 0.05}}), RepulsionMode::all_pairs).d_min_m;
-  const double y = probe - (d_probe - (sc.params.d_cr_m + 0.002));
+  const double y = sc.hand_offset_at(0.002);
   auto hands = [&](double speed_of_the_plus_y_hand) {
     sidestep::ObstacleSet<double> o;
     const V plus = sc.tcp + V(0, y, 0);
@@ -216,6 +228,40 @@ TEST(AllPairs, AHandClosingFastOutweighsAStillOneAtTheSameCap) {
   // stand still while the hand comes (-0.10 m/s there, -0.54 m/s here).
   const V v_fast = J * sc.run(hands(0.5), RepulsionMode::all_pairs).qd_cmd;
   EXPECT_LT(v_fast.y(), -0.2);
+}
+
+TEST(AllPairs, TheMostUrgentPairRetreatsAtLeastAsFastAsThePersonComes) {
+  Scene sc;
+  const sidestep::Mat3N<double, 7> J = sc.tcp_jacobian();
+  // A hand at +y, 2 mm beyond d_cr, closes at 0.3 m/s; three still hands
+  // on the -y side (straight and 30 degrees to either side, level), 5 mm
+  // beyond d_cr: all at the cap. The closing hand's pair is the most
+  // urgent (1.3 against 1.0 m/s), but the three weigh 3 x 0.46 against its
+  // 1, and the blend alone moves the TCP towards it (+0.09 m/s). The floor
+  // makes its point retreat at the hand's speed.
+  const double y = sc.hand_offset_at(0.002);
+  sidestep::ObstacleSet<double> o;
+  const V plus = sc.tcp + V(0, y, 0);
+  const V v(0, -0.3, 0);
+  EXPECT_TRUE(o.push({plus, plus, 0.05}, v, v));
+  for (const double deg : {0.0, 30.0, -30.0}) {
+    const double a = deg * M_PI / 180;
+    const V c = sc.tcp + (y + 0.003) * V(std::sin(a), -std::cos(a), 0);
+    EXPECT_TRUE(o.push({c, c, 0.05}));
+  }
+  auto data = std::make_unique<sidestep::ControllerData<double, 7>>();
+  const sidestep::StepOutput<double, 7> out = sc.run(o, RepulsionMode::all_pairs, data.get());
+  int top = -1;
+  for (int k = 0; k < data->n_pairs; ++k) {
+    EXPECT_GT(data->pairs[k].d_m, sc.params.d_cr_m + 0.0019);  // nobody inside d_cr
+    if (top < 0 || data->pairs[k].urgency_mps > data->pairs[top].urgency_mps) top = k;
+  }
+  ASSERT_GE(top, 0);
+  const sidestep::RepulsionPair<double>& e = data->pairs[top];
+  EXPECT_EQ(e.obstacle, 0);  // the closing hand
+  EXPECT_NEAR(e.human_speed_towards_mps, 0.3, 1e-9);
+  EXPECT_GE((data->pair_J[top] * out.qd_cmd).dot(e.s), 0.3 - 1e-9);
+  EXPECT_LT((J * out.qd_cmd).y(), -0.29);  // the TCP, near that point, goes too
 }
 
 // --- The pair list: capacity, order, the set distance, the filters ----------

@@ -656,6 +656,28 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
   out.n_pairs = data.n_pairs;
 }
 
+/// The retreat floor: the blend of several pairs is a compromise, and the
+/// most urgent pair (the largest u_k; the first of equals) may get less
+/// than the person closes on it, or even be moved towards. Its point then
+/// retreats along s_k at least at the person's speed towards it (up to its
+/// m_k), by the least joint change that does it (along J_k^T s_k). Where
+/// the blend gives it that already, nothing changes.
+template <typename S, int N>
+void retreat_floor(const ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
+  int top = -1;
+  for (int k = 0; k < data.n_pairs; ++k) {
+    if (top < 0 || data.pairs[k].urgency_mps > data.pairs[top].urgency_mps) top = k;
+  }
+  if (top < 0) return;
+  const RepulsionPair<S>& e = data.pairs[top];
+  const S floor = std::min(e.v_rep_mps, e.human_speed_towards_mps);
+  if (!(floor > S(0))) return;
+  const VecN<S, N> a = data.pair_J[top].transpose() * e.s;
+  const S aa = a.squaredNorm();
+  const S short_by = floor - a.dot(qd_rep);
+  if (short_by > S(0) && aa > S(1e-12)) qd_rep += (short_by / aa) * a;
+}
+
 /// The all-pairs repulsion: the joint speeds that best give every pair k
 /// its repulsion m_k s_k at its closest point, each weighted by w_k = (u_k /
 /// max u)^3, u_k = gamma (v_rep1 + v_rep2) its repulsion before the cap
@@ -696,6 +718,7 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, ControllerData<S, N>& d
     b.noalias() += (e.weight * e.v_rep_mps) * (J.transpose() * e.s);
   }
   qd_rep = A.llt().solve(b);
+  if (repelling > 1) retreat_floor(data, qd_rep);  // one pair: the paper's law
   return repelling;
 }
 
