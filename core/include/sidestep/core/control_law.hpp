@@ -658,10 +658,12 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 
 /// The retreat floor: the blend of several pairs is a compromise, and the
 /// most urgent pair (the largest u_k; the first of equals) may get less
-/// than the person closes on it, or even be moved towards. Its point then
-/// retreats along s_k at least at the person's speed towards it (up to its
-/// m_k), by the least joint change that does it (along J_k^T s_k). Where
-/// the blend gives it that already, nothing changes.
+/// than the person closes on it, or even be moved towards. When that pair
+/// is at the cap (u_k > m_k: below it, its cubed weight already sets it
+/// apart), its point then retreats along s_k at least at the person's speed
+/// towards it (up to its m_k), by the least joint change that does it
+/// (along J_k^T s_k). Where the blend gives it that already, nothing
+/// changes.
 template <typename S, int N>
 void retreat_floor(const ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
   int top = -1;
@@ -670,6 +672,7 @@ void retreat_floor(const ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcep
   }
   if (top < 0) return;
   const RepulsionPair<S>& e = data.pairs[top];
+  if (!(e.urgency_mps > e.v_rep_mps)) return;  // below the cap its weight already tells
   const S floor = std::min(e.v_rep_mps, e.human_speed_towards_mps);
   if (!(floor > S(0))) return;
   const VecN<S, N> a = data.pair_J[top].transpose() * e.s;
