@@ -1,7 +1,8 @@
 # GoogleTest suite, run through ctest. FCL and Orocos KDL are oracles here and
 # nowhere else: the core never links them.
-# GoogleTest: the installed package on the host; in a cross build, compiled
-# for the target from Debian's sources.
+# GoogleTest: the installed package on the host; in a cross build, the
+# target's package from the find roots (tests/deps.sh unpacks arm64's), else
+# compiled for the target from Debian's sources.
 if(CMAKE_CROSSCOMPILING)
   find_package(GTest QUIET)
   if(NOT GTest_FOUND)

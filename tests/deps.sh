@@ -52,14 +52,15 @@ sidestep_install_deps() {
 
 # The ARM64 build's target libraries that Debian's cross toolchain lacks
 # (yaml-cpp for the board loader; nanopb and zlib for the FRI client; all
-# linked statically). Debian ships
+# linked statically; GoogleTest's static libraries for the tests, which
+# would otherwise be compiled from /usr/src/googletest). Debian ships
 # them as arm64 packages; libyaml-cpp-dev is not co-installable across
 # architectures, so its arm64 package is unpacked into a local overlay
 # (build/deps/aarch64-linux-gnu) that toolchains/aarch64-linux-gnu.cmake adds
 # to its find roots. Needs the arm64 package lists (dpkg --add-architecture
 # arm64; nothing arm64 is installed into the system). Does nothing when the
 # overlay is there.
-SIDESTEP_ARM64_OVERLAY_DEBS=(libyaml-cpp-dev libnanopb-dev zlib1g-dev)
+SIDESTEP_ARM64_OVERLAY_DEBS=(libyaml-cpp-dev libnanopb-dev zlib1g-dev libgtest-dev)
 
 sidestep_arm64_overlay() {
   local root

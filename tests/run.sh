@@ -47,7 +47,8 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # (sidestep_sanitize_optimised: their speed is the ctest's).
     # The end-to-end runs of sidestep-cell (cell.e2e.*, real time, a minute)
     # run once, in host-release. The cell's explicit instantiations, a
-    # compile check that nothing links, are compiled by the other presets.
+    # compile check that nothing links (a minute of compile CPU per
+    # preset), are compiled once, by host-release.
     host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_CELL_E2E=OFF
       -DSIDESTEP_CORE_CELL_CHECK=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
     host-release)
@@ -57,7 +58,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # x86_64-ipc builds what its tests run, and the tools its Debian
     # package ships (cell.package).
     x86_64-ipc)
-      extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF)
+      extra=(-DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_BUILD_SIM=OFF -DSIDESTEP_CORE_CELL_CHECK=OFF)
       targets=(--target test_no_heap sidestep-cell sidestep-robot sidestep-scan sidestep-imu sidestep-rt-timing test_board test_devices test_cli test_person_sources test_closed_loop 01_point_obstacle
         02_closest_pair 03_custom_robot 04_cell_1khz test_capsule_distance test_kinematics test_geometry_cases
         test_batch_distance test_control_law test_cell test_safety_io test_repulsion_shaping test_supervisor test_supervisor_gate test_fixtures test_path_human
@@ -65,7 +66,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
       ;;
     # aarch64: the device tests run natively in host-debug (ASan + UBSan)
     # and are fuzzed; here they would cost a minute and a half of the budget.
-    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF) ;;
+    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_CORE_CELL_CHECK=OFF) ;;
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}" "${targets[@]}"
