@@ -487,6 +487,29 @@ TEST(Cell, AWorkingSegmentWaitsWhileSomebodyStandsOnThePathAhead) {
   }
 }
 
+// The detour's rig: a 0.15 m tool (the wrist stays above the box), the TCP
+// on a workpiece box's top face 3 mm behind the plane of its front face
+// (normal -y), the path's segment from tcp + a to tcp + b, and the person
+// far away. Returns the box, or false.
+bool on_a_workpieces_top_face(Rig& rig, const V& a, const V& b, sidestep::Fixture<double>& box) {
+  sidestep::Frame<double> tool;
+  tool.p = V(0, 0, 0.15);
+  rig.robot = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none, tool);
+  sidestep::KinematicsData<double, 7> kin;
+  sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, kin);
+  rig.tcp = kin.tcp.p;
+  rig.path = {};
+  if (rig.path.push({rig.tcp + a, rig.tcp + b, 0.1, true}) != sidestep::PathStatus::ok) return false;
+  box = {};
+  box.center_m = V(rig.tcp.x(), rig.tcp.y() - 0.003 + 0.1, rig.tcp.z() - 0.1);
+  box.half_extent_m = V(0.15, 0.1, 0.1);
+  box.clearance_m = 0.01;
+  box.workpiece = true;
+  rig.person.clear();
+  return rig.cfg.fixtures.push(box) && rig.make() &&
+         rig.person.push({rig.tcp + V(3, 0, 0), rig.tcp + V(3, 0.1, 0), 0.05});
+}
+
 TEST(Cell, TheToolGoesRoundAWorkpiecesEdgeToATargetOnItsFace) {
   // The TCP rests on a workpiece's top face, 3 mm behind the plane of its
   // front face; the path ends on the front face 0.1 m below. The straight
@@ -496,26 +519,9 @@ TEST(Cell, TheToolGoesRoundAWorkpiecesEdgeToATargetOnItsFace) {
   // all (without the detour the TCP stops there, 0.100 m from the target).
   // The cell aims in front of the front face until the TCP is past its plane.
   Rig rig;
-  sidestep::Frame<double> tool;  // a 0.15 m tool: the wrist stays above the box
-  tool.p = V(0, 0, 0.15);
-  rig.robot = sidestep::make_iiwa<double>(sidestep::IiwaVariant::lbr_iiwa_7_r800, sidestep::IiwaFlange::none, tool);
-  {
-    sidestep::KinematicsData<double, 7> kin;
-    sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, kin);
-    rig.tcp = kin.tcp.p;
-  }
-  const V target = rig.tcp + V(0, -0.003, -0.1);
-  rig.path = {};
-  ASSERT_EQ(rig.path.push({target + V(0, 0, 0.001), target, 0.1, true}), sidestep::PathStatus::ok);
   sidestep::Fixture<double> box;
-  box.center_m = V(rig.tcp.x(), target.y() + 0.1, rig.tcp.z() - 0.1);
-  box.half_extent_m = V(0.15, 0.1, 0.1);
-  box.clearance_m = 0.01;
-  box.workpiece = true;
-  ASSERT_TRUE(rig.cfg.fixtures.push(box));
-  ASSERT_TRUE(rig.make());
-  rig.person.clear();
-  ASSERT_TRUE(rig.person.push({rig.tcp + V(3, 0, 0), rig.tcp + V(3, 0.1, 0), 0.05}));
+  ASSERT_TRUE(on_a_workpieces_top_face(rig, V(0, -0.003, -0.099), V(0, -0.003, -0.1), box));
+  const V target = rig.tcp + V(0, -0.003, -0.1);
   double deepest = 1, error = 1;
   int detours = 0;
   for (int k = 0; k < 800; ++k) {
@@ -524,15 +530,39 @@ TEST(Cell, TheToolGoesRoundAWorkpiecesEdgeToATargetOnItsFace) {
     rig.in.q_rad += rig.out.qd_cmd * 0.01;
     sidestep::KinematicsData<double, 7> kin;
     sidestep::forward_kinematics(rig.robot.chain, rig.in.q_rad, kin);
-    double d = 0;
-    V n;
-    sidestep::detail::box_signed_distance(box, kin.tcp.p, d, n);
-    deepest = std::min(deepest, d);
+    deepest = std::min(deepest, sidestep::segment_fixture_distance(kin.tcp.p, kin.tcp.p, box).distance);
     error = (kin.tcp.p - target).norm();
   }
   EXPECT_GT(detours, 0);
   EXPECT_LT(error, 0.001);
   EXPECT_GT(deepest, -1e-4);  // never into the box
+}
+
+TEST(Cell, ADetourDoesNotFeedTheMovingGoalsVelocityForward) {
+  // The TCP on a workpiece's top face, 3 mm behind its front face's plane;
+  // the goal runs down the front face at 0.1 m/s. While the cell aims round
+  // the edge, the attraction is along the front face's normal (-y) only:
+  // the goal's velocity (-z) is the goal's, not the aim's, and fed forward
+  // it would press the tool into the top face.
+  Rig rig;
+  sidestep::Fixture<double> box;
+  ASSERT_TRUE(on_a_workpieces_top_face(rig, V(0, -0.003, -0.02), V(0, -0.003, -0.17), box));
+  int detours = 0;
+  double across = 0;
+  V goal0 = V::Zero();
+  for (int k = 0; k < 40; ++k) {
+    ASSERT_EQ(rig.step(sidestep::SensorReport::people), sidestep::StepStatus::ok);
+    if (k == 0) goal0 = rig.out.goal_m;
+    if (rig.out.detour == 0) {
+      ++detours;
+      across = std::max(across, rig.out.law.v_att.head<3>().cwiseProduct(V(1, 0, 1)).norm());
+      EXPECT_LT(rig.out.law.v_att.y(), 0);  // out of the front face
+    }
+    rig.in.q_rad += rig.out.qd_cmd * 0.01;
+  }
+  EXPECT_GT(detours, 0);
+  EXPECT_GT((rig.out.goal_m - goal0).norm(), 0.005);  // the goal did move down the face meanwhile
+  EXPECT_LT(across, 1e-3);                            // fed forward it would be about 0.1 m/s
 }
 
 TEST(Cell, ARefusedStepHoldsWithTheGoal) {

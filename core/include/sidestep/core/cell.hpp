@@ -317,7 +317,7 @@ class CellController {
     si.estimate_error_m = cfg_.estimate.error_m;
     si.latency_ns = cfg_.estimate.latency_ns;
     out.goal_m = si.goal_m;
-    si.goal_m = aim(si.goal_m, out.detour);
+    aim(si, out.detour);
     out.status = control_step(model_, state_, data_, si, obstacles_, out.law);
     out.mode = si.avoidance_enabled ? (ca_segment ? CellMode::avoid : CellMode::guard) : CellMode::working;
     last_d_min_ = out.law.d_min_m;
@@ -443,11 +443,14 @@ class CellController {
 
  private:
   /// Where the law's attraction aims: the goal, or round a workpiece's
-  /// edge (attraction_goal) from where the TCP was at the last cycle.
-  [[nodiscard]] Vec3<S> aim(const Vec3<S>& goal, int& detour) const noexcept {
+  /// edge (attraction_goal) from where the TCP was at the last cycle. A
+  /// detour's aim moves with the TCP: the goal's velocity is not the aim's
+  /// and is not fed forward.
+  void aim(StepInput<S, N>& si, int& detour) const noexcept {
     detour = -1;
-    if (cfg_.fixtures.count == 0 || !data_.kinematics_valid) return goal;
-    return attraction_goal(cfg_.fixtures, data_.kin.tcp.p, goal, detour);
+    if (cfg_.fixtures.count == 0 || !data_.kinematics_valid) return;
+    si.goal_m = attraction_goal(cfg_.fixtures, data_.kin.tcp.p, si.goal_m, detour);
+    if (detour >= 0) si.goal_velocity_mps.setZero();
   }
 
   /// The fixtures' limits on this cycle's command (fixture_half_), to be

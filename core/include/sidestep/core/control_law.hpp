@@ -657,7 +657,7 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 }
 
 /// The retreat floor: the blend of several pairs is a compromise, and the
-/// most urgent pair (the largest u_k; the first of equals) may get less
+/// most urgent pair `top` (the largest u_k; the first of equals) may get less
 /// than the person closes on it, or even be moved towards. When that pair
 /// is at the cap (u_k > m_k: below it, its cubed weight already sets it
 /// apart), its point then retreats along s_k at least at the person's speed
@@ -665,12 +665,7 @@ void list_pairs(const PairContext<S>& x, const RobotModel<S, N>& model, const Ki
 /// (along J_k^T s_k). Where the blend gives it that already, nothing
 /// changes.
 template <typename S, int N>
-void retreat_floor(const ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
-  int top = -1;
-  for (int k = 0; k < data.n_pairs; ++k) {
-    if (top < 0 || data.pairs[k].urgency_mps > data.pairs[top].urgency_mps) top = k;
-  }
-  if (top < 0) return;
+void retreat_floor(const ControllerData<S, N>& data, int top, VecN<S, N>& qd_rep) noexcept {
   const RepulsionPair<S>& e = data.pairs[top];
   if (!(e.urgency_mps > e.v_rep_mps)) return;  // below the cap its weight already tells
   const S floor = std::min(e.v_rep_mps, e.human_speed_towards_mps);
@@ -693,8 +688,14 @@ template <typename S, int N>
 int blend_pairs(S lambda, const RobotModel<S, N>& model, ControllerData<S, N>& data, VecN<S, N>& qd_rep) noexcept {
   qd_rep.setZero();
   S u_max = S(0);
-  for (int k = 0; k < data.n_pairs; ++k) u_max = std::max(u_max, data.pairs[k].urgency_mps);
-  if (!(u_max > S(0))) return 0;
+  int top = -1;  // the first of the largest
+  for (int k = 0; k < data.n_pairs; ++k) {
+    if (data.pairs[k].urgency_mps > u_max) {
+      u_max = data.pairs[k].urgency_mps;
+      top = k;
+    }
+  }
+  if (top < 0) return 0;
   Eigen::Matrix<S, N, N> A = Eigen::Matrix<S, N, N>::Zero();
   A.diagonal().setConstant(lambda * lambda);
   VecN<S, N> b = VecN<S, N>::Zero();
@@ -721,7 +722,7 @@ int blend_pairs(S lambda, const RobotModel<S, N>& model, ControllerData<S, N>& d
     b.noalias() += (e.weight * e.v_rep_mps) * (J.transpose() * e.s);
   }
   qd_rep = A.llt().solve(b);
-  if (repelling > 1) retreat_floor(data, qd_rep);  // one pair: the paper's law
+  if (repelling > 1) retreat_floor(data, top, qd_rep);  // one pair: the paper's law
   return repelling;
 }
 
