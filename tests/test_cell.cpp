@@ -130,6 +130,7 @@ TEST(Cell, TheGoalBrakesToThePathsEndAndTheTcpStopsThere) {
   Rig paper;
   paper.params.k_ff = 0;
   paper.params.i_band_m = 1e9;
+  paper.params.approach_a_mps2 = 0;
   paper.cfg.goal.accel_mps2 = 0;
   ASSERT_TRUE(paper.make());
   const double paper_past = run_to_the_end(paper, 6.0, [](const V&) {});
@@ -137,16 +138,16 @@ TEST(Cell, TheGoalBrakesToThePathsEndAndTheTcpStopsThere) {
 }
 
 TEST(Cell, TheGoalWaitsBeforeAWorkingSegmentUntilTheTcpIsThere) {
-  // A 2 cm CA segment, then a CA-off (working) one. The robot starts 2 cm
+  // A 1 cm CA segment, then a CA-off (working) one. The robot starts 6 cm
   // off the path: the goal waits at the boundary until the TCP is within
   // working_entry_m, so the working segment begins on the path. Without the
   // wait (working_entry_m = 0) the goal enters with the TCP still off.
   auto entry_error = [](double working_entry_m) {
     Rig rig;
     rig.path = {};
-    EXPECT_EQ(rig.path.push({rig.tcp, rig.tcp + V(0, 0.02, 0), 0.1, true}), sidestep::PathStatus::ok);
-    EXPECT_EQ(rig.path.push({rig.tcp + V(0, 0.02, 0), rig.tcp + V(0, 0.2, 0), 0.05, false}), sidestep::PathStatus::ok);
-    rig.in.q_rad[0] += 0.03;  // about 2 cm off, sideways
+    EXPECT_EQ(rig.path.push({rig.tcp, rig.tcp + V(0, 0.01, 0), 0.1, true}), sidestep::PathStatus::ok);
+    EXPECT_EQ(rig.path.push({rig.tcp + V(0, 0.01, 0), rig.tcp + V(0, 0.2, 0), 0.05, false}), sidestep::PathStatus::ok);
+    rig.in.q_rad[0] += 0.09;  // about 6 cm off, sideways
     rig.cfg.goal.working_entry_m = working_entry_m;
     EXPECT_TRUE(rig.make());
     double at_entry = -1;

@@ -114,6 +114,51 @@ TEST(LawEquations, BetaStaysInUnitIntervalAndDetachesNearTheHuman) {
   expect_continuous_at([&](double d) { return law::beta(d, dcr, d0); }, dcr, 1e-3, "beta at d_cr");
 }
 
+TEST(LawEquations, TheApproachProfileSettlesAtItsDecelerationAndIsThePapersGainWhenOff) {
+  // The attraction's speed at an error e (beta 1, no feed-forward, the
+  // integral frozen): min(v_att_max, max(K_p e, min(sqrt(2 a e), k_near e))),
+  // along -e. Off (a = 0) it is the paper's K_p e.
+  P p{};
+  p.k_p_per_s = 4.0;
+  p.v_att_max_mps = 0.5;
+  p.k_near_per_s = 10.0;
+  const V dir = V(1, -2, 0.5).normalized();
+  auto speed = [&](double a, double e) {
+    P q = p;
+    q.approach_a_mps2 = a;
+    V psi = V::Zero();
+    bool held = false;
+    const V v = law::attraction<double>(q, V(e * dir), V::Zero(), 1.0, true, 1e-3, psi, held);
+    EXPECT_LT((v + v.norm() * dir).norm(), 1e-12 * (1 + v.norm()));  // along -e
+    return v.norm();
+  };
+  for (double e = 1e-6; e < 0.5; e *= 1.1) {
+    const long double el = e;
+    const long double want = std::min(0.5L, std::max(4.0L * el, std::min(std::sqrt(2.0L * 2.0L * el), 10.0L * el)));
+    EXPECT_NEAR(speed(2.0, e), static_cast<double>(want), 1e-15) << e;
+    EXPECT_NEAR(speed(0.0, e), std::min(0.5L, 4.0L * el), 1e-15) << e;
+  }
+  // Continuous where it changes branch: the linear part meets the root at
+  // 2a / k_near^2, the root meets the cap at v^2 / 2a.
+  expect_continuous_at([&](double e) { return speed(2.0, e); }, 2 * 2.0 / 100, 2e-3, "linear to root");
+  expect_continuous_at([&](double e) { return speed(2.0, e); }, 0.25 / 4.0, 1e-3, "root to cap");
+  // Settling from 0.1 m to within 5 mm (a point that moves at the commanded
+  // speed, 1 ms steps), against the closed forms: the paper's gain takes
+  // ln(20) / K_p = 0.749 s; the profile 0.075 s at the cap, 0.05 s on the
+  // root (2 (sqrt(0.0625) - sqrt(0.04)) / sqrt(2a)) and ln(8) / k_near =
+  // 0.208 s on the linear part, 0.333 s.
+  auto settle = [&](double a) {
+    double e = 0.1, t = 0;
+    while (e > 0.005 && t < 5) {
+      e -= speed(a, e) * 1e-3;
+      t += 1e-3;
+    }
+    return t;
+  };
+  EXPECT_NEAR(settle(0.0), std::log(20.0) / 4.0, 0.002);
+  EXPECT_NEAR(settle(2.0), 0.075 + 0.05 + std::log(8.0) / 10.0, 0.002);
+}
+
 TEST(LawEquations, DlsIsBoundedNearSingularity) {
   const double lambda = 0.05;
   std::mt19937_64 rng(5);
@@ -412,6 +457,7 @@ TEST(ControlStep, SpeedLimitScalingKeepsTheDirection) {
   sidestep::ControllerState<double> fresh;
   cell.params.k_p_per_s = 1e-3;
   cell.params.k_i_per_s2 = 0;
+  cell.params.approach_a_mps2 = 0;  // the gain alone
   cell.state = fresh;
   ASSERT_EQ(cell.step(), sidestep::StepStatus::ok);
   EXPECT_EQ(cell.out.speed_scale, 1.0);
@@ -758,7 +804,7 @@ TEST(ControllerModel, EveryModelFaultIsNamed) {
 
 TEST(Params, TheTableNamesEveryFieldAndItsDefault) {
   const P p{};
-  ASSERT_EQ(sidestep::kParamCount, 22);
+  ASSERT_EQ(sidestep::kParamCount, 24);
   for (int i = 0; i < sidestep::kParamCount; ++i) {
     const auto& info = sidestep::kParams[i];
     const auto id = static_cast<sidestep::ParamId>(i);
