@@ -331,6 +331,31 @@ TEST(FixtureLimits, TheShapedTransitionLimitHoldsExactlyWhenEveryCornerDoes) {
   EXPECT_GT(refused, 200);
 }
 
+// A command that closes by no more than the sweeps' tolerance is kept
+// whole, with a share of 1. A near-zero command at rest on a workpiece's
+// face (the integral balancing the attraction) closed on the TCP's limit by
+// 1e-16 m/s; its projection's share, rounding, read as the supervisor's
+// scale below 1 and froze the integral: the tool rested 1.7 mm short of its
+// target for good (docs/control-law.md, "The approach profile").
+TEST(FixtureLimits, ACommandWithinTheToleranceIsKeptWhole) {
+  HalfSpace<double, 7> h;
+  h.a = VecN<double, 7>::Unit(0);
+  h.b = 0.0;  // the TCP on the face: no closing at all
+  for (double closing : {1e-16, 1e-9, 0.9e-6}) {
+    VecN<double, 7> qd = VecN<double, 7>::Constant(1e-3);
+    qd[0] = closing;
+    const VecN<double, 7> before = qd;
+    EXPECT_EQ(project_half_spaces(&h, 1, qd), 1.0) << closing;
+    EXPECT_EQ(qd, before) << closing;
+  }
+  // Beyond the tolerance the closing part is removed.
+  VecN<double, 7> qd = VecN<double, 7>::Constant(1e-3);
+  qd[0] = 2e-6;
+  EXPECT_LT(project_half_spaces(&h, 1, qd), 1.0);
+  EXPECT_LE(qd[0], 1e-12);
+  EXPECT_EQ(qd[1], 1e-3);
+}
+
 // A pair inside a fixture is asked to open: the command gains that motion,
 // and the share reported (the supervisor's scale in the cell) stays at most 1.
 TEST(FixtureLimits, AnOpeningAddsMotionButTheShareKeptIsAtMostOne) {

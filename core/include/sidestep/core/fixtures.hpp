@@ -271,8 +271,9 @@ inline constexpr S kHalfSpaceTolerance_mps = S(1e-6);
 template <typename S>
 inline constexpr S kFixtureOpen_mps = S(0.02);
 
-/// Projects qd onto the intersection of `h[0..n)` taken at max(b, 0) (at
-/// rest is inside each), the nearest point in joint space (Hildreth's dual
+/// Keeps qd whole where it closes on none of `h[0..n)` by more than
+/// kHalfSpaceTolerance_mps; otherwise projects it onto the intersection of
+/// `h[0..n)` taken at max(b, 0) (at rest is inside each), the nearest point in joint space (Hildreth's dual
 /// coordinate ascent, kHalfSpaceSweeps fixed sweeps: deterministic), then
 /// scales it down until each holds exactly. Then each limit with b < 0 (a
 /// pair that should open, at most kFixtureOpen_mps) gets the least change
@@ -284,7 +285,9 @@ template <typename S, int N>
   auto bound = [](const HalfSpace<S, N>& x) noexcept { return std::max(x.b, S(0)); };
   bool inside = true, opens = false;
   for (int i = 0; i < n; ++i) {
-    inside = inside && h[i].a.dot(qd) <= h[i].b;
+    // Within the tolerance: a near-zero command's rounding is not a
+    // closing motion, and its projection's share would be noise.
+    inside = inside && h[i].a.dot(qd) <= h[i].b + kHalfSpaceTolerance_mps<S>;
     opens = opens || h[i].b < S(0);
   }
   if (inside) return S(1);

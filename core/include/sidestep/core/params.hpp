@@ -43,7 +43,7 @@ enum class ParamRange : std::uint8_t { nonneg, positive, fraction };
   X(v_att_max_mps, 0.5, "m/s", positive, "cap on |v_e.att| (not in the paper)")                 \
   X(k_ff, 1.0, "1", nonneg, "feed-forward of the goal's velocity (0: the paper's law)")         \
   X(i_band_m, 0.01, "m", positive, "the integral grows only while |e| < i_band (paper: 1e9)")   \
-  X(approach_a_mps2, 0.0, "m/s^2", nonneg, "approach's deceleration (0: K_p e, the paper)")     \
+  X(approach_a_mps2, 2.0, "m/s^2", nonneg, "approach's deceleration (0: K_p e, the paper)")     \
   X(k_near_per_s, 10.0, "1/s", nonneg, "the approach's gain at the goal")                       \
   X(k_o_per_s, 2.0, "1/s", nonneg, "orientation gain when keep_orientation")                    \
   /* Damped least squares */                                                                    \
