@@ -265,7 +265,11 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-technaid-kst.yaml
                      ${SIDESTEP_VM_KERNEL_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm-cell ${PROJECT_SOURCE_DIR}
                      ${SIDESTEP_DEBIAN_PYTHON3})
-    set_tests_properties(cell.vm.kst_technaid PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360)
+    # Serial (the VM takes both cores) and first (COST: ctest starts the
+    # costliest first): after the other tests they would add their minute
+    # and a half to the chain of the end-to-end runs instead of preceding
+    # it while the other tests wait.
+    set_tests_properties(cell.vm.kst_technaid PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360 COST 2000)
     # The safety controller's gateway on vcan0: three faults, each followed
     # by the acknowledge button; the faults' timings are their own tests,
     # cell.fault.*, on the console this run leaves (tests/vm/cell_vm_check.py).
@@ -274,7 +278,7 @@ if(SIDESTEP_VM_TESTS AND NOT CMAKE_CROSSCOMPILING AND NOT SIDESTEP_SANITIZE)
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/cell_vm.sh $<TARGET_FILE:sidestep-cell>
                      $<TARGET_FILE:sidestep-world> ${CMAKE_CURRENT_SOURCE_DIR}/data/cells/e2e-c3-gateway-kst.yaml
                      ${SIDESTEP_VM_KERNEL_DIR} ${_gateway_vm} ${PROJECT_SOURCE_DIR} ${SIDESTEP_DEBIAN_PYTHON3} gateway)
-    set_tests_properties(cell.vm.kst_gateway PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360
+    set_tests_properties(cell.vm.kst_gateway PROPERTIES LABELS cell RUN_SERIAL TRUE TIMEOUT 360 COST 2000
                                                         FIXTURES_SETUP vm_gateway)
     foreach(fault protective_stop_bit gateway_heartbeat_lost can_silence)
       add_test(NAME cell.fault.${fault}
