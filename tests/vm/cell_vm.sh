@@ -40,14 +40,14 @@ case_name=${8:-technaid}
 case "${case_name}" in
   technaid)
     world_args="--suit technaid --can vcan0"
-    cell_input="sleep 1; echo calibrate; sleep 45"
-    cell_seconds=33
+    cell_input="sleep 1; echo calibrate"
+    cell_seconds=28  # the door card ends about 22 s in (the IMUs calibrate first)
     ;;
   gateway)
     # World seconds; the robot starts about 1 s in.
     world_args="--gateway vcan0 --gateway-board /cells/board.yaml --gateway-stop 4 5 --gateway-silent 8 8.5"
     world_args="${world_args} --can-down 12 12.5 --gateway-ack 6.5 10 14 --gateway-reduced 15.5 18"
-    cell_input="sleep 30"
+    cell_input=":"
     cell_seconds=20
     ;;
   *)
@@ -98,9 +98,14 @@ while [ ! -f /tmp/ports.json ] && [ $i -lt 200 ]; do sleep 0.1; i=$((i + 1)); do
 robot=$(sed -n 's/.*"robot":\([0-9]*\).*/\1/p' /tmp/ports.json)
 laser=$(sed -n 's/.*"laser":\([0-9]*\).*/\1/p' /tmp/ports.json)
 echo "SIDESTEP-VM-PORTS robot ${robot} laser ${laser}"
-(eval "${cell_input}") | /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
-  --at laser=127.0.0.1:${laser} --log /tmp/cell --duration ${cell_seconds} 2> /tmp/cell.err
-echo "SIDESTEP-VM-CELL-EXIT $?"
+# The operator's lines on the cell's stdin, held open until the cell has ended (a pipeline waits for both
+# sides: a writer's long sleep kept the VM up for it).
+(eval "${cell_input}"; while [ ! -f /tmp/cell.exit ]; do sleep 0.1; done) | {
+  /bin/sidestep-cell --board /cells/board.yaml --at robot=127.0.0.1:${robot} \
+    --at laser=127.0.0.1:${laser} --log /tmp/cell --duration ${cell_seconds} 2> /tmp/cell.err
+  echo $? > /tmp/cell.exit
+}
+echo "SIDESTEP-VM-CELL-EXIT $(cat /tmp/cell.exit)"
 sleep 0.5  # the gateway notices the cell's heartbeat is gone
 kill -TERM ${world}
 wait ${world}
