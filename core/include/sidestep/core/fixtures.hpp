@@ -165,6 +165,17 @@ void box_signed_distance(const Fixture<S>& f, const Vec3<S>& x, S& d, Vec3<S>& n
   n = f.rotation * g;
 }
 
+/// A key that orders points p (in the box's own frame, half extents `half`)
+/// as their signed distance does: outside, the distance's square; inside
+/// or on the surface, the nearest face's signed distance (<= 0). No root
+/// and no normal: the search below takes it 62 times a segment.
+template <typename S>
+[[nodiscard]] S box_order_key(const Vec3<S>& half, const Vec3<S>& p) noexcept {
+  const Vec3<S> q = p.cwiseAbs() - half;
+  const S outside2 = q.cwiseMax(S(0)).squaredNorm();
+  return outside2 > S(0) ? outside2 : q.maxCoeff();
+}
+
 }  // namespace detail
 
 /// Golden-section steps on a segment against a box: the signed distance to
@@ -192,26 +203,28 @@ template <typename S>
     return r;
   }
   auto at = [&](S t, S& d, Vec3<S>& n) noexcept { detail::box_signed_distance(f, Vec3<S>(a + t * (b - a)), d, n); };
+  // The search in the box's frame, where the segment is affine in t too, on
+  // the order key (the signed distance's order, a fifth of its cost).
+  const Vec3<S> pa = f.rotation.transpose() * (a - f.center_m);
+  const Vec3<S> dp = f.rotation.transpose() * (b - f.center_m) - pa;
+  auto key = [&](S t) noexcept { return detail::box_order_key(f.half_extent_m, Vec3<S>(pa + t * dp)); };
   const S g = S(0.6180339887498949);
   S lo = S(0), hi = S(1);
   S x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-  S d1, d2;
-  Vec3<S> n1, n2;
-  at(x1, d1, n1);
-  at(x2, d2, n2);
+  S d1 = key(x1), d2 = key(x2);
   for (int i = 0; i < kFixtureSearchSteps; ++i) {
     if (d1 <= d2) {
       hi = x2;
       x2 = x1;
       d2 = d1;
       x1 = hi - g * (hi - lo);
-      at(x1, d1, n1);
+      d1 = key(x1);
     } else {
       lo = x1;
       x1 = x2;
       d1 = d2;
       x2 = lo + g * (hi - lo);
-      at(x2, d2, n2);
+      d2 = key(x2);
     }
   }
   // The ends: the minimum of a convex function on [0, 1] may be one of them.
