@@ -124,8 +124,15 @@ sidestep_test(test_closed_loop SOURCES test_closed_loop.cpp)
 # SIDESTEP_NO_HEAP_TEST=OFF leaves it out of another build (tests/run.sh:
 # host-release, whose code the two shipped builds' runs cover).
 option(SIDESTEP_NO_HEAP_TEST "Build the no-heap check (test_no_heap)" ON)
+# Its float half, a translation unit of 45 s (tests/run.sh leaves it out of
+# aarch64: x86_64-ipc checks the float core, aarch64 the double one the cell runs).
+option(SIDESTEP_NO_HEAP_FLOAT "The no-heap check in float too" ON)
 if(NOT SIDESTEP_SANITIZE AND SIDESTEP_NO_HEAP_TEST)
-  sidestep_test(test_no_heap SOURCES test_no_heap.cpp test_no_heap_float.cpp LIBS sidestep::alloc_counter)
+  set(_no_heap_sources test_no_heap.cpp)
+  if(SIDESTEP_NO_HEAP_FLOAT)
+    list(APPEND _no_heap_sources test_no_heap_float.cpp)
+  endif()
+  sidestep_test(test_no_heap SOURCES ${_no_heap_sources} LIBS sidestep::alloc_counter)
 endif()
 sidestep_test(test_board SOURCES test_board.cpp LIBS sidestep::board sidestep::yaml_cpp LABEL boards)
 sidestep_test(test_devices SOURCES test_devices.cpp LIBS sidestep::board sidestep::yaml_cpp sidestep::kuka_fri sidestep::kuka_kst LABEL boards)

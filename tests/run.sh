@@ -37,7 +37,7 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
   #   closed loop, the no-heap check, the board loader, the person sources
   #   and the numbered examples (built only there), not the simulation;
   # - aarch64 (cross-built, under qemu-user): the core's unit tests, the
-  #   board loader, the cell and its package, and the no-heap check.
+  #   board loader, the cell and its package, and the no-heap check (in double).
   extra=()
   targets=()
   case "${preset}" in
@@ -66,7 +66,9 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
       ;;
     # aarch64: the device tests run natively in host-debug (ASan + UBSan)
     # and are fuzzed; here they would cost a minute and a half of the budget.
-    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_CORE_CELL_CHECK=OFF) ;;
+    # The no-heap check in double (the cell's core; x86_64-ipc checks both).
+    aarch64) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF -DSIDESTEP_CORE_CELL_CHECK=OFF
+      -DSIDESTEP_NO_HEAP_FLOAT=OFF) ;;
   esac
   cmake --preset "${preset}" "${extra[@]}" >/dev/null
   cmake --build --preset "${preset}" -j "${jobs}" "${targets[@]}"
