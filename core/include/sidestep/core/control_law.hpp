@@ -855,12 +855,12 @@ template <typename S>
   held = true;
   const Vec3<S> v_ff = p.k_ff * goal_velocity_mps;
   S k_p = p.k_p_per_s;
+  const S e = error_m.norm();
   if (p.approach_a_mps2 > S(0)) {
-    const S e = error_m.norm();
     const S fast = e > S(0) ? std::min(std::sqrt(S(2) * p.approach_a_mps2 / e), p.k_near_per_s) : p.k_near_per_s;
     k_p = std::max(k_p, fast);
   }
-  if (!freeze && error_m.norm() < p.i_band_m) {
+  if (!freeze && e < p.i_band_m) {
     const Vec3<S> psi_try = psi_i - p.k_i_per_s2 * dt_s * error_m;
     const bool capped = (beta * (v_ff - k_p * error_m + psi_try)).norm() > p.v_att_max_mps;
     if (!capped || psi_try.norm() < psi_i.norm()) {
