@@ -21,6 +21,7 @@ option(SIDESTEP_BUILD_TOOLS "Build the commissioning tools (sidestep-scan, sides
 # the core's largest translation units, a minute of its compile time, and
 # every other preset compiles them.
 option(SIDESTEP_CORE_CELL_CHECK "Compile the cell's explicit instantiations under the core's flags" ON)
+option(SIDESTEP_CORE_FLOAT "Build the core's float configuration and its tests" ON)
 
 include(cmake/SidestepFlags.cmake)
 include(cmake/SidestepCcache.cmake)

@@ -48,9 +48,11 @@ for preset in host-debug host-release x86_64-ipc aarch64; do
     # The end-to-end runs of sidestep-cell (cell.e2e.*, real time, a minute)
     # run once, in host-release. The cell's explicit instantiations, a
     # compile check that nothing links (a minute of compile CPU per
-    # preset), are compiled once, by host-release.
+    # preset), are compiled once, by host-release. The core's float
+    # configuration (a minute of compile under ASan for one closed-loop
+    # test) is the shipped builds'.
     host-debug) extra=(-DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_CELL_E2E=OFF
-      -DSIDESTEP_CORE_CELL_CHECK=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
+      -DSIDESTEP_CORE_CELL_CHECK=OFF -DSIDESTEP_CORE_FLOAT=OFF "-DCMAKE_CXX_FLAGS_DEBUG=-g0 -Og") ;;
     host-release)
       extra=(-DSIDESTEP_VM_TESTS=ON -DSIDESTEP_BUILD_EXAMPLES=OFF -DSIDESTEP_DEVICE_TESTS=OFF
         -DSIDESTEP_BUILD_TOOLS=OFF -DSIDESTEP_NO_HEAP_TEST=OFF -DSIDESTEP_UNIT_TESTS=OFF -DSIDESTEP_HAL_RT_TESTS=ON)

@@ -138,7 +138,9 @@ class ClosedLoop : public ::testing::TestWithParam<double> {};
 
 TEST_P(ClosedLoop, GoesAroundAForearmAcrossThePathAndReachesTheGoal) { goes_around_every_scene<double>(GetParam()); }
 
+#ifndef SIDESTEP_CORE_NO_FLOAT
 TEST_P(ClosedLoop, GoesAroundInFloatToo) { goes_around_every_scene<float>(GetParam()); }
+#endif
 
 TEST_P(ClosedLoop, WithoutAvoidanceTheSamePathCollides) {
   // The scenario is a real test of the law: the nominal path alone hits the arm.

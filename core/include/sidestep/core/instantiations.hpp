@@ -10,9 +10,13 @@
 #include "sidestep/core/geometry.hpp"
 #include "sidestep/core/kinematics.hpp"
 
+#ifdef SIDESTEP_CORE_NO_FLOAT  // a build without the float configuration (CMake: SIDESTEP_CORE_FLOAT=OFF)
+#define SIDESTEP_FOR_SHIPPED_CONFIGS(X) X(double, 7)
+#else
 #define SIDESTEP_FOR_SHIPPED_CONFIGS(X) \
   X(double, 7)                          \
   X(float, 7)
+#endif
 
 #define SIDESTEP_DECLARE_CONFIG(EXTERN, S, N)                                                           \
   EXTERN template DistanceStatus capsule_distance<S>(const Capsule<S>&, const Capsule<S>&,              \
