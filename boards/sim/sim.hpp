@@ -177,7 +177,9 @@ struct RunResult {
 /// differences over 1 ms).
 void human_at(const HumanScript& s, double t, HumanSkeleton<double>& pose, HumanSkeleton<double>& vel);
 /// Jogs the TCP from `q` to `target` with the law itself (no human), at
-/// 1 kHz: the pose a run starts from (the robot at the path's start).
+/// 1 kHz: the pose a run starts from (the robot at the path's start). With
+/// the default parameters, whatever --set says: a parameter sweep starts
+/// every run from the same pose, so its runs differ by the law alone.
 [[nodiscard]] VecN<double, 7> settle(const RobotModel<double, 7>& m, VecN<double, 7> q, const Vec3<double>& target);
 
 [[nodiscard]] RunResult run(const Scenario& s, const RunOptions& opt);
