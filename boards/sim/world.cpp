@@ -225,6 +225,7 @@ struct Gateway {
     const auto& st = emu->stats();
     return {{"state", drivers::canopen::to_string(emu->state())},
             {"tpdos", st.tpdos},
+            {"tpdos_not_sent", st.tpdos_not_sent},
             {"rpdos", st.rpdos},
             {"syncs", st.syncs},
             {"cable_breaks", st.cable_breaks},

@@ -1,5 +1,3 @@
-vm_boot "${work}" "${kernel_dir}" 300 -smp 2 -m 768
-console="${work}/console.txt"
 #!/usr/bin/env bash
 # sidestep-cell end to end on a real kernel CAN stack, config3's door card,
 # in one of two cases:
@@ -87,8 +85,9 @@ done
 /sbin/ip link add dev vcan0 type vcan && /sbin/ip link set vcan0 up || echo "SIDESTEP-VM-FAIL vcan0"
 echo "SIDESTEP-VM-BOOTED $(cut -d' ' -f1 /proc/uptime) s"
 . /case.sh
-# candump ends when the bus goes down (the gateway case's fault): it is started again.
-(while :; do /sbin/candump vcan0 >> /tmp/candump.txt 2> /dev/null; sleep 0.02; done) &
+# candump through the bus going down (the gateway case's fault; -D), its socket's drops counted (-d:
+# DROPCOUNT lines).
+/sbin/candump -D -d vcan0 > /tmp/candump.txt 2> /tmp/candump.err &
 dump=$!
 /bin/sidestep-world --scenario config3 --robot kst --robot-port 0 ${world_args} \
   --ports-file /tmp/ports.json --duration $((cell_seconds + 17)) --out /tmp/world 2> /tmp/world.err &
@@ -110,8 +109,11 @@ sleep 0.5  # the gateway notices the cell's heartbeat is gone
 kill -TERM ${world}
 wait ${world}
 kill -TERM ${dump}
-killall candump 2> /dev/null
+wait ${dump} 2> /dev/null || true
 echo "SIDESTEP-VM-CANDUMP-LINES $(wc -l < /tmp/candump.txt)"
+# (the last report's total: "DROPCOUNT: dropped N CAN frames on 'vcan0' socket (total drops T)")
+echo "SIDESTEP-VM-CANDUMP-DROPS $(sed -n 's/.*total drops \([0-9]*\).*/\1/p' /tmp/candump.txt /tmp/candump.err | tail -1 | grep . || echo 0)"
+grep -v DROPCOUNT /tmp/candump.err | sed 's/^/candump: /' || true
 echo "SIDESTEP-VM-CANDUMP-POLLS $(grep -c '03F  *\[0\]' /tmp/candump.txt)"
 for id in 080 185 285 385 485 205 701 705 085; do
   echo "SIDESTEP-VM-CANDUMP-ID ${id} $(grep -c " ${id}  *\[" /tmp/candump.txt)"

@@ -87,12 +87,17 @@ if case == "gateway":
         check(c["acks"]["restarted"] == 3, "three restarts on the button (%s)" % c["acks"])
         ids = {t.split()[0]: int(t.split()[1]) for t in tagged("SIDESTEP-VM-CANDUMP-ID")}
         tpdos = sum(ids.get(i, 0) for i in ("185", "285", "385", "485"))
-        # (candump exits when the bus goes down and is started again: a few frames of the gap are not in its log)
-        check(abs(ids.get("080", 0) - sio.get("syncs", 0)) <= 10,
-              "candump saw the cell's SYNCs (%d; the cell sent %d)" % (ids.get("080", 0), sio.get("syncs", 0)))
-        check(abs(tpdos - w["gateway"]["tpdos"]) <= 40 and 0.9 * tpdos <= sio.get("tpdos", 0),
-              "the gateway's TxPDOs on the wire (%d) are what it sent (%d) and the cell took (%d)" % (
-                  tpdos, w["gateway"]["tpdos"], sio.get("tpdos", 0)))
+        # Both sides count a frame as sent when the bus took it. candump runs through the bus going down (-D)
+        # and reports what its socket dropped (-d); it is stopped after both processes, and may leave the last
+        # cycle or two unread (SIGTERM): a SYNC and its four TxPDOs each.
+        drops = number("SIDESTEP-VM-CANDUMP-DROPS")
+        check(0 <= sio.get("syncs", 0) - ids.get("080", 0) <= drops + 2,
+              "candump saw the cell's SYNCs (%d; the cell sent %d; candump dropped %d frames)" % (
+                  ids.get("080", 0), sio.get("syncs", 0), drops))
+        check(0 <= w["gateway"]["tpdos"] - tpdos <= drops + 8 and 0.9 * tpdos <= sio.get("tpdos", 0),
+              "the gateway's TxPDOs on the wire (%d) are what it sent (%d; %d not sent, the bus down or the "
+              "gateway silent) and the cell took (%d)" % (tpdos, w["gateway"]["tpdos"],
+                                                          w["gateway"].get("tpdos_not_sent", -1), sio.get("tpdos", 0)))
         check(ids.get("205", 0) > 1000 and ids.get("701", 0) > 500,
               "the cell's RxPDO1 and heartbeat on the wire (%d, %d)" % (ids.get("205", 0), ids.get("701", 0)))
         check(w["gateway"]["cable_breaks"] >= 1 and w["gateway"]["cell_state_byte"] == 0,

@@ -11,8 +11,11 @@ NodeEmulator::NodeEmulator(const NodeEmulatorConfig& cfg, hal::CanBus& bus, cons
   name_size_ = cfg.name == nullptr ? 0 : std::min<std::size_t>(std::strlen(cfg.name), 32);
 }
 
-void NodeEmulator::send(const hal::CanFrame& f) noexcept {
-  if (!silent_) (void)bus_.write(f, 10'000'000);
+bool NodeEmulator::try_send(const hal::CanFrame& f) noexcept {
+  if (silent_) return false;
+  if (bus_.write(f, 10'000'000).ok()) return true;
+  ++stats_.send_failures;
+  return false;
 }
 
 void NodeEmulator::answer_sdo(const Sdo& s) noexcept {

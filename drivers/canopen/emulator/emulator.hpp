@@ -44,6 +44,7 @@ class NodeHooks {
 struct NodeEmulatorStats {
   std::uint64_t sdo_requests = 0, sdo_aborts_sent = 0, sdo_aborts_received = 0, heartbeats = 0, boot_ups = 0;
   std::uint64_t nmt_commands = 0;
+  std::uint64_t send_failures = 0;  ///< frames the bus did not take (the interface down, its queue full)
 };
 
 class NodeEmulator {
@@ -57,8 +58,9 @@ class NodeEmulator {
   void set_silent(bool on) noexcept { silent_ = on; }
   [[nodiscard]] bool silent() const noexcept { return silent_; }
   void set_hooks(NodeHooks* hooks) noexcept { hooks_ = hooks; }
-  /// Sends a frame of the device's (unless silent).
-  void send(const hal::CanFrame& f) noexcept;
+  /// Sends a frame of the device's (unless silent); true if the bus took it.
+  [[nodiscard]] bool try_send(const hal::CanFrame& f) noexcept;
+  void send(const hal::CanFrame& f) noexcept { (void)try_send(f); }
   [[nodiscard]] NmtState state() const noexcept { return state_; }
   [[nodiscard]] std::uint16_t heartbeat_ms() const noexcept { return heartbeat_ms_; }
   [[nodiscard]] const NodeEmulatorStats& stats() const noexcept { return stats_; }

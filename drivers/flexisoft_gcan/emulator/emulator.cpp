@@ -50,8 +50,11 @@ std::array<std::uint8_t, kPdoBytes> GatewayEmulator::tx(int k) const noexcept {
 void GatewayEmulator::send_tpdo(int k) noexcept {
   const auto data = tx(k);
   last_sent_[static_cast<std::size_t>(k)] = data;
-  ++stats_.tpdos;
-  node_.send(canopen::encode_pdo(cfg_.node, static_cast<std::uint8_t>(k + 1), true, data.data(), kPdoBytes));
+  if (node_.try_send(canopen::encode_pdo(cfg_.node, static_cast<std::uint8_t>(k + 1), true, data.data(), kPdoBytes))) {
+    ++stats_.tpdos;
+  } else {
+    ++stats_.tpdos_not_sent;
+  }
 }
 
 void GatewayEmulator::frame(const canopen::Message& m) noexcept {

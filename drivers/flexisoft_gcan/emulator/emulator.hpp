@@ -37,7 +37,9 @@ struct GatewayEmulatorConfig {
 };
 
 struct GatewayEmulatorStats {
-  std::uint64_t tpdos = 0, rpdos = 0, syncs = 0, cable_breaks = 0, emcys = 0;
+  std::uint64_t tpdos = 0;           ///< TxPDOs the bus took
+  std::uint64_t tpdos_not_sent = 0;  ///< TxPDOs due while silent or that the bus did not take (the interface down)
+  std::uint64_t rpdos = 0, syncs = 0, cable_breaks = 0, emcys = 0;
 };
 
 class GatewayEmulator final : private canopen::NodeHooks {
