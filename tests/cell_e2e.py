@@ -7,6 +7,11 @@ period.
 
   cell_e2e.py CELL WORLD BOARDS_DIR CASE
 
+A run whose robot link stopped although the world made no robot fault, just
+after the host left the cell's RT thread without its cycles for 10 ms or more
+(its trace shows the gaps), is run once more and says so; the first run's logs
+stay beside the rerun's. Without such a stall the drop fails the case.
+
 Cases (ctest cell.e2e.CASE):
   fri_laser    config3's door card over FRI 2.7 at 1 kHz with the laser person:
                the task completes, 0 periods below d_cr, 0 allocations on the
@@ -87,9 +92,46 @@ def load(path):
         return json.load(f)
 
 
-def run(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
-        tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None, sig=signal.SIGTERM,
-        board=None, world_rt=True):
+# The host's stall: the cell's RT thread (SCHED_FIFO) without its cycles for this long in all. On a cell PC that
+# is the PC failing, and the robot's controller drops the link as it must; this shared VM's hypervisor now and
+# then takes a core away for that long.
+HOST_STALL_MS = 10.0
+
+
+def stall_before_drop_ms(log, c):
+    """The time the cell's cycles were not run in the second before its robot link first stopped (ms: the gaps
+    between its trace's rows beyond one period, a row every `trace_every` cycles); None if the link never
+    stopped."""
+    stops = [e["t_s"] for e in events(log) if e["source"] == "robot" and e["event"] == "link_stopped"]
+    if not stops:
+        return None
+    t = [float(r["t_s"]) for r in trace(log) if stops[0] - 1.0 <= float(r["t_s"]) <= stops[0]]
+    rows_apart_s = c.get("trace_every", 1) / c["rate_hz"]
+    return sum(max(0.0, b - a - rows_apart_s) for a, b in zip(t, t[1:])) * 1e3
+
+
+def run(case_dir, link, world_s, cell_s, world_args=(), **kw):
+    """run_once; a run in which the robot link stopped without a robot fault of the world's, just after the host
+    stalled the cell's RT thread (HOST_STALL_MS), is run once more. The first run's logs stay in CASE_DIR-host-stall
+    and the rerun says why, with the figures; a drop without such a stall is the test's failure."""
+    r = run_once(case_dir, link, world_s, cell_s, world_args, **kw)
+    robot_fault = any(a in world_args for a in ("--robot-silent", "--robot-lossy"))
+    stall = None if robot_fault else stall_before_drop_ms(r[3], r[1])
+    if stall is None or stall < HOST_STALL_MS:
+        return r
+    first = case_dir + "-host-stall"
+    subprocess.run(["rm", "-rf", first])
+    os.rename(case_dir, first)
+    print("rerun the host stalled the cell's RT thread for %.1f ms in all in the second before the robot link stopped "
+          "(%s; the world's longest run of missed answers %s, woken %s ms late at most): run once more, the "
+          "first run's logs in %s" % (stall, r[1]["end"], r[2].get("fri", {}).get("max_missed_run"),
+                                      r[2].get("fri", {}).get("max_wake_late_ms"), first))
+    return run_once(case_dir, link, world_s, cell_s, world_args, **kw)
+
+
+def run_once(case_dir, link, world_s, cell_s, world_args=(), cell_args=(), at_laser=None, signal_after=None, acks=(),
+             tracker=False, calibrate_at=None, suit=None, operator_fifo=False, scenario=None, sig=signal.SIGTERM,
+             board=None, world_rt=True):
     """Starts the world, then the cell against its ports; returns (cell rc, cell summary, world summary, cell dir)."""
     os.makedirs(case_dir, exist_ok=True)
     ports = os.path.join(case_dir, "ports.json")

@@ -527,6 +527,8 @@ int main(int argc, char** argv) {
   Measure m;
   VecN<double, 7> q_prev = q0;
   std::uint64_t drops_seen = 0;
+  std::vector<std::int64_t> fri_drops_ns;  ///< when the controller dropped commanding (CLOCK_MONOTONIC)
+  std::int64_t max_wake_late_ns = 0;       ///< the world's own period, woken late (the host, not the protocol)
   std::int64_t rearm_at = -1;
   std::uint64_t foreign_sent = 0;
   bool robot_quiet = false, robot_lossy = false, laser_quiet = false, laser_garbled = false, laser_dropped = false;
@@ -550,12 +552,14 @@ int main(int argc, char** argv) {
         fri->set_link_faults(lossy ? 0.3 : 0.0, lossy ? 0.3 : 0.0);
         if (fri->stats().drops > drops_seen) {
           drops_seen = fri->stats().drops;
+          fri_drops_ns.push_back(now);
           rearm_at = o.rearm_after_s >= 0 ? now + std::llround(o.rearm_after_s * 1e9) : -1;
         }
         if (rearm_at >= 0 && now >= rearm_at) {
           fri->restart_commanding();
           rearm_at = -1;
         }
+        max_wake_late_ns = std::max(max_wake_late_ns, now - next_period);
         fri->step(now);
         next_period = std::max(next_period + period_ns, now + period_ns / 2);
       }
@@ -702,6 +706,10 @@ int main(int argc, char** argv) {
                 {"late", fri->stats().late_answers},
                 {"refused", fri->stats().refused},
                 {"drops", fri->stats().drops},
+                {"drops_t_ns", fri_drops_ns},
+                {"max_missed_run", fri->stats().max_missed_run},
+                {"max_round_trip_ms", static_cast<double>(fri->stats().max_round_trip_ns) * 1e-6},
+                {"max_wake_late_ms", static_cast<double>(max_wake_late_ns) * 1e-6},
                 {"max_step_ratio", fri->max_step_ratio()}};
   } else {
     s["kst"] = {{"targets", kst->stats().targets},

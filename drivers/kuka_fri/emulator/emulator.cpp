@@ -120,9 +120,13 @@ void Controller::step(std::int64_t now_ns) noexcept {
     if (answered_) {
       ++stats_.answers_on_time;
       ++consecutive_;
+      missed_run_ = 0;
     } else {
       ++stats_.missed;
       consecutive_ = 0;
+      if (session_ == SessionState::commanding_active) {
+        stats_.max_missed_run = std::max(stats_.max_missed_run, ++missed_run_);
+      }
     }
     std::uint8_t& slot = history_[static_cast<std::size_t>(history_at_)];
     history_misses_ += missed - slot;

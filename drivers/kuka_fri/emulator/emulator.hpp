@@ -49,6 +49,7 @@ struct ControllerStats {
   std::uint64_t answers_on_time = 0;  ///< reflecting the message that expected them, before the next period
   std::uint64_t late_answers = 0;     ///< reflecting an older message
   std::uint64_t missed = 0;           ///< expected answers that did not come in time
+  std::uint64_t max_missed_run = 0;   ///< the longest run of them one after another in COMMANDING_ACTIVE
   std::uint64_t decode_errors = 0;
   std::uint64_t refused = 0;  ///< commanded steps beyond the speed limit or positions beyond the limits
   std::uint64_t drops = 0;    ///< commanding sessions dropped to MONITORING_READY
@@ -121,6 +122,7 @@ class Controller {
   bool have_command_ = false;
   std::array<double, kJoints> command_{};
   int consecutive_ = 0;                                    ///< answers in a row in the current state
+  std::uint64_t missed_run_ = 0;                           ///< answers missed in a row
   std::array<std::uint8_t, kMaxQualityWindow> history_{};  ///< the last quality_window answers, 1 = missed (a ring)
   int history_at_ = 0, history_misses_ = 0;
   bool silent_ = false;
