@@ -74,15 +74,22 @@ struct Scene {
     allowed = (pair[k].d_m - s_p_rest) / (t_r + t_s / S(2));
   }
 
-  S gate(sidestep::VecN<S, 7>& qd) const {
+  /// The gate's share; `people_bound`: what the gate says of the command
+  /// (changed for a person's sake); `extra`: other limits (a fixture's).
+  S gate(sidestep::VecN<S, 7>& qd, bool* people_bound = nullptr, const sidestep::HalfSpace<S, 7>* extra = nullptr,
+         int n_extra = 0) const {
     sidestep::SupervisorGate<S, 7> g(setup);
     sidestep::GateInput<S, 7> x;
     x.dt_ns = dt_ns;
     x.override_ratio = override_ratio;
     x.law = &law;
     x.data = &data;
+    x.extra = extra;
+    x.n_extra = n_extra;
     sidestep::SupervisorOutput<S> out;
-    return g.gate(x, qd, out);
+    const S share = g.gate(x, qd, out);
+    if (people_bound != nullptr) *people_bound = g.people_bound();
+    return share;
   }
 };
 
@@ -100,8 +107,11 @@ void check_random_scenes(double tol_mps) {
       inside = inside && (sc.pair[k].d_m < rest ? c <= S(-1e-9) : c <= allowed - S(1e-9));
     }
     sidestep::VecN<S, 7> qd = sc.law.qd_cmd;
-    const S share = sc.gate(qd);
+    bool people_bound = false;
+    const S share = sc.gate(qd, &people_bound);
     ASSERT_TRUE(qd.allFinite()) << "scene " << scene;
+    // Only the people's half-spaces here: the gate says it acted exactly where it changed the command.
+    EXPECT_EQ(people_bound, !(qd == sc.law.qd_cmd)) << "scene " << scene;
     ASSERT_GE(share, S(0));
     ASSERT_LE(share, S(1));
     EXPECT_LE(qd.norm(), sc.law.qd_cmd.norm() * S(1 + 1e-6)) << "scene " << scene;
@@ -130,6 +140,38 @@ void check_random_scenes(double tol_mps) {
 
 TEST(SupervisorGate, TheGatedCommandKeepsEveryAllowanceDouble) { check_random_scenes<double>(1e-6); }
 TEST(SupervisorGate, TheGatedCommandKeepsEveryAllowanceFloat) { check_random_scenes<float>(2e-5); }
+
+// A fixture's limit (GateInput::extra) that changes a command every person's
+// allowance keeps is not the gate acting for a person (CellOutput::
+// supervisor_acted, the simulation's steps_supervisor_acted); a command
+// that also closes on a person within S_p is.
+TEST(SupervisorGate, AFixturesLimitAloneIsNotThePeoplesGate) {
+  std::mt19937_64 rng(11);
+  int fixture_only = 0, both = 0;
+  for (int scene = 0; scene < 20000 && (fixture_only < 200 || both < 200); ++scene) {
+    const Scene<double> sc(rng);
+    sidestep::VecN<double, 7> qd = sc.law.qd_cmd;
+    bool people_bound = true;
+    (void)sc.gate(qd, &people_bound);
+    // A fixture that refuses half of the command's own direction.
+    sidestep::HalfSpace<double, 7> fixture;
+    fixture.a = sc.law.qd_cmd.normalized();
+    fixture.b = 0.5 * sc.law.qd_cmd.norm();
+    sidestep::VecN<double, 7> with_fixture = sc.law.qd_cmd;
+    bool bound_with_fixture = true;
+    (void)sc.gate(with_fixture, &bound_with_fixture, &fixture, 1);
+    EXPECT_EQ(bound_with_fixture, people_bound) << "scene " << scene << ": the fixture does not change the verdict";
+    EXPECT_LE(fixture.a.dot(with_fixture), fixture.b + 1e-9) << "scene " << scene << ": the fixture's limit holds";
+    if (!people_bound) {
+      ++fixture_only;
+      EXPECT_FALSE(with_fixture == sc.law.qd_cmd) << "scene " << scene << ": the fixture changed the command";
+    } else {
+      ++both;
+    }
+  }
+  EXPECT_GE(fixture_only, 200);
+  EXPECT_GE(both, 200);
+}
 
 // A retreat from every pair inside S_p is never touched, whatever the pairs.
 TEST(SupervisorGate, ARetreatGoesOnWhole) {

@@ -402,7 +402,7 @@ RunResult run(const Scenario& s, const RunOptions& opt) {
       ++sum.steps_person_stop;
     }
     if (out.supervisor.verdict == SupervisorVerdict::slow) ++sum.steps_supervisor_slow;
-    if (out.supervisor_scale < 1.0 || out.stop_reason == StopReason::protective_stop) ++sum.steps_supervisor_acted;
+    if (out.supervisor_acted || out.stop_reason == StopReason::protective_stop) ++sum.steps_supervisor_acted;
     if (out.limits_scale < 1.0) ++sum.steps_limits_scaled;
     if (out.supervisor.verdict == SupervisorVerdict::protective_stop) {
       ++sum.steps_supervisor_stop;

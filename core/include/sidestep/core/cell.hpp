@@ -187,6 +187,10 @@ struct CellOutput {
   /// act; with avoidance |gated| / |law's|, the gate having removed what
   /// closes a pair within S_p; the stop baseline: its scale).
   S supervisor_scale = S(1);
+  /// The gate changed the command for a person's sake (SupervisorGate::
+  /// people_bound): supervisor_scale also falls below 1 where only a
+  /// fixture's limit bound it.
+  bool supervisor_acted = false;
   /// The factor that took the gated command back into the law's joint
   /// limits (1: it was within; law::scale_into_joint_limits): the gate's
   /// projection can move a joint faster than the law let it.
@@ -363,6 +367,7 @@ class CellController {
     out.stop_reason = reason;
     if (reason != StopReason::none) out.mode = CellMode::stopped;
     out.supervisor_scale = scale;
+    out.supervisor_acted = gate_.people_bound();
     out.qd_target = qd_gated * override_ratio;
     out.qd_cmd = out.qd_target;
     if (cfg_.shape_command) {

@@ -117,6 +117,7 @@ class SupervisorGate {
     out.input_valid = true;
     const StepOutput<S, N>& law = *x.law;
     n_half_ = 0;
+    people_bound_ = false;
     if (!setup_.enabled || x.status != StepStatus::ok || law.robot_capsule < 0) {
       stopped_ = stopped_ && setup_.enabled && law.robot_capsule >= 0;
       if (!setup_.avoid || x.status != StepStatus::ok || x.n_extra == 0) return S(1);
@@ -132,14 +133,25 @@ class SupervisorGate {
       check(x, e.d_m, e.s, d.pair_J[k], e.human_speed_towards_mps, e.obstacle, v, out);
     }
     if (setup_.avoid) {
+      people_bound_ = v.hold || !qd.allFinite();
+      for (int i = 0; i < n_half_ && !people_bound_; ++i) {
+        people_bound_ = half_[i].a.dot(qd) > half_[i].b + kGateTolerance_mps<S>;
+      }
       add_extra(x);
       return v.hold || !qd.allFinite() ? hold(qd) : project_half_spaces(half_.data(), n_half_, qd);
     }
     // The stop baseline: the supervisor alone, latched, ramped.
     if (v.stop) stopped_ = true;
     if (stopped_ && v.resume) stopped_ = false;
+    people_bound_ = v.scale < S(1) || stopped_;
     return v.scale;
   }
+
+  /// Whether the last cycle's command was changed for a person's sake: with
+  /// avoidance, it closed a pair faster than its half-space allows (or the
+  /// gate held); in the stop baseline, the scale was below 1 or the stop
+  /// latched. The other limits (GateInput::extra: the fixtures') do not count.
+  [[nodiscard]] bool people_bound() const noexcept { return people_bound_; }
 
   /// The stop baseline's latched protective stop.
   [[nodiscard]] bool stopped() const noexcept { return stopped_; }
@@ -269,6 +281,7 @@ class SupervisorGate {
   std::array<HalfSpace<S, N>, kMaxGateLimits> half_{};
   int n_half_ = 0;
   bool stopped_ = false;
+  bool people_bound_ = false;
 };
 
 }  // namespace sidestep
