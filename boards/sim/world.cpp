@@ -538,9 +538,19 @@ int main(int argc, char** argv) {
     const double t = m.first_command_ns < 0 ? 0.0 : static_cast<double>(now - m.first_command_ns) * 1e-9;
     return o.person_period_s > 0 ? std::fmod(t, o.person_period_s) : t;
   };
+  // The world's own loop, woken late: the host (or the VM's host) did not
+  // run it. Each pass is at most a period's wait and a scan's rendering.
+  constexpr std::int64_t kLoopStallNs = 30 * kMs;
+  std::int64_t last_pass = t0, max_pass_gap = 0;
+  nlohmann::json loop_stalls = nlohmann::json::array();  ///< [t_ns, gap_ms], up to 100
   while (!cli::stop_requested() && clock.now_ns() < end) {
     const std::int64_t now = clock.now_ns();
     const double t_world = static_cast<double>(now - t0) * 1e-9;
+    max_pass_gap = std::max(max_pass_gap, now - last_pass);
+    if (now - last_pass >= kLoopStallNs && loop_stalls.size() < 100) {
+      loop_stalls.push_back({now, static_cast<double>(now - last_pass) * 1e-6});
+    }
+    last_pass = now;
     // The robot's period.
     if (fri) {
       if (now >= next_period) {
@@ -696,6 +706,8 @@ int main(int argc, char** argv) {
                         {"random", junk.sent_random},
                         {"framed", junk.sent_framed}}},
                       {"t0_monotonic_ns", t0},
+                      {"max_loop_gap_ms", static_cast<double>(max_pass_gap) * 1e-6},
+                      {"loop_stalls", loop_stalls},
                       {"faults", faults.list},
                       {"laser", {{"drops", laser.drops.load()}, {"garbled", laser.garbled_sent.load()}}}};
   if (gateway.emu) s["gateway"] = gateway.summary();

@@ -128,9 +128,21 @@ echo "SIDESTEP-VM-UPTIME $(cut -d' ' -f1 /proc/uptime) s"
 poweroff -f
 INIT
 chmod +x "${root}/init"
-vm_boot "${work}" "${kernel_dir}" 300 -smp 2 -m 768
-console="${work}/console.txt"
-tr -d '\r' < "${console}" > "${work}/console-clean.txt"
-grep -v "SIDESTEP-VM-EVENT\|SIDESTEP-VM-TRACE\|SUMMARY" "${work}/console-clean.txt" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
-printf 'cell VM: qemu wall time %.1f s\n' "${vm_wall_s}"
-"${python}" "$(dirname "$0")/cell_vm_check.py" "${work}/console-clean.txt" "${case_name}"
+boot_and_check() {
+  vm_boot "${work}" "${kernel_dir}" 300 -smp 2 -m 768
+  tr -d '\r' < "${work}/console.txt" > "${work}/console-clean.txt"
+  grep -v "SIDESTEP-VM-EVENT\|SIDESTEP-VM-TRACE\|SUMMARY" "${work}/console-clean.txt" | sed -n '/SIDESTEP-VM-BOOTED/,$p'
+  printf 'cell VM: qemu wall time %.1f s\n' "${vm_wall_s}"
+  "${python}" "$(dirname "$0")/cell_vm_check.py" "${work}/console-clean.txt" "${case_name}"
+}
+# Exit 3 of the check: the host starved the VM (cell_vm_check.py); the first console is kept, the run made once
+# more.
+rc=0
+boot_and_check || rc=$?
+if [ "${rc}" -eq 3 ]; then
+  cp "${work}/console-clean.txt" "${work}/console-host-starved.txt"
+  echo "cell VM: the host starved the VM (above); once more, the first console in ${work}/console-host-starved.txt"
+  rc=0
+  boot_and_check || rc=$?
+fi
+exit "${rc}"

@@ -11,6 +11,11 @@ With FAULT (gateway only: protective_stop_bit, gateway_heartbeat_lost,
 can_silence), only
 that fault's timing is checked and printed (ctest cell.fault.FAULT, on the
 console cell.vm.kst_gateway left).
+
+Exit 3 (gateway, without FAULT): the cell stopped on a safety link the world
+did not break, each time while the VM's host had left the world's loop
+unrun for 30 ms or more (the gateway's data goes stale after 50 ms): the
+run says nothing of the cell, and cell_vm.sh runs it once more.
 """
 import json
 import os
@@ -53,6 +58,48 @@ trace_lines = tagged("SIDESTEP-VM-TRACE")
 head = trace_lines[0].split(",") if trace_lines else []
 rows = [dict(zip(head, t.split(","))) for t in trace_lines[1:]]
 period_s = 1.0 / c["rate_hz"]
+
+
+def starved_link_faults():
+    """The cell's safety-link faults outside the world's own (the gateway silent, the bus down: from their start
+    to 1 s after their end), each paired with the world's loop stall that explains it (the fault within the
+    stall, or 0.1 s after it): ([(t_s, stall_ms)], the unexplained ones' times)."""
+    t0 = c["t0_monotonic_ns"]
+    made = sorted(((f["t_ns"] - t0) * 1e-9, f["fault"]) for f in w["faults"])
+    windows, opened = [], {}
+    for t, f in made:
+        if f in ("gateway_silent", "can_down", "can_down_failed"):
+            opened[f.split("_failed")[0]] = t
+        elif f in ("gateway_back", "can_up"):
+            key = "gateway_silent" if f == "gateway_back" else "can_down"
+            windows.append((opened.pop(key, t), t))
+    windows += [(t, 1e9) for t in opened.values()]
+    stalls = [((t_ns - t0) * 1e-9, gap_ms) for t_ns, gap_ms in w.get("loop_stalls", [])]
+    explained, unexplained = [], []
+    for e in ev:
+        if e["source"] != "safety" or e["event"] != "safety_link":
+            continue
+        if any(a - 0.05 <= e["t_s"] <= b + 1.0 for a, b in windows):
+            continue
+        s = [g for t, g in stalls if t - g * 1e-3 - 0.01 <= e["t_s"] <= t + 0.1]
+        if s:
+            explained.append((e["t_s"], max(s)))
+        else:
+            unexplained.append(e["t_s"])
+    return explained, unexplained
+
+
+if case == "gateway" and only is None:
+    starved, unexplained = starved_link_faults()
+    if starved and not unexplained:
+        print("host  the VM's host starved the world: the cell stopped on a stale safety link at %s s, each while "
+              "the world's loop went unrun (%s ms); its longest pass %.1f ms" % (
+                  ", ".join("%.2f" % t for t, _ in starved), ", ".join("%.0f" % g for _, g in starved),
+                  w.get("max_loop_gap_ms", -1)))
+        sys.exit(3)
+    if unexplained:
+        print("note  safety-link faults the world did not make, without a stall of its loop: %s s (%s)" % (
+            ", ".join("%.2f" % t for t in unexplained), w.get("loop_stalls")))
 
 
 def fault_check(name, world_fault, detects, detect_limit_ms):
