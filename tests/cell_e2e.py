@@ -119,13 +119,15 @@ def run(case_dir, link, world_s, cell_s, world_args=(), **kw):
     stall = None if robot_fault else stall_before_drop_ms(r[3], r[1])
     if stall is None or stall < HOST_STALL_MS:
         return r
+    why = [e["detail"] for e in events(r[3]) if e["source"] == "robot" and e["event"] == "link_stopped"][:1]
+    fri = r[2].get("fri", {})
     first = case_dir + "-host-stall"
     subprocess.run(["rm", "-rf", first])
     os.rename(case_dir, first)
     print("rerun the host stalled the cell's RT thread for %.1f ms in all in the second before the robot link stopped "
-          "(%s; the world's longest run of missed answers %s, woken %s ms late at most): run once more, the "
-          "first run's logs in %s" % (stall, r[1]["end"], r[2].get("fri", {}).get("max_missed_run"),
-                                      r[2].get("fri", {}).get("max_wake_late_ms"), first))
+          "(%s; the world: %s drops, its longest run of missed answers %s, woken %s ms late at most): run once more, "
+          "the first run's logs in %s" % (stall, why[0] if why else "?", fri.get("drops"), fri.get("max_missed_run"),
+                                          fri.get("max_wake_late_ms"), first))
     return run_once(case_dir, link, world_s, cell_s, world_args, **kw)
 
 
