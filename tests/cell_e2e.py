@@ -100,14 +100,15 @@ HOST_STALL_MS = 10.0
 
 def stall_before_drop_ms(log, c):
     """The time the cell's cycles were not run in the second before its robot link first stopped (ms: the gaps
-    between its trace's rows beyond one period, a row every `trace_every` cycles); None if the link never
-    stopped."""
-    stops = [e["t_s"] for e in events(log) if e["source"] == "robot" and e["event"] == "link_stopped"]
+    between its trace's rows beyond one period, a row every `trace_every` cycles) and why it stopped; (None,
+    None) if the link never stopped."""
+    stops = [e for e in events(log) if e["source"] == "robot" and e["event"] == "link_stopped"]
     if not stops:
-        return None
-    t = [float(r["t_s"]) for r in trace(log) if stops[0] - 1.0 <= float(r["t_s"]) <= stops[0]]
+        return None, None
+    t_stop = stops[0]["t_s"]
+    t = [float(r["t_s"]) for r in trace(log) if t_stop - 1.0 <= float(r["t_s"]) <= t_stop]
     rows_apart_s = c.get("trace_every", 1) / c["rate_hz"]
-    return sum(max(0.0, b - a - rows_apart_s) for a, b in zip(t, t[1:])) * 1e3
+    return sum(max(0.0, b - a - rows_apart_s) for a, b in zip(t, t[1:])) * 1e3, stops[0]["detail"]
 
 
 def run(case_dir, link, world_s, cell_s, world_args=(), **kw):
@@ -116,17 +117,16 @@ def run(case_dir, link, world_s, cell_s, world_args=(), **kw):
     and the rerun says why, with the figures; a drop without such a stall is the test's failure."""
     r = run_once(case_dir, link, world_s, cell_s, world_args, **kw)
     robot_fault = any(a in world_args for a in ("--robot-silent", "--robot-lossy"))
-    stall = None if robot_fault else stall_before_drop_ms(r[3], r[1])
+    stall, why = (None, None) if robot_fault else stall_before_drop_ms(r[3], r[1])
     if stall is None or stall < HOST_STALL_MS:
         return r
-    why = [e["detail"] for e in events(r[3]) if e["source"] == "robot" and e["event"] == "link_stopped"][:1]
     fri = r[2].get("fri", {})
     first = case_dir + "-host-stall"
     subprocess.run(["rm", "-rf", first])
     os.rename(case_dir, first)
     print("rerun the host stalled the cell's RT thread for %.1f ms in all in the second before the robot link stopped "
           "(%s; the world: %s drops, its longest run of missed answers %s, woken %s ms late at most): run once more, "
-          "the first run's logs in %s" % (stall, why[0] if why else "?", fri.get("drops"), fri.get("max_missed_run"),
+          "the first run's logs in %s" % (stall, why, fri.get("drops"), fri.get("max_missed_run"),
                                           fri.get("max_wake_late_ms"), first))
     return run_once(case_dir, link, world_s, cell_s, world_args, **kw)
 

@@ -122,8 +122,9 @@ struct Summary {
   int steps_supervisor_slow = 0;    ///< cycles the supervisor slowed (d_min < S_p at the commanded speed)
   int steps_supervisor_stop = 0;    ///< cycles with the verdict protective_stop (d_min < S_p(0))
   double first_supervisor_stop_s = -1;
-  int steps_supervisor_acted =
-      0;  ///< cycles the supervisor changed the command for a person (not a fixture), or its stop
+  /// Cycles the supervisor changed the command for a person's sake (not a
+  /// fixture's: CellOutput::supervisor_acted), or its protective stop.
+  int steps_supervisor_acted = 0;
   /// Cycles in which the gated command was scaled back into the law's joint
   /// limits (CellOutput::limits_scale < 1: the gate's projection had sped
   /// a joint up past them).

@@ -133,12 +133,13 @@ class SupervisorGate {
       check(x, e.d_m, e.s, d.pair_J[k], e.human_speed_towards_mps, e.obstacle, v, out);
     }
     if (setup_.avoid) {
-      people_bound_ = v.hold || !qd.allFinite();
+      const bool hold_all = v.hold || !qd.allFinite();
+      people_bound_ = hold_all;
       for (int i = 0; i < n_half_ && !people_bound_; ++i) {
         people_bound_ = half_[i].a.dot(qd) > half_[i].b + kGateTolerance_mps<S>;
       }
       add_extra(x);
-      return v.hold || !qd.allFinite() ? hold(qd) : project_half_spaces(half_.data(), n_half_, qd);
+      return hold_all ? hold(qd) : project_half_spaces(half_.data(), n_half_, qd);
     }
     // The stop baseline: the supervisor alone, latched, ramped.
     if (v.stop) stopped_ = true;
